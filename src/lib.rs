@@ -15,5 +15,6 @@ pub mod pipeline;
 pub mod plan;
 pub mod rollout;
 pub mod terrain;
+pub mod vision;
 pub mod viz;
 pub mod yard;
