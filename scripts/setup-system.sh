@@ -2,8 +2,17 @@
 # Installs the system packages hfta needs (Debian 12). Idempotent; run as root or with sudo.
 #   mesa-vulkan-drivers : lavapipe, a CPU Vulkan driver, so wgpu finds an adapter without a GPU
 #   libvulkan1          : the Vulkan loader wgpu opens
+# With --vision (the `vision` cargo feature: overhead camera, driver's view window):
+#   libopencv-dev clang libclang-dev : OpenCV 4 and the libclang the opencv crate's bindings need
+#   xvfb x11-apps imagemagick        : a virtual display for the window tests and a screenshot tool
 set -euo pipefail
 pkgs=(mesa-vulkan-drivers libvulkan1)
+for arg in "$@"; do
+  case "$arg" in
+    --vision) pkgs+=(libopencv-dev clang libclang-dev xvfb x11-apps imagemagick) ;;
+    *) echo "setup-system: unknown option $arg (expected --vision)" >&2; exit 2 ;;
+  esac
+done
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -371,3 +371,107 @@ fn vel_rvel_and_seto_move_and_reset_the_simulated_robot() {
     robot.send(&Packet::int(cmd::VEL, 0)).unwrap();
     robot.close();
 }
+
+/// Issue: camera pose source end to end. The simulator streams its synthetic overhead camera
+/// (320x240, the thesis's size, with noise, light change and 3% corrupted frames); `hfta
+/// calibrate` fits the homography from the simulator's surveyed pairs; `hfta drive --pose
+/// camera:...` drives curvy CW to the end on the camera alone; then `hfta locate` reads the
+/// recorded frames back from the folder.
+#[cfg(feature = "vision")]
+#[test]
+fn drives_curvy_cw_on_the_overhead_camera_pose() {
+    let dir = tempfile::tempdir().unwrap();
+    let pairs = dir.path().join("pairs.csv");
+    let frames = dir.path().join("frames");
+    let mut s = sim(&[
+        "--listen",
+        "127.0.0.1:0",
+        "--at-path",
+        "curvy-cw",
+        "--camera",
+        "127.0.0.1:0",
+        "--camera-size",
+        "320x240",
+        "--camera-hz",
+        "10",
+        "--camera-pairs-out",
+        pairs.to_str().unwrap(),
+        "--camera-record",
+        frames.to_str().unwrap(),
+    ]);
+    let mut cam = String::new();
+    while !cam.starts_with("camera on ") {
+        cam.clear();
+        assert!(
+            s.out.read_line(&mut cam).unwrap() > 0,
+            "sim ended before its camera line"
+        );
+    }
+    let cam = cam.split_whitespace().nth(2).unwrap().to_string();
+    let cfg = dir.path().join("camera.toml");
+    let cal = hfta()
+        .args(["calibrate", "--pairs", pairs.to_str().unwrap(), "--out"])
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert!(
+        cal.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cal.stderr)
+    );
+    let log = dir.path().join("camera-run.csv");
+    let out = hfta()
+        .args([
+            "drive",
+            "--path",
+            &format!("{}:curvy-cw", paths_file()),
+            "--robot",
+            &format!("tcp:{}", s.addr),
+            "--pose",
+            &format!("camera:tcp:{cam}"),
+            "--camera-config",
+            cfg.to_str().unwrap(),
+            "--controller",
+            "adaptive",
+            "--label",
+            "beach-sand",
+            "--log",
+        ])
+        .arg(&log)
+        .output()
+        .unwrap();
+    println!("{}", String::from_utf8_lossy(&out.stdout));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    drop(s);
+    let m = metrics(&log);
+    assert!(m.reached && m.pose == "camera");
+    let c = m.camera.expect("camera stats");
+    assert!(c.frames > 100 && c.ok * 10 > c.frames * 8, "{}", c.line());
+    assert!(
+        c.position_cm[2] < 2.0 && c.heading_deg[2] < 3.0,
+        "{}",
+        c.line()
+    );
+    let header = std::fs::read_to_string(&log).unwrap();
+    assert_eq!(
+        header.lines().next().unwrap(),
+        hfta::yard::drive::LOG_HEADER
+    );
+    let loc = hfta()
+        .args(["locate", &format!("dir:{}", frames.display()), "--config"])
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&loc.stdout);
+    println!("{text}");
+    assert!(
+        loc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&loc.stderr)
+    );
+    assert!(text.contains("position error p50") && text.contains("per frame at 320x240"));
+}

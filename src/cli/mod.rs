@@ -1,6 +1,7 @@
 //! The `hfta` command line. `main.rs` only calls [`run`].
 
 mod bench;
+mod camera;
 mod common;
 mod map;
 mod path;
@@ -37,6 +38,10 @@ enum Command {
     Train(yard::TrainArgs),
     /// Comparison tables (thesis Tables 4-5) and a track picture from drive logs.
     Report(yard::ReportArgs),
+    /// Fit the overhead camera's image-to-world homography from point pairs (feature `vision`).
+    Calibrate(camera::CalibrateArgs),
+    /// Run the overhead-camera localizer over frames: poses, error distribution, time per frame (feature `vision`).
+    Locate(camera::LocateArgs),
     /// Roll out given paths and rank them by the HFTA cost.
     Rank(rank::RankArgs),
     /// Sinkage, compaction resistance, thrust and torque of one wheel.
@@ -57,6 +62,8 @@ pub fn run() -> anyhow::Result<()> {
         Some(Command::Drive(a)) => yard::drive_cmd(a),
         Some(Command::Report(a)) => yard::report(a),
         Some(Command::Train(a)) => yard::train(a),
+        Some(Command::Calibrate(a)) => camera::calibrate(a),
+        Some(Command::Locate(a)) => camera::locate(a),
         None => {
             eprintln!(
                 "hfta: no command given; running `hfta plan hemisphere --start 12,6 --goal 32,6` (512 candidates; see `hfta --help`)"

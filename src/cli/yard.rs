@@ -54,6 +54,170 @@ pub struct SimArgs {
     /// Inject garbage bytes and a bad-checksum packet this often, ms (0: never).
     #[arg(long, default_value_t = 0)]
     garbage_every_ms: u64,
+    /// Serve the synthetic overhead camera's frames on this TCP address (port 0 picks one);
+    /// `hfta drive --pose camera:tcp:ADDR` reads them.
+    #[arg(long)]
+    camera: Option<String>,
+    /// Camera frame size, WxH (the thesis: 320x240, sometimes 640x480).
+    #[arg(long, default_value = "640x480")]
+    camera_size: String,
+    /// Camera rate, Hz (8-30).
+    #[arg(long, default_value_t = 15.0)]
+    camera_hz: f64,
+    /// Probability that a frame is corrupted (lost rows, torn, garbage).
+    #[arg(long, default_value_t = 0.03)]
+    camera_corrupt: f64,
+    /// Sensor noise, grey levels (standard deviation).
+    #[arg(long, default_value_t = 3.0)]
+    camera_noise: f64,
+    /// Camera tilt from straight down, deg (the yard images as a trapezoid).
+    #[arg(long, default_value_t = 6.0)]
+    camera_tilt_deg: f64,
+    /// Barrel distortion k1 of the lens (0: none).
+    #[arg(long, default_value_t = -0.03, allow_hyphen_values = true)]
+    camera_k1: f64,
+    /// Write surveyed calibration pairs (pixel, world point on the dot plane) for `hfta calibrate`.
+    #[arg(long)]
+    camera_pairs_out: Option<PathBuf>,
+    /// Also save every frame as PNG in this folder, with truth.csv (a folder `hfta locate` reads).
+    #[arg(long)]
+    camera_record: Option<PathBuf>,
+    /// Seed of the camera's noise and corruption.
+    #[arg(long, default_value_t = 1)]
+    camera_seed: u64,
+}
+
+/// Parse `WxH`.
+pub(super) fn parse_size(s: &str, what: &str) -> anyhow::Result<(u32, u32)> {
+    let bad = || anyhow::anyhow!("{what}: expected WIDTHxHEIGHT such as 640x480, got `{s}`");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    );
+    anyhow::ensure!(
+        (32..=4096).contains(&w) && (32..=4096).contains(&h),
+        "{what}: {w}x{h} is out of 32..4096"
+    );
+    Ok((w, h))
+}
+
+/// Start the synthetic overhead camera: render at `hz`, stream to clients, optionally record.
+fn start_camera(a: &SimArgs, t: &Terrain, robot: Arc<SimRobot>) -> anyhow::Result<()> {
+    use hfta::vision::camera_model::CameraModel;
+    use hfta::vision::config::DotLayout;
+    use hfta::vision::render::{Effects, YardScene};
+    use hfta::vision::stream::{FrameHeader, FrameServer};
+    let Some(addr) = &a.camera else { return Ok(()) };
+    let (w, h) = parse_size(&a.camera_size, "--camera-size")?;
+    anyhow::ensure!(
+        (8.0..=30.0).contains(&a.camera_hz),
+        "--camera-hz: expected 8..30, got {}",
+        a.camera_hz
+    );
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&a.camera_corrupt),
+        "--camera-corrupt: expected 0..1"
+    );
+    anyhow::ensure!(
+        a.camera_noise >= 0.0 && a.camera_noise < 50.0,
+        "--camera-noise: expected 0..50"
+    );
+    let ext = t.height.extent_w();
+    let yard = [(ext[2] - ext[0]) as f64, (ext[3] - ext[1]) as f64];
+    let cam = CameraModel::overhead(w, h, yard, a.camera_tilt_deg, a.camera_k1);
+    let fx = Effects {
+        noise_sigma: a.camera_noise,
+        corrupt_prob: a.camera_corrupt,
+        ..Default::default()
+    };
+    let mut scene = YardScene::new(t, cam, DotLayout::default(), fx, a.camera_seed);
+    if let Some(p) = &a.camera_pairs_out {
+        let pairs = scene.calibration_pairs(yard, 9, 5);
+        let mut text = String::from("u_px,v_px,x_m,y_m\n");
+        for (px, wp) in &pairs {
+            text += &format!("{:.4},{:.4},{:.5},{:.5}\n", px[0], px[1], wp[0], wp[1]);
+        }
+        std::fs::write(p, text).with_context(|| format!("{}: cannot write", p.display()))?;
+        println!("wrote {} calibration pairs to {}", pairs.len(), p.display());
+    }
+    let server =
+        FrameServer::bind(addr).with_context(|| format!("--camera {addr}: cannot bind"))?;
+    println!("camera on {} ({w}x{h} at {} Hz)", server.addr, a.camera_hz);
+    let record = a.camera_record.clone();
+    let mut truth_csv = match &record {
+        Some(dir) => {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("{}: cannot create", dir.display()))?;
+            let f = std::fs::File::create(dir.join("truth.csv"))
+                .with_context(|| format!("{}: cannot create truth.csv", dir.display()))?;
+            let mut f = std::io::BufWriter::new(f);
+            use std::io::Write;
+            writeln!(f, "file,t_s,x_m,y_m,th_rad,flags")?;
+            Some(f)
+        }
+        None => None,
+    };
+    let period = Duration::from_secs_f64(1.0 / a.camera_hz);
+    std::thread::spawn(move || {
+        use std::io::Write;
+        let t0 = std::time::Instant::now();
+        let mut next = t0;
+        let mut seq = 0u64;
+        loop {
+            next += period;
+            let now = std::time::Instant::now();
+            if next > now {
+                std::thread::sleep(next - now);
+            }
+            if server.clients() == 0 && truth_csv.is_none() {
+                continue;
+            }
+            let t_s = t0.elapsed().as_secs_f64();
+            let pose = robot.truth();
+            let f = scene.render(Some(pose), t_s);
+            let flags = match f.corruption {
+                Some((_, true)) => 3,
+                Some((_, false)) => 1,
+                None => 0,
+            };
+            let hdr = FrameHeader {
+                seq,
+                t_s,
+                width: f.width as u16,
+                height: f.height as u16,
+                flags,
+                truth: pose,
+            };
+            server.publish(&hdr, &f.bgr);
+            if let (Some(dir), Some(csv)) = (&record, truth_csv.as_mut()) {
+                let name = format!("frame{seq:06}.png");
+                let rgb: Vec<u8> = f
+                    .bgr
+                    .chunks_exact(3)
+                    .flat_map(|p| [p[2], p[1], p[0]])
+                    .collect();
+                let ok = hfta::viz::write_rgb_png(&dir.join(&name), f.width, f.height, &rgb)
+                    .is_ok()
+                    && writeln!(
+                        csv,
+                        "{name},{t_s:.4},{:.5},{:.5},{:.5},{flags}",
+                        pose[0], pose[1], pose[2]
+                    )
+                    .is_ok()
+                    && csv.flush().is_ok();
+                if !ok {
+                    eprintln!(
+                        "sim-robot: cannot record to {}; recording stopped",
+                        dir.display()
+                    );
+                    truth_csv = None;
+                }
+            }
+            seq += 1;
+        }
+    });
+    Ok(())
 }
 
 pub fn sim(a: SimArgs) -> anyhow::Result<()> {
@@ -108,6 +272,7 @@ pub fn sim(a: SimArgs) -> anyhow::Result<()> {
         let (mut master, slave) = serialport::TTYPort::pair().context("opening a pty pair")?;
         let path = serialport::SerialPort::name(&slave).unwrap_or_default();
         println!("pty: {path}");
+        start_camera(&a, &t, robot.clone())?;
         println!("{banner}");
         flush();
         let _keep = slave;
@@ -122,6 +287,7 @@ pub fn sim(a: SimArgs) -> anyhow::Result<()> {
     let l = TcpListener::bind(&a.listen)
         .with_context(|| format!("--listen {}: cannot bind", a.listen))?;
     println!("listening on {}", l.local_addr()?);
+    start_camera(&a, &t, robot.clone())?;
     println!("{banner}");
     flush();
     for conn in l.incoming() {
@@ -174,9 +340,14 @@ pub struct DriveArgs {
     /// Controller.
     #[arg(long, value_enum, default_value_t = ControllerKind::Carrot)]
     controller: ControllerKind,
-    /// Pose source: the robot's odometry, or simulator truth (SIM_STAT).
+    /// Pose source: `robot` (odometry), `sim` (simulator truth, SIM_STAT), or
+    /// `camera:SOURCE` for the overhead camera (SOURCE: tcp:HOST:PORT from `sim-robot --camera`,
+    /// device:N, video:FILE or dir:FOLDER; needs the `vision` feature).
     #[arg(long, default_value = "robot")]
     pose: String,
+    /// Localizer settings with the homography (from `hfta calibrate`), for `--pose camera:...`.
+    #[arg(long)]
+    camera_config: Option<PathBuf>,
     /// Run log (CSV); metrics go beside it as .json.
     #[arg(long)]
     log: Option<PathBuf>,
@@ -276,16 +447,17 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
         y: pts[0][1],
         th: (pts[1][1] - pts[0][1]).atan2(pts[1][0] - pts[0][0]),
     };
-    let mut src: Box<dyn PoseSource> = match a.pose.as_str() {
-        "robot" => Box::new(Odometry { start }),
-        "sim" => Box::new(SimTruth),
-        other => anyhow::bail!(
-            "--pose: expected robot or sim, got `{other}` (the overhead camera is not built yet)"
-        ),
-    };
     let log = a.log.clone().unwrap_or_else(|| {
         PathBuf::from(format!("drive-{:?}-{}.csv", a.controller, name).to_lowercase())
     });
+    let mut src: Box<dyn PoseSource> = match a.pose.as_str() {
+        "robot" => Box::new(Odometry { start }),
+        "sim" => Box::new(SimTruth),
+        other => match other.strip_prefix("camera:") {
+            Some(spec) => camera_pose(spec, a.camera_config.as_deref(), &log)?,
+            None => anyhow::bail!("--pose: expected robot, sim or camera:SOURCE, got `{other}`"),
+        },
+    };
     let mut cfg = DriveConfig {
         controller: a.controller,
         rate_hz: a.rate_hz,
@@ -346,8 +518,51 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
         m.time_s,
         m.cycles
     );
+    if let Some(c) = &m.camera {
+        println!("{}", c.line());
+    }
     println!("wrote {} and {}", log.display(), json.display());
     Ok(())
+}
+
+/// The overhead-camera pose source; frames are logged beside the run log.
+#[cfg(feature = "vision")]
+fn camera_pose(
+    spec: &str,
+    config: Option<&Path>,
+    log: &Path,
+) -> anyhow::Result<Box<dyn PoseSource>> {
+    let cfg_path =
+        config.context("--pose camera:... needs --camera-config FILE (from `hfta calibrate`)")?;
+    let cfg = hfta::vision::config::LocatorConfig::load(cfg_path)?;
+    let frames = log.with_extension("camera.csv");
+    let cam = hfta::yard::camera::CameraPose::start(spec, cfg, &frames, Duration::from_secs(5))?;
+    match cam.first_pose(Duration::from_secs(5)) {
+        Some(p) => eprintln!(
+            "camera {spec}: rover found at ({:.3}, {:.3}, {:.1} deg); frames logged to {}",
+            p.x,
+            p.y,
+            p.th.to_degrees(),
+            frames.display()
+        ),
+        None => anyhow::bail!(
+            "camera {spec}: no rover found in 5 s of frames (see {})",
+            frames.display()
+        ),
+    }
+    Ok(Box::new(cam))
+}
+
+#[cfg(not(feature = "vision"))]
+fn camera_pose(
+    _spec: &str,
+    _config: Option<&Path>,
+    _log: &Path,
+) -> anyhow::Result<Box<dyn PoseSource>> {
+    anyhow::bail!(
+        "--pose camera:... needs the overhead-camera localizer, built with the `vision` feature: \
+         `bash scripts/setup-system.sh --vision`, then `cargo run --release --features vision -- drive ...`"
+    )
 }
 
 /// Arguments of `hfta report`.

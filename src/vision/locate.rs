@@ -259,9 +259,9 @@ impl Locator {
             }
         }
         let mut world = [[0.0; 2]; 3];
-        for i in 0..3 {
-            let p = fix.dots_px[i].expect("counted dots have centroids");
-            world[i] = apply_homography(&self.h, p).ok_or_else(|| VisionError::Config {
+        for (w, p) in world.iter_mut().zip(fix.dots_px) {
+            let p = p.expect("counted dots have centroids");
+            *w = apply_homography(&self.h, p).ok_or_else(|| VisionError::Config {
                 path: "locator config".into(),
                 msg: "homography maps a dot to infinity".into(),
             })?;

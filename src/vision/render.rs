@@ -175,7 +175,7 @@ impl YardScene {
         for (i, px) in img.chunks_exact_mut(3).enumerate() {
             let vg = self.vignette[i] as u32;
             for c in 0..3 {
-                let lin = (px[c] as u32 * g[c] >> 8) * vg >> 8;
+                let lin = (((px[c] as u32 * g[c]) >> 8) * vg) >> 8;
                 px[c] = (lin as i32 + noise[3 * i + c] as i32).clamp(0, 255) as u8;
             }
         }

@@ -200,11 +200,11 @@ impl FrameSource {
     }
 }
 
+/// Per image: the true pose and simulator flags, where known.
+type Truths = Vec<Option<([f64; 3], u8)>>;
+
 /// `truth.csv` beside a folder's images: `file,t_s,x_m,y_m,th_rad,flags`; also gives the rate.
-fn read_truth(
-    dir: &Path,
-    files: &[PathBuf],
-) -> Result<(Vec<Option<([f64; 3], u8)>>, f64), VisionError> {
+fn read_truth(dir: &Path, files: &[PathBuf]) -> Result<(Truths, f64), VisionError> {
     let p = dir.join("truth.csv");
     let mut out = vec![None; files.len()];
     let Ok(text) = std::fs::read_to_string(&p) else {

@@ -188,3 +188,17 @@ pub fn height_picture(c: &mut Canvas, h: &Grid<f32>) {
     }
     c.raster(&shade, |v| Some(*v));
 }
+
+/// Write 8-bit RGB rows (`width` x `height` x 3 bytes) as a PNG file.
+pub fn write_rgb_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<(), String> {
+    let f = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(f), width, height);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_compression(png::Compression::Fast);
+    let mut w = enc
+        .write_header()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    w.write_image_data(rgb)
+        .map_err(|e| format!("{}: {e}", path.display()))
+}

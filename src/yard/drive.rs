@@ -30,6 +30,10 @@ pub trait PoseSource {
     fn pose(&mut self, robot: &Pioneer) -> Result<Option<Pose>, YardError>;
     /// Name for the log.
     fn name(&self) -> &'static str;
+    /// How a camera source did (frames, failures, error against the truth).
+    fn camera_stats(&self) -> Option<super::camera::CameraStats> {
+        None
+    }
 }
 
 /// The robot's own odometry, placed in the yard frame by the start pose.
@@ -178,6 +182,9 @@ pub struct Metrics {
     /// For a neural run: the runs its network was trained on (`controller,terrain,path`).
     #[serde(default)]
     pub trained_on: Vec<String>,
+    /// For a camera run: frames, failures and the error against the simulator's truth.
+    #[serde(default)]
+    pub camera: Option<super::camera::CameraStats>,
 }
 
 /// Why a drive ended early.
@@ -309,6 +316,7 @@ pub fn drive(
         (0.0f64, 0.0f64)
     };
     let mut reached = false;
+    let mut misses = 0u32;
     let result = loop {
         if interrupted.load(Ordering::SeqCst) {
             break Err(DriveError::Interrupted);
@@ -331,12 +339,22 @@ pub fn drive(
             Err(e) => break Err(e.into()),
         };
         let Some(pose) = pose else {
-            // No reliable fix: hold the last command (the robot's watchdog covers a long gap).
-            if let Err(e) = robot.wheels(cmd.0, cmd.1) {
+            // No reliable fix: hold the last command for one cycle, then slow down by half each
+            // cycle, and stand still after a second without a fix; never steer on a bad fix.
+            misses += 1;
+            let f = if misses <= 1 {
+                1.0
+            } else if (misses as f64) < cfg.rate_hz {
+                0.5f64.powi(misses as i32 - 1)
+            } else {
+                0.0
+            };
+            if let Err(e) = robot.wheels(cmd.0 * f, cmd.1 * f) {
                 break Err(e.into());
             }
             continue;
         };
+        misses = 0;
         let dt = last.map(|(lt, _)| t - lt).unwrap_or(0.0);
         if let Some((_, lp)) = last {
             if dt > 0.0 {
@@ -457,5 +475,6 @@ pub fn drive(
         link_errors: tel.stats.checksum_errors + tel.stats.skipped_bytes,
         path_points: path.to_vec(),
         trained_on: net.map(|n| n.trained_on.clone()).unwrap_or_default(),
+        camera: pose_src.camera_stats(),
     })
 }

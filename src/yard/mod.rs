@@ -1,6 +1,7 @@
 //! The yard runtime: drive a chosen path on a Pioneer 3-AT (ARCOS over serial or TCP), or on
 //! the simulated Pioneer that speaks the same protocol.
 
+pub mod camera;
 pub mod client;
 pub mod drive;
 pub mod link;
@@ -44,6 +45,9 @@ pub enum YardError {
         /// Time since the last SIP.
         after_ms: u64,
     },
+    /// The pose camera failed (its source ended or broke).
+    #[error("camera {0}")]
+    Camera(String),
     /// The other end closed the link.
     #[error("{link}: closed by the robot")]
     Closed {

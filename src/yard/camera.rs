@@ -1,0 +1,301 @@
+//! The overhead camera as the control loop's pose source (thesis 5.2.2): a thread reads frames
+//! as fast as the camera sends them, localizes each with the Appendix A pipeline and keeps the
+//! newest fix; the loop takes the newest reliable one and gets `None` (hold, then slow) when
+//! the newest frame failed its checks or is stale. Every frame is logged; where the source
+//! knows the truth (the synthetic camera) the errors are summed up into [`CameraStats`].
+
+use serde::{Deserialize, Serialize};
+
+/// How the camera did over a run.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct CameraStats {
+    /// Frames received.
+    pub frames: u64,
+    /// Frames that gave a pose.
+    pub ok: u64,
+    /// Frames without the rover.
+    pub not_found: u64,
+    /// Frames that failed a check (corrupted, torn, a dot missing).
+    pub unreliable: u64,
+    /// Frames the simulator says it corrupted.
+    pub corrupted_by_sim: u64,
+    /// Of those, how many still gave a pose (their band missed the rover or left it intact).
+    pub corrupted_accepted: u64,
+    /// Camera rate, frames per second of run.
+    pub rate_hz: f64,
+    /// Mean processing time per frame, ms.
+    pub mean_ms: f64,
+    /// Position error against the truth, cm: p50, p95, max (empty without truth).
+    pub position_cm: Vec<f64>,
+    /// Heading error, deg: p50, p95, max.
+    pub heading_deg: Vec<f64>,
+}
+
+impl CameraStats {
+    /// Percentiles p50, p95 and max of `v` (empty stays empty).
+    pub fn summary(v: &mut [f64]) -> Vec<f64> {
+        if v.is_empty() {
+            return vec![];
+        }
+        v.sort_by(|a, b| a.total_cmp(b));
+        let at = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+        vec![at(0.5), at(0.95), at(1.0)]
+    }
+
+    /// One line for people.
+    pub fn line(&self) -> String {
+        let dist = |name: &str, unit: &str, v: &[f64]| match v {
+            [a, b, c] => format!("{name} p50 {a:.2} p95 {b:.2} max {c:.2} {unit}"),
+            _ => format!("{name}: no truth"),
+        };
+        format!(
+            "camera: {} frames at {:.1} Hz, {} ok, {} not found, {} unreliable ({} corrupted by the sim, {} of those still usable); {:.2} ms/frame; {}; {}",
+            self.frames,
+            self.rate_hz,
+            self.ok,
+            self.not_found,
+            self.unreliable,
+            self.corrupted_by_sim,
+            self.corrupted_accepted,
+            self.mean_ms,
+            dist("position error", "cm", &self.position_cm),
+            dist("heading error", "deg", &self.heading_deg),
+        )
+    }
+}
+
+#[cfg(feature = "vision")]
+pub use with_opencv::CameraPose;
+
+#[cfg(feature = "vision")]
+mod with_opencv {
+    use std::io::Write;
+    use std::path::Path;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{Arc, Mutex};
+    use std::time::{Duration, Instant};
+
+    use super::CameraStats;
+    use crate::vision::VisionError;
+    use crate::vision::config::LocatorConfig;
+    use crate::vision::locate::{FixStatus, Locator};
+    use crate::vision::source::FrameSource;
+    use crate::yard::YardError;
+    use crate::yard::client::Pioneer;
+    use crate::yard::drive::{Pose, PoseSource};
+
+    /// The newest fix and the running tallies.
+    #[derive(Default)]
+    struct Shared {
+        newest: Option<(Instant, u64, Option<[f64; 3]>)>,
+        stats: CameraStats,
+        pos_cm: Vec<f64>,
+        head_deg: Vec<f64>,
+        total_ms: f64,
+        first: Option<Instant>,
+        last: Option<Instant>,
+        error: Option<String>,
+        ended: bool,
+    }
+
+    /// Pose source `camera:SPEC`.
+    pub struct CameraPose {
+        shared: Arc<Mutex<Shared>>,
+        stop: Arc<AtomicBool>,
+        name: String,
+        last_seq: Option<u64>,
+        /// A fix older than this is stale.
+        pub max_age: Duration,
+    }
+
+    impl CameraPose {
+        /// Open `spec` (a [`FrameSource`] spec), start localizing, and log every frame to
+        /// `frames_csv`. Waits up to `wait` for the first frame so a wrong address fails early.
+        pub fn start(
+            spec: &str,
+            cfg: LocatorConfig,
+            frames_csv: &Path,
+            wait: Duration,
+        ) -> Result<Self, VisionError> {
+            let mut src = FrameSource::open(spec)?;
+            let mut loc = Locator::new(cfg)?;
+            let mut log =
+                std::io::BufWriter::new(std::fs::File::create(frames_csv).map_err(|e| {
+                    VisionError::Io {
+                        path: frames_csv.display().to_string(),
+                        source: e,
+                    }
+                })?);
+            let _ = writeln!(
+                log,
+                "seq,t_s,status,x_m,y_m,th_rad,true_x_m,true_y_m,true_th_rad,err_cm,err_deg,ms,sim_flags,detail"
+            );
+            let shared: Arc<Mutex<Shared>> = Arc::default();
+            let stop = Arc::new(AtomicBool::new(false));
+            let (sh, st) = (shared.clone(), stop.clone());
+            std::thread::spawn(move || {
+                while !st.load(Ordering::SeqCst) {
+                    let cap = match src.next_frame() {
+                        Ok(Some(c)) => c,
+                        Ok(None) => {
+                            sh.lock().expect("camera lock").ended = true;
+                            break;
+                        }
+                        Err(e) => {
+                            sh.lock().expect("camera lock").error = Some(e.to_string());
+                            break;
+                        }
+                    };
+                    let fix = match loc.locate(&cap.image, cap.t_s) {
+                        Ok(f) => f,
+                        Err(e) => {
+                            sh.lock().expect("camera lock").error = Some(e.to_string());
+                            break;
+                        }
+                    };
+                    let mut s = sh.lock().expect("camera lock");
+                    s.stats.frames += 1;
+                    s.total_ms += fix.ms;
+                    s.first.get_or_insert(cap.at);
+                    s.last = Some(cap.at);
+                    let corrupted = cap.flags & 1 != 0;
+                    if corrupted {
+                        s.stats.corrupted_by_sim += 1;
+                    }
+                    let (status, detail) = match &fix.status {
+                        FixStatus::Ok => {
+                            s.stats.ok += 1;
+                            if corrupted {
+                                s.stats.corrupted_accepted += 1;
+                            }
+                            ("ok", String::new())
+                        }
+                        FixStatus::NotFound => {
+                            s.stats.not_found += 1;
+                            ("not-found", String::new())
+                        }
+                        FixStatus::Unreliable(why) => {
+                            s.stats.unreliable += 1;
+                            ("unreliable", why.replace(',', ";"))
+                        }
+                    };
+                    let (mut ec, mut ed) = (f64::NAN, f64::NAN);
+                    if let (Some(p), Some(t)) = (fix.pose, cap.truth) {
+                        ec = ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2)).sqrt() * 100.0;
+                        let mut d = (p[2] - t[2]).to_degrees();
+                        d -= 360.0 * ((d + 180.0) / 360.0).floor();
+                        ed = d.abs();
+                        s.pos_cm.push(ec);
+                        s.head_deg.push(ed);
+                    }
+                    s.newest = Some((cap.at, cap.seq, fix.pose));
+                    drop(s);
+                    let p = fix.pose.unwrap_or([f64::NAN; 3]);
+                    let t = cap.truth.unwrap_or([f64::NAN; 3]);
+                    let _ = writeln!(
+                        log,
+                        "{},{:.3},{status},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{ec:.2},{ed:.2},{:.2},{},{detail}",
+                        cap.seq, cap.t_s, p[0], p[1], p[2], t[0], t[1], t[2], fix.ms, cap.flags
+                    );
+                }
+                let _ = log.flush();
+            });
+            let me = Self {
+                shared,
+                stop,
+                name: spec.to_string(),
+                last_seq: None,
+                max_age: Duration::from_millis(400),
+            };
+            let t0 = Instant::now();
+            loop {
+                {
+                    let s = me.shared.lock().expect("camera lock");
+                    if let Some(e) = &s.error {
+                        return Err(VisionError::Source {
+                            source_name: spec.into(),
+                            msg: e.clone(),
+                        });
+                    }
+                    if s.stats.frames > 0 {
+                        break;
+                    }
+                    if s.ended {
+                        return Err(VisionError::Source {
+                            source_name: spec.into(),
+                            msg: "no frames".into(),
+                        });
+                    }
+                }
+                if t0.elapsed() > wait {
+                    return Err(VisionError::Source {
+                        source_name: spec.into(),
+                        msg: format!("no frame within {:.1} s", wait.as_secs_f64()),
+                    });
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            Ok(me)
+        }
+
+        /// The first good pose, waiting up to `wait` (the thesis's "the system searches for the
+        /// robot" before a run).
+        pub fn first_pose(&self, wait: Duration) -> Option<Pose> {
+            let t0 = Instant::now();
+            while t0.elapsed() < wait {
+                if let Some((_, _, Some(p))) = self.shared.lock().expect("camera lock").newest {
+                    return Some(Pose {
+                        x: p[0],
+                        y: p[1],
+                        th: p[2],
+                    });
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            None
+        }
+    }
+
+    impl Drop for CameraPose {
+        fn drop(&mut self) {
+            self.stop.store(true, Ordering::SeqCst);
+        }
+    }
+
+    impl PoseSource for CameraPose {
+        fn pose(&mut self, _robot: &Pioneer) -> Result<Option<Pose>, YardError> {
+            let s = self.shared.lock().expect("camera lock");
+            if let Some(e) = &s.error {
+                return Err(YardError::Camera(format!("{}: {e}", self.name)));
+            }
+            let Some((at, seq, pose)) = s.newest else {
+                return Ok(None);
+            };
+            if at.elapsed() > self.max_age {
+                return Ok(None);
+            }
+            self.last_seq = Some(seq);
+            Ok(pose.map(|p| Pose {
+                x: p[0],
+                y: p[1],
+                th: p[2],
+            }))
+        }
+
+        fn name(&self) -> &'static str {
+            "camera"
+        }
+
+        fn camera_stats(&self) -> Option<CameraStats> {
+            let mut s = self.shared.lock().expect("camera lock");
+            let mut st = s.stats.clone();
+            st.mean_ms = s.total_ms / (st.frames.max(1)) as f64;
+            if let (Some(a), Some(b)) = (s.first, s.last) {
+                st.rate_hz = (st.frames.saturating_sub(1)) as f64 / (b - a).as_secs_f64().max(1e-6);
+            }
+            st.position_cm = CameraStats::summary(&mut s.pos_cm);
+            st.heading_deg = CameraStats::summary(&mut s.head_deg);
+            Some(st)
+        }
+    }
+}
