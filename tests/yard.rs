@@ -475,3 +475,80 @@ fn drives_curvy_cw_on_the_overhead_camera_pose() {
     );
     assert!(text.contains("position error p50") && text.contains("per frame at 320x240"));
 }
+
+/// Issue: human in the loop, the neural controller. Two adaptive-carrot runs on sand along
+/// curvy CW train the 5-10-2 network (seeded: twice gives the same weights); the network then
+/// drives curvy CCW and the circle, paths it never saw, to the end; `hfta report` prints the
+/// Table 8-style comparison.
+#[test]
+fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |path: &'static str, ctl: &'static str, net: Option<PathBuf>, log: PathBuf| {
+        std::thread::spawn(move || {
+            let s = sim(&["--listen", "127.0.0.1:0", "--at-path", path, "--soil", "beach-sand"]);
+            let mut cmd = hfta();
+            cmd.args(["drive", "--path", &format!("{}:{path}", paths_file())])
+                .args(["--robot", &format!("tcp:{}", s.addr), "--pose", "sim"])
+                .args(["--controller", ctl, "--label", "sand", "--log"])
+                .arg(&log);
+            if let Some(n) = &net {
+                cmd.arg("--net").arg(n);
+            }
+            let out = cmd.output().unwrap();
+            assert!(out.status.success(), "{ctl} {path}: {}", String::from_utf8_lossy(&out.stderr));
+            log
+        })
+    };
+    let train_logs: Vec<PathBuf> = (0..2)
+        .map(|k| run("curvy-cw", "adaptive", None, dir.path().join(format!("train{k}.csv"))))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .map(|j| j.join().unwrap())
+        .collect();
+    let train = |out: &Path| {
+        let o = hfta()
+            .arg("train")
+            .args(&train_logs)
+            .arg("--out")
+            .arg(out)
+            .arg("--png")
+            .arg(dir.path().join("err.png"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).to_string()
+    };
+    let net = dir.path().join("net.json");
+    println!("{}", train(&net));
+    train(&dir.path().join("net2.json"));
+    assert_eq!(
+        std::fs::read(&net).unwrap(),
+        std::fs::read(dir.path().join("net2.json")).unwrap(),
+        "seeded training is reproducible"
+    );
+    let nn_logs: Vec<PathBuf> = ["curvy-ccw", "circle"]
+        .into_iter()
+        .map(|p| run(p, "neural", Some(net.clone()), dir.path().join(format!("nn-{p}.csv"))))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .map(|j| j.join().unwrap())
+        .collect();
+    for l in &nn_logs {
+        let m = metrics(l);
+        assert!(m.reached, "neural did not finish {}", m.path);
+        assert!(m.delta_avg < 0.05, "neural on {}: delta_avg {:.3} m", m.path, m.delta_avg);
+        assert_eq!(m.trained_on, vec!["Adaptive,sand,curvy-cw".to_string()]);
+    }
+    let rep = hfta()
+        .arg("report")
+        .args(&train_logs)
+        .args(&nn_logs)
+        .arg("--png")
+        .arg(dir.path().join("r.png"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&rep.stdout);
+    println!("{text}");
+    assert!(rep.status.success());
+    assert!(text.contains("Tables 6-8") && text.matches("unseen").count() == 2);
+}

@@ -643,32 +643,41 @@ pub fn report_tables(runs: &[Metrics]) -> String {
     if !neural.is_empty() {
         let _ = writeln!(
             s,
-            "\nneural networks vs their training runs (thesis Tables 6-8; same or unseen path):"
+            "\nneural networks vs their training sets (thesis Tables 6-8: absolute, then relative to the set's mean):"
         );
         let _ = writeln!(
             s,
-            "{:<30} {:<26} {:>9} {:>11} {:>11}",
-            "data set", "neural", "v_avg", "delta_avg", "sigma_avg"
+            "{:<28} {:<22} {:<7} {:>20} {:>24} {:>22}",
+            "training set (runs)", "neural run", "path", "v_avg m/s", "delta_avg m", "sigma_avg m/s"
         );
         for n in neural {
-            for key in &n.trained_on {
-                let Some(d) = runs.iter().find(|m| {
+            let set: Vec<&Metrics> = runs
+                .iter()
+                .filter(|m| {
                     m.controller != ControllerKind::Neural
-                        && format!("{:?},{},{}", m.controller, m.terrain, m.path) == *key
-                }) else {
-                    continue;
-                };
-                let rel = |x: f64, y: f64| 100.0 * (x - y) / y.abs().max(1e-9);
-                let _ = writeln!(
-                    s,
-                    "{:<30} {:<26} {:>8.1}% {:>10.1}% {:>10.1}%",
-                    key,
-                    format!("N,{},{}", n.terrain, n.path),
-                    rel(n.v_avg, d.v_avg),
-                    rel(n.delta_avg, d.delta_avg),
-                    rel(n.sigma_avg, d.sigma_avg)
-                );
+                        && n.trained_on
+                            .contains(&format!("{:?},{},{}", m.controller, m.terrain, m.path))
+                })
+                .collect();
+            if set.is_empty() {
+                continue;
             }
+            let mean = |f: fn(&Metrics) -> f64| set.iter().map(|m| f(m)).sum::<f64>() / set.len() as f64;
+            let rel = |x: f64, y: f64| 100.0 * (x - y) / y.abs().max(1e-9);
+            let seen = set.iter().any(|m| m.path == n.path);
+            let cell = |d: f64, x: f64, prec: usize| {
+                format!("{d:.prec$}->{x:.prec$} {:+.0}%", rel(x, d))
+            };
+            let _ = writeln!(
+                s,
+                "{:<28} {:<22} {:<7} {:>20} {:>24} {:>22}",
+                format!("{} ({})", n.trained_on.join("+"), set.len()),
+                format!("N,{},{}", n.terrain, n.path),
+                if seen { "same" } else { "unseen" },
+                cell(mean(|m| m.v_avg), n.v_avg, 3),
+                cell(mean(|m| m.delta_avg), n.delta_avg, 4),
+                cell(mean(|m| m.sigma_avg), n.sigma_avg, 4),
+            );
         }
     }
     s
@@ -698,6 +707,11 @@ pub struct TrainArgs {
     /// SNNS d_max: output errors below it are not propagated (thesis: 0.1).
     #[arg(long, default_value_t = 0.1)]
     d_max: f32,
+    /// Monte Carlo variation of the copies' uL(t-1), uR(t-1) inputs, fraction of top speed
+    /// (not in the thesis; 0.15 keeps the closed loop off the previous command, see
+    /// `control::neural::train`).
+    #[arg(long, default_value_t = 0.15)]
+    augment_cmd_frac: f32,
 }
 
 pub fn train(a: TrainArgs) -> anyhow::Result<()> {
@@ -719,9 +733,21 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
         "only {} samples in the logs; drive more first",
         samples.len()
     );
+    anyhow::ensure!(
+        (0.0..1.0).contains(&a.d_max),
+        "--d-max: expected 0..1, got {}",
+        a.d_max
+    );
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&a.augment_cmd_frac),
+        "--augment-cmd-frac: expected 0..1, got {}",
+        a.augment_cmd_frac
+    );
     let tp = TrainParams {
         epochs: a.epochs,
         seed: a.seed,
+        d_max: a.d_max,
+        augment_cmd_frac: a.augment_cmd_frac,
         ..Default::default()
     };
     let (mut net, curve) = neural::train(&samples, a.top_speed_mps, &tp);

@@ -26,6 +26,10 @@ pub const N_HID: usize = 10;
 /// Outputs.
 pub const N_OUT: usize = 2;
 
+/// phiError of 1.0 at the input, rad: what the carrot followers see in a run (|phi| is
+/// mostly under 0.3 rad); larger errors saturate at 3.
+pub const PHI_SCALE_RAD: f32 = 0.3;
+
 /// A trained network and the scaling of its inputs and outputs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Net {
@@ -67,6 +71,9 @@ pub struct TrainParams {
     pub augment: usize,
     /// Input variation of the copies (thesis: 4%).
     pub augment_frac: f32,
+    /// Variation of the copies' previous-command inputs uL(t-1), uR(t-1), as a fraction of top
+    /// speed. Not in the thesis: see [`train`].
+    pub augment_cmd_frac: f32,
     /// Seed of the weights, the shuffles and the copies.
     pub seed: u64,
 }
@@ -79,6 +86,7 @@ impl Default for TrainParams {
             epochs: 200,
             augment: 4,
             augment_frac: 0.04,
+            augment_cmd_frac: 0.15,
             seed: 1,
         }
     }
@@ -204,10 +212,21 @@ pub fn samples_from_log(text: &str) -> Result<Vec<Sample>, String> {
 }
 
 /// Train a network; returns it and the error curves.
+///
+/// Two choices beyond the thesis's recipe, both needed for the closed loop (measured in the
+/// simulated yard: without them the network learnt uL(t) = uL(t-1) and drifted off the path):
+/// - phiError is scaled by [`PHI_SCALE_RAD`] rather than pi, so the steering signal is not
+///   buried under the previous commands at the input;
+/// - the Monte Carlo copies vary each input by +/-`augment_frac` of its full scale (not of its
+///   value, which is ~0 for a heading error near zero), and the previous-command inputs by
+///   +/-`augment_cmd_frac` of top speed (default 15%) while keeping the target: the copies show
+///   the network what the expert would command from a slightly wrong previous command, so its
+///   map u(t-1) -> u(t) contracts towards the expert's command instead of copying its input
+///   (the idea of noise injection in imitation learning, Laskey et al. 2017, "DART").
 pub fn train(samples: &[Sample], top_speed_mps: f32, tp: &TrainParams) -> (Net, Vec<EpochError>) {
     let mut rng = ChaCha8Rng::seed_from_u64(tp.seed);
     let input_scale = [
-        1.0 / std::f32::consts::PI,
+        1.0 / PHI_SCALE_RAD,
         1.0 / 0.05,
         1.0 / std::f32::consts::PI,
         1.0 / top_speed_mps,
@@ -220,8 +239,10 @@ pub fn train(samples: &[Sample], top_speed_mps: f32, tp: &TrainParams) -> (Net, 
     for s in samples.iter().step_by(2) {
         train.push(*s);
         for _ in 0..tp.augment {
+            // +/-augment_frac of each input's full scale (1 / input_scale).
             let x = std::array::from_fn(|i| {
-                s.x[i] * (1.0 + rng.random_range(-tp.augment_frac..=tp.augment_frac))
+                let f = if i >= 3 { tp.augment_cmd_frac } else { tp.augment_frac };
+                s.x[i] + rng.random_range(-f..=f) / input_scale[i]
             });
             train.push(Sample { x, y: s.y });
         }
