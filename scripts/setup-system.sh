@@ -5,12 +5,15 @@
 # With --vision (the `vision` cargo feature: overhead camera, driver's view window):
 #   libopencv-dev clang libclang-dev : OpenCV 4 and the libclang the opencv crate's bindings need
 #   xvfb x11-apps imagemagick        : a virtual display for the window tests and a screenshot tool
+# With --gamepad (the `gamepad` feature: gilrs):
+#   libudev-dev pkg-config           : gilrs finds gamepads through udev
 set -euo pipefail
 pkgs=(mesa-vulkan-drivers libvulkan1)
 for arg in "$@"; do
   case "$arg" in
     --vision) pkgs+=(libopencv-dev clang libclang-dev xvfb x11-apps imagemagick) ;;
-    *) echo "setup-system: unknown option $arg (expected --vision)" >&2; exit 2 ;;
+    --gamepad) pkgs+=(libudev-dev pkg-config) ;;
+    *) echo "setup-system: unknown option $arg (expected --vision or --gamepad)" >&2; exit 2 ;;
   esac
 done
 missing=()

@@ -435,12 +435,21 @@ fn drives_curvy_cw_on_the_overhead_camera_pose() {
             "adaptive",
             "--label",
             "beach-sand",
+            "--view-record",
+            dir.path().join("view.avi").to_str().unwrap(),
             "--log",
         ])
         .arg(&log)
         .output()
         .unwrap();
     println!("{}", String::from_utf8_lossy(&out.stdout));
+    let video = std::fs::metadata(dir.path().join("view.avi"))
+        .map(|m| m.len())
+        .unwrap_or(0);
+    assert!(
+        video > 10_000,
+        "the driver's view (with the camera image) was recorded: {video} bytes"
+    );
     assert!(
         out.status.success(),
         "{}",
@@ -485,7 +494,14 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
     let dir = tempfile::tempdir().unwrap();
     let run = |path: &'static str, ctl: &'static str, net: Option<PathBuf>, log: PathBuf| {
         std::thread::spawn(move || {
-            let s = sim(&["--listen", "127.0.0.1:0", "--at-path", path, "--soil", "beach-sand"]);
+            let s = sim(&[
+                "--listen",
+                "127.0.0.1:0",
+                "--at-path",
+                path,
+                "--soil",
+                "beach-sand",
+            ]);
             let mut cmd = hfta();
             cmd.args(["drive", "--path", &format!("{}:{path}", paths_file())])
                 .args(["--robot", &format!("tcp:{}", s.addr), "--pose", "sim"])
@@ -495,12 +511,23 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
                 cmd.arg("--net").arg(n);
             }
             let out = cmd.output().unwrap();
-            assert!(out.status.success(), "{ctl} {path}: {}", String::from_utf8_lossy(&out.stderr));
+            assert!(
+                out.status.success(),
+                "{ctl} {path}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
             log
         })
     };
     let train_logs: Vec<PathBuf> = (0..2)
-        .map(|k| run("curvy-cw", "adaptive", None, dir.path().join(format!("train{k}.csv"))))
+        .map(|k| {
+            run(
+                "curvy-cw",
+                "adaptive",
+                None,
+                dir.path().join(format!("train{k}.csv")),
+            )
+        })
         .collect::<Vec<_>>()
         .into_iter()
         .map(|j| j.join().unwrap())
@@ -528,7 +555,14 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
     );
     let nn_logs: Vec<PathBuf> = ["curvy-ccw", "circle"]
         .into_iter()
-        .map(|p| run(p, "neural", Some(net.clone()), dir.path().join(format!("nn-{p}.csv"))))
+        .map(|p| {
+            run(
+                p,
+                "neural",
+                Some(net.clone()),
+                dir.path().join(format!("nn-{p}.csv")),
+            )
+        })
         .collect::<Vec<_>>()
         .into_iter()
         .map(|j| j.join().unwrap())
@@ -536,7 +570,12 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
     for l in &nn_logs {
         let m = metrics(l);
         assert!(m.reached, "neural did not finish {}", m.path);
-        assert!(m.delta_avg < 0.05, "neural on {}: delta_avg {:.3} m", m.path, m.delta_avg);
+        assert!(
+            m.delta_avg < 0.05,
+            "neural on {}: delta_avg {:.3} m",
+            m.path,
+            m.delta_avg
+        );
         assert_eq!(m.trained_on, vec!["Adaptive,sand,curvy-cw".to_string()]);
     }
     let rep = hfta()
@@ -551,4 +590,295 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
     println!("{text}");
     assert!(rep.status.success());
     assert!(text.contains("Tables 6-8") && text.matches("unseen").count() == 2);
+}
+
+/// A virtual X display for window tests; `None` (with a message) where Xvfb is missing, unless
+/// `HFTA_REQUIRE_XVFB` is set (CI), where that is a failure.
+#[cfg(feature = "vision")]
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+#[cfg(feature = "vision")]
+impl Xvfb {
+    fn start() -> Option<Self> {
+        let n = 90 + std::process::id() % 800;
+        let child = match Command::new("Xvfb")
+            .args([
+                &format!(":{n}"),
+                "-screen",
+                "0",
+                "1280x800x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+        {
+            Ok(c) => c,
+            Err(e) => {
+                assert!(
+                    std::env::var_os("HFTA_REQUIRE_XVFB").is_none(),
+                    "HFTA_REQUIRE_XVFB is set but Xvfb cannot start: {e} (bash scripts/setup-system.sh --vision)"
+                );
+                eprintln!("skipping the window checks: no Xvfb ({e})");
+                return None;
+            }
+        };
+        let sock = PathBuf::from(format!("/tmp/.X11-unix/X{n}"));
+        let t0 = Instant::now();
+        while !sock.exists() && t0.elapsed() < Duration::from_secs(10) {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        assert!(sock.exists(), "Xvfb :{n} did not come up");
+        Some(Self {
+            child,
+            display: format!(":{n}"),
+        })
+    }
+}
+
+#[cfg(feature = "vision")]
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Issue: teleoperation without a person. An adaptive run on the circle gives the wheel
+/// commands; they become a script of stick states (forward = mean speed, sideways = half the
+/// difference, over top speed) that `drive --controller human --input script:...` replays on a
+/// fresh simulator. The human run follows the circle, its log has the autonomous columns, and
+/// (with `vision`) it runs with the driver's view window open and recorded under Xvfb; then a
+/// screenshot of `hfta view` at the run's largest slip shows the path, the rover and the slip
+/// vector at the pixels the view's mapping predicts.
+#[test]
+fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let auto_log = dir.path().join("auto.csv");
+    {
+        let s = sim(&[
+            "--listen",
+            "127.0.0.1:0",
+            "--at-path",
+            "circle",
+            "--soil",
+            "beach-sand",
+        ]);
+        let out = drive(
+            &format!("tcp:{}", s.addr),
+            "circle",
+            "adaptive",
+            "sand",
+            &auto_log,
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let text = std::fs::read_to_string(&auto_log).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (ct, cl, cr) = (col("t_s"), col("left_cmd_mps"), col("right_cmd_mps"));
+    let mut script = String::from("t_s,enable,x,y\n");
+    for line in lines {
+        let f: Vec<f64> = line.split(',').filter_map(|v| v.parse().ok()).collect();
+        let (t, l, r) = (f[ct], f[cl], f[cr]);
+        script += &format!(
+            "{t:.3},1,{:.4},{:.4}\n",
+            (l - r) / 2.0 / 0.7,
+            (l + r) / 2.0 / 0.7
+        );
+    }
+    let script_path = dir.path().join("stick.csv");
+    std::fs::write(&script_path, script).unwrap();
+
+    #[cfg(feature = "vision")]
+    let x = Xvfb::start();
+    let human_log = dir.path().join("human.csv");
+    let video = dir.path().join("view.avi");
+    {
+        let s = sim(&[
+            "--listen",
+            "127.0.0.1:0",
+            "--at-path",
+            "circle",
+            "--soil",
+            "beach-sand",
+        ]);
+        let mut cmd = hfta();
+        cmd.args(["drive", "--path", &format!("{}:circle", paths_file())])
+            .args(["--robot", &format!("tcp:{}", s.addr), "--pose", "sim"])
+            .args([
+                "--controller",
+                "human",
+                "--input",
+                &format!("script:{}", script_path.display()),
+            ])
+            .args(["--label", "sand", "--log"])
+            .arg(&human_log);
+        #[cfg(feature = "vision")]
+        if let Some(x) = &x {
+            cmd.env("DISPLAY", &x.display)
+                .arg("--view")
+                .arg("--view-record")
+                .arg(&video);
+        }
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let auto = std::fs::read_to_string(&auto_log).unwrap();
+    let human = std::fs::read_to_string(&human_log).unwrap();
+    assert_eq!(
+        auto.lines().next(),
+        human.lines().next(),
+        "same log columns"
+    );
+    assert!(human.lines().nth(5).unwrap().ends_with(",Human"));
+    let m = metrics(&human_log);
+    let end = m.path_points[m.path_points.len() - 1];
+    let last: Vec<f64> = human
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .take(3)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let miss = ((last[1] - end[0]).powi(2) + (last[2] - end[1]).powi(2)).sqrt();
+    println!(
+        "scripted human on the circle: delta_avg {:.4} m, ends {miss:.3} m from the path's end",
+        m.delta_avg
+    );
+    assert!(
+        m.delta_avg < 0.08 && miss < 0.35,
+        "delta_avg {} miss {miss}",
+        m.delta_avg
+    );
+
+    #[cfg(feature = "vision")]
+    if let Some(x) = &x {
+        assert!(
+            std::fs::metadata(&video)
+                .map(|m| m.len() > 10_000)
+                .unwrap_or(false),
+            "the view was recorded"
+        );
+        view_screenshot(x, &human_log, dir.path());
+    }
+}
+
+#[cfg(feature = "vision")]
+fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
+    use hfta::viz::driver_view::{DriverView, SLIP_SCALE, colour};
+    // The cycle with the largest slip, so the slip vector is long enough to find.
+    let text = std::fs::read_to_string(log).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').filter_map(|v| v.parse().ok()).collect())
+        .collect();
+    let k = (10..rows.len())
+        .max_by(|&a, &b| (rows[a][12]).total_cmp(&rows[b][12]))
+        .unwrap();
+    let (t, pose, slip) = (
+        rows[k][0],
+        [rows[k][1], rows[k][2]],
+        [rows[k][10], rows[k][11]],
+    );
+    let mut viewer = hfta()
+        .args(["view"])
+        .arg(log)
+        .args(["--at-s", &format!("{t:.3}"), "--hold-s", "20"])
+        .env("DISPLAY", &x.display)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut out = BufReader::new(viewer.stdout.take().unwrap());
+    let mut line = String::new();
+    out.read_line(&mut line).unwrap();
+    assert!(line.starts_with("showing the driver's view"), "{line}");
+    // Screenshots until the window has been drawn (the frame colour appears), for up to 15 s.
+    let shot = dir.join("shot.png");
+    let t0 = Instant::now();
+    let (buf, width, ch, ox, oy) = loop {
+        std::thread::sleep(Duration::from_millis(500));
+        let st = Command::new("import")
+            .args(["-display", &x.display, "-window", "root"])
+            .arg(&shot)
+            .status()
+            .unwrap();
+        assert!(st.success(), "import (ImageMagick) failed");
+        let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
+        let mut r = dec.read_info().unwrap();
+        let mut buf = vec![0; r.output_buffer_size()];
+        let info = r.next_frame(&mut buf).unwrap();
+        let (w, h, ch) = (
+            info.width as i64,
+            info.height as i64,
+            info.color_type.samples(),
+        );
+        let px = |u: i64, v: i64| -> [u8; 3] {
+            let i = (v * w + u) as usize * ch;
+            [buf[i], buf[i + 1], buf[i + 2]]
+        };
+        // The view's top-left corner: the first pixel of its frame colour.
+        let found = (0..h).find_map(|v| {
+            (0..w - 21)
+                .find(|&u| px(u, v) == colour::BORDER && px(u + 20, v) == colour::BORDER)
+                .map(|u| (u, v))
+        });
+        if let Some((ox, oy)) = found {
+            break (buf, w, ch, ox, oy);
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(15),
+            "the view's frame never appeared in a screenshot"
+        );
+    };
+    let _ = viewer.kill();
+    let _ = viewer.wait();
+    let px = |u: i64, v: i64| -> [u8; 3] {
+        let i = (v * width + u) as usize * ch;
+        [buf[i], buf[i + 1], buf[i + 2]]
+    };
+    let m = metrics(log);
+    let view = DriverView::around(&m.path_points, 0.5, 120.0);
+    let at = |p: [f64; 2]| {
+        let q = view.world_to_px(p);
+        px(ox + q[0].round() as i64, oy + q[1].round() as i64)
+    };
+    let near = |p: [f64; 2], c: [u8; 3]| {
+        let q = view.world_to_px(p);
+        (-1..=1).any(|dv| {
+            (-1..=1).any(|du| px(ox + q[0].round() as i64 + du, oy + q[1].round() as i64 + dv) == c)
+        })
+    };
+    let far_path = m.path_points[m.path_points.len() * 3 / 4];
+    assert!(near(far_path, colour::PATH), "path pixel at {far_path:?}");
+    assert_eq!(at(pose), colour::ROVER, "rover at {pose:?}");
+    let slip_len_px = (slip[0].hypot(slip[1])) * SLIP_SCALE * 120.0;
+    assert!(
+        slip_len_px > 15.0,
+        "largest slip too small to see: {slip:?}"
+    );
+    let on_slip = [
+        pose[0] + 0.75 * SLIP_SCALE * slip[0],
+        pose[1] + 0.75 * SLIP_SCALE * slip[1],
+    ];
+    assert!(near(on_slip, colour::SLIP), "slip vector at {on_slip:?}");
+    println!(
+        "screenshot: view at ({ox}, {oy}); path, rover and slip vector where expected at t = {t:.2} s"
+    );
 }

@@ -38,6 +38,8 @@ enum Command {
     Train(yard::TrainArgs),
     /// Comparison tables (thesis Tables 4-5) and a track picture from drive logs.
     Report(yard::ReportArgs),
+    /// The driver's view of a logged run: a PNG at a time, or a window replay (feature `vision`).
+    View(yard::ViewArgs),
     /// Fit the overhead camera's image-to-world homography from point pairs (feature `vision`).
     Calibrate(camera::CalibrateArgs),
     /// Run the overhead-camera localizer over frames: poses, error distribution, time per frame (feature `vision`).
@@ -61,6 +63,7 @@ pub fn run() -> anyhow::Result<()> {
         Some(Command::SimRobot(a)) => yard::sim(a),
         Some(Command::Drive(a)) => yard::drive_cmd(a),
         Some(Command::Report(a)) => yard::report(a),
+        Some(Command::View(a)) => yard::view(a),
         Some(Command::Train(a)) => yard::train(a),
         Some(Command::Calibrate(a)) => camera::calibrate(a),
         Some(Command::Locate(a)) => camera::locate(a),

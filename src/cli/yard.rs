@@ -372,6 +372,17 @@ pub struct DriveArgs {
     /// The network for `--controller neural` (from `hfta train`).
     #[arg(long)]
     net: Option<PathBuf>,
+    /// Input for `--controller human`: keyboard (terminal, or the view window's keys: arrows or
+    /// WASD, space enables, Esc/q ends), gamepad (feature `gamepad`: right trigger enables, left
+    /// stick drives, Start ends), or script:FILE (timed stick states `t_s,enable,x,y`).
+    #[arg(long, default_value = "keyboard")]
+    input: String,
+    /// Show the driver's view in a window (feature `vision`).
+    #[arg(long)]
+    view: bool,
+    /// Record the driver's view to this video file (.avi, MJPG; feature `vision`).
+    #[arg(long)]
+    view_record: Option<PathBuf>,
 }
 
 pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
@@ -473,7 +484,7 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
         match a.controller {
             ControllerKind::Carrot => cfg.cruise_mps = c,
             ControllerKind::Adaptive => cfg.adaptive_cruise_mps = c,
-            ControllerKind::Neural => {}
+            ControllerKind::Neural | ControllerKind::Human => {}
         }
     }
     anyhow::ensure!(
@@ -481,6 +492,18 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
         "--rate-hz: expected 0.5..100, got {}",
         cfg.rate_hz
     );
+    let mut human: Option<Box<dyn hfta::control::human::HumanInput>> = match a.controller {
+        ControllerKind::Human => Some(human_input(&a.input)?),
+        _ => None,
+    };
+    #[cfg(feature = "vision")]
+    let camera_feed = src.camera_feed();
+    let mut viewer = open_viewer(
+        &a,
+        &pts,
+        #[cfg(feature = "vision")]
+        camera_feed,
+    )?;
     let net = match (a.controller, &a.net) {
         (ControllerKind::Neural, Some(p)) => Some(hfta::control::neural::Net::load(p)?),
         (ControllerKind::Neural, None) => {
@@ -500,7 +523,13 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
         &cfg,
         &log,
         &stop,
-        net.as_ref(),
+        drive::Extras {
+            net: net.as_ref(),
+            human: human
+                .as_mut()
+                .map(|h| &mut **h as &mut dyn hfta::control::human::HumanInput),
+            viewer: viewer.as_mut().map(|v| &mut **v as &mut dyn drive::Viewer),
+        },
     )
     .with_context(|| format!("driving `{name}` (log so far in {})", log.display()))?;
     let json = log.with_extension("json");
@@ -523,6 +552,74 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
     }
     println!("wrote {} and {}", log.display(), json.display());
     Ok(())
+}
+
+/// The human's input device.
+fn human_input(spec: &str) -> anyhow::Result<Box<dyn hfta::control::human::HumanInput>> {
+    use hfta::control::human::{Keyboard, Script};
+    if let Some(f) = spec.strip_prefix("script:") {
+        return Ok(Box::new(
+            Script::load(Path::new(f)).map_err(anyhow::Error::msg)?,
+        ));
+    }
+    match spec {
+        "keyboard" => {
+            use std::io::IsTerminal;
+            if std::io::stdin().is_terminal() {
+                eprintln!(
+                    "keyboard: arrows or WASD drive, space enables/disables, Esc or q ends the run"
+                );
+                Ok(Box::new(Keyboard::terminal().context(
+                    "keyboard: cannot put the terminal in raw mode",
+                )?))
+            } else {
+                eprintln!(
+                    "keyboard: no terminal; keys come from the driver's view window (--view)"
+                );
+                Ok(Box::new(Keyboard::window_only()))
+            }
+        }
+        #[cfg(feature = "gamepad")]
+        "gamepad" => Ok(Box::new(
+            hfta::control::human::Gamepad::first().map_err(anyhow::Error::msg)?,
+        )),
+        #[cfg(not(feature = "gamepad"))]
+        "gamepad" => anyhow::bail!(
+            "--input gamepad needs the `gamepad` feature: `bash scripts/setup-system.sh --gamepad`, then build with `--features gamepad`"
+        ),
+        other => anyhow::bail!("--input: expected keyboard, gamepad or script:FILE, got `{other}`"),
+    }
+}
+
+/// The driver's-view window, if asked for.
+#[cfg(feature = "vision")]
+fn open_viewer(
+    a: &DriveArgs,
+    pts: &[[f64; 2]],
+    camera: Option<hfta::yard::camera::CameraFeed>,
+) -> anyhow::Result<Option<Box<dyn drive::Viewer>>> {
+    if !a.view && a.view_record.is_none() {
+        return Ok(None);
+    }
+    let view = hfta::viz::driver_view::DriverView::around(pts, 0.5, 120.0);
+    let w = hfta::yard::view::ViewWindow::open(
+        view,
+        camera,
+        a.view_record.as_deref(),
+        a.rate_hz,
+        a.view,
+    )?;
+    Ok(Some(Box::new(w)))
+}
+
+#[cfg(not(feature = "vision"))]
+fn open_viewer(a: &DriveArgs, _pts: &[[f64; 2]]) -> anyhow::Result<Option<Box<dyn drive::Viewer>>> {
+    anyhow::ensure!(
+        !a.view && a.view_record.is_none(),
+        "--view and --view-record use an OpenCV window, built with the `vision` feature: \
+         `bash scripts/setup-system.sh --vision`, then `cargo run --release --features vision -- drive ...`"
+    );
+    Ok(None)
 }
 
 /// The overhead-camera pose source; frames are logged beside the run log.
@@ -648,7 +745,12 @@ pub fn report_tables(runs: &[Metrics]) -> String {
         let _ = writeln!(
             s,
             "{:<28} {:<22} {:<7} {:>20} {:>24} {:>22}",
-            "training set (runs)", "neural run", "path", "v_avg m/s", "delta_avg m", "sigma_avg m/s"
+            "training set (runs)",
+            "neural run",
+            "path",
+            "v_avg m/s",
+            "delta_avg m",
+            "sigma_avg m/s"
         );
         for n in neural {
             let set: Vec<&Metrics> = runs
@@ -662,12 +764,12 @@ pub fn report_tables(runs: &[Metrics]) -> String {
             if set.is_empty() {
                 continue;
             }
-            let mean = |f: fn(&Metrics) -> f64| set.iter().map(|m| f(m)).sum::<f64>() / set.len() as f64;
+            let mean =
+                |f: fn(&Metrics) -> f64| set.iter().map(|m| f(m)).sum::<f64>() / set.len() as f64;
             let rel = |x: f64, y: f64| 100.0 * (x - y) / y.abs().max(1e-9);
             let seen = set.iter().any(|m| m.path == n.path);
-            let cell = |d: f64, x: f64, prec: usize| {
-                format!("{d:.prec$}->{x:.prec$} {:+.0}%", rel(x, d))
-            };
+            let cell =
+                |d: f64, x: f64, prec: usize| format!("{d:.prec$}->{x:.prec$} {:+.0}%", rel(x, d));
             let _ = writeln!(
                 s,
                 "{:<28} {:<22} {:<7} {:>20} {:>24} {:>22}",
@@ -863,4 +965,202 @@ pub fn report(a: ReportArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// Arguments of `hfta view`.
+#[derive(clap::Args, Debug)]
+pub struct ViewArgs {
+    /// A drive log (CSV); its metrics JSON beside it gives the path.
+    log: PathBuf,
+    /// Show the run up to this time, s (default: the end).
+    #[arg(long)]
+    at_s: Option<f64>,
+    /// Write the world-frame view at that time as PNG (no window needed).
+    #[arg(long)]
+    png: Option<PathBuf>,
+    /// Replay in a window up to that time (feature `vision`), then keep it up this long, s.
+    #[arg(long)]
+    hold_s: Option<f64>,
+    /// Record the replay to a video file (.avi, MJPG; feature `vision`).
+    #[arg(long)]
+    record: Option<PathBuf>,
+}
+
+/// One logged cycle, as the view needs it.
+pub struct LoggedCycle {
+    /// Run time, s.
+    pub t_s: f64,
+    /// Pose.
+    pub pose: [f64; 3],
+    /// Slip vector of the window, m.
+    pub slip_m: [f64; 2],
+    /// Carrot radius, m.
+    pub carrot_r_m: f64,
+    /// Controller name (shown by the window replay).
+    #[cfg_attr(not(feature = "vision"), allow(dead_code))]
+    pub controller: String,
+}
+
+/// Read the cycles of a drive log.
+pub fn read_cycles(p: &Path) -> anyhow::Result<Vec<LoggedCycle>> {
+    let text =
+        std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |n: &str| {
+        header
+            .iter()
+            .position(|h| *h == n)
+            .with_context(|| format!("{}: not a drive log (no `{n}` column)", p.display()))
+    };
+    let idx = [
+        col("t_s")?,
+        col("x_m")?,
+        col("y_m")?,
+        col("th_rad")?,
+        col("slip_x_m")?,
+        col("slip_y_m")?,
+        col("carrot_r_m")?,
+    ];
+    let ctl = col("controller")?;
+    let mut out = Vec::new();
+    for (n, line) in lines.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        let v: Vec<f64> = idx
+            .iter()
+            .map(|&i| f.get(i).and_then(|s| s.parse().ok()))
+            .collect::<Option<_>>()
+            .with_context(|| {
+                format!(
+                    "{}: line {}: expected numbers in the log's columns",
+                    p.display(),
+                    n + 2
+                )
+            })?;
+        out.push(LoggedCycle {
+            t_s: v[0],
+            pose: [v[1], v[2], v[3]],
+            slip_m: [v[4], v[5]],
+            carrot_r_m: v[6],
+            controller: f.get(ctl).unwrap_or(&"").to_string(),
+        });
+    }
+    anyhow::ensure!(!out.is_empty(), "{}: no cycles in the log", p.display());
+    Ok(out)
+}
+
+pub fn view(a: ViewArgs) -> anyhow::Result<()> {
+    use hfta::viz::driver_view::{DriverView, ViewState};
+    let m = load_metrics(&a.log)?;
+    let cycles = read_cycles(&a.log)?;
+    let end = a.at_s.unwrap_or(f64::INFINITY);
+    let upto: Vec<&LoggedCycle> = cycles.iter().take_while(|c| c.t_s <= end).collect();
+    anyhow::ensure!(
+        !upto.is_empty(),
+        "--at-s {end}: the log starts at {:.2} s",
+        cycles[0].t_s
+    );
+    let view = DriverView::around(&m.path_points, 0.5, 120.0);
+    // Breadcrumbs every slip-dt, as the live view drops them.
+    let crumbs_until = |k: usize| {
+        let mut out: Vec<[f64; 2]> = Vec::new();
+        let mut last = f64::NEG_INFINITY;
+        for c in &upto[..=k] {
+            if c.t_s - last >= DriveConfig::default().slip_dt_s {
+                out.push([c.pose[0], c.pose[1]]);
+                last = c.t_s;
+            }
+        }
+        out
+    };
+    let last = upto[upto.len() - 1];
+    if let Some(png) = &a.png {
+        let crumbs = crumbs_until(upto.len() - 1);
+        let pm = view.draw(&ViewState {
+            path: &m.path_points,
+            pose: Some(last.pose),
+            carrot_r_m: last.carrot_r_m,
+            slip_m: last.slip_m,
+            breadcrumbs: &crumbs,
+        });
+        pm.save_png(png)
+            .with_context(|| format!("{}: cannot write PNG", png.display()))?;
+        println!(
+            "wrote {} ({}x{}, at t = {:.2} s)",
+            png.display(),
+            view.width,
+            view.height,
+            last.t_s
+        );
+    }
+    if a.hold_s.is_some() || a.record.is_some() {
+        replay_window(&a, &m, &upto, view, &crumbs_until)?;
+    }
+    anyhow::ensure!(
+        a.png.is_some() || a.hold_s.is_some() || a.record.is_some(),
+        "nothing to do: give --png FILE, --hold-s S (a window) or --record FILE"
+    );
+    Ok(())
+}
+
+#[cfg(feature = "vision")]
+fn replay_window(
+    a: &ViewArgs,
+    m: &Metrics,
+    upto: &[&LoggedCycle],
+    view: hfta::viz::driver_view::DriverView,
+    crumbs_until: &dyn Fn(usize) -> Vec<[f64; 2]>,
+) -> anyhow::Result<()> {
+    use hfta::viz::driver_view::ViewState;
+    let show = a.hold_s.is_some();
+    let mut w = hfta::yard::view::ViewWindow::open(view, None, a.record.as_deref(), 9.0, show)?;
+    for (k, c) in upto.iter().enumerate() {
+        let crumbs = crumbs_until(k);
+        let dt = if k > 0 { c.t_s - upto[k - 1].t_s } else { 0.0 };
+        let controller = match c.controller.as_str() {
+            "Adaptive" => ControllerKind::Adaptive,
+            "Neural" => ControllerKind::Neural,
+            "Human" => ControllerKind::Human,
+            _ => ControllerKind::Carrot,
+        };
+        let frame = drive::ViewFrame {
+            state: ViewState {
+                path: &m.path_points,
+                pose: Some(c.pose),
+                carrot_r_m: c.carrot_r_m,
+                slip_m: c.slip_m,
+                breadcrumbs: &crumbs,
+            },
+            t_s: c.t_s,
+            rate_hz: if dt > 0.0 { 1.0 / dt } else { 0.0 },
+            controller,
+            enabled: true,
+        };
+        w.show_frame(&frame)?;
+    }
+    if let Some(h) = a.hold_s {
+        println!(
+            "showing the driver's view at t = {:.2} s for {h} s",
+            upto[upto.len() - 1].t_s
+        );
+        flush();
+        w.hold(h)?;
+    }
+    if let Some(r) = &a.record {
+        println!("wrote {}", r.display());
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "vision"))]
+fn replay_window(
+    _a: &ViewArgs,
+    _m: &Metrics,
+    _upto: &[&LoggedCycle],
+    _view: hfta::viz::driver_view::DriverView,
+    _crumbs_until: &dyn Fn(usize) -> Vec<[f64; 2]>,
+) -> anyhow::Result<()> {
+    anyhow::bail!(
+        "--hold-s and --record use an OpenCV window, built with the `vision` feature (--png works without it)"
+    )
 }

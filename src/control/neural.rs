@@ -241,7 +241,11 @@ pub fn train(samples: &[Sample], top_speed_mps: f32, tp: &TrainParams) -> (Net, 
         for _ in 0..tp.augment {
             // +/-augment_frac of each input's full scale (1 / input_scale).
             let x = std::array::from_fn(|i| {
-                let f = if i >= 3 { tp.augment_cmd_frac } else { tp.augment_frac };
+                let f = if i >= 3 {
+                    tp.augment_cmd_frac
+                } else {
+                    tp.augment_frac
+                };
                 s.x[i] + rng.random_range(-f..=f) / input_scale[i]
             });
             train.push(Sample { x, y: s.y });

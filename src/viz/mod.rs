@@ -8,6 +8,7 @@ use tiny_skia::{Color, Paint, PathBuilder, Pixmap, Stroke, Transform};
 use crate::terrain::Grid;
 use crate::terrain::maps::Triage;
 
+pub mod driver_view;
 pub mod plot;
 
 /// RGB colour.

@@ -65,7 +65,7 @@ impl CameraStats {
 }
 
 #[cfg(feature = "vision")]
-pub use with_opencv::CameraPose;
+pub use with_opencv::{CameraFeed, CameraPose};
 
 #[cfg(feature = "vision")]
 mod with_opencv {
@@ -84,6 +84,9 @@ mod with_opencv {
     use crate::yard::client::Pioneer;
     use crate::yard::drive::{Pose, PoseSource};
 
+    /// The newest frame and its dot centroids (captured-frame pixels), for the driver's view.
+    pub type CameraFeed = Arc<Mutex<Option<(opencv::core::Mat, [Option<[f64; 2]>; 3])>>>;
+
     /// The newest fix and the running tallies.
     #[derive(Default)]
     struct Shared {
@@ -101,6 +104,8 @@ mod with_opencv {
     /// Pose source `camera:SPEC`.
     pub struct CameraPose {
         shared: Arc<Mutex<Shared>>,
+        feed: CameraFeed,
+        feed_on: Arc<AtomicBool>,
         stop: Arc<AtomicBool>,
         name: String,
         last_seq: Option<u64>,
@@ -133,6 +138,9 @@ mod with_opencv {
             let shared: Arc<Mutex<Shared>> = Arc::default();
             let stop = Arc::new(AtomicBool::new(false));
             let (sh, st) = (shared.clone(), stop.clone());
+            let feed: CameraFeed = Arc::default();
+            let feed_on = Arc::new(AtomicBool::new(false));
+            let (fd, fon) = (feed.clone(), feed_on.clone());
             std::thread::spawn(move || {
                 while !st.load(Ordering::SeqCst) {
                     let cap = match src.next_frame() {
@@ -190,6 +198,9 @@ mod with_opencv {
                     }
                     s.newest = Some((cap.at, cap.seq, fix.pose));
                     drop(s);
+                    if fon.load(Ordering::Relaxed) {
+                        *fd.lock().expect("feed lock") = Some((cap.image.clone(), fix.dots_px));
+                    }
                     let p = fix.pose.unwrap_or([f64::NAN; 3]);
                     let t = cap.truth.unwrap_or([f64::NAN; 3]);
                     let _ = writeln!(
@@ -202,6 +213,8 @@ mod with_opencv {
             });
             let me = Self {
                 shared,
+                feed,
+                feed_on,
                 stop,
                 name: spec.to_string(),
                 last_seq: None,
@@ -236,6 +249,12 @@ mod with_opencv {
                 std::thread::sleep(Duration::from_millis(10));
             }
             Ok(me)
+        }
+
+        /// The newest frames for a view (kept from now on).
+        pub fn feed(&self) -> CameraFeed {
+            self.feed_on.store(true, Ordering::Relaxed);
+            self.feed.clone()
         }
 
         /// The first good pose, waiting up to `wait` (the thesis's "the system searches for the
@@ -284,6 +303,10 @@ mod with_opencv {
 
         fn name(&self) -> &'static str {
             "camera"
+        }
+
+        fn camera_feed(&self) -> Option<super::CameraFeed> {
+            Some(self.feed())
         }
 
         fn camera_stats(&self) -> Option<CameraStats> {

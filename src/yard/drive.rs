@@ -34,6 +34,11 @@ pub trait PoseSource {
     fn camera_stats(&self) -> Option<super::camera::CameraStats> {
         None
     }
+    /// The camera's newest frames, for the driver's view.
+    #[cfg(feature = "vision")]
+    fn camera_feed(&self) -> Option<super::camera::CameraFeed> {
+        None
+    }
 }
 
 /// The robot's own odometry, placed in the yard frame by the start pose.
@@ -90,6 +95,40 @@ pub enum ControllerKind {
     Adaptive,
     /// The slip-control neural network (thesis 4.4), trained by `hfta train`.
     Neural,
+    /// A person with a gamepad or the keyboard, watching the driver's view (thesis 5.2.3.1).
+    Human,
+}
+
+/// What a view of the run shows each cycle (the driver's view, thesis Figure 7).
+#[derive(Clone, Copy, Debug)]
+pub struct ViewFrame<'a> {
+    /// The world-frame picture's content.
+    pub state: crate::viz::driver_view::ViewState<'a>,
+    /// Run time, s.
+    pub t_s: f64,
+    /// Control-loop update rate, Hz.
+    pub rate_hz: f64,
+    /// Controller.
+    pub controller: ControllerKind,
+    /// Driving enabled (the human's trigger; always true for the autonomous controllers).
+    pub enabled: bool,
+}
+
+/// Something that shows the run as it goes (a window) and may hand back the keys pressed in it.
+pub trait Viewer {
+    /// Show one cycle; returns the teleoperation keys pressed since the last call.
+    fn show(&mut self, frame: &ViewFrame) -> Vec<crate::control::human::Key>;
+}
+
+/// The optional parts of a run: the network, the human's input device and a view.
+#[derive(Default)]
+pub struct Extras<'a> {
+    /// The network for [`ControllerKind::Neural`].
+    pub net: Option<&'a crate::control::neural::Net>,
+    /// The input device for [`ControllerKind::Human`].
+    pub human: Option<&'a mut dyn crate::control::human::HumanInput>,
+    /// A view to update every cycle.
+    pub viewer: Option<&'a mut dyn Viewer>,
 }
 
 /// Loop and controller settings; defaults suit the P3-AT in the small yard.
@@ -199,6 +238,9 @@ pub enum DriveError {
     /// Too slow.
     #[error("did not reach the last waypoint within {0:.0} s; robot stopped")]
     Timeout(f64),
+    /// The run was asked for something it cannot do.
+    #[error("{0}")]
+    Setup(String),
     /// Log output failed.
     #[error("{path}: cannot write the log: {source}")]
     Log {
@@ -281,8 +323,15 @@ pub fn drive(
     cfg: &DriveConfig,
     log_path: &Path,
     interrupted: &AtomicBool,
-    net: Option<&crate::control::neural::Net>,
+    mut extras: Extras<'_>,
 ) -> Result<Metrics, DriveError> {
+    use crate::control::human::{self, Reading};
+    let net = extras.net;
+    if cfg.controller == ControllerKind::Human && extras.human.is_none() {
+        return Err(DriveError::Setup(
+            "the human controller needs an input device".into(),
+        ));
+    }
     let log_err = |e| DriveError::Log {
         path: log_path.display().to_string(),
         source: e,
@@ -293,7 +342,13 @@ pub fn drive(
         .windows(2)
         .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt())
         .sum();
-    let budget = 6.0 * length / cfg.cruise_mps + 20.0;
+    let budget = if cfg.controller == ControllerKind::Human {
+        3600.0
+    } else {
+        6.0 * length / cfg.cruise_mps + 20.0
+    };
+    let mut breadcrumbs: Vec<[f64; 2]> = Vec::new();
+    let mut enabled = cfg.controller != ControllerKind::Human;
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let t0 = Instant::now();
     let mut next = t0;
@@ -372,6 +427,7 @@ pub fn drive(
         let dr = [dead[0] - dead_at_win[0], dead[1] - dead_at_win[1]];
         let sigma = [travel[0] - dr[0], travel[1] - dr[1]];
         if t - win_t >= cfg.slip_dt_s {
+            breadcrumbs.push([pose.x, pose.y]);
             slip = sigma;
             total_slip += (sigma[0].powi(2) + sigma[1].powi(2)).sqrt();
             win_t = t;
@@ -381,7 +437,9 @@ pub fn drive(
         let (err, err_dir) = path_error(path, &mut k, [pose.x, pose.y]);
         total_err += err * dt;
         let (r, cruise) = match cfg.controller {
-            ControllerKind::Carrot | ControllerKind::Neural => (cfg.carrot_m, cfg.cruise_mps),
+            ControllerKind::Carrot | ControllerKind::Neural | ControllerKind::Human => {
+                (cfg.carrot_m, cfg.cruise_mps)
+            }
             ControllerKind::Adaptive => (
                 (cfg.alpha_s * speed).clamp(cfg.r_min_m, cfg.r_max_m),
                 cfg.adaptive_cruise_mps,
@@ -410,7 +468,19 @@ pub fn drive(
         } else {
             0.0
         };
+        let mut quit = false;
+        if let (ControllerKind::Human, Some(h)) = (cfg.controller, extras.human.as_deref_mut()) {
+            match h.read(t) {
+                Reading::Quit => quit = true,
+                Reading::Stick(s) => {
+                    enabled = s.enabled;
+                    cmd = human::wheel_speeds(&s, cfg.max_wheel_mps);
+                }
+            }
+        }
         cmd = match (cfg.controller, net) {
+            (ControllerKind::Human, _) if quit || reached => (0.0, 0.0),
+            (ControllerKind::Human, _) => cmd,
             (ControllerKind::Neural, Some(n)) if !reached => {
                 let (l, rr) = n.control(&[
                     phi as f32,
@@ -449,7 +519,30 @@ pub fn drive(
         }
         cycles += 1;
         last = Some((t, pose));
-        if reached {
+        if let Some(v) = extras.viewer.as_deref_mut() {
+            let frame = ViewFrame {
+                state: crate::viz::driver_view::ViewState {
+                    path,
+                    pose: Some([pose.x, pose.y, pose.th]),
+                    carrot_r_m: r,
+                    slip_m: slip,
+                    breadcrumbs: &breadcrumbs,
+                },
+                t_s: t,
+                rate_hz: if dt > 0.0 { 1.0 / dt } else { cfg.rate_hz },
+                controller: cfg.controller,
+                enabled,
+            };
+            for key in v.show(&frame) {
+                if let Some(h) = extras.human.as_deref_mut() {
+                    h.window_key(key);
+                }
+                if key == human::Key::Quit && cfg.controller != ControllerKind::Human {
+                    quit = true;
+                }
+            }
+        }
+        if reached || quit {
             break Ok(());
         }
     };

@@ -7,6 +7,8 @@ pub mod drive;
 pub mod link;
 pub mod protocol;
 pub mod sim;
+#[cfg(feature = "vision")]
+pub mod view;
 
 /// Whether a read error only means "nothing yet" (read timeout or signal), not a broken link.
 pub fn is_quiet(e: &std::io::Error) -> bool {

@@ -1,0 +1,419 @@
+//! Teleoperation (thesis 5.2.3.1): a human drives the rover's wheels with a joystick while
+//! watching the world-frame view. The trigger (or a key) enables driving; stick forward and back
+//! give equal wheel speeds, left and right opposite speeds, and combinations curve.
+//!
+//! Inputs: a gamepad (gilrs, feature `gamepad`), the keyboard (the terminal through crossterm,
+//! or the driver's-view window's keys), or a script of timed stick states (what a gamepad
+//! reports), so teleoperation can be tested without a person.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// What the driver's hand is doing.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stick {
+    /// The trigger (or enable key) is held: driving is enabled.
+    pub enabled: bool,
+    /// Left (-1) to right (+1).
+    pub x: f64,
+    /// Back (-1) to forward (+1).
+    pub y: f64,
+}
+
+/// Wheel speeds (left, right, m/s) for a stick (thesis 5.2.3.1): forward/back moves both
+/// wheels alike, left/right turns them opposite ways (right: left wheel forward), a diagonal
+/// curves. Disabled: stand still.
+pub fn wheel_speeds(s: &Stick, max_mps: f64) -> (f64, f64) {
+    if !s.enabled {
+        return (0.0, 0.0);
+    }
+    let (x, y) = (s.x.clamp(-1.0, 1.0), s.y.clamp(-1.0, 1.0));
+    // Scale so a full diagonal saturates one wheel rather than both.
+    let (l, r) = (y + x, y - x);
+    let m = l.abs().max(r.abs()).max(1.0);
+    (max_mps * l / m, max_mps * r / m)
+}
+
+/// One reading from an input device.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Reading {
+    /// The stick now.
+    Stick(Stick),
+    /// The driver ended the run (Esc / q / the gamepad's Start, or the end of a script).
+    Quit,
+}
+
+/// A human input device.
+pub trait HumanInput {
+    /// The stick at `t_s` seconds into the run.
+    fn read(&mut self, t_s: f64) -> Reading;
+    /// Feed a key from the driver's-view window (keyboard input only).
+    fn window_key(&mut self, _key: Key) {}
+    /// Name for the log.
+    fn name(&self) -> String;
+}
+
+/// The keys teleoperation understands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Key {
+    /// Up arrow or W.
+    Forward,
+    /// Down arrow or S.
+    Back,
+    /// Left arrow or A.
+    Left,
+    /// Right arrow or D.
+    Right,
+    /// Space: toggles driving on and off (the trigger).
+    Enable,
+    /// Esc or Q.
+    Quit,
+}
+
+impl Key {
+    /// The teleoperation key for an OpenCV `waitKey` code, if any.
+    pub fn from_window_code(c: i32) -> Option<Self> {
+        // Arrow codes from highgui's GTK and Qt backends (waitKeyEx), then letters.
+        match c {
+            0x10ff52 | 0xff52 | 0x0100_0013 => Some(Self::Forward),
+            0x10ff54 | 0xff54 | 0x0100_0015 => Some(Self::Back),
+            0x10ff51 | 0xff51 | 0x0100_0012 => Some(Self::Left),
+            0x10ff53 | 0xff53 | 0x0100_0014 => Some(Self::Right),
+            _ => match (c & 0xff) as u8 {
+                b'w' | b'W' => Some(Self::Forward),
+                b's' | b'S' => Some(Self::Back),
+                b'a' | b'A' => Some(Self::Left),
+                b'd' | b'D' => Some(Self::Right),
+                b' ' => Some(Self::Enable),
+                27 | b'q' | b'Q' => Some(Self::Quit),
+                _ => None,
+            },
+        }
+    }
+}
+
+/// Keyboard teleoperation. Terminals and windows report presses (and auto-repeat), not
+/// releases, so a direction key holds its axis for `hold` after the last press: hold a key to
+/// keep going, let go and the rover stops turning (or stops) within `hold`.
+pub struct Keyboard {
+    enabled: bool,
+    x_until: Option<(f64, Instant)>,
+    y_until: Option<(f64, Instant)>,
+    quit: bool,
+    /// How long one press holds its axis.
+    pub hold: Duration,
+    terminal: bool,
+}
+
+impl Keyboard {
+    /// Keys from the driver's-view window only.
+    pub fn window_only() -> Self {
+        Self {
+            enabled: false,
+            x_until: None,
+            y_until: None,
+            quit: false,
+            hold: Duration::from_millis(350),
+            terminal: false,
+        }
+    }
+
+    /// Keys from the terminal (raw mode, restored on drop) and the view window.
+    pub fn terminal() -> std::io::Result<Self> {
+        crossterm::terminal::enable_raw_mode()?;
+        Ok(Self {
+            terminal: true,
+            ..Self::window_only()
+        })
+    }
+
+    /// Apply one key.
+    pub fn press(&mut self, k: Key) {
+        let until = Instant::now() + self.hold;
+        match k {
+            Key::Forward => self.y_until = Some((1.0, until)),
+            Key::Back => self.y_until = Some((-1.0, until)),
+            Key::Left => self.x_until = Some((-1.0, until)),
+            Key::Right => self.x_until = Some((1.0, until)),
+            Key::Enable => self.enabled = !self.enabled,
+            Key::Quit => self.quit = true,
+        }
+    }
+
+    fn poll_terminal(&mut self) {
+        use crossterm::event::{self, Event, KeyCode, KeyEventKind};
+        while let Ok(true) = event::poll(Duration::ZERO) {
+            let Ok(Event::Key(k)) = event::read() else {
+                continue;
+            };
+            if k.kind == KeyEventKind::Release {
+                continue;
+            }
+            let key = match k.code {
+                KeyCode::Up | KeyCode::Char('w') => Some(Key::Forward),
+                KeyCode::Down | KeyCode::Char('s') => Some(Key::Back),
+                KeyCode::Left | KeyCode::Char('a') => Some(Key::Left),
+                KeyCode::Right | KeyCode::Char('d') => Some(Key::Right),
+                KeyCode::Char(' ') => Some(Key::Enable),
+                KeyCode::Esc | KeyCode::Char('q') => Some(Key::Quit),
+                KeyCode::Char('c') if k.modifiers.contains(event::KeyModifiers::CONTROL) => {
+                    Some(Key::Quit)
+                }
+                _ => None,
+            };
+            if let Some(key) = key {
+                self.press(key);
+            }
+        }
+    }
+}
+
+impl Drop for Keyboard {
+    fn drop(&mut self) {
+        if self.terminal {
+            let _ = crossterm::terminal::disable_raw_mode();
+        }
+    }
+}
+
+impl HumanInput for Keyboard {
+    fn read(&mut self, _t_s: f64) -> Reading {
+        if self.terminal {
+            self.poll_terminal();
+        }
+        if self.quit {
+            return Reading::Quit;
+        }
+        let now = Instant::now();
+        let axis =
+            |a: Option<(f64, Instant)>| a.filter(|(_, u)| *u > now).map(|(v, _)| v).unwrap_or(0.0);
+        Reading::Stick(Stick {
+            enabled: self.enabled,
+            x: axis(self.x_until),
+            y: axis(self.y_until),
+        })
+    }
+
+    fn window_key(&mut self, key: Key) {
+        self.press(key);
+    }
+
+    fn name(&self) -> String {
+        "keyboard".into()
+    }
+}
+
+/// A script of stick states, CSV `t_s,enable,x,y` (enable 0/1), each held until the next; the
+/// run ends after the last line. Lines are in time order.
+#[derive(Debug)]
+pub struct Script {
+    steps: Vec<(f64, Stick)>,
+    name: String,
+}
+
+impl Script {
+    /// Parse a script; errors name the file and line.
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut steps: Vec<(f64, Stick)> = Vec::new();
+        for (n, line) in text.lines().enumerate() {
+            let line = line.split('#').next().unwrap_or("").trim();
+            if line.is_empty() || line.starts_with("t_s") {
+                continue;
+            }
+            let bad = || {
+                format!(
+                    "{}: line {}: expected t_s,enable,x,y with enable 0 or 1 and x, y in -1..1, got `{line}`",
+                    path.display(),
+                    n + 1
+                )
+            };
+            let f: Vec<f64> = line
+                .split(',')
+                .map(|v| v.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| bad())?;
+            if f.len() != 4
+                || !f.iter().all(|v| v.is_finite())
+                || (f[1] != 0.0 && f[1] != 1.0)
+                || f[2].abs() > 1.0
+                || f[3].abs() > 1.0
+            {
+                return Err(bad());
+            }
+            if steps.last().is_some_and(|(t, _)| f[0] < *t) {
+                return Err(format!(
+                    "{}: line {}: time goes backwards",
+                    path.display(),
+                    n + 1
+                ));
+            }
+            steps.push((
+                f[0],
+                Stick {
+                    enabled: f[1] == 1.0,
+                    x: f[2],
+                    y: f[3],
+                },
+            ));
+        }
+        if steps.is_empty() {
+            return Err(format!("{}: no stick states", path.display()));
+        }
+        Ok(Self {
+            steps,
+            name: format!("script:{}", path.display()),
+        })
+    }
+}
+
+impl HumanInput for Script {
+    fn read(&mut self, t_s: f64) -> Reading {
+        let last = self.steps[self.steps.len() - 1].0;
+        if t_s > last {
+            return Reading::Quit;
+        }
+        let i = self.steps.partition_point(|(t, _)| *t <= t_s);
+        Reading::Stick(if i == 0 {
+            Stick::default()
+        } else {
+            self.steps[i - 1].1
+        })
+    }
+
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+}
+
+/// A gamepad through gilrs: the right trigger (or South/A) enables, the left stick drives,
+/// Start ends the run.
+#[cfg(feature = "gamepad")]
+pub struct Gamepad {
+    gilrs: gilrs::Gilrs,
+    id: gilrs::GamepadId,
+}
+
+#[cfg(feature = "gamepad")]
+impl Gamepad {
+    /// The first connected gamepad.
+    pub fn first() -> Result<Self, String> {
+        let gilrs = gilrs::Gilrs::new().map_err(|e| format!("gamepad: {e}"))?;
+        let id = gilrs
+            .gamepads()
+            .next()
+            .map(|(id, _)| id)
+            .ok_or("gamepad: none connected")?;
+        Ok(Self { gilrs, id })
+    }
+}
+
+#[cfg(feature = "gamepad")]
+impl HumanInput for Gamepad {
+    fn read(&mut self, _t_s: f64) -> Reading {
+        use gilrs::{Axis, Button};
+        while self.gilrs.next_event().is_some() {}
+        let g = self.gilrs.gamepad(self.id);
+        if g.is_pressed(Button::Start) {
+            return Reading::Quit;
+        }
+        let dead = |v: f32| if v.abs() < 0.08 { 0.0 } else { v as f64 };
+        Reading::Stick(Stick {
+            enabled: g.is_pressed(Button::RightTrigger2)
+                || g.is_pressed(Button::RightTrigger)
+                || g.is_pressed(Button::South),
+            x: dead(g.value(Axis::LeftStickX)),
+            y: dead(g.value(Axis::LeftStickY)),
+        })
+    }
+
+    fn name(&self) -> String {
+        format!("gamepad:{}", self.gilrs.gamepad(self.id).name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stick_maps_to_wheels_as_in_the_thesis() {
+        let on = |x, y| Stick {
+            enabled: true,
+            x,
+            y,
+        };
+        assert_eq!(wheel_speeds(&on(0.0, 1.0), 0.7), (0.7, 0.7));
+        assert_eq!(wheel_speeds(&on(0.0, -0.5), 0.7), (-0.35, -0.35));
+        let (l, r) = wheel_speeds(&on(1.0, 0.0), 0.7);
+        assert!(l > 0.0 && (l + r).abs() < 1e-12, "turn right in place");
+        let (l, r) = wheel_speeds(&on(-0.5, 1.0), 0.7);
+        assert!(r > l && l > 0.0 && r <= 0.7, "curve left");
+        assert_eq!(
+            wheel_speeds(
+                &Stick {
+                    enabled: false,
+                    x: 0.0,
+                    y: 1.0
+                },
+                0.7
+            ),
+            (0.0, 0.0)
+        );
+    }
+
+    #[test]
+    fn scripts_hold_each_state_and_end() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.csv");
+        std::fs::write(&p, "t_s,enable,x,y\n0.5,1,0,1\n2.0,1,0.3,1\n3.0,0,0,0\n").unwrap();
+        let mut s = Script::load(&p).unwrap();
+        assert_eq!(s.read(0.1), Reading::Stick(Stick::default()));
+        assert_eq!(
+            s.read(1.0),
+            Reading::Stick(Stick {
+                enabled: true,
+                x: 0.0,
+                y: 1.0
+            })
+        );
+        assert_eq!(
+            s.read(2.5),
+            Reading::Stick(Stick {
+                enabled: true,
+                x: 0.3,
+                y: 1.0
+            })
+        );
+        assert_eq!(s.read(3.5), Reading::Quit);
+        std::fs::write(&p, "0,1,0,2\n").unwrap();
+        assert!(Script::load(&p).unwrap_err().contains("line 1"));
+    }
+
+    #[test]
+    fn a_key_press_holds_its_axis_briefly() {
+        let mut k = Keyboard::window_only();
+        k.hold = Duration::from_millis(50);
+        k.press(Key::Enable);
+        k.press(Key::Forward);
+        assert_eq!(
+            k.read(0.0),
+            Reading::Stick(Stick {
+                enabled: true,
+                x: 0.0,
+                y: 1.0
+            })
+        );
+        std::thread::sleep(Duration::from_millis(80));
+        assert_eq!(
+            k.read(0.0),
+            Reading::Stick(Stick {
+                enabled: true,
+                x: 0.0,
+                y: 0.0
+            })
+        );
+        k.press(Key::Quit);
+        assert_eq!(k.read(0.0), Reading::Quit);
+    }
+}
