@@ -702,6 +702,7 @@ fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
     #[cfg(feature = "vision")]
     let x = Xvfb::start();
     let human_log = dir.path().join("human.csv");
+    #[cfg(feature = "vision")]
     let video = dir.path().join("view.avi");
     {
         let s = sim(&[
