@@ -192,3 +192,73 @@ fn no_rover_is_not_found() {
         assert!(fix.pose.is_none());
     }
 }
+
+#[test]
+fn frames_from_a_video_file_are_localized() {
+    use hfta::vision::locate::bgr_mat;
+    use hfta::vision::source::FrameSource;
+    use opencv::prelude::*;
+    let t = Terrain::load("mars-yard").unwrap();
+    let cam = CameraModel::overhead(640, 480, YARD_M, 6.0, -0.03);
+    let fx = Effects {
+        corrupt_prob: 0.0,
+        ..Default::default()
+    };
+    let mut scene = YardScene::new(&t, cam, DotLayout::default(), fx, 5);
+    let pairs = scene.calibration_pairs(YARD_M, 9, 5);
+    let cal = calibrate::fit(&pairs).unwrap();
+    // Crop to the yard (Appendix A): JPEG flattens the dark floor around it into rows of one
+    // value, which the integrity check would take for lost packets.
+    let (mut u0, mut v0, mut u1, mut v1) = (f64::MAX, f64::MAX, 0.0f64, 0.0f64);
+    for (px, _) in &pairs {
+        (u0, v0, u1, v1) = (u0.min(px[0]), v0.min(px[1]), u1.max(px[0]), v1.max(px[1]));
+    }
+    let crop = [
+        (u0 - 10.0) as u32,
+        (v0 - 10.0) as u32,
+        (u1 - u0 + 20.0) as u32,
+        (v1 - v0 + 20.0) as u32,
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let video = dir.path().join("run.avi");
+    let traj = trajectory(&t.path("curvy-cw").unwrap().points, 0.3, 10.0);
+    let traj = &traj[..60];
+    {
+        let fourcc = opencv::videoio::VideoWriter::fourcc('M', 'J', 'P', 'G').unwrap();
+        let mut w = opencv::videoio::VideoWriter::new(
+            video.to_str().unwrap(),
+            fourcc,
+            10.0,
+            opencv::core::Size::new(640, 480),
+            true,
+        )
+        .unwrap();
+        assert!(w.is_opened().unwrap());
+        for (k, p) in traj.iter().enumerate() {
+            let f = scene.render(Some(*p), k as f64 / 10.0);
+            w.write(&bgr_mat(&f.bgr, f.width, f.height).unwrap())
+                .unwrap();
+        }
+        w.release().unwrap();
+    }
+    let mut src = FrameSource::open(&format!("video:{}", video.display())).unwrap();
+    let mut loc = Locator::new(LocatorConfig {
+        homography: Some(cal.h),
+        crop_px: Some(crop),
+        ..Default::default()
+    })
+    .unwrap();
+    let (mut n, mut ok, mut worst) = (0, 0, 0.0f64);
+    while let Some(c) = src.next_frame().unwrap() {
+        let fix = loc.locate(&c.image, c.t_s).unwrap();
+        if let Some(q) = fix.pose {
+            let p = traj[n];
+            worst = worst.max(((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt() * 100.0);
+            ok += 1;
+        }
+        n += 1;
+    }
+    println!("video (MJPG): {ok} of {n} frames localized, worst position error {worst:.2} cm");
+    assert_eq!(n, traj.len());
+    assert!(ok == n && worst < 2.0, "{ok}/{n}, worst {worst:.2} cm");
+}

@@ -493,7 +493,14 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
         cfg.rate_hz
     );
     let mut human: Option<Box<dyn hfta::control::human::HumanInput>> = match a.controller {
-        ControllerKind::Human => Some(human_input(&a.input)?),
+        ControllerKind::Human => {
+            use std::io::IsTerminal;
+            anyhow::ensure!(
+                a.input != "keyboard" || std::io::stdin().is_terminal() || a.view,
+                "--input keyboard without a terminal needs --view (the keys then come from the view window)"
+            );
+            Some(human_input(&a.input)?)
+        }
         _ => None,
     };
     #[cfg(feature = "vision")]

@@ -154,7 +154,7 @@ impl Default for LocatorConfig {
             dots: DotLayout::default(),
             max_fit_residual_m: 0.02,
             integrity_check: true,
-            min_row_texture: 0.25,
+            min_row_texture: 0.05,
             max_row_texture: 40.0,
             max_speed_mps: 1.0,
             homography: None,

@@ -383,8 +383,9 @@ pub fn bgr_mat(bgr: &[u8], width: u32, height: u32) -> Result<Mat, VisionError> 
 
 /// The frame-integrity check: the mean absolute difference between horizontally adjacent
 /// grey pixels of each row. A lost packet leaves rows of one flat fill (near 0), garbage
-/// leaves rows of noise (far above any natural texture). Two such rows in a row condemn
-/// the frame.
+/// leaves rows of noise (far above any natural texture). Three such rows in a row condemn
+/// the frame. Crop to the yard: a featureless area (a dark floor after JPEG compression) can
+/// look like a flat fill.
 fn damaged_rows(
     cfg: &LocatorConfig,
     roi: &impl core::ToInputArray,
