@@ -120,6 +120,32 @@ fn drive(robot: &str, path: &str, ctl: &str, label: &str, log: &Path) -> std::pr
         .unwrap()
 }
 
+/// Drive `path` on sand in a fresh simulator with `--pose sim` and the given controller and
+/// extra `drive` arguments; panics (with drive's stderr) unless the run succeeds.
+fn drive_on_sand(path: &str, ctl: &str, extra: &[std::ffi::OsString], log: &Path) {
+    let s = sim(&[
+        "--listen",
+        "127.0.0.1:0",
+        "--at-path",
+        path,
+        "--soil",
+        "beach-sand",
+    ]);
+    let out = hfta()
+        .args(["drive", "--path", &format!("{}:{path}", paths_file())])
+        .args(["--robot", &format!("tcp:{}", s.addr), "--pose", "sim"])
+        .args(["--controller", ctl, "--label", "sand", "--log"])
+        .arg(log)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{ctl} {path}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 fn metrics(log: &Path) -> Metrics {
     serde_json::from_slice(&std::fs::read(log.with_extension("json")).unwrap()).unwrap()
 }
@@ -494,28 +520,11 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
     let dir = tempfile::tempdir().unwrap();
     let run = |path: &'static str, ctl: &'static str, net: Option<PathBuf>, log: PathBuf| {
         std::thread::spawn(move || {
-            let s = sim(&[
-                "--listen",
-                "127.0.0.1:0",
-                "--at-path",
-                path,
-                "--soil",
-                "beach-sand",
-            ]);
-            let mut cmd = hfta();
-            cmd.args(["drive", "--path", &format!("{}:{path}", paths_file())])
-                .args(["--robot", &format!("tcp:{}", s.addr), "--pose", "sim"])
-                .args(["--controller", ctl, "--label", "sand", "--log"])
-                .arg(&log);
-            if let Some(n) = &net {
-                cmd.arg("--net").arg(n);
-            }
-            let out = cmd.output().unwrap();
-            assert!(
-                out.status.success(),
-                "{ctl} {path}: {}",
-                String::from_utf8_lossy(&out.stderr)
-            );
+            let extra: Vec<std::ffi::OsString> = match &net {
+                Some(n) => vec!["--net".into(), n.into()],
+                None => vec![],
+            };
+            drive_on_sand(path, ctl, &extra, &log);
             log
         })
     };
@@ -659,28 +668,7 @@ impl Drop for Xvfb {
 fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
     let dir = tempfile::tempdir().unwrap();
     let auto_log = dir.path().join("auto.csv");
-    {
-        let s = sim(&[
-            "--listen",
-            "127.0.0.1:0",
-            "--at-path",
-            "circle",
-            "--soil",
-            "beach-sand",
-        ]);
-        let out = drive(
-            &format!("tcp:{}", s.addr),
-            "circle",
-            "adaptive",
-            "sand",
-            &auto_log,
-        );
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
+    drive_on_sand("circle", "adaptive", &[], &auto_log);
     let text = std::fs::read_to_string(&auto_log).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();

@@ -713,15 +713,23 @@ pub fn report_tables(runs: &[Metrics]) -> String {
             m.reached
         );
     }
-    let _ = writeln!(
-        s,
-        "\nadaptive vs carrot (relative change; + speed and - error, - slip are better):"
-    );
-    let _ = writeln!(
-        s,
-        "{:<22} {:>10} {:>11} {:>11}",
-        "terrain,path", "v_avg", "delta_avg", "sigma_avg"
-    );
+    let has_pair = runs.iter().any(|a| {
+        a.controller == ControllerKind::Adaptive
+            && runs.iter().any(|c| {
+                c.controller == ControllerKind::Carrot && c.terrain == a.terrain && c.path == a.path
+            })
+    });
+    if has_pair {
+        let _ = writeln!(
+            s,
+            "\nadaptive vs carrot (relative change; + speed and - error, - slip are better):"
+        );
+        let _ = writeln!(
+            s,
+            "{:<22} {:>10} {:>11} {:>11}",
+            "terrain,path", "v_avg", "delta_avg", "sigma_avg"
+        );
+    }
     for a in runs
         .iter()
         .filter(|m| m.controller == ControllerKind::Adaptive)
@@ -958,16 +966,17 @@ pub fn report(a: ReportArgs) -> anyhow::Result<()> {
             c.polyline(path, [230, 230, 230], 2.0, 255);
         }
         for (ctl, t, _) in &tracks {
-            let col = if *ctl == ControllerKind::Adaptive {
-                [60, 200, 255]
-            } else {
-                [255, 160, 40]
+            let col = match ctl {
+                ControllerKind::Carrot => [255, 160, 40],
+                ControllerKind::Adaptive => [60, 200, 255],
+                ControllerKind::Neural => [200, 80, 255],
+                ControllerKind::Human => [80, 230, 80],
             };
             c.polyline(t, col, 1.5, 220);
         }
         c.save(&a.png).map_err(anyhow::Error::msg)?;
         println!(
-            "wrote {} (paths white, carrot orange, adaptive blue)",
+            "wrote {} (paths white, carrot orange, adaptive blue, neural purple, human green)",
             a.png.display()
         );
     }
