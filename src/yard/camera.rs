@@ -108,7 +108,6 @@ mod with_opencv {
         feed_on: Arc<AtomicBool>,
         stop: Arc<AtomicBool>,
         name: String,
-        last_seq: Option<u64>,
         /// A fix older than this is stale.
         pub max_age: Duration,
     }
@@ -217,7 +216,6 @@ mod with_opencv {
                 feed_on,
                 stop,
                 name: spec.to_string(),
-                last_seq: None,
                 max_age: Duration::from_millis(400),
             };
             let t0 = Instant::now();
@@ -287,13 +285,18 @@ mod with_opencv {
             if let Some(e) = &s.error {
                 return Err(YardError::Camera(format!("{}: {e}", self.name)));
             }
-            let Some((at, seq, pose)) = s.newest else {
+            if s.ended {
+                return Err(YardError::Camera(format!(
+                    "{}: the frames ended",
+                    self.name
+                )));
+            }
+            let Some((at, _seq, pose)) = s.newest else {
                 return Ok(None);
             };
             if at.elapsed() > self.max_age {
                 return Ok(None);
             }
-            self.last_seq = Some(seq);
             Ok(pose.map(|p| Pose {
                 x: p[0],
                 y: p[1],

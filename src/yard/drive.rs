@@ -407,6 +407,29 @@ pub fn drive(
             if let Err(e) = robot.wheels(cmd.0 * f, cmd.1 * f) {
                 break Err(e.into());
             }
+            // The view still updates (showing "no fix") and its keys still count.
+            if let Some(v) = extras.viewer.as_deref_mut() {
+                let frame = ViewFrame {
+                    state: crate::viz::driver_view::ViewState {
+                        path,
+                        pose: None,
+                        carrot_r_m: cfg.carrot_m,
+                        slip_m: slip,
+                        breadcrumbs: &breadcrumbs,
+                    },
+                    t_s: t,
+                    rate_hz: cfg.rate_hz,
+                    controller: cfg.controller,
+                    enabled,
+                };
+                let keys = v.show(&frame);
+                if keys.contains(&human::Key::Quit) {
+                    break Ok(());
+                }
+                if let Some(h) = extras.human.as_deref_mut() {
+                    keys.into_iter().for_each(|k| h.window_key(k));
+                }
+            }
             continue;
         };
         misses = 0;
