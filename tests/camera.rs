@@ -262,3 +262,19 @@ fn frames_from_a_video_file_are_localized() {
     assert_eq!(n, traj.len());
     assert!(ok == n && worst < 2.0, "{ok}/{n}, worst {worst:.2} cm");
 }
+
+#[test]
+fn hfta_bench_camera_prints_both_sizes() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+        .args(["bench", "--camera"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    println!("{text}");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("320x240") && text.contains("640x480"));
+}

@@ -24,9 +24,46 @@ pub struct BenchArgs {
     /// Also run the rollout-scaling workload up to this many rollouts (0: skip).
     #[arg(long, default_value_t = 0)]
     scaling_max: usize,
+    /// Only the camera workload instead: time per frame of the overhead-camera localizer at
+    /// 320x240 and 640x480 on one thread (feature `vision`).
+    #[arg(long)]
+    camera: bool,
+}
+
+#[cfg(feature = "vision")]
+fn camera() -> anyhow::Result<()> {
+    use hfta::vision::bench;
+    println!("camera localizer (synthetic yard frames, one OpenCV thread), mean per frame:");
+    println!(
+        "  {:>9} {:>12} {:>10} {:>12} {:>10}",
+        "size", "tracking ms", "frames/s", "cold ms", "frames/s"
+    );
+    for (w, h) in [(320, 240), (640, 480)] {
+        let wl = bench::workload(w, h)?;
+        let (tr, cold) = bench::per_frame_ms(&wl, 300)?;
+        println!(
+            "  {:>9} {:>12.3} {:>10.0} {:>12.3} {:>10.0}",
+            format!("{w}x{h}"),
+            tr,
+            1e3 / tr,
+            cold,
+            1e3 / cold
+        );
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "vision"))]
+fn camera() -> anyhow::Result<()> {
+    anyhow::bail!(
+        "`hfta bench --camera` needs the `vision` feature (OpenCV): `cargo run --release --features vision -- bench --camera`"
+    )
 }
 
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
+    if a.camera {
+        return camera();
+    }
     let t = Terrain::load("hemisphere").context("the shipped hemisphere terrain")?;
     let req = bench::hfta512_request(a.candidates.max(1));
     let mut runner = a.backend.runner()?;

@@ -14,6 +14,8 @@ pub mod render;
 pub mod stream;
 
 #[cfg(feature = "vision")]
+pub mod bench;
+#[cfg(feature = "vision")]
 pub mod calibrate;
 #[cfg(feature = "vision")]
 pub mod locate;
