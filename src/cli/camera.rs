@@ -166,8 +166,10 @@ pub fn locate(a: LocateArgs) -> anyhow::Result<()> {
     };
     let (mut st, mut pos, mut head, mut ms) = (CameraStats::default(), vec![], vec![], vec![]);
     let mut size = (0, 0);
+    let mut span = (f64::INFINITY, f64::NEG_INFINITY);
     while a.max_frames.is_none_or(|m| st.frames < m) {
         let Some(cap) = src.next_frame()? else { break };
+        span = (span.0.min(cap.t_s), span.1.max(cap.t_s));
         size = (
             opencv::prelude::MatTraitConst::cols(&cap.image),
             opencv::prelude::MatTraitConst::rows(&cap.image),
@@ -215,10 +217,12 @@ pub fn locate(a: LocateArgs) -> anyhow::Result<()> {
     }
     anyhow::ensure!(st.frames > 0, "{}: no frames", a.source);
     st.mean_ms = ms.iter().sum::<f64>() / ms.len() as f64;
+    // The source's own rate, from the capture times (frame index / rate for files).
+    st.rate_hz = (st.frames - 1) as f64 / (span.1 - span.0).max(1e-9);
     st.position_cm = CameraStats::summary(&mut pos);
     st.heading_deg = CameraStats::summary(&mut head);
     let t = CameraStats::summary(&mut ms);
-    println!("{}", st.line().replacen(" at 0.0 Hz", "", 1));
+    println!("{}", st.line());
     println!(
         "per frame at {}x{} on {} thread(s): mean {:.2} ms, p50 {:.2}, p95 {:.2}, max {:.2} ms ({:.0} frames/s)",
         size.0,
