@@ -1067,6 +1067,10 @@ pub fn read_cycles(p: &Path) -> anyhow::Result<Vec<LoggedCycle>> {
 
 pub fn view(a: ViewArgs) -> anyhow::Result<()> {
     use hfta::viz::driver_view::{DriverView, ViewState};
+    anyhow::ensure!(
+        a.png.is_some() || a.hold_s.is_some() || a.record.is_some(),
+        "nothing to do: give --png FILE, --hold-s S (a window) or --record FILE"
+    );
     let m = load_metrics(&a.log)?;
     let cycles = read_cycles(&a.log)?;
     let end = a.at_s.unwrap_or(f64::INFINITY);
@@ -1112,10 +1116,6 @@ pub fn view(a: ViewArgs) -> anyhow::Result<()> {
     if a.hold_s.is_some() || a.record.is_some() {
         replay_window(&a, &m, &upto, view, &crumbs_until)?;
     }
-    anyhow::ensure!(
-        a.png.is_some() || a.hold_s.is_some() || a.record.is_some(),
-        "nothing to do: give --png FILE, --hold-s S (a window) or --record FILE"
-    );
     Ok(())
 }
 
