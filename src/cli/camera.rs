@@ -145,9 +145,9 @@ pub fn locate(a: LocateArgs) -> anyhow::Result<()> {
 
     use anyhow::Context;
     use hfta::vision::config::LocatorConfig;
-    use hfta::vision::locate::{FixStatus, Locator};
+    use hfta::vision::locate::Locator;
     use hfta::vision::source::FrameSource;
-    use hfta::yard::camera::CameraStats;
+    use hfta::yard::camera::{CameraTally, FRAME_LOG_HEADER};
     anyhow::ensure!(a.threads >= 1, "--threads: expected at least 1");
     opencv::core::set_num_threads(a.threads)?;
     let cfg = LocatorConfig::load(&a.config)?;
@@ -159,69 +159,33 @@ pub fn locate(a: LocateArgs) -> anyhow::Result<()> {
                 std::fs::File::create(p)
                     .with_context(|| format!("{}: cannot create", p.display()))?,
             );
-            writeln!(f, "seq,t_s,status,x_m,y_m,th_rad,err_cm,err_deg,ms")?;
+            writeln!(f, "{FRAME_LOG_HEADER}")?;
             Some(f)
         }
         None => None,
     };
-    let (mut st, mut pos, mut head, mut ms) = (CameraStats::default(), vec![], vec![], vec![]);
+    let mut tally = CameraTally::default();
     let mut size = (0, 0);
-    let mut span = (f64::INFINITY, f64::NEG_INFINITY);
-    while a.max_frames.is_none_or(|m| st.frames < m) {
+    let mut n = 0u64;
+    while a.max_frames.is_none_or(|m| n < m) {
         let Some(cap) = src.next_frame()? else { break };
-        span = (span.0.min(cap.t_s), span.1.max(cap.t_s));
         size = (
             opencv::prelude::MatTraitConst::cols(&cap.image),
             opencv::prelude::MatTraitConst::rows(&cap.image),
         );
         let fix = loc.locate(&cap.image, cap.t_s)?;
-        st.frames += 1;
-        ms.push(fix.ms);
-        if cap.flags & 1 != 0 {
-            st.corrupted_by_sim += 1;
-        }
-        let status = match &fix.status {
-            FixStatus::Ok => {
-                st.ok += 1;
-                st.corrupted_accepted += (cap.flags & 1) as u64;
-                "ok".to_string()
-            }
-            FixStatus::NotFound => {
-                st.not_found += 1;
-                "not-found".into()
-            }
-            FixStatus::Unreliable(w) => {
-                st.unreliable += 1;
-                format!("unreliable: {w}").replace(',', ";")
-            }
-        };
-        let (mut ec, mut ed) = (f64::NAN, f64::NAN);
-        if let (Some(p), Some(t)) = (fix.pose, cap.truth) {
-            ec = ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2)).sqrt() * 100.0;
-            let d = (p[2] - t[2]).to_degrees();
-            ed = (d - 360.0 * ((d + 180.0) / 360.0).floor()).abs();
-            pos.push(ec);
-            head.push(ed);
-        }
+        let row = tally.add(&cap, &fix);
         if let Some(f) = out.as_mut() {
-            let p = fix.pose.unwrap_or([f64::NAN; 3]);
-            writeln!(
-                f,
-                "{},{:.3},{status},{:.4},{:.4},{:.4},{ec:.2},{ed:.2},{:.3}",
-                cap.seq, cap.t_s, p[0], p[1], p[2], fix.ms
-            )?;
+            writeln!(f, "{row}")?;
         }
-        if st.frames % 100 == 0 {
-            eprintln!("locate: {} frames", st.frames);
+        n += 1;
+        if n.is_multiple_of(100) {
+            eprintln!("locate: {n} frames");
         }
     }
-    anyhow::ensure!(st.frames > 0, "{}: no frames", a.source);
-    st.mean_ms = ms.iter().sum::<f64>() / ms.len() as f64;
-    // The source's own rate, from the capture times (frame index / rate for files).
-    st.rate_hz = (st.frames - 1) as f64 / (span.1 - span.0).max(1e-9);
-    st.position_cm = CameraStats::summary(&mut pos);
-    st.heading_deg = CameraStats::summary(&mut head);
-    let t = CameraStats::summary(&mut ms);
+    anyhow::ensure!(n > 0, "{}: no frames", a.source);
+    let st = tally.stats();
+    let t = tally.ms_summary();
     println!("{}", st.line());
     println!(
         "per frame at {}x{} on {} thread(s): mean {:.2} ms, p50 {:.2}, p95 {:.2}, max {:.2} ms ({:.0} frames/s)",

@@ -65,7 +65,7 @@ impl CameraStats {
 }
 
 #[cfg(feature = "vision")]
-pub use with_opencv::{CameraFeed, CameraPose};
+pub use with_opencv::{CameraFeed, CameraPose, CameraTally, FRAME_LOG_HEADER};
 
 #[cfg(feature = "vision")]
 mod with_opencv {
@@ -78,25 +78,94 @@ mod with_opencv {
     use super::CameraStats;
     use crate::vision::VisionError;
     use crate::vision::config::LocatorConfig;
-    use crate::vision::locate::{FixStatus, Locator};
-    use crate::vision::source::FrameSource;
+    use crate::vision::locate::{Fix, FixStatus, Locator};
+    use crate::vision::source::{Captured, FrameSource};
     use crate::yard::YardError;
     use crate::yard::client::Pioneer;
-    use crate::yard::drive::{Pose, PoseSource};
+    use crate::yard::drive::{Pose, PoseSource, wrap};
 
     /// The newest frame and its dot centroids (captured-frame pixels), for the driver's view.
     pub type CameraFeed = Arc<Mutex<Option<(opencv::core::Mat, [Option<[f64; 2]>; 3])>>>;
+
+    /// Columns of the per-frame camera log (`drive`'s `<log>.camera.csv`, `locate --out`).
+    pub const FRAME_LOG_HEADER: &str = "seq,t_s,status,x_m,y_m,th_rad,true_x_m,true_y_m,true_th_rad,err_cm,err_deg,ms,sim_flags,detail";
+
+    /// Running tallies of a camera's frames: outcomes, errors against the truth where the
+    /// source knows it, processing time and the source's rate (from capture times).
+    #[derive(Default)]
+    pub struct CameraTally {
+        stats: CameraStats,
+        pos_cm: Vec<f64>,
+        head_deg: Vec<f64>,
+        ms: Vec<f64>,
+        t_span: Option<(f64, f64)>,
+    }
+
+    impl CameraTally {
+        /// Count one frame and its fix; returns its row of the frame log.
+        pub fn add(&mut self, cap: &Captured, fix: &Fix) -> String {
+            let s = &mut self.stats;
+            s.frames += 1;
+            self.ms.push(fix.ms);
+            self.t_span = Some(match self.t_span {
+                Some((a, b)) => (a.min(cap.t_s), b.max(cap.t_s)),
+                None => (cap.t_s, cap.t_s),
+            });
+            let corrupted = cap.flags & 1 != 0;
+            s.corrupted_by_sim += corrupted as u64;
+            let (status, detail) = match &fix.status {
+                FixStatus::Ok => {
+                    s.ok += 1;
+                    s.corrupted_accepted += corrupted as u64;
+                    ("ok", String::new())
+                }
+                FixStatus::NotFound => {
+                    s.not_found += 1;
+                    ("not-found", String::new())
+                }
+                FixStatus::Unreliable(why) => {
+                    s.unreliable += 1;
+                    ("unreliable", why.replace(',', ";"))
+                }
+            };
+            let (mut ec, mut ed) = (f64::NAN, f64::NAN);
+            if let (Some(p), Some(t)) = (fix.pose, cap.truth) {
+                ec = ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2)).sqrt() * 100.0;
+                ed = wrap(p[2] - t[2]).to_degrees().abs();
+                self.pos_cm.push(ec);
+                self.head_deg.push(ed);
+            }
+            let p = fix.pose.unwrap_or([f64::NAN; 3]);
+            let t = cap.truth.unwrap_or([f64::NAN; 3]);
+            format!(
+                "{},{:.3},{status},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{ec:.2},{ed:.2},{:.3},{},{detail}",
+                cap.seq, cap.t_s, p[0], p[1], p[2], t[0], t[1], t[2], fix.ms, cap.flags
+            )
+        }
+
+        /// The statistics so far.
+        pub fn stats(&self) -> CameraStats {
+            let mut st = self.stats.clone();
+            st.mean_ms = self.ms.iter().sum::<f64>() / self.ms.len().max(1) as f64;
+            if let Some((a, b)) = self.t_span {
+                st.rate_hz = st.frames.saturating_sub(1) as f64 / (b - a).max(1e-9);
+            }
+            st.position_cm = CameraStats::summary(&mut self.pos_cm.clone());
+            st.heading_deg = CameraStats::summary(&mut self.head_deg.clone());
+            st
+        }
+
+        /// Processing time per frame, ms: p50, p95, max.
+        pub fn ms_summary(&self) -> Vec<f64> {
+            CameraStats::summary(&mut self.ms.clone())
+        }
+    }
 
     /// The newest fix and the running tallies.
     #[derive(Default)]
     struct Shared {
         newest: Option<(Instant, u64, Option<[f64; 3]>)>,
-        stats: CameraStats,
-        pos_cm: Vec<f64>,
-        head_deg: Vec<f64>,
-        total_ms: f64,
-        first: Option<Instant>,
-        last: Option<Instant>,
+        tally: CameraTally,
         error: Option<String>,
         ended: bool,
     }
@@ -130,10 +199,7 @@ mod with_opencv {
                         source: e,
                     }
                 })?);
-            let _ = writeln!(
-                log,
-                "seq,t_s,status,x_m,y_m,th_rad,true_x_m,true_y_m,true_th_rad,err_cm,err_deg,ms,sim_flags,detail"
-            );
+            let _ = writeln!(log, "{FRAME_LOG_HEADER}");
             let shared: Arc<Mutex<Shared>> = Arc::default();
             let stop = Arc::new(AtomicBool::new(false));
             let (sh, st) = (shared.clone(), stop.clone());
@@ -161,52 +227,13 @@ mod with_opencv {
                         }
                     };
                     let mut s = sh.lock().expect("camera lock");
-                    s.stats.frames += 1;
-                    s.total_ms += fix.ms;
-                    s.first.get_or_insert(cap.at);
-                    s.last = Some(cap.at);
-                    let corrupted = cap.flags & 1 != 0;
-                    if corrupted {
-                        s.stats.corrupted_by_sim += 1;
-                    }
-                    let (status, detail) = match &fix.status {
-                        FixStatus::Ok => {
-                            s.stats.ok += 1;
-                            if corrupted {
-                                s.stats.corrupted_accepted += 1;
-                            }
-                            ("ok", String::new())
-                        }
-                        FixStatus::NotFound => {
-                            s.stats.not_found += 1;
-                            ("not-found", String::new())
-                        }
-                        FixStatus::Unreliable(why) => {
-                            s.stats.unreliable += 1;
-                            ("unreliable", why.replace(',', ";"))
-                        }
-                    };
-                    let (mut ec, mut ed) = (f64::NAN, f64::NAN);
-                    if let (Some(p), Some(t)) = (fix.pose, cap.truth) {
-                        ec = ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2)).sqrt() * 100.0;
-                        let mut d = (p[2] - t[2]).to_degrees();
-                        d -= 360.0 * ((d + 180.0) / 360.0).floor();
-                        ed = d.abs();
-                        s.pos_cm.push(ec);
-                        s.head_deg.push(ed);
-                    }
+                    let row = s.tally.add(&cap, &fix);
                     s.newest = Some((cap.at, cap.seq, fix.pose));
                     drop(s);
                     if fon.load(Ordering::Relaxed) {
                         *fd.lock().expect("feed lock") = Some((cap.image.clone(), fix.dots_px));
                     }
-                    let p = fix.pose.unwrap_or([f64::NAN; 3]);
-                    let t = cap.truth.unwrap_or([f64::NAN; 3]);
-                    let _ = writeln!(
-                        log,
-                        "{},{:.3},{status},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{ec:.2},{ed:.2},{:.2},{},{detail}",
-                        cap.seq, cap.t_s, p[0], p[1], p[2], t[0], t[1], t[2], fix.ms, cap.flags
-                    );
+                    let _ = writeln!(log, "{row}");
                 }
                 let _ = log.flush();
             });
@@ -228,7 +255,7 @@ mod with_opencv {
                             msg: e.clone(),
                         });
                     }
-                    if s.stats.frames > 0 {
+                    if s.tally.stats.frames > 0 {
                         break;
                     }
                     if s.ended {
@@ -313,15 +340,7 @@ mod with_opencv {
         }
 
         fn camera_stats(&self) -> Option<CameraStats> {
-            let mut s = self.shared.lock().expect("camera lock");
-            let mut st = s.stats.clone();
-            st.mean_ms = s.total_ms / (st.frames.max(1)) as f64;
-            if let (Some(a), Some(b)) = (s.first, s.last) {
-                st.rate_hz = (st.frames.saturating_sub(1)) as f64 / (b - a).as_secs_f64().max(1e-6);
-            }
-            st.position_cm = CameraStats::summary(&mut s.pos_cm);
-            st.heading_deg = CameraStats::summary(&mut s.head_deg);
-            Some(st)
+            Some(self.shared.lock().expect("camera lock").tally.stats())
         }
     }
 }

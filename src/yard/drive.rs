@@ -306,7 +306,8 @@ pub fn carrot(path: &[[f64; 2]], k: usize, p: [f64; 2], r: f64) -> [f64; 2] {
     path[(k + 1).min(path.len() - 1)]
 }
 
-fn wrap(a: f64) -> f64 {
+/// Wrap an angle to [-pi, pi), rad.
+pub fn wrap(a: f64) -> f64 {
     let t = std::f64::consts::TAU;
     a - t * ((a + std::f64::consts::PI) / t).floor()
 }
