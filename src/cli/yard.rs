@@ -134,11 +134,7 @@ fn start_camera(a: &SimArgs, t: &Terrain, robot: Arc<SimRobot>) -> anyhow::Resul
     let mut scene = YardScene::new(t, cam, DotLayout::default(), fx, a.camera_seed);
     if let Some(p) = &a.camera_pairs_out {
         let pairs = scene.calibration_pairs(yard, 9, 5);
-        let mut text = String::from("u_px,v_px,x_m,y_m\n");
-        for (px, wp) in &pairs {
-            text += &format!("{:.4},{:.4},{:.5},{:.5}\n", px[0], px[1], wp[0], wp[1]);
-        }
-        std::fs::write(p, text).with_context(|| format!("{}: cannot write", p.display()))?;
+        hfta::vision::pairs::write_pairs(p, &pairs)?;
         println!("wrote {} calibration pairs to {}", pairs.len(), p.display());
     }
     let server =

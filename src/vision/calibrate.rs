@@ -2,19 +2,15 @@
 //! pixels to yard metres on the dot plane, fitted by OpenCV's `findHomography` (least squares
 //! over all pairs after the DLT), with its reprojection error.
 //!
-//! Pairs come from a CSV file (`u_px,v_px,x_m,y_m` per line, `#` comments, an optional header)
-//! or from clicks on a frame, one per known world point.
-
-use std::path::Path;
+//! Pairs come from a CSV file ([`super::pairs`]) or from clicks on a frame, one per known world
+//! point.
 
 use opencv::core::{Mat, Point2f, Vector};
 use opencv::prelude::*;
 
 use super::VisionError;
 use super::config::apply_homography;
-
-/// One image/world correspondence: pixel (OpenCV convention) and yard metres.
-pub type Pair = ([f64; 2], [f64; 2]);
+pub use super::pairs::{Pair, read_pairs, write_pairs};
 
 /// A fitted homography and how well it reprojects its pairs.
 #[derive(Clone, Debug)]
@@ -27,49 +23,6 @@ pub struct Calibration {
     pub max_m: f64,
     /// Per-pair world-frame error, m.
     pub errors_m: Vec<f64>,
-}
-
-/// Read pairs from a CSV file; errors name the file and line.
-pub fn read_pairs(path: &Path) -> Result<Vec<Pair>, VisionError> {
-    let text = std::fs::read_to_string(path).map_err(|e| VisionError::Io {
-        path: path.display().to_string(),
-        source: e,
-    })?;
-    let mut out = Vec::new();
-    for (n, line) in text.lines().enumerate() {
-        let line = line.split('#').next().unwrap_or("").trim();
-        if line.is_empty() || line.starts_with("u_px") {
-            continue;
-        }
-        let v: Result<Vec<f64>, _> = line.split(',').map(|s| s.trim().parse::<f64>()).collect();
-        match v {
-            Ok(v) if v.len() == 4 && v.iter().all(|x| x.is_finite()) => {
-                out.push(([v[0], v[1]], [v[2], v[3]]))
-            }
-            _ => {
-                return Err(VisionError::Config {
-                    path: path.display().to_string(),
-                    msg: format!(
-                        "line {}: expected u_px,v_px,x_m,y_m (four numbers), got `{line}`",
-                        n + 1
-                    ),
-                });
-            }
-        }
-    }
-    Ok(out)
-}
-
-/// Write pairs as CSV.
-pub fn write_pairs(path: &Path, pairs: &[Pair]) -> Result<(), VisionError> {
-    let mut s = String::from("u_px,v_px,x_m,y_m\n");
-    for (px, w) in pairs {
-        s += &format!("{:.4},{:.4},{:.5},{:.5}\n", px[0], px[1], w[0], w[1]);
-    }
-    std::fs::write(path, s).map_err(|e| VisionError::Io {
-        path: path.display().to_string(),
-        source: e,
-    })
 }
 
 /// Fit the homography; needs at least four pairs, not all on one line.

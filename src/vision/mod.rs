@@ -10,6 +10,7 @@
 
 pub mod camera_model;
 pub mod config;
+pub mod pairs;
 pub mod render;
 pub mod stream;
 
