@@ -119,7 +119,9 @@ impl Locator {
         }
         let (raw_w, raw_h) = (frame.cols(), frame.rows());
         // Prepare: resize, flip, crop (thesis Appendix A, first three steps).
-        let (pw, ph) = match self.cfg.resize {
+        // Resize and flip into the locator's buffers only when asked; otherwise work on the
+        // frame itself (no per-frame copy).
+        let resized = match self.cfg.resize {
             Some([w, h]) if (w as i32, h as i32) != (raw_w, raw_h) => {
                 imgproc::resize(
                     frame,
@@ -129,24 +131,23 @@ impl Locator {
                     0.0,
                     imgproc::INTER_AREA,
                 )?;
-                (w as i32, h as i32)
+                &self.tmp
             }
-            _ => {
-                frame.copy_to(&mut self.tmp)?;
-                (raw_w, raw_h)
-            }
+            _ => frame,
         };
-        match self.cfg.flip {
-            Flip::None => std::mem::swap(&mut self.tmp, &mut self.prepared),
+        let prepared = match self.cfg.flip {
+            Flip::None => resized,
             f => {
                 let code = match f {
                     Flip::Horizontal => 1,
                     Flip::Vertical => 0,
                     _ => -1,
                 };
-                core::flip(&self.tmp, &mut self.prepared, code)?;
+                core::flip(resized, &mut self.prepared, code)?;
+                &self.prepared
             }
-        }
+        };
+        let (pw, ph) = (prepared.cols(), prepared.rows());
         let crop = match self.cfg.crop_px {
             Some([x, y, w, h]) => {
                 let r = Rect::new(x as i32, y as i32, w as i32, h as i32) & Rect::new(0, 0, pw, ph);
@@ -162,7 +163,7 @@ impl Locator {
         };
         let ms = |t0: Instant| t0.elapsed().as_secs_f64() * 1e3;
         {
-            let roi = Mat::roi(&self.prepared, crop)?;
+            let roi = Mat::roi(prepared, crop)?;
             if self.cfg.integrity_check
                 && let Some(why) = damaged_rows(&self.cfg, &roi, &mut self.tmp2, &mut self.mask)?
             {
