@@ -1077,27 +1077,24 @@ pub fn view(a: ViewArgs) -> anyhow::Result<()> {
         cycles[0].t_s
     );
     let view = DriverView::around(&m.path_points, 0.5, 120.0);
-    // Breadcrumbs every slip-dt, as the live view drops them.
-    let crumbs_until = |k: usize| {
-        let mut out: Vec<[f64; 2]> = Vec::new();
-        let mut last = f64::NEG_INFINITY;
-        for c in &upto[..=k] {
-            if c.t_s - last >= DriveConfig::default().slip_dt_s {
-                out.push([c.pose[0], c.pose[1]]);
-                last = c.t_s;
-            }
+    // Breadcrumbs every slip-dt, as the live view drops them; frame k shows those up to its time.
+    let mut crumbs = Crumbs::default();
+    let mut last_t = f64::NEG_INFINITY;
+    for c in &upto {
+        if c.t_s - last_t >= DriveConfig::default().slip_dt_s {
+            crumbs.t_s.push(c.t_s);
+            crumbs.points.push([c.pose[0], c.pose[1]]);
+            last_t = c.t_s;
         }
-        out
-    };
+    }
     let last = upto[upto.len() - 1];
     if let Some(png) = &a.png {
-        let crumbs = crumbs_until(upto.len() - 1);
         let pm = view.draw(&ViewState {
             path: &m.path_points,
             pose: Some(last.pose),
             carrot_r_m: last.carrot_r_m,
             slip_m: last.slip_m,
-            breadcrumbs: &crumbs,
+            breadcrumbs: crumbs.until(last.t_s),
         });
         pm.save_png(png)
             .with_context(|| format!("{}: cannot write PNG", png.display()))?;
@@ -1110,9 +1107,23 @@ pub fn view(a: ViewArgs) -> anyhow::Result<()> {
         );
     }
     if a.hold_s.is_some() || a.record.is_some() {
-        replay_window(&a, &m, &upto, view, &crumbs_until)?;
+        replay_window(&a, &m, &upto, view, &crumbs)?;
     }
     Ok(())
+}
+
+/// Breadcrumbs of a logged run and their times.
+#[derive(Default)]
+struct Crumbs {
+    t_s: Vec<f64>,
+    points: Vec<[f64; 2]>,
+}
+
+impl Crumbs {
+    /// The breadcrumbs dropped by time `t_s`.
+    fn until(&self, t_s: f64) -> &[[f64; 2]] {
+        &self.points[..self.t_s.partition_point(|t| *t <= t_s)]
+    }
 }
 
 #[cfg(feature = "vision")]
@@ -1121,27 +1132,22 @@ fn replay_window(
     m: &Metrics,
     upto: &[&LoggedCycle],
     view: hfta::viz::driver_view::DriverView,
-    crumbs_until: &dyn Fn(usize) -> Vec<[f64; 2]>,
+    crumbs: &Crumbs,
 ) -> anyhow::Result<()> {
     use hfta::viz::driver_view::ViewState;
     let show = a.hold_s.is_some();
     let mut w = hfta::yard::view::ViewWindow::open(view, None, a.record.as_deref(), 9.0, show)?;
     for (k, c) in upto.iter().enumerate() {
-        let crumbs = crumbs_until(k);
         let dt = if k > 0 { c.t_s - upto[k - 1].t_s } else { 0.0 };
-        let controller = match c.controller.as_str() {
-            "Adaptive" => ControllerKind::Adaptive,
-            "Neural" => ControllerKind::Neural,
-            "Human" => ControllerKind::Human,
-            _ => ControllerKind::Carrot,
-        };
+        let controller = <ControllerKind as clap::ValueEnum>::from_str(&c.controller, true)
+            .unwrap_or(ControllerKind::Carrot);
         let frame = drive::ViewFrame {
             state: ViewState {
                 path: &m.path_points,
                 pose: Some(c.pose),
                 carrot_r_m: c.carrot_r_m,
                 slip_m: c.slip_m,
-                breadcrumbs: &crumbs,
+                breadcrumbs: crumbs.until(c.t_s),
             },
             t_s: c.t_s,
             rate_hz: if dt > 0.0 { 1.0 / dt } else { 0.0 },
@@ -1170,7 +1176,7 @@ fn replay_window(
     _m: &Metrics,
     _upto: &[&LoggedCycle],
     _view: hfta::viz::driver_view::DriverView,
-    _crumbs_until: &dyn Fn(usize) -> Vec<[f64; 2]>,
+    _crumbs: &Crumbs,
 ) -> anyhow::Result<()> {
     anyhow::bail!(
         "--hold-s and --record use an OpenCV window, built with the `vision` feature (--png works without it)"

@@ -312,6 +312,20 @@ pub fn wrap(a: f64) -> f64 {
     a - t * ((a + std::f64::consts::PI) / t).floor()
 }
 
+/// Show one cycle in the view, if there is one, and hand its keys to the human's input device;
+/// true when the Quit key (Esc/q) was pressed, which ends any run.
+fn show_view(extras: &mut Extras<'_>, frame: &ViewFrame) -> bool {
+    let Some(v) = extras.viewer.as_deref_mut() else {
+        return false;
+    };
+    let keys = v.show(frame);
+    let quit = keys.contains(&crate::control::human::Key::Quit);
+    if let Some(h) = extras.human.as_deref_mut() {
+        keys.into_iter().for_each(|k| h.window_key(k));
+    }
+    quit
+}
+
 /// Drive `path` (yard frame, dense) to its end. Writes one CSV row per cycle to `log`, stops the
 /// robot and flushes the log however the run ends.
 #[allow(clippy::too_many_arguments)]
@@ -409,27 +423,21 @@ pub fn drive(
                 break Err(e.into());
             }
             // The view still updates (showing "no fix") and its keys still count.
-            if let Some(v) = extras.viewer.as_deref_mut() {
-                let frame = ViewFrame {
-                    state: crate::viz::driver_view::ViewState {
-                        path,
-                        pose: None,
-                        carrot_r_m: cfg.carrot_m,
-                        slip_m: slip,
-                        breadcrumbs: &breadcrumbs,
-                    },
-                    t_s: t,
-                    rate_hz: cfg.rate_hz,
-                    controller: cfg.controller,
-                    enabled,
-                };
-                let keys = v.show(&frame);
-                if keys.contains(&human::Key::Quit) {
-                    break Ok(());
-                }
-                if let Some(h) = extras.human.as_deref_mut() {
-                    keys.into_iter().for_each(|k| h.window_key(k));
-                }
+            let frame = ViewFrame {
+                state: crate::viz::driver_view::ViewState {
+                    path,
+                    pose: None,
+                    carrot_r_m: cfg.carrot_m,
+                    slip_m: slip,
+                    breadcrumbs: &breadcrumbs,
+                },
+                t_s: t,
+                rate_hz: cfg.rate_hz,
+                controller: cfg.controller,
+                enabled,
+            };
+            if show_view(&mut extras, &frame) {
+                break Ok(());
             }
             continue;
         };
@@ -543,29 +551,20 @@ pub fn drive(
         }
         cycles += 1;
         last = Some((t, pose));
-        if let Some(v) = extras.viewer.as_deref_mut() {
-            let frame = ViewFrame {
-                state: crate::viz::driver_view::ViewState {
-                    path,
-                    pose: Some([pose.x, pose.y, pose.th]),
-                    carrot_r_m: r,
-                    slip_m: slip,
-                    breadcrumbs: &breadcrumbs,
-                },
-                t_s: t,
-                rate_hz: if dt > 0.0 { 1.0 / dt } else { cfg.rate_hz },
-                controller: cfg.controller,
-                enabled,
-            };
-            for key in v.show(&frame) {
-                if let Some(h) = extras.human.as_deref_mut() {
-                    h.window_key(key);
-                }
-                if key == human::Key::Quit && cfg.controller != ControllerKind::Human {
-                    quit = true;
-                }
-            }
-        }
+        let frame = ViewFrame {
+            state: crate::viz::driver_view::ViewState {
+                path,
+                pose: Some([pose.x, pose.y, pose.th]),
+                carrot_r_m: r,
+                slip_m: slip,
+                breadcrumbs: &breadcrumbs,
+            },
+            t_s: t,
+            rate_hz: if dt > 0.0 { 1.0 / dt } else { cfg.rate_hz },
+            controller: cfg.controller,
+            enabled,
+        };
+        quit |= show_view(&mut extras, &frame);
         if reached || quit {
             break Ok(());
         }
