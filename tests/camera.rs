@@ -48,25 +48,33 @@ struct Run {
     bad_accepted: usize,
 }
 
-fn run(width: u32, height: u32, path: &str, corrupt: f64) -> Run {
+/// The synthetic yard camera at `width` x `height` with `effects`, and the localizer settings
+/// calibrated from its surveyed pairs (returned too).
+fn calibrated(
+    width: u32,
+    height: u32,
+    effects: Effects,
+    seed: u64,
+) -> (Terrain, YardScene, LocatorConfig, Vec<([f64; 2], [f64; 2])>) {
     let t = Terrain::load("mars-yard").unwrap();
     let cam = CameraModel::overhead(width, height, YARD_M, 6.0, -0.03);
-    let mut scene = YardScene::new(
-        &t,
-        cam,
-        DotLayout::default(),
-        Effects {
-            corrupt_prob: corrupt,
-            ..Default::default()
-        },
-        11,
-    );
-    let cal = calibrate::fit(&scene.calibration_pairs(YARD_M, 9, 5)).unwrap();
-    let mut loc = Locator::new(LocatorConfig {
+    let scene = YardScene::new(&t, cam, DotLayout::default(), effects, seed);
+    let pairs = scene.calibration_pairs(YARD_M, 9, 5);
+    let cal = calibrate::fit(&pairs).unwrap();
+    let cfg = LocatorConfig {
         homography: Some(cal.h),
         ..Default::default()
-    })
-    .unwrap();
+    };
+    (t, scene, cfg, pairs)
+}
+
+fn run(width: u32, height: u32, path: &str, corrupt: f64) -> Run {
+    let fx = Effects {
+        corrupt_prob: corrupt,
+        ..Default::default()
+    };
+    let (t, mut scene, cfg, _) = calibrated(width, height, fx, 11);
+    let mut loc = Locator::new(cfg).unwrap();
     let traj = trajectory(&t.path(path).unwrap().points, 0.3, 10.0);
     let mut r = Run {
         pos_cm: vec![],
@@ -173,15 +181,8 @@ fn corrupted_frames_are_skipped_not_believed() {
 
 #[test]
 fn no_rover_is_not_found() {
-    let t = Terrain::load("mars-yard").unwrap();
-    let cam = CameraModel::overhead(640, 480, YARD_M, 6.0, -0.03);
-    let mut scene = YardScene::new(&t, cam, DotLayout::default(), Effects::default(), 3);
-    let cal = calibrate::fit(&scene.calibration_pairs(YARD_M, 9, 5)).unwrap();
-    let mut loc = Locator::new(LocatorConfig {
-        homography: Some(cal.h),
-        ..Default::default()
-    })
-    .unwrap();
+    let (_, mut scene, cfg, _) = calibrated(640, 480, Effects::default(), 3);
+    let mut loc = Locator::new(cfg).unwrap();
     for k in 0..5 {
         let f = scene.render(None, k as f64);
         let fix = loc
@@ -197,15 +198,11 @@ fn frames_from_a_video_file_are_localized() {
     use hfta::vision::locate::bgr_mat;
     use hfta::vision::source::FrameSource;
     use opencv::prelude::*;
-    let t = Terrain::load("mars-yard").unwrap();
-    let cam = CameraModel::overhead(640, 480, YARD_M, 6.0, -0.03);
     let fx = Effects {
         corrupt_prob: 0.0,
         ..Default::default()
     };
-    let mut scene = YardScene::new(&t, cam, DotLayout::default(), fx, 5);
-    let pairs = scene.calibration_pairs(YARD_M, 9, 5);
-    let cal = calibrate::fit(&pairs).unwrap();
+    let (t, mut scene, cfg, pairs) = calibrated(640, 480, fx, 5);
     // Crop to the yard (Appendix A): JPEG flattens the dark floor around it into rows of one
     // value, which the integrity check would take for lost packets.
     let (mut u0, mut v0, mut u1, mut v1) = (f64::MAX, f64::MAX, 0.0f64, 0.0f64);
@@ -242,9 +239,8 @@ fn frames_from_a_video_file_are_localized() {
     }
     let mut src = FrameSource::open(&format!("video:{}", video.display())).unwrap();
     let mut loc = Locator::new(LocatorConfig {
-        homography: Some(cal.h),
         crop_px: Some(crop),
-        ..Default::default()
+        ..cfg
     })
     .unwrap();
     let (mut n, mut ok, mut worst) = (0, 0, 0.0f64);

@@ -231,7 +231,7 @@ mod with_opencv {
                     s.newest = Some((cap.at, cap.seq, fix.pose));
                     drop(s);
                     if fon.load(Ordering::Relaxed) {
-                        *fd.lock().expect("feed lock") = Some((cap.image.clone(), fix.dots_px));
+                        *fd.lock().expect("feed lock") = Some((cap.image, fix.dots_px));
                     }
                     let _ = writeln!(log, "{row}");
                 }

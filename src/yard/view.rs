@@ -110,10 +110,10 @@ impl ViewWindow {
         let Some(feed) = &self.camera else {
             return Ok(world);
         };
-        let Some((img, dots)) = feed.lock().expect("feed lock").clone() else {
+        // A copy of the newest frame to draw on (the camera thread replaces the shared one).
+        let Some((mut cam, dots)) = feed.lock().expect("feed lock").clone() else {
             return Ok(world);
         };
-        let mut cam = img.clone();
         let colours = [
             Scalar::new(0.0, 255.0, 255.0, 0.0),
             Scalar::new(255.0, 0.0, 0.0, 0.0),
