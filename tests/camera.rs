@@ -55,7 +55,12 @@ fn calibrated(
     height: u32,
     effects: Effects,
     seed: u64,
-) -> (Terrain, YardScene, LocatorConfig, Vec<hfta::vision::pairs::Pair>) {
+) -> (
+    Terrain,
+    YardScene,
+    LocatorConfig,
+    Vec<hfta::vision::pairs::Pair>,
+) {
     let t = Terrain::load("mars-yard").unwrap();
     let cam = CameraModel::overhead(width, height, YARD_M, 6.0, -0.03);
     let scene = YardScene::new(&t, cam, DotLayout::default(), effects, seed);

@@ -443,12 +443,6 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
         }
     }
     let spec: LinkSpec = a.robot.parse().map_err(anyhow::Error::msg)?;
-    let mut robot = Pioneer::connect(&spec)?;
-    eprintln!(
-        "connected to {} on {}",
-        robot.identity.join(" / "),
-        robot.link
-    );
     let start = Pose {
         x: pts[0][0],
         y: pts[0][1],
@@ -489,14 +483,7 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
         cfg.rate_hz
     );
     let mut human: Option<Box<dyn hfta::control::human::HumanInput>> = match a.controller {
-        ControllerKind::Human => {
-            use std::io::IsTerminal;
-            anyhow::ensure!(
-                a.input != "keyboard" || std::io::stdin().is_terminal() || a.view,
-                "--input keyboard without a terminal needs --view (the keys then come from the view window)"
-            );
-            Some(human_input(&a.input)?)
-        }
+        ControllerKind::Human => Some(human_input(&a.input, a.view)?),
         _ => None,
     };
     #[cfg(feature = "vision")]
@@ -514,6 +501,13 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
         }
         _ => None,
     };
+    // Every setting is checked before the robot is touched.
+    let mut robot = Pioneer::connect(&spec)?;
+    eprintln!(
+        "connected to {} on {}",
+        robot.identity.join(" / "),
+        robot.link
+    );
     let stop = Arc::new(AtomicBool::new(false));
     let s2 = stop.clone();
     let _ = ctrlc::set_handler(move || s2.store(true, std::sync::atomic::Ordering::SeqCst));
@@ -557,8 +551,11 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The human's input device.
-fn human_input(spec: &str) -> anyhow::Result<Box<dyn hfta::control::human::HumanInput>> {
+/// The human's input device (`view`: the driver's-view window is open and can take keys).
+fn human_input(
+    spec: &str,
+    view: bool,
+) -> anyhow::Result<Box<dyn hfta::control::human::HumanInput>> {
     use hfta::control::human::{Keyboard, Script};
     if let Some(f) = spec.strip_prefix("script:") {
         return Ok(Box::new(
@@ -576,9 +573,11 @@ fn human_input(spec: &str) -> anyhow::Result<Box<dyn hfta::control::human::Human
                     "keyboard: cannot put the terminal in raw mode",
                 )?))
             } else {
-                eprintln!(
-                    "keyboard: no terminal; keys come from the driver's view window (--view)"
+                anyhow::ensure!(
+                    view,
+                    "--input keyboard without a terminal needs --view (the keys then come from the view window)"
                 );
+                eprintln!("keyboard: no terminal; keys come from the driver's view window");
                 Ok(Box::new(Keyboard::window_only()))
             }
         }
