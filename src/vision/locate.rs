@@ -93,11 +93,6 @@ impl Locator {
         })
     }
 
-    /// The settings.
-    pub fn config(&self) -> &LocatorConfig {
-        &self.cfg
-    }
-
     /// Forget the last position (the next frame searches the whole image).
     pub fn reset(&mut self) {
         self.last_px = None;

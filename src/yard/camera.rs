@@ -164,7 +164,7 @@ mod with_opencv {
     /// The newest fix and the running tallies.
     #[derive(Default)]
     struct Shared {
-        newest: Option<(Instant, u64, Option<[f64; 3]>)>,
+        newest: Option<(Instant, Option<[f64; 3]>)>,
         tally: CameraTally,
         error: Option<String>,
         ended: bool,
@@ -228,7 +228,7 @@ mod with_opencv {
                     };
                     let mut s = sh.lock().expect("camera lock");
                     let row = s.tally.add(&cap, &fix);
-                    s.newest = Some((cap.at, cap.seq, fix.pose));
+                    s.newest = Some((cap.at, fix.pose));
                     drop(s);
                     if fon.load(Ordering::Relaxed) {
                         *fd.lock().expect("feed lock") = Some((cap.image, fix.dots_px));
@@ -287,7 +287,7 @@ mod with_opencv {
         pub fn first_pose(&self, wait: Duration) -> Option<Pose> {
             let t0 = Instant::now();
             while t0.elapsed() < wait {
-                if let Some((_, _, Some(p))) = self.shared.lock().expect("camera lock").newest {
+                if let Some((_, Some(p))) = self.shared.lock().expect("camera lock").newest {
                     return Some(Pose {
                         x: p[0],
                         y: p[1],
@@ -318,7 +318,7 @@ mod with_opencv {
                     self.name
                 )));
             }
-            let Some((at, _seq, pose)) = s.newest else {
+            let Some((at, pose)) = s.newest else {
                 return Ok(None);
             };
             if at.elapsed() > self.max_age {
