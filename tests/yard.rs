@@ -788,7 +788,7 @@ fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
     let mut viewer = hfta()
         .args(["view"])
         .arg(log)
-        .args(["--at-s", &format!("{t:.3}"), "--hold-s", "20"])
+        .args(["--at-s", &format!("{t:.3}"), "--hold-s", "60"])
         .env("DISPLAY", &x.display)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -798,7 +798,8 @@ fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
     let mut line = String::new();
     out.read_line(&mut line).unwrap();
     assert!(line.starts_with("showing the driver's view"), "{line}");
-    // Screenshots until the window has been drawn (the frame colour appears), for up to 15 s.
+    // Screenshots until the window has been drawn (the frame colour appears), for up to 40 s
+    // (CI runs the yard tests side by side on two cores).
     let shot = dir.join("shot.png");
     let t0 = Instant::now();
     let (buf, width, ch, ox, oy) = loop {
@@ -832,8 +833,10 @@ fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
             break (buf, w, ch, ox, oy);
         }
         assert!(
-            t0.elapsed() < Duration::from_secs(15),
-            "the view's frame never appeared in a screenshot"
+            t0.elapsed() < Duration::from_secs(40),
+            "the view's frame never appeared in a screenshot: {} of {} pixels are not black",
+            buf.chunks(ch).filter(|p| p[..3] != [0, 0, 0]).count(),
+            w * h
         );
     };
     let _ = viewer.kill();

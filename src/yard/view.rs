@@ -41,6 +41,9 @@ pub struct ViewWindow {
     record_path: Option<String>,
     fps: f64,
     show: bool,
+    /// The picture on screen, shown again while holding (a window that missed its first paint,
+    /// as on a loaded X server, is repainted).
+    last: Option<Mat>,
 }
 
 impl ViewWindow {
@@ -68,6 +71,7 @@ impl ViewWindow {
             record_path: record.map(|p| p.display().to_string()),
             fps,
             show,
+            last: None,
         })
     }
 
@@ -207,13 +211,22 @@ impl ViewWindow {
     /// Show a composed frame and return the keys pressed.
     pub fn show_frame(&mut self, f: &ViewFrame) -> Result<Vec<Key>, VisionError> {
         let m = self.compose(f)?;
-        self.show_mat(&m)
+        let keys = self.show_mat(&m)?;
+        self.last = Some(m);
+        Ok(keys)
     }
 
     /// Keep the window up (answering its events) for `secs`, or until Esc/q.
     pub fn hold(&mut self, secs: f64) -> Result<(), VisionError> {
         let t0 = std::time::Instant::now();
+        let mut shown = t0;
         while self.show && t0.elapsed().as_secs_f64() < secs {
+            if let Some(m) = &self.last
+                && shown.elapsed().as_millis() >= 250
+            {
+                highgui::imshow(WINDOW, m)?;
+                shown = std::time::Instant::now();
+            }
             let k = highgui::wait_key_ex(30)?;
             if k >= 0 && Key::from_window_code(k) == Some(Key::Quit) {
                 break;
