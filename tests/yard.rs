@@ -611,18 +611,20 @@ struct Xvfb {
 
 #[cfg(feature = "vision")]
 impl Xvfb {
+    /// Xvfb picks a free display itself (`-displayfd`) and says which once it is ready, so
+    /// stale sockets of earlier servers can neither collide nor pass for a ready server.
     fn start() -> Option<Self> {
-        let n = 90 + std::process::id() % 800;
-        let child = match Command::new("Xvfb")
+        let mut child = match Command::new("Xvfb")
             .args([
-                &format!(":{n}"),
+                "-displayfd",
+                "1",
                 "-screen",
                 "0",
                 "1280x800x24",
                 "-nolisten",
                 "tcp",
             ])
-            .stdout(Stdio::null())
+            .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
         {
@@ -636,12 +638,14 @@ impl Xvfb {
                 return None;
             }
         };
-        let sock = PathBuf::from(format!("/tmp/.X11-unix/X{n}"));
-        let t0 = Instant::now();
-        while !sock.exists() && t0.elapsed() < Duration::from_secs(10) {
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        assert!(sock.exists(), "Xvfb :{n} did not come up");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let n: u32 = line
+            .trim()
+            .parse()
+            .unwrap_or_else(|_| panic!("Xvfb said `{line}`"));
         Some(Self {
             child,
             display: format!(":{n}"),
@@ -652,6 +656,11 @@ impl Xvfb {
 #[cfg(feature = "vision")]
 impl Drop for Xvfb {
     fn drop(&mut self) {
+        // SIGTERM first, so the server removes its socket and lock file.
+        let _ = Command::new("kill")
+            .arg(self.child.id().to_string())
+            .status();
+        std::thread::sleep(Duration::from_millis(200));
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
@@ -835,7 +844,7 @@ fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
         assert!(
             t0.elapsed() < Duration::from_secs(40),
             "the view's frame never appeared in a screenshot: {} of {} pixels are not black",
-            buf.chunks(ch).filter(|p| p[..3] != [0, 0, 0]).count(),
+            buf.chunks(ch).filter(|p| p.iter().any(|&b| b != 0)).count(),
             w * h
         );
     };
