@@ -776,6 +776,46 @@ fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
     }
 }
 
+/// A screenshot as 8-bit RGB, whatever PNG colour type it was written with.
+#[cfg(feature = "vision")]
+struct RgbImage {
+    w: i64,
+    h: i64,
+    rgb: Vec<[u8; 3]>,
+}
+
+#[cfg(feature = "vision")]
+impl RgbImage {
+    fn read(path: &Path) -> Self {
+        let mut dec =
+            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+        dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+        let mut r = dec.read_info().unwrap();
+        let mut buf = vec![0; r.output_buffer_size()];
+        let info = r.next_frame(&mut buf).unwrap();
+        let ch = info.color_type.samples();
+        let rgb = buf[..info.buffer_size()]
+            .chunks(ch)
+            .map(|p| {
+                if ch < 3 {
+                    [p[0]; 3]
+                } else {
+                    [p[0], p[1], p[2]]
+                }
+            })
+            .collect();
+        Self {
+            w: info.width as i64,
+            h: info.height as i64,
+            rgb,
+        }
+    }
+
+    fn px(&self, u: i64, v: i64) -> [u8; 3] {
+        self.rgb[(v * self.w + u) as usize]
+    }
+}
+
 #[cfg(feature = "vision")]
 fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
     use hfta::viz::driver_view::{DriverView, SLIP_SCALE, colour};
@@ -800,7 +840,7 @@ fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
         .args(["--at-s", &format!("{t:.3}"), "--hold-s", "60"])
         .env("DISPLAY", &x.display)
         .stdout(Stdio::piped())
-        .stderr(Stdio::null())
+        .stderr(std::fs::File::create(dir.join("viewer.err")).unwrap())
         .spawn()
         .unwrap();
     let mut out = BufReader::new(viewer.stdout.take().unwrap());
@@ -810,50 +850,48 @@ fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
     // Screenshots until the window has been drawn (the frame colour appears), for up to 40 s
     // (CI runs the yard tests side by side on two cores).
     let shot = dir.join("shot.png");
+    // The last screenshot is kept for a look after a failure.
+    let kept = Path::new(env!("CARGO_TARGET_TMPDIR")).join("view-screenshot.png");
     let t0 = Instant::now();
-    let (buf, width, ch, ox, oy) = loop {
+    let (shot_rgb, ox, oy) = loop {
         std::thread::sleep(Duration::from_millis(500));
         let st = Command::new("import")
             .args(["-display", &x.display, "-window", "root"])
-            .arg(&shot)
+            // PNG24: ImageMagick otherwise writes a colour-mapped PNG whenever the screen has
+            // at most 256 colours, which the pixel checks would misread.
+            .arg(format!("PNG24:{}", shot.display()))
             .status()
             .unwrap();
         assert!(st.success(), "import (ImageMagick) failed");
-        let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
-        let mut r = dec.read_info().unwrap();
-        let mut buf = vec![0; r.output_buffer_size()];
-        let info = r.next_frame(&mut buf).unwrap();
-        let (w, h, ch) = (
-            info.width as i64,
-            info.height as i64,
-            info.color_type.samples(),
-        );
-        let px = |u: i64, v: i64| -> [u8; 3] {
-            let i = (v * w + u) as usize * ch;
-            [buf[i], buf[i + 1], buf[i + 2]]
-        };
+        let img = RgbImage::read(&shot);
         // The view's top-left corner: the first pixel of its frame colour.
-        let found = (0..h).find_map(|v| {
-            (0..w - 21)
-                .find(|&u| px(u, v) == colour::BORDER && px(u + 20, v) == colour::BORDER)
+        let found = (0..img.h).find_map(|v| {
+            (0..img.w - 21)
+                .find(|&u| img.px(u, v) == colour::BORDER && img.px(u + 20, v) == colour::BORDER)
                 .map(|u| (u, v))
         });
         if let Some((ox, oy)) = found {
-            break (buf, w, ch, ox, oy);
+            break (img, ox, oy);
         }
-        assert!(
-            t0.elapsed() < Duration::from_secs(40),
-            "the view's frame never appeared in a screenshot: {} of {} pixels are not black",
-            buf.chunks(ch).filter(|p| p.iter().any(|&b| b != 0)).count(),
-            w * h
-        );
+        if t0.elapsed() > Duration::from_secs(40) {
+            let alive = matches!(viewer.try_wait(), Ok(None));
+            let _ = viewer.kill();
+            let _ = std::fs::copy(&shot, &kept);
+            panic!(
+                "the view's frame never appeared in a screenshot ({}): {} of {} pixels are not \
+                 black; the viewer is {}; it said: {}",
+                kept.display(),
+                img.rgb.iter().filter(|p| **p != [0, 0, 0]).count(),
+                img.w * img.h,
+                if alive { "still running" } else { "gone" },
+                std::fs::read_to_string(dir.join("viewer.err")).unwrap_or_default()
+            );
+        }
     };
     let _ = viewer.kill();
     let _ = viewer.wait();
-    let px = |u: i64, v: i64| -> [u8; 3] {
-        let i = (v * width + u) as usize * ch;
-        [buf[i], buf[i + 1], buf[i + 2]]
-    };
+    let _ = std::fs::copy(&shot, &kept);
+    let px = |u: i64, v: i64| shot_rgb.px(u, v);
     let m = metrics(log);
     let view = DriverView::around(&m.path_points, 0.5, 120.0);
     let at = |p: [f64; 2]| {
@@ -866,9 +904,24 @@ fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
             (-1..=1).any(|du| px(ox + q[0].round() as i64 + du, oy + q[1].round() as i64 + dv) == c)
         })
     };
-    let far_path = m.path_points[m.path_points.len() * 3 / 4];
-    assert!(near(far_path, colour::PATH), "path pixel at {far_path:?}");
-    assert_eq!(at(pose), colour::ROVER, "rover at {pose:?}");
+    // Breadcrumbs are drawn over the path and may hide any one point of it, so most of a
+    // dozen points spread along it must show the path colour.
+    let probes: Vec<[f64; 2]> = (0..12)
+        .map(|k| m.path_points[k * (m.path_points.len() - 1) / 12])
+        .collect();
+    let shown = probes.iter().filter(|p| near(**p, colour::PATH)).count();
+    assert!(
+        shown >= 9,
+        "the path shows at only {shown} of {} points (screenshot {})",
+        probes.len(),
+        kept.display()
+    );
+    assert_eq!(
+        at(pose),
+        colour::ROVER,
+        "rover at {pose:?} (screenshot {})",
+        kept.display()
+    );
     let slip_len_px = (slip[0].hypot(slip[1])) * SLIP_SCALE * 120.0;
     assert!(
         slip_len_px > 15.0,
@@ -878,7 +931,11 @@ fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
         pose[0] + 0.75 * SLIP_SCALE * slip[0],
         pose[1] + 0.75 * SLIP_SCALE * slip[1],
     ];
-    assert!(near(on_slip, colour::SLIP), "slip vector at {on_slip:?}");
+    assert!(
+        near(on_slip, colour::SLIP),
+        "slip vector at {on_slip:?} (screenshot {})",
+        kept.display()
+    );
     println!(
         "screenshot: view at ({ox}, {oy}); path, rover and slip vector where expected at t = {t:.2} s"
     );
