@@ -97,12 +97,16 @@ pub fn smooth(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -
         };
     }
     let half_diag = clearance_m.cell_m * std::f32::consts::FRAC_1_SQRT_2;
+    let [x0, y0, x1, y1] = clearance_m.extent_w();
     let bounds: Vec<f64> = points
         .iter()
         .map(|&p| {
+            // The map's edge bounds the corridor like an obstacle (a box reaching past it let
+            // the QP move points off the map, which the rollouts then refused).
+            let edge = (p[0] - x0).min(x1 - p[0]).min(p[1] - y0).min(y1 - p[1]);
             let c = clearance_m
                 .cell_of(p)
-                .map(|(i, j)| *clearance_m.at(i, j))
+                .map(|(i, j)| clearance_m.at(i, j).min(edge))
                 .unwrap_or(0.0);
             let free = (c - sp.margin_m - half_diag) * std::f32::consts::FRAC_1_SQRT_2;
             free.min(sp.max_shift_m) as f64
