@@ -11,7 +11,7 @@ fn main() {
     let b = Batch::new(&t, &rover, &t.paths, &BatchSpec::default()).unwrap();
     let mut g = GpuContext::acquire(true).unwrap().expect("an adapter");
     let gs = g.run(&b, &mut |_, _| {}).unwrap();
-    let cs = hfta::rollout::cpu::run_batch(&b.inputs(), &b.jobs);
+    let cs = hfta::rollout::cpu::run_batch(&b.inputs(), &mut |_, _| {});
     for (x, y) in gs.iter().zip(&cs) {
         println!("gpu {:?}\ncpu {:?}\n", x, y);
     }

@@ -151,7 +151,8 @@ var<private> ph: vec3<f32>;
 // ---- wheel.rs ------------------------------------------------------------------------
 
 fn exp_approx(x: f32) -> f32 {
-    let t = clamp(x, -125.0, 125.0) * LOG2_E;
+    // [-87, 88]: 2^i stays a normal float (the CPU twin explains).
+    let t = clamp(x, -87.0, 88.0) * LOG2_E;
     let i = floor(t + 0.5);
     let f = t - i;
     let q = 1.0

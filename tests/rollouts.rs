@@ -233,3 +233,60 @@ fn cli_plan_rank_and_wheel_end_to_end() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad.json"));
 }
+
+/// The CPU engine runs rollouts side by side on SIMD lanes (`rollout::cpu::lanes`); every
+/// state it returns must be bit for bit the scalar twin's (`run_job`), for both steering
+/// kinds, mixed soils, soil samples, and rollouts that end early (slides, tip-overs, stuck,
+/// obstacles) while their neighbours drive on.
+#[test]
+fn the_lane_engine_gives_the_scalar_twins_states_bit_for_bit() {
+    use hfta::rollout::cpu;
+    let mut outcomes = std::collections::BTreeSet::new();
+    let mut check = |what: &str, b: &Batch| {
+        let inp = b.inputs();
+        let lanes = cpu::run_batch(&inp, &mut |_, _| {});
+        assert_eq!(lanes.len(), b.jobs.len());
+        for (k, (s, job)) in lanes.iter().zip(&b.jobs).enumerate() {
+            let scalar = cpu::run_job(&inp, job, None);
+            assert_eq!(
+                bytemuck::bytes_of(s),
+                bytemuck::bytes_of(&scalar),
+                "{what}: job {k}: lanes {s:?}\nscalar {scalar:?}"
+            );
+            outcomes.insert(Outcome::from_code(s.status).name());
+        }
+    };
+    for (terrain, start, goal, samples) in [
+        ("rough-field", [2.0, 8.0], [22.0, 8.0], 4),
+        ("slope-up20-roll20", [2.0, 3.0], [12.0, 3.0], 1),
+        ("bump-turns", [2.0, 2.0], [17.0, 18.0], 2),
+    ] {
+        let t = Terrain::load(terrain).unwrap();
+        for rover in [Rover::rocky8(), Rover::p3at()] {
+            let mut req = hfta::bench::hfta512_request(12);
+            req.start = start;
+            req.goal = goal;
+            req.rover = rover.clone();
+            req.batch.soil_samples = samples;
+            req.batch.adaptive = rover.wheels_b.len() == 4;
+            let out = pipeline::plan(&t, &req, &mut pipeline::cpu_runner, &mut |_, _, _| {})
+                .unwrap_or_else(|e| panic!("{terrain}: {e}"));
+            check(terrain, &out.batch);
+        }
+    }
+    // Straight through a boulder beside paths that drive on.
+    let t = Terrain::load("mars-yard").unwrap();
+    let b = Batch::new(
+        &t,
+        &Rover::p3at(),
+        &[
+            named(vec![[4.8, 0.35], [5.95, 0.35]]),
+            named(vec![[1.0, 1.0], [3.0, 1.5]]),
+        ],
+        &BatchSpec::default(),
+    )
+    .unwrap();
+    check("boulder", &b);
+    println!("outcomes seen: {outcomes:?}");
+    assert!(outcomes.len() >= 3, "too few kinds of ending: {outcomes:?}");
+}

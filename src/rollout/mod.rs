@@ -284,26 +284,18 @@ impl Batch {
 
     /// Run on the CPU.
     pub fn run_cpu(&self) -> Vec<RolloutResult> {
-        cpu::run_batch(&self.inputs(), &self.jobs)
-            .iter()
-            .map(RolloutResult::from)
-            .collect()
+        self.run_cpu_with_progress(&mut |_, _| {})
     }
 
-    /// Run on the CPU in slices, calling `progress(done, total)` after each.
+    /// Run on the CPU, calling `progress(done, total)` now and then.
     pub fn run_cpu_with_progress(
         &self,
         progress: &mut dyn FnMut(usize, usize),
     ) -> Vec<RolloutResult> {
-        let total = self.jobs.len();
-        let slice = total.div_ceil(20).max(64);
-        let inp = self.inputs();
-        let mut out = Vec::with_capacity(total);
-        for chunk in self.jobs.chunks(slice) {
-            out.extend(cpu::run_batch(&inp, chunk).iter().map(RolloutResult::from));
-            progress(out.len(), total);
-        }
-        out
+        cpu::run_batch(&self.inputs(), progress)
+            .iter()
+            .map(RolloutResult::from)
+            .collect()
     }
 
     /// Rerun one job on the CPU recording every step (for plots).

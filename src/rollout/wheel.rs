@@ -113,14 +113,16 @@ pub fn contact(soil: &SoilGpu, load_n: f32, radius_m: f32, width_m: f32) -> Cont
 
 /// Below this `a x` the Janosi terms use their Taylor series: the closed forms cancel
 /// catastrophically in f32 there (truncation error of the series at the switch ~1e-8).
-const SERIES_BELOW: f32 = 0.1;
+pub const SERIES_BELOW: f32 = 0.1;
 
 /// exp(x) by range reduction to 2^i * 2^f, |f| <= 1/2, and a degree-6 Taylor polynomial of
-/// 2^f (relative error ~2e-7 near 0, ~1e-6 at |x| = 30 from rounding x log2 e). The kernel's `exp_approx` is the same arithmetic, so the
-/// CPU and GPU backends agree to rounding; it is also ~3x cheaper than libm's `expf`.
+/// 2^f (relative error ~2e-7 near 0, ~1e-6 at |x| = 30 from rounding x log2 e). The kernel's
+/// `exp_approx` is the same arithmetic, so the CPU and GPU backends agree to rounding; it is
+/// also ~3x cheaper than libm's `expf`. `x` is clamped to [-87, 88], where 2^i is a normal
+/// float: below, the result is ~1.6e-38 instead of a denormal or 0; above, f32 overflows anyway.
 #[inline]
 pub fn exp_approx(x: f32) -> f32 {
-    let t = x.clamp(-125.0, 125.0) * std::f32::consts::LOG2_E;
+    let t = x.clamp(-87.0, 88.0) * std::f32::consts::LOG2_E;
     let i = (t + 0.5).floor(); // not round(): WGSL rounds ties to even
     let f = t - i;
     let p = 1.0
@@ -128,7 +130,13 @@ pub fn exp_approx(x: f32) -> f32 {
             + f * (0.240_226_5
                 + f * (0.055_504_11
                     + f * (0.009_618_129 + f * (0.001_333_355_8 + f * 0.000_154_035_3)))));
-    p * f32::from_bits(((i as i32 + 127) as u32) << 23)
+    // 2^i from the biased exponent i + 127 (1..=254 here), read off the mantissa of
+    // 2^23 + i + 127 instead of a float-to-int conversion: the same bits as
+    // `((i as i32 + 127) as u32) << 23`, and it vectorises (the saturating `as` does not).
+    let biased = (i + 127.0 + 8_388_608.0)
+        .to_bits()
+        .wrapping_sub(0x4B00_0000);
+    p * f32::from_bits(biased << 23)
 }
 
 /// [`janosi`] and [`janosi_d`] together, sharing one exponential.
@@ -165,17 +173,19 @@ pub fn janosi_d(x: f32, a: f32) -> f32 {
     a * (1.0 - e - ax * e) / (ax * ax)
 }
 
+/// Speed below which [`slip`] stops dividing by the speeds, m/s.
+pub const SLIP_EPS_MPS: f32 = 1e-3;
+
 /// Longitudinal slip of a wheel of rim speed `u` over ground speed `vg` (m/s), unified form
 /// of the driving `(r w - v) / (r w)` and skidding `(r w - v) / v` definitions (Wong 2.3):
 /// `s = (u - vg) / max(|u|, |vg|, eps)` clamped to [-1, 1], with ds/dvg.
 #[inline]
 pub fn slip(u: f32, vg: f32) -> (f32, f32) {
-    const EPS: f32 = 1e-3;
     let (au, av) = (u.abs(), vg.abs());
     // One reciprocal: the denominator is max(|u|, |vg|, eps) in every regime.
-    let inv = 1.0 / au.max(av).max(EPS);
+    let inv = 1.0 / au.max(av).max(SLIP_EPS_MPS);
     let s = (u - vg) * inv;
-    let ds = if au >= av || av < EPS {
+    let ds = if au >= av || av < SLIP_EPS_MPS {
         -inv
     } else {
         -u * inv * inv * vg.signum()
@@ -257,6 +267,13 @@ mod tests {
             );
             x += 0.0137;
         }
+        // The ends of the range stay normal floats (a too-wide clamp once gave garbage
+        // exponents there).
+        let tiny = exp_approx(-200.0);
+        assert!(tiny > 0.0 && tiny < 2e-38, "{tiny}");
+        let big = exp_approx(200.0);
+        assert!(big.is_finite() && big > 1e38, "{big}");
+        assert!(exp_approx(f32::NAN).is_nan());
         let (j, dj) = janosi_both(0.3, 12.0);
         assert!((j - janosi(0.3, 12.0)).abs() < 1e-6 && (dj - janosi_d(0.3, 12.0)).abs() < 1e-5);
     }

@@ -1,16 +1,13 @@
-//! The CPU backend: rayon over rollouts, each running the CPU twin of the WGSL kernel.
+//! The CPU backend: rayon workers, each advancing a group of rollouts together on SIMD lanes
+//! ([`lanes`]), every lane running the CPU twin of the WGSL kernel ([`rollout`]).
 
+pub mod lanes;
 pub mod rollout;
-
-use rayon::prelude::*;
 
 use super::types::State;
 pub use rollout::{Inputs, TracePoint, run_job};
 
-/// Run `jobs` (a slice of the batch's jobs) on the CPU, in parallel over rollouts.
-pub fn run_batch(inp: &Inputs, jobs: &[super::types::Job]) -> Vec<State> {
-    jobs.par_iter()
-        .with_min_len(2)
-        .map(|job| run_job(inp, job, None))
-        .collect()
+/// Run every job of `inp` on the CPU; `progress(done, total)` is called now and then.
+pub fn run_batch(inp: &Inputs, progress: &mut dyn FnMut(usize, usize)) -> Vec<State> {
+    lanes::run_batch(inp, progress)
 }

@@ -16,17 +16,17 @@ const OFF_MAP_CELL: u32 = 0xFFFF_FFFE;
 pub const NEWTON_ITERS: usize = 3;
 /// A Newton step below these ends the solve early (same rule in the WGSL twin): body speed,
 /// lateral slip ratio, yaw rate.
-const SPEED_TOL_MPS: f32 = 1e-6;
-const BETA_TOL: f32 = 1e-6;
-const YAW_TOL_RPS: f32 = 1e-6;
+pub(crate) const SPEED_TOL_MPS: f32 = 1e-6;
+pub(crate) const BETA_TOL: f32 = 1e-6;
+pub(crate) const YAW_TOL_RPS: f32 = 1e-6;
 /// Lateral demand below which there is no drift to solve for, N.
-const LATERAL_MIN_N: f32 = 1e-3;
+pub(crate) const LATERAL_MIN_N: f32 = 1e-3;
 /// Segments searched for the nearest one (the last achieved waypoint).
 const NEAR_WINDOW: u32 = 4;
 /// Time constant of the acceleration seen by load transfer, s.
-const ACCEL_TAU_S: f32 = 0.2;
+pub(crate) const ACCEL_TAU_S: f32 = 0.2;
 /// Velocity scale of the smooth sign of compaction resistance, m/s.
-const V_EPS: f32 = 0.01;
+pub(crate) const V_EPS: f32 = 0.01;
 
 /// Read-only inputs of a batch, in the kernel's binding order.
 pub struct Inputs<'a> {
@@ -45,6 +45,7 @@ pub struct Inputs<'a> {
 }
 
 /// Height at world point (bilinear between cell centres, clamped).
+#[inline]
 pub fn height_at(p: &SimParams, heights: &[f32], x: f32, y: f32) -> f32 {
     let fx = ((x - p.origin_x) * p.inv_cell - 0.5).clamp(0.0, (p.nx - 1) as f32);
     let fy = ((y - p.origin_y) * p.inv_cell - 0.5).clamp(0.0, (p.ny - 1) as f32);
@@ -63,6 +64,7 @@ pub fn height_at(p: &SimParams, heights: &[f32], x: f32, y: f32) -> f32 {
 }
 
 /// Soil class of the cell under a world point, `None` off the map.
+#[inline]
 pub fn cell_at(p: &SimParams, cells: &[u32], x: f32, y: f32) -> Option<u32> {
     let fx = (x - p.origin_x) * p.inv_cell;
     let fy = (y - p.origin_y) * p.inv_cell;
@@ -73,12 +75,14 @@ pub fn cell_at(p: &SimParams, cells: &[u32], x: f32, y: f32) -> Option<u32> {
 }
 
 /// Wrap an angle to (-pi, pi].
+#[inline]
 pub fn wrap_angle(a: f32) -> f32 {
     let two_pi = std::f32::consts::TAU;
     a - two_pi * ((a + std::f32::consts::PI) / two_pi).floor()
 }
 
 /// Distance from `q` to segment `a`-`b` and the projection parameter `t` (unclamped).
+#[inline]
 pub fn seg_dist(q: [f32; 2], a: [f32; 2], b: [f32; 2]) -> (f32, f32) {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let l2 = (dx * dx + dy * dy).max(1e-12);
@@ -89,6 +93,7 @@ pub fn seg_dist(q: [f32; 2], a: [f32; 2], b: [f32; 2]) -> (f32, f32) {
 }
 
 /// The follower's view of the path: carrot point, path error, updated waypoint.
+#[derive(Clone, Copy, Debug)]
 pub struct Follow {
     /// Carrot point (eq. 5), world m.
     pub carrot: [f32; 2],
@@ -103,6 +108,7 @@ pub struct Follow {
 /// Carrot-following on the true pose (thesis eq. 5, 6): advance the last achieved waypoint,
 /// measure the path error against the segments beside it, and find the first forward
 /// intersection of the carrot circle with the path.
+#[inline]
 pub fn follow(p: &SimParams, pts: &[[f32; 2]], job: &Job, s: &mut State, radius: f32) -> Follow {
     let q = [s.x, s.y];
     let nseg = job.path_len - 1;
@@ -264,7 +270,7 @@ fn yaw_residual(
 }
 
 /// One safeguarded Newton update inside the bracket [lo, hi].
-fn newton_update(x: f32, g: f32, dg: f32, lo: &mut f32, hi: &mut f32) -> f32 {
+pub(crate) fn newton_update(x: f32, g: f32, dg: f32, lo: &mut f32, hi: &mut f32) -> f32 {
     if g > 0.0 {
         *hi = x;
     } else {
@@ -298,6 +304,7 @@ pub struct TracePoint {
 
 /// The ground under the rover: each wheel's soil class and the attitude of the plane through
 /// the wheel contacts.
+#[derive(Clone, Copy, Debug)]
 pub struct Attitude {
     /// Soil class per wheel.
     pub cls: [u32; 8],
@@ -309,10 +316,15 @@ pub struct Attitude {
     pub cr: f32,
     /// sin(roll), positive left side up.
     pub sr: f32,
+    /// cos(yaw), for the pose update.
+    pub cy: f32,
+    /// sin(yaw).
+    pub sy: f32,
 }
 
 /// Step 1: wheel positions, heights and soils (the WGSL `attitude`). Sets `s.status` and returns
 /// `None` when the body centre or a wheel is off the map or on an obstacle.
+#[inline]
 pub fn attitude(inp: &Inputs, s: &mut State) -> Option<Attitude> {
     let p = inp.params;
     let n = p.n_wheels as usize;
@@ -368,10 +380,13 @@ pub fn attitude(inp: &Inputs, s: &mut State) -> Option<Attitude> {
         sp: slope_x * cp,
         cr,
         sr: slope_y * cr,
+        cy,
+        sy,
     })
 }
 
 /// What one physics step produced, for the costs.
+#[derive(Clone, Copy, Debug)]
 pub struct Physics {
     /// Total wheel power sum |u_i H_i|, W.
     pub power_w: f32,
@@ -398,8 +413,7 @@ pub fn physics(
     let p = inp.params;
     let n = p.n_wheels as usize;
     let (cp, sp, cr, sr) = (att.cp, att.sp, att.cr, att.sr);
-    let cy = s.yaw.cos();
-    let sy = s.yaw.sin();
+    let (cy, sy) = (att.cy, att.sy);
     let lag = (p.dt / p.motor_tau_s).min(1.0);
     for i in 0..n {
         s.u[i] += (ucmd[i].clamp(-p.max_speed_mps, p.max_speed_mps) - s.u[i]) * lag;
@@ -564,16 +578,33 @@ pub fn physics(
     })
 }
 
-/// Advance one rollout by one step (the WGSL `step`): attitude, follower, wheel commands,
-/// physics, costs, stops.
-pub fn step(inp: &Inputs, job: &Job, s: &mut State, trace: Option<&mut Vec<TracePoint>>) {
+/// What the follower asks of the wheels in one step: the ground under the rover, the
+/// follower's view of the path and the wheel commands (the WGSL `step` before `physics`).
+#[derive(Clone, Copy, Debug)]
+pub struct Command {
+    /// Wheel soils and body attitude.
+    pub att: Attitude,
+    /// Carrot, path error and progress.
+    pub fol: Follow,
+    /// Distance to the goal, m.
+    pub dgoal: f32,
+    /// Rim-speed command per wheel, m/s.
+    pub ucmd: [f32; 8],
+    /// Rolling direction per wheel, body x.
+    pub ex: [f32; 8],
+    /// Rolling direction per wheel, body y.
+    pub ey: [f32; 8],
+    /// Yaw-rate command, rad/s.
+    pub omega_cmd: f32,
+}
+
+/// Steps 1-2 of a step: attitude, follower (eq. 5 / eq. 6) on the true pose, wheel
+/// commands. `None` when the rover stopped on the map's edge or an obstacle (`s.status`).
+#[inline]
+pub fn command(inp: &Inputs, job: &Job, s: &mut State) -> Option<Command> {
     let p = inp.params;
-    if s.status != status::RUNNING {
-        return;
-    }
     let n = p.n_wheels as usize;
-    let Some(att) = attitude(inp, s) else { return };
-    // 2. Follower (eq. 5 / eq. 6) on the true pose.
+    let att = attitude(inp, s)?;
     let mut radius = p.carrot_radius_m;
     if p.adaptive_alpha_s > 0.0 {
         radius = (p.adaptive_alpha_s * s.v.abs()).clamp(p.carrot_min_m, p.carrot_max_m);
@@ -605,14 +636,31 @@ pub fn step(inp: &Inputs, job: &Job, s: &mut State, trace: Option<&mut Vec<Trace
             ucmd[i] = mag;
         }
     }
-    let Some(ph) = physics(inp, job.soil_sample, s, &att, &ucmd, &ex, &ey, omega_cmd) else {
-        return;
-    };
-    // 7. Costs: energy (eq. 3), path error (eq. 2), slip.
+    Some(Command {
+        att,
+        fol,
+        dgoal,
+        ucmd,
+        ex,
+        ey,
+        omega_cmd,
+    })
+}
+
+/// Steps 7-8 of a step: costs (energy eq. 3, path error eq. 2, slip) and stops.
+#[inline]
+pub fn account(
+    p: &SimParams,
+    job: &Job,
+    s: &mut State,
+    c: &Command,
+    ph: &Physics,
+    trace: Option<&mut Vec<TracePoint>>,
+) {
     let (v, v_y) = (s.v, s.v_y);
     s.energy_j += ph.power_w * p.dt;
     s.peak_power_w = s.peak_power_w.max(ph.power_w);
-    s.path_error_ms += fol.path_err_m * p.dt;
+    s.path_error_ms += c.fol.path_err_m * p.dt;
     s.slip_time += ph.slip_abs * p.dt;
     s.slip_dist_m += ((ph.u_mean - v) * (ph.u_mean - v) + v_y * v_y).sqrt() * p.dt;
     s.dist_m += (v * v + v_y * v_y).sqrt() * p.dt;
@@ -628,22 +676,44 @@ pub fn step(inp: &Inputs, job: &Job, s: &mut State, trace: Option<&mut Vec<Trace
             v,
         });
     }
-    // 8. Stops.
     let nseg = job.path_len - 1;
-    if s.wp + 1 >= nseg && (dgoal < p.goal_tol_m || fol.t_last > 1.0) {
+    if s.wp + 1 >= nseg && (c.dgoal < p.goal_tol_m || c.fol.t_last > 1.0) {
         s.status = status::REACHED;
     } else if v < -0.5 * p.cruise_speed_mps {
         // Sliding backwards against a forward command: traction lost on the slope.
         s.status = status::SLIDE;
     } else if s.step % p.stuck_window_steps == 0 {
-        if fol.progress_m - s.checkpoint_m < p.stuck_min_progress_m {
+        if c.fol.progress_m - s.checkpoint_m < p.stuck_min_progress_m {
             s.status = status::STUCK;
         }
-        s.checkpoint_m = fol.progress_m;
+        s.checkpoint_m = c.fol.progress_m;
     }
     if s.status == status::RUNNING && s.step >= job.max_steps {
         s.status = status::TIMEOUT;
     }
+}
+
+/// Advance one rollout by one step (the WGSL `step`): [`command`], [`physics`], [`account`].
+pub fn step(inp: &Inputs, job: &Job, s: &mut State, trace: Option<&mut Vec<TracePoint>>) {
+    if s.status != status::RUNNING {
+        return;
+    }
+    let Some(c) = command(inp, job, s) else {
+        return;
+    };
+    let Some(ph) = physics(
+        inp,
+        job.soil_sample,
+        s,
+        &c.att,
+        &c.ucmd,
+        &c.ex,
+        &c.ey,
+        c.omega_cmd,
+    ) else {
+        return;
+    };
+    account(inp.params, job, s, &c, &ph, trace);
 }
 
 /// The start state of a job: at the first waypoint, facing the first segment, at rest.

@@ -1,0 +1,767 @@
+//! The CPU engine: `L` rollouts advance together, one step at a time, as the lanes of SIMD
+//! registers.
+//!
+//! Attitude, follower and costs stay per rollout ([`command`], [`account`]: table lookups,
+//! trigonometry and path searches that differ from rollout to rollout). The wheel-soil physics,
+//! most of a step's arithmetic (Bekker contact, the lateral and longitudinal Newton solves with
+//! a Janosi exponential per wheel and iteration), runs across the lanes in fixed-size arrays
+//! that the compiler turns into SIMD; [`run_batch`] picks AVX-512 or AVX2 code at run time where
+//! the CPU has them. Every lane does exactly the arithmetic of the scalar twin
+//! ([`super::rollout::physics`]) in the same order: the same `exp_approx`, no fused
+//! multiply-adds (Rust never contracts), both sides of a branch computed and one selected, and
+//! Newton iterations masked per lane (a lane that converged keeps its iterate and re-evaluates
+//! the residual at it, which gives the same thrusts again). So a batch gives bit-for-bit the
+//! states of [`super::rollout::run_job`], which the tests check.
+//!
+//! Why across rollouts and not across wheels: vectorising the per-wheel loops of one rollout
+//! was measured bit-identical and no faster (six wheels fill eight lanes badly, and the solves'
+//! sums over wheels serialise); across rollouts every lane is busy and the sums stay per lane.
+
+#![allow(
+    clippy::too_many_arguments,
+    clippy::needless_range_loop,
+    clippy::manual_range_contains,
+    clippy::manual_clamp,
+    reason = "lane code mirrors the scalar twin's arithmetic and branches one for one"
+)]
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use bytemuck::Zeroable;
+
+use super::rollout::{
+    ACCEL_TAU_S, BETA_TOL, Command, Inputs, LATERAL_MIN_N, NEWTON_ITERS, Physics, SPEED_TOL_MPS,
+    V_EPS, YAW_TOL_RPS, account, command, initial_state, newton_update, wrap_angle,
+};
+use crate::rollout::types::{State, status};
+use crate::rollout::wheel::{SERIES_BELOW, SLIP_EPS_MPS, exp_approx};
+
+/// Values of one quantity across the lanes.
+type V<const L: usize> = [f32; L];
+
+/// One value per wheel (8 at most) and lane, wheel-major.
+type W<const L: usize> = [[f32; L]; 8];
+
+/// `[f(0), f(1), ...]` (a plain loop: `std::array::from_fn` does not vectorise here).
+#[inline(always)]
+fn map<const L: usize>(f: impl Fn(usize) -> f32) -> V<L> {
+    let mut o = [0.0; L];
+    for l in 0..L {
+        o[l] = f(l);
+    }
+    o
+}
+
+/// [`map`] for flags.
+#[inline(always)]
+fn mask<const L: usize>(f: impl Fn(usize) -> bool) -> [bool; L] {
+    let mut o = [false; L];
+    for l in 0..L {
+        o[l] = f(l);
+    }
+    o
+}
+
+/// [`crate::rollout::wheel::janosi_both`] across lanes.
+#[inline(always)]
+fn janosi_both_l<const L: usize>(x: &V<L>, a: &V<L>) -> (V<L>, V<L>) {
+    let mut j = [0.0; L];
+    let mut d = [0.0; L];
+    for l in 0..L {
+        let (a, ax) = (a[l], a[l] * x[l]);
+        let js = ax * (0.5 - ax * (1.0 / 6.0 - ax * (1.0 / 24.0 - ax / 120.0)));
+        let ds = a * (0.5 - ax * (1.0 / 3.0 - ax * (1.0 / 8.0 - ax / 30.0)));
+        let e = exp_approx(-ax);
+        let inv = 1.0 / ax;
+        let jc = 1.0 - (1.0 - e) * inv;
+        let dc = a * (1.0 - e - ax * e) * inv * inv;
+        let series = ax < SERIES_BELOW;
+        j[l] = if series { js } else { jc };
+        d[l] = if series { ds } else { dc };
+    }
+    (j, d)
+}
+
+/// [`crate::rollout::wheel::janosi`] across lanes.
+#[inline(always)]
+fn janosi_l<const L: usize>(x: &V<L>, a: &V<L>) -> V<L> {
+    let mut j = [0.0; L];
+    for l in 0..L {
+        let ax = a[l] * x[l];
+        let js = ax * (0.5 - ax * (1.0 / 6.0 - ax * (1.0 / 24.0 - ax / 120.0)));
+        let jc = 1.0 - (1.0 - exp_approx(-ax)) / ax;
+        j[l] = if ax < SERIES_BELOW { js } else { jc };
+    }
+    j
+}
+
+/// [`crate::rollout::wheel::slip`] across lanes.
+#[inline(always)]
+fn slip_l<const L: usize>(u: &V<L>, vg: &V<L>) -> (V<L>, V<L>) {
+    let mut s = [0.0; L];
+    let mut d = [0.0; L];
+    for l in 0..L {
+        let (u, vg) = (u[l], vg[l]);
+        let (au, av) = (u.abs(), vg.abs());
+        let inv = 1.0 / au.max(av).max(SLIP_EPS_MPS);
+        let sl = (u - vg) * inv;
+        let ds = if au >= av || av < SLIP_EPS_MPS {
+            -inv
+        } else {
+            -u * inv * inv * vg.signum()
+        };
+        let out = sl > 1.0 || sl < -1.0;
+        s[l] = if sl > 1.0 {
+            1.0
+        } else if sl < -1.0 {
+            -1.0
+        } else {
+            sl
+        };
+        d[l] = if out { 0.0 } else { ds };
+    }
+    (s, d)
+}
+
+/// The lateral shear sum of the scalar twin (`lateral_sum`) across lanes.
+#[inline(always)]
+fn lateral_sum_l<const L: usize>(n: usize, cap: &W<L>, a: &W<L>, beta: &V<L>) -> (V<L>, V<L>) {
+    let mut f = [0.0; L];
+    let mut df = [0.0; L];
+    for i in 0..n {
+        let (j, dj) = janosi_both_l(beta, &a[i]);
+        for l in 0..L {
+            f[l] += cap[i][l] * j[l];
+            df[l] += cap[i][l] * dj[l];
+        }
+    }
+    (f, df)
+}
+
+/// The scalar twin's longitudinal residual (`long_residual`) across lanes: G(v), G'(v), and
+/// per wheel thrust `h` and slip `sl`.
+#[inline(always)]
+fn long_residual_l<const L: usize>(
+    inp: &Inputs,
+    v: &V<L>,
+    omega: &V<L>,
+    v_n: &V<L>,
+    w: &Wheels<L>,
+    grav_x: &V<L>,
+    h: &mut W<L>,
+    sl: &mut W<L>,
+) -> (V<L>, V<L>) {
+    let p = inp.params;
+    let mut f = [0.0; L];
+    let mut df = [0.0; L];
+    let mut sat = [0.0; L];
+    let mut dsat = [0.0; L];
+    for l in 0..L {
+        f[l] = -grav_x[l];
+        let rn = 1.0 / (v[l] * v[l] + V_EPS * V_EPS).sqrt();
+        sat[l] = v[l] * rn;
+        dsat[l] = V_EPS * V_EPS * rn * rn * rn;
+    }
+    for i in 0..p.n_wheels as usize {
+        let xb = p.wheels[i][0];
+        let yb = p.wheels[i][1];
+        let mut vg = [0.0; L];
+        for l in 0..L {
+            vg[l] = (v[l] - omega[l] * yb) * w.ex[i][l] + omega[l] * xb * w.ey[i][l];
+        }
+        let (s, ds) = slip_l(&w.u[i], &vg);
+        let x: V<L> = map(|l| s[l].abs());
+        let (j, dj) = janosi_both_l(&x, &w.a[i]);
+        for l in 0..L {
+            let (capx, ex) = (w.capx[i][l], w.ex[i][l]);
+            let hi = if s[l] < 0.0 {
+                -capx * j[l]
+            } else {
+                capx * j[l]
+            };
+            let dh = capx * dj[l] * ds[l] * ex;
+            h[i][l] = hi;
+            sl[i][l] = s[l];
+            f[l] += ex * (hi - w.rc[i][l] * sat[l]);
+            df[l] += ex * (dh - w.rc[i][l] * dsat[l]);
+        }
+    }
+    let mut g = [0.0; L];
+    let mut dg = [0.0; L];
+    for l in 0..L {
+        g[l] = p.mass_kg * (v[l] - v_n[l]) / p.dt - f[l];
+        dg[l] = p.mass_kg / p.dt - df[l];
+    }
+    (g, dg)
+}
+
+/// The scalar twin's skid-steer yaw residual (`yaw_residual`) across lanes.
+#[inline(always)]
+fn yaw_residual_l<const L: usize>(
+    inp: &Inputs,
+    v: &V<L>,
+    omega: &V<L>,
+    omega_n: &V<L>,
+    w: &Wheels<L>,
+) -> (V<L>, V<L>) {
+    let p = inp.params;
+    let mut m = [0.0; L];
+    let mut dm = [0.0; L];
+    for i in 0..p.n_wheels as usize {
+        let xb = p.wheels[i][0];
+        let yb = p.wheels[i][1];
+        let vg: V<L> = map(|l| v[l] - omega[l] * yb);
+        let (s, ds) = slip_l(&w.u[i], &vg);
+        let x: V<L> = map(|l| s[l].abs());
+        let (j, dj) = janosi_both_l(&x, &w.a[i]);
+        let mut vlat = [0.0; L];
+        let mut den = [0.0; L];
+        let mut beta = [0.0; L];
+        for l in 0..L {
+            let capx = w.capx[i][l];
+            let hi = if s[l] < 0.0 {
+                -capx * j[l]
+            } else {
+                capx * j[l]
+            };
+            let dh = capx * dj[l] * ds[l] * (-yb);
+            m[l] += -yb * hi;
+            dm[l] += -yb * dh;
+            vlat[l] = omega[l] * xb;
+            den[l] = vg[l].abs().max(vlat[l].abs()).max(1e-3);
+            beta[l] = vlat[l].abs() / den[l];
+        }
+        let (jl, djl) = janosi_both_l(&beta, &w.a[i]);
+        for l in 0..L {
+            let cap = w.cap[i][l];
+            let sgn = if omega[l] < 0.0 { -1.0 } else { 1.0 };
+            m[l] -= xb.abs() * cap * jl[l] * sgn;
+            let dm_l = dm[l] - xb.abs() * xb.abs() * cap * djl[l] / den[l];
+            dm[l] = if vlat[l].abs() < den[l] { dm_l } else { dm[l] };
+        }
+    }
+    let mut g = [0.0; L];
+    let mut dg = [0.0; L];
+    for l in 0..L {
+        g[l] = p.yaw_inertia * (omega[l] - omega_n[l]) / p.dt - m[l];
+        dg[l] = p.yaw_inertia / p.dt - dm[l];
+    }
+    (g, dg)
+}
+
+/// Per wheel and lane: what the force balances need.
+struct Wheels<const L: usize> {
+    /// Rim speeds after the motor lag, m/s.
+    u: W<L>,
+    /// Rolling direction, body x and y.
+    ex: W<L>,
+    ey: W<L>,
+    /// Compaction resistance, N.
+    rc: W<L>,
+    /// Shear capacity, N.
+    cap: W<L>,
+    /// Longitudinal share of the capacity after lateral drift, N.
+    capx: W<L>,
+    /// Janosi shape factor L/K.
+    a: W<L>,
+}
+
+/// One Newton sweep over the lanes not yet `done`: converged lanes (step below `tol`) are
+/// marked done, the others take a safeguarded step.
+#[inline(always)]
+fn newton_lanes<const L: usize>(
+    x: &mut V<L>,
+    g: &V<L>,
+    dg: &V<L>,
+    lo: &mut V<L>,
+    hi: &mut V<L>,
+    tol: f32,
+    last: bool,
+    done: &mut [bool; L],
+) {
+    for l in 0..L {
+        if done[l] {
+            continue;
+        }
+        if last || (g[l] / dg[l]).abs() < tol {
+            done[l] = true;
+        } else {
+            x[l] = newton_update(x[l], g[l], dg[l], &mut lo[l], &mut hi[l]);
+        }
+    }
+}
+
+/// [`super::rollout::physics`] for the lanes with a command (`cmds[l]` is `Some`), in step
+/// with each other. Lanes without one take part with harmless stand-in values and are left
+/// untouched.
+#[inline(always)]
+fn physics_lanes<const L: usize>(
+    inp: &Inputs,
+    soil_sample: &[u32; L],
+    st: &mut [State; L],
+    cmds: &[Option<Command>; L],
+) -> [Option<Physics>; L] {
+    let p = inp.params;
+    let n = p.n_wheels as usize;
+    let m = p.mass_kg;
+    let g = p.gravity;
+    let mut ok: [bool; L] = mask(|l| cmds[l].is_some());
+    let mut cp = [1.0; L];
+    let mut sp = [0.0; L];
+    let mut cr = [1.0; L];
+    let mut sr = [0.0; L];
+    let mut omega_cmd = [0.0; L];
+    let mut ucmd: W<L> = [[0.0; L]; 8];
+    let mut wh = Wheels {
+        u: [[0.0; L]; 8],
+        ex: [[1.0; L]; 8],
+        ey: [[0.0; L]; 8],
+        rc: [[0.0; L]; 8],
+        cap: [[0.0; L]; 8],
+        capx: [[0.0; L]; 8],
+        a: [[1.0; L]; 8],
+    };
+    // Soil constants per wheel and lane.
+    let mut sink_e: W<L> = [[0.0; L]; 8];
+    let mut ln_sink_c: W<L> = [[0.0; L]; 8];
+    let mut sn: W<L> = [[0.0; L]; 8];
+    let mut rc_c: W<L> = [[0.0; L]; 8];
+    let mut bc: W<L> = [[0.0; L]; 8];
+    let mut tan_phi: W<L> = [[0.0; L]; 8];
+    let mut inv_k: W<L> = [[1.0; L]; 8];
+    for l in 0..L {
+        for i in 0..n {
+            wh.u[i][l] = st[l].u[i];
+        }
+        let Some(c) = &cmds[l] else { continue };
+        (cp[l], sp[l], cr[l], sr[l]) = (c.att.cp, c.att.sp, c.att.cr, c.att.sr);
+        omega_cmd[l] = c.omega_cmd;
+        for i in 0..n {
+            ucmd[i][l] = c.ucmd[i];
+            wh.ex[i][l] = c.ex[i];
+            wh.ey[i][l] = c.ey[i];
+            let soil = inp.soils[(soil_sample[l] * p.n_classes + c.att.cls[i]) as usize];
+            sink_e[i][l] = soil.sink_e;
+            ln_sink_c[i][l] = soil.ln_sink_c;
+            sn[i][l] = soil.n;
+            rc_c[i][l] = soil.rc_c;
+            bc[i][l] = soil.bc;
+            tan_phi[i][l] = soil.tan_phi;
+            inv_k[i][l] = soil.inv_k;
+        }
+    }
+    let v_n: V<L> = map(|l| st[l].v);
+    let omega_n: V<L> = map(|l| st[l].omega);
+    // Motors.
+    let lag = (p.dt / p.motor_tau_s).min(1.0);
+    for i in 0..n {
+        for l in 0..L {
+            wh.u[i][l] += (ucmd[i][l].clamp(-p.max_speed_mps, p.max_speed_mps) - wh.u[i][l]) * lag;
+        }
+    }
+    for l in 0..L {
+        if ok[l] {
+            for i in 0..n {
+                st[l].u[i] = wh.u[i][l];
+            }
+        }
+    }
+    // 3. Normal loads with load transfer.
+    let mut w: W<L> = [[0.0; L]; 8];
+    let mut left = [0.0; L];
+    let mut right = [0.0; L];
+    let mut front = [0.0; L];
+    let mut rear = [0.0; L];
+    let mut w0 = [0.0; L];
+    let mut ax_eff = [0.0; L];
+    let mut ay_eff = [0.0; L];
+    for l in 0..L {
+        w0[l] = m * g * cp[l] * cr[l] / n as f32;
+        ax_eff[l] = g * sp[l] + st[l].accel;
+        ay_eff[l] = g * sr[l] + st[l].v * st[l].omega;
+    }
+    for i in 0..n {
+        let xb = p.wheels[i][0];
+        let yb = p.wheels[i][1];
+        for l in 0..L {
+            w[i][l] = w0[l]
+                - m * p.cg_height_m * ax_eff[l] * xb / p.sum_x2
+                - m * p.cg_height_m * ay_eff[l] * yb / p.sum_y2;
+            if yb > 0.0 {
+                left[l] += w[i][l]
+            } else {
+                right[l] += w[i][l]
+            }
+            if xb > 0.0 {
+                front[l] += w[i][l]
+            } else if xb < 0.0 {
+                rear[l] += w[i][l]
+            }
+        }
+    }
+    let mut out: [Option<Physics>; L] = [None; L];
+    for l in 0..L {
+        if ok[l] && (left[l] <= 0.0 || right[l] <= 0.0 || front[l] <= 0.0 || rear[l] <= 0.0) {
+            st[l].status = status::TIP_OVER;
+            ok[l] = false;
+        }
+    }
+    // 4. Static contact (the logarithm is libm's, lane by lane, as in the scalar twin).
+    let d = 2.0 * p.wheel_radius_m;
+    let ln_r = p.wheel_radius_m.ln();
+    let mut ln_w: W<L> = [[0.0; L]; 8];
+    for i in 0..n {
+        for l in 0..L {
+            ln_w[i][l] = w[i][l].max(0.0).max(1e-30).ln();
+        }
+    }
+    for i in 0..n {
+        for l in 0..L {
+            let wi = w[i][l].max(0.0);
+            let ln_z = (sink_e[i][l] * (ln_sink_c[i][l] + ln_w[i][l])).min(ln_r);
+            let zs = exp_approx(ln_z);
+            let len = (d * zs).sqrt().max(1e-4);
+            wh.rc[i][l] = rc_c[i][l] * exp_approx((sn[i][l] + 1.0) * ln_z);
+            wh.cap[i][l] = bc[i][l] * len + wi * tan_phi[i][l];
+            wh.a[i][l] = len * inv_k[i][l];
+        }
+    }
+    // 6. Lateral drift.
+    let mut f_req = [0.0; L];
+    let mut need = [false; L];
+    let mut f_lb = [0.0; L];
+    for l in 0..L {
+        f_req[l] = m * (g * sr[l] + st[l].v * st[l].omega);
+        need[l] = ok[l] && f_req[l].abs() > LATERAL_MIN_N;
+    }
+    for i in 0..n {
+        for l in 0..L {
+            f_lb[l] += wh.cap[i][l] * (1.0 - 1.0 / wh.a[i][l]).max(0.0);
+        }
+    }
+    let check: [bool; L] = mask(|l| need[l] && f_req[l].abs() > f_lb[l]);
+    if check.iter().any(|&c| c) {
+        let (f_cap, _) = lateral_sum_l(n, &wh.cap, &wh.a, &[1.0; L]);
+        for l in 0..L {
+            if check[l] && f_req[l].abs() > f_cap[l] {
+                st[l].status = status::SLIDE;
+                ok[l] = false;
+                need[l] = false;
+            }
+        }
+    }
+    let mut beta: V<L> = map(|l| {
+        if need[l] {
+            st[l].beta.clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
+    });
+    let mut blo = [0.0; L];
+    let mut bhi = [1.0; L];
+    let mut done: [bool; L] = mask(|l| !need[l]);
+    for _ in 0..NEWTON_ITERS {
+        if done.iter().all(|&d| d) {
+            break;
+        }
+        let (f, df) = lateral_sum_l(n, &wh.cap, &wh.a, &beta);
+        let r: V<L> = map(|l| f[l] - f_req[l].abs());
+        let df: V<L> = map(|l| df[l].max(1e-6));
+        newton_lanes(
+            &mut beta, &r, &df, &mut blo, &mut bhi, BETA_TOL, false, &mut done,
+        );
+    }
+    for i in 0..n {
+        let fy_share = janosi_l(&beta, &wh.a[i]);
+        for l in 0..L {
+            let cap = wh.cap[i][l];
+            let fy = cap * fy_share[l];
+            wh.capx[i][l] = (cap * cap - fy * fy).max(0.0).sqrt();
+        }
+    }
+    // 5. Longitudinal force balance, implicit in v.
+    let mut omega: V<L> = if p.steer_mode == 1 {
+        omega_cmd
+    } else {
+        omega_n
+    };
+    let mut grav_x = [0.0; L];
+    let mut amax = [0.0; L];
+    for l in 0..L {
+        grav_x[l] = m * g * sp[l];
+        amax[l] = grav_x[l].abs();
+    }
+    for i in 0..n {
+        for l in 0..L {
+            amax[l] += wh.cap[i][l] + wh.rc[i][l];
+        }
+    }
+    let mut lo: V<L> = map(|l| v_n[l] - amax[l] / m * p.dt - 1e-4);
+    let mut hi: V<L> = map(|l| v_n[l] + amax[l] / m * p.dt + 1e-4);
+    let mut v = v_n;
+    let mut h: W<L> = [[0.0; L]; 8];
+    let mut sl: W<L> = [[0.0; L]; 8];
+    let mut done: [bool; L] = mask(|l| !ok[l]);
+    for it in 0..=NEWTON_ITERS {
+        let (gv, dgv) = long_residual_l(inp, &v, &omega, &v_n, &wh, &grav_x, &mut h, &mut sl);
+        newton_lanes(
+            &mut v,
+            &gv,
+            &dgv,
+            &mut lo,
+            &mut hi,
+            SPEED_TOL_MPS,
+            it == NEWTON_ITERS,
+            &mut done,
+        );
+        if done.iter().all(|&d| d) {
+            break;
+        }
+    }
+    // Skid steering: yaw balance, implicit in omega.
+    if p.steer_mode == 0 {
+        let mut mmax = [0.0; L];
+        for i in 0..n {
+            for l in 0..L {
+                mmax[l] += (p.wheels[i][0].abs() + p.wheels[i][1].abs()) * wh.cap[i][l];
+            }
+        }
+        let mut wlo: V<L> = map(|l| omega_n[l] - mmax[l] / p.yaw_inertia * p.dt - 1e-4);
+        let mut whi: V<L> = map(|l| omega_n[l] + mmax[l] / p.yaw_inertia * p.dt + 1e-4);
+        let mut done: [bool; L] = mask(|l| !ok[l]);
+        for _ in 0..NEWTON_ITERS {
+            if done.iter().all(|&d| d) {
+                break;
+            }
+            let (gw, dgw) = yaw_residual_l(inp, &v, &omega, &omega_n, &wh);
+            newton_lanes(
+                &mut omega,
+                &gw,
+                &dgw,
+                &mut wlo,
+                &mut whi,
+                YAW_TOL_RPS,
+                false,
+                &mut done,
+            );
+        }
+        long_residual_l(inp, &v, &omega, &v_n, &wh, &grav_x, &mut h, &mut sl);
+    }
+    // Pose update and what the costs need, lane by lane.
+    for l in 0..L {
+        let Some(c) = &cmds[l] else { continue };
+        if !ok[l] {
+            continue;
+        }
+        let s = &mut st[l];
+        s.beta = beta[l];
+        let sgn_req = if f_req[l] < 0.0 { -1.0 } else { 1.0 };
+        let (v, omega) = (v[l], omega[l]);
+        let v_y = -sgn_req * beta[l] * v.abs();
+        let vh = v * cp[l];
+        let (cy, sy) = (c.att.cy, c.att.sy);
+        s.x += (cy * vh - sy * v_y) * p.dt;
+        s.y += (sy * vh + cy * v_y) * p.dt;
+        s.yaw = wrap_angle(s.yaw + omega * p.dt);
+        let accel_raw = ((v - v_n[l]) / p.dt).clamp(-0.5 * g, 0.5 * g);
+        s.accel += (accel_raw - s.accel) * (p.dt / ACCEL_TAU_S).min(1.0);
+        s.v = v;
+        s.v_y = v_y;
+        s.omega = omega;
+        let mut power = 0.0;
+        let mut slip_abs = 0.0;
+        let mut u_mean = 0.0;
+        for i in 0..n {
+            power += (s.u[i] * h[i][l]).abs();
+            slip_abs += sl[i][l].abs();
+            u_mean += s.u[i] * c.ex[i];
+        }
+        out[l] = Some(Physics {
+            power_w: power,
+            slip_abs: slip_abs / n as f32,
+            u_mean: u_mean / n as f32,
+        });
+    }
+    out
+}
+
+/// Run jobs taken from `next` on `L` lanes until none are left: a lane whose rollout ended
+/// hands its state to `out` (with the job's index) and takes the next job.
+#[inline(always)]
+fn run_lanes<const L: usize>(
+    inp: &Inputs,
+    next: &AtomicUsize,
+    finished: &AtomicUsize,
+    out: &mut Vec<(usize, State)>,
+) {
+    let jobs = inp.jobs;
+    let mut st = [State::zeroed(); L];
+    let mut idx = [usize::MAX; L];
+    loop {
+        for l in 0..L {
+            if idx[l] != usize::MAX && st[l].status == status::RUNNING {
+                continue;
+            }
+            if idx[l] != usize::MAX {
+                out.push((idx[l], st[l]));
+                finished.fetch_add(1, Ordering::Relaxed);
+                idx[l] = usize::MAX;
+            }
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            if k < jobs.len() {
+                idx[l] = k;
+                st[l] = initial_state(inp.points, &jobs[k]);
+            }
+        }
+        if idx.iter().all(|&k| k == usize::MAX) {
+            return;
+        }
+        let mut cmds: [Option<Command>; L] = [None; L];
+        let mut soil = [0u32; L];
+        for l in 0..L {
+            if idx[l] != usize::MAX {
+                cmds[l] = command(inp, &jobs[idx[l]], &mut st[l]);
+                soil[l] = jobs[idx[l]].soil_sample;
+            }
+        }
+        let phs = physics_lanes(inp, &soil, &mut st, &cmds);
+        for l in 0..L {
+            if let (Some(c), Some(ph)) = (&cmds[l], &phs[l]) {
+                account(inp.params, &jobs[idx[l]], &mut st[l], c, ph, None);
+            }
+        }
+    }
+}
+
+/// Lanes per group of the portable build (two SSE registers).
+const LANES_BASE: usize = 8;
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_lanes_avx2(
+    inp: &Inputs,
+    next: &AtomicUsize,
+    fin: &AtomicUsize,
+    out: &mut Vec<(usize, State)>,
+) {
+    run_lanes::<8>(inp, next, fin, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn run_lanes_avx512(
+    inp: &Inputs,
+    next: &AtomicUsize,
+    fin: &AtomicUsize,
+    out: &mut Vec<(usize, State)>,
+) {
+    run_lanes::<16>(inp, next, fin, out)
+}
+
+/// The instruction set [`run_batch`] uses on this CPU, for reports.
+pub fn simd_name() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return "avx512, 16 lanes";
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return "avx2, 8 lanes";
+        }
+    }
+    "portable, 8 lanes"
+}
+
+/// One worker's share: lane groups pulling jobs until there are none.
+fn run_worker(inp: &Inputs, next: &AtomicUsize, fin: &AtomicUsize) -> Vec<(usize, State)> {
+    let mut out = Vec::new();
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked on the line above).
+            unsafe { run_lanes_avx512(inp, next, fin, &mut out) };
+            return out;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked on the line above).
+            unsafe { run_lanes_avx2(inp, next, fin, &mut out) };
+            return out;
+        }
+    }
+    run_lanes::<LANES_BASE>(inp, next, fin, &mut out);
+    out
+}
+
+/// Run every job of `inp` on the lanes of one group per rayon thread, calling
+/// `progress(done, total)` now and then from the calling thread. The states come back in job
+/// order.
+pub fn run_batch(inp: &Inputs, progress: &mut dyn FnMut(usize, usize)) -> Vec<State> {
+    use rayon::prelude::*;
+    let total = inp.jobs.len();
+    let next = AtomicUsize::new(0);
+    let fin = AtomicUsize::new(0);
+    let workers = rayon::current_num_threads()
+        .min(total.div_ceil(LANES_BASE))
+        .max(1);
+    let parts: Vec<Vec<(usize, State)>> = std::thread::scope(|scope| {
+        let run = scope.spawn(|| {
+            (0..workers)
+                .into_par_iter()
+                .map(|_| run_worker(inp, &next, &fin))
+                .collect()
+        });
+        while !run.is_finished() {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+            progress(fin.load(Ordering::Relaxed), total);
+        }
+        run.join().expect("a rollout worker panicked")
+    });
+    let mut states = vec![State::zeroed(); total];
+    for (k, s) in parts.into_iter().flatten() {
+        states[k] = s;
+    }
+    progress(total, total);
+    states
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rollout::wheel::{janosi, janosi_both, slip};
+
+    #[test]
+    fn lane_math_is_the_scalar_math_bit_for_bit() {
+        let mut xs = [0.0f32; 8];
+        let mut as_ = [0.0f32; 8];
+        let mut k = 0u32;
+        for xi in 0..200 {
+            for ai in 0..40 {
+                xs[(k % 8) as usize] = xi as f32 / 199.0;
+                as_[(k % 8) as usize] = 0.05 + ai as f32 * 1.3;
+                k += 1;
+                if k.is_multiple_of(8) {
+                    let (j, d) = janosi_both_l(&xs, &as_);
+                    let j2 = janosi_l(&xs, &as_);
+                    for l in 0..8 {
+                        let (js, ds) = janosi_both(xs[l], as_[l]);
+                        assert_eq!(j[l].to_bits(), js.to_bits(), "{} {}", xs[l], as_[l]);
+                        assert_eq!(d[l].to_bits(), ds.to_bits(), "{} {}", xs[l], as_[l]);
+                        assert_eq!(j2[l].to_bits(), janosi(xs[l], as_[l]).to_bits());
+                    }
+                }
+            }
+        }
+        let speeds = [-1.0f32, -0.3, -1e-4, 0.0, 2e-4, 0.2, 0.5, 0.7];
+        for &u in &speeds {
+            let vg = speeds;
+            let (s, d) = slip_l(&[u; 8], &vg);
+            for l in 0..8 {
+                let (ss, dd) = slip(u, vg[l]);
+                assert_eq!(
+                    (s[l].to_bits(), d[l].to_bits()),
+                    (ss.to_bits(), dd.to_bits())
+                );
+            }
+        }
+    }
+}
