@@ -311,6 +311,7 @@ fn physics_lanes<const L: usize>(
     let mut cr = [1.0; L];
     let mut sr = [0.0; L];
     let mut omega_cmd = [0.0; L];
+    let mut v_cmd = [0.0; L];
     let mut ucmd: W<L> = [[0.0; L]; 8];
     let mut wh = Wheels {
         u: [[0.0; L]; 8],
@@ -336,10 +337,8 @@ fn physics_lanes<const L: usize>(
         let Some(c) = &cmds[l] else { continue };
         (cp[l], sp[l], cr[l], sr[l]) = (c.att.cp, c.att.sp, c.att.cr, c.att.sr);
         omega_cmd[l] = c.omega_cmd;
+        v_cmd[l] = c.v_cmd;
         for i in 0..n {
-            ucmd[i][l] = c.ucmd[i];
-            wh.ex[i][l] = c.ex[i];
-            wh.ey[i][l] = c.ey[i];
             let soil = inp.soils[(soil_sample[l] * p.n_classes + c.att.cls[i]) as usize];
             sink_e[i][l] = soil.sink_e;
             ln_sink_c[i][l] = soil.ln_sink_c;
@@ -348,6 +347,24 @@ fn physics_lanes<const L: usize>(
             bc[i][l] = soil.bc;
             tan_phi[i][l] = soil.tan_phi;
             inv_k[i][l] = soil.inv_k;
+        }
+    }
+    // Wheel commands ([`super::rollout::wheel_commands`] across lanes).
+    for i in 0..n {
+        let xb = p.wheels[i][0];
+        let yb = p.wheels[i][1];
+        for l in 0..L {
+            let (v_cmd, omega_cmd) = (v_cmd[l], omega_cmd[l]);
+            ucmd[i][l] = v_cmd - omega_cmd * yb;
+            if p.steer_mode == 1 {
+                let wvx = v_cmd - omega_cmd * yb;
+                let wvy = omega_cmd * xb;
+                let mag = (wvx * wvx + wvy * wvy).sqrt();
+                let turn = mag > 1e-4;
+                wh.ex[i][l] = if turn { wvx / mag } else { 1.0 };
+                wh.ey[i][l] = if turn { wvy / mag } else { 0.0 };
+                ucmd[i][l] = mag;
+            }
         }
     }
     let v_n: V<L> = map(|l| st[l].v);
@@ -574,7 +591,7 @@ fn physics_lanes<const L: usize>(
         for i in 0..n {
             power += (s.u[i] * h[i][l]).abs();
             slip_abs += sl[i][l].abs();
-            u_mean += s.u[i] * c.ex[i];
+            u_mean += s.u[i] * wh.ex[i][l];
         }
         out[l] = Some(Physics {
             power_w: power,

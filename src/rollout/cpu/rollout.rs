@@ -120,24 +120,35 @@ pub fn follow(p: &SimParams, pts: &[[f32; 2]], job: &Job, s: &mut State, radius:
     let near = (s.wp + NEAR_WINDOW).min(nseg - 1);
     let mut best = f32::INFINITY;
     let mut best_k = s.wp;
-    for k in s.wp..=near {
-        let (d, _) = seg_dist(q, pt(k), pt(k + 1));
-        if d < best - 1e-4 {
-            best = d;
+    // The searched segments' distances, reused below (the WGSL recomputes them; same values).
+    let first = s.wp;
+    let mut seen = [(0.0f32, 0.0f32); NEAR_WINDOW as usize + 1];
+    for k in first..=near {
+        let r = seg_dist(q, pt(k), pt(k + 1));
+        seen[(k - first) as usize] = r;
+        if r.0 < best - 1e-4 {
+            best = r.0;
             best_k = k;
         }
     }
+    let sd = |k: u32| {
+        if k >= first && k <= near {
+            seen[(k - first) as usize]
+        } else {
+            seg_dist(q, pt(k), pt(k + 1))
+        }
+    };
     s.wp = best_k;
     // Path error (eq. 1) against the segments around the achieved waypoint.
     let k0 = if s.wp > 0 { s.wp - 1 } else { 0 };
     let k1 = (s.wp + 1).min(nseg - 1);
     let mut err = f32::INFINITY;
     for k in k0..=k1 {
-        err = err.min(seg_dist(q, pt(k), pt(k + 1)).0);
+        err = err.min(sd(k).0);
     }
-    let (_, t_wp) = seg_dist(q, pt(s.wp), pt(s.wp + 1));
+    let (_, t_wp) = sd(s.wp);
     let progress = (s.wp as f32 + t_wp.clamp(0.0, 1.0)) * job.ds_m;
-    let (_, t_last) = seg_dist(q, pt(nseg - 1), pt(nseg));
+    let (_, t_last) = sd(nseg - 1);
     // Carrot: first segment ahead whose far end leaves the circle.
     let goal = pt(nseg);
     let mut carrot = pt((s.wp + 1).min(nseg));
@@ -578,8 +589,8 @@ pub fn physics(
     })
 }
 
-/// What the follower asks of the wheels in one step: the ground under the rover, the
-/// follower's view of the path and the wheel commands (the WGSL `step` before `physics`).
+/// What the follower asks of the rover in one step: the ground under it, the follower's view
+/// of the path and the body commands (the WGSL `step` before the wheel commands).
 #[derive(Clone, Copy, Debug)]
 pub struct Command {
     /// Wheel soils and body attitude.
@@ -588,23 +599,24 @@ pub struct Command {
     pub fol: Follow,
     /// Distance to the goal, m.
     pub dgoal: f32,
-    /// Rim-speed command per wheel, m/s.
-    pub ucmd: [f32; 8],
-    /// Rolling direction per wheel, body x.
-    pub ex: [f32; 8],
-    /// Rolling direction per wheel, body y.
-    pub ey: [f32; 8],
+    /// Body speed command, m/s.
+    pub v_cmd: f32,
     /// Yaw-rate command, rad/s.
     pub omega_cmd: f32,
 }
 
-/// Steps 1-2 of a step: attitude, follower (eq. 5 / eq. 6) on the true pose, wheel
-/// commands. `None` when the rover stopped on the map's edge or an obstacle (`s.status`).
+/// Steps 1-2 of a step: [`attitude`], then [`steer`]. `None` when the rover stopped on the
+/// map's edge or an obstacle (`s.status`).
 #[inline]
 pub fn command(inp: &Inputs, job: &Job, s: &mut State) -> Option<Command> {
-    let p = inp.params;
-    let n = p.n_wheels as usize;
     let att = attitude(inp, s)?;
+    Some(steer(inp, job, s, att))
+}
+
+/// Step 2: the follower (eq. 5 / eq. 6) on the true pose and the body commands it gives.
+#[inline]
+pub fn steer(inp: &Inputs, job: &Job, s: &mut State, att: Attitude) -> Command {
+    let p = inp.params;
     let mut radius = p.carrot_radius_m;
     if p.adaptive_alpha_s > 0.0 {
         radius = (p.adaptive_alpha_s * s.v.abs()).clamp(p.carrot_min_m, p.carrot_max_m);
@@ -617,11 +629,23 @@ pub fn command(inp: &Inputs, job: &Job, s: &mut State) -> Option<Command> {
     let v_cmd = p.cruise_speed_mps
         * (1.0 - herr.abs() / p.slow_angle_rad).clamp(0.0, 1.0)
         * (dgoal / (3.0 * p.goal_tol_m)).clamp(0.3, 1.0);
-    // Wheel rim-speed commands and rolling directions.
+    Command {
+        att,
+        fol,
+        dgoal,
+        v_cmd,
+        omega_cmd,
+    }
+}
+
+/// Wheel rim-speed commands and rolling directions (body x, y) for body commands `v_cmd`,
+/// `omega_cmd`: skid-steer sides, or each wheel steered along its own velocity.
+#[inline]
+pub fn wheel_commands(p: &SimParams, v_cmd: f32, omega_cmd: f32) -> ([f32; 8], [f32; 8], [f32; 8]) {
     let mut ucmd = [0.0f32; 8];
     let mut ex = [1.0f32; 8];
     let mut ey = [0.0f32; 8];
-    for i in 0..n {
+    for i in 0..p.n_wheels as usize {
         let xb = p.wheels[i][0];
         let yb = p.wheels[i][1];
         ucmd[i] = v_cmd - omega_cmd * yb;
@@ -636,15 +660,7 @@ pub fn command(inp: &Inputs, job: &Job, s: &mut State) -> Option<Command> {
             ucmd[i] = mag;
         }
     }
-    Some(Command {
-        att,
-        fol,
-        dgoal,
-        ucmd,
-        ex,
-        ey,
-        omega_cmd,
-    })
+    (ucmd, ex, ey)
 }
 
 /// Steps 7-8 of a step: costs (energy eq. 3, path error eq. 2, slip) and stops.
@@ -693,7 +709,8 @@ pub fn account(
     }
 }
 
-/// Advance one rollout by one step (the WGSL `step`): [`command`], [`physics`], [`account`].
+/// Advance one rollout by one step (the WGSL `step`): [`command`], [`wheel_commands`],
+/// [`physics`], [`account`].
 pub fn step(inp: &Inputs, job: &Job, s: &mut State, trace: Option<&mut Vec<TracePoint>>) {
     if s.status != status::RUNNING {
         return;
@@ -701,14 +718,15 @@ pub fn step(inp: &Inputs, job: &Job, s: &mut State, trace: Option<&mut Vec<Trace
     let Some(c) = command(inp, job, s) else {
         return;
     };
+    let (ucmd, ex, ey) = wheel_commands(inp.params, c.v_cmd, c.omega_cmd);
     let Some(ph) = physics(
         inp,
         job.soil_sample,
         s,
         &c.att,
-        &c.ucmd,
-        &c.ex,
-        &c.ey,
+        &ucmd,
+        &ex,
+        &ey,
         c.omega_cmd,
     ) else {
         return;
