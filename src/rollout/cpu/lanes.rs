@@ -30,10 +30,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use bytemuck::Zeroable;
 
 use super::rollout::{
-    ACCEL_TAU_S, BETA_TOL, Command, Inputs, LATERAL_MIN_N, NEWTON_ITERS, Physics, SPEED_TOL_MPS,
-    V_EPS, YAW_TOL_RPS, account, command, initial_state, newton_update, wrap_angle,
+    ACCEL_TAU_S, Attitude, BETA_TOL, Command, Inputs, LATERAL_MIN_N, NEWTON_ITERS, OFF_MAP_CELL,
+    Physics, SPEED_TOL_MPS, V_EPS, YAW_TOL_RPS, account, cell_at, initial_state, newton_update,
+    steer, wrap_angle,
 };
-use crate::rollout::types::{State, status};
+use crate::rollout::types::{OBSTACLE_CELL, State, status};
 use crate::rollout::wheel::{SERIES_BELOW, SLIP_EPS_MPS, exp_approx};
 
 /// Values of one quantity across the lanes.
@@ -289,6 +290,138 @@ fn newton_lanes<const L: usize>(
             x[l] = newton_update(x[l], g[l], dg[l], &mut lo[l], &mut hi[l]);
         }
     }
+}
+
+/// The integer part of `v` for 0 <= v < 2^23, read off the mantissa of 2^23 + floor(v): what
+/// `v as u32` gives there, and it vectorises (the saturating `as` does not). Meaningless
+/// outside that range; callers bound or discard it.
+#[inline(always)]
+fn trunc_u32(v: f32) -> u32 {
+    (v.floor() + 8_388_608.0)
+        .to_bits()
+        .wrapping_sub(0x4B00_0000)
+}
+
+/// [`super::rollout::attitude`] for the `live` lanes: trigonometry and the body-centre check
+/// per lane, wheel positions, grid indices and the bilinear heights across lanes, the table
+/// lookups lane by lane. Stopped lanes get their status and `None`.
+#[inline(always)]
+fn attitude_lanes<const L: usize>(
+    inp: &Inputs,
+    st: &mut [State; L],
+    live: &[bool; L],
+) -> [Option<Attitude>; L] {
+    let p = inp.params;
+    let n = p.n_wheels as usize;
+    let nx = p.nx as usize;
+    let mut ok = *live;
+    let mut x = [0.0; L];
+    let mut y = [0.0; L];
+    let mut cy = [1.0; L];
+    let mut sy = [0.0; L];
+    for l in 0..L {
+        if !ok[l] {
+            continue;
+        }
+        let s = &mut st[l];
+        (cy[l], sy[l], x[l], y[l]) = (s.yaw.cos(), s.yaw.sin(), s.x, s.y);
+        let c0 = cell_at(p, inp.cells, s.x, s.y).unwrap_or(OFF_MAP_CELL);
+        if c0 == OFF_MAP_CELL {
+            s.status = status::OFF_MAP;
+            ok[l] = false;
+        } else if c0 == OBSTACLE_CELL {
+            s.status = status::OBSTACLE;
+            ok[l] = false;
+        }
+    }
+    let (nxf, nyf) = (p.nx as f32, p.ny as f32);
+    let (hx_max, hy_max) = ((p.nx - 1) as f32, (p.ny - 1) as f32);
+    let mut stop = [status::RUNNING; L];
+    let mut cls = [[0u32; 8]; L];
+    let mut z: W<L> = [[0.0; L]; 8];
+    for i in 0..n {
+        let xb = p.wheels[i][0];
+        let yb = p.wheels[i][1];
+        let mut inb = [false; L];
+        let mut cell_k = [0u32; L];
+        let mut hk = [0u32; L];
+        let mut tx = [0.0; L];
+        let mut ty = [0.0; L];
+        for l in 0..L {
+            let wx = x[l] + cy[l] * xb - sy[l] * yb;
+            let wy = y[l] + sy[l] * xb + cy[l] * yb;
+            // cell_at
+            let fx = (wx - p.origin_x) * p.inv_cell;
+            let fy = (wy - p.origin_y) * p.inv_cell;
+            inb[l] = fx >= 0.0 && fy >= 0.0 && fx < nxf && fy < nyf;
+            let k = trunc_u32(fy).wrapping_mul(p.nx).wrapping_add(trunc_u32(fx));
+            cell_k[l] = if inb[l] { k } else { 0 };
+            // height_at
+            let hx = ((wx - p.origin_x) * p.inv_cell - 0.5).clamp(0.0, hx_max);
+            let hy = ((wy - p.origin_y) * p.inv_cell - 0.5).clamp(0.0, hy_max);
+            let i0 = trunc_u32(hx).min(p.nx - 2);
+            let j0 = trunc_u32(hy).min(p.ny - 2);
+            tx[l] = hx - i0 as f32;
+            ty[l] = hy - j0 as f32;
+            hk[l] = j0.wrapping_mul(p.nx).wrapping_add(i0);
+        }
+        let mut corner = [[0.0; L]; 4];
+        for l in 0..L {
+            let c = if inb[l] {
+                inp.cells[cell_k[l] as usize]
+            } else {
+                OFF_MAP_CELL
+            };
+            if c == OFF_MAP_CELL && stop[l] == status::RUNNING {
+                stop[l] = status::OFF_MAP;
+            }
+            if c == OBSTACLE_CELL && stop[l] == status::RUNNING {
+                stop[l] = status::OBSTACLE;
+            }
+            cls[l][i] = c.min(p.n_classes - 1);
+            let k = hk[l] as usize;
+            corner[0][l] = inp.heights[k];
+            corner[1][l] = inp.heights[k + 1];
+            corner[2][l] = inp.heights[k + nx];
+            corner[3][l] = inp.heights[k + nx + 1];
+        }
+        for l in 0..L {
+            let [a, b, c, d] = [corner[0][l], corner[1][l], corner[2][l], corner[3][l]];
+            let ab = a + (b - a) * tx[l];
+            let cd = c + (d - c) * tx[l];
+            z[i][l] = ab + (cd - ab) * ty[l];
+        }
+    }
+    let mut slope_x = [0.0; L];
+    let mut slope_y = [0.0; L];
+    for i in 0..n {
+        for l in 0..L {
+            slope_x[l] += p.wheels[i][2] * z[i][l];
+            slope_y[l] += p.wheels[i][3] * z[i][l];
+        }
+    }
+    let mut out = [None; L];
+    for l in 0..L {
+        if !ok[l] {
+            continue;
+        }
+        if stop[l] != status::RUNNING {
+            st[l].status = stop[l];
+            continue;
+        }
+        let cp = 1.0 / (1.0 + slope_x[l] * slope_x[l]).sqrt();
+        let cr = 1.0 / (1.0 + slope_y[l] * slope_y[l]).sqrt();
+        out[l] = Some(Attitude {
+            cls: cls[l],
+            cp,
+            sp: slope_x[l] * cp,
+            cr,
+            sr: slope_y[l] * cr,
+            cy: cy[l],
+            sy: sy[l],
+        });
+    }
+    out
 }
 
 /// [`super::rollout::physics`] for the lanes with a command (`cmds[l]` is `Some`), in step
@@ -633,11 +766,13 @@ fn run_lanes<const L: usize>(
         if idx.iter().all(|&k| k == usize::MAX) {
             return;
         }
+        let live = mask(|l| idx[l] != usize::MAX);
+        let atts = attitude_lanes(inp, &mut st, &live);
         let mut cmds: [Option<Command>; L] = [None; L];
         let mut soil = [0u32; L];
         for l in 0..L {
-            if idx[l] != usize::MAX {
-                cmds[l] = command(inp, &jobs[idx[l]], &mut st[l]);
+            if let Some(att) = atts[l] {
+                cmds[l] = Some(steer(inp, &jobs[idx[l]], &mut st[l], att));
                 soil[l] = jobs[idx[l]].soil_sample;
             }
         }

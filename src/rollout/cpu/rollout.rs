@@ -11,7 +11,7 @@ use crate::rollout::types::{Job, OBSTACLE_CELL, SimParams, State, status};
 use crate::rollout::wheel::{SoilGpu, exp_approx, janosi, janosi_both, slip};
 
 /// What [`cell_at`] means by "off the map" in the kernel (`OFF_MAP_CELL` in the WGSL).
-const OFF_MAP_CELL: u32 = 0xFFFF_FFFE;
+pub(crate) const OFF_MAP_CELL: u32 = 0xFFFF_FFFE;
 /// Newton (with bisection safeguard) iterations of each implicit solve.
 pub const NEWTON_ITERS: usize = 3;
 /// A Newton step below these ends the solve early (same rule in the WGSL twin): body speed,
