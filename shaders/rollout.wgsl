@@ -237,6 +237,39 @@ fn cell_at(x: f32, y: f32) -> u32 {
     return cells[u32(fy) * p.nx + u32(fx)];
 }
 
+// atan2(y, x) to ~2e-7 rad, the same arithmetic as the CPU twin's `atan2_approx` (Cephes atanf
+// polynomial after an octant and a tan(pi/8) reduction); atan2(0, 0) = 0.
+fn atan2_approx(y: f32, x: f32) -> f32 {
+    let ax = abs(x);
+    let ay = abs(y);
+    let hi = max(ax, ay);
+    let lo = min(ax, ay);
+    var a = 0.0;
+    if hi > 0.0 {
+        a = lo / hi;
+    }
+    let reduce = a > 0.41421357;
+    var t = a;
+    if reduce {
+        t = (a - 1.0) / (a + 1.0);
+    }
+    let z = t * t;
+    var r = (((0.080537445 * z - 0.13877686) * z + 0.1997771) * z - 0.3333295) * z * t + t;
+    if reduce {
+        r = r + 0.7853982;
+    }
+    if ay > ax {
+        r = 1.5707964 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 {
+        r = -r;
+    }
+    return r;
+}
+
 fn wrap_angle(a: f32) -> f32 {
     return a - TAU * floor((a + PI) / TAU);
 }
@@ -643,7 +676,7 @@ fn step() {
         radius = clamp(p.adaptive_alpha_s * abs(s.v), p.carrot_min_m, p.carrot_max_m);
     }
     let fol = follow(radius);
-    let herr = wrap_angle(atan2(fol.carrot.y - s.y, fol.carrot.x - s.x) - s.yaw);
+    let herr = wrap_angle(atan2_approx(fol.carrot.y - s.y, fol.carrot.x - s.x) - s.yaw);
     let omega_cmd = clamp(p.heading_gain * herr, -p.max_yaw_rate, p.max_yaw_rate);
     let goal = points[job.path_start + job.path_len - 1u];
     let dgoal = sqrt((goal.x - s.x) * (goal.x - s.x) + (goal.y - s.y) * (goal.y - s.y));

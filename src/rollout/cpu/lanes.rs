@@ -31,8 +31,8 @@ use bytemuck::Zeroable;
 
 use super::rollout::{
     ACCEL_TAU_S, Attitude, BETA_TOL, Command, Inputs, LATERAL_MIN_N, NEWTON_ITERS, OFF_MAP_CELL,
-    Physics, SPEED_TOL_MPS, V_EPS, YAW_TOL_RPS, account, cell_at, initial_state, newton_update,
-    steer, wrap_angle,
+    Physics, SPEED_TOL_MPS, V_EPS, YAW_TOL_RPS, account, body_command, cell_at, follow_carrot,
+    goal_of, initial_state, newton_update, wrap_angle,
 };
 use crate::rollout::types::{OBSTACLE_CELL, State, status};
 use crate::rollout::wheel::{SERIES_BELOW, SLIP_EPS_MPS, exp_approx};
@@ -768,12 +768,36 @@ fn run_lanes<const L: usize>(
         }
         let live = mask(|l| idx[l] != usize::MAX);
         let atts = attitude_lanes(inp, &mut st, &live);
-        let mut cmds: [Option<Command>; L] = [None; L];
+        // The follower per lane, its body commands across lanes (`rollout::steer` split in two).
+        let mut fols = [None; L];
+        let mut pose = [[0.0; 3]; L];
+        let mut carrot = [[0.0; 2]; L];
+        let mut goal = [[0.0; 2]; L];
         let mut soil = [0u32; L];
         for l in 0..L {
-            if let Some(att) = atts[l] {
-                cmds[l] = Some(steer(inp, &jobs[idx[l]], &mut st[l], att));
-                soil[l] = jobs[idx[l]].soil_sample;
+            if atts[l].is_some() {
+                let (s, job) = (&mut st[l], &jobs[idx[l]]);
+                let fol = follow_carrot(inp, job, s);
+                (pose[l], carrot[l], goal[l]) = ([s.x, s.y, s.yaw], fol.carrot, goal_of(inp, job));
+                fols[l] = Some(fol);
+                soil[l] = job.soil_sample;
+            }
+        }
+        let mut body = [(0.0, 0.0, 0.0); L];
+        for l in 0..L {
+            body[l] = body_command(inp.params, pose[l], carrot[l], goal[l]);
+        }
+        let mut cmds: [Option<Command>; L] = [None; L];
+        for l in 0..L {
+            if let (Some(att), Some(fol)) = (atts[l], fols[l]) {
+                let (v_cmd, omega_cmd, dgoal) = body[l];
+                cmds[l] = Some(Command {
+                    att,
+                    fol,
+                    dgoal,
+                    v_cmd,
+                    omega_cmd,
+                });
             }
         }
         let phs = physics_lanes(inp, &soil, &mut st, &cmds);
@@ -856,14 +880,19 @@ pub fn run_batch(inp: &Inputs, progress: &mut dyn FnMut(usize, usize)) -> Vec<St
         .min(total.div_ceil(LANES_BASE))
         .max(1);
     let parts: Vec<Vec<(usize, State)>> = std::thread::scope(|scope| {
-        let run = scope.spawn(|| {
-            (0..workers)
+        let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
+        let (next, fin) = (&next, &fin);
+        let run = scope.spawn(move || {
+            let parts = (0..workers)
                 .into_par_iter()
-                .map(|_| run_worker(inp, &next, &fin))
-                .collect()
+                .map(|_| run_worker(inp, next, fin))
+                .collect();
+            // Wakes the caller at once (a plain poll would add up to its period to the run).
+            let _ = done_tx.send(());
+            parts
         });
-        while !run.is_finished() {
-            std::thread::sleep(std::time::Duration::from_millis(20));
+        let tick = std::time::Duration::from_millis(25);
+        while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = done_rx.recv_timeout(tick) {
             progress(fin.load(Ordering::Relaxed), total);
         }
         run.join().expect("a rollout worker panicked")

@@ -74,15 +74,37 @@ pub fn cell_at(p: &SimParams, cells: &[u32], x: f32, y: f32) -> Option<u32> {
     Some(cells[(fy as u32 * p.nx + fx as u32) as usize])
 }
 
+/// atan2(y, x) in (-pi, pi], to ~2e-7 rad: the ratio min/max of |x|, |y| in [0, 1], reduced
+/// once more above tan(pi/8) by atan(a) = pi/4 + atan((a - 1)/(a + 1)), and the Cephes `atanf`
+/// polynomial (Moshier, *Methods and Programs for Mathematical Functions*, 1989); then the
+/// octant and quadrant. Branch-free (selects), so it vectorises across rollouts, and the WGSL
+/// twin's `atan2_approx` is the same arithmetic. `atan2(0, 0)` is 0, as in libm.
+#[inline(always)]
+pub fn atan2_approx(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    let (ax, ay) = (x.abs(), y.abs());
+    let hi = ax.max(ay);
+    let lo = ax.min(ay);
+    let a = if hi > 0.0 { lo / hi } else { 0.0 };
+    let reduce = a > 0.414_213_57;
+    let t = if reduce { (a - 1.0) / (a + 1.0) } else { a };
+    let z = t * t;
+    let r = (((0.080_537_445 * z - 0.138_776_86) * z + 0.199_777_1) * z - 0.333_329_5) * z * t + t;
+    let r = if reduce { r + FRAC_PI_4 } else { r };
+    let r = if ay > ax { FRAC_PI_2 - r } else { r };
+    let r = if x < 0.0 { PI - r } else { r };
+    if y < 0.0 { -r } else { r }
+}
+
 /// Wrap an angle to (-pi, pi].
-#[inline]
+#[inline(always)]
 pub fn wrap_angle(a: f32) -> f32 {
     let two_pi = std::f32::consts::TAU;
     a - two_pi * ((a + std::f32::consts::PI) / two_pi).floor()
 }
 
 /// Distance from `q` to segment `a`-`b` and the projection parameter `t` (unclamped).
-#[inline]
+#[inline(always)]
 pub fn seg_dist(q: [f32; 2], a: [f32; 2], b: [f32; 2]) -> (f32, f32) {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let l2 = (dx * dx + dy * dy).max(1e-12);
@@ -131,24 +153,26 @@ pub fn follow(p: &SimParams, pts: &[[f32; 2]], job: &Job, s: &mut State, radius:
             best_k = k;
         }
     }
-    let sd = |k: u32| {
-        if k >= first && k <= near {
-            seen[(k - first) as usize]
-        } else {
-            seg_dist(q, pt(k), pt(k + 1))
-        }
-    };
     s.wp = best_k;
     // Path error (eq. 1) against the segments around the achieved waypoint.
     let k0 = if s.wp > 0 { s.wp - 1 } else { 0 };
     let k1 = (s.wp + 1).min(nseg - 1);
     let mut err = f32::INFINITY;
     for k in k0..=k1 {
-        err = err.min(sd(k).0);
+        let d = if k >= first && k <= near {
+            seen[(k - first) as usize].0
+        } else {
+            seg_dist(q, pt(k), pt(k + 1)).0
+        };
+        err = err.min(d);
     }
-    let (_, t_wp) = sd(s.wp);
+    let t_wp = seen[(s.wp - first) as usize].1;
     let progress = (s.wp as f32 + t_wp.clamp(0.0, 1.0)) * job.ds_m;
-    let (_, t_last) = sd(nseg - 1);
+    let t_last = if nseg - 1 <= near {
+        seen[(nseg - 1 - first) as usize].1
+    } else {
+        seg_dist(q, pt(nseg - 1), pt(nseg)).1
+    };
     // Carrot: first segment ahead whose far end leaves the circle.
     let goal = pt(nseg);
     let mut carrot = pt((s.wp + 1).min(nseg));
@@ -617,18 +641,9 @@ pub fn command(inp: &Inputs, job: &Job, s: &mut State) -> Option<Command> {
 #[inline]
 pub fn steer(inp: &Inputs, job: &Job, s: &mut State, att: Attitude) -> Command {
     let p = inp.params;
-    let mut radius = p.carrot_radius_m;
-    if p.adaptive_alpha_s > 0.0 {
-        radius = (p.adaptive_alpha_s * s.v.abs()).clamp(p.carrot_min_m, p.carrot_max_m);
-    }
-    let fol = follow(p, inp.points, job, s, radius);
-    let herr = wrap_angle((fol.carrot[1] - s.y).atan2(fol.carrot[0] - s.x) - s.yaw);
-    let omega_cmd = (p.heading_gain * herr).clamp(-p.max_yaw_rate, p.max_yaw_rate);
-    let goal = inp.points[(job.path_start + job.path_len - 1) as usize];
-    let dgoal = ((goal[0] - s.x).powi(2) + (goal[1] - s.y).powi(2)).sqrt();
-    let v_cmd = p.cruise_speed_mps
-        * (1.0 - herr.abs() / p.slow_angle_rad).clamp(0.0, 1.0)
-        * (dgoal / (3.0 * p.goal_tol_m)).clamp(0.3, 1.0);
+    let fol = follow_carrot(inp, job, s);
+    let goal = goal_of(inp, job);
+    let (v_cmd, omega_cmd, dgoal) = body_command(p, [s.x, s.y, s.yaw], fol.carrot, goal);
     Command {
         att,
         fol,
@@ -636,6 +651,43 @@ pub fn steer(inp: &Inputs, job: &Job, s: &mut State, att: Attitude) -> Command {
         v_cmd,
         omega_cmd,
     }
+}
+
+/// [`follow`] with the fixed or adaptive (eq. 6, r = alpha |v|, clamped) carrot radius.
+#[inline]
+pub fn follow_carrot(inp: &Inputs, job: &Job, s: &mut State) -> Follow {
+    let p = inp.params;
+    let mut radius = p.carrot_radius_m;
+    if p.adaptive_alpha_s > 0.0 {
+        radius = (p.adaptive_alpha_s * s.v.abs()).clamp(p.carrot_min_m, p.carrot_max_m);
+    }
+    follow(p, inp.points, job, s, radius)
+}
+
+/// The last point of a job's path.
+#[inline(always)]
+pub fn goal_of(inp: &Inputs, job: &Job) -> [f32; 2] {
+    inp.points[(job.path_start + job.path_len - 1) as usize]
+}
+
+/// Body commands toward the `carrot` from `pose` (x, y, yaw): yaw rate proportional to the
+/// heading error, speed slowed by the heading error and near the `goal`. Returns (v_cmd,
+/// omega_cmd, distance to the goal).
+#[inline(always)]
+pub fn body_command(
+    p: &SimParams,
+    pose: [f32; 3],
+    carrot: [f32; 2],
+    goal: [f32; 2],
+) -> (f32, f32, f32) {
+    let herr = wrap_angle(atan2_approx(carrot[1] - pose[1], carrot[0] - pose[0]) - pose[2]);
+    let omega_cmd = (p.heading_gain * herr).clamp(-p.max_yaw_rate, p.max_yaw_rate);
+    let (gx, gy) = (goal[0] - pose[0], goal[1] - pose[1]);
+    let dgoal = (gx * gx + gy * gy).sqrt();
+    let v_cmd = p.cruise_speed_mps
+        * (1.0 - herr.abs() / p.slow_angle_rad).clamp(0.0, 1.0)
+        * (dgoal / (3.0 * p.goal_tol_m)).clamp(0.3, 1.0);
+    (v_cmd, omega_cmd, dgoal)
 }
 
 /// Wheel rim-speed commands and rolling directions (body x, y) for body commands `v_cmd`,
@@ -784,4 +836,26 @@ pub fn plant_step(
     s.t += p.dt;
     s.step += 1;
     Some(ph)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn atan2_approx_is_accurate_everywhere() {
+        let mut worst = 0.0f64;
+        for i in -200..=200 {
+            for j in -200..=200 {
+                let (y, x) = (i as f32 * 0.037, j as f32 * 0.029);
+                let e = (atan2_approx(y, x) as f64 - (y as f64).atan2(x as f64)).abs();
+                worst = worst.max(e);
+            }
+        }
+        assert!(worst < 4e-7, "max error {worst} rad");
+        assert_eq!(atan2_approx(0.0, 0.0), 0.0);
+        assert_eq!(atan2_approx(0.0, -1.0), std::f32::consts::PI);
+        assert!((atan2_approx(-1e-30, -1.0) + std::f32::consts::PI).abs() < 1e-6);
+        assert!((atan2_approx(1.0, 1e-30) - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+    }
 }
