@@ -57,7 +57,11 @@ impl Backend {
     /// What runs the rollouts, for reports.
     pub fn describe(&self) -> String {
         match self {
-            Self::Cpu => format!("cpu ({} threads)", rayon::current_num_threads()),
+            Self::Cpu => format!(
+                "cpu ({} threads, {})",
+                rayon::current_num_threads(),
+                super::cpu::lanes::simd_name()
+            ),
             Self::Gpu(g) => g.describe(),
         }
     }

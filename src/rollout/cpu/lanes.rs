@@ -834,37 +834,70 @@ fn run_lanes_avx512(
     run_lanes::<16>(inp, next, fin, out)
 }
 
-/// The instruction set [`run_batch`] uses on this CPU, for reports.
-pub fn simd_name() -> &'static str {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            return "avx512, 16 lanes";
+/// The lane code [`run_batch`] runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    /// 16 lanes, AVX-512F.
+    Avx512,
+    /// 8 lanes, AVX2.
+    Avx2,
+    /// 8 lanes, the build's baseline (SSE4.2 on x86-64-v2).
+    Portable,
+}
+
+impl Simd {
+    /// The best this CPU has, capped by `HFTA_SIMD=avx512|avx2|portable` (for comparisons).
+    pub fn detect() -> Self {
+        let cap = match std::env::var("HFTA_SIMD").as_deref() {
+            Ok("portable") => Self::Portable,
+            Ok("avx2") => Self::Avx2,
+            _ => Self::Avx512,
+        };
+        #[cfg(target_arch = "x86_64")]
+        {
+            if cap == Self::Avx512 && std::arch::is_x86_feature_detected!("avx512f") {
+                return Self::Avx512;
+            }
+            if cap != Self::Portable && std::arch::is_x86_feature_detected!("avx2") {
+                return Self::Avx2;
+            }
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return "avx2, 8 lanes";
+        let _ = cap;
+        Self::Portable
+    }
+
+    /// For reports: "avx512, 16 lanes".
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::Avx512 => "avx512, 16 lanes",
+            Self::Avx2 => "avx2, 8 lanes",
+            Self::Portable => "portable, 8 lanes",
         }
     }
-    "portable, 8 lanes"
+}
+
+/// What [`run_batch`] uses on this CPU, for reports.
+pub fn simd_name() -> &'static str {
+    Simd::detect().describe()
 }
 
 /// One worker's share: lane groups pulling jobs until there are none.
-fn run_worker(inp: &Inputs, next: &AtomicUsize, fin: &AtomicUsize) -> Vec<(usize, State)> {
+fn run_worker(
+    inp: &Inputs,
+    simd: Simd,
+    next: &AtomicUsize,
+    fin: &AtomicUsize,
+) -> Vec<(usize, State)> {
     let mut out = Vec::new();
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F (checked on the line above).
-            unsafe { run_lanes_avx512(inp, next, fin, &mut out) };
-            return out;
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked on the line above).
-            unsafe { run_lanes_avx2(inp, next, fin, &mut out) };
-            return out;
-        }
+    match simd {
+        // SAFETY: `Simd::detect` returned Avx512 only where the CPU has AVX-512F.
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512 => unsafe { run_lanes_avx512(inp, next, fin, &mut out) },
+        // SAFETY: `Simd::detect` returned Avx2 only where the CPU has AVX2.
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2 => unsafe { run_lanes_avx2(inp, next, fin, &mut out) },
+        _ => run_lanes::<LANES_BASE>(inp, next, fin, &mut out),
     }
-    run_lanes::<LANES_BASE>(inp, next, fin, &mut out);
     out
 }
 
@@ -879,13 +912,14 @@ pub fn run_batch(inp: &Inputs, progress: &mut dyn FnMut(usize, usize)) -> Vec<St
     let workers = rayon::current_num_threads()
         .min(total.div_ceil(LANES_BASE))
         .max(1);
+    let simd = Simd::detect();
     let parts: Vec<Vec<(usize, State)>> = std::thread::scope(|scope| {
         let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
         let (next, fin) = (&next, &fin);
         let run = scope.spawn(move || {
             let parts = (0..workers)
                 .into_par_iter()
-                .map(|_| run_worker(inp, next, fin))
+                .map(|_| run_worker(inp, simd, next, fin))
                 .collect();
             // Wakes the caller at once (a plain poll would add up to its period to the run).
             let _ = done_tx.send(());
