@@ -4,7 +4,7 @@
 //! corrupted frame (the thesis's USB/UDP packet loss: a band of lost rows, a torn band, or a
 //! burst of garbage).
 //!
-//! The renderer shares no code with the localizer ([`super::locate`]): it draws from the
+//! The renderer shares no code with the localizer (`super::locate`, feature `vision`): it draws from the
 //! camera model and the rover's true pose; the localizer only sees pixels.
 
 use rand::{Rng, SeedableRng};

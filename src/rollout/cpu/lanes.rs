@@ -1,21 +1,25 @@
 //! The CPU engine: `L` rollouts advance together, one step at a time, as the lanes of SIMD
 //! registers.
 //!
-//! Attitude, follower and costs stay per rollout ([`command`], [`account`]: table lookups,
-//! trigonometry and path searches that differ from rollout to rollout). The wheel-soil physics,
-//! most of a step's arithmetic (Bekker contact, the lateral and longitudinal Newton solves with
-//! a Janosi exponential per wheel and iteration), runs across the lanes in fixed-size arrays
-//! that the compiler turns into SIMD; [`run_batch`] picks AVX-512 or AVX2 code at run time where
-//! the CPU has them. Every lane does exactly the arithmetic of the scalar twin
-//! ([`super::rollout::physics`]) in the same order: the same `exp_approx`, no fused
-//! multiply-adds (Rust never contracts), both sides of a branch computed and one selected, and
-//! Newton iterations masked per lane (a lane that converged keeps its iterate and re-evaluates
-//! the residual at it, which gives the same thrusts again). So a batch gives bit-for-bit the
-//! states of [`super::rollout::run_job`], which the tests check.
+//! What differs in kind from rollout to rollout stays per lane: the follower's segment search
+//! ([`follow_carrot`]), table lookups (soil class, heights, soil constants), sin/cos of the
+//! heading, costs and stops ([`account`]). The arithmetic runs across the lanes in fixed-size
+//! arrays that the compiler turns into SIMD: attitude (wheel positions, grid indices, bilinear
+//! heights, plane fit), body and wheel commands ([`body_command`] with its polynomial atan2),
+//! and the wheel-soil physics (Bekker contact, the lateral and longitudinal Newton solves with a
+//! Janosi exponential per wheel and iteration, the skid-steer yaw balance). [`run_batch`] picks
+//! AVX-512 or AVX2 code at run time where the CPU has them. Every lane does exactly the
+//! arithmetic of the scalar twin ([`super::rollout`]) in the same order: the same `exp_approx`,
+//! no fused multiply-adds (Rust never contracts), both sides of a branch computed and one
+//! selected, and Newton iterations masked per lane (a lane that converged keeps its iterate and
+//! re-evaluates the residual at it, which gives the same thrusts again). So a batch gives
+//! bit-for-bit the states of [`super::rollout::run_job`], which the tests check.
 //!
 //! Why across rollouts and not across wheels: vectorising the per-wheel loops of one rollout
 //! was measured bit-identical and no faster (six wheels fill eight lanes badly, and the solves'
 //! sums over wheels serialise); across rollouts every lane is busy and the sums stay per lane.
+//! On the development box (2 cores, AVX-512) hfta-512's rollouts take 0.22 s with 16 lanes,
+//! 0.27 s with AVX2, 0.33 s portable, 0.47 s one rollout at a time (one run, see README).
 
 #![allow(
     clippy::too_many_arguments,
