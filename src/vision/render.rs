@@ -4,8 +4,8 @@
 //! corrupted frame (the thesis's USB/UDP packet loss: a band of lost rows, a torn band, or a
 //! burst of garbage).
 //!
-//! The renderer shares no code with the localizer (`super::locate`, feature `vision`): it draws from the
-//! camera model and the rover's true pose; the localizer only sees pixels.
+//! The renderer shares no code with the localizer (`super::locate`, feature `vision`): it draws
+//! from the camera model and the rover's true pose; the localizer only sees pixels.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
