@@ -917,24 +917,32 @@ pub fn run_batch(inp: &Inputs, progress: &mut dyn FnMut(usize, usize)) -> Vec<St
         .min(total.div_ceil(LANES_BASE))
         .max(1);
     let simd = Simd::detect();
-    let parts: Vec<Vec<(usize, State)>> = std::thread::scope(|scope| {
-        let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
-        let (next, fin) = (&next, &fin);
-        let run = scope.spawn(move || {
-            let parts = (0..workers)
-                .into_par_iter()
-                .map(|_| run_worker(inp, simd, next, fin))
-                .collect();
-            // Wakes the caller at once (a plain poll would add up to its period to the run).
-            let _ = done_tx.send(());
-            parts
-        });
-        let tick = std::time::Duration::from_millis(25);
-        while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = done_rx.recv_timeout(tick) {
-            progress(fin.load(Ordering::Relaxed), total);
-        }
-        run.join().expect("a rollout worker panicked")
-    });
+    let parts: Vec<Vec<(usize, State)>> = if rayon::current_thread_index().is_some() {
+        // Called from inside the pool: no waiting thread beside it (that would hold a worker).
+        (0..workers)
+            .into_par_iter()
+            .map(|_| run_worker(inp, simd, &next, &fin))
+            .collect()
+    } else {
+        std::thread::scope(|scope| {
+            let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
+            let (next, fin) = (&next, &fin);
+            let run = scope.spawn(move || {
+                let parts = (0..workers)
+                    .into_par_iter()
+                    .map(|_| run_worker(inp, simd, next, fin))
+                    .collect();
+                // Wakes the caller at once (a plain poll would add up to its period to the run).
+                let _ = done_tx.send(());
+                parts
+            });
+            let tick = std::time::Duration::from_millis(25);
+            while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = done_rx.recv_timeout(tick) {
+                progress(fin.load(Ordering::Relaxed), total);
+            }
+            run.join().expect("a rollout worker panicked")
+        })
+    };
     let mut states = vec![State::zeroed(); total];
     for (k, s) in parts.into_iter().flatten() {
         states[k] = s;
