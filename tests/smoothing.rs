@@ -78,3 +78,23 @@ fn a_point_inside_an_obstacle_makes_the_corridor_infeasible() {
     assert_eq!(s.status, QpStatus::Infeasible);
     assert_eq!(s.points, raw, "the input path comes back unchanged");
 }
+
+/// The map's edge bounds the corridor like an obstacle. The regression: on bump-turns, a
+/// candidate near the edge (where the clearance to obstacles is large) was smoothed to
+/// (-0.008, 5.46), off the map, and the whole plan failed.
+#[test]
+fn candidates_near_the_map_edge_are_smoothed_onto_the_map() {
+    use hfta::pipeline;
+    let t = hfta::terrain::Terrain::load("bump-turns").unwrap();
+    let mut req = hfta::bench::hfta512_request(12);
+    req.start = [2.0, 2.0];
+    req.goal = [17.0, 18.0];
+    let out = pipeline::plan(&t, &req, &mut pipeline::cpu_runner, &mut |_, _, _| {})
+        .unwrap_or_else(|e| panic!("{e}"));
+    let [x0, y0, x1, y1] = t.height.extent_w();
+    for c in &out.planned.candidates {
+        for p in c {
+            assert!(p[0] >= x0 && p[0] <= x1 && p[1] >= y0 && p[1] <= y1, "{p:?}");
+        }
+    }
+}
