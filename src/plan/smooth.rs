@@ -101,15 +101,16 @@ pub fn smooth(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -
     let bounds: Vec<f64> = points
         .iter()
         .map(|&p| {
-            // The map's edge bounds the corridor like an obstacle (a box reaching past it let
-            // the QP move points off the map, which the rollouts then refused).
-            let edge = (p[0] - x0).min(x1 - p[0]).min(p[1] - y0).min(y1 - p[1]);
             let c = clearance_m
                 .cell_of(p)
-                .map(|(i, j)| clearance_m.at(i, j).min(edge))
+                .map(|(i, j)| *clearance_m.at(i, j))
                 .unwrap_or(0.0);
             let free = (c - sp.margin_m - half_diag) * std::f32::consts::FRAC_1_SQRT_2;
-            free.min(sp.max_shift_m) as f64
+            // The box also stays on the map (one reaching past the edge let the QP move points
+            // off it, and the rollouts refused the path). No margin here: how close to the
+            // edge a rover may drive is the rollout's call (an `off-map` outcome).
+            let edge = (p[0] - x0).min(x1 - p[0]).min(p[1] - y0).min(y1 - p[1]) - 1e-3;
+            free.min(edge).min(sp.max_shift_m) as f64
         })
         .collect();
     let nv = 2 * n;
