@@ -247,7 +247,10 @@ fn the_lane_engine_gives_the_scalar_twins_states_bit_for_bit() {
         let lanes = cpu::run_batch(&inp, &mut |_, _| {});
         assert_eq!(lanes.len(), b.jobs.len());
         // From inside a one-thread pool too (no helper thread may hold its only worker).
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
         let inside = pool.install(|| cpu::run_batch(&inp, &mut |_, _| {}));
         assert!(inside == lanes, "{what}: run from inside the pool differs");
         for (k, (s, job)) in lanes.iter().zip(&b.jobs).enumerate() {

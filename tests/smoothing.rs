@@ -94,7 +94,10 @@ fn candidates_near_the_map_edge_are_smoothed_onto_the_map() {
     let [x0, y0, x1, y1] = t.height.extent_w();
     for c in &out.planned.candidates {
         for p in c {
-            assert!(p[0] >= x0 && p[0] <= x1 && p[1] >= y0 && p[1] <= y1, "{p:?}");
+            assert!(
+                p[0] >= x0 && p[0] <= x1 && p[1] >= y0 && p[1] <= y1,
+                "{p:?}"
+            );
         }
     }
 }

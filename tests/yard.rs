@@ -139,11 +139,16 @@ fn drive_on_sand(path: &str, ctl: &str, extra: &[std::ffi::OsString], log: &Path
         .args(extra)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{ctl} {path}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    if !out.status.success() {
+        // Keep the run's log for a look (the test's folder goes with the panic).
+        let kept = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("failed-{ctl}-{path}.csv"));
+        let _ = std::fs::copy(log, &kept);
+        panic!(
+            "{ctl} {path} (log kept as {}): {}",
+            kept.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
 }
 
 fn metrics(log: &Path) -> Metrics {
