@@ -240,12 +240,19 @@ fn cli_plan_rank_and_wheel_end_to_end() {
 /// obstacles) while their neighbours drive on.
 #[test]
 fn the_lane_engine_gives_the_scalar_twins_states_bit_for_bit() {
-    use hfta::rollout::cpu;
+    use hfta::rollout::cpu::{self, lanes, lanes::Simd};
     let mut outcomes = std::collections::BTreeSet::new();
     let mut check = |what: &str, b: &Batch| {
         let inp = b.inputs();
         let lanes = cpu::run_batch(&inp, &mut |_, _| {});
         assert_eq!(lanes.len(), b.jobs.len());
+        // Every lane code this CPU runs (16 or 8 lanes) gives the same states.
+        for simd in [Simd::Portable, Simd::Avx2, Simd::Avx512] {
+            if simd <= Simd::best() {
+                let other = lanes::run_batch_with(&inp, simd, &mut |_, _| {});
+                assert!(other == lanes, "{what}: {simd:?} differs");
+            }
+        }
         // From inside a one-thread pool too (no helper thread may hold its only worker).
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(1)

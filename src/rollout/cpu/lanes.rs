@@ -838,36 +838,40 @@ fn run_lanes_avx512(
     run_lanes::<16>(inp, next, fin, out)
 }
 
-/// The lane code [`run_batch`] runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// The lane code [`run_batch`] runs, from the plainest up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Simd {
-    /// 16 lanes, AVX-512F.
-    Avx512,
-    /// 8 lanes, AVX2.
-    Avx2,
     /// 8 lanes, the build's baseline (SSE4.2 on x86-64-v2).
     Portable,
+    /// 8 lanes, AVX2.
+    Avx2,
+    /// 16 lanes, AVX-512F.
+    Avx512,
 }
 
 impl Simd {
-    /// The best this CPU has, capped by `HFTA_SIMD=avx512|avx2|portable` (for comparisons).
+    /// The best this CPU runs.
+    pub fn best() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Self::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Self::Avx2;
+            }
+        }
+        Self::Portable
+    }
+
+    /// [`Simd::best`], capped by `HFTA_SIMD=avx512|avx2|portable` (for comparisons).
     pub fn detect() -> Self {
         let cap = match std::env::var("HFTA_SIMD").as_deref() {
             Ok("portable") => Self::Portable,
             Ok("avx2") => Self::Avx2,
             _ => Self::Avx512,
         };
-        #[cfg(target_arch = "x86_64")]
-        {
-            if cap == Self::Avx512 && std::arch::is_x86_feature_detected!("avx512f") {
-                return Self::Avx512;
-            }
-            if cap != Self::Portable && std::arch::is_x86_feature_detected!("avx2") {
-                return Self::Avx2;
-            }
-        }
-        let _ = cap;
-        Self::Portable
+        Self::best().min(cap)
     }
 
     /// For reports: "avx512, 16 lanes".
@@ -894,10 +898,10 @@ fn run_worker(
 ) -> Vec<(usize, State)> {
     let mut out = Vec::new();
     match simd {
-        // SAFETY: `Simd::detect` returned Avx512 only where the CPU has AVX-512F.
+        // SAFETY: `run_batch_with` caps `simd` at `Simd::best()`, Avx512 only with AVX-512F.
         #[cfg(target_arch = "x86_64")]
         Simd::Avx512 => unsafe { run_lanes_avx512(inp, next, fin, &mut out) },
-        // SAFETY: `Simd::detect` returned Avx2 only where the CPU has AVX2.
+        // SAFETY: `run_batch_with` caps `simd` at `Simd::best()`, Avx2 only with AVX2.
         #[cfg(target_arch = "x86_64")]
         Simd::Avx2 => unsafe { run_lanes_avx2(inp, next, fin, &mut out) },
         _ => run_lanes::<LANES_BASE>(inp, next, fin, &mut out),
@@ -909,14 +913,23 @@ fn run_worker(
 /// `progress(done, total)` now and then from the calling thread. The states come back in job
 /// order.
 pub fn run_batch(inp: &Inputs, progress: &mut dyn FnMut(usize, usize)) -> Vec<State> {
+    run_batch_with(inp, Simd::detect(), progress)
+}
+
+/// [`run_batch`] with the lane code `simd`, or the best this CPU runs if that is less.
+pub fn run_batch_with(
+    inp: &Inputs,
+    simd: Simd,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Vec<State> {
     use rayon::prelude::*;
+    let simd = simd.min(Simd::best());
     let total = inp.jobs.len();
     let next = AtomicUsize::new(0);
     let fin = AtomicUsize::new(0);
     let workers = rayon::current_num_threads()
         .min(total.div_ceil(LANES_BASE))
         .max(1);
-    let simd = Simd::detect();
     let parts: Vec<Vec<(usize, State)>> = if rayon::current_thread_index().is_some() {
         // Called from inside the pool: no waiting thread beside it (that would hold a worker).
         (0..workers)
