@@ -34,9 +34,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use bytemuck::Zeroable;
 
 use super::rollout::{
-    ACCEL_TAU_S, Attitude, BETA_TOL, Command, Inputs, LATERAL_MIN_N, NEWTON_ITERS, OFF_MAP_CELL,
-    Physics, SPEED_TOL_MPS, V_EPS, YAW_TOL_RPS, account, body_command, cell_at, follow_carrot,
-    goal_of, initial_state, newton_update, wrap_angle,
+    Attitude, BETA_TOL, Command, Inputs, LATERAL_MIN_N, NEWTON_ITERS, OFF_MAP_CELL, Physics,
+    SPEED_TOL_MPS, Solved, V_EPS, YAW_TOL_RPS, account, body_command, cell_at, follow_carrot,
+    goal_of, initial_state, integrate, newton_update,
 };
 use crate::rollout::types::{OBSTACLE_CELL, State, status};
 use crate::rollout::wheel::{SERIES_BELOW, SLIP_EPS_MPS, exp_approx};
@@ -710,31 +710,20 @@ fn physics_lanes<const L: usize>(
         let s = &mut st[l];
         s.beta = beta[l];
         let sgn_req = if f_req[l] < 0.0 { -1.0 } else { 1.0 };
-        let (v, omega) = (v[l], omega[l]);
-        let v_y = -sgn_req * beta[l] * v.abs();
-        let vh = v * cp[l];
-        let (cy, sy) = (c.att.cy, c.att.sy);
-        s.x += (cy * vh - sy * v_y) * p.dt;
-        s.y += (sy * vh + cy * v_y) * p.dt;
-        s.yaw = wrap_angle(s.yaw + omega * p.dt);
-        let accel_raw = ((v - v_n[l]) / p.dt).clamp(-0.5 * g, 0.5 * g);
-        s.accel += (accel_raw - s.accel) * (p.dt / ACCEL_TAU_S).min(1.0);
-        s.v = v;
-        s.v_y = v_y;
-        s.omega = omega;
-        let mut power = 0.0;
-        let mut slip_abs = 0.0;
-        let mut u_mean = 0.0;
+        let mut hl = [0.0; 8];
+        let mut sll = [0.0; 8];
+        let mut exl = [1.0; 8];
         for i in 0..n {
-            power += (s.u[i] * h[i][l]).abs();
-            slip_abs += sl[i][l].abs();
-            u_mean += s.u[i] * wh.ex[i][l];
+            (hl[i], sll[i], exl[i]) = (h[i][l], sl[i][l], wh.ex[i][l]);
         }
-        out[l] = Some(Physics {
-            power_w: power,
-            slip_abs: slip_abs / n as f32,
-            u_mean: u_mean / n as f32,
-        });
+        let r = Solved {
+            v: v[l],
+            omega: omega[l],
+            beta: beta[l],
+            sgn_req,
+            v_n: v_n[l],
+        };
+        out[l] = Some(integrate(p, s, &c.att, r, &hl, &sll, &exl));
     }
     out
 }

@@ -451,7 +451,6 @@ pub fn physics(
     let p = inp.params;
     let n = p.n_wheels as usize;
     let (cp, sp, cr, sr) = (att.cp, att.sp, att.cr, att.sr);
-    let (cy, sy) = (att.cy, att.sy);
     let lag = (p.dt / p.motor_tau_s).min(1.0);
     for i in 0..n {
         s.u[i] += (ucmd[i].clamp(-p.max_speed_mps, p.max_speed_mps) - s.u[i]) * lag;
@@ -588,9 +587,62 @@ pub fn physics(
             p, n, v, omega, v_n, &s.u, ex, ey, &capx, &a, &rc, grav_x, &mut h, &mut sl,
         );
     }
-    // Integrate the pose (speed along the slope projected to the ground plane).
+    Some(integrate(
+        p,
+        s,
+        att,
+        Solved {
+            v,
+            omega,
+            beta,
+            sgn_req,
+            v_n,
+        },
+        &h,
+        &sl,
+        ex,
+    ))
+}
+
+/// The balances' solution for one step.
+pub(crate) struct Solved {
+    /// Body speed, m/s.
+    pub v: f32,
+    /// Yaw rate, rad/s.
+    pub omega: f32,
+    /// Lateral slip ratio.
+    pub beta: f32,
+    /// Sign of the lateral demand.
+    pub sgn_req: f32,
+    /// Body speed of the previous step, m/s.
+    pub v_n: f32,
+}
+
+/// The end of [`physics`]: integrate the pose (speed along the slope projected to the ground
+/// plane), low-pass the acceleration, and sum power and slip over the wheels (thrust `h`, slip
+/// `sl`, rolling direction `ex` per wheel).
+#[inline(always)]
+pub(crate) fn integrate(
+    p: &SimParams,
+    s: &mut State,
+    att: &Attitude,
+    r: Solved,
+    h: &[f32; 8],
+    sl: &[f32; 8],
+    ex: &[f32; 8],
+) -> Physics {
+    let n = p.n_wheels as usize;
+    let g = p.gravity;
+    let Solved {
+        v,
+        omega,
+        beta,
+        sgn_req,
+        v_n,
+    } = r;
+    let (cy, sy) = (att.cy, att.sy);
     let v_y = -sgn_req * beta * v.abs();
-    let vh = v * cp;
+    let vh = v * att.cp;
     s.x += (cy * vh - sy * v_y) * p.dt;
     s.y += (sy * vh + cy * v_y) * p.dt;
     s.yaw = wrap_angle(s.yaw + omega * p.dt);
@@ -609,11 +661,11 @@ pub fn physics(
         slip_abs += sl[i].abs();
         u_mean += s.u[i] * ex[i];
     }
-    Some(Physics {
+    Physics {
         power_w: power,
         slip_abs: slip_abs / n as f32,
         u_mean: u_mean / n as f32,
-    })
+    }
 }
 
 /// What the follower asks of the rover in one step: the ground under it, the follower's view
