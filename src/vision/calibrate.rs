@@ -80,14 +80,7 @@ pub fn click_pairs(frame: &Mat, world: &[[f64; 2]]) -> Result<Vec<Pair>, VisionE
     use opencv::highgui;
     use std::sync::{Arc, Mutex};
     const WIN: &str = "hfta calibrate: click each point in turn (Esc aborts)";
-    if std::env::var_os("DISPLAY").is_none_or(|d| d.is_empty())
-        && std::env::var_os("WAYLAND_DISPLAY").is_none_or(|d| d.is_empty())
-    {
-        return Err(VisionError::Source {
-            source_name: "window".into(),
-            msg: "clicking needs a display (DISPLAY is not set); give --pairs FILE instead".into(),
-        });
-    }
+    super::require_display("clicking needs one; give --pairs FILE instead")?;
     highgui::named_window(WIN, highgui::WINDOW_AUTOSIZE)?;
     let clicks: Arc<Mutex<Vec<[f64; 2]>>> = Arc::default();
     let c2 = clicks.clone();

@@ -23,6 +23,20 @@ pub mod locate;
 #[cfg(feature = "vision")]
 pub mod source;
 
+/// Fail with a clear message where there is no display to open a window on (Qt's highgui would
+/// abort the process instead); `instead` says what to do without one.
+pub fn require_display(instead: &str) -> Result<(), VisionError> {
+    let has = |v: &str| std::env::var_os(v).is_some_and(|s| !s.is_empty());
+    if has("DISPLAY") || has("WAYLAND_DISPLAY") {
+        Ok(())
+    } else {
+        Err(VisionError::Source {
+            source_name: "window".into(),
+            msg: format!("no display (DISPLAY is not set): {instead}"),
+        })
+    }
+}
+
 /// Localizer, calibration and frame-source failures.
 #[derive(Debug, thiserror::Error)]
 pub enum VisionError {

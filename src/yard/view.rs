@@ -19,20 +19,6 @@ use crate::viz::driver_view::{DriverView, to_bgr};
 /// The window title.
 pub const WINDOW: &str = "hfta driver's view";
 
-/// Fail with a clear message where there is no display to open a window on (Qt's highgui would
-/// abort the process instead).
-pub fn require_display() -> Result<(), VisionError> {
-    let has = |v: &str| std::env::var_os(v).is_some_and(|s| !s.is_empty());
-    if has("DISPLAY") || has("WAYLAND_DISPLAY") {
-        Ok(())
-    } else {
-        Err(VisionError::Source {
-            source_name: "window".into(),
-            msg: "no display (DISPLAY is not set): run on a desktop, under `xvfb-run`, or record with --view-record / --record only".into(),
-        })
-    }
-}
-
 /// A highgui window showing the driver's view.
 pub struct ViewWindow {
     view: DriverView,
@@ -57,7 +43,9 @@ impl ViewWindow {
         show: bool,
     ) -> Result<Self, VisionError> {
         if show {
-            require_display()?;
+            crate::vision::require_display(
+                "run on a desktop, under `xvfb-run`, or record with --view-record / --record only",
+            )?;
             highgui::named_window(
                 WINDOW,
                 highgui::WINDOW_AUTOSIZE | highgui::WINDOW_GUI_NORMAL,
