@@ -113,7 +113,7 @@ pub fn contact(soil: &SoilGpu, load_n: f32, radius_m: f32, width_m: f32) -> Cont
 
 /// Below this `a x` the Janosi terms use their Taylor series: the closed forms cancel
 /// catastrophically in f32 there (truncation error of the series at the switch ~1e-8).
-pub const SERIES_BELOW: f32 = 0.1;
+const SERIES_BELOW: f32 = 0.1;
 
 /// exp(x) by range reduction to 2^i * 2^f, |f| <= 1/2, and a degree-6 Taylor polynomial of
 /// 2^f (relative error ~2e-7 near 0, ~1e-6 at |x| = 30 from rounding x log2 e). The kernel's
@@ -174,7 +174,7 @@ pub fn janosi_d(x: f32, a: f32) -> f32 {
 }
 
 /// Speed below which [`slip`] stops dividing by the speeds, m/s.
-pub const SLIP_EPS_MPS: f32 = 1e-3;
+const SLIP_EPS_MPS: f32 = 1e-3;
 
 /// Longitudinal slip of a wheel of rim speed `u` over ground speed `vg` (m/s), unified form
 /// of the driving `(r w - v) / (r w)` and skidding `(r w - v) / v` definitions (Wong 2.3):

@@ -9,10 +9,11 @@
 //! and the wheel-soil physics (Bekker contact, the lateral and longitudinal Newton solves with a
 //! Janosi exponential per wheel and iteration, the skid-steer yaw balance). [`run_batch`] picks
 //! AVX-512 or AVX2 code at run time where the CPU has them. Every lane does exactly the
-//! arithmetic of the scalar twin ([`super::rollout`]) in the same order: the same `exp_approx`,
-//! no fused multiply-adds (Rust never contracts), both sides of a branch computed and one
-//! selected, and Newton iterations masked per lane (a lane that converged keeps its iterate and
-//! re-evaluates the residual at it, which gives the same thrusts again). So a batch gives
+//! arithmetic of the scalar twin ([`super::rollout`]) in the same order (the wheel functions
+//! are the scalar ones, called lane by lane; inlined, their branches become selects), no fused
+//! multiply-adds (Rust never contracts), and Newton iterations masked per lane (a lane that
+//! converged keeps its iterate and re-evaluates the residual at it, which gives the same
+//! thrusts again). So a batch gives
 //! bit-for-bit the states of [`super::rollout::run_job`], which the tests check.
 //!
 //! Why across rollouts and not across wheels: vectorising the per-wheel loops of one rollout
@@ -24,8 +25,6 @@
 #![allow(
     clippy::too_many_arguments,
     clippy::needless_range_loop,
-    clippy::manual_range_contains,
-    clippy::manual_clamp,
     reason = "lane code mirrors the scalar twin's arithmetic and branches one for one"
 )]
 
@@ -39,7 +38,7 @@ use super::rollout::{
     goal_of, initial_state, integrate, newton_update,
 };
 use crate::rollout::types::{OBSTACLE_CELL, State, status};
-use crate::rollout::wheel::{SERIES_BELOW, SLIP_EPS_MPS, exp_approx};
+use crate::rollout::wheel::{exp_approx, janosi, janosi_both, slip};
 
 /// Values of one quantity across the lanes.
 type V<const L: usize> = [f32; L];
@@ -67,63 +66,30 @@ fn mask<const L: usize>(f: impl Fn(usize) -> bool) -> [bool; L] {
     o
 }
 
-/// [`crate::rollout::wheel::janosi_both`] across lanes.
+/// [`janosi_both`] across lanes (after inlining, its branch becomes a select).
 #[inline(always)]
 fn janosi_both_l<const L: usize>(x: &V<L>, a: &V<L>) -> (V<L>, V<L>) {
     let mut j = [0.0; L];
     let mut d = [0.0; L];
     for l in 0..L {
-        let (a, ax) = (a[l], a[l] * x[l]);
-        let js = ax * (0.5 - ax * (1.0 / 6.0 - ax * (1.0 / 24.0 - ax / 120.0)));
-        let ds = a * (0.5 - ax * (1.0 / 3.0 - ax * (1.0 / 8.0 - ax / 30.0)));
-        let e = exp_approx(-ax);
-        let inv = 1.0 / ax;
-        let jc = 1.0 - (1.0 - e) * inv;
-        let dc = a * (1.0 - e - ax * e) * inv * inv;
-        let series = ax < SERIES_BELOW;
-        j[l] = if series { js } else { jc };
-        d[l] = if series { ds } else { dc };
+        (j[l], d[l]) = janosi_both(x[l], a[l]);
     }
     (j, d)
 }
 
-/// [`crate::rollout::wheel::janosi`] across lanes.
+/// [`janosi`] across lanes.
 #[inline(always)]
 fn janosi_l<const L: usize>(x: &V<L>, a: &V<L>) -> V<L> {
-    let mut j = [0.0; L];
-    for l in 0..L {
-        let ax = a[l] * x[l];
-        let js = ax * (0.5 - ax * (1.0 / 6.0 - ax * (1.0 / 24.0 - ax / 120.0)));
-        let jc = 1.0 - (1.0 - exp_approx(-ax)) / ax;
-        j[l] = if ax < SERIES_BELOW { js } else { jc };
-    }
-    j
+    map(|l| janosi(x[l], a[l]))
 }
 
-/// [`crate::rollout::wheel::slip`] across lanes.
+/// [`slip`] across lanes.
 #[inline(always)]
 fn slip_l<const L: usize>(u: &V<L>, vg: &V<L>) -> (V<L>, V<L>) {
     let mut s = [0.0; L];
     let mut d = [0.0; L];
     for l in 0..L {
-        let (u, vg) = (u[l], vg[l]);
-        let (au, av) = (u.abs(), vg.abs());
-        let inv = 1.0 / au.max(av).max(SLIP_EPS_MPS);
-        let sl = (u - vg) * inv;
-        let ds = if au >= av || av < SLIP_EPS_MPS {
-            -inv
-        } else {
-            -u * inv * inv * vg.signum()
-        };
-        let out = sl > 1.0 || sl < -1.0;
-        s[l] = if sl > 1.0 {
-            1.0
-        } else if sl < -1.0 {
-            -1.0
-        } else {
-            sl
-        };
-        d[l] = if out { 0.0 } else { ds };
+        (s[l], d[l]) = slip(u[l], vg[l]);
     }
     (s, d)
 }
@@ -951,46 +917,4 @@ pub fn run_batch_with(
     }
     progress(total, total);
     states
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::rollout::wheel::{janosi, janosi_both, slip};
-
-    #[test]
-    fn lane_math_is_the_scalar_math_bit_for_bit() {
-        let mut xs = [0.0f32; 8];
-        let mut as_ = [0.0f32; 8];
-        let mut k = 0u32;
-        for xi in 0..200 {
-            for ai in 0..40 {
-                xs[(k % 8) as usize] = xi as f32 / 199.0;
-                as_[(k % 8) as usize] = 0.05 + ai as f32 * 1.3;
-                k += 1;
-                if k.is_multiple_of(8) {
-                    let (j, d) = janosi_both_l(&xs, &as_);
-                    let j2 = janosi_l(&xs, &as_);
-                    for l in 0..8 {
-                        let (js, ds) = janosi_both(xs[l], as_[l]);
-                        assert_eq!(j[l].to_bits(), js.to_bits(), "{} {}", xs[l], as_[l]);
-                        assert_eq!(d[l].to_bits(), ds.to_bits(), "{} {}", xs[l], as_[l]);
-                        assert_eq!(j2[l].to_bits(), janosi(xs[l], as_[l]).to_bits());
-                    }
-                }
-            }
-        }
-        let speeds = [-1.0f32, -0.3, -1e-4, 0.0, 2e-4, 0.2, 0.5, 0.7];
-        for &u in &speeds {
-            let vg = speeds;
-            let (s, d) = slip_l(&[u; 8], &vg);
-            for l in 0..8 {
-                let (ss, dd) = slip(u, vg[l]);
-                assert_eq!(
-                    (s[l].to_bits(), d[l].to_bits()),
-                    (ss.to_bits(), dd.to_bits())
-                );
-            }
-        }
-    }
 }
