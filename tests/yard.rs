@@ -858,6 +858,42 @@ fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
     // The last screenshot is kept for a look after a failure.
     let kept = Path::new(env!("CARGO_TARGET_TMPDIR")).join("view-screenshot.png");
     let t0 = Instant::now();
+    // The window must show the picture `hfta view --png` draws for the same moment (plus the
+    // text lines at its top): nearly every pixel of it on screen as drawn, the path among them.
+    let expected = dir.join("expected.png");
+    let st = hfta()
+        .args(["view"])
+        .arg(log)
+        .args(["--at-s", &format!("{t:.3}"), "--png"])
+        .arg(&expected)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let exp = RgbImage::read(&expected);
+    let shown_as_drawn = |img: &RgbImage, ox: i64, oy: i64| {
+        let (mut same, mut path_px, mut path_same) = (0usize, 0usize, 0usize);
+        for v in 0..exp.h {
+            for u in 0..exp.w {
+                let (e, g) = (exp.px(u, v), img.px(ox + u, oy + v));
+                same += (e == g) as usize;
+                if e == colour::PATH {
+                    path_px += 1;
+                    path_same += (g == colour::PATH) as usize;
+                }
+            }
+        }
+        let n = (exp.w * exp.h) as usize;
+        let ok = path_px > 200 && path_same * 100 >= path_px * 97 && same * 100 >= n * 97;
+        (
+            ok,
+            format!("{same} of {n} pixels as drawn, path {path_same} of {path_px}"),
+        )
+    };
+    let mut last_match = String::from("the frame colour not found");
     let (shot_rgb, ox, oy) = loop {
         std::thread::sleep(Duration::from_millis(500));
         let st = Command::new("import")
@@ -875,16 +911,24 @@ fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
                 .find(|&u| img.px(u, v) == colour::BORDER && img.px(u + 20, v) == colour::BORDER)
                 .map(|u| (u, v))
         });
-        if let Some((ox, oy)) = found {
-            break (img, ox, oy);
+        // A window caught mid-paint is taken again.
+        if let Some((ox, oy)) = found
+            && ox + exp.w <= img.w
+            && oy + exp.h <= img.h
+        {
+            let (ok, what) = shown_as_drawn(&img, ox, oy);
+            if ok {
+                break (img, ox, oy);
+            }
+            last_match = what;
         }
         if t0.elapsed() > Duration::from_secs(40) {
             let alive = matches!(viewer.try_wait(), Ok(None));
             let _ = viewer.kill();
             let _ = std::fs::copy(&shot, &kept);
             panic!(
-                "the view's frame never appeared in a screenshot ({}): {} of {} pixels are not \
-                 black; the viewer is {}; it said: {}",
+                "the view never appeared as drawn in a screenshot ({}; {last_match}): {} of {} \
+                 pixels are not black; the viewer is {}; it said: {}",
                 kept.display(),
                 img.rgb.iter().filter(|p| **p != [0, 0, 0]).count(),
                 img.w * img.h,
@@ -909,18 +953,6 @@ fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
             (-1..=1).any(|du| px(ox + q[0].round() as i64 + du, oy + q[1].round() as i64 + dv) == c)
         })
     };
-    // Breadcrumbs are drawn over the path and may hide any one point of it, so most of a
-    // dozen points spread along it must show the path colour.
-    let probes: Vec<[f64; 2]> = (0..12)
-        .map(|k| m.path_points[k * (m.path_points.len() - 1) / 12])
-        .collect();
-    let shown = probes.iter().filter(|p| near(**p, colour::PATH)).count();
-    assert!(
-        shown >= 9,
-        "the path shows at only {shown} of {} points (screenshot {})",
-        probes.len(),
-        kept.display()
-    );
     assert_eq!(
         at(pose),
         colour::ROVER,
@@ -942,6 +974,7 @@ fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
         kept.display()
     );
     println!(
-        "screenshot: view at ({ox}, {oy}); path, rover and slip vector where expected at t = {t:.2} s"
+        "screenshot: view at ({ox}, {oy}), {}; path, rover and slip vector where expected at t = {t:.2} s",
+        shown_as_drawn(&shot_rgb, ox, oy).1
     );
 }
