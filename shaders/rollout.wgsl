@@ -15,6 +15,7 @@ const OBSTACLE_CELL: u32 = 0xFFFFFFFFu;
 
 const NEWTON_ITERS: u32 = 3u;
 const NEAR_WINDOW: u32 = 4u;
+const COMMAND_QUEUE: u32 = 8u;
 const LATERAL_MIN_N: f32 = 1e-3;
 const SPEED_TOL_MPS: f32 = 1e-6;
 const BETA_TOL: f32 = 1e-6;
@@ -59,6 +60,10 @@ struct SimParams {
     stuck_window_steps: u32,
     stuck_min_progress_m: f32,
     inv_cell: f32,
+    period_steps: f32,
+    latency_steps: u32,
+    _pad_timing0: u32,
+    _pad_timing1: u32,
     wheels: array<vec4<f32>, 8>,
 }
 
@@ -108,9 +113,18 @@ struct State {
     wp: u32,
     step: u32,
     status: u32,
-    _pad: u32,
+    n_sensed: u32,
     u: array<f32, 8>,
-    _pad2: array<f32, 4>,
+    n_applied: u32,
+    err_m: f32,
+    progress_m: f32,
+    v_cmd: f32,
+    omega_cmd: f32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+    queue_v: array<f32, 8>,
+    queue_omega: array<f32, 8>,
 }
 
 struct Chunk {
@@ -294,7 +308,6 @@ struct Follow {
     carrot: vec2<f32>,
     path_err_m: f32,
     progress_m: f32,
-    t_last: f32,
 }
 
 fn follow(radius: f32) -> Follow {
@@ -323,7 +336,6 @@ fn follow(radius: f32) -> Follow {
     }
     let t_wp = seg_dist(q, pt(s.wp), pt(s.wp + 1u)).y;
     let progress = (f32(s.wp) + clamp(t_wp, 0.0, 1.0)) * job.ds_m;
-    let t_last = seg_dist(q, pt(nseg - 1u), pt(nseg)).y;
     let goal = pt(nseg);
     var carrot = pt(min(s.wp + 1u, nseg));
     var found = false;
@@ -352,7 +364,7 @@ fn follow(radius: f32) -> Follow {
     if !found && s.wp + p.search_window >= nseg && gx * gx + gy * gy <= r2 {
         carrot = goal;
     }
-    return Follow(carrot, err, progress, t_last);
+    return Follow(carrot, err, progress);
 }
 
 // (f, df)
@@ -662,6 +674,11 @@ fn physics(omega_cmd: f32) -> bool {
     return true;
 }
 
+// Step of the n-th sensing (the CPU twin's `Timing::sense_step`).
+fn sense_step(n: u32) -> u32 {
+    return u32(floor(f32(n) * p.period_steps + 0.5));
+}
+
 fn step() {
     if s.status != RUNNING {
         return;
@@ -670,19 +687,43 @@ fn step() {
     if !attitude() {
         return;
     }
-    // 2. Follower (eq. 5 / eq. 6) on the true pose.
-    var radius = p.carrot_radius_m;
-    if p.adaptive_alpha_s > 0.0 {
-        radius = clamp(p.adaptive_alpha_s * abs(s.v), p.carrot_min_m, p.carrot_max_m);
+    // 2. At a sensing (the loop's rate): the follower (eq. 5 / eq. 6) on the pose now, its body
+    // command queued for the motors, and the stop at the goal.
+    if s.step == sense_step(s.n_sensed) {
+        var radius = p.carrot_radius_m;
+        if p.adaptive_alpha_s > 0.0 {
+            radius = clamp(p.adaptive_alpha_s * abs(s.v), p.carrot_min_m, p.carrot_max_m);
+        }
+        let fol = follow(radius);
+        s.err_m = fol.path_err_m;
+        s.progress_m = fol.progress_m;
+        let herr = wrap_angle(atan2_approx(fol.carrot.y - s.y, fol.carrot.x - s.x) - s.yaw);
+        let w_cmd = clamp(p.heading_gain * herr, -p.max_yaw_rate, p.max_yaw_rate);
+        let goal = points[job.path_start + job.path_len - 1u];
+        let dgoal = sqrt((goal.x - s.x) * (goal.x - s.x) + (goal.y - s.y) * (goal.y - s.y));
+        let v_new = p.cruise_speed_mps
+            * clamp(1.0 - abs(herr) / p.slow_angle_rad, 0.0, 1.0)
+            * clamp(dgoal / (3.0 * p.goal_tol_m), 0.3, 1.0);
+        let kq = s.n_sensed % COMMAND_QUEUE;
+        s.queue_v[kq] = v_new;
+        s.queue_omega[kq] = w_cmd;
+        s.n_sensed += 1u;
+        if s.wp + 2u >= job.path_len && dgoal < p.goal_tol_m {
+            s.status = REACHED;
+            return;
+        }
     }
-    let fol = follow(radius);
-    let herr = wrap_angle(atan2_approx(fol.carrot.y - s.y, fol.carrot.x - s.x) - s.yaw);
-    let omega_cmd = clamp(p.heading_gain * herr, -p.max_yaw_rate, p.max_yaw_rate);
-    let goal = points[job.path_start + job.path_len - 1u];
-    let dgoal = sqrt((goal.x - s.x) * (goal.x - s.x) + (goal.y - s.y) * (goal.y - s.y));
-    let v_cmd = p.cruise_speed_mps
-        * clamp(1.0 - abs(herr) / p.slow_angle_rad, 0.0, 1.0)
-        * clamp(dgoal / (3.0 * p.goal_tol_m), 0.3, 1.0);
+    // Commands whose latency has passed take effect.
+    for (var q = 0u; q < COMMAND_QUEUE; q++) {
+        if s.n_applied < s.n_sensed && sense_step(s.n_applied) + p.latency_steps <= s.step {
+            let ka = s.n_applied % COMMAND_QUEUE;
+            s.v_cmd = s.queue_v[ka];
+            s.omega_cmd = s.queue_omega[ka];
+            s.n_applied += 1u;
+        }
+    }
+    let v_cmd = s.v_cmd;
+    let omega_cmd = s.omega_cmd;
     for (var i = 0u; i < n; i++) {
         let xb = p.wheels[i].x;
         let yb = p.wheels[i].y;
@@ -703,28 +744,25 @@ fn step() {
     if !physics(omega_cmd) {
         return;
     }
-    // 7. Costs.
+    // 7. Costs (the path error of the last sensing).
     let v = s.v;
     let v_y = s.v_y;
     s.energy_j += ph.x * p.dt;
     s.peak_power_w = max(s.peak_power_w, ph.x);
-    s.path_error_ms += fol.path_err_m * p.dt;
+    s.path_error_ms += s.err_m * p.dt;
     s.slip_time += ph.y * p.dt;
     s.slip_dist_m += sqrt((ph.z - v) * (ph.z - v) + v_y * v_y) * p.dt;
     s.dist_m += sqrt(v * v + v_y * v_y) * p.dt;
     s.t += p.dt;
     s.step += 1u;
     // 8. Stops.
-    let nseg = job.path_len - 1u;
-    if s.wp + 1u >= nseg && (dgoal < p.goal_tol_m || fol.t_last > 1.0) {
-        s.status = REACHED;
-    } else if v < -0.5 * p.cruise_speed_mps {
+    if v < -0.5 * p.cruise_speed_mps {
         s.status = SLIDE;
     } else if s.step % p.stuck_window_steps == 0u {
-        if fol.progress_m - s.checkpoint_m < p.stuck_min_progress_m {
+        if s.progress_m - s.checkpoint_m < p.stuck_min_progress_m {
             s.status = STUCK;
         }
-        s.checkpoint_m = fol.progress_m;
+        s.checkpoint_m = s.progress_m;
     }
     if s.status == RUNNING && s.step >= job.max_steps {
         s.status = TIMEOUT;

@@ -13,6 +13,7 @@ pub mod bench;
 pub mod control;
 pub mod pipeline;
 pub mod plan;
+pub mod plan_file;
 pub mod rollout;
 pub mod terrain;
 pub mod vision;

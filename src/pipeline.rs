@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::plan::path::NamedPath;
 use crate::plan::{self, PlanError, PlanParams, Planned};
@@ -34,7 +34,7 @@ pub struct PlanRequest {
 }
 
 /// Wall time per stage, seconds.
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct StageTimes {
     /// Goodness and triage maps.
     pub maps_s: f64,
@@ -51,7 +51,7 @@ pub struct StageTimes {
 }
 
 /// Throughput of the rollout stage.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct Throughput {
     /// Rollouts.
     pub rollouts: usize,
@@ -130,7 +130,11 @@ pub fn plan(
     times.maps_s = t0.elapsed().as_secs_f64();
     progress("maps", 1, 1);
     let t0 = Instant::now();
-    let planned = plan::plan(t, &m, req.start, req.goal, &req.plan)?;
+    let pp = PlanParams {
+        clearance_m: req.plan.clearance_m.max(req.rover.planning_clearance_m()),
+        ..req.plan
+    };
+    let planned = plan::plan(t, &m, req.start, req.goal, &pp)?;
     times.planning_s = t0.elapsed().as_secs_f64();
     progress("planning", 1, 1);
     let t0 = Instant::now();

@@ -108,6 +108,8 @@ fn shared_structs_match_the_wgsl_layout() {
             stuck_window_steps,
             stuck_min_progress_m,
             inv_cell,
+            period_steps,
+            latency_steps,
             wheels
         ]
     );
@@ -147,7 +149,15 @@ fn shared_structs_match_the_wgsl_layout() {
             wp,
             step,
             status,
-            u
+            n_sensed,
+            u,
+            n_applied,
+            err_m,
+            progress_m,
+            v_cmd,
+            omega_cmd,
+            queue_v,
+            queue_omega
         ]
     );
 }

@@ -38,6 +38,9 @@ pub struct PathArgs {
     /// Also draw the terrain, the D* path and the candidates.
     #[arg(long)]
     png: Option<PathBuf>,
+    /// Rover preset or TOML: its half-width sets the clearance from obstacles and the edge.
+    #[arg(long, default_value = "rocky8")]
+    rover: String,
 }
 
 #[derive(Serialize)]
@@ -68,6 +71,7 @@ pub fn run(a: PathArgs) -> anyhow::Result<()> {
             ..Default::default()
         },
         smooth: a.smooth.then(SmoothParams::default),
+        clearance_m: hfta::rollout::Rover::load(&a.rover)?.planning_clearance_m(),
         ..Default::default()
     };
     let t0 = std::time::Instant::now();

@@ -4,16 +4,17 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use anyhow::Context;
-use serde::Serialize;
 
-use hfta::pipeline::{self, PlanOutcome, PlanRequest, StageTimes, Throughput};
+use hfta::pipeline::{self, PlanOutcome, PlanRequest};
 use hfta::plan::PlanParams;
 use hfta::plan::perturb::PerturbParams;
 use hfta::plan::smooth::SmoothParams;
 use hfta::rollout::cost::{self, Score};
 use hfta::viz::{self, Canvas, plot};
 
-use super::common::{Point, RolloutArgs, TerrainArgs, write_json};
+use hfta::plan_file::{Chosen, PlanFile, Prediction};
+
+use super::common::{Point, RolloutArgs, TerrainArgs};
 
 /// Arguments of `hfta plan`.
 #[derive(clap::Args, Debug)]
@@ -62,27 +63,6 @@ impl PlanArgs {
         }
         Wrap::parse_from(["hfta", "hemisphere", "--start", "12,6", "--goal", "32,6"]).a
     }
-}
-
-#[derive(Serialize)]
-struct PlanJson<'a> {
-    terrain: &'a str,
-    rover: &'a str,
-    start: [f32; 2],
-    goal: [f32; 2],
-    backend: &'a str,
-    chosen: Chosen<'a>,
-    times: StageTimes,
-    throughput: Throughput,
-    dstar: &'a [[f32; 2]],
-    ranking: &'a [Score],
-}
-
-#[derive(Serialize)]
-struct Chosen<'a> {
-    candidate: usize,
-    name: &'a str,
-    points: &'a [[f32; 2]],
 }
 
 pub fn run(a: PlanArgs) -> anyhow::Result<()> {
@@ -178,23 +158,27 @@ fn report(
         best.energy_j,
         best.path_error_ms
     );
-    let json = PlanJson {
-        terrain: &t.name,
-        rover: &req.rover.name,
+    let file = PlanFile {
+        terrain: t.name.clone(),
+        rover: req.rover.clone(),
+        adaptive: req.batch.adaptive,
+        dt_s: req.batch.dt,
         start: req.start,
         goal: req.goal,
-        backend: &out.backend,
+        backend: out.backend.clone(),
         chosen: Chosen {
             candidate: best.candidate,
-            name: &best.name,
-            points: chosen_pts,
+            name: best.name.clone(),
+            points: chosen_pts.to_vec(),
+            predicted: Prediction::from(best),
         },
         times: out.times,
         throughput: out.throughput,
-        dstar: &out.planned.dstar,
-        ranking: &out.scores,
+        dstar: out.planned.dstar.clone(),
+        ranking: out.scores.clone(),
     };
-    write_json(&a.out, &json)?;
+    file.write(&a.out)
+        .with_context(|| format!("{}: cannot write", a.out.display()))?;
     println!("wrote {}", a.out.display());
     // Terrain picture: candidates coloured by cost rank, failures dark, chosen bold.
     let mut c = Canvas::new(t.height.extent_w(), 900, 1);

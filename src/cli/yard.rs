@@ -9,6 +9,8 @@ use std::time::Duration;
 use anyhow::Context;
 
 use hfta::plan::path::{parse_json, resample};
+use hfta::plan_file::PlanFile;
+use hfta::rollout::Rover;
 use hfta::terrain::Terrain;
 use hfta::viz::Canvas;
 use hfta::yard::client::Pioneer;
@@ -333,9 +335,12 @@ pub struct DriveArgs {
     /// The robot: tcp:HOST:PORT, serial:DEVICE[@BAUD] or auto (tcp:127.0.0.1:8101, then /dev/ttyUSB0).
     #[arg(long, default_value = "auto")]
     robot: String,
-    /// Controller.
-    #[arg(long, value_enum, default_value_t = ControllerKind::Carrot)]
-    controller: ControllerKind,
+    /// Controller (default: the one the plan's rollouts simulated, else carrot).
+    #[arg(long, value_enum)]
+    controller: Option<ControllerKind>,
+    /// Rover preset or TOML whose follower drives (default: the plan's rover, else p3at).
+    #[arg(long)]
+    rover: Option<String>,
     /// Pose source: `robot` (odometry), `sim` (simulator truth, SIM_STAT), or
     /// `camera:SOURCE` for the overhead camera (SOURCE: tcp:HOST:PORT from `sim-robot --camera`,
     /// device:N, video:FILE or dir:FOLDER; needs the `vision` feature).
@@ -353,18 +358,18 @@ pub struct DriveArgs {
     /// Yard frame from the plan frame: `DX,DY,DEG` (default identity).
     #[arg(long, allow_hyphen_values = true)]
     yard_offset: Option<String>,
-    /// Loop rate, Hz.
-    #[arg(long, default_value_t = 9.0)]
-    rate_hz: f64,
-    /// Fixed carrot radius, m (default: DriveConfig's).
+    /// Loop rate, Hz (default: the rover follower's `rate_hz`).
     #[arg(long)]
-    carrot_m: Option<f64>,
-    /// Adaptive carrot alpha, s (radius = alpha |v|).
+    rate_hz: Option<f32>,
+    /// Fixed carrot radius, m (default: the rover follower's).
     #[arg(long)]
-    alpha_s: Option<f64>,
-    /// Cruise speed of the chosen controller, m/s.
+    carrot_m: Option<f32>,
+    /// Adaptive carrot alpha, s (radius = alpha |v|; default: the rover follower's).
     #[arg(long)]
-    cruise_mps: Option<f64>,
+    alpha_s: Option<f32>,
+    /// Top speed of either carrot law, m/s (default: the rover follower's).
+    #[arg(long)]
+    cruise_mps: Option<f32>,
     /// The network for `--controller neural` (from `hfta train`).
     #[arg(long)]
     net: Option<PathBuf>,
@@ -382,29 +387,58 @@ pub struct DriveArgs {
 }
 
 pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
-    let (name, mut pts): (String, Vec<[f64; 2]>) = match (&a.plan, &a.path) {
-        (Some(p), _) => {
-            let text = std::fs::read_to_string(p)
-                .with_context(|| format!("{}: cannot read", p.display()))?;
-            #[derive(serde::Deserialize)]
-            struct Chosen {
-                name: String,
-                points: Vec<[f32; 2]>,
-            }
-            #[derive(serde::Deserialize)]
-            struct PlanFile {
-                chosen: Chosen,
-            }
-            let f: PlanFile = parse_json(p, &text)?;
-            (
-                f.chosen.name,
-                f.chosen
-                    .points
-                    .iter()
-                    .map(|q| [q[0] as f64, q[1] as f64])
-                    .collect(),
-            )
+    let plan = a.plan.as_deref().map(PlanFile::read).transpose()?;
+    let rover = match (&a.rover, &plan) {
+        (Some(spec), _) => Rover::load(spec)?,
+        (None, Some(p)) => p.rover.clone(),
+        (None, None) => Rover::p3at(),
+    };
+    let planned_law = plan.as_ref().map(|p| {
+        if p.adaptive {
+            ControllerKind::Adaptive
+        } else {
+            ControllerKind::Carrot
         }
+    });
+    let controller = a.controller.or(planned_law).unwrap_or(ControllerKind::Carrot);
+    let mut cfg = DriveConfig::for_rover(&rover, controller);
+    let f = &mut cfg.follower;
+    for (v, field) in [
+        (&a.rate_hz, &mut f.rate_hz),
+        (&a.carrot_m, &mut f.carrot_radius_m),
+        (&a.alpha_s, &mut f.adaptive_alpha_s),
+        (&a.cruise_mps, &mut f.cruise_speed_mps),
+    ] {
+        if let Some(v) = v {
+            *field = *v;
+        }
+    }
+    f.check()
+        .map_err(|(field, e)| anyhow::anyhow!("{field} (from the command line): {e}"))?;
+    anyhow::ensure!(
+        f.rate_hz >= 0.5 && f.rate_hz <= 100.0,
+        "--rate-hz: expected 0.5..100, got {}",
+        f.rate_hz
+    );
+    if let (Some(p), Some(law)) = (&plan, planned_law) {
+        let same = p.rover.follower == cfg.follower && law == controller;
+        if !same {
+            eprintln!(
+                "warning: the plan's rollouts simulated {law:?} with rover {}'s follower; this run \
+                 drives {controller:?} with other settings, so its prediction is of another controller",
+                p.rover.name
+            );
+        }
+    }
+    let (name, mut pts): (String, Vec<[f64; 2]>) = match (&plan, &a.path) {
+        (Some(p), _) => (
+            p.chosen.name.clone(),
+            p.chosen
+                .points
+                .iter()
+                .map(|q| [q[0] as f64, q[1] as f64])
+                .collect(),
+        ),
         (None, Some(spec)) => {
             let (file, pick) = match spec.rsplit_once(':') {
                 Some((f, n)) if !n.contains('/') && !n.ends_with(".json") => (f, Some(n)),
@@ -419,9 +453,10 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
                 None => paths.first().with_context(|| format!("{file}: no paths"))?,
             };
             p.validate(None)?;
+            // Resampled as the rollouts resample a candidate (the follower's spacing).
             (
                 p.name.clone(),
-                resample(&p.points, 0.05)
+                resample(&p.points, cfg.follower.spacing_m())
                     .iter()
                     .map(|q| [q[0] as f64, q[1] as f64])
                     .collect(),
@@ -449,7 +484,7 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
         th: (pts[1][1] - pts[0][1]).atan2(pts[1][0] - pts[0][0]),
     };
     let log = a.log.clone().unwrap_or_else(|| {
-        PathBuf::from(format!("drive-{:?}-{}.csv", a.controller, name).to_lowercase())
+        PathBuf::from(format!("drive-{controller:?}-{name}.csv").to_lowercase())
     });
     let mut src: Box<dyn PoseSource> = match a.pose.as_str() {
         "robot" => Box::new(Odometry { start }),
@@ -459,30 +494,7 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
             None => anyhow::bail!("--pose: expected robot, sim or camera:SOURCE, got `{other}`"),
         },
     };
-    let mut cfg = DriveConfig {
-        controller: a.controller,
-        rate_hz: a.rate_hz,
-        ..Default::default()
-    };
-    if let Some(r) = a.carrot_m {
-        cfg.carrot_m = r;
-    }
-    if let Some(al) = a.alpha_s {
-        cfg.alpha_s = al;
-    }
-    if let Some(c) = a.cruise_mps {
-        match a.controller {
-            ControllerKind::Carrot => cfg.cruise_mps = c,
-            ControllerKind::Adaptive => cfg.adaptive_cruise_mps = c,
-            ControllerKind::Neural | ControllerKind::Human => {}
-        }
-    }
-    anyhow::ensure!(
-        cfg.rate_hz > 0.5 && cfg.rate_hz <= 100.0,
-        "--rate-hz: expected 0.5..100, got {}",
-        cfg.rate_hz
-    );
-    let mut human: Option<Box<dyn hfta::control::human::HumanInput>> = match a.controller {
+    let mut human: Option<Box<dyn hfta::control::human::HumanInput>> = match controller {
         ControllerKind::Human => Some(human_input(&a.input, a.view)?),
         _ => None,
     };
@@ -491,10 +503,11 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
     let mut viewer = open_viewer(
         &a,
         &pts,
+        cfg.rate_hz(),
         #[cfg(feature = "vision")]
         camera_feed,
     )?;
-    let net = match (a.controller, &a.net) {
+    let net = match (controller, &a.net) {
         (ControllerKind::Neural, Some(p)) => Some(hfta::control::neural::Net::load(p)?),
         (ControllerKind::Neural, None) => {
             anyhow::bail!("--controller neural needs --net FILE (train one with `hfta train`)")
@@ -529,6 +542,8 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
         },
     )
     .with_context(|| format!("driving `{name}` (log so far in {})", log.display()))?;
+    let mut m = m;
+    m.predicted = plan.as_ref().map(|p| p.chosen.predicted);
     let json = log.with_extension("json");
     write_json(&json, &m)?;
     println!(
@@ -546,6 +561,10 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
     );
     if let Some(c) = &m.camera {
         println!("{}", c.line());
+    }
+    if let Some(p) = &m.predicted {
+        println!("prediction (plan's rollouts) beside execution:");
+        print!("{}", hfta::yard::compare::table(p, &m));
     }
     println!("wrote {} and {}", log.display(), json.display());
     Ok(())
@@ -598,6 +617,7 @@ fn human_input(
 fn open_viewer(
     a: &DriveArgs,
     pts: &[[f64; 2]],
+    rate_hz: f64,
     camera: Option<hfta::yard::camera::CameraFeed>,
 ) -> anyhow::Result<Option<Box<dyn drive::Viewer>>> {
     if !a.view && a.view_record.is_none() {
@@ -608,14 +628,18 @@ fn open_viewer(
         view,
         camera,
         a.view_record.as_deref(),
-        a.rate_hz,
+        rate_hz,
         a.view,
     )?;
     Ok(Some(Box::new(w)))
 }
 
 #[cfg(not(feature = "vision"))]
-fn open_viewer(a: &DriveArgs, _pts: &[[f64; 2]]) -> anyhow::Result<Option<Box<dyn drive::Viewer>>> {
+fn open_viewer(
+    a: &DriveArgs,
+    _pts: &[[f64; 2]],
+    _rate_hz: f64,
+) -> anyhow::Result<Option<Box<dyn drive::Viewer>>> {
     anyhow::ensure!(
         !a.view && a.view_record.is_none(),
         "--view and --view-record use an OpenCV window, built with the `vision` feature: \

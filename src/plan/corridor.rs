@@ -4,7 +4,7 @@
 use crate::terrain::Grid;
 
 /// Distance transform of `blocked` in metres; `f32::INFINITY` everywhere when nothing is
-/// blocked. Map edges count as free (leaving the map is checked separately).
+/// blocked. Map edges count as free here; see [`clearance_with_edge_m`].
 pub fn clearance_m(blocked: &Grid<bool>) -> Grid<f32> {
     let (nx, ny) = (blocked.nx, blocked.ny);
     const BIG: f32 = 1e20;
@@ -48,6 +48,22 @@ pub fn clearance_m(blocked: &Grid<bool>) -> Grid<f32> {
         origin_w: blocked.origin_w,
         data,
     }
+}
+
+/// Clearance with the map's edge as an obstacle: the distance to the nearest blocked cell
+/// centre or to the centre of the nearest cell just outside the map, whichever is closer, m.
+/// Planning uses this, so that no candidate asks the rover to drive off the map.
+pub fn clearance_with_edge_m(blocked: &Grid<bool>) -> Grid<f32> {
+    let mut d = clearance_m(blocked);
+    let (nx, ny, c) = (d.nx, d.ny, d.cell_m);
+    for j in 0..ny {
+        for i in 0..nx {
+            let edge = (i + 1).min(nx - i).min(j + 1).min(ny - j) as f32 * c;
+            let v = &mut d.data[j * nx + i];
+            *v = v.min(edge);
+        }
+    }
+    d
 }
 
 /// 1-D squared distance transform of sampled function `f` (lower envelope of parabolas).
@@ -125,5 +141,34 @@ mod tests {
         }
         let free = clearance_m(&Grid::filled(4, 4, 1.0, [0.0, 0.0], false));
         assert!(free.data.iter().all(|v| v.is_infinite()));
+    }
+
+    #[test]
+    fn the_edge_counts_as_a_ring_of_blocked_cells_outside_the_map() {
+        let (nx, ny) = (9usize, 6usize);
+        let mut b = Grid::filled(nx, ny, 0.25, [0.0, 0.0], false);
+        *b.at_mut(5, 3) = true;
+        let d = clearance_with_edge_m(&b);
+        // Brute force over the obstacle and the cells of a ring one cell outside the map.
+        let mut blocked: Vec<(i64, i64)> = vec![(5, 3)];
+        for i in -1..=nx as i64 {
+            blocked.push((i, -1));
+            blocked.push((i, ny as i64));
+        }
+        for j in -1..=ny as i64 {
+            blocked.push((-1, j));
+            blocked.push((nx as i64, j));
+        }
+        for j in 0..ny {
+            for i in 0..nx {
+                let best = blocked
+                    .iter()
+                    .map(|&(ii, jj)| {
+                        (((i as i64 - ii).pow(2) + (j as i64 - jj).pow(2)) as f32).sqrt() * 0.25
+                    })
+                    .fold(f32::INFINITY, f32::min);
+                assert!((d.at(i, j) - best).abs() < 1e-5, "({i},{j}) {} vs {best}", d.at(i, j));
+            }
+        }
     }
 }

@@ -58,9 +58,11 @@ pub struct PlanParams {
     pub unknown_factor: f32,
     /// Spacing of candidate waypoints, metres.
     pub spacing_m: f32,
-    /// Clearance the rover needs from not-traversable cells, metres (about half its width):
-    /// D* plans in this configuration space (blocked cells inflated by it), candidates are
-    /// kept out of it and the smoother's corridor margin is set to it.
+    /// Clearance the rover needs from not-traversable cells and the map's edge, metres (its
+    /// half-width plus a margin, `Rover::planning_clearance_m`; the pipeline never plans with
+    /// less than its rover's): D* plans in this configuration space (blocked cells and the
+    /// edge inflated by it), candidates are kept out of it and the smoother's corridor margin
+    /// is set to it.
     pub clearance_m: f32,
     /// Perturbation.
     pub perturb: perturb::PerturbParams,
@@ -151,7 +153,7 @@ pub fn plan(
     let (si, sj) = cell("start", start)?;
     let (gi, gj) = cell("goal", goal)?;
     let blocked = blocked(maps);
-    let clearance = corridor::clearance_m(&blocked);
+    let clearance = corridor::clearance_with_edge_m(&blocked);
     let reach = pp.clearance_m + h.cell_m * std::f32::consts::FRAC_1_SQRT_2;
     let mut inflated = Grid::like(&blocked, false);
     for (o, c) in inflated.data.iter_mut().zip(&clearance.data) {

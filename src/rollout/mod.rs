@@ -13,6 +13,7 @@ pub mod wheel;
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::follower::{Gains, Timing};
 use crate::plan::path::{self, NamedPath, PathError};
 use crate::terrain::Terrain;
 pub use rover::{Rover, Steering};
@@ -200,6 +201,18 @@ impl Batch {
                 expected: "1 to 4096".into(),
             });
         }
+        if let Err((field, expected)) = Timing::new(&rover.follower, spec.dt) {
+            return Err(RolloutError::Setting { field, expected });
+        }
+        if spec.adaptive && !(rover.follower.adaptive_alpha_s > 0.0) {
+            return Err(RolloutError::Setting {
+                field: "follower.adaptive_alpha_s",
+                expected: format!(
+                    "a positive alpha for the adaptive carrot (rover {}), got {}",
+                    rover.name, rover.follower.adaptive_alpha_s
+                ),
+            });
+        }
         let extent = t.height.extent_w();
         for p in paths {
             p.validate(Some(extent))?;
@@ -311,25 +324,39 @@ impl Batch {
     }
 }
 
-/// Spacing the paths are resampled to: the setting, or a fifth of the carrot radius.
+/// Spacing the paths are resampled to: the setting, or the follower's (a fifth of the carrot
+/// radius).
 fn path_spacing(rover: &Rover, spec: &BatchSpec) -> f32 {
     if spec.spacing_m > 0.0 {
         spec.spacing_m
     } else {
-        rover.follower.carrot_radius_m / 5.0
+        rover.follower.spacing_m()
     }
 }
 
-/// Batch constants from terrain, rover and settings.
+/// The follower's constants for a batch: the rover's follower with the batch's law.
+pub fn gains(rover: &Rover, spec: &BatchSpec) -> Gains {
+    Gains::new(
+        &rover.follower,
+        spec.adaptive,
+        rover.max_yaw_rate_dps.to_radians(),
+        path_spacing(rover, spec),
+    )
+}
+
+/// Batch constants from terrain, rover and settings. The controller's timing must be valid
+/// for `spec.dt` (checked by [`Batch::new`]).
 pub fn sim_params(t: &Terrain, rover: &Rover, spec: &BatchSpec) -> SimParams {
-    let f = &rover.follower;
     let fit = rover.plane_fit_weights();
     let mut wheels = [[0.0f32; 4]; 8];
     for (k, w) in rover.wheels_b.iter().enumerate() {
         wheels[k] = [w[0], w[1], fit[k][0], fit[k][1]];
     }
-    let spacing = path_spacing(rover, spec);
-    let reach = f.carrot_radius_m.max(f.carrot_max_m);
+    let g = gains(rover, spec);
+    let timing = Timing::new(&rover.follower, spec.dt).unwrap_or(Timing {
+        period_steps: 1.0,
+        latency_steps: 0,
+    });
     SimParams {
         nx: t.height.nx as u32,
         ny: t.height.ny as u32,
@@ -364,22 +391,21 @@ pub fn sim_params(t: &Terrain, rover: &Rover, spec: &BatchSpec) -> SimParams {
             .map(|w| w[1] * w[1])
             .sum::<f32>()
             .max(1e-6),
-        carrot_radius_m: f.carrot_radius_m,
-        adaptive_alpha_s: if spec.adaptive {
-            f.adaptive_alpha_s.max(1e-3)
-        } else {
-            0.0
-        },
-        carrot_min_m: f.carrot_min_m,
-        carrot_max_m: f.carrot_max_m,
-        heading_gain: f.heading_gain,
-        slow_angle_rad: f.slow_angle_deg.to_radians(),
-        cruise_speed_mps: f.cruise_speed_mps,
-        goal_tol_m: f.goal_tol_m,
-        search_window: ((2.5 * reach / spacing).ceil() as u32 + 2).min(64),
+        carrot_radius_m: g.carrot_radius_m,
+        adaptive_alpha_s: g.adaptive_alpha_s,
+        carrot_min_m: g.carrot_min_m,
+        carrot_max_m: g.carrot_max_m,
+        heading_gain: g.heading_gain,
+        slow_angle_rad: g.slow_angle_rad,
+        cruise_speed_mps: g.cruise_speed_mps,
+        goal_tol_m: g.goal_tol_m,
+        search_window: g.search_window,
         stuck_window_steps: ((5.0 / spec.dt).round() as u32).max(1),
         stuck_min_progress_m: 0.05,
         inv_cell: 1.0 / t.height.cell_m,
+        period_steps: timing.period_steps,
+        latency_steps: timing.latency_steps,
+        _pad_timing: [0; 2],
         wheels,
     }
 }

@@ -4,6 +4,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::follower::FollowerConfig;
 use crate::terrain::error::{TerrainError, read_text};
 
 /// How the rover turns.
@@ -15,29 +16,6 @@ pub enum Steering {
     Skid,
     /// Every wheel steered along its own velocity (Rocky 8): yaw follows the command.
     AllWheel,
-}
-
-/// The path follower inside the rollout (thesis 3.1.2.3 and 4.2).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Follower {
-    /// Carrot radius r of fixed carrot-following (eq. 5), m. Larger cuts corners more but
-    /// steers more calmly.
-    pub carrot_radius_m: f32,
-    /// Adaptive carrot (eq. 6): r = alpha |v|; 0 selects fixed carrot. Seconds.
-    pub adaptive_alpha_s: f32,
-    /// Adaptive radius clamp, m.
-    pub carrot_min_m: f32,
-    /// Adaptive radius clamp, m.
-    pub carrot_max_m: f32,
-    /// Yaw-rate command per radian of heading error, 1/s.
-    pub heading_gain: f32,
-    /// Heading error at which the speed command reaches zero (turn in place), degrees.
-    pub slow_angle_deg: f32,
-    /// Speed the follower asks for on a straight, m/s.
-    pub cruise_speed_mps: f32,
-    /// Distance to the last waypoint that counts as arrived, m.
-    pub goal_tol_m: f32,
 }
 
 /// A rover model: mass, geometry, wheels, limits and its follower.
@@ -66,12 +44,24 @@ pub struct Rover {
     pub max_yaw_rate_dps: f32,
     /// Motor speed-loop time constant, s.
     pub motor_tau_s: f32,
-    /// Follower settings.
-    pub follower: Follower,
+    /// Follower settings (the same for the rollouts and the yard).
+    pub follower: FollowerConfig,
 }
 
 /// Maximum wheels per rover (fixed arrays in the kernels).
 pub const MAX_WHEELS: usize = 8;
+
+/// Margin beyond the rover's half-width that planning keeps from obstacles and the map's
+/// edge, m (heading error and lateral slip move the wheels that far).
+pub const PLANNING_MARGIN_M: f32 = 0.1;
+
+/// The yard's control-loop rate, Hz (the thesis's camera loop ran at 7-10 Hz).
+pub const YARD_RATE_HZ: f32 = 9.0;
+/// The yard's command latency (command to motors), s.
+pub const YARD_COMMAND_LATENCY_S: f32 = 0.1;
+/// The yard's sensing latency (age of the pose the controller sees), s: the simulated robot's
+/// 130 ms (the thesis measured 130-230 ms end to end).
+pub const YARD_SENSING_LATENCY_S: f32 = 0.13;
 
 impl Rover {
     /// JPL's Rocky 8: six wheels, all driven and steered (thesis 3.1.1.2), 0.2 m x 0.08 m
@@ -97,15 +87,18 @@ impl Rover {
             max_speed_mps: 0.5,
             max_yaw_rate_dps: 30.0,
             motor_tau_s: 0.1,
-            follower: Follower {
+            follower: FollowerConfig {
                 carrot_radius_m: 1.0,
-                adaptive_alpha_s: 0.0,
+                adaptive_alpha_s: 2.5,
                 carrot_min_m: 0.6,
                 carrot_max_m: 1.6,
                 heading_gain: 1.5,
                 slow_angle_deg: 60.0,
                 cruise_speed_mps: 0.4,
                 goal_tol_m: 0.3,
+                rate_hz: YARD_RATE_HZ,
+                command_latency_s: YARD_COMMAND_LATENCY_S,
+                sensing_latency_s: YARD_SENSING_LATENCY_S,
             },
         }
     }
@@ -126,15 +119,19 @@ impl Rover {
             max_speed_mps: 0.7,
             max_yaw_rate_dps: 180.0,
             motor_tau_s: 0.1,
-            follower: Follower {
-                carrot_radius_m: 0.35,
-                adaptive_alpha_s: 0.0,
-                carrot_min_m: 0.25,
+            // The yard's tuning (thesis Tables 4-5: about 0.25 m/s on the curvy paths).
+            follower: FollowerConfig {
+                carrot_radius_m: 0.45,
+                adaptive_alpha_s: 1.2,
+                carrot_min_m: 0.2,
                 carrot_max_m: 0.6,
-                heading_gain: 2.5,
-                slow_angle_deg: 70.0,
+                heading_gain: 2.0,
+                slow_angle_deg: 69.0,
                 cruise_speed_mps: 0.3,
-                goal_tol_m: 0.1,
+                goal_tol_m: 0.12,
+                rate_hz: YARD_RATE_HZ,
+                command_latency_s: YARD_COMMAND_LATENCY_S,
+                sensing_latency_s: YARD_SENSING_LATENCY_S,
             },
         }
     }
@@ -215,9 +212,9 @@ impl Rover {
         pos(self.max_speed_mps, "max_speed_mps")?;
         pos(self.max_yaw_rate_dps, "max_yaw_rate_dps")?;
         pos(self.motor_tau_s, "motor_tau_s")?;
-        pos(self.follower.carrot_radius_m, "follower.carrot_radius_m")?;
-        pos(self.follower.cruise_speed_mps, "follower.cruise_speed_mps")?;
-        pos(self.follower.goal_tol_m, "follower.goal_tol_m")?;
+        self.follower
+            .check()
+            .map_err(|(f, e)| TerrainError::field(path, f, e))?;
         if !(2..=MAX_WHEELS).contains(&self.wheels_b.len()) {
             return Err(TerrainError::field(
                 path,
@@ -226,6 +223,21 @@ impl Rover {
             ));
         }
         Ok(())
+    }
+
+    /// Half the rover's width over its wheels' outer edges, m.
+    pub fn half_width_m(&self) -> f32 {
+        self.wheels_b.iter().map(|w| w[1].abs()).fold(0.0, f32::max) + 0.5 * self.wheel_width_m
+    }
+
+    /// The clearance to plan with: half the width plus [`PLANNING_MARGIN_M`], m.
+    pub fn planning_clearance_m(&self) -> f32 {
+        self.half_width_m() + PLANNING_MARGIN_M
+    }
+
+    /// Half the distance between the left and right wheels, m (skid-steer side speeds).
+    pub fn half_track_m(&self) -> f32 {
+        self.wheels_b.iter().map(|w| w[1].abs()).fold(0.0, f32::max)
     }
 
     /// Plane-fit weights per wheel: pitch slope = sum(wx_i z_i), roll slope = sum(wy_i z_i)

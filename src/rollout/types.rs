@@ -3,6 +3,9 @@
 
 use bytemuck::{Pod, Zeroable};
 
+pub use crate::control::follower::COMMAND_QUEUE;
+use crate::control::follower::Gains;
+
 /// Rollout status codes (`State::status`).
 pub mod status {
     /// Still driving.
@@ -94,8 +97,33 @@ pub struct SimParams {
     pub stuck_min_progress_m: f32,
     /// 1 / cell size, 1/m.
     pub inv_cell: f32,
+    /// Control period in steps (>= 1): the n-th sensing is at step round(n * period_steps).
+    pub period_steps: f32,
+    /// Sensing plus command latency, steps.
+    pub latency_steps: u32,
+    /// Padding (the wheels start on a 16-byte boundary).
+    pub _pad_timing: [u32; 2],
     /// Per wheel: body x, body y, pitch-fit weight, roll-fit weight.
     pub wheels: [[f32; 4]; 8],
+}
+
+impl SimParams {
+    /// The follower's constants.
+    #[inline(always)]
+    pub fn gains(&self) -> Gains {
+        Gains {
+            carrot_radius_m: self.carrot_radius_m,
+            adaptive_alpha_s: self.adaptive_alpha_s,
+            carrot_min_m: self.carrot_min_m,
+            carrot_max_m: self.carrot_max_m,
+            heading_gain: self.heading_gain,
+            slow_angle_rad: self.slow_angle_rad,
+            cruise_speed_mps: self.cruise_speed_mps,
+            goal_tol_m: self.goal_tol_m,
+            max_yaw_rate_rps: self.max_yaw_rate,
+            search_window: self.search_window,
+        }
+    }
 }
 
 /// One rollout: a path slice of the batch's point buffer and a soil sample.
@@ -158,10 +186,24 @@ pub struct State {
     pub step: u32,
     /// Status code (see [`status`]).
     pub status: u32,
-    /// Padding.
-    pub _pad: u32,
+    /// Sensings so far (commands issued).
+    pub n_sensed: u32,
     /// Wheel rim speeds (motor states), m/s.
     pub u: [f32; 8],
-    /// Padding to 128 bytes.
-    pub _pad2: [f32; 4],
+    /// Commands that reached the motors.
+    pub n_applied: u32,
+    /// Path error at the last sensing (eq. 1), m.
+    pub err_m: f32,
+    /// Progress along the path at the last sensing, m.
+    pub progress_m: f32,
+    /// Body speed command in effect, m/s.
+    pub v_cmd: f32,
+    /// Yaw-rate command in effect, rad/s.
+    pub omega_cmd: f32,
+    /// Padding.
+    pub _pad: [u32; 3],
+    /// Speed commands issued but not yet in effect, ring of [`COMMAND_QUEUE`] by `n % 8`.
+    pub queue_v: [f32; COMMAND_QUEUE],
+    /// Their yaw-rate commands.
+    pub queue_omega: [f32; COMMAND_QUEUE],
 }

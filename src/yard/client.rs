@@ -27,6 +27,8 @@ pub struct Telemetry {
     pub odom_m: [f64; 2],
     /// Latest SIMSTAT true pose (x, y, heading) and when it arrived.
     pub truth: Option<(Instant, [f64; 3])>,
+    /// Wheel energy the simulator's plant has spent (hfta's SIMSTAT extension), J.
+    pub plant_energy_j: Option<f64>,
     /// Decoder counters.
     pub stats: protocol::DecodeStats,
     /// SIPs received.
@@ -168,9 +170,34 @@ impl Pioneer {
         self.send(&Packet::vel2(left_mps * 1000.0, right_mps * 1000.0))
     }
 
+    /// Drive by body velocity: VEL (mm/s) and RVEL (deg/s), the commands ARIA's actions use;
+    /// finer than VEL2's 20 mm/s wheel steps.
+    pub fn velocity(&self, v_mps: f64, w_rps: f64) -> Result<(), YardError> {
+        self.send(&Packet::int(cmd::VEL, (v_mps * 1000.0).round() as i32))?;
+        self.send(&Packet::int(cmd::RVEL, w_rps.to_degrees().round() as i32))
+    }
+
     /// Ask a simulator for the true pose (SIM_STAT); the reply lands in the telemetry.
     pub fn request_truth(&self) -> Result<(), YardError> {
         self.send(&Packet::bare(cmd::SIM_STAT))
+    }
+
+    /// Ask the simulator for its true pose and wait up to `timeout` for a reply newer than the
+    /// question; `None` when none came.
+    pub fn fresh_truth(&self, timeout: Duration) -> Result<Option<[f64; 3]>, YardError> {
+        let asked = Instant::now();
+        self.request_truth()?;
+        loop {
+            if let Some((at, p)) = self.telemetry.lock().expect("telemetry lock").truth {
+                if at >= asked {
+                    return Ok(Some(p));
+                }
+            }
+            if asked.elapsed() > timeout {
+                return Ok(None);
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
     }
 
     /// A copy of the telemetry.
@@ -247,8 +274,11 @@ fn read_loop(
                 last = Some((s.x_raw, s.y_raw));
                 t.sip = Some((Instant::now(), s));
                 t.sips += 1;
-            } else if let Some(pose) = protocol::parse_simstat(&p) {
-                t.truth = Some((Instant::now(), [pose.0, pose.1, pose.2]));
+            } else if let Some(st) = protocol::parse_simstat(&p) {
+                t.truth = Some((Instant::now(), [st.x_m, st.y_m, st.th_rad]));
+                if st.energy_j.is_some() {
+                    t.plant_energy_j = st.energy_j;
+                }
             }
         }
     }

@@ -11,6 +11,8 @@ use serde::{Deserialize, Serialize};
 
 use super::YardError;
 use super::client::Pioneer;
+use crate::control::follower::{self, FollowerConfig, Gains};
+use crate::rollout::Rover;
 
 /// A pose in the yard frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -68,14 +70,13 @@ impl PoseSource for Odometry {
 pub struct SimTruth;
 
 impl PoseSource for SimTruth {
+    /// The answer to a question asked now (an older answer would add a loop period to the
+    /// sensing latency); no fix when none comes within 150 ms.
     fn pose(&mut self, robot: &Pioneer) -> Result<Option<Pose>, YardError> {
         robot.fresh_sip()?;
-        robot.request_truth()?;
         Ok(robot
-            .telemetry()
-            .truth
-            .filter(|(at, _)| at.elapsed() < Duration::from_millis(500))
-            .map(|(_, p)| Pose {
+            .fresh_truth(Duration::from_millis(150))?
+            .map(|p| Pose {
                 x: p[0],
                 y: p[1],
                 th: p[2],
@@ -131,57 +132,56 @@ pub struct Extras<'a> {
     pub viewer: Option<&'a mut dyn Viewer>,
 }
 
-/// Loop and controller settings; defaults suit the P3-AT in the small yard.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+/// Loop and controller settings: the rover's follower (the one its rollouts ran), its wheel
+/// geometry and limits, and the slip window.
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct DriveConfig {
     /// Controller.
     pub controller: ControllerKind,
-    /// Loop rate, Hz (the thesis's camera ran at 7-10 Hz).
-    pub rate_hz: f64,
+    /// The follower: carrot laws, speed schedule, goal tolerance and the loop rate.
+    pub follower: FollowerConfig,
     /// Slip window, s (thesis: about 0.5 s).
     pub slip_dt_s: f64,
-    /// Fixed carrot radius, m.
-    pub carrot_m: f64,
-    /// Adaptive alpha, s; radius = alpha |v| clamped to [r_min, r_max].
-    pub alpha_s: f64,
-    /// Adaptive clamp, m.
-    pub r_min_m: f64,
-    /// Adaptive clamp, m.
-    pub r_max_m: f64,
-    /// Speed on a straight for fixed carrot, m/s.
-    pub cruise_mps: f64,
-    /// Top speed the adaptive carrot may use where the path is straight ahead, m/s.
-    pub adaptive_cruise_mps: f64,
-    /// Yaw-rate command per radian of heading error, 1/s.
-    pub heading_gain: f64,
-    /// Heading error of zero forward speed, rad.
-    pub slow_angle_rad: f64,
-    /// Track width for wheel speeds, m.
-    pub track_m: f64,
+    /// Half the distance between the left and right wheels, m.
+    pub half_track_m: f32,
     /// Wheel speed limit, m/s.
-    pub max_wheel_mps: f64,
-    /// Arrival tolerance at the last waypoint, m.
-    pub goal_tol_m: f64,
+    pub max_wheel_mps: f32,
+    /// Yaw-rate command limit, rad/s.
+    pub max_yaw_rate_rps: f32,
+}
+
+impl DriveConfig {
+    /// The settings of `rover` driven by `controller`.
+    pub fn for_rover(rover: &Rover, controller: ControllerKind) -> Self {
+        Self {
+            controller,
+            follower: rover.follower.clone(),
+            slip_dt_s: 0.5,
+            half_track_m: rover.half_track_m(),
+            max_wheel_mps: rover.max_speed_mps,
+            max_yaw_rate_rps: rover.max_yaw_rate_dps.to_radians(),
+        }
+    }
+
+    /// Loop rate, Hz.
+    pub fn rate_hz(&self) -> f64 {
+        self.follower.rate_hz as f64
+    }
+
+    /// The follower's constants for a path resampled at the follower's spacing.
+    pub fn gains(&self) -> Gains {
+        Gains::new(
+            &self.follower,
+            self.controller == ControllerKind::Adaptive,
+            self.max_yaw_rate_rps,
+            self.follower.spacing_m(),
+        )
+    }
 }
 
 impl Default for DriveConfig {
     fn default() -> Self {
-        Self {
-            controller: ControllerKind::Carrot,
-            rate_hz: 9.0,
-            slip_dt_s: 0.5,
-            carrot_m: 0.45,
-            alpha_s: 1.2,
-            r_min_m: 0.2,
-            r_max_m: 0.6,
-            cruise_mps: 0.25,
-            adaptive_cruise_mps: 0.3,
-            heading_gain: 2.0,
-            slow_angle_rad: 1.2,
-            track_m: 0.4,
-            max_wheel_mps: 0.7,
-            goal_tol_m: 0.12,
-        }
+        Self::for_rover(&Rover::p3at(), ControllerKind::Carrot)
     }
 }
 
@@ -224,6 +224,12 @@ pub struct Metrics {
     /// For a camera run: frames, failures and the error against the simulator's truth.
     #[serde(default)]
     pub camera: Option<super::camera::CameraStats>,
+    /// Wheel energy the robot spent (eq. 3), J, where it reports it (hfta's simulator does).
+    #[serde(default)]
+    pub energy_j: Option<f64>,
+    /// What the plan's rollouts predicted for this path (`drive --plan`).
+    #[serde(default)]
+    pub predicted: Option<crate::plan_file::Prediction>,
 }
 
 /// Why a drive ended early.
@@ -256,60 +262,27 @@ pub enum DriveError {
 /// relative to the heading.
 pub const LOG_HEADER: &str = "t_s,x_m,y_m,th_rad,v_cmd_mps,w_cmd_rps,left_cmd_mps,right_cmd_mps,left_mps,right_mps,slip_x_m,slip_y_m,slip_mag_m,slip_yaw_rad,path_err_m,path_err_dir_rad,phi_err_rad,carrot_r_m,controller";
 
-/// Path error (eq. 1) against the segments beside waypoint `k`, the direction from the rover to
-/// the nearest path point, and the updated achieved waypoint (never backwards).
-pub fn path_error(path: &[[f64; 2]], k: &mut usize, p: [f64; 2]) -> (f64, f64) {
-    let seg = |i: usize| -> (f64, [f64; 2]) {
-        let (a, b) = (path[i], path[i + 1]);
-        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-        let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy).max(1e-12))
-            .clamp(0.0, 1.0);
-        let q = [a[0] + dx * t, a[1] + dy * t];
-        (((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt(), q)
-    };
-    let last = (*k + 8).min(path.len() - 2);
-    let mut best = (f64::INFINITY, *k, p);
-    for i in *k..=last {
-        let (d, q) = seg(i);
-        if d < best.0 - 1e-6 {
-            best = (d, i, q);
-        }
-    }
-    *k = best.1;
-    (best.0, (best.2[1] - p[1]).atan2(best.2[0] - p[0]))
-}
-
-/// First forward intersection of the carrot circle with the path from waypoint `k` (eq. 5).
-pub fn carrot(path: &[[f64; 2]], k: usize, p: [f64; 2], r: f64) -> [f64; 2] {
-    for i in k..path.len() - 1 {
-        let (a, b) = (path[i], path[i + 1]);
-        let (fx, fy, dx, dy) = (a[0] - p[0], a[1] - p[1], b[0] - a[0], b[1] - a[1]);
-        let qa = dx * dx + dy * dy;
-        let qb = 2.0 * (fx * dx + fy * dy);
-        let qc = fx * fx + fy * fy - r * r;
-        let disc = qb * qb - 4.0 * qa * qc;
-        if disc >= 0.0 && qa > 1e-12 {
-            let t = (-qb + disc.sqrt()) / (2.0 * qa);
-            if (0.0..=1.0).contains(&t) {
-                return [a[0] + dx * t, a[1] + dy * t];
-            }
-        }
-        if i > k + 40 {
-            break;
-        }
-    }
-    if ((path[path.len() - 1][0] - p[0]).powi(2) + (path[path.len() - 1][1] - p[1]).powi(2)).sqrt()
-        <= r
-    {
-        return path[path.len() - 1];
-    }
-    path[(k + 1).min(path.len() - 1)]
+/// Direction from `p` to the nearest point of segment `k` of `path`, rad (the log's
+/// path-error direction).
+fn error_direction(path: &[[f32; 2]], k: usize, p: [f32; 2]) -> f64 {
+    let (a, b) = (path[k], path[(k + 1).min(path.len() - 1)]);
+    let (_, t) = follower::seg_dist(p, a, b);
+    let t = t.clamp(0.0, 1.0);
+    let q = [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t];
+    ((q[1] - p[1]) as f64).atan2((q[0] - p[0]) as f64)
 }
 
 /// Wrap an angle to [-pi, pi), rad.
 pub fn wrap(a: f64) -> f64 {
     let t = std::f64::consts::TAU;
     a - t * ((a + std::f64::consts::PI) / t).floor()
+}
+
+/// Command side wheel speeds as the body velocity they make (VEL and RVEL, see
+/// [`Pioneer::velocity`]).
+fn send_wheels(robot: &Pioneer, cfg: &DriveConfig, left: f64, right: f64) -> Result<(), YardError> {
+    let half = cfg.half_track_m as f64;
+    robot.velocity(0.5 * (left + right), (right - left) / (2.0 * half))
 }
 
 /// Show one cycle in the view, if there is one, and hand its keys to the human's input device;
@@ -351,23 +324,33 @@ pub fn drive(
         path: log_path.display().to_string(),
         source: e,
     };
+    if path.len() < 2 {
+        return Err(DriveError::Setup("the path needs two points or more".into()));
+    }
     let mut log = std::io::BufWriter::new(std::fs::File::create(log_path).map_err(log_err)?);
     writeln!(log, "{LOG_HEADER}").map_err(log_err)?;
+    // The follower's path, in f32 as the rollouts hold it.
+    let path32: Vec<[f32; 2]> = path.iter().map(|p| [p[0] as f32, p[1] as f32]).collect();
     let length: f64 = path
         .windows(2)
         .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt())
         .sum();
+    let ds_m = (length / (path.len() - 1) as f64) as f32;
+    let gains = cfg.gains();
+    let cruise = cfg.follower.cruise_speed_mps as f64;
     let budget = if cfg.controller == ControllerKind::Human {
         3600.0
     } else {
-        6.0 * length / cfg.cruise_mps + 20.0
+        6.0 * length / cruise + 20.0
     };
     let mut breadcrumbs: Vec<[f64; 2]> = Vec::new();
     let mut enabled = cfg.controller != ControllerKind::Human;
-    let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
+    let rate_hz = cfg.rate_hz();
+    let period = Duration::from_secs_f64(1.0 / rate_hz);
     let t0 = Instant::now();
+    // The first cycle runs at once (t = 0, as the rollouts' first sensing), then one a period.
     let mut next = t0;
-    let mut k = 0usize;
+    let mut wp = 0u32;
     let (mut total_err, mut total_slip) = (0.0f64, 0.0f64);
     let mut cycles = 0u64;
     let mut last: Option<(f64, Pose)> = None;
@@ -381,7 +364,7 @@ pub fn drive(
     // The network's uL(t-1), uR(t-1) start at cruise, as in the thesis's runs, which begin
     // once the rover is commanded forward; from rest it would extrapolate.
     let mut cmd = if cfg.controller == ControllerKind::Neural {
-        (cfg.cruise_mps, cfg.cruise_mps)
+        (cruise, cruise)
     } else {
         (0.0f64, 0.0f64)
     };
@@ -391,11 +374,11 @@ pub fn drive(
         if interrupted.load(Ordering::SeqCst) {
             break Err(DriveError::Interrupted);
         }
-        next += period;
         let now = Instant::now();
         if next > now {
             std::thread::sleep(next - now);
         }
+        next += period;
         let t = t0.elapsed().as_secs_f64();
         if t > budget {
             break Err(DriveError::Timeout(budget));
@@ -414,12 +397,12 @@ pub fn drive(
             misses += 1;
             let f = if misses <= 1 {
                 1.0
-            } else if (misses as f64) < cfg.rate_hz {
+            } else if (misses as f64) < rate_hz {
                 0.5f64.powi(misses as i32 - 1)
             } else {
                 0.0
             };
-            if let Err(e) = robot.wheels(cmd.0 * f, cmd.1 * f) {
+            if let Err(e) = send_wheels(robot, cfg, cmd.0 * f, cmd.1 * f) {
                 break Err(e.into());
             }
             // The view still updates (showing "no fix") and its keys still count.
@@ -427,12 +410,12 @@ pub fn drive(
                 state: crate::viz::driver_view::ViewState {
                     path,
                     pose: None,
-                    carrot_r_m: cfg.carrot_m,
+                    carrot_r_m: follower::radius(&gains, speed as f32) as f64,
                     slip_m: slip,
                     breadcrumbs: &breadcrumbs,
                 },
                 t_s: t,
-                rate_hz: cfg.rate_hz,
+                rate_hz,
                 controller: cfg.controller,
                 enabled,
             };
@@ -466,33 +449,26 @@ pub fn drive(
             win_world = Some([pose.x, pose.y]);
             dead_at_win = dead;
         }
-        let (err, err_dir) = path_error(path, &mut k, [pose.x, pose.y]);
+        // The follower, as the rollouts ran it: carrot (eq. 5) or adaptive carrot (eq. 6)
+        // with the measured speed, the speed schedule and the stop rule.
+        let q = [pose.x as f32, pose.y as f32];
+        let r = follower::radius(&gains, speed as f32);
+        let fol = follower::follow(&gains, &path32, ds_m, &mut wp, q, r);
+        let (err, err_dir) = (fol.path_err_m as f64, error_direction(&path32, wp as usize, q));
         total_err += err * dt;
-        let (r, cruise) = match cfg.controller {
-            ControllerKind::Carrot | ControllerKind::Neural | ControllerKind::Human => {
-                (cfg.carrot_m, cfg.cruise_mps)
-            }
-            ControllerKind::Adaptive => (
-                (cfg.alpha_s * speed).clamp(cfg.r_min_m, cfg.r_max_m),
-                cfg.adaptive_cruise_mps,
-            ),
-        };
-        let c = carrot(path, k, [pose.x, pose.y], r);
-        let phi = wrap((c[1] - pose.y).atan2(c[0] - pose.x) - pose.th);
-        let goal = path[path.len() - 1];
-        let dgoal = ((goal[0] - pose.x).powi(2) + (goal[1] - pose.y).powi(2)).sqrt();
-        if k + 2 >= path.len() && dgoal < cfg.goal_tol_m {
-            reached = true;
-        }
-        let v_cmd = if reached {
-            0.0
+        let goal = path32[path32.len() - 1];
+        let (v_cmd, w_cmd, dgoal) =
+            follower::body_command(&gains, [q[0], q[1], pose.th as f32], fol.carrot, goal);
+        let c = fol.carrot;
+        let phi = wrap((c[1] as f64 - pose.y).atan2(c[0] as f64 - pose.x) - pose.th);
+        reached = follower::arrived(&gains, wp, path32.len() as u32, dgoal);
+        let (v_cmd, w_cmd) = if reached {
+            (0.0, 0.0)
         } else {
-            cruise
-                * (1.0 - phi.abs() / cfg.slow_angle_rad).clamp(0.0, 1.0)
-                * (dgoal / 0.3).clamp(0.4, 1.0)
+            (v_cmd as f64, w_cmd as f64)
         };
-        let w_cmd = if reached { 0.0 } else { cfg.heading_gain * phi };
-        let lim = cfg.max_wheel_mps;
+        let r = r as f64;
+        let lim = cfg.max_wheel_mps as f64;
         let slip_mag = (slip[0].powi(2) + slip[1].powi(2)).sqrt();
         // Slip direction relative to the heading (what a controller on the rover can use).
         let slip_yaw = if slip_mag > 0.0 {
@@ -506,7 +482,7 @@ pub fn drive(
                 Reading::Quit => quit = true,
                 Reading::Stick(s) => {
                     enabled = s.enabled;
-                    cmd = human::wheel_speeds(&s, cfg.max_wheel_mps);
+                    cmd = human::wheel_speeds(&s, lim);
                 }
             }
         }
@@ -523,12 +499,17 @@ pub fn drive(
                 ]);
                 ((l as f64).clamp(-lim, lim), (rr as f64).clamp(-lim, lim))
             }
-            _ => (
-                (v_cmd - w_cmd * cfg.track_m / 2.0).clamp(-lim, lim),
-                (v_cmd + w_cmd * cfg.track_m / 2.0).clamp(-lim, lim),
-            ),
+            _ => {
+                let (l, rr) = follower::side_speeds(
+                    v_cmd as f32,
+                    w_cmd as f32,
+                    cfg.half_track_m,
+                    cfg.max_wheel_mps,
+                );
+                (l as f64, rr as f64)
+            }
         };
-        if let Err(e) = robot.wheels(cmd.0, cmd.1) {
+        if let Err(e) = send_wheels(robot, cfg, cmd.0, cmd.1) {
             break Err(e.into());
         }
         let row = format!(
@@ -560,7 +541,7 @@ pub fn drive(
                 breadcrumbs: &breadcrumbs,
             },
             t_s: t,
-            rate_hz: if dt > 0.0 { 1.0 / dt } else { cfg.rate_hz },
+            rate_hz: if dt > 0.0 { 1.0 / dt } else { rate_hz },
             controller: cfg.controller,
             enabled,
         };
@@ -569,6 +550,10 @@ pub fn drive(
             break Ok(());
         }
     };
+    // A simulator reports the energy its plant spent (a real robot does not answer).
+    if result.is_ok() && robot.telemetry().plant_energy_j.is_none() {
+        let _ = robot.fresh_truth(Duration::from_millis(200));
+    }
     robot.close();
     log.flush().map_err(log_err)?;
     result?;
@@ -592,5 +577,7 @@ pub fn drive(
         path_points: path.to_vec(),
         trained_on: net.map(|n| n.trained_on.clone()).unwrap_or_default(),
         camera: pose_src.camera_stats(),
+        energy_j: tel.plant_energy_j,
+        predicted: None,
     })
 }

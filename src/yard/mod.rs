@@ -3,6 +3,7 @@
 
 pub mod camera;
 pub mod client;
+pub mod compare;
 pub mod drive;
 pub mod link;
 pub mod protocol;

@@ -314,12 +314,29 @@ pub fn sync2_reply(name: &str, kind: &str, subtype: &str) -> Packet {
     }
 }
 
-/// True pose of a simulated robot in a SIMSTAT reply (MobileSim-style): i32 x, y in mm and
-/// i32 heading in milli-radians, little-endian.
-pub fn simstat(x_m: f64, y_m: f64, th_rad: f64) -> Packet {
-    let mut d = Vec::with_capacity(12);
-    for v in [x_m * 1000.0, y_m * 1000.0, th_rad * 1000.0] {
+/// What a SIMSTAT reply says: the simulated robot's true pose and, from hfta's simulated
+/// Pioneer, the wheel energy its plant has spent (eq. 3).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimStat {
+    /// True x, m.
+    pub x_m: f64,
+    /// True y, m.
+    pub y_m: f64,
+    /// True heading, rad.
+    pub th_rad: f64,
+    /// Wheel energy spent since the connection opened, J (hfta's simulator only).
+    pub energy_j: Option<f64>,
+}
+
+/// A SIMSTAT reply: x, y (mm) and heading (mrad) as i32, then hfta's extension, the plant's
+/// wheel energy in mJ as u32 (a reader that stops after the pose ignores it).
+pub fn simstat(st: &SimStat) -> Packet {
+    let mut d = Vec::with_capacity(16);
+    for v in [st.x_m * 1000.0, st.y_m * 1000.0, st.th_rad * 1000.0] {
         d.extend_from_slice(&(v.round() as i32).to_le_bytes());
+    }
+    if let Some(e) = st.energy_j {
+        d.extend_from_slice(&((e * 1000.0).round().clamp(0.0, u32::MAX as f64) as u32).to_le_bytes());
     }
     Packet {
         id: id::SIMSTAT,
@@ -327,15 +344,19 @@ pub fn simstat(x_m: f64, y_m: f64, th_rad: f64) -> Packet {
     }
 }
 
-/// Parse a SIMSTAT reply into (x m, y m, heading rad).
-pub fn parse_simstat(p: &Packet) -> Option<(f64, f64, f64)> {
+/// Parse a SIMSTAT reply (the energy only where the reply carries it).
+pub fn parse_simstat(p: &Packet) -> Option<SimStat> {
     if p.id != id::SIMSTAT || p.data.len() < 12 {
         return None;
     }
-    let i = |k: usize| {
-        i32::from_le_bytes([p.data[k], p.data[k + 1], p.data[k + 2], p.data[k + 3]]) as f64
-    };
-    Some((i(0) / 1000.0, i(4) / 1000.0, i(8) / 1000.0))
+    let b4 = |k: usize| [p.data[k], p.data[k + 1], p.data[k + 2], p.data[k + 3]];
+    let i = |k: usize| i32::from_le_bytes(b4(k)) as f64;
+    Some(SimStat {
+        x_m: i(0) / 1000.0,
+        y_m: i(4) / 1000.0,
+        th_rad: i(8) / 1000.0,
+        energy_j: (p.data.len() >= 16).then(|| u32::from_le_bytes(b4(12)) as f64 / 1000.0),
+    })
 }
 
 #[cfg(test)]

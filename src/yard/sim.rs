@@ -1,6 +1,7 @@
 //! A simulated Pioneer 3-AT: speaks ARCOS on TCP or a pty, drives the SWS-1 skid-steer model
 //! over a yard terrain in real time, sends SIPs at 10 Hz with the odometry the robot's own
-//! encoders would give, answers SIM_STAT with the true pose, delays commands and sensing as
+//! encoders would give, answers SIM_STAT with the true pose and the wheel energy its plant has
+//! spent (eq. 3, the same sum as the rollouts'), delays commands and sensing as
 //! the thesis's system did (130-230 ms, 5.2), and stops by its own watchdog when commands stop
 //! for 2 s.
 
@@ -62,8 +63,12 @@ struct Robot {
     enabled: bool,
     /// Encoder odometry: x, y (m), heading (rad).
     odom: [f64; 3],
-    /// (time, SIP) history for the sensing delay.
-    history: VecDeque<(Instant, Sip, [f64; 3])>,
+    /// (time, SIP, true pose, wheel energy) history for the sensing delay.
+    history: VecDeque<(Instant, Sip, [f64; 3], f64)>,
+    /// Wheel energy spent by the plant (eq. 3), J.
+    energy_j: f64,
+    /// The energy when the current client opened the connection, J.
+    energy_at_open_j: f64,
     /// Last VEL (m/s) and RVEL (rad/s).
     vel_rvel: (f64, f64),
 }
@@ -116,6 +121,8 @@ impl SimRobot {
                 enabled: false,
                 odom: [0.0; 3],
                 history: VecDeque::new(),
+                energy_j: 0.0,
+                energy_at_open_j: 0.0,
                 vel_rvel: (0.0, 0.0),
             }),
             batch,
@@ -168,7 +175,9 @@ impl SimRobot {
             let (l, rr) = if r.enabled { r.target } else { (0.0, 0.0) };
             let mut s = r.state;
             if s.status == status::RUNNING {
-                plant_step(&inp, 0, &mut s, l, rr);
+                if let Some(ph) = plant_step(&inp, 0, &mut s, l, rr) {
+                    r.energy_j += ph.power_w as f64 * self.cfg.dt as f64;
+                }
             } else {
                 // Against an obstacle or tipped: the wheels turn, the body does not move.
                 s.v = 0.0;
@@ -199,7 +208,8 @@ impl SimRobot {
                 flags: r.enabled as u16,
             };
             let truth = [s.x as f64, s.y as f64, s.yaw as f64];
-            r.history.push_back((now, sip, truth));
+            let energy = r.energy_j;
+            r.history.push_back((now, sip, truth, energy));
             while r.history.len() > 2
                 && now.duration_since(r.history[1].0)
                     > Duration::from_millis(self.cfg.sensing_delay_ms)
@@ -209,10 +219,19 @@ impl SimRobot {
         }
     }
 
-    /// The SIP (and truth) of `sensing_delay_ms` ago.
-    fn sensed(&self) -> Option<(Sip, [f64; 3])> {
+    /// The SIP, true pose and wheel energy since the connection opened, of
+    /// `sensing_delay_ms` ago.
+    fn sensed(&self) -> Option<(Sip, [f64; 3], f64)> {
         let r = self.robot.lock().expect("robot lock");
-        r.history.front().map(|(_, s, t)| (*s, *t))
+        r.history
+            .front()
+            .map(|(_, s, t, e)| (*s, *t, (e - r.energy_at_open_j).max(0.0)))
+    }
+
+    /// A new client: the energy it will be told counts from now.
+    fn opened(&self) {
+        let mut r = self.robot.lock().expect("robot lock");
+        r.energy_at_open_j = r.energy_j;
     }
 
     fn command(&self, left: f32, right: f32) {
@@ -261,6 +280,7 @@ impl SimRobot {
                             if p.id == cmd::OPEN && p.int_arg().is_some() {
                                 open = true;
                                 self.touch();
+                                self.opened();
                             }
                             continue;
                         }
@@ -301,8 +321,14 @@ impl SimRobot {
                                 self.robot.lock().expect("robot lock").odom = [0.0; 3];
                             }
                             cmd::SIM_STAT => {
-                                if let Some((_, t)) = self.sensed() {
-                                    io.write_all(&protocol::simstat(t[0], t[1], t[2]).encode())?;
+                                if let Some((_, t, e)) = self.sensed() {
+                                    let st = protocol::SimStat {
+                                        x_m: t[0],
+                                        y_m: t[1],
+                                        th_rad: t[2],
+                                        energy_j: Some(e),
+                                    };
+                                    io.write_all(&protocol::simstat(&st).encode())?;
                                 }
                             }
                             _ => {}
@@ -314,7 +340,7 @@ impl SimRobot {
             }
             if open && last_sip.elapsed() >= Duration::from_millis(self.cfg.sip_period_ms) {
                 last_sip = Instant::now();
-                if let Some((sip, _)) = self.sensed() {
+                if let Some((sip, _, _)) = self.sensed() {
                     io.write_all(&sip.to_packet().encode())?;
                 }
                 if self.cfg.garbage_every_ms > 0

@@ -2,7 +2,7 @@
 //! registers.
 //!
 //! What differs in kind from rollout to rollout stays per lane: the follower's segment search
-//! ([`follow_carrot`]), table lookups (soil class, heights, soil constants), sin/cos of the
+//! at each sensing ([`sense_follow`]), the command queue, table lookups (soil class, heights, soil constants), sin/cos of the
 //! heading, costs and stops ([`account`]). The arithmetic runs across the lanes in fixed-size
 //! arrays that the compiler turns into SIMD: attitude (wheel positions, grid indices, bilinear
 //! heights, plane fit), body and wheel commands ([`body_command`] with its polynomial atan2),
@@ -34,9 +34,10 @@ use bytemuck::Zeroable;
 
 use super::rollout::{
     Attitude, BETA_TOL, Command, Inputs, LATERAL_MIN_N, NEWTON_ITERS, OFF_MAP_CELL, Physics,
-    SPEED_TOL_MPS, Solved, V_EPS, YAW_TOL_RPS, account, body_command, cell_at, follow_carrot,
-    goal_of, initial_state, integrate, newton_update,
+    SPEED_TOL_MPS, Solved, V_EPS, YAW_TOL_RPS, account, apply_due, cell_at, goal_of,
+    initial_state, integrate, issue, newton_update, sense_follow, senses_now,
 };
+use crate::control::follower::body_command;
 use crate::rollout::types::{OBSTACLE_CELL, State, status};
 use crate::rollout::wheel::{exp_approx, janosi, janosi_both, slip};
 
@@ -727,42 +728,47 @@ fn run_lanes<const L: usize>(
         }
         let live = mask(|l| idx[l] != usize::MAX);
         let atts = attitude_lanes(inp, &mut st, &live);
-        // The follower per lane, its body commands across lanes (`rollout::steer` split in two).
-        let mut fols = [None; L];
+        // Sensing (the loop's rate): the follower per lane, its body commands across lanes.
+        let sensing = mask::<L>(|l| atts[l].is_some() && senses_now(inp.params, &st[l]));
         let mut pose = [[0.0; 3]; L];
         let mut carrot = [[0.0; 2]; L];
         let mut goal = [[0.0; 2]; L];
-        let mut soil = [0u32; L];
         for l in 0..L {
-            if atts[l].is_some() {
+            if sensing[l] {
                 let (s, job) = (&mut st[l], &jobs[idx[l]]);
-                let fol = follow_carrot(inp, job, s);
-                (pose[l], carrot[l], goal[l]) = ([s.x, s.y, s.yaw], fol.carrot, goal_of(inp, job));
-                fols[l] = Some(fol);
-                soil[l] = job.soil_sample;
+                carrot[l] = sense_follow(inp, job, s);
+                (pose[l], goal[l]) = ([s.x, s.y, s.yaw], goal_of(inp, job));
             }
         }
+        let gains = inp.params.gains();
         let mut body = [(0.0, 0.0, 0.0); L];
         for l in 0..L {
-            body[l] = body_command(inp.params, pose[l], carrot[l], goal[l]);
+            body[l] = body_command(&gains, pose[l], carrot[l], goal[l]);
         }
         let mut cmds: [Option<Command>; L] = [None; L];
+        let mut soil = [0u32; L];
         for l in 0..L {
-            if let (Some(att), Some(fol)) = (atts[l], fols[l]) {
-                let (v_cmd, omega_cmd, dgoal) = body[l];
-                cmds[l] = Some(Command {
-                    att,
-                    fol,
-                    dgoal,
-                    v_cmd,
-                    omega_cmd,
-                });
+            let Some(att) = atts[l] else { continue };
+            let (s, job) = (&mut st[l], &jobs[idx[l]]);
+            if sensing[l] {
+                let (v, w, dgoal) = body[l];
+                issue(inp.params, job, s, v, w, dgoal);
+                if s.status != status::RUNNING {
+                    continue;
+                }
             }
+            apply_due(inp.params, s);
+            cmds[l] = Some(Command {
+                att,
+                v_cmd: s.v_cmd,
+                omega_cmd: s.omega_cmd,
+            });
+            soil[l] = job.soil_sample;
         }
         let phs = physics_lanes(inp, &soil, &mut st, &cmds);
         for l in 0..L {
-            if let (Some(c), Some(ph)) = (&cmds[l], &phs[l]) {
-                account(inp.params, &jobs[idx[l]], &mut st[l], c, ph, None);
+            if let (Some(_), Some(ph)) = (&cmds[l], &phs[l]) {
+                account(inp.params, &jobs[idx[l]], &mut st[l], ph, None);
             }
         }
     }

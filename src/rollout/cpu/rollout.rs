@@ -10,6 +10,9 @@
     reason = "mirrors the WGSL"
 )]
 
+use crate::control::follower::{
+    COMMAND_QUEUE, Timing, arrived, body_command, follow, radius, wrap_angle,
+};
 use crate::rollout::types::{Job, OBSTACLE_CELL, SimParams, State, status};
 use crate::rollout::wheel::{SoilGpu, exp_approx, janosi, janosi_both, slip};
 
@@ -24,8 +27,6 @@ pub(crate) const BETA_TOL: f32 = 1e-6;
 pub(crate) const YAW_TOL_RPS: f32 = 1e-6;
 /// Lateral demand below which there is no drift to solve for, N.
 pub(crate) const LATERAL_MIN_N: f32 = 1e-3;
-/// Segments searched for the nearest one (the last achieved waypoint).
-const NEAR_WINDOW: u32 = 4;
 /// Time constant of the acceleration seen by load transfer, s.
 pub(crate) const ACCEL_TAU_S: f32 = 0.2;
 /// Velocity scale of the smooth sign of compaction resistance, m/s.
@@ -75,141 +76,6 @@ pub fn cell_at(p: &SimParams, cells: &[u32], x: f32, y: f32) -> Option<u32> {
         return None;
     }
     Some(cells[(fy as u32 * p.nx + fx as u32) as usize])
-}
-
-/// atan2(y, x) in (-pi, pi], to ~2e-7 rad: the ratio min/max of |x|, |y| in [0, 1], reduced
-/// once more above tan(pi/8) by atan(a) = pi/4 + atan((a - 1)/(a + 1)), and the Cephes `atanf`
-/// polynomial (Moshier, *Methods and Programs for Mathematical Functions*, 1989); then the
-/// octant and quadrant. Branch-free (selects), so it vectorises across rollouts, and the WGSL
-/// twin's `atan2_approx` is the same arithmetic. `atan2(0, 0)` is 0, as in libm.
-#[inline(always)]
-pub fn atan2_approx(y: f32, x: f32) -> f32 {
-    use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
-    let (ax, ay) = (x.abs(), y.abs());
-    let hi = ax.max(ay);
-    let lo = ax.min(ay);
-    let a = if hi > 0.0 { lo / hi } else { 0.0 };
-    let reduce = a > 0.414_213_57;
-    let t = if reduce { (a - 1.0) / (a + 1.0) } else { a };
-    let z = t * t;
-    let r = (((0.080_537_445 * z - 0.138_776_86) * z + 0.199_777_1) * z - 0.333_329_5) * z * t + t;
-    let r = if reduce { r + FRAC_PI_4 } else { r };
-    let r = if ay > ax { FRAC_PI_2 - r } else { r };
-    let r = if x < 0.0 { PI - r } else { r };
-    if y < 0.0 { -r } else { r }
-}
-
-/// Wrap an angle to (-pi, pi].
-#[inline(always)]
-pub fn wrap_angle(a: f32) -> f32 {
-    let two_pi = std::f32::consts::TAU;
-    a - two_pi * ((a + std::f32::consts::PI) / two_pi).floor()
-}
-
-/// Distance from `q` to segment `a`-`b` and the projection parameter `t` (unclamped).
-#[inline(always)]
-pub fn seg_dist(q: [f32; 2], a: [f32; 2], b: [f32; 2]) -> (f32, f32) {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let l2 = (dx * dx + dy * dy).max(1e-12);
-    let t = ((q[0] - a[0]) * dx + (q[1] - a[1]) * dy) / l2;
-    let tc = t.clamp(0.0, 1.0);
-    let (px, py) = (a[0] + dx * tc - q[0], a[1] + dy * tc - q[1]);
-    ((px * px + py * py).sqrt(), t)
-}
-
-/// The follower's view of the path: carrot point, path error, updated waypoint.
-#[derive(Clone, Copy, Debug)]
-pub struct Follow {
-    /// Carrot point (eq. 5), world m.
-    pub carrot: [f32; 2],
-    /// Perpendicular distance to the path near the last achieved waypoint (eq. 1), m.
-    pub path_err_m: f32,
-    /// Progress along the path, m.
-    pub progress_m: f32,
-    /// Projection parameter on the last segment (arrival past the end).
-    pub t_last: f32,
-}
-
-/// Carrot-following on the true pose (thesis eq. 5, 6): advance the last achieved waypoint,
-/// measure the path error against the segments beside it, and find the first forward
-/// intersection of the carrot circle with the path.
-#[inline]
-pub fn follow(p: &SimParams, pts: &[[f32; 2]], job: &Job, s: &mut State, radius: f32) -> Follow {
-    let q = [s.x, s.y];
-    let nseg = job.path_len - 1;
-    let base = job.path_start as usize;
-    let pt = |k: u32| pts[base + k as usize];
-    // Last achieved waypoint: the nearest of the next few segments, never backwards (a
-    // rover covers far less than a segment per step).
-    let last = (s.wp + p.search_window).min(nseg - 1);
-    let near = (s.wp + NEAR_WINDOW).min(nseg - 1);
-    let mut best = f32::INFINITY;
-    let mut best_k = s.wp;
-    // The searched segments' distances, reused below (the WGSL recomputes them; same values).
-    let first = s.wp;
-    let mut seen = [(0.0f32, 0.0f32); NEAR_WINDOW as usize + 1];
-    for k in first..=near {
-        let r = seg_dist(q, pt(k), pt(k + 1));
-        seen[(k - first) as usize] = r;
-        if r.0 < best - 1e-4 {
-            best = r.0;
-            best_k = k;
-        }
-    }
-    s.wp = best_k;
-    // Path error (eq. 1) against the segments around the achieved waypoint.
-    let k0 = if s.wp > 0 { s.wp - 1 } else { 0 };
-    let k1 = (s.wp + 1).min(nseg - 1);
-    let mut err = f32::INFINITY;
-    for k in k0..=k1 {
-        let d = if k >= first && k <= near {
-            seen[(k - first) as usize].0
-        } else {
-            seg_dist(q, pt(k), pt(k + 1)).0
-        };
-        err = err.min(d);
-    }
-    let t_wp = seen[(s.wp - first) as usize].1;
-    let progress = (s.wp as f32 + t_wp.clamp(0.0, 1.0)) * job.ds_m;
-    let t_last = if nseg - 1 <= near {
-        seen[(nseg - 1 - first) as usize].1
-    } else {
-        seg_dist(q, pt(nseg - 1), pt(nseg)).1
-    };
-    // Carrot: first segment ahead whose far end leaves the circle.
-    let goal = pt(nseg);
-    let mut carrot = pt((s.wp + 1).min(nseg));
-    let mut found = false;
-    let r2 = radius * radius;
-    let mut k = s.wp;
-    while k <= last && !found {
-        let a = pt(k);
-        let b = pt(k + 1);
-        let (fx, fy) = (a[0] - q[0], a[1] - q[1]);
-        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-        let aa = dx * dx + dy * dy;
-        let bb = 2.0 * (fx * dx + fy * dy);
-        let cc = fx * fx + fy * fy - r2;
-        let disc = bb * bb - 4.0 * aa * cc;
-        if disc >= 0.0 && aa > 1e-12 {
-            let t = (-bb + disc.sqrt()) / (2.0 * aa);
-            if (0.0..=1.0).contains(&t) {
-                carrot = [a[0] + dx * t, a[1] + dy * t];
-                found = true;
-            }
-        }
-        k += 1;
-    }
-    let (gx, gy) = (goal[0] - q[0], goal[1] - q[1]);
-    if !found && s.wp + p.search_window >= nseg && gx * gx + gy * gy <= r2 {
-        carrot = goal;
-    }
-    Follow {
-        carrot,
-        path_err_m: err,
-        progress_m: progress,
-        t_last,
-    }
 }
 
 /// Sum over wheels of lateral shear at lateral slip `beta`, and its derivative.
@@ -338,6 +204,10 @@ pub struct TracePoint {
     pub slip: f32,
     /// Body speed, m/s.
     pub v: f32,
+    /// Body speed command in effect, m/s.
+    pub v_cmd: f32,
+    /// Yaw-rate command in effect, rad/s.
+    pub omega_cmd: f32,
 }
 
 /// The ground under the rover: each wheel's soil class and the attitude of the plane through
@@ -668,55 +538,22 @@ pub(crate) fn integrate(
     }
 }
 
-/// What the follower asks of the rover in one step: the ground under it, the follower's view
-/// of the path and the body commands (the WGSL `step` before the wheel commands).
+/// What the wheels are asked for in one step: the ground under the rover and the body
+/// commands in effect.
 #[derive(Clone, Copy, Debug)]
 pub struct Command {
     /// Wheel soils and body attitude.
     pub att: Attitude,
-    /// Carrot, path error and progress.
-    pub fol: Follow,
-    /// Distance to the goal, m.
-    pub dgoal: f32,
     /// Body speed command, m/s.
     pub v_cmd: f32,
     /// Yaw-rate command, rad/s.
     pub omega_cmd: f32,
 }
 
-/// Steps 1-2 of a step: [`attitude`], then [`steer`]. `None` when the rover stopped on the
-/// map's edge or an obstacle (`s.status`).
-#[inline]
-pub fn command(inp: &Inputs, job: &Job, s: &mut State) -> Option<Command> {
-    let att = attitude(inp, s)?;
-    Some(steer(inp, job, s, att))
-}
-
-/// Step 2: the follower (eq. 5 / eq. 6) on the true pose and the body commands it gives.
-#[inline]
-pub fn steer(inp: &Inputs, job: &Job, s: &mut State, att: Attitude) -> Command {
-    let p = inp.params;
-    let fol = follow_carrot(inp, job, s);
-    let goal = goal_of(inp, job);
-    let (v_cmd, omega_cmd, dgoal) = body_command(p, [s.x, s.y, s.yaw], fol.carrot, goal);
-    Command {
-        att,
-        fol,
-        dgoal,
-        v_cmd,
-        omega_cmd,
-    }
-}
-
-/// [`follow`] with the fixed or adaptive (eq. 6, r = alpha |v|, clamped) carrot radius.
-#[inline]
-pub fn follow_carrot(inp: &Inputs, job: &Job, s: &mut State) -> Follow {
-    let p = inp.params;
-    let mut radius = p.carrot_radius_m;
-    if p.adaptive_alpha_s > 0.0 {
-        radius = (p.adaptive_alpha_s * s.v.abs()).clamp(p.carrot_min_m, p.carrot_max_m);
-    }
-    follow(p, inp.points, job, s, radius)
+/// The points of a job's path.
+#[inline(always)]
+pub fn path_of<'a>(inp: &Inputs<'a>, job: &Job) -> &'a [[f32; 2]] {
+    &inp.points[job.path_start as usize..(job.path_start + job.path_len) as usize]
 }
 
 /// The last point of a job's path.
@@ -725,24 +562,72 @@ pub fn goal_of(inp: &Inputs, job: &Job) -> [f32; 2] {
     inp.points[(job.path_start + job.path_len - 1) as usize]
 }
 
-/// Body commands toward the `carrot` from `pose` (x, y, yaw): yaw rate proportional to the
-/// heading error, speed slowed by the heading error and near the `goal`. Returns (v_cmd,
-/// omega_cmd, distance to the goal).
+/// Whether the controller senses the pose at this step (the loop's rate, [`Timing`]).
 #[inline(always)]
-pub fn body_command(
-    p: &SimParams,
-    pose: [f32; 3],
-    carrot: [f32; 2],
-    goal: [f32; 2],
-) -> (f32, f32, f32) {
-    let herr = wrap_angle(atan2_approx(carrot[1] - pose[1], carrot[0] - pose[0]) - pose[2]);
-    let omega_cmd = (p.heading_gain * herr).clamp(-p.max_yaw_rate, p.max_yaw_rate);
-    let (gx, gy) = (goal[0] - pose[0], goal[1] - pose[1]);
-    let dgoal = (gx * gx + gy * gy).sqrt();
-    let v_cmd = p.cruise_speed_mps
-        * (1.0 - herr.abs() / p.slow_angle_rad).clamp(0.0, 1.0)
-        * (dgoal / (3.0 * p.goal_tol_m)).clamp(0.3, 1.0);
-    (v_cmd, omega_cmd, dgoal)
+pub fn senses_now(p: &SimParams, s: &State) -> bool {
+    s.step == Timing::sense_step(p.period_steps, s.n_sensed)
+}
+
+/// Sensing, the follower's half (per rollout): carrot following (eq. 5, or eq. 6 with the
+/// radius from the body speed) on the pose now; records the path error and progress. Returns
+/// the carrot.
+#[inline]
+pub fn sense_follow(inp: &Inputs, job: &Job, s: &mut State) -> [f32; 2] {
+    let g = inp.params.gains();
+    let r = radius(&g, s.v);
+    let fol = follow(&g, path_of(inp, job), job.ds_m, &mut s.wp, [s.x, s.y], r);
+    s.err_m = fol.path_err_m;
+    s.progress_m = fol.progress_m;
+    fol.carrot
+}
+
+/// Sensing, the command's half: queue the body command `(v_cmd, omega_cmd)` for the motors
+/// (it takes effect after the loop's latency) and stop when arrived (`dgoal_m` from the goal).
+#[inline(always)]
+pub fn issue(p: &SimParams, job: &Job, s: &mut State, v_cmd: f32, omega_cmd: f32, dgoal_m: f32) {
+    let k = s.n_sensed as usize % COMMAND_QUEUE;
+    s.queue_v[k] = v_cmd;
+    s.queue_omega[k] = omega_cmd;
+    s.n_sensed += 1;
+    if arrived(&p.gains(), s.wp, job.path_len, dgoal_m) {
+        s.status = status::REACHED;
+    }
+}
+
+/// Commands whose latency has passed take effect (the newest of them holds until the next).
+#[inline(always)]
+pub fn apply_due(p: &SimParams, s: &mut State) {
+    while s.n_applied < s.n_sensed
+        && Timing::sense_step(p.period_steps, s.n_applied) + p.latency_steps <= s.step
+    {
+        let k = s.n_applied as usize % COMMAND_QUEUE;
+        s.v_cmd = s.queue_v[k];
+        s.omega_cmd = s.queue_omega[k];
+        s.n_applied += 1;
+    }
+}
+
+/// Steps 1-2 of a step: [`attitude`]; at a sensing, the follower and its command
+/// ([`sense_follow`], [`body_command`], [`issue`]); then the commands due ([`apply_due`]).
+/// `None` when the rover stopped (on the map's edge, an obstacle, or arrived: `s.status`).
+#[inline]
+pub fn command(inp: &Inputs, job: &Job, s: &mut State) -> Option<Command> {
+    let p = inp.params;
+    let att = attitude(inp, s)?;
+    if senses_now(p, s) {
+        let carrot = sense_follow(inp, job, s);
+        let (v, w, dgoal) = body_command(&p.gains(), [s.x, s.y, s.yaw], carrot, goal_of(inp, job));
+        issue(p, job, s, v, w, dgoal);
+        if s.status != status::RUNNING {
+            return None;
+        }
+    }
+    apply_due(p, s);
+    Some(Command {
+        att,
+        v_cmd: s.v_cmd,
+        omega_cmd: s.omega_cmd,
+    })
 }
 
 /// Wheel rim-speed commands and rolling directions (body x, y) for body commands `v_cmd`,
@@ -770,20 +655,20 @@ pub fn wheel_commands(p: &SimParams, v_cmd: f32, omega_cmd: f32) -> ([f32; 8], [
     (ucmd, ex, ey)
 }
 
-/// Steps 7-8 of a step: costs (energy eq. 3, path error eq. 2, slip) and stops.
+/// Steps 7-8 of a step: costs (energy eq. 3, path error eq. 2 on the last sensed error,
+/// slip) and stops.
 #[inline]
 pub fn account(
     p: &SimParams,
     job: &Job,
     s: &mut State,
-    c: &Command,
     ph: &Physics,
     trace: Option<&mut Vec<TracePoint>>,
 ) {
     let (v, v_y) = (s.v, s.v_y);
     s.energy_j += ph.power_w * p.dt;
     s.peak_power_w = s.peak_power_w.max(ph.power_w);
-    s.path_error_ms += c.fol.path_err_m * p.dt;
+    s.path_error_ms += s.err_m * p.dt;
     s.slip_time += ph.slip_abs * p.dt;
     s.slip_dist_m += ((ph.u_mean - v) * (ph.u_mean - v) + v_y * v_y).sqrt() * p.dt;
     s.dist_m += (v * v + v_y * v_y).sqrt() * p.dt;
@@ -797,19 +682,18 @@ pub fn account(
             power_w: ph.power_w,
             slip: ph.slip_abs,
             v,
+            v_cmd: s.v_cmd,
+            omega_cmd: s.omega_cmd,
         });
     }
-    let nseg = job.path_len - 1;
-    if s.wp + 1 >= nseg && (c.dgoal < p.goal_tol_m || c.fol.t_last > 1.0) {
-        s.status = status::REACHED;
-    } else if v < -0.5 * p.cruise_speed_mps {
+    if v < -0.5 * p.cruise_speed_mps {
         // Sliding backwards against a forward command: traction lost on the slope.
         s.status = status::SLIDE;
     } else if s.step % p.stuck_window_steps == 0 {
-        if c.fol.progress_m - s.checkpoint_m < p.stuck_min_progress_m {
+        if s.progress_m - s.checkpoint_m < p.stuck_min_progress_m {
             s.status = status::STUCK;
         }
-        s.checkpoint_m = c.fol.progress_m;
+        s.checkpoint_m = s.progress_m;
     }
     if s.status == status::RUNNING && s.step >= job.max_steps {
         s.status = status::TIMEOUT;
@@ -838,7 +722,7 @@ pub fn step(inp: &Inputs, job: &Job, s: &mut State, trace: Option<&mut Vec<Trace
     ) else {
         return;
     };
-    account(inp.params, job, s, &c, &ph, trace);
+    account(inp.params, job, s, &ph, trace);
 }
 
 /// The start state of a job: at the first waypoint, facing the first segment, at rest.
@@ -891,26 +775,4 @@ pub fn plant_step(
     s.t += p.dt;
     s.step += 1;
     Some(ph)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn atan2_approx_is_accurate_everywhere() {
-        let mut worst = 0.0f64;
-        for i in -200..=200 {
-            for j in -200..=200 {
-                let (y, x) = (i as f32 * 0.037, j as f32 * 0.029);
-                let e = (atan2_approx(y, x) as f64 - (y as f64).atan2(x as f64)).abs();
-                worst = worst.max(e);
-            }
-        }
-        assert!(worst < 4e-7, "max error {worst} rad");
-        assert_eq!(atan2_approx(0.0, 0.0), 0.0);
-        assert_eq!(atan2_approx(0.0, -1.0), std::f32::consts::PI);
-        assert!((atan2_approx(-1e-30, -1.0) + std::f32::consts::PI).abs() < 1e-6);
-        assert!((atan2_approx(1.0, 1e-30) - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
-    }
 }

@@ -1,0 +1,499 @@
+//! The path follower: one law for the rollouts (scalar twin, SIMD lanes, and the WGSL kernel
+//! that mirrors it) and for the yard's drive loop. Carrot following (thesis eq. 5) and adaptive
+//! carrot following (eq. 6, radius `alpha |v|`), the speed schedule (slow for heading error and
+//! near the goal), the stop rule at the goal and the controller's timing (loop rate, command and
+//! sensing latency) all live here, with one parameter struct that a rover file sets once.
+//!
+//! Everything is `f32` so that the yard computes exactly what the rollouts computed.
+
+use serde::{Deserialize, Serialize};
+
+/// The follower's settings (a rover file's `[follower]` table).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FollowerConfig {
+    /// Carrot radius r of fixed carrot following (eq. 5), m. Larger cuts corners more but
+    /// steers more calmly.
+    pub carrot_radius_m: f32,
+    /// Adaptive carrot (eq. 6): r = alpha |v|, s.
+    pub adaptive_alpha_s: f32,
+    /// Adaptive radius clamp, m.
+    pub carrot_min_m: f32,
+    /// Adaptive radius clamp, m.
+    pub carrot_max_m: f32,
+    /// Yaw-rate command per radian of heading error, 1/s.
+    pub heading_gain: f32,
+    /// Heading error at which the speed command reaches zero (turn in place), degrees.
+    pub slow_angle_deg: f32,
+    /// Top speed the follower asks for on a straight (either law), m/s.
+    pub cruise_speed_mps: f32,
+    /// Distance to the last waypoint that counts as arrived, m.
+    pub goal_tol_m: f32,
+    /// Control-loop rate, Hz: each command holds for one period (the yard's camera loop).
+    pub rate_hz: f32,
+    /// From a command's issue to the motors, s.
+    pub command_latency_s: f32,
+    /// Age of the pose the controller sees, s.
+    pub sensing_latency_s: f32,
+}
+
+impl FollowerConfig {
+    /// Spacing the follower's path is resampled to, m: a fifth of the carrot radius.
+    pub fn spacing_m(&self) -> f32 {
+        self.carrot_radius_m / 5.0
+    }
+
+    /// Total loop latency (sensing plus command), s. For a controller that is a function of
+    /// the pose it senses, only the sum matters.
+    pub fn latency_s(&self) -> f32 {
+        self.command_latency_s + self.sensing_latency_s
+    }
+
+    /// Check ranges; `field` errors name the setting.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        let pos = |v: f32, f: &'static str| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err((f, format!("a positive number, got {v}")))
+            }
+        };
+        let non_neg = |v: f32, f: &'static str| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err((f, format!("a number >= 0, got {v}")))
+            }
+        };
+        pos(self.carrot_radius_m, "follower.carrot_radius_m")?;
+        pos(self.carrot_min_m, "follower.carrot_min_m")?;
+        pos(self.carrot_max_m, "follower.carrot_max_m")?;
+        pos(self.heading_gain, "follower.heading_gain")?;
+        pos(self.slow_angle_deg, "follower.slow_angle_deg")?;
+        pos(self.cruise_speed_mps, "follower.cruise_speed_mps")?;
+        pos(self.goal_tol_m, "follower.goal_tol_m")?;
+        pos(self.rate_hz, "follower.rate_hz")?;
+        non_neg(self.adaptive_alpha_s, "follower.adaptive_alpha_s")?;
+        non_neg(self.command_latency_s, "follower.command_latency_s")?;
+        non_neg(self.sensing_latency_s, "follower.sensing_latency_s")?;
+        if self.carrot_min_m > self.carrot_max_m {
+            return Err((
+                "follower.carrot_min_m",
+                format!(
+                    "at most carrot_max_m ({}), got {}",
+                    self.carrot_max_m, self.carrot_min_m
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The follower's constants as the kernels use them (radians, the law picked).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains {
+    /// Fixed carrot radius, m.
+    pub carrot_radius_m: f32,
+    /// Adaptive alpha, s (0: fixed carrot).
+    pub adaptive_alpha_s: f32,
+    /// Adaptive clamp, m.
+    pub carrot_min_m: f32,
+    /// Adaptive clamp, m.
+    pub carrot_max_m: f32,
+    /// Yaw-rate command per radian of heading error, 1/s.
+    pub heading_gain: f32,
+    /// Heading error of zero speed, rad.
+    pub slow_angle_rad: f32,
+    /// Top speed, m/s.
+    pub cruise_speed_mps: f32,
+    /// Arrival tolerance, m.
+    pub goal_tol_m: f32,
+    /// Yaw-rate command limit, rad/s (the rover's).
+    pub max_yaw_rate_rps: f32,
+    /// Segments searched ahead of the last achieved waypoint for the carrot.
+    pub search_window: u32,
+}
+
+/// Segments searched for the nearest one (the last achieved waypoint) at each sensing.
+pub const NEAR_WINDOW: u32 = 4;
+
+impl Gains {
+    /// The constants of `cfg` with the adaptive law on or off, for a rover whose yaw-rate
+    /// command tops out at `max_yaw_rate_rps`, on a path resampled at `spacing_m`.
+    pub fn new(cfg: &FollowerConfig, adaptive: bool, max_yaw_rate_rps: f32, spacing_m: f32) -> Self {
+        let reach = cfg.carrot_radius_m.max(cfg.carrot_max_m);
+        Self {
+            carrot_radius_m: cfg.carrot_radius_m,
+            adaptive_alpha_s: if adaptive { cfg.adaptive_alpha_s } else { 0.0 },
+            carrot_min_m: cfg.carrot_min_m,
+            carrot_max_m: cfg.carrot_max_m,
+            heading_gain: cfg.heading_gain,
+            slow_angle_rad: cfg.slow_angle_deg.to_radians(),
+            cruise_speed_mps: cfg.cruise_speed_mps,
+            goal_tol_m: cfg.goal_tol_m,
+            max_yaw_rate_rps,
+            search_window: ((2.5 * reach / spacing_m).ceil() as u32 + 2).min(64),
+        }
+    }
+}
+
+/// atan2(y, x) in (-pi, pi], to ~2e-7 rad: the ratio min/max of |x|, |y| in [0, 1], reduced
+/// once more above tan(pi/8) by atan(a) = pi/4 + atan((a - 1)/(a + 1)), and the Cephes `atanf`
+/// polynomial (Moshier, *Methods and Programs for Mathematical Functions*, 1989); then the
+/// octant and quadrant. Branch-free (selects), so it vectorises across rollouts, and the WGSL
+/// twin's `atan2_approx` is the same arithmetic. `atan2(0, 0)` is 0, as in libm.
+#[inline(always)]
+pub fn atan2_approx(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    let (ax, ay) = (x.abs(), y.abs());
+    let hi = ax.max(ay);
+    let lo = ax.min(ay);
+    let a = if hi > 0.0 { lo / hi } else { 0.0 };
+    let reduce = a > 0.414_213_57;
+    let t = if reduce { (a - 1.0) / (a + 1.0) } else { a };
+    let z = t * t;
+    let r = (((0.080_537_445 * z - 0.138_776_86) * z + 0.199_777_1) * z - 0.333_329_5) * z * t + t;
+    let r = if reduce { r + FRAC_PI_4 } else { r };
+    let r = if ay > ax { FRAC_PI_2 - r } else { r };
+    let r = if x < 0.0 { PI - r } else { r };
+    if y < 0.0 { -r } else { r }
+}
+
+/// Wrap an angle to [-pi, pi).
+#[inline(always)]
+pub fn wrap_angle(a: f32) -> f32 {
+    let two_pi = std::f32::consts::TAU;
+    a - two_pi * ((a + std::f32::consts::PI) / two_pi).floor()
+}
+
+/// Distance from `q` to segment `a`-`b` and the projection parameter `t` (unclamped).
+#[inline(always)]
+pub fn seg_dist(q: [f32; 2], a: [f32; 2], b: [f32; 2]) -> (f32, f32) {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let l2 = (dx * dx + dy * dy).max(1e-12);
+    let t = ((q[0] - a[0]) * dx + (q[1] - a[1]) * dy) / l2;
+    let tc = t.clamp(0.0, 1.0);
+    let (px, py) = (a[0] + dx * tc - q[0], a[1] + dy * tc - q[1]);
+    ((px * px + py * py).sqrt(), t)
+}
+
+/// The follower's view of the path at one sensing.
+#[derive(Clone, Copy, Debug)]
+pub struct Follow {
+    /// Carrot point (eq. 5), world m.
+    pub carrot: [f32; 2],
+    /// Perpendicular distance to the path near the last achieved waypoint (eq. 1), m.
+    pub path_err_m: f32,
+    /// Progress along the path, m.
+    pub progress_m: f32,
+}
+
+/// The carrot radius: fixed (eq. 5), or adaptive r = alpha |v| clamped (eq. 6).
+#[inline(always)]
+pub fn radius(g: &Gains, speed_mps: f32) -> f32 {
+    if g.adaptive_alpha_s > 0.0 {
+        (g.adaptive_alpha_s * speed_mps.abs()).clamp(g.carrot_min_m, g.carrot_max_m)
+    } else {
+        g.carrot_radius_m
+    }
+}
+
+/// Carrot following from position `q` on `path` (evenly spaced at `ds_m`): advance the last
+/// achieved waypoint `wp` (never backwards), measure the path error (eq. 1) against the segments
+/// beside it, and find the first forward intersection of the carrot circle with the path
+/// (eq. 5); within the radius of the goal the carrot is the goal.
+#[inline]
+pub fn follow(g: &Gains, path: &[[f32; 2]], ds_m: f32, wp: &mut u32, q: [f32; 2], radius: f32) -> Follow {
+    let nseg = path.len() as u32 - 1;
+    let pt = |k: u32| path[k as usize];
+    // Last achieved waypoint: the nearest of the next few segments, never backwards (a rover
+    // covers far less than a segment between two sensings).
+    let last = (*wp + g.search_window).min(nseg - 1);
+    let near = (*wp + NEAR_WINDOW).min(nseg - 1);
+    let mut best = f32::INFINITY;
+    let mut best_k = *wp;
+    // The searched segments' distances, reused below (the WGSL recomputes them; same values).
+    let first = *wp;
+    let mut seen = [(0.0f32, 0.0f32); NEAR_WINDOW as usize + 1];
+    for k in first..=near {
+        let r = seg_dist(q, pt(k), pt(k + 1));
+        seen[(k - first) as usize] = r;
+        if r.0 < best - 1e-4 {
+            best = r.0;
+            best_k = k;
+        }
+    }
+    *wp = best_k;
+    // Path error (eq. 1) against the segments around the achieved waypoint.
+    let k0 = if *wp > 0 { *wp - 1 } else { 0 };
+    let k1 = (*wp + 1).min(nseg - 1);
+    let mut err = f32::INFINITY;
+    for k in k0..=k1 {
+        let d = if k >= first && k <= near {
+            seen[(k - first) as usize].0
+        } else {
+            seg_dist(q, pt(k), pt(k + 1)).0
+        };
+        err = err.min(d);
+    }
+    let t_wp = seen[(*wp - first) as usize].1;
+    let progress = (*wp as f32 + t_wp.clamp(0.0, 1.0)) * ds_m;
+    // Carrot: first segment ahead whose far end leaves the circle.
+    let goal = pt(nseg);
+    let mut carrot = pt((*wp + 1).min(nseg));
+    let mut found = false;
+    let r2 = radius * radius;
+    let mut k = *wp;
+    while k <= last && !found {
+        let a = pt(k);
+        let b = pt(k + 1);
+        let (fx, fy) = (a[0] - q[0], a[1] - q[1]);
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let aa = dx * dx + dy * dy;
+        let bb = 2.0 * (fx * dx + fy * dy);
+        let cc = fx * fx + fy * fy - r2;
+        let disc = bb * bb - 4.0 * aa * cc;
+        if disc >= 0.0 && aa > 1e-12 {
+            let t = (-bb + disc.sqrt()) / (2.0 * aa);
+            if (0.0..=1.0).contains(&t) {
+                carrot = [a[0] + dx * t, a[1] + dy * t];
+                found = true;
+            }
+        }
+        k += 1;
+    }
+    let (gx, gy) = (goal[0] - q[0], goal[1] - q[1]);
+    if !found && *wp + g.search_window >= nseg && gx * gx + gy * gy <= r2 {
+        carrot = goal;
+    }
+    Follow {
+        carrot,
+        path_err_m: err,
+        progress_m: progress,
+    }
+}
+
+/// Body commands toward the `carrot` from `pose` (x, y, yaw): yaw rate proportional to the
+/// heading error phi (clamped to the rover's limit), speed slowed linearly by |phi| (zero at
+/// the slow angle) and near the goal (to 30% within 3 goal tolerances). Returns (v_cmd m/s,
+/// omega_cmd rad/s, distance to the goal m).
+#[inline(always)]
+pub fn body_command(g: &Gains, pose: [f32; 3], carrot: [f32; 2], goal: [f32; 2]) -> (f32, f32, f32) {
+    let herr = wrap_angle(atan2_approx(carrot[1] - pose[1], carrot[0] - pose[0]) - pose[2]);
+    let omega_cmd = (g.heading_gain * herr).clamp(-g.max_yaw_rate_rps, g.max_yaw_rate_rps);
+    let (gx, gy) = (goal[0] - pose[0], goal[1] - pose[1]);
+    let dgoal = (gx * gx + gy * gy).sqrt();
+    let v_cmd = g.cruise_speed_mps
+        * (1.0 - herr.abs() / g.slow_angle_rad).clamp(0.0, 1.0)
+        * (dgoal / (3.0 * g.goal_tol_m)).clamp(0.3, 1.0);
+    (v_cmd, omega_cmd, dgoal)
+}
+
+/// The stop rule: arrived when the last achieved waypoint is on the last segment (so a loop
+/// that ends where it starts is driven round) and the goal is within `goal_tol_m`.
+#[inline(always)]
+pub fn arrived(g: &Gains, wp: u32, path_len: u32, dgoal_m: f32) -> bool {
+    wp + 2 >= path_len && dgoal_m < g.goal_tol_m
+}
+
+/// Side wheel speeds (left, right) of a skid-steered rover with half-track `half_track_m` for
+/// body commands `v`, `omega`, each clamped to `max_mps`: the yard's command of what the
+/// rollouts' `wheel_commands` gives the wheels.
+pub fn side_speeds(v: f32, omega: f32, half_track_m: f32, max_mps: f32) -> (f32, f32) {
+    (
+        (v - omega * half_track_m).clamp(-max_mps, max_mps),
+        (v + omega * half_track_m).clamp(-max_mps, max_mps),
+    )
+}
+
+/// When the controller runs and when its commands reach the motors, in rollout steps of `dt`:
+/// the n-th sensing happens at step `round(n * period_steps)` and its command takes effect
+/// `latency_steps` later (held until the next one does).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timing {
+    /// Control period in steps (>= 1).
+    pub period_steps: f32,
+    /// Sensing plus command latency in whole steps.
+    pub latency_steps: u32,
+}
+
+/// Commands waiting between sensing and the motors (the kernels' queue length).
+pub const COMMAND_QUEUE: usize = 8;
+
+impl Timing {
+    /// The timing of `cfg` at step `dt`; an error names the setting when the rate is faster
+    /// than the step or the latency would need more than [`COMMAND_QUEUE`] commands in flight.
+    pub fn new(cfg: &FollowerConfig, dt: f32) -> Result<Self, (&'static str, String)> {
+        let period_steps = 1.0 / (cfg.rate_hz * dt);
+        if !(period_steps >= 0.999) {
+            return Err((
+                "follower.rate_hz",
+                format!(
+                    "at most 1/dt = {:.0} Hz (one command per step), got {}",
+                    1.0 / dt,
+                    cfg.rate_hz
+                ),
+            ));
+        }
+        let period_steps = if period_steps < 1.0 { 1.0 } else { period_steps };
+        let latency_steps = (cfg.latency_s() / dt).round() as u32;
+        let in_flight = latency_steps.div_ceil(period_steps.floor() as u32) + 1;
+        if in_flight as usize > COMMAND_QUEUE {
+            return Err((
+                "follower.command_latency_s",
+                format!(
+                    "command plus sensing latency of at most {} control periods, got {:.3} s at {} Hz",
+                    COMMAND_QUEUE - 1,
+                    cfg.latency_s(),
+                    cfg.rate_hz
+                ),
+            ));
+        }
+        Ok(Self {
+            period_steps,
+            latency_steps,
+        })
+    }
+
+    /// Step of the n-th sensing.
+    #[inline(always)]
+    pub fn sense_step(period_steps: f32, n: u32) -> u32 {
+        (n as f32 * period_steps + 0.5).floor() as u32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg() -> FollowerConfig {
+        FollowerConfig {
+            carrot_radius_m: 0.5,
+            adaptive_alpha_s: 2.0,
+            carrot_min_m: 0.2,
+            carrot_max_m: 0.8,
+            heading_gain: 2.0,
+            slow_angle_deg: 90.0,
+            cruise_speed_mps: 0.3,
+            goal_tol_m: 0.1,
+            rate_hz: 10.0,
+            command_latency_s: 0.1,
+            sensing_latency_s: 0.1,
+        }
+    }
+
+    fn line(n: usize, ds: f32) -> Vec<[f32; 2]> {
+        (0..n).map(|i| [i as f32 * ds, 0.0]).collect()
+    }
+
+    #[test]
+    fn atan2_approx_is_accurate_everywhere() {
+        let mut worst = 0.0f64;
+        for i in -200..=200 {
+            for j in -200..=200 {
+                let (y, x) = (i as f32 * 0.037, j as f32 * 0.029);
+                let e = (atan2_approx(y, x) as f64 - (y as f64).atan2(x as f64)).abs();
+                worst = worst.max(e);
+            }
+        }
+        assert!(worst < 4e-7, "max error {worst} rad");
+        assert_eq!(atan2_approx(0.0, 0.0), 0.0);
+        assert_eq!(atan2_approx(0.0, -1.0), std::f32::consts::PI);
+        assert!((atan2_approx(-1e-30, -1.0) + std::f32::consts::PI).abs() < 1e-6);
+        assert!((atan2_approx(1.0, 1e-30) - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_carrot_lies_on_the_circle_ahead_and_the_error_is_the_offset() {
+        let g = Gains::new(&cfg(), false, 3.0, 0.1);
+        let path = line(51, 0.1);
+        let mut wp = 0;
+        // 0.3 m to the side of the x axis at x = 1.0: the circle of 0.5 m meets the axis at
+        // x = 1 + sqrt(0.5^2 - 0.3^2) = 1.4.
+        let f = follow(&g, &path, 0.1, &mut wp, [1.0, 0.3], 0.5);
+        assert!((f.carrot[0] - 1.4).abs() < 1e-5 && f.carrot[1].abs() < 1e-6, "{:?}", f.carrot);
+        assert!((f.path_err_m - 0.3).abs() < 1e-6);
+        // The achieved waypoint moves at most NEAR_WINDOW segments per sensing.
+        assert_eq!(wp, NEAR_WINDOW);
+        for _ in 0..3 {
+            follow(&g, &path, 0.1, &mut wp, [1.0, 0.3], 0.5);
+        }
+        assert_eq!(wp, 10);
+        assert!((follow(&g, &path, 0.1, &mut wp, [1.0, 0.3], 0.5).progress_m - 1.0).abs() < 1e-5);
+        // Near the end the carrot is the goal.
+        let mut wp = 48;
+        let f = follow(&g, &path, 0.1, &mut wp, [4.8, 0.0], 0.5);
+        assert_eq!(f.carrot, [5.0, 0.0]);
+    }
+
+    #[test]
+    fn adaptive_radius_follows_speed_within_its_clamp() {
+        let g = Gains::new(&cfg(), true, 3.0, 0.1);
+        assert!((radius(&g, 0.25) - 0.5).abs() < 1e-6);
+        assert_eq!(radius(&g, 0.01), 0.2);
+        assert_eq!(radius(&g, -1.0), 0.8);
+        let fixed = Gains::new(&cfg(), false, 3.0, 0.1);
+        assert_eq!(radius(&fixed, 0.3), 0.5);
+    }
+
+    #[test]
+    fn the_speed_schedule_slows_for_heading_error_and_near_the_goal() {
+        let g = Gains::new(&cfg(), false, 1.0, 0.1);
+        // Straight ahead, far from the goal: cruise, no turn.
+        let (v, w, d) = body_command(&g, [0.0, 0.0, 0.0], [1.0, 0.0], [10.0, 0.0]);
+        assert_eq!((v, w, d), (0.3, 0.0, 10.0));
+        // 45 deg off: half the speed at a 90 deg slow angle, yaw rate 2 * pi/4 clamped to 1.
+        let (v, w, _) = body_command(&g, [0.0, 0.0, 0.0], [1.0, 1.0], [10.0, 0.0]);
+        assert!((v - 0.15).abs() < 1e-5 && w == 1.0, "{v} {w}");
+        // 0.15 m from the goal: 0.15 / 0.3 of cruise; never below 30%.
+        let (v, _, _) = body_command(&g, [0.0, 0.0, 0.0], [0.15, 0.0], [0.15, 0.0]);
+        assert!((v - 0.15).abs() < 1e-5, "{v}");
+        let (v, _, _) = body_command(&g, [0.0, 0.0, 0.0], [0.01, 0.0], [0.01, 0.0]);
+        assert!((v - 0.09).abs() < 1e-5, "{v}");
+    }
+
+    #[test]
+    fn arrival_needs_the_last_segment_and_the_tolerance() {
+        let g = Gains::new(&cfg(), false, 1.0, 0.1);
+        assert!(arrived(&g, 9, 11, 0.05));
+        assert!(!arrived(&g, 9, 11, 0.15));
+        // A loop back to the start: near the goal but not yet on the last segment.
+        assert!(!arrived(&g, 2, 11, 0.0));
+    }
+
+    #[test]
+    fn timing_counts_steps_and_refuses_what_the_queue_cannot_hold() {
+        let t = Timing::new(&cfg(), 0.02).unwrap();
+        assert_eq!((t.period_steps, t.latency_steps), (5.0, 10));
+        let sensed: Vec<u32> = (0..4).map(|n| Timing::sense_step(1.8, n)).collect();
+        assert_eq!(sensed, [0, 2, 4, 5]);
+        let every = FollowerConfig {
+            rate_hz: 50.0,
+            command_latency_s: 0.0,
+            sensing_latency_s: 0.0,
+            ..cfg()
+        };
+        let t = Timing::new(&every, 0.02).unwrap();
+        assert_eq!((t.period_steps, t.latency_steps), (1.0, 0));
+        let too_fast = FollowerConfig {
+            rate_hz: 100.0,
+            ..cfg()
+        };
+        assert_eq!(Timing::new(&too_fast, 0.02).unwrap_err().0, "follower.rate_hz");
+        let too_late = FollowerConfig {
+            command_latency_s: 1.0,
+            ..cfg()
+        };
+        assert_eq!(
+            Timing::new(&too_late, 0.02).unwrap_err().0,
+            "follower.command_latency_s"
+        );
+    }
+
+    #[test]
+    fn side_speeds_match_the_skid_steer_wheels() {
+        let (l, r) = side_speeds(0.3, 1.0, 0.2, 0.7);
+        assert!((l - 0.1).abs() < 1e-6 && (r - 0.5).abs() < 1e-6);
+        assert_eq!(side_speeds(0.6, 2.0, 0.2, 0.7), (0.2, 0.7));
+    }
+}

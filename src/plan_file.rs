@@ -1,0 +1,165 @@
+//! The plan file (`plan.json`): what `hfta plan` chose and what its rollouts predicted, with
+//! the rover and controller they simulated, so `hfta drive --plan` drives the same follower
+//! and shows the prediction beside the execution. This module writes and reads it.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::pipeline::{StageTimes, Throughput};
+use crate::plan::path::parse_json;
+use crate::rollout::cost::Score;
+use crate::rollout::{Outcome, Rover};
+use crate::terrain::error::{TerrainError, read_text};
+
+/// What the rollouts predicted for one candidate (means over its soil samples).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Prediction {
+    /// Most common outcome.
+    pub outcome: Outcome,
+    /// Time to the goal, s.
+    pub time_s: f32,
+    /// Wheel energy (eq. 3), J.
+    pub energy_j: f32,
+    /// Path error (eq. 1-2), m s.
+    pub path_error_ms: f32,
+    /// Distance lost to slip, m.
+    pub slip_dist_m: f32,
+    /// HFTA cost (mean over the soil samples).
+    pub cost: f32,
+}
+
+impl From<&Score> for Prediction {
+    fn from(s: &Score) -> Self {
+        Self {
+            outcome: s.outcome,
+            time_s: s.time_s,
+            energy_j: s.energy_j,
+            path_error_ms: s.path_error_ms,
+            slip_dist_m: s.slip_dist_m,
+            cost: s.cost_mean,
+        }
+    }
+}
+
+/// The chosen candidate.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Chosen {
+    /// Candidate index.
+    pub candidate: usize,
+    /// Candidate name.
+    pub name: String,
+    /// The path as the rollouts drove it (resampled at the follower's spacing), m.
+    pub points: Vec<[f32; 2]>,
+    /// What the rollouts predicted for it.
+    pub predicted: Prediction,
+}
+
+/// The whole plan file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PlanFile {
+    /// Terrain name.
+    pub terrain: String,
+    /// The rover the rollouts simulated, every setting (the follower and its timing too).
+    pub rover: Rover,
+    /// Whether the rollouts ran the adaptive carrot (eq. 6).
+    pub adaptive: bool,
+    /// Rollout time step, s.
+    pub dt_s: f32,
+    /// Start, m.
+    pub start: [f32; 2],
+    /// Goal, m.
+    pub goal: [f32; 2],
+    /// Backend that ran the rollouts.
+    pub backend: String,
+    /// The chosen candidate and its prediction.
+    pub chosen: Chosen,
+    /// Stage times.
+    pub times: StageTimes,
+    /// Rollout throughput.
+    pub throughput: Throughput,
+    /// The D* Lite path, m.
+    pub dstar: Vec<[f32; 2]>,
+    /// The ranking, best first.
+    pub ranking: Vec<Score>,
+}
+
+impl PlanFile {
+    /// Read a plan file; errors name the file and the line.
+    pub fn read(path: &Path) -> Result<Self, TerrainError> {
+        let text = read_text(path)?;
+        let f: Self = parse_json(path, &text)?;
+        if f.chosen.points.len() < 2 {
+            return Err(TerrainError::field(
+                path,
+                "chosen.points",
+                "two points or more",
+            ));
+        }
+        Ok(f)
+    }
+
+    /// Write it atomically (a temporary file beside it, then a rename).
+    pub fn write(&self, path: &Path) -> std::io::Result<()> {
+        let text = serde_json::to_string_pretty(self).expect("a plan serialises");
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(&tmp, text)?;
+        std::fs::rename(&tmp, path)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_plan_file_round_trips_and_bad_ones_name_the_problem() {
+        let score = Score {
+            rank: 1,
+            candidate: 3,
+            name: "cand3".into(),
+            outcome: Outcome::Reached,
+            energy_j: 12.5,
+            path_error_ms: 0.25,
+            time_s: 30.0,
+            mean_slip: 0.1,
+            slip_dist_m: 0.4,
+            energy_per_m: 2.0,
+            cost_mean: 0.9,
+            cost_cvar90: 0.9,
+            p_fail: 0.0,
+        };
+        let f = PlanFile {
+            terrain: "mars-yard".into(),
+            rover: Rover::p3at(),
+            adaptive: true,
+            dt_s: 0.02,
+            start: [0.5, 1.5],
+            goal: [5.5, 1.5],
+            backend: "cpu".into(),
+            chosen: Chosen {
+                candidate: 3,
+                name: "cand3".into(),
+                points: vec![[0.5, 1.5], [1.0, 1.5], [5.5, 1.5]],
+                predicted: Prediction::from(&score),
+            },
+            times: StageTimes::default(),
+            throughput: Throughput::default(),
+            dstar: vec![[0.5, 1.5], [5.5, 1.5]],
+            ranking: vec![score],
+        };
+        let dir = std::env::temp_dir().join(format!("hfta-planfile-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("plan.json");
+        f.write(&p).unwrap();
+        let g = PlanFile::read(&p).unwrap();
+        assert_eq!(g.rover, f.rover);
+        assert_eq!(g.chosen.points, f.chosen.points);
+        assert_eq!(g.chosen.predicted, f.chosen.predicted);
+        assert!(g.adaptive && g.ranking[0].name == "cand3");
+        std::fs::write(&p, "{\"terrain\": 3}").unwrap();
+        let e = PlanFile::read(&p).unwrap_err().to_string();
+        assert!(e.contains("plan.json") && e.contains("line 1"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
