@@ -7,6 +7,7 @@ mod map;
 mod path;
 mod plan;
 mod rank;
+mod validate;
 mod wheel;
 mod yard;
 
@@ -48,6 +49,9 @@ enum Command {
     Rank(rank::RankArgs),
     /// Sinkage, compaction resistance, thrust and torque of one wheel.
     Wheel(wheel::WheelArgs),
+    /// Plan, then drive candidates spanning the ranking on the simulated Pioneer: predicted
+    /// beside executed, and the rank correlation of the HFTA cost.
+    Validate(validate::ValidateArgs),
 }
 
 /// Parse the arguments and run; errors are printed by `main`.
@@ -67,6 +71,7 @@ pub fn run() -> anyhow::Result<()> {
         Some(Command::Train(a)) => yard::train(a),
         Some(Command::Calibrate(a)) => camera::calibrate(a),
         Some(Command::Locate(a)) => camera::locate(a),
+        Some(Command::Validate(a)) => validate::run(a),
         None => {
             eprintln!(
                 "hfta: no command given; running `hfta plan hemisphere --start 12,6 --goal 32,6` (512 candidates; see `hfta --help`)"

@@ -88,6 +88,13 @@ pub fn references(results: &[RolloutResult]) -> (f32, f32) {
     )
 }
 
+/// The HFTA cost of one successful traversal (thesis 3.2): the weighted mean of its energy and
+/// path error, each over its reference `refs` = (energy J, path error m s).
+pub fn hfta_cost(energy_j: f32, path_error_ms: f32, refs: (f32, f32), w: CostWeights) -> f32 {
+    let wsum = (w.energy + w.path_error).max(1e-9);
+    (w.energy * energy_j / refs.0 + w.path_error * path_error_ms / refs.1) / wsum
+}
+
 /// Rank candidates from their rollouts (`results[c * samples + k]`).
 pub fn rank(
     results: &[RolloutResult],
@@ -96,13 +103,12 @@ pub fn rank(
     w: CostWeights,
     by: RankBy,
 ) -> Vec<Score> {
-    let (e_ref, d_ref) = references(results);
-    let wsum = (w.energy + w.path_error).max(1e-9);
+    let refs = references(results);
     let cost = |r: &RolloutResult| -> f32 {
         if r.outcome.failed() {
             FAIL_COST
         } else {
-            (w.energy * r.energy_j / e_ref + w.path_error * r.path_error_ms / d_ref) / wsum
+            hfta_cost(r.energy_j, r.path_error_ms, refs, w)
         }
     };
     let mut scores: Vec<Score> = names

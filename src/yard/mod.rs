@@ -8,6 +8,7 @@ pub mod drive;
 pub mod link;
 pub mod protocol;
 pub mod sim;
+pub mod validate;
 #[cfg(feature = "vision")]
 pub mod view;
 

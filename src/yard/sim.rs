@@ -37,6 +37,8 @@ pub struct SimConfig {
     pub garbage_every_ms: u64,
     /// Physics step, s.
     pub dt: f32,
+    /// The robot (skid-steered; a Pioneer 3-AT unless told otherwise).
+    pub rover: Rover,
 }
 
 impl Default for SimConfig {
@@ -49,6 +51,7 @@ impl Default for SimConfig {
             watchdog_ms: 2000,
             garbage_every_ms: 0,
             dt: 0.02,
+            rover: Rover::p3at(),
         }
     }
 }
@@ -88,7 +91,16 @@ impl SimRobot {
         terrain: &Terrain,
         cfg: SimConfig,
     ) -> Result<Arc<Self>, crate::rollout::RolloutError> {
-        let rover = Rover::p3at();
+        let rover = cfg.rover.clone();
+        if rover.steering != crate::rollout::Steering::Skid {
+            return Err(crate::rollout::RolloutError::Setting {
+                field: "rover",
+                expected: format!(
+                    "a skid-steered rover for the simulated Pioneer, got {} ({:?})",
+                    rover.name, rover.steering
+                ),
+            });
+        }
         let track_m = rover.wheels_b.iter().map(|w| w[1]).fold(0.0f32, f32::max) as f64 * 2.0;
         let [x, y, th] = cfg.start;
         let dummy = NamedPath {
