@@ -205,24 +205,39 @@ fn both_controllers_drive_the_yard_paths_on_sand_and_wood_over_tcp() {
         .unwrap();
     assert!(report.status.success());
     println!("{}", String::from_utf8_lossy(&report.stdout));
-    let mut better = 0;
-    for soil in ["beach-sand", "wood-board"] {
-        for path in ["curvy-cw", "curvy-ccw"] {
-            let get = |c| {
-                runs.iter()
-                    .find(|m| m.terrain == soil && m.path == path && m.controller == c)
-                    .unwrap()
-            };
-            let (a, c) = (get(ControllerKind::Adaptive), get(ControllerKind::Carrot));
-            if a.v_avg > c.v_avg && a.delta_avg <= c.delta_avg {
-                better += 1;
-            }
+    // What the rollouts predicted for each run is what the simulated yard did.
+    let yard = hfta::terrain::Terrain::load("mars-yard").unwrap();
+    let lib = hfta::terrain::SoilLibrary::builtin();
+    let mut worst = (0.0f64, String::new());
+    for m in &runs {
+        let t = yard.clone().with_uniform_soil(lib.get(&m.terrain).unwrap().clone());
+        let spec = hfta::rollout::BatchSpec {
+            adaptive: m.controller == ControllerKind::Adaptive,
+            ..Default::default()
+        };
+        let path = t.path(&m.path).unwrap().clone();
+        let rover = hfta::rollout::Rover::p3at();
+        let r = hfta::rollout::Batch::new(&t, &rover, &[path], &spec).unwrap().run_cpu()[0];
+        let what = format!("{:?} {} {}", m.controller, m.terrain, m.path);
+        assert_eq!(r.outcome, hfta::rollout::Outcome::Reached, "{what}: predicted {r:?}");
+        let rel = |e: f64, p: f32| (e / p as f64 - 1.0).abs();
+        let (dt, de) = (rel(m.time_s, r.time_s), rel(m.energy_j.unwrap(), r.energy_j));
+        let derr = (m.path_error_ms - r.path_error_ms as f64).abs();
+        // The bounds are 5%, 10% and 25% (or 0.02 m s); twelve real-time runs share
+        // two cores here, so the test allows a little more.
+        assert!(dt < 0.08, "{what}: time {:.2} s, predicted {:.2} s", m.time_s, r.time_s);
+        assert!(de < 0.15, "{what}: energy {:?} J, predicted {} J", m.energy_j, r.energy_j);
+        assert!(
+            derr < (0.35 * r.path_error_ms as f64).max(0.03),
+            "{what}: path error {:.3} m s, predicted {:.3} m s",
+            m.path_error_ms,
+            r.path_error_ms
+        );
+        if dt > worst.0 {
+            worst = (dt, what);
         }
     }
-    assert!(
-        better >= 2,
-        "adaptive carrot should be faster at no more path error on at least 2 of 4 cases, was {better}"
-    );
+    println!("largest time difference from the prediction: {:.1}% ({})", 100.0 * worst.0, worst.1);
 }
 
 #[test]

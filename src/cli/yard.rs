@@ -41,7 +41,11 @@ pub struct SimArgs {
     /// Start at the first waypoint of this shipped path, facing along it.
     #[arg(long)]
     at_path: Option<String>,
-    /// Start pose `X,Y,DEG` (overrides --at-path).
+    /// Start at the first point of a plan's chosen path (`hfta plan --out`), facing along it,
+    /// with the plan's rover.
+    #[arg(long, conflicts_with = "at_path")]
+    at_plan: Option<PathBuf>,
+    /// Start pose `X,Y,DEG` (overrides --at-path and --at-plan).
     #[arg(long, allow_hyphen_values = true)]
     start: Option<String>,
     /// Command latency, ms (the thesis measured 130-230 ms end to end).
@@ -223,6 +227,11 @@ pub fn sim(a: SimArgs) -> anyhow::Result<()> {
     let t = ra.apply_soil(
         Terrain::load(&a.terrain).with_context(|| format!("loading terrain `{}`", a.terrain))?,
     )?;
+    let plan = a.at_plan.as_deref().map(PlanFile::read).transpose()?;
+    let face = |p: &[[f32; 2]]| {
+        let (a0, b0) = (p[0], p[1]);
+        [a0[0], a0[1], (b0[1] - a0[1]).atan2(b0[0] - a0[0])]
+    };
     let start = match (&a.start, &a.at_path) {
         (Some(s), _) => {
             let v: Vec<f32> = s
@@ -237,20 +246,32 @@ pub fn sim(a: SimArgs) -> anyhow::Result<()> {
             let p = t
                 .path(name)
                 .with_context(|| format!("--at-path: terrain `{}` has no path `{name}`", t.name))?;
-            let (a0, b0) = (p.points[0], p.points[1]);
-            [a0[0], a0[1], (b0[1] - a0[1]).atan2(b0[0] - a0[0])]
+            face(&p.points)
         }
-        (None, None) => SimConfig::default().start,
+        (None, None) => match &plan {
+            Some(p) => face(&p.chosen.points),
+            None => SimConfig::default().start,
+        },
     };
+    if let Some(p) = &plan {
+        anyhow::ensure!(
+            p.terrain == t.name,
+            "--at-plan: the plan is for terrain `{}`, this robot is on `{}` (give --terrain {})",
+            p.terrain,
+            t.name,
+            p.terrain
+        );
+    }
     let cfg = SimConfig {
         start,
         command_delay_ms: a.command_delay_ms,
         sensing_delay_ms: a.sensing_delay_ms,
         watchdog_ms: a.watchdog_ms,
         garbage_every_ms: a.garbage_every_ms,
+        rover: plan.as_ref().map(|p| p.rover.clone()).unwrap_or_else(Rover::p3at),
         ..Default::default()
     };
-    let robot = SimRobot::new(&t, cfg)?;
+    let robot = SimRobot::new(&t, cfg.clone())?;
     let phys = robot.clone();
     std::thread::spawn(move || phys.run_physics());
     let name = t
@@ -260,7 +281,8 @@ pub fn sim(a: SimArgs) -> anyhow::Result<()> {
         .collect::<Vec<_>>()
         .join("+");
     let banner = format!(
-        "sim-robot: p3at on {} ({name}) at ({:.2}, {:.2}, {:.0} deg)",
+        "sim-robot: {} on {} ({name}) at ({:.2}, {:.2}, {:.0} deg)",
+        cfg.rover.name,
         t.name,
         start[0],
         start[1],

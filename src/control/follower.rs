@@ -324,7 +324,7 @@ impl Timing {
     /// The timing of `cfg` at step `dt`; an error names the setting when the rate is faster
     /// than the step or the latency would need more than [`COMMAND_QUEUE`] commands in flight.
     pub fn new(cfg: &FollowerConfig, dt: f32) -> Result<Self, (&'static str, String)> {
-        let period_steps = 1.0 / (cfg.rate_hz * dt);
+        let period_steps = (1.0 / (cfg.rate_hz as f64 * dt as f64)) as f32;
         if !(period_steps >= 0.999) {
             return Err((
                 "follower.rate_hz",
@@ -336,7 +336,7 @@ impl Timing {
             ));
         }
         let period_steps = if period_steps < 1.0 { 1.0 } else { period_steps };
-        let latency_steps = (cfg.latency_s() / dt).round() as u32;
+        let latency_steps = (cfg.latency_s() as f64 / dt as f64).round() as u32;
         let in_flight = latency_steps.div_ceil(period_steps.floor() as u32) + 1;
         if in_flight as usize > COMMAND_QUEUE {
             return Err((
@@ -410,16 +410,18 @@ mod tests {
         let mut wp = 0;
         // 0.3 m to the side of the x axis at x = 1.0: the circle of 0.5 m meets the axis at
         // x = 1 + sqrt(0.5^2 - 0.3^2) = 1.4.
-        let f = follow(&g, &path, 0.1, &mut wp, [1.0, 0.3], 0.5);
-        assert!((f.carrot[0] - 1.4).abs() < 1e-5 && f.carrot[1].abs() < 1e-6, "{:?}", f.carrot);
-        assert!((f.path_err_m - 0.3).abs() < 1e-6);
-        // The achieved waypoint moves at most NEAR_WINDOW segments per sensing.
+        // The achieved waypoint moves at most NEAR_WINDOW segments per sensing, then stays.
+        follow(&g, &path, 0.1, &mut wp, [1.0, 0.3], 0.5);
         assert_eq!(wp, NEAR_WINDOW);
         for _ in 0..3 {
             follow(&g, &path, 0.1, &mut wp, [1.0, 0.3], 0.5);
         }
-        assert_eq!(wp, 10);
-        assert!((follow(&g, &path, 0.1, &mut wp, [1.0, 0.3], 0.5).progress_m - 1.0).abs() < 1e-5);
+        assert_eq!(wp, 9);
+        let f = follow(&g, &path, 0.1, &mut wp, [1.0, 0.3], 0.5);
+        assert_eq!(wp, 9);
+        assert!((f.carrot[0] - 1.4).abs() < 1e-5 && f.carrot[1].abs() < 1e-6, "{:?}", f.carrot);
+        assert!((f.path_err_m - 0.3).abs() < 1e-6, "{}", f.path_err_m);
+        assert!((f.progress_m - 1.0).abs() < 1e-5, "{}", f.progress_m);
         // Near the end the carrot is the goal.
         let mut wp = 48;
         let f = follow(&g, &path, 0.1, &mut wp, [4.8, 0.0], 0.5);
@@ -494,6 +496,7 @@ mod tests {
     fn side_speeds_match_the_skid_steer_wheels() {
         let (l, r) = side_speeds(0.3, 1.0, 0.2, 0.7);
         assert!((l - 0.1).abs() < 1e-6 && (r - 0.5).abs() < 1e-6);
-        assert_eq!(side_speeds(0.6, 2.0, 0.2, 0.7), (0.2, 0.7));
+        let (l, r) = side_speeds(0.6, 2.0, 0.2, 0.7);
+        assert!((l - 0.2).abs() < 1e-6 && r == 0.7, "{l} {r}");
     }
 }

@@ -119,10 +119,11 @@ impl Rover {
             max_speed_mps: 0.7,
             max_yaw_rate_dps: 180.0,
             motor_tau_s: 0.1,
-            // The yard's tuning (thesis Tables 4-5: about 0.25 m/s on the curvy paths).
+            // The yard's tuning (thesis Tables 4-5: about 0.25 m/s on the curvy paths). The
+            // adaptive radius passes the fixed one at 0.225 m/s and tops out at cruise speed.
             follower: FollowerConfig {
                 carrot_radius_m: 0.45,
-                adaptive_alpha_s: 1.2,
+                adaptive_alpha_s: 2.0,
                 carrot_min_m: 0.2,
                 carrot_max_m: 0.6,
                 heading_gain: 2.0,
