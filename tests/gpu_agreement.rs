@@ -63,19 +63,29 @@ fn agree_within(g: &mut GpuContext, b: &Batch, what: &str, rel: f32) -> (usize, 
         .collect();
     assert_eq!(cpu.len(), gpu.len());
     let mut worst = 0.0f32;
+    let period_s = b.params.period_steps * b.params.dt;
     for (k, (c, x)) in cpu.iter().zip(&gpu).enumerate() {
         assert_eq!(
             c.outcome, x.outcome,
             "{what} rollout {k}: outcome\ncpu {c:?}\ngpu {x:?}"
         );
+        // "Stuck" is a threshold on progress per 5 s window: a rover creeping at the threshold
+        // is judged stuck in whichever window the last rounding tips (seen: 115 s on one side,
+        // 150 s on the other, p3at adaptive on rough-field). The outcome must agree; its
+        // figures do not rank (a failure costs FAIL_COST).
+        if c.outcome == hfta::rollout::Outcome::Stuck {
+            continue;
+        }
         for (name, a, bb, tol) in [
             ("energy", c.energy_j, x.energy_j, rel),
             ("path error", c.path_error_ms, x.path_error_ms, rel),
-            ("time", c.time_s, x.time_s, 1e-3),
+            ("time", c.time_s, x.time_s, 1e-3_f32.max(rel)),
         ] {
+            // Arrival is seen at sensings only, so time may differ by a control period more.
+            let slack = if name == "time" { period_s } else { 0.0 };
             assert!(
-                close(a, bb, tol),
-                "{what} rollout {k}: {name} cpu {a} gpu {bb}"
+                close(a, bb, tol) || (a - bb).abs() <= tol * a.abs().max(bb.abs()) + slack,
+                "{what} rollout {k}: {name} cpu {a} gpu {bb}\ncpu {c:?}\ngpu {x:?}"
             );
             let d = (a - bb).abs() / a.abs().max(bb.abs()).max(1e-3);
             if d > 1e-4 {

@@ -47,6 +47,11 @@ pub struct Net {
     pub top_speed_mps: f32,
     /// What it was trained on (`controller,terrain,path` of each log).
     pub trained_on: Vec<String>,
+    /// The median forward wheel command of its training runs, m/s: a drive starts the
+    /// network's uL(t-1), uR(t-1) here (the thesis's runs began once the rover was moving;
+    /// from a speed its training never saw the network extrapolates). 0 in older files.
+    #[serde(default)]
+    pub start_speed_mps: f32,
 }
 
 /// One training sample in physical units.
@@ -118,6 +123,7 @@ impl Net {
             input_scale,
             top_speed_mps,
             trained_on: Vec::new(),
+            start_speed_mps: 0.0,
         }
     }
 
@@ -233,6 +239,13 @@ pub fn train(samples: &[Sample], top_speed_mps: f32, tp: &TrainParams) -> (Net, 
         1.0 / top_speed_mps,
     ];
     let mut net = Net::new(&mut rng, input_scale, top_speed_mps);
+    let mut forward: Vec<f32> = samples
+        .iter()
+        .map(|s| 0.5 * (s.y[0] + s.y[1]))
+        .filter(|v| *v > 0.05 * top_speed_mps)
+        .collect();
+    forward.sort_by(f32::total_cmp);
+    net.start_speed_mps = forward.get(forward.len() / 2).copied().unwrap_or(0.0);
     // Even samples train, odd ones test.
     let test: Vec<Sample> = samples.iter().skip(1).step_by(2).copied().collect();
     let mut train: Vec<Sample> = Vec::new();

@@ -361,12 +361,14 @@ pub fn drive(
     let mut dead = [0.0f64; 2];
     let mut dead_at_win = [0.0f64; 2];
     let mut slip = [0.0f64; 2];
-    // The network's uL(t-1), uR(t-1) start at cruise, as in the thesis's runs, which begin
-    // once the rover is commanded forward; from rest it would extrapolate.
-    let mut cmd = if cfg.controller == ControllerKind::Neural {
-        (cruise, cruise)
-    } else {
-        (0.0f64, 0.0f64)
+    // The network's uL(t-1), uR(t-1) start at its training runs' speed, as in the thesis's
+    // runs, which begin once the rover is commanded forward; from rest it would extrapolate.
+    let mut cmd = match (cfg.controller, net) {
+        (ControllerKind::Neural, Some(n)) if n.start_speed_mps > 0.0 => {
+            (n.start_speed_mps as f64, n.start_speed_mps as f64)
+        }
+        (ControllerKind::Neural, _) => (cruise, cruise),
+        _ => (0.0f64, 0.0f64),
     };
     let mut reached = false;
     let mut misses = 0u32;
