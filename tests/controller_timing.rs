@@ -90,11 +90,18 @@ fn commands_hold_for_a_period_and_arrive_after_the_latency() {
     for k in 1..trace.len() {
         let (a, c) = (&trace[k - 1], &trace[k]);
         if (a.v_cmd, a.omega_cmd) != (c.v_cmd, c.omega_cmd) {
-            assert!(applies.contains(&k), "command changed at step {k}, between periods");
+            assert!(
+                applies.contains(&k),
+                "command changed at step {k}, between periods"
+            );
             changes += 1;
         }
     }
-    assert!(changes > applies.len() / 2, "{changes} of {}", applies.len());
+    assert!(
+        changes > applies.len() / 2,
+        "{changes} of {}",
+        applies.len()
+    );
 }
 
 /// Reached means within the goal tolerance whatever the latency, and latency changes the
@@ -108,7 +115,13 @@ fn arrival_is_within_the_goal_tolerance_at_any_latency() {
     let mut energies = Vec::new();
     for latency in [0.0, 0.23, 0.5] {
         let rover = with_timing(9.0, latency / 2.0, latency / 2.0);
-        let b = Batch::new(&t, &rover, std::slice::from_ref(&path), &BatchSpec::default()).unwrap();
+        let b = Batch::new(
+            &t,
+            &rover,
+            std::slice::from_ref(&path),
+            &BatchSpec::default(),
+        )
+        .unwrap();
         let (res, trace) = b.trace(0);
         assert_eq!(res.outcome, Outcome::Reached, "latency {latency}: {res:?}");
         let end = trace.last().unwrap();
@@ -117,5 +130,8 @@ fn arrival_is_within_the_goal_tolerance_at_any_latency() {
         assert!(d < rover.follower.goal_tol_m, "{d} m from the goal");
         energies.push(res.energy_j);
     }
-    assert!(energies[0] != energies[1] && energies[1] != energies[2], "{energies:?}");
+    assert!(
+        energies[0] != energies[1] && energies[1] != energies[2],
+        "{energies:?}"
+    );
 }

@@ -304,3 +304,44 @@ fn the_lane_engine_gives_the_scalar_twins_states_bit_for_bit() {
     println!("outcomes seen: {outcomes:?}");
     assert!(outcomes.len() >= 3, "too few kinds of ending: {outcomes:?}");
 }
+
+/// Planning keeps the rover's half-width plus a margin from the map's edge: on the shipped
+/// terrains no candidate ends off the map (hfta-512 lost 22 of 512 that way when the edge
+/// counted as free and the clearance was 0.3 m for a 0.39 m half-width).
+#[test]
+fn no_candidate_leaves_the_map_on_the_shipped_terrains() {
+    let cases = [
+        ("hemisphere", [12.0, 6.0], [32.0, 6.0], Rover::rocky8(), 512),
+        ("bump-turns", [2.0, 2.0], [17.0, 18.0], Rover::rocky8(), 128),
+        ("rough-field", [2.0, 8.0], [22.0, 8.0], Rover::rocky8(), 64),
+        ("rough-field", [2.0, 8.0], [10.0, 8.0], Rover::p3at(), 64),
+        ("mars-yard", [0.5, 1.5], [5.5, 1.5], Rover::p3at(), 128),
+    ];
+    for (name, start, goal, rover, n) in cases {
+        let t = Terrain::load(name).unwrap();
+        let mut req = hfta::bench::hfta512_request(n);
+        (req.start, req.goal, req.rover) = (start, goal, rover);
+        let out = pipeline::plan(&t, &req, &mut pipeline::cpu_runner, &mut |_, _, _| {}).unwrap();
+        let off = out
+            .results
+            .iter()
+            .filter(|r| r.outcome == Outcome::OffMap)
+            .count();
+        assert_eq!(
+            off, 0,
+            "{name} with {}: {off} of {n} candidates end off the map",
+            req.rover.name
+        );
+        let [x0, y0, x1, y1] = t.height.extent_w();
+        let margin = req.rover.planning_clearance_m() - 0.5 * t.height.cell_m;
+        for c in &out.planned.candidates {
+            for p in &c[1..c.len() - 1] {
+                let edge = (p[0] - x0).min(x1 - p[0]).min(p[1] - y0).min(y1 - p[1]);
+                assert!(
+                    edge >= margin - 0.05,
+                    "{name}: waypoint {p:?} is {edge} m from the edge"
+                );
+            }
+        }
+    }
+}

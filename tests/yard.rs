@@ -210,23 +210,44 @@ fn both_controllers_drive_the_yard_paths_on_sand_and_wood_over_tcp() {
     let lib = hfta::terrain::SoilLibrary::builtin();
     let mut worst = (0.0f64, String::new());
     for m in &runs {
-        let t = yard.clone().with_uniform_soil(lib.get(&m.terrain).unwrap().clone());
+        let t = yard
+            .clone()
+            .with_uniform_soil(lib.get(&m.terrain).unwrap().clone());
         let spec = hfta::rollout::BatchSpec {
             adaptive: m.controller == ControllerKind::Adaptive,
             ..Default::default()
         };
         let path = t.path(&m.path).unwrap().clone();
         let rover = hfta::rollout::Rover::p3at();
-        let r = hfta::rollout::Batch::new(&t, &rover, &[path], &spec).unwrap().run_cpu()[0];
+        let r = hfta::rollout::Batch::new(&t, &rover, &[path], &spec)
+            .unwrap()
+            .run_cpu()[0];
         let what = format!("{:?} {} {}", m.controller, m.terrain, m.path);
-        assert_eq!(r.outcome, hfta::rollout::Outcome::Reached, "{what}: predicted {r:?}");
+        assert_eq!(
+            r.outcome,
+            hfta::rollout::Outcome::Reached,
+            "{what}: predicted {r:?}"
+        );
         let rel = |e: f64, p: f32| (e / p as f64 - 1.0).abs();
-        let (dt, de) = (rel(m.time_s, r.time_s), rel(m.energy_j.unwrap(), r.energy_j));
+        let (dt, de) = (
+            rel(m.time_s, r.time_s),
+            rel(m.energy_j.unwrap(), r.energy_j),
+        );
         let derr = (m.path_error_ms - r.path_error_ms as f64).abs();
         // The bounds are 5%, 10% and 25% (or 0.02 m s); twelve real-time runs share
         // two cores here, so the test allows a little more.
-        assert!(dt < 0.08, "{what}: time {:.2} s, predicted {:.2} s", m.time_s, r.time_s);
-        assert!(de < 0.15, "{what}: energy {:?} J, predicted {} J", m.energy_j, r.energy_j);
+        assert!(
+            dt < 0.08,
+            "{what}: time {:.2} s, predicted {:.2} s",
+            m.time_s,
+            r.time_s
+        );
+        assert!(
+            de < 0.15,
+            "{what}: energy {:?} J, predicted {} J",
+            m.energy_j,
+            r.energy_j
+        );
         assert!(
             derr < (0.35 * r.path_error_ms as f64).max(0.03),
             "{what}: path error {:.3} m s, predicted {:.3} m s",
@@ -237,7 +258,11 @@ fn both_controllers_drive_the_yard_paths_on_sand_and_wood_over_tcp() {
             worst = (dt, what);
         }
     }
-    println!("largest time difference from the prediction: {:.1}% ({})", 100.0 * worst.0, worst.1);
+    println!(
+        "largest time difference from the prediction: {:.1}% ({})",
+        100.0 * worst.0,
+        worst.1
+    );
 }
 
 #[test]

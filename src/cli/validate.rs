@@ -113,25 +113,25 @@ pub fn run(mut a: ValidateArgs) -> anyhow::Result<()> {
         total_s
     );
     let path_of = |c: usize| out.batch.path_points(c).to_vec();
-    let rows = validate::validate(
-        &t,
-        &sim,
-        &cfg,
-        &out.scores,
-        &picks,
-        &path_of,
-        req.weights,
-        &a.out_dir,
-        &mut |done, n, v| {
-            let how = match (&v.executed, &v.error) {
-                (Some(m), _) => format!("{:.1} s", m.time_s),
-                (None, Some(e)) => format!("failed: {e}"),
-                (None, None) => "failed".into(),
-            };
-            eprintln!("  [{done}/{n}] rank {} {}: {how}", v.rank, v.name);
-        },
+    let validation = validate::Validation {
+        terrain: &t,
+        sim: &sim,
+        cfg: &cfg,
+        weights: req.weights,
+        log_dir: &a.out_dir,
+    };
+    let rows = validation.run(&out.scores, &picks, &path_of, &mut |done, n, v| {
+        let how = match (&v.executed, &v.error) {
+            (Some(m), _) => format!("{:.1} s", m.time_s),
+            (None, Some(e)) => format!("failed: {e}"),
+            (None, None) => "failed".into(),
+        };
+        eprintln!("  [{done}/{n}] rank {} {}: {how}", v.rank, v.name);
+    });
+    println!(
+        "predicted/executed per candidate ({controller:?}, {}):",
+        rover.name
     );
-    println!("predicted/executed per candidate ({controller:?}, {}):", rover.name);
     print!("{}", validate::table(&rows));
     let rho = validate::cost_correlation(&rows);
     match rho {

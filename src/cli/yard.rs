@@ -268,7 +268,10 @@ pub fn sim(a: SimArgs) -> anyhow::Result<()> {
         sensing_delay_ms: a.sensing_delay_ms,
         watchdog_ms: a.watchdog_ms,
         garbage_every_ms: a.garbage_every_ms,
-        rover: plan.as_ref().map(|p| p.rover.clone()).unwrap_or_else(Rover::p3at),
+        rover: plan
+            .as_ref()
+            .map(|p| p.rover.clone())
+            .unwrap_or_else(Rover::p3at),
         ..Default::default()
     };
     let robot = SimRobot::new(&t, cfg.clone())?;
@@ -422,7 +425,10 @@ pub fn drive_cmd(a: DriveArgs) -> anyhow::Result<()> {
             ControllerKind::Carrot
         }
     });
-    let controller = a.controller.or(planned_law).unwrap_or(ControllerKind::Carrot);
+    let controller = a
+        .controller
+        .or(planned_law)
+        .unwrap_or(ControllerKind::Carrot);
     let mut cfg = DriveConfig::for_rover(&rover, controller);
     let f = &mut cfg.follower;
     for (v, field) in [

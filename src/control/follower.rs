@@ -120,7 +120,12 @@ pub const NEAR_WINDOW: u32 = 4;
 impl Gains {
     /// The constants of `cfg` with the adaptive law on or off, for a rover whose yaw-rate
     /// command tops out at `max_yaw_rate_rps`, on a path resampled at `spacing_m`.
-    pub fn new(cfg: &FollowerConfig, adaptive: bool, max_yaw_rate_rps: f32, spacing_m: f32) -> Self {
+    pub fn new(
+        cfg: &FollowerConfig,
+        adaptive: bool,
+        max_yaw_rate_rps: f32,
+        spacing_m: f32,
+    ) -> Self {
         let reach = cfg.carrot_radius_m.max(cfg.carrot_max_m);
         Self {
             carrot_radius_m: cfg.carrot_radius_m,
@@ -203,7 +208,14 @@ pub fn radius(g: &Gains, speed_mps: f32) -> f32 {
 /// beside it, and find the first forward intersection of the carrot circle with the path
 /// (eq. 5); within the radius of the goal the carrot is the goal.
 #[inline]
-pub fn follow(g: &Gains, path: &[[f32; 2]], ds_m: f32, wp: &mut u32, q: [f32; 2], radius: f32) -> Follow {
+pub fn follow(
+    g: &Gains,
+    path: &[[f32; 2]],
+    ds_m: f32,
+    wp: &mut u32,
+    q: [f32; 2],
+    radius: f32,
+) -> Follow {
     let nseg = path.len() as u32 - 1;
     let pt = |k: u32| path[k as usize];
     // Last achieved waypoint: the nearest of the next few segments, never backwards (a rover
@@ -278,7 +290,12 @@ pub fn follow(g: &Gains, path: &[[f32; 2]], ds_m: f32, wp: &mut u32, q: [f32; 2]
 /// the slow angle) and near the goal (to 30% within 3 goal tolerances). Returns (v_cmd m/s,
 /// omega_cmd rad/s, distance to the goal m).
 #[inline(always)]
-pub fn body_command(g: &Gains, pose: [f32; 3], carrot: [f32; 2], goal: [f32; 2]) -> (f32, f32, f32) {
+pub fn body_command(
+    g: &Gains,
+    pose: [f32; 3],
+    carrot: [f32; 2],
+    goal: [f32; 2],
+) -> (f32, f32, f32) {
     let herr = wrap_angle(atan2_approx(carrot[1] - pose[1], carrot[0] - pose[0]) - pose[2]);
     let omega_cmd = (g.heading_gain * herr).clamp(-g.max_yaw_rate_rps, g.max_yaw_rate_rps);
     let (gx, gy) = (goal[0] - pose[0], goal[1] - pose[1]);
@@ -335,7 +352,11 @@ impl Timing {
                 ),
             ));
         }
-        let period_steps = if period_steps < 1.0 { 1.0 } else { period_steps };
+        let period_steps = if period_steps < 1.0 {
+            1.0
+        } else {
+            period_steps
+        };
         let latency_steps = (cfg.latency_s() as f64 / dt as f64).round() as u32;
         let in_flight = latency_steps.div_ceil(period_steps.floor() as u32) + 1;
         if in_flight as usize > COMMAND_QUEUE {
@@ -419,7 +440,11 @@ mod tests {
         assert_eq!(wp, 9);
         let f = follow(&g, &path, 0.1, &mut wp, [1.0, 0.3], 0.5);
         assert_eq!(wp, 9);
-        assert!((f.carrot[0] - 1.4).abs() < 1e-5 && f.carrot[1].abs() < 1e-6, "{:?}", f.carrot);
+        assert!(
+            (f.carrot[0] - 1.4).abs() < 1e-5 && f.carrot[1].abs() < 1e-6,
+            "{:?}",
+            f.carrot
+        );
         assert!((f.path_err_m - 0.3).abs() < 1e-6, "{}", f.path_err_m);
         assert!((f.progress_m - 1.0).abs() < 1e-5, "{}", f.progress_m);
         // Near the end the carrot is the goal.
@@ -481,7 +506,10 @@ mod tests {
             rate_hz: 100.0,
             ..cfg()
         };
-        assert_eq!(Timing::new(&too_fast, 0.02).unwrap_err().0, "follower.rate_hz");
+        assert_eq!(
+            Timing::new(&too_fast, 0.02).unwrap_err().0,
+            "follower.rate_hz"
+        );
         let too_late = FollowerConfig {
             command_latency_s: 1.0,
             ..cfg()

@@ -167,7 +167,11 @@ mod tests {
                         (((i as i64 - ii).pow(2) + (j as i64 - jj).pow(2)) as f32).sqrt() * 0.25
                     })
                     .fold(f32::INFINITY, f32::min);
-                assert!((d.at(i, j) - best).abs() < 1e-5, "({i},{j}) {} vs {best}", d.at(i, j));
+                assert!(
+                    (d.at(i, j) - best).abs() < 1e-5,
+                    "({i},{j}) {} vs {best}",
+                    d.at(i, j)
+                );
             }
         }
     }

@@ -75,7 +75,11 @@ pub fn table(p: &Prediction, m: &Metrics) -> String {
             .relative()
             .map(|d| format!("{:+.1}%", 100.0 * d))
             .unwrap_or_default();
-        let _ = writeln!(s, "{:<18} {:>11.3} {:>11} {:>9}", r.what, r.predicted, ex, d);
+        let _ = writeln!(
+            s,
+            "{:<18} {:>11.3} {:>11} {:>9}",
+            r.what, r.predicted, ex, d
+        );
     }
     let _ = writeln!(
         s,
@@ -134,8 +138,15 @@ mod tests {
         // rho = 1 - 6 sum d^2 / (n (n^2 - 1)).
         let a = [1.0, 2.5, 3.0, 4.0, 7.0, 6.0];
         let b = [2.0, 1.0, 4.0, 3.0, 6.0, 5.0];
-        let (ra, rb) = ([1.0, 2.0, 3.0, 4.0, 6.0, 5.0], [2.0, 1.0, 4.0, 3.0, 6.0, 5.0]);
-        let d2: f64 = ra.iter().zip(&rb).map(|(x, y): (&f64, &f64)| (x - y).powi(2)).sum();
+        let (ra, rb) = (
+            [1.0, 2.0, 3.0, 4.0, 6.0, 5.0],
+            [2.0, 1.0, 4.0, 3.0, 6.0, 5.0],
+        );
+        let d2: f64 = ra
+            .iter()
+            .zip(&rb)
+            .map(|(x, y): (&f64, &f64)| (x - y).powi(2))
+            .sum();
         let n = 6.0;
         let want = 1.0 - 6.0 * d2 / (n * (n * n - 1.0));
         assert!((spearman(&a, &b).unwrap() - want).abs() < 1e-12);

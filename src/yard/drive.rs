@@ -325,7 +325,9 @@ pub fn drive(
         source: e,
     };
     if path.len() < 2 {
-        return Err(DriveError::Setup("the path needs two points or more".into()));
+        return Err(DriveError::Setup(
+            "the path needs two points or more".into(),
+        ));
     }
     let mut log = std::io::BufWriter::new(std::fs::File::create(log_path).map_err(log_err)?);
     writeln!(log, "{LOG_HEADER}").map_err(log_err)?;
@@ -456,7 +458,10 @@ pub fn drive(
         let q = [pose.x as f32, pose.y as f32];
         let r = follower::radius(&gains, speed as f32);
         let fol = follower::follow(&gains, &path32, ds_m, &mut wp, q, r);
-        let (err, err_dir) = (fol.path_err_m as f64, error_direction(&path32, wp as usize, q));
+        let (err, err_dir) = (
+            fol.path_err_m as f64,
+            error_direction(&path32, wp as usize, q),
+        );
         total_err += err * dt;
         let goal = path32[path32.len() - 1];
         let (v_cmd, w_cmd, dgoal) =

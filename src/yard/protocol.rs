@@ -336,7 +336,9 @@ pub fn simstat(st: &SimStat) -> Packet {
         d.extend_from_slice(&(v.round() as i32).to_le_bytes());
     }
     if let Some(e) = st.energy_j {
-        d.extend_from_slice(&((e * 1000.0).round().clamp(0.0, u32::MAX as f64) as u32).to_le_bytes());
+        d.extend_from_slice(
+            &((e * 1000.0).round().clamp(0.0, u32::MAX as f64) as u32).to_le_bytes(),
+        );
     }
     Packet {
         id: id::SIMSTAT,

@@ -86,8 +86,7 @@ pub fn drive_on_sim(
         ..sim.clone()
     };
     let robot = SimRobot::new(terrain, sc).map_err(|e| setup(e.to_string()))?;
-    let listener =
-        TcpListener::bind("127.0.0.1:0").map_err(|e| setup(format!("loopback: {e}")))?;
+    let listener = TcpListener::bind("127.0.0.1:0").map_err(|e| setup(format!("loopback: {e}")))?;
     let addr = listener
         .local_addr()
         .map_err(|e| setup(format!("loopback: {e}")))?;
@@ -127,53 +126,65 @@ pub fn drive_on_sim(
     result
 }
 
-/// Drive each of `picks` (rows of `ranking`, with their resampled paths from `path_of`) on
-/// the simulated robot, one after another; `progress(done, total, row)` after each.
-pub fn validate(
-    terrain: &Terrain,
-    sim: &SimConfig,
-    cfg: &DriveConfig,
-    ranking: &[Score],
-    picks: &[usize],
-    path_of: &dyn Fn(usize) -> Vec<[f32; 2]>,
-    weights: CostWeights,
-    log_dir: &Path,
-    progress: &mut dyn FnMut(usize, usize, &Validated),
-) -> Vec<Validated> {
-    let refs = references(ranking);
-    let mut out = Vec::new();
-    for (k, &i) in picks.iter().enumerate() {
-        let s = &ranking[i];
-        let log = log_dir.join(format!("drive-{}.csv", s.name));
-        let path = path_of(s.candidate);
-        let r = drive_on_sim(terrain, sim, cfg, &path, &s.name, &log);
-        let (executed, error) = match r {
-            Ok(m) => (Some(m), None),
-            Err(e) => (None, Some(e.to_string())),
-        };
-        let executed_cost = match &executed {
-            Some(m) if m.reached => hfta_cost(
-                m.energy_j.unwrap_or(f64::NAN) as f32,
-                m.path_error_ms as f32,
-                refs,
-                weights,
-            ),
-            _ => FAIL_COST,
-        };
-        let mut predicted = Prediction::from(s);
-        predicted.cost = hfta_cost(s.energy_j, s.path_error_ms, refs, weights);
-        let v = Validated {
-            rank: s.rank,
-            name: s.name.clone(),
-            predicted,
-            executed,
-            error,
-            executed_cost,
-        };
-        progress(k + 1, picks.len(), &v);
-        out.push(v);
+/// Where and how the candidates are driven.
+pub struct Validation<'a> {
+    /// The terrain the simulated robot drives on.
+    pub terrain: &'a Terrain,
+    /// The simulated robot (its start is set per path).
+    pub sim: &'a SimConfig,
+    /// The drive loop and follower.
+    pub cfg: &'a DriveConfig,
+    /// HFTA weights of the plan.
+    pub weights: CostWeights,
+    /// Folder for the drive logs.
+    pub log_dir: &'a Path,
+}
+
+impl Validation<'_> {
+    /// Drive each of `picks` (rows of `ranking`, with their resampled paths from `path_of`)
+    /// on the simulated robot, one after another; `progress(done, total, row)` after each.
+    pub fn run(
+        &self,
+        ranking: &[Score],
+        picks: &[usize],
+        path_of: &dyn Fn(usize) -> Vec<[f32; 2]>,
+        progress: &mut dyn FnMut(usize, usize, &Validated),
+    ) -> Vec<Validated> {
+        let refs = references(ranking);
+        let mut out = Vec::new();
+        for (k, &i) in picks.iter().enumerate() {
+            let s = &ranking[i];
+            let log = self.log_dir.join(format!("drive-{}.csv", s.name));
+            let path = path_of(s.candidate);
+            let r = drive_on_sim(self.terrain, self.sim, self.cfg, &path, &s.name, &log);
+            let (executed, error) = match r {
+                Ok(m) => (Some(m), None),
+                Err(e) => (None, Some(e.to_string())),
+            };
+            let executed_cost = match &executed {
+                Some(m) if m.reached => hfta_cost(
+                    m.energy_j.unwrap_or(f64::NAN) as f32,
+                    m.path_error_ms as f32,
+                    refs,
+                    self.weights,
+                ),
+                _ => FAIL_COST,
+            };
+            let mut predicted = Prediction::from(s);
+            predicted.cost = hfta_cost(s.energy_j, s.path_error_ms, refs, self.weights);
+            let v = Validated {
+                rank: s.rank,
+                name: s.name.clone(),
+                predicted,
+                executed,
+                error,
+                executed_cost,
+            };
+            progress(k + 1, picks.len(), &v);
+            out.push(v);
+        }
+        out
     }
-    out
 }
 
 /// Spearman's rank correlation of predicted and executed HFTA cost over `rows`.
@@ -247,7 +258,10 @@ mod tests {
         let picks = span(&r, 8);
         assert_eq!(picks.len(), 8);
         assert_eq!((picks[0], picks[7]), (0, 19));
-        assert!(picks.windows(2).all(|w| w[1] > w[0] && w[1] - w[0] <= 3), "{picks:?}");
+        assert!(
+            picks.windows(2).all(|w| w[1] > w[0] && w[1] - w[0] <= 3),
+            "{picks:?}"
+        );
         assert_eq!(span(&r[..3], 8), [0, 1, 2]);
         assert_eq!(references(&r[..5]), (3.0, 1.0));
     }

@@ -34,8 +34,8 @@ use bytemuck::Zeroable;
 
 use super::rollout::{
     Attitude, BETA_TOL, Command, Inputs, LATERAL_MIN_N, NEWTON_ITERS, OFF_MAP_CELL, Physics,
-    SPEED_TOL_MPS, Solved, V_EPS, YAW_TOL_RPS, account, apply_due, cell_at, goal_of,
-    initial_state, integrate, issue, newton_update, sense_follow, senses_now,
+    SPEED_TOL_MPS, Solved, V_EPS, YAW_TOL_RPS, account, apply_due, cell_at, goal_of, initial_state,
+    integrate, issue, newton_update, sense_follow, senses_now,
 };
 use crate::control::follower::body_command;
 use crate::rollout::types::{OBSTACLE_CELL, State, status};
