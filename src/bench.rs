@@ -1,4 +1,4 @@
-//! The performance workloads of DESIGN.md, shared by `hfta bench` and `benches/`:
+//! The performance workloads, shared by `hfta bench` and `benches/` (`docs/architecture.md`):
 //! `hfta-512` (hemisphere, rocky8, 512 candidates x 20 m, dt 0.02 s, the whole plan) and
 //! `rollout-scaling` (64 .. 65536 rollouts of the hfta-512 candidates, repeated).
 

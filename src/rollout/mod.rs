@@ -1,6 +1,6 @@
-//! Rollouts: every candidate path driven by a rover with a slip-compensating carrot follower
-//! over the terrain's soil (the SWS-1 model of DESIGN.md), on the CPU (rayon) or the GPU
-//! (wgpu), then ranked by the thesis's HFTA cost.
+//! Rollouts: every candidate path driven by a rover with the yard's slip-compensating carrot
+//! follower over the terrain's soil (the SWS-1 model, `docs/model.md`), on the CPU (SIMD
+//! lanes) or the GPU (wgpu), then ranked by the thesis's HFTA cost.
 
 pub mod backend;
 pub mod cost;

@@ -207,3 +207,80 @@ pub struct State {
     /// Their yaw-rate commands.
     pub queue_omega: [f32; COMMAND_QUEUE],
 }
+
+#[cfg(test)]
+mod tests {
+    use std::collections::HashMap;
+
+    use super::{OBSTACLE_CELL, status};
+    use crate::control::follower::{COMMAND_QUEUE, NEAR_WINDOW};
+    use crate::rollout::cpu::rollout as twin;
+
+    /// `const NAME: TYPE = VALUE;` lines of the kernel, by name.
+    fn wgsl_constants() -> HashMap<String, String> {
+        let src = include_str!("../../shaders/rollout.wgsl");
+        src.lines()
+            .filter_map(|l| {
+                let rest = l.trim().strip_prefix("const ")?;
+                let (name, rest) = rest.split_once(':')?;
+                let (_, value) = rest.split_once('=')?;
+                Some((
+                    name.trim().to_string(),
+                    value.trim().trim_end_matches(';').to_string(),
+                ))
+            })
+            .collect()
+    }
+
+    fn as_u32(v: &str) -> u32 {
+        let v = v.trim_end_matches('u');
+        match v.strip_prefix("0x") {
+            Some(h) => u32::from_str_radix(h, 16).unwrap(),
+            None => v.parse().unwrap(),
+        }
+    }
+
+    #[test]
+    fn every_constant_the_wgsl_mirrors_equals_the_rust_one() {
+        let w = wgsl_constants();
+        let get = |name: &str| {
+            w.get(name)
+                .unwrap_or_else(|| panic!("shaders/rollout.wgsl has no const {name}"))
+                .as_str()
+        };
+        let ints: [(&str, u32); 13] = [
+            ("RUNNING", status::RUNNING),
+            ("REACHED", status::REACHED),
+            ("STUCK", status::STUCK),
+            ("TIP_OVER", status::TIP_OVER),
+            ("SLIDE", status::SLIDE),
+            ("OBSTACLE", status::OBSTACLE),
+            ("OFF_MAP", status::OFF_MAP),
+            ("TIMEOUT", status::TIMEOUT),
+            ("OBSTACLE_CELL", OBSTACLE_CELL),
+            ("OFF_MAP_CELL", twin::OFF_MAP_CELL),
+            ("NEWTON_ITERS", twin::NEWTON_ITERS as u32),
+            ("NEAR_WINDOW", NEAR_WINDOW),
+            ("COMMAND_QUEUE", COMMAND_QUEUE as u32),
+        ];
+        for (name, v) in ints {
+            assert_eq!(as_u32(get(name)), v, "{name}");
+        }
+        let floats: [(&str, f32); 10] = [
+            ("LATERAL_MIN_N", twin::LATERAL_MIN_N),
+            ("SPEED_TOL_MPS", twin::SPEED_TOL_MPS),
+            ("BETA_TOL", twin::BETA_TOL),
+            ("YAW_TOL_RPS", twin::YAW_TOL_RPS),
+            ("ACCEL_TAU_S", twin::ACCEL_TAU_S),
+            ("V_EPS", twin::V_EPS),
+            ("SERIES_BELOW", crate::rollout::wheel::SERIES_BELOW),
+            ("LOG2_E", std::f32::consts::LOG2_E),
+            ("PI", std::f32::consts::PI),
+            ("TAU", std::f32::consts::TAU),
+        ];
+        for (name, v) in floats {
+            let x: f32 = get(name).parse().unwrap();
+            assert_eq!(x, v, "{name}: WGSL {x}, Rust {v}");
+        }
+    }
+}

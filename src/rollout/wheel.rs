@@ -113,7 +113,7 @@ pub fn contact(soil: &SoilGpu, load_n: f32, radius_m: f32, width_m: f32) -> Cont
 
 /// Below this `a x` the Janosi terms use their Taylor series: the closed forms cancel
 /// catastrophically in f32 there (truncation error of the series at the switch ~1e-8).
-const SERIES_BELOW: f32 = 0.1;
+pub(crate) const SERIES_BELOW: f32 = 0.1;
 
 /// exp(x) by range reduction to 2^i * 2^f, |f| <= 1/2, and a degree-6 Taylor polynomial of
 /// 2^f (relative error ~2e-7 near 0, ~1e-6 at |x| = 30 from rounding x log2 e). The kernel's
@@ -225,7 +225,7 @@ mod tests {
 
     #[test]
     fn design_note_numbers_on_dry_sand() {
-        // DESIGN.md: 0.2 m x 0.08 m wheel, 114 N, Wong's dry sand: z ~ 2.8 cm, R_c ~ 32 N.
+        // docs/model.md: 0.2 m x 0.08 m wheel, 114 N, Wong's dry sand: z ~ 2.8 cm, R_c ~ 32 N.
         let c = contact(&dry_sand(), 114.0, 0.1, 0.08);
         assert!((c.sinkage_m - 0.028).abs() < 0.003, "{c:?}");
         assert!((c.resistance_n - 32.0).abs() < 4.0, "{c:?}");

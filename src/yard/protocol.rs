@@ -2,7 +2,7 @@
 //!
 //! Layout from ARIA (AriaCoda `src/ArRobotPacket.cpp`, `ArRobotPacketReceiver.cpp`,
 //! `include/Aria/ArCommands.h`, `params/p3at-sh.p`) and the ROS p2os driver
-//! (`p2os_driver/src/packet.cpp`, `sip.cpp`), as summarised in `shared/PIONEER.md`:
+//! (`p2os_driver/src/packet.cpp`, `sip.cpp`); `docs/arcos.md` has the notes this code relies on:
 //!
 //! `FA FB LEN ID data.. CK_HI CK_LO`; LEN counts the bytes after itself including the
 //! checksum; the checksum adds ID+data as big-endian 16-bit pairs (odd last byte XORed in)
