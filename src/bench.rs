@@ -33,6 +33,7 @@ pub fn hfta512_request(candidates: usize) -> PlanRequest {
         weights: CostWeights::default(),
         rank_by: RankBy::Mean,
         triage: None,
+        goodness: Default::default(),
     }
 }
 

@@ -31,6 +31,8 @@ pub struct PlanRequest {
     pub rank_by: RankBy,
     /// Triage thresholds (None: the terrain's).
     pub triage: Option<TriageThresholds>,
+    /// Goodness-map knobs (the footprint among them).
+    pub goodness: GoodnessParams,
 }
 
 /// Wall time per stage, seconds.
@@ -125,8 +127,7 @@ pub fn plan(
     let t_all = Instant::now();
     let mut times = StageTimes::default();
     let t0 = Instant::now();
-    let gp = GoodnessParams::default();
-    let m = maps::compute(t, &gp, req.triage.unwrap_or(t.triage));
+    let m = maps::compute(t, &req.goodness, req.triage.unwrap_or(t.triage));
     times.maps_s = t0.elapsed().as_secs_f64();
     progress("maps", 1, 1);
     let t0 = Instant::now();

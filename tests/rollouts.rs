@@ -80,6 +80,7 @@ fn small_request(seed: u64, samples: usize) -> PlanRequest {
         weights: CostWeights::default(),
         rank_by: RankBy::Mean,
         triage: None,
+        goodness: Default::default(),
     }
 }
 
@@ -344,4 +345,41 @@ fn no_candidate_leaves_the_map_on_the_shipped_terrains() {
             }
         }
     }
+}
+
+/// `--footprint-m` reaches the maps `hfta plan` plans on (it once loaded the terrain with the
+/// default goodness knobs whatever the flag said): two footprints, two D* paths.
+#[test]
+fn the_footprint_changes_the_maps_hfta_plan_uses() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut dstar = Vec::new();
+    for f in ["0.2", "1.0"] {
+        let out = hfta(
+            &[
+                "plan",
+                "hemisphere",
+                "--start",
+                "12,6",
+                "--goal",
+                "32,6",
+                "--candidates",
+                "4",
+                "--footprint-m",
+                f,
+                "--out",
+                "p.json",
+            ],
+            d,
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let plan: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(d.join("p.json")).unwrap()).unwrap();
+        dstar.push(plan["dstar"].clone());
+    }
+    assert_ne!(dstar[0], dstar[1]);
 }

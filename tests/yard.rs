@@ -537,10 +537,7 @@ fn drives_curvy_cw_on_the_overhead_camera_pose() {
         c.line()
     );
     let header = std::fs::read_to_string(&log).unwrap();
-    assert_eq!(
-        header.lines().next().unwrap(),
-        hfta::yard::drive::LOG_HEADER
-    );
+    assert_eq!(header.lines().next().unwrap(), hfta::yard::log::LOG_HEADER);
     let loc = hfta()
         .args(["locate", &format!("dir:{}", frames.display()), "--config"])
         .arg(&cfg)

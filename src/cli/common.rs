@@ -47,16 +47,20 @@ pub struct TerrainArgs {
 }
 
 impl TerrainArgs {
+    /// The goodness-map knobs these options set: every command builds its maps with them.
+    pub fn goodness(&self) -> GoodnessParams {
+        GoodnessParams {
+            footprint_radius_m: self.footprint_m,
+            ..Default::default()
+        }
+    }
+
     /// Load the terrain and compute its maps, reporting time on stderr.
     pub fn load(&self) -> anyhow::Result<(Terrain, Maps)> {
         let t0 = std::time::Instant::now();
         let t = Terrain::load(&self.terrain)
             .with_context(|| format!("loading terrain `{}`", self.terrain))?;
-        let gp = GoodnessParams {
-            footprint_radius_m: self.footprint_m,
-            ..Default::default()
-        };
-        let m = maps::compute(&t, &gp, self.triage.unwrap_or(t.triage));
+        let m = maps::compute(&t, &self.goodness(), self.triage.unwrap_or(t.triage));
         eprintln!(
             "terrain {}: {} x {} cells of {} m, {} soil classes; maps in {:.0} ms (triage goodness thresholds {:.3} / {:.3})",
             t.name,

@@ -3,13 +3,17 @@
 mod bench;
 mod camera;
 mod common;
+mod drive;
 mod map;
 mod path;
 mod plan;
 mod rank;
+mod report;
+mod sim_robot;
+mod train;
 mod validate;
+mod view;
 mod wheel;
-mod yard;
 
 use clap::{Parser, Subcommand};
 
@@ -32,15 +36,15 @@ enum Command {
     /// The hfta-512 and rollout-scaling workloads: stage times and throughput.
     Bench(bench::BenchArgs),
     /// A simulated Pioneer 3-AT speaking ARCOS on TCP or a pty.
-    SimRobot(yard::SimArgs),
+    SimRobot(sim_robot::SimArgs),
     /// Drive a path on a Pioneer (or the simulated one) with a controller; logs every cycle.
-    Drive(yard::DriveArgs),
+    Drive(drive::DriveArgs),
     /// Train the slip-control neural network (5-10-2, back-propagation) on drive logs.
-    Train(yard::TrainArgs),
+    Train(train::TrainArgs),
     /// Comparison tables (thesis Tables 4-5) and a track picture from drive logs.
-    Report(yard::ReportArgs),
+    Report(report::ReportArgs),
     /// The driver's view of a logged run: a PNG at a time, or a window replay (feature `vision`).
-    View(yard::ViewArgs),
+    View(view::ViewArgs),
     /// Fit the overhead camera's image-to-world homography from point pairs (feature `vision`).
     Calibrate(camera::CalibrateArgs),
     /// Run the overhead-camera localizer over frames: poses, error distribution, time per frame (feature `vision`).
@@ -64,11 +68,11 @@ pub fn run() -> anyhow::Result<()> {
         Some(Command::Rank(a)) => rank::run(a),
         Some(Command::Plan(a)) => plan::run(a),
         Some(Command::Bench(a)) => bench::run(a),
-        Some(Command::SimRobot(a)) => yard::sim(a),
-        Some(Command::Drive(a)) => yard::drive_cmd(a),
-        Some(Command::Report(a)) => yard::report(a),
-        Some(Command::View(a)) => yard::view(a),
-        Some(Command::Train(a)) => yard::train(a),
+        Some(Command::SimRobot(a)) => sim_robot::run(a),
+        Some(Command::Drive(a)) => drive::run(a),
+        Some(Command::Report(a)) => report::run(a),
+        Some(Command::View(a)) => view::run(a),
+        Some(Command::Train(a)) => train::run(a),
         Some(Command::Calibrate(a)) => camera::calibrate(a),
         Some(Command::Locate(a)) => camera::locate(a),
         Some(Command::Validate(a)) => validate::run(a),

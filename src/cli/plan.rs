@@ -86,6 +86,7 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
         weights: a.rollout.weights(),
         rank_by: a.rollout.rank_by,
         triage: a.terrain.triage,
+        goodness: a.terrain.goodness(),
     };
     eprintln!(
         "planning on {} ({} x {} cells), {} candidates x {} soil samples, rover {}",

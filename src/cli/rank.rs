@@ -5,17 +5,17 @@ use std::path::PathBuf;
 use anyhow::Context;
 use serde::Serialize;
 
-use hfta::plan::path::{NamedPath, PathsFile, parse_json};
+use hfta::plan::path::PathsFile;
 use hfta::rollout::cost::{self, CostWeights, RankBy, Score};
 use hfta::rollout::{Batch, BatchSpec, RolloutResult};
 
-use super::common::{RolloutArgs, TerrainArgs, write_json};
+use super::common::{RolloutArgs, write_json};
 
 /// Arguments of `hfta rank`.
 #[derive(clap::Args, Debug)]
 pub struct RankArgs {
-    #[command(flatten)]
-    terrain: TerrainArgs,
+    /// Terrain manifest path, or the name of a shipped terrain (rollouts need no maps).
+    terrain: String,
     /// Paths JSON (`{"paths": [{"name", "points"}]}` or the output of `hfta path`); default:
     /// the terrain's own paths.
     #[arg(long)]
@@ -25,36 +25,6 @@ pub struct RankArgs {
     /// Write the table as JSON.
     #[arg(long)]
     out: Option<PathBuf>,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(untagged)]
-enum AnyPaths {
-    Named(PathsFile),
-    Candidates { candidates: Vec<Candidate> },
-}
-
-#[derive(serde::Deserialize)]
-struct Candidate {
-    index: usize,
-    points: Vec<[f32; 2]>,
-}
-
-/// Load a paths file of either layout.
-pub fn load_paths(path: &std::path::Path) -> anyhow::Result<Vec<NamedPath>> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    let any: AnyPaths = parse_json(path, &text)?;
-    Ok(match any {
-        AnyPaths::Named(f) => f.paths,
-        AnyPaths::Candidates { candidates } => candidates
-            .into_iter()
-            .map(|c| NamedPath {
-                name: format!("cand{}", c.index),
-                points: c.points,
-            })
-            .collect(),
-    })
 }
 
 #[derive(Serialize)]
@@ -70,10 +40,11 @@ pub struct RankOut<'a> {
 }
 
 pub fn run(a: RankArgs) -> anyhow::Result<()> {
-    let (t, _m) = a.terrain.load()?;
+    let t = hfta::terrain::Terrain::load(&a.terrain)
+        .with_context(|| format!("loading terrain `{}`", a.terrain))?;
     let t = a.rollout.apply_soil(t)?;
     let paths = match &a.paths {
-        Some(p) => load_paths(p)?,
+        Some(p) => PathsFile::load(p)?.paths,
         None => t.paths.clone(),
     };
     anyhow::ensure!(

@@ -74,6 +74,7 @@ pub fn run(mut a: ValidateArgs) -> anyhow::Result<()> {
         weights: a.rollout.weights(),
         rank_by: a.rollout.rank_by,
         triage: a.terrain.triage,
+        goodness: a.terrain.goodness(),
     };
     anyhow::ensure!(
         req.batch.soil_samples == 1,

@@ -176,45 +176,24 @@ impl Net {
     }
 }
 
-/// Samples from a drive log (the CSV of [`crate::yard::drive`]): the inputs of each cycle
+/// Samples from a drive log ([`crate::yard::log`]): the inputs of each cycle
 /// with the commands of the previous one, and the commands it chose.
-pub fn samples_from_log(text: &str) -> Result<Vec<Sample>, String> {
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().ok_or("empty log")?.split(',').collect();
-    let col = |n: &str| {
-        header
-            .iter()
-            .position(|h| *h == n)
-            .ok_or(format!("log has no `{n}` column"))
-    };
-    let (phi, sm, sy, l, r) = (
-        col("phi_err_rad")?,
-        col("slip_mag_m")?,
-        col("slip_yaw_rad")?,
-        col("left_cmd_mps")?,
-        col("right_cmd_mps")?,
-    );
-    let mut out = Vec::new();
-    let mut prev: Option<(f32, f32)> = None;
-    for (k, line) in lines.enumerate() {
-        let f: Vec<&str> = line.split(',').collect();
-        let g = |i: usize| -> Result<f32, String> {
-            f.get(i).and_then(|v| v.parse().ok()).ok_or(format!(
-                "line {}: column {} is not a number",
-                k + 2,
-                i + 1
-            ))
-        };
-        let (ul, ur) = (g(l)?, g(r)?);
-        if let Some((pl, pr)) = prev {
-            out.push(Sample {
-                x: [g(phi)?, g(sm)?, g(sy)?, pl, pr],
-                y: [ul, ur],
-            });
-        }
-        prev = Some((ul, ur));
-    }
-    Ok(out)
+pub fn samples_from_log(rows: &[crate::yard::log::LogRow]) -> Vec<Sample> {
+    rows.windows(2)
+        .map(|w| {
+            let (p, r) = (&w[0], &w[1]);
+            Sample {
+                x: [
+                    r.phi_err_rad as f32,
+                    r.slip_mag_m as f32,
+                    r.slip_yaw_rad as f32,
+                    p.cmd_mps[0] as f32,
+                    p.cmd_mps[1] as f32,
+                ],
+                y: [r.cmd_mps[0] as f32, r.cmd_mps[1] as f32],
+            }
+        })
+        .collect()
 }
 
 /// Train a network; returns it and the error curves.

@@ -117,9 +117,42 @@ impl PathsFile {
         Self::parse(path, &text)
     }
 
-    /// Parse paths JSON; `path` names the source in errors.
+    /// Parse paths JSON of either layout: `{"paths": [{"name", "points"}]}`, or the output of
+    /// `hfta path` (`{"candidates": [{"index", "points"}, ...]}`, named `cand<index>`); `path`
+    /// names the source in errors.
     pub fn parse(path: &Path, text: &str) -> Result<Self, TerrainError> {
-        let f: PathsFile = parse_json(path, text)?;
+        #[derive(Deserialize)]
+        struct Candidates {
+            candidates: Vec<Candidate>,
+        }
+        #[derive(Deserialize)]
+        struct Candidate {
+            index: usize,
+            points: Vec<[f32; 2]>,
+        }
+        // The layout by its top-level key; then the typed parse, whose errors carry the line.
+        let is_candidates = serde_json::from_str::<serde_json::Value>(text)
+            .ok()
+            .and_then(|v| {
+                v.as_object()
+                    .map(|o| o.contains_key("candidates") && !o.contains_key("paths"))
+            })
+            .unwrap_or(false);
+        let f = if is_candidates {
+            let c: Candidates = parse_json(path, text)?;
+            PathsFile {
+                paths: c
+                    .candidates
+                    .into_iter()
+                    .map(|c| NamedPath {
+                        name: format!("cand{}", c.index),
+                        points: c.points,
+                    })
+                    .collect(),
+            }
+        } else {
+            parse_json::<PathsFile>(path, text)?
+        };
         for (k, p) in f.paths.iter().enumerate() {
             p.validate(None)
                 .map_err(|e| TerrainError::field(path, format!("paths[{k}]"), e.to_string()))?;
@@ -200,6 +233,31 @@ pub fn roughness(points: &[[f32; 2]]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn both_paths_layouts_read_and_the_named_one_round_trips() {
+        let f = PathsFile {
+            paths: vec![NamedPath {
+                name: "a".into(),
+                points: vec![[0.0, 0.0], [1.5, 0.25]],
+            }],
+        };
+        let text = serde_json::to_string(&f).unwrap();
+        let back = PathsFile::parse(Path::new("p.json"), &text).unwrap();
+        assert_eq!(back.paths, f.paths);
+        let cands = r#"{"terrain": "x", "candidates": [{"index": 3, "qp_status": null,
+            "length_m": 1.0, "points": [[0, 0], [1, 0]]}]}"#;
+        let c = PathsFile::parse(Path::new("c.json"), cands).unwrap();
+        assert_eq!(c.paths[0].name, "cand3");
+        assert_eq!(c.paths[0].points, vec![[0.0, 0.0], [1.0, 0.0]]);
+        let e = PathsFile::parse(
+            Path::new("bad.json"),
+            r#"{"candidates": [{"index": 1, "points": [[0, 0]]}]}"#,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("bad.json") && e.contains("paths[0]"), "{e}");
+    }
 
     #[test]
     fn resample_keeps_ends_and_spacing() {

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::YardError;
 use super::client::Pioneer;
+use super::log::{LOG_HEADER, LogRow};
 use crate::control::follower::{self, FollowerConfig, Gains};
 use crate::rollout::Rover;
 
@@ -232,6 +233,30 @@ pub struct Metrics {
     pub predicted: Option<crate::plan_file::Prediction>,
 }
 
+impl Metrics {
+    /// Read a run's metrics: the JSON itself, or the JSON beside a drive log (`run.csv` ->
+    /// `run.json`).
+    pub fn read(path: &Path) -> Result<Self, crate::terrain::error::TerrainError> {
+        let json = if path.extension().is_some_and(|e| e == "json") {
+            path.to_path_buf()
+        } else {
+            path.with_extension("json")
+        };
+        let text = crate::terrain::error::read_text(&json)?;
+        crate::plan::path::parse_json(&json, &text)
+    }
+
+    /// Write them as pretty JSON, atomically (a temporary file, then a rename).
+    pub fn write(&self, path: &Path) -> std::io::Result<()> {
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(
+            &tmp,
+            serde_json::to_string_pretty(self).expect("metrics serialise"),
+        )?;
+        std::fs::rename(&tmp, path)
+    }
+}
+
 /// Why a drive ended early.
 #[derive(Debug, thiserror::Error)]
 pub enum DriveError {
@@ -256,11 +281,6 @@ pub enum DriveError {
         source: std::io::Error,
     },
 }
-
-/// The CSV header of every run log (autonomous and teleoperated alike). Slip is the vector of
-/// eq. 4 over the last slip-dt window in the yard frame; `slip_yaw_rad` is its direction
-/// relative to the heading.
-pub const LOG_HEADER: &str = "t_s,x_m,y_m,th_rad,v_cmd_mps,w_cmd_rps,left_cmd_mps,right_cmd_mps,left_mps,right_mps,slip_x_m,slip_y_m,slip_mag_m,slip_yaw_rad,path_err_m,path_err_dir_rad,phi_err_rad,carrot_r_m,controller";
 
 /// Direction from `p` to the nearest point of segment `k` of `path`, rad (the log's
 /// path-error direction).
@@ -519,21 +539,23 @@ pub fn drive(
         if let Err(e) = send_wheels(robot, cfg, cmd.0, cmd.1) {
             break Err(e.into());
         }
-        let row = format!(
-            "{t:.3},{:.4},{:.4},{:.4},{v_cmd:.4},{w_cmd:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{err:.4},{err_dir:.4},{phi:.4},{r:.3},{:?}",
-            pose.x,
-            pose.y,
-            pose.th,
-            cmd.0,
-            cmd.1,
-            sip.left_mps,
-            sip.right_mps,
-            slip[0],
-            slip[1],
-            slip_mag,
-            slip_yaw,
-            cfg.controller
-        );
+        let row = LogRow {
+            t_s: t,
+            pose: [pose.x, pose.y, pose.th],
+            v_cmd_mps: v_cmd,
+            w_cmd_rps: w_cmd,
+            cmd_mps: [cmd.0, cmd.1],
+            wheels_mps: [sip.left_mps, sip.right_mps],
+            slip_m: slip,
+            slip_mag_m: slip_mag,
+            slip_yaw_rad: slip_yaw,
+            path_err_m: err,
+            path_err_dir_rad: err_dir,
+            phi_err_rad: phi,
+            carrot_r_m: r,
+            controller: format!("{:?}", cfg.controller),
+        }
+        .to_csv();
         if let Err(e) = writeln!(log, "{row}") {
             break Err(log_err(e));
         }

@@ -6,7 +6,9 @@ pub mod client;
 pub mod compare;
 pub mod drive;
 pub mod link;
+pub mod log;
 pub mod protocol;
+pub mod report;
 pub mod sim;
 pub mod validate;
 #[cfg(feature = "vision")]

@@ -1,0 +1,388 @@
+//! `hfta drive`: drive a path (or a plan's chosen path) on a Pioneer with a controller.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use anyhow::Context;
+
+use hfta::plan::path::resample;
+use hfta::plan_file::PlanFile;
+use hfta::rollout::Rover;
+use hfta::yard::client::Pioneer;
+use hfta::yard::drive::{self, ControllerKind, DriveConfig, Odometry, Pose, PoseSource, SimTruth};
+use hfta::yard::link::LinkSpec;
+
+/// Arguments of `hfta drive`.
+#[derive(clap::Args, Debug)]
+pub struct DriveArgs {
+    /// A plan JSON from `hfta plan` (drives its chosen path).
+    #[arg(long, conflicts_with = "path")]
+    plan: Option<PathBuf>,
+    /// A paths JSON, optionally `FILE:NAME` to pick one path (default: the first).
+    #[arg(long)]
+    path: Option<String>,
+    /// The robot: tcp:HOST:PORT, serial:DEVICE[@BAUD] or auto (tcp:127.0.0.1:8101, then /dev/ttyUSB0).
+    #[arg(long, default_value = "auto")]
+    robot: String,
+    /// Controller (default: the one the plan's rollouts simulated, else carrot).
+    #[arg(long, value_enum)]
+    controller: Option<ControllerKind>,
+    /// Rover preset or TOML whose follower drives (default: the plan's rover, else p3at).
+    #[arg(long)]
+    rover: Option<String>,
+    /// Pose source: `robot` (odometry), `sim` (simulator truth, SIM_STAT), or
+    /// `camera:SOURCE` for the overhead camera (SOURCE: tcp:HOST:PORT from `sim-robot --camera`,
+    /// device:N, video:FILE or dir:FOLDER; needs the `vision` feature).
+    #[arg(long, default_value = "robot")]
+    pose: String,
+    /// Localizer settings with the homography (from `hfta calibrate`), for `--pose camera:...`.
+    #[arg(long)]
+    camera_config: Option<PathBuf>,
+    /// Run log (CSV); metrics go beside it as .json.
+    #[arg(long)]
+    log: Option<PathBuf>,
+    /// Terrain label for reports (e.g. sand, wood).
+    #[arg(long, default_value = "yard")]
+    label: String,
+    /// Yard frame from the plan frame: `DX,DY,DEG` (default identity).
+    #[arg(long, allow_hyphen_values = true)]
+    yard_offset: Option<String>,
+    /// Loop rate, Hz (default: the rover follower's `rate_hz`).
+    #[arg(long)]
+    rate_hz: Option<f32>,
+    /// Fixed carrot radius, m (default: the rover follower's).
+    #[arg(long)]
+    carrot_m: Option<f32>,
+    /// Adaptive carrot alpha, s (radius = alpha |v|; default: the rover follower's).
+    #[arg(long)]
+    alpha_s: Option<f32>,
+    /// Top speed of either carrot law, m/s (default: the rover follower's).
+    #[arg(long)]
+    cruise_mps: Option<f32>,
+    /// The network for `--controller neural` (from `hfta train`).
+    #[arg(long)]
+    net: Option<PathBuf>,
+    /// Input for `--controller human`: keyboard (terminal, or the view window's keys: arrows or
+    /// WASD, space enables, Esc/q ends), gamepad (feature `gamepad`: right trigger enables, left
+    /// stick drives, Start ends), or script:FILE (timed stick states `t_s,enable,x,y`).
+    #[arg(long, default_value = "keyboard")]
+    input: String,
+    /// Show the driver's view in a window (feature `vision`).
+    #[arg(long)]
+    view: bool,
+    /// Record the driver's view to this video file (.avi, MJPG; feature `vision`).
+    #[arg(long)]
+    view_record: Option<PathBuf>,
+}
+
+pub fn run(a: DriveArgs) -> anyhow::Result<()> {
+    let plan = a.plan.as_deref().map(PlanFile::read).transpose()?;
+    let rover = match (&a.rover, &plan) {
+        (Some(spec), _) => Rover::load(spec)?,
+        (None, Some(p)) => p.rover.clone(),
+        (None, None) => Rover::p3at(),
+    };
+    let planned_law = plan.as_ref().map(|p| {
+        if p.adaptive {
+            ControllerKind::Adaptive
+        } else {
+            ControllerKind::Carrot
+        }
+    });
+    let controller = a
+        .controller
+        .or(planned_law)
+        .unwrap_or(ControllerKind::Carrot);
+    let mut cfg = DriveConfig::for_rover(&rover, controller);
+    let f = &mut cfg.follower;
+    for (v, field) in [
+        (&a.rate_hz, &mut f.rate_hz),
+        (&a.carrot_m, &mut f.carrot_radius_m),
+        (&a.alpha_s, &mut f.adaptive_alpha_s),
+        (&a.cruise_mps, &mut f.cruise_speed_mps),
+    ] {
+        if let Some(v) = v {
+            *field = *v;
+        }
+    }
+    f.check()
+        .map_err(|(field, e)| anyhow::anyhow!("{field} (from the command line): {e}"))?;
+    anyhow::ensure!(
+        f.rate_hz >= 0.5 && f.rate_hz <= 100.0,
+        "--rate-hz: expected 0.5..100, got {}",
+        f.rate_hz
+    );
+    if let (Some(p), Some(law)) = (&plan, planned_law) {
+        let same = p.rover.follower == cfg.follower && law == controller;
+        if !same {
+            eprintln!(
+                "warning: the plan's rollouts simulated {law:?} with rover {}'s follower; this run \
+                 drives {controller:?} with other settings, so its prediction is of another controller",
+                p.rover.name
+            );
+        }
+    }
+    let (name, mut pts): (String, Vec<[f64; 2]>) = match (&plan, &a.path) {
+        (Some(p), _) => (
+            p.chosen.name.clone(),
+            p.chosen
+                .points
+                .iter()
+                .map(|q| [q[0] as f64, q[1] as f64])
+                .collect(),
+        ),
+        (None, Some(spec)) => {
+            let (file, pick) = match spec.rsplit_once(':') {
+                Some((f, n)) if !n.contains('/') && !n.ends_with(".json") => (f, Some(n)),
+                _ => (spec.as_str(), None),
+            };
+            let paths = hfta::plan::path::PathsFile::load(Path::new(file))?.paths;
+            let p = match pick {
+                Some(n) => paths
+                    .iter()
+                    .find(|p| p.name == n)
+                    .with_context(|| format!("{file}: no path named `{n}`"))?,
+                None => paths.first().with_context(|| format!("{file}: no paths"))?,
+            };
+            p.validate(None)?;
+            // Resampled as the rollouts resample a candidate (the follower's spacing).
+            (
+                p.name.clone(),
+                resample(&p.points, cfg.follower.spacing_m())
+                    .iter()
+                    .map(|q| [q[0] as f64, q[1] as f64])
+                    .collect(),
+            )
+        }
+        (None, None) => anyhow::bail!("give --plan FILE or --path FILE[:NAME]"),
+    };
+    anyhow::ensure!(pts.len() >= 2, "path `{name}` has fewer than two points");
+    if let Some(o) = &a.yard_offset {
+        let v: Vec<f64> = o
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| anyhow::anyhow!("--yard-offset: expected DX,DY,DEG"))?;
+        anyhow::ensure!(v.len() == 3, "--yard-offset: expected DX,DY,DEG");
+        let (c, s) = (v[2].to_radians().cos(), v[2].to_radians().sin());
+        for p in &mut pts {
+            *p = [v[0] + c * p[0] - s * p[1], v[1] + s * p[0] + c * p[1]];
+        }
+    }
+    let spec: LinkSpec = a.robot.parse().map_err(anyhow::Error::msg)?;
+    let start = Pose {
+        x: pts[0][0],
+        y: pts[0][1],
+        th: (pts[1][1] - pts[0][1]).atan2(pts[1][0] - pts[0][0]),
+    };
+    let log = a.log.clone().unwrap_or_else(|| {
+        PathBuf::from(format!("drive-{controller:?}-{name}.csv").to_lowercase())
+    });
+    let mut src: Box<dyn PoseSource> = match a.pose.as_str() {
+        "robot" => Box::new(Odometry { start }),
+        "sim" => Box::new(SimTruth),
+        other => match other.strip_prefix("camera:") {
+            Some(spec) => camera_pose(spec, a.camera_config.as_deref(), &log)?,
+            None => anyhow::bail!("--pose: expected robot, sim or camera:SOURCE, got `{other}`"),
+        },
+    };
+    let mut human: Option<Box<dyn hfta::control::human::HumanInput>> = match controller {
+        ControllerKind::Human => Some(human_input(&a.input, a.view)?),
+        _ => None,
+    };
+    #[cfg(feature = "vision")]
+    let camera_feed = src.camera_feed();
+    let mut viewer = open_viewer(
+        &a,
+        &pts,
+        cfg.rate_hz(),
+        #[cfg(feature = "vision")]
+        camera_feed,
+    )?;
+    let net = match (controller, &a.net) {
+        (ControllerKind::Neural, Some(p)) => Some(hfta::control::neural::Net::load(p)?),
+        (ControllerKind::Neural, None) => {
+            anyhow::bail!("--controller neural needs --net FILE (train one with `hfta train`)")
+        }
+        _ => None,
+    };
+    // Every setting is checked before the robot is touched.
+    let mut robot = Pioneer::connect(&spec)?;
+    eprintln!(
+        "connected to {} on {}",
+        robot.identity.join(" / "),
+        robot.link
+    );
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    let _ = ctrlc::set_handler(move || s2.store(true, std::sync::atomic::Ordering::SeqCst));
+    let m = drive::drive(
+        &mut robot,
+        &mut *src,
+        &pts,
+        &name,
+        &a.label,
+        &cfg,
+        &log,
+        &stop,
+        drive::Extras {
+            net: net.as_ref(),
+            human: human
+                .as_mut()
+                .map(|h| &mut **h as &mut dyn hfta::control::human::HumanInput),
+            viewer: viewer.as_mut().map(|v| &mut **v as &mut dyn drive::Viewer),
+        },
+    )
+    .with_context(|| format!("driving `{name}` (log so far in {})", log.display()))?;
+    let mut m = m;
+    m.predicted = plan.as_ref().map(|p| p.chosen.predicted);
+    let json = log.with_extension("json");
+    m.write(&json)
+        .with_context(|| format!("{}: cannot write", json.display()))?;
+    println!(
+        "{:?} on {} / {}: v_avg {:.3} m/s, delta_avg {:.4} m, sigma_avg {:.4} m/s, path error {:.2} m*s, slip {:.3} m, {:.1} s, {} cycles",
+        m.controller,
+        m.terrain,
+        m.path,
+        m.v_avg,
+        m.delta_avg,
+        m.sigma_avg,
+        m.path_error_ms,
+        m.total_slip_m,
+        m.time_s,
+        m.cycles
+    );
+    if let Some(c) = &m.camera {
+        println!("{}", c.line());
+    }
+    if let Some(p) = &m.predicted {
+        println!("prediction (plan's rollouts) beside execution:");
+        print!("{}", hfta::yard::compare::table(p, &m));
+    }
+    println!("wrote {} and {}", log.display(), json.display());
+    Ok(())
+}
+
+/// The human's input device (`view`: the driver's-view window is open and can take keys).
+fn human_input(
+    spec: &str,
+    view: bool,
+) -> anyhow::Result<Box<dyn hfta::control::human::HumanInput>> {
+    use hfta::control::human::{Keyboard, Script};
+    if let Some(f) = spec.strip_prefix("script:") {
+        return Ok(Box::new(
+            Script::load(Path::new(f)).map_err(anyhow::Error::msg)?,
+        ));
+    }
+    match spec {
+        "keyboard" => {
+            use std::io::IsTerminal;
+            if std::io::stdin().is_terminal() {
+                eprintln!(
+                    "keyboard: arrows or WASD drive, space enables/disables, Esc or q ends the run"
+                );
+                Ok(Box::new(Keyboard::terminal().context(
+                    "keyboard: cannot put the terminal in raw mode",
+                )?))
+            } else {
+                anyhow::ensure!(
+                    view,
+                    "--input keyboard without a terminal needs --view (the keys then come from the view window)"
+                );
+                eprintln!("keyboard: no terminal; keys come from the driver's view window");
+                Ok(Box::new(Keyboard::window_only()))
+            }
+        }
+        #[cfg(feature = "gamepad")]
+        "gamepad" => Ok(Box::new(
+            hfta::control::human::Gamepad::first().map_err(anyhow::Error::msg)?,
+        )),
+        #[cfg(not(feature = "gamepad"))]
+        "gamepad" => anyhow::bail!(
+            "--input gamepad needs the `gamepad` feature: `bash scripts/setup-system.sh --gamepad`, then build with `--features gamepad`"
+        ),
+        other => anyhow::bail!("--input: expected keyboard, gamepad or script:FILE, got `{other}`"),
+    }
+}
+
+/// The driver's-view window, if asked for.
+#[cfg(feature = "vision")]
+fn open_viewer(
+    a: &DriveArgs,
+    pts: &[[f64; 2]],
+    rate_hz: f64,
+    camera: Option<hfta::yard::camera::CameraFeed>,
+) -> anyhow::Result<Option<Box<dyn drive::Viewer>>> {
+    if !a.view && a.view_record.is_none() {
+        return Ok(None);
+    }
+    let view = hfta::viz::driver_view::DriverView::around(pts, 0.5, 120.0);
+    let w = hfta::yard::view::ViewWindow::open(
+        view,
+        camera,
+        a.view_record.as_deref(),
+        rate_hz,
+        a.view,
+    )?;
+    Ok(Some(Box::new(w)))
+}
+
+#[cfg(not(feature = "vision"))]
+fn open_viewer(
+    a: &DriveArgs,
+    _pts: &[[f64; 2]],
+    _rate_hz: f64,
+) -> anyhow::Result<Option<Box<dyn drive::Viewer>>> {
+    anyhow::ensure!(
+        !a.view && a.view_record.is_none(),
+        "--view and --view-record use an OpenCV window, built with the `vision` feature: \
+         `bash scripts/setup-system.sh --vision`, then `cargo run --release --features vision -- drive ...`"
+    );
+    Ok(None)
+}
+
+/// The overhead-camera pose source; frames are logged beside the run log.
+#[cfg(feature = "vision")]
+fn camera_pose(
+    spec: &str,
+    config: Option<&Path>,
+    log: &Path,
+) -> anyhow::Result<Box<dyn PoseSource>> {
+    let cfg_path =
+        config.context("--pose camera:... needs --camera-config FILE (from `hfta calibrate`)")?;
+    let cfg = hfta::vision::config::LocatorConfig::load(cfg_path)?;
+    let frames = log.with_extension("camera.csv");
+    let cam = hfta::yard::camera::CameraPose::start(
+        spec,
+        cfg,
+        &frames,
+        std::time::Duration::from_secs(5),
+    )?;
+    match cam.first_pose(std::time::Duration::from_secs(5)) {
+        Some(p) => eprintln!(
+            "camera {spec}: rover found at ({:.3}, {:.3}, {:.1} deg); frames logged to {}",
+            p.x,
+            p.y,
+            p.th.to_degrees(),
+            frames.display()
+        ),
+        None => anyhow::bail!(
+            "camera {spec}: no rover found in 5 s of frames (see {})",
+            frames.display()
+        ),
+    }
+    Ok(Box::new(cam))
+}
+
+#[cfg(not(feature = "vision"))]
+fn camera_pose(
+    _spec: &str,
+    _config: Option<&Path>,
+    _log: &Path,
+) -> anyhow::Result<Box<dyn PoseSource>> {
+    anyhow::bail!(
+        "--pose camera:... needs the overhead-camera localizer, built with the `vision` feature: \
+         `bash scripts/setup-system.sh --vision`, then `cargo run --release --features vision -- drive ...`"
+    )
+}

@@ -1,0 +1,341 @@
+//! `hfta sim-robot`: the simulated Pioneer 3-AT on TCP or a pty, optionally with the
+//! synthetic overhead camera.
+
+use std::net::TcpListener;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::Context;
+
+use hfta::plan_file::PlanFile;
+use hfta::rollout::Rover;
+use hfta::terrain::Terrain;
+use hfta::yard::sim::{SimConfig, SimRobot};
+
+use super::common::RolloutArgs;
+
+/// Arguments of `hfta sim-robot`.
+#[derive(clap::Args, Debug)]
+pub struct SimArgs {
+    /// Yard terrain.
+    #[arg(long, default_value = "mars-yard")]
+    terrain: String,
+    /// Replace every cell's soil (e.g. wood-board for the thesis's wood runs).
+    #[arg(long)]
+    soil: Option<String>,
+    /// TCP address to listen on (loopback unless told otherwise; port 0 picks one).
+    #[arg(long, default_value = "127.0.0.1:8101")]
+    listen: String,
+    /// Serve on a new pty instead of TCP; its path is printed.
+    #[arg(long)]
+    pty: bool,
+    /// Start at the first waypoint of this shipped path, facing along it.
+    #[arg(long)]
+    at_path: Option<String>,
+    /// Start at the first point of a plan's chosen path (`hfta plan --out`), facing along it,
+    /// with the plan's rover.
+    #[arg(long, conflicts_with = "at_path")]
+    at_plan: Option<PathBuf>,
+    /// Start pose `X,Y,DEG` (overrides --at-path and --at-plan).
+    #[arg(long, allow_hyphen_values = true)]
+    start: Option<String>,
+    /// Command latency, ms (the thesis measured 130-230 ms end to end).
+    #[arg(long, default_value_t = 100)]
+    command_delay_ms: u64,
+    /// Sensing latency, ms.
+    #[arg(long, default_value_t = 130)]
+    sensing_delay_ms: u64,
+    /// Robot watchdog, ms.
+    #[arg(long, default_value_t = 2000)]
+    watchdog_ms: u64,
+    /// Inject garbage bytes and a bad-checksum packet this often, ms (0: never).
+    #[arg(long, default_value_t = 0)]
+    garbage_every_ms: u64,
+    /// Serve the synthetic overhead camera's frames on this TCP address (port 0 picks one);
+    /// `hfta drive --pose camera:tcp:ADDR` reads them.
+    #[arg(long)]
+    camera: Option<String>,
+    /// Camera frame size, WxH (the thesis: 320x240, sometimes 640x480).
+    #[arg(long, default_value = "640x480")]
+    camera_size: String,
+    /// Camera rate, Hz (8-30).
+    #[arg(long, default_value_t = 15.0)]
+    camera_hz: f64,
+    /// Probability that a frame is corrupted (lost rows, torn, garbage).
+    #[arg(long, default_value_t = 0.03)]
+    camera_corrupt: f64,
+    /// Sensor noise, grey levels (standard deviation).
+    #[arg(long, default_value_t = 3.0)]
+    camera_noise: f64,
+    /// Camera tilt from straight down, deg (the yard images as a trapezoid).
+    #[arg(long, default_value_t = 6.0)]
+    camera_tilt_deg: f64,
+    /// Barrel distortion k1 of the lens (0: none).
+    #[arg(long, default_value_t = -0.03, allow_hyphen_values = true)]
+    camera_k1: f64,
+    /// Write surveyed calibration pairs (pixel, world point on the dot plane) for `hfta calibrate`.
+    #[arg(long)]
+    camera_pairs_out: Option<PathBuf>,
+    /// Also save every frame as PNG in this folder, with truth.csv (a folder `hfta locate` reads).
+    #[arg(long)]
+    camera_record: Option<PathBuf>,
+    /// Seed of the camera's noise and corruption.
+    #[arg(long, default_value_t = 1)]
+    camera_seed: u64,
+}
+
+/// Parse `WxH`.
+pub(super) fn parse_size(s: &str, what: &str) -> anyhow::Result<(u32, u32)> {
+    let bad = || anyhow::anyhow!("{what}: expected WIDTHxHEIGHT such as 640x480, got `{s}`");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    );
+    anyhow::ensure!(
+        (32..=4096).contains(&w) && (32..=4096).contains(&h),
+        "{what}: {w}x{h} is out of 32..4096"
+    );
+    Ok((w, h))
+}
+
+/// Start the synthetic overhead camera: render at `hz`, stream to clients, optionally record.
+fn start_camera(a: &SimArgs, t: &Terrain, robot: Arc<SimRobot>) -> anyhow::Result<()> {
+    use hfta::vision::camera_model::CameraModel;
+    use hfta::vision::config::DotLayout;
+    use hfta::vision::render::{Effects, YardScene};
+    use hfta::vision::stream::{FrameHeader, FrameServer};
+    let Some(addr) = &a.camera else { return Ok(()) };
+    let (w, h) = parse_size(&a.camera_size, "--camera-size")?;
+    anyhow::ensure!(
+        (8.0..=30.0).contains(&a.camera_hz),
+        "--camera-hz: expected 8..30, got {}",
+        a.camera_hz
+    );
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&a.camera_corrupt),
+        "--camera-corrupt: expected 0..1"
+    );
+    anyhow::ensure!(
+        a.camera_noise >= 0.0 && a.camera_noise < 50.0,
+        "--camera-noise: expected 0..50"
+    );
+    let ext = t.height.extent_w();
+    let yard = [(ext[2] - ext[0]) as f64, (ext[3] - ext[1]) as f64];
+    let cam = CameraModel::overhead(w, h, yard, a.camera_tilt_deg, a.camera_k1);
+    let fx = Effects {
+        noise_sigma: a.camera_noise,
+        corrupt_prob: a.camera_corrupt,
+        ..Default::default()
+    };
+    let mut scene = YardScene::new(t, cam, DotLayout::default(), fx, a.camera_seed);
+    if let Some(p) = &a.camera_pairs_out {
+        let pairs = scene.calibration_pairs(yard, 9, 5);
+        hfta::vision::pairs::write_pairs(p, &pairs)?;
+        println!("wrote {} calibration pairs to {}", pairs.len(), p.display());
+    }
+    let server =
+        FrameServer::bind(addr).with_context(|| format!("--camera {addr}: cannot bind"))?;
+    println!("camera on {} ({w}x{h} at {} Hz)", server.addr, a.camera_hz);
+    let record = a.camera_record.clone();
+    let mut truth_csv = match &record {
+        Some(dir) => {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("{}: cannot create", dir.display()))?;
+            let f = std::fs::File::create(dir.join("truth.csv"))
+                .with_context(|| format!("{}: cannot create truth.csv", dir.display()))?;
+            let mut f = std::io::BufWriter::new(f);
+            use std::io::Write;
+            writeln!(f, "file,t_s,x_m,y_m,th_rad,flags")?;
+            Some(f)
+        }
+        None => None,
+    };
+    let period = Duration::from_secs_f64(1.0 / a.camera_hz);
+    std::thread::spawn(move || {
+        use std::io::Write;
+        let t0 = std::time::Instant::now();
+        let mut next = t0;
+        let mut seq = 0u64;
+        loop {
+            next += period;
+            let now = std::time::Instant::now();
+            if next > now {
+                std::thread::sleep(next - now);
+            }
+            if server.clients() == 0 && truth_csv.is_none() {
+                continue;
+            }
+            let t_s = t0.elapsed().as_secs_f64();
+            let pose = robot.truth();
+            let f = scene.render(Some(pose), t_s);
+            let flags = match f.corruption {
+                Some((_, true)) => 3,
+                Some((_, false)) => 1,
+                None => 0,
+            };
+            let hdr = FrameHeader {
+                seq,
+                t_s,
+                width: f.width as u16,
+                height: f.height as u16,
+                flags,
+                truth: pose,
+            };
+            server.publish(&hdr, &f.bgr);
+            if let (Some(dir), Some(csv)) = (&record, truth_csv.as_mut()) {
+                let name = format!("frame{seq:06}.png");
+                let rgb: Vec<u8> = f
+                    .bgr
+                    .chunks_exact(3)
+                    .flat_map(|p| [p[2], p[1], p[0]])
+                    .collect();
+                let ok = hfta::viz::write_rgb_png(&dir.join(&name), f.width, f.height, &rgb)
+                    .is_ok()
+                    && writeln!(
+                        csv,
+                        "{name},{t_s:.4},{:.5},{:.5},{:.5},{flags}",
+                        pose[0], pose[1], pose[2]
+                    )
+                    .is_ok()
+                    && csv.flush().is_ok();
+                if !ok {
+                    eprintln!(
+                        "sim-robot: cannot record to {}; recording stopped",
+                        dir.display()
+                    );
+                    truth_csv = None;
+                }
+            }
+            seq += 1;
+        }
+    });
+    Ok(())
+}
+
+pub fn run(a: SimArgs) -> anyhow::Result<()> {
+    let ra = RolloutArgs::for_soil(a.soil.clone());
+    let t = ra.apply_soil(
+        Terrain::load(&a.terrain).with_context(|| format!("loading terrain `{}`", a.terrain))?,
+    )?;
+    let plan = a.at_plan.as_deref().map(PlanFile::read).transpose()?;
+    let face = |p: &[[f32; 2]]| {
+        let (a0, b0) = (p[0], p[1]);
+        [a0[0], a0[1], (b0[1] - a0[1]).atan2(b0[0] - a0[0])]
+    };
+    let start = match (&a.start, &a.at_path) {
+        (Some(s), _) => {
+            let v: Vec<f32> = s
+                .split(',')
+                .map(|x| x.trim().parse::<f32>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| anyhow::anyhow!("--start: expected X,Y,DEG, got `{s}`"))?;
+            anyhow::ensure!(v.len() == 3, "--start: expected X,Y,DEG, got `{s}`");
+            [v[0], v[1], v[2].to_radians()]
+        }
+        (None, Some(name)) => {
+            let p = t
+                .path(name)
+                .with_context(|| format!("--at-path: terrain `{}` has no path `{name}`", t.name))?;
+            face(&p.points)
+        }
+        (None, None) => match &plan {
+            Some(p) => face(&p.chosen.points),
+            None => SimConfig::default().start,
+        },
+    };
+    if let Some(p) = &plan {
+        anyhow::ensure!(
+            p.terrain == t.name,
+            "--at-plan: the plan is for terrain `{}`, this robot is on `{}` (give --terrain {})",
+            p.terrain,
+            t.name,
+            p.terrain
+        );
+    }
+    let cfg = SimConfig {
+        start,
+        command_delay_ms: a.command_delay_ms,
+        sensing_delay_ms: a.sensing_delay_ms,
+        watchdog_ms: a.watchdog_ms,
+        garbage_every_ms: a.garbage_every_ms,
+        rover: plan
+            .as_ref()
+            .map(|p| p.rover.clone())
+            .unwrap_or_else(Rover::p3at),
+        ..Default::default()
+    };
+    let robot = SimRobot::new(&t, cfg.clone())?;
+    let phys = robot.clone();
+    std::thread::spawn(move || phys.run_physics());
+    let name = t
+        .soils
+        .iter()
+        .map(|s| s.name.as_str())
+        .collect::<Vec<_>>()
+        .join("+");
+    let banner = format!(
+        "sim-robot: {} on {} ({name}) at ({:.2}, {:.2}, {:.0} deg)",
+        cfg.rover.name,
+        t.name,
+        start[0],
+        start[1],
+        start[2].to_degrees()
+    );
+    if a.pty {
+        let (mut master, slave) = serialport::TTYPort::pair().context("opening a pty pair")?;
+        let path = serialport::SerialPort::name(&slave).unwrap_or_default();
+        println!("pty: {path}");
+        start_camera(&a, &t, robot.clone())?;
+        println!("{banner}");
+        flush();
+        let _keep = slave;
+        serialport::SerialPort::set_timeout(&mut master, Duration::from_millis(20))?;
+        loop {
+            if let Err(e) = robot.serve(&mut master) {
+                eprintln!("sim-robot: link error: {e}");
+                std::thread::sleep(Duration::from_millis(100));
+            }
+        }
+    }
+    let l = TcpListener::bind(&a.listen)
+        .with_context(|| format!("--listen {}: cannot bind", a.listen))?;
+    println!("listening on {}", l.local_addr()?);
+    start_camera(&a, &t, robot.clone())?;
+    println!("{banner}");
+    flush();
+    for conn in l.incoming() {
+        let mut s = match conn {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("sim-robot: accept: {e}");
+                continue;
+            }
+        };
+        s.set_read_timeout(Some(Duration::from_millis(20)))?;
+        s.set_nodelay(true)?;
+        println!(
+            "client connected: {}",
+            s.peer_addr().map(|p| p.to_string()).unwrap_or_default()
+        );
+        flush();
+        let r = robot.serve(&mut s);
+        let p = robot.truth();
+        println!(
+            "client gone ({}); robot at ({:.3}, {:.3})",
+            r.err()
+                .map(|e| e.to_string())
+                .unwrap_or_else(|| "closed".into()),
+            p[0],
+            p[1]
+        );
+        flush();
+    }
+    Ok(())
+}
+
+fn flush() {
+    use std::io::Write;
+    let _ = std::io::stdout().flush();
+}

@@ -1,0 +1,119 @@
+//! `hfta train`: the slip-control network from drive logs.
+
+use std::path::PathBuf;
+
+use hfta::yard::drive::Metrics;
+
+use super::common::write_json;
+
+/// Arguments of `hfta train`.
+#[derive(clap::Args, Debug)]
+pub struct TrainArgs {
+    /// Drive logs (CSV) to learn from; their metrics JSON beside them name the runs.
+    #[arg(required = true)]
+    logs: Vec<PathBuf>,
+    /// Where to save the network.
+    #[arg(long, default_value = "net.json")]
+    out: PathBuf,
+    /// Passes over the training set.
+    #[arg(long, default_value_t = 200)]
+    epochs: usize,
+    /// Seed (weights, shuffles, Monte Carlo copies).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output 1.0 is this wheel speed, m/s (the P3-AT's top speed).
+    #[arg(long, default_value_t = 0.7)]
+    top_speed_mps: f32,
+    /// Error curves of both sets (thesis Figure 13).
+    #[arg(long, default_value = "net-error.png")]
+    png: PathBuf,
+    /// SNNS d_max: output errors below it are not propagated (thesis: 0.1).
+    #[arg(long, default_value_t = 0.1)]
+    d_max: f32,
+    /// Monte Carlo variation of the copies' uL(t-1), uR(t-1) inputs, fraction of top speed
+    /// (not in the thesis; 0.15 keeps the closed loop off the previous command, see
+    /// `control::neural::train`).
+    #[arg(long, default_value_t = 0.15)]
+    augment_cmd_frac: f32,
+}
+
+pub fn run(a: TrainArgs) -> anyhow::Result<()> {
+    use hfta::control::neural::{self, TrainParams};
+    let mut samples = Vec::new();
+    let mut names = Vec::new();
+    for p in &a.logs {
+        samples.extend(neural::samples_from_log(&hfta::yard::log::read(p)?));
+        if let Ok(m) = Metrics::read(p) {
+            names.push(format!("{:?},{},{}", m.controller, m.terrain, m.path));
+        }
+    }
+    anyhow::ensure!(
+        samples.len() >= 20,
+        "only {} samples in the logs; drive more first",
+        samples.len()
+    );
+    anyhow::ensure!(
+        (0.0..1.0).contains(&a.d_max),
+        "--d-max: expected 0..1, got {}",
+        a.d_max
+    );
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&a.augment_cmd_frac),
+        "--augment-cmd-frac: expected 0..1, got {}",
+        a.augment_cmd_frac
+    );
+    let tp = TrainParams {
+        epochs: a.epochs,
+        seed: a.seed,
+        d_max: a.d_max,
+        augment_cmd_frac: a.augment_cmd_frac,
+        ..Default::default()
+    };
+    let (mut net, curve) = neural::train(&samples, a.top_speed_mps, &tp);
+    names.sort();
+    names.dedup();
+    net.trained_on = names;
+    println!(
+        "trained 5-10-2 on {} samples ({} train with x{} Monte Carlo copies, {} test), eta {}, d_max {}",
+        samples.len(),
+        samples.len().div_ceil(2),
+        tp.augment + 1,
+        samples.len() / 2,
+        tp.eta,
+        tp.d_max
+    );
+    println!("{:>6} {:>10} {:>10}", "epoch", "train RMS", "test RMS");
+    for e in curve
+        .iter()
+        .filter(|e| e.epoch % (a.epochs / 10).max(1) == 0 || e.epoch == 0)
+    {
+        println!("{:>6} {:>10.4} {:>10.4}", e.epoch, e.train, e.test);
+    }
+    write_json(&a.out, &net)?;
+    let tr: Vec<(f32, f32)> = curve.iter().map(|e| (e.epoch as f32, e.train)).collect();
+    let te: Vec<(f32, f32)> = curve.iter().map(|e| (e.epoch as f32, e.test)).collect();
+    let axes = hfta::viz::plot::line_plot(
+        &a.png,
+        &[
+            hfta::viz::plot::Series {
+                xy: &tr,
+                color: [30, 90, 200],
+            },
+            hfta::viz::plot::Series {
+                xy: &te,
+                color: [200, 40, 40],
+            },
+        ],
+        800,
+        360,
+    )
+    .map_err(anyhow::Error::msg)?;
+    println!(
+        "wrote {} and {} (blue train, red test; RMS {:.3}..{:.3})",
+        a.out.display(),
+        a.png.display(),
+        axes.y.0,
+        axes.y.1
+    );
+    Ok(())
+}

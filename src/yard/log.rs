@@ -1,0 +1,185 @@
+//! The drive log: one CSV row per control cycle, written by the drive loop and read back by
+//! `hfta view`, `hfta report` and `hfta train`. This module owns its columns.
+
+use std::path::Path;
+
+use crate::terrain::error::{TerrainError, read_text};
+
+/// The CSV header of every run log (autonomous and teleoperated alike). Slip is the vector of
+/// eq. 4 over the last slip-dt window in the yard frame; `slip_yaw_rad` is its direction
+/// relative to the heading.
+pub const LOG_HEADER: &str = "t_s,x_m,y_m,th_rad,v_cmd_mps,w_cmd_rps,left_cmd_mps,right_cmd_mps,left_mps,right_mps,slip_x_m,slip_y_m,slip_mag_m,slip_yaw_rad,path_err_m,path_err_dir_rad,phi_err_rad,carrot_r_m,controller";
+
+/// One control cycle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LogRow {
+    /// Run time, s.
+    pub t_s: f64,
+    /// Pose: x, y (m), heading (rad), yard frame.
+    pub pose: [f64; 3],
+    /// The follower's body speed command, m/s.
+    pub v_cmd_mps: f64,
+    /// The follower's yaw-rate command, rad/s.
+    pub w_cmd_rps: f64,
+    /// Wheel speeds commanded (left, right), m/s.
+    pub cmd_mps: [f64; 2],
+    /// Wheel speeds the robot reported (left, right), m/s.
+    pub wheels_mps: [f64; 2],
+    /// Slip vector of the last window (eq. 4), yard frame, m.
+    pub slip_m: [f64; 2],
+    /// Its length, m.
+    pub slip_mag_m: f64,
+    /// Its direction relative to the heading, rad.
+    pub slip_yaw_rad: f64,
+    /// Path error (eq. 1), m.
+    pub path_err_m: f64,
+    /// Direction from the rover to the nearest path point, rad.
+    pub path_err_dir_rad: f64,
+    /// Heading error to the carrot, rad.
+    pub phi_err_rad: f64,
+    /// Carrot radius, m.
+    pub carrot_r_m: f64,
+    /// Controller name.
+    pub controller: String,
+}
+
+impl LogRow {
+    /// The row as a CSV line (no newline), in [`LOG_HEADER`]'s order.
+    pub fn to_csv(&self) -> String {
+        format!(
+            "{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.3},{}",
+            self.t_s,
+            self.pose[0],
+            self.pose[1],
+            self.pose[2],
+            self.v_cmd_mps,
+            self.w_cmd_rps,
+            self.cmd_mps[0],
+            self.cmd_mps[1],
+            self.wheels_mps[0],
+            self.wheels_mps[1],
+            self.slip_m[0],
+            self.slip_m[1],
+            self.slip_mag_m,
+            self.slip_yaw_rad,
+            self.path_err_m,
+            self.path_err_dir_rad,
+            self.phi_err_rad,
+            self.carrot_r_m,
+            self.controller
+        )
+    }
+}
+
+/// Parse a drive log's text by its header's column names; errors name the file, the line and
+/// the column.
+pub fn parse(path: &Path, text: &str) -> Result<Vec<LogRow>, TerrainError> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let names: Vec<&str> = LOG_HEADER.split(',').collect();
+    let idx: Vec<usize> = names
+        .iter()
+        .map(|n| {
+            header
+                .iter()
+                .position(|h| h == n)
+                .ok_or_else(|| TerrainError::Line {
+                    path: path.into(),
+                    line: 1,
+                    expected: format!("a drive log header with a `{n}` column"),
+                })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut out = Vec::new();
+    for (k, line) in lines.enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        let num = |c: usize| -> Result<f64, TerrainError> {
+            f.get(idx[c])
+                .and_then(|s| s.trim().parse::<f64>().ok())
+                .ok_or_else(|| TerrainError::Line {
+                    path: path.into(),
+                    line: k + 2,
+                    expected: format!("a number in column `{}`", names[c]),
+                })
+        };
+        out.push(LogRow {
+            t_s: num(0)?,
+            pose: [num(1)?, num(2)?, num(3)?],
+            v_cmd_mps: num(4)?,
+            w_cmd_rps: num(5)?,
+            cmd_mps: [num(6)?, num(7)?],
+            wheels_mps: [num(8)?, num(9)?],
+            slip_m: [num(10)?, num(11)?],
+            slip_mag_m: num(12)?,
+            slip_yaw_rad: num(13)?,
+            path_err_m: num(14)?,
+            path_err_dir_rad: num(15)?,
+            phi_err_rad: num(16)?,
+            carrot_r_m: num(17)?,
+            controller: f.get(idx[18]).unwrap_or(&"").trim().to_string(),
+        });
+    }
+    Ok(out)
+}
+
+/// Read a drive log.
+pub fn read(path: &Path) -> Result<Vec<LogRow>, TerrainError> {
+    parse(path, &read_text(path)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(t: f64) -> LogRow {
+        LogRow {
+            t_s: t,
+            pose: [1.25, -0.5, 0.125],
+            v_cmd_mps: 0.25,
+            w_cmd_rps: -0.5,
+            cmd_mps: [0.2, 0.3],
+            wheels_mps: [0.19, 0.31],
+            slip_m: [0.01, -0.02],
+            slip_mag_m: 0.0224,
+            slip_yaw_rad: 1.5,
+            path_err_m: 0.03,
+            path_err_dir_rad: -1.25,
+            phi_err_rad: 0.0625,
+            carrot_r_m: 0.45,
+            controller: "Adaptive".into(),
+        }
+    }
+
+    #[test]
+    fn rows_round_trip_and_columns_are_found_by_name() {
+        let rows = [row(0.0), row(0.111)];
+        let text = format!("{LOG_HEADER}\n{}\n{}\n", rows[0].to_csv(), rows[1].to_csv());
+        let back = parse(Path::new("run.csv"), &text).unwrap();
+        assert_eq!(back, rows);
+        // Columns in another order still read by name.
+        let names: Vec<&str> = LOG_HEADER.split(',').collect();
+        let vals: Vec<String> = rows[0].to_csv().split(',').map(String::from).collect();
+        let order: Vec<usize> = (0..names.len()).rev().collect();
+        let hdr: Vec<&str> = order.iter().map(|&i| names[i]).collect();
+        let line: Vec<&str> = order.iter().map(|&i| vals[i].as_str()).collect();
+        let text = format!("{}\n{}\n", hdr.join(","), line.join(","));
+        assert_eq!(parse(Path::new("r.csv"), &text).unwrap()[0], rows[0]);
+    }
+
+    #[test]
+    fn a_bad_log_names_the_line_and_column() {
+        let e = parse(Path::new("x.csv"), "t_s,x_m\n1,2\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("x.csv") && e.contains("y_m"), "{e}");
+        let text = format!(
+            "{LOG_HEADER}\n{}\n",
+            row(0.0).to_csv().replacen("1.2500", "oops", 1)
+        );
+        let e = parse(Path::new("x.csv"), &text).unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("x_m"), "{e}");
+    }
+}
