@@ -14,6 +14,7 @@ pub mod control;
 pub mod pipeline;
 pub mod plan;
 pub mod plan_file;
+pub mod pose;
 pub mod rollout;
 pub mod terrain;
 pub mod vision;

@@ -101,7 +101,7 @@ fn run(width: u32, height: u32, path: &str, corrupt: f64) -> Run {
         match fix.pose {
             Some(q) => {
                 let e = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt() * 100.0;
-                let dh = hfta::yard::drive::wrap(q[2] - p[2]).to_degrees();
+                let dh = hfta::pose::wrap_angle(q[2] - p[2]).to_degrees();
                 if hit && (e > 2.0 || dh.abs() > 3.0) {
                     r.bad_accepted += 1;
                     eprintln!(

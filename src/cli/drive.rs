@@ -8,9 +8,10 @@ use anyhow::Context;
 
 use hfta::plan::path::resample;
 use hfta::plan_file::PlanFile;
+use hfta::pose::Pose2;
 use hfta::rollout::Rover;
 use hfta::yard::client::Pioneer;
-use hfta::yard::drive::{self, ControllerKind, DriveConfig, Odometry, Pose, PoseSource, SimTruth};
+use hfta::yard::drive::{self, ControllerKind, DriveConfig, Odometry, PoseSource, SimTruth};
 use hfta::yard::link::LinkSpec;
 
 /// Arguments of `hfta drive`.
@@ -171,10 +172,10 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         }
     }
     let spec: LinkSpec = a.robot.parse().map_err(anyhow::Error::msg)?;
-    let start = Pose {
-        x: pts[0][0],
-        y: pts[0][1],
-        th: (pts[1][1] - pts[0][1]).atan2(pts[1][0] - pts[0][0]),
+    let start = Pose2 {
+        x_m: pts[0][0],
+        y_m: pts[0][1],
+        yaw_rad: (pts[1][1] - pts[0][1]).atan2(pts[1][0] - pts[0][0]),
     };
     let log = a.log.clone().unwrap_or_else(|| {
         PathBuf::from(format!("drive-{controller:?}-{name}.csv").to_lowercase())
@@ -214,6 +215,14 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         robot.identity.join(" / "),
         robot.link
     );
+    let subtype = robot.identity[2].to_lowercase();
+    if !subtype.starts_with(&rover.name.to_lowercase()) {
+        eprintln!(
+            "warning: the follower is set up for rover `{}` but the robot is a `{}`; commands \
+             and any prediction assume the former (give --rover, or plan with --rover p3at)",
+            rover.name, robot.identity[2]
+        );
+    }
     let stop = Arc::new(AtomicBool::new(false));
     let s2 = stop.clone();
     let _ = ctrlc::set_handler(move || s2.store(true, std::sync::atomic::Ordering::SeqCst));
@@ -362,9 +371,9 @@ fn camera_pose(
     match cam.first_pose(std::time::Duration::from_secs(5)) {
         Some(p) => eprintln!(
             "camera {spec}: rover found at ({:.3}, {:.3}, {:.1} deg); frames logged to {}",
-            p.x,
-            p.y,
-            p.th.to_degrees(),
+            p.x_m,
+            p.y_m,
+            p.yaw_rad.to_degrees(),
             frames.display()
         ),
         None => anyhow::bail!(

@@ -76,13 +76,14 @@ mod with_opencv {
     use std::time::{Duration, Instant};
 
     use super::CameraStats;
+    use crate::pose::{Pose2, wrap_angle};
     use crate::vision::VisionError;
     use crate::vision::config::LocatorConfig;
     use crate::vision::locate::{Fix, FixStatus, Locator};
     use crate::vision::source::{Captured, FrameSource};
     use crate::yard::YardError;
     use crate::yard::client::Pioneer;
-    use crate::yard::drive::{Pose, PoseSource, wrap};
+    use crate::yard::drive::PoseSource;
 
     /// The newest frame and its dot centroids (captured-frame pixels), for the driver's view.
     pub type CameraFeed = Arc<Mutex<Option<(opencv::core::Mat, [Option<[f64; 2]>; 3])>>>;
@@ -131,7 +132,7 @@ mod with_opencv {
             let (mut ec, mut ed) = (f64::NAN, f64::NAN);
             if let (Some(p), Some(t)) = (fix.pose, cap.truth) {
                 ec = ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2)).sqrt() * 100.0;
-                ed = wrap(p[2] - t[2]).to_degrees().abs();
+                ed = wrap_angle(p[2] - t[2]).to_degrees().abs();
                 self.pos_cm.push(ec);
                 self.head_deg.push(ed);
             }
@@ -170,7 +171,7 @@ mod with_opencv {
         ended: bool,
     }
 
-    /// Pose source `camera:SPEC`.
+    /// Pose2 source `camera:SPEC`.
     pub struct CameraPose {
         shared: Arc<Mutex<Shared>>,
         feed: CameraFeed,
@@ -284,15 +285,11 @@ mod with_opencv {
 
         /// The first good pose, waiting up to `wait` (the thesis's "the system searches for the
         /// robot" before a run).
-        pub fn first_pose(&self, wait: Duration) -> Option<Pose> {
+        pub fn first_pose(&self, wait: Duration) -> Option<Pose2> {
             let t0 = Instant::now();
             while t0.elapsed() < wait {
                 if let Some((_, Some(p))) = self.shared.lock().expect("camera lock").newest {
-                    return Some(Pose {
-                        x: p[0],
-                        y: p[1],
-                        th: p[2],
-                    });
+                    return Some(Pose2::from_array(p));
                 }
                 std::thread::sleep(Duration::from_millis(20));
             }
@@ -307,7 +304,7 @@ mod with_opencv {
     }
 
     impl PoseSource for CameraPose {
-        fn pose(&mut self, _robot: &Pioneer) -> Result<Option<Pose>, YardError> {
+        fn pose(&mut self, _robot: &Pioneer) -> Result<Option<Pose2>, YardError> {
             let s = self.shared.lock().expect("camera lock");
             if let Some(e) = &s.error {
                 return Err(YardError::Camera(format!("{}: {e}", self.name)));
@@ -324,11 +321,7 @@ mod with_opencv {
             if at.elapsed() > self.max_age {
                 return Ok(None);
             }
-            Ok(pose.map(|p| Pose {
-                x: p[0],
-                y: p[1],
-                th: p[2],
-            }))
+            Ok(pose.map(Pose2::from_array))
         }
 
         fn name(&self) -> &'static str {

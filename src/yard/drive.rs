@@ -13,24 +13,14 @@ use super::YardError;
 use super::client::Pioneer;
 use super::log::{LOG_HEADER, LogRow};
 use crate::control::follower::{self, FollowerConfig, Gains};
+use crate::pose::{Pose2, wrap_angle};
 use crate::rollout::Rover;
-
-/// A pose in the yard frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Pose {
-    /// x, m.
-    pub x: f64,
-    /// y, m.
-    pub y: f64,
-    /// Heading, rad.
-    pub th: f64,
-}
 
 /// Where the loop's pose comes from. `None` means "no reliable fix this cycle": the loop
 /// holds its last command instead of steering on a bad fix.
 pub trait PoseSource {
     /// The current pose, if reliable.
-    fn pose(&mut self, robot: &Pioneer) -> Result<Option<Pose>, YardError>;
+    fn pose(&mut self, robot: &Pioneer) -> Result<Option<Pose2>, YardError>;
     /// Name for the log.
     fn name(&self) -> &'static str;
     /// How a camera source did (frames, failures, error against the truth).
@@ -47,20 +37,18 @@ pub trait PoseSource {
 /// The robot's own odometry, placed in the yard frame by the start pose.
 pub struct Odometry {
     /// Yard pose of the odometry origin.
-    pub start: Pose,
+    pub start: Pose2,
 }
 
 impl PoseSource for Odometry {
-    fn pose(&mut self, robot: &Pioneer) -> Result<Option<Pose>, YardError> {
+    fn pose(&mut self, robot: &Pioneer) -> Result<Option<Pose2>, YardError> {
         let sip = robot.fresh_sip()?;
         let t = robot.telemetry();
-        let (c, s) = (self.start.th.cos(), self.start.th.sin());
-        let (ox, oy) = (t.odom_m[0], t.odom_m[1]);
-        Ok(Some(Pose {
-            x: self.start.x + c * ox - s * oy,
-            y: self.start.y + s * ox + c * oy,
-            th: self.start.th + sip.th_rad,
-        }))
+        Ok(Some(self.start.compose(Pose2 {
+            x_m: t.odom_m[0],
+            y_m: t.odom_m[1],
+            yaw_rad: sip.th_rad,
+        })))
     }
     fn name(&self) -> &'static str {
         "robot"
@@ -73,15 +61,11 @@ pub struct SimTruth;
 impl PoseSource for SimTruth {
     /// The answer to a question asked now (an older answer would add a loop period to the
     /// sensing latency); no fix when none comes within 150 ms.
-    fn pose(&mut self, robot: &Pioneer) -> Result<Option<Pose>, YardError> {
+    fn pose(&mut self, robot: &Pioneer) -> Result<Option<Pose2>, YardError> {
         robot.fresh_sip()?;
         Ok(robot
             .fresh_truth(Duration::from_millis(150))?
-            .map(|p| Pose {
-                x: p[0],
-                y: p[1],
-                th: p[2],
-            }))
+            .map(Pose2::from_array))
     }
     fn name(&self) -> &'static str {
         "sim"
@@ -195,7 +179,7 @@ pub struct Metrics {
     pub terrain: String,
     /// Path name.
     pub path: String,
-    /// Pose source.
+    /// Pose2 source.
     pub pose: String,
     /// Path length (eq. 7), m.
     pub length_m: f64,
@@ -292,12 +276,6 @@ fn error_direction(path: &[[f32; 2]], k: usize, p: [f32; 2]) -> f64 {
     ((q[1] - p[1]) as f64).atan2((q[0] - p[0]) as f64)
 }
 
-/// Wrap an angle to [-pi, pi), rad.
-pub fn wrap(a: f64) -> f64 {
-    let t = std::f64::consts::TAU;
-    a - t * ((a + std::f64::consts::PI) / t).floor()
-}
-
 /// Command side wheel speeds as the body velocity they make (VEL and RVEL, see
 /// [`Pioneer::velocity`]).
 fn send_wheels(robot: &Pioneer, cfg: &DriveConfig, left: f64, right: f64) -> Result<(), YardError> {
@@ -375,7 +353,7 @@ pub fn drive(
     let mut wp = 0u32;
     let (mut total_err, mut total_slip) = (0.0f64, 0.0f64);
     let mut cycles = 0u64;
-    let mut last: Option<(f64, Pose)> = None;
+    let mut last: Option<(f64, Pose2)> = None;
     let mut speed = 0.0f64;
     // Slip window: world and dead-reckoned positions at its start.
     let mut win_t = 0.0f64;
@@ -452,30 +430,30 @@ pub fn drive(
         let dt = last.map(|(lt, _)| t - lt).unwrap_or(0.0);
         if let Some((_, lp)) = last {
             if dt > 0.0 {
-                let v = ((pose.x - lp.x).powi(2) + (pose.y - lp.y).powi(2)).sqrt() / dt;
+                let v = ((pose.x_m - lp.x_m).powi(2) + (pose.y_m - lp.y_m).powi(2)).sqrt() / dt;
                 speed += (v - speed) * 0.5;
             }
             // Dead reckoning from the measured wheel speeds (eq. 4's p_r).
             let v = 0.5 * (sip.left_mps + sip.right_mps);
-            dead[0] += v * lp.th.cos() * dt;
-            dead[1] += v * lp.th.sin() * dt;
+            dead[0] += v * lp.yaw_rad.cos() * dt;
+            dead[1] += v * lp.yaw_rad.sin() * dt;
         }
         // Slip vector over the slip-dt window (eq. 4): world minus dead-reckoned travel.
-        let world0 = *win_world.get_or_insert([pose.x, pose.y]);
-        let travel = [pose.x - world0[0], pose.y - world0[1]];
+        let world0 = *win_world.get_or_insert([pose.x_m, pose.y_m]);
+        let travel = [pose.x_m - world0[0], pose.y_m - world0[1]];
         let dr = [dead[0] - dead_at_win[0], dead[1] - dead_at_win[1]];
         let sigma = [travel[0] - dr[0], travel[1] - dr[1]];
         if t - win_t >= cfg.slip_dt_s {
-            breadcrumbs.push([pose.x, pose.y]);
+            breadcrumbs.push([pose.x_m, pose.y_m]);
             slip = sigma;
             total_slip += (sigma[0].powi(2) + sigma[1].powi(2)).sqrt();
             win_t = t;
-            win_world = Some([pose.x, pose.y]);
+            win_world = Some([pose.x_m, pose.y_m]);
             dead_at_win = dead;
         }
         // The follower, as the rollouts ran it: carrot (eq. 5) or adaptive carrot (eq. 6)
         // with the measured speed, the speed schedule and the stop rule.
-        let q = [pose.x as f32, pose.y as f32];
+        let q = [pose.x_m as f32, pose.y_m as f32];
         let r = follower::radius(&gains, speed as f32);
         let fol = follower::follow(&gains, &path32, ds_m, &mut wp, q, r);
         let (err, err_dir) = (
@@ -485,9 +463,9 @@ pub fn drive(
         total_err += err * dt;
         let goal = path32[path32.len() - 1];
         let (v_cmd, w_cmd, dgoal) =
-            follower::body_command(&gains, [q[0], q[1], pose.th as f32], fol.carrot, goal);
+            follower::body_command(&gains, [q[0], q[1], pose.yaw_rad as f32], fol.carrot, goal);
         let c = fol.carrot;
-        let phi = wrap((c[1] as f64 - pose.y).atan2(c[0] as f64 - pose.x) - pose.th);
+        let phi = wrap_angle((c[1] as f64 - pose.y_m).atan2(c[0] as f64 - pose.x_m) - pose.yaw_rad);
         reached = follower::arrived(&gains, wp, path32.len() as u32, dgoal);
         let (v_cmd, w_cmd) = if reached {
             (0.0, 0.0)
@@ -499,7 +477,7 @@ pub fn drive(
         let slip_mag = (slip[0].powi(2) + slip[1].powi(2)).sqrt();
         // Slip direction relative to the heading (what a controller on the rover can use).
         let slip_yaw = if slip_mag > 0.0 {
-            wrap(slip[1].atan2(slip[0]) - pose.th)
+            wrap_angle(slip[1].atan2(slip[0]) - pose.yaw_rad)
         } else {
             0.0
         };
@@ -541,7 +519,7 @@ pub fn drive(
         }
         let row = LogRow {
             t_s: t,
-            pose: [pose.x, pose.y, pose.th],
+            pose: [pose.x_m, pose.y_m, pose.yaw_rad],
             v_cmd_mps: v_cmd,
             w_cmd_rps: w_cmd,
             cmd_mps: [cmd.0, cmd.1],
@@ -564,7 +542,7 @@ pub fn drive(
         let frame = ViewFrame {
             state: crate::viz::driver_view::ViewState {
                 path,
-                pose: Some([pose.x, pose.y, pose.th]),
+                pose: Some([pose.x_m, pose.y_m, pose.yaw_rad]),
                 carrot_r_m: r,
                 slip_m: slip,
                 breadcrumbs: &breadcrumbs,

@@ -2,8 +2,8 @@
 //! registers.
 //!
 //! What differs in kind from rollout to rollout stays per lane: the follower's segment search
-//! at each sensing ([`sense_follow`]), the command queue, table lookups (soil class, heights, soil constants), sin/cos of the
-//! heading, costs and stops ([`account`]). The arithmetic runs across the lanes in fixed-size
+//! at each sensing ([`sense_follow`]), the command queue, table lookups (soil class, heights,
+//! soil constants), sin/cos of the heading, costs and stops ([`account`]). The arithmetic runs across the lanes in fixed-size
 //! arrays that the compiler turns into SIMD: attitude (wheel positions, grid indices, bilinear
 //! heights, plane fit), body and wheel commands ([`body_command`] with its polynomial atan2),
 //! and the wheel-soil physics (Bekker contact, the lateral and longitudinal Newton solves with a
