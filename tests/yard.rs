@@ -155,22 +155,56 @@ fn metrics(log: &Path) -> Metrics {
     serde_json::from_slice(&std::fs::read(log.with_extension("json")).unwrap()).unwrap()
 }
 
+/// One drive on the in-process simulated Pioneer (the `Robot` trait, no link): `path` of
+/// mars-yard with every cell of `soil`, from the path's start; writes the log and its metrics.
+fn drive_in_process(soil: &str, path: &str, ctl: ControllerKind, log: &Path) {
+    use hfta::yard::drive::{DriveConfig, Extras, SimTruth};
+    let lib = hfta::terrain::SoilLibrary::builtin();
+    let t = hfta::terrain::Terrain::load("mars-yard")
+        .unwrap()
+        .with_uniform_soil(lib.get(soil).unwrap().clone());
+    let p = &t.path(path).unwrap().points;
+    let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ctl);
+    let pts: Vec<[f64; 2]> = hfta::plan::path::resample(p, cfg.follower.spacing_m())
+        .iter()
+        .map(|q| [q[0] as f64, q[1] as f64])
+        .collect();
+    let start = [
+        p[0][0],
+        p[0][1],
+        (p[1][1] - p[0][1]).atan2(p[1][0] - p[0][0]),
+    ];
+    let sim = hfta::yard::sim::SimConfig {
+        start,
+        ..Default::default()
+    };
+    let mut robot = hfta::yard::robot::InProcessSim::start(&t, sim).unwrap();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let m = hfta::yard::drive::drive(
+        &mut robot,
+        &mut SimTruth,
+        &pts,
+        path,
+        soil,
+        &cfg,
+        log,
+        &stop,
+        Extras::default(),
+    )
+    .unwrap_or_else(|e| panic!("{soil} {path} {ctl:?}: {e}"));
+    m.write(&log.with_extension("json")).unwrap();
+}
+
 #[test]
-fn both_controllers_drive_the_yard_paths_on_sand_and_wood_over_tcp() {
+fn both_controllers_drive_the_yard_paths_on_sand_and_wood_in_process() {
     let dir = tempfile::tempdir().unwrap();
     let mut jobs = Vec::new();
     for soil in ["beach-sand", "wood-board"] {
         for path in ["circle", "curvy-cw", "curvy-ccw"] {
-            for ctl in ["carrot", "adaptive"] {
-                let log = dir.path().join(format!("{soil}-{path}-{ctl}.csv"));
+            for ctl in [ControllerKind::Carrot, ControllerKind::Adaptive] {
+                let log = dir.path().join(format!("{soil}-{path}-{ctl:?}.csv"));
                 jobs.push(std::thread::spawn(move || {
-                    let s = sim(&["--listen", "127.0.0.1:0", "--at-path", path, "--soil", soil]);
-                    let out = drive(&format!("tcp:{}", s.addr), path, ctl, soil, &log);
-                    assert!(
-                        out.status.success(),
-                        "{soil} {path} {ctl}: {}",
-                        String::from_utf8_lossy(&out.stderr)
-                    );
+                    drive_in_process(soil, path, ctl, &log);
                     log
                 }));
             }

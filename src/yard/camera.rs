@@ -82,7 +82,6 @@ mod with_opencv {
     use crate::vision::locate::{Fix, FixStatus, Locator};
     use crate::vision::source::{Captured, FrameSource};
     use crate::yard::YardError;
-    use crate::yard::client::Pioneer;
     use crate::yard::drive::PoseSource;
 
     /// The newest frame and its dot centroids (captured-frame pixels), for the driver's view.
@@ -304,7 +303,10 @@ mod with_opencv {
     }
 
     impl PoseSource for CameraPose {
-        fn pose(&mut self, _robot: &Pioneer) -> Result<Option<Pose2>, YardError> {
+        fn pose(
+            &mut self,
+            _robot: &dyn crate::yard::robot::Robot,
+        ) -> Result<Option<Pose2>, YardError> {
             let s = self.shared.lock().expect("camera lock");
             if let Some(e) = &s.error {
                 return Err(YardError::Camera(format!("{}: {e}", self.name)));

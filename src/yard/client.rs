@@ -283,3 +283,21 @@ fn read_loop(
         }
     }
 }
+
+impl super::robot::Robot for Pioneer {
+    fn fresh_sip(&self) -> Result<Sip, YardError> {
+        Pioneer::fresh_sip(self)
+    }
+    fn telemetry(&self) -> Telemetry {
+        Pioneer::telemetry(self)
+    }
+    fn velocity(&self, v_mps: f64, w_rps: f64) -> Result<(), YardError> {
+        Pioneer::velocity(self, v_mps, w_rps)
+    }
+    fn fresh_truth(&self, timeout: Duration) -> Result<Option<[f64; 3]>, YardError> {
+        Pioneer::fresh_truth(self, timeout)
+    }
+    fn close(&mut self) {
+        Pioneer::close(self)
+    }
+}

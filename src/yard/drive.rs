@@ -10,8 +10,8 @@ use std::time::{Duration, Instant};
 use serde::{Deserialize, Serialize};
 
 use super::YardError;
-use super::client::Pioneer;
 use super::log::{LOG_HEADER, LogRow};
+use super::robot::Robot;
 use crate::control::follower::{self, FollowerConfig, Gains};
 use crate::pose::{Pose2, wrap_angle};
 use crate::rollout::Rover;
@@ -20,7 +20,7 @@ use crate::rollout::Rover;
 /// holds its last command instead of steering on a bad fix.
 pub trait PoseSource {
     /// The current pose, if reliable.
-    fn pose(&mut self, robot: &Pioneer) -> Result<Option<Pose2>, YardError>;
+    fn pose(&mut self, robot: &dyn Robot) -> Result<Option<Pose2>, YardError>;
     /// Name for the log.
     fn name(&self) -> &'static str;
     /// How a camera source did (frames, failures, error against the truth).
@@ -41,7 +41,7 @@ pub struct Odometry {
 }
 
 impl PoseSource for Odometry {
-    fn pose(&mut self, robot: &Pioneer) -> Result<Option<Pose2>, YardError> {
+    fn pose(&mut self, robot: &dyn Robot) -> Result<Option<Pose2>, YardError> {
         let sip = robot.fresh_sip()?;
         let t = robot.telemetry();
         Ok(Some(self.start.compose(Pose2 {
@@ -61,7 +61,7 @@ pub struct SimTruth;
 impl PoseSource for SimTruth {
     /// The answer to a question asked now (an older answer would add a loop period to the
     /// sensing latency); no fix when none comes within 150 ms.
-    fn pose(&mut self, robot: &Pioneer) -> Result<Option<Pose2>, YardError> {
+    fn pose(&mut self, robot: &dyn Robot) -> Result<Option<Pose2>, YardError> {
         robot.fresh_sip()?;
         Ok(robot
             .fresh_truth(Duration::from_millis(150))?
@@ -277,8 +277,13 @@ fn error_direction(path: &[[f32; 2]], k: usize, p: [f32; 2]) -> f64 {
 }
 
 /// Command side wheel speeds as the body velocity they make (VEL and RVEL, see
-/// [`Pioneer::velocity`]).
-fn send_wheels(robot: &Pioneer, cfg: &DriveConfig, left: f64, right: f64) -> Result<(), YardError> {
+/// [`crate::yard::client::Pioneer::velocity`]).
+fn send_wheels(
+    robot: &dyn Robot,
+    cfg: &DriveConfig,
+    left: f64,
+    right: f64,
+) -> Result<(), YardError> {
     let half = cfg.half_track_m as f64;
     robot.velocity(0.5 * (left + right), (right - left) / (2.0 * half))
 }
@@ -301,7 +306,7 @@ fn show_view(extras: &mut Extras<'_>, frame: &ViewFrame) -> bool {
 /// robot and flushes the log however the run ends.
 #[allow(clippy::too_many_arguments)]
 pub fn drive(
-    robot: &mut Pioneer,
+    robot: &mut dyn Robot,
     pose_src: &mut dyn PoseSource,
     path: &[[f64; 2]],
     path_name: &str,

@@ -9,6 +9,7 @@ pub mod link;
 pub mod log;
 pub mod protocol;
 pub mod report;
+pub mod robot;
 pub mod sim;
 pub mod validate;
 #[cfg(feature = "vision")]

@@ -231,9 +231,9 @@ impl SimRobot {
         }
     }
 
-    /// The SIP, true pose and wheel energy since the connection opened, of
-    /// `sensing_delay_ms` ago.
-    fn sensed(&self) -> Option<(Sip, [f64; 3], f64)> {
+    /// The report a client gets now: the SIP, true pose and wheel energy since the session
+    /// opened, all of `sensing_delay_ms` ago.
+    pub fn sensed(&self) -> Option<(Sip, [f64; 3], f64)> {
         let r = self.robot.lock().expect("robot lock");
         r.history
             .front()
@@ -246,7 +246,8 @@ impl SimRobot {
         r.energy_at_open_j = r.energy_j;
     }
 
-    fn command(&self, left: f32, right: f32) {
+    /// Wheel speeds (left, right), m/s: they take effect after the command delay.
+    pub fn command(&self, left: f32, right: f32) {
         let mut r = self.robot.lock().expect("robot lock");
         let at = Instant::now() + Duration::from_millis(self.cfg.command_delay_ms);
         r.pending.push_back((at, left, right));
@@ -262,6 +263,21 @@ impl SimRobot {
 
     fn set_enabled(&self, on: bool) {
         self.robot.lock().expect("robot lock").enabled = on;
+    }
+
+    /// A session opens (what OPEN and ENABLE 1 do over ARCOS): the energy counts from now and
+    /// the motors are enabled.
+    pub fn open_session(&self) {
+        self.touch();
+        self.opened();
+        self.set_enabled(true);
+    }
+
+    /// A session closes (what CLOSE does): the robot is told to stop and the motors are
+    /// disabled.
+    pub fn close_session(&self) {
+        self.command(0.0, 0.0);
+        self.set_enabled(false);
     }
 
     /// Serve one client connection until it closes or the link drops.
