@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use super::YardError;
 use super::log::{LOG_HEADER, LogRow};
 use super::robot::Robot;
+use super::slip::{SlipWindow, no_fix_share};
 use crate::control::follower::{self, FollowerConfig, Gains};
 use crate::pose::{Pose2, wrap_angle};
 use crate::rollout::Rover;
@@ -348,7 +349,6 @@ pub fn drive(
     } else {
         6.0 * length / cruise + 20.0
     };
-    let mut breadcrumbs: Vec<[f64; 2]> = Vec::new();
     let mut enabled = cfg.controller != ControllerKind::Human;
     let rate_hz = cfg.rate_hz();
     let period = Duration::from_secs_f64(1.0 / rate_hz);
@@ -356,16 +356,11 @@ pub fn drive(
     // The first cycle runs at once (t = 0, as the rollouts' first sensing), then one a period.
     let mut next = t0;
     let mut wp = 0u32;
-    let (mut total_err, mut total_slip) = (0.0f64, 0.0f64);
+    let mut total_err = 0.0f64;
     let mut cycles = 0u64;
     let mut last: Option<(f64, Pose2)> = None;
     let mut speed = 0.0f64;
-    // Slip window: world and dead-reckoned positions at its start.
-    let mut win_t = 0.0f64;
-    let mut win_world: Option<[f64; 2]> = None;
-    let mut dead = [0.0f64; 2];
-    let mut dead_at_win = [0.0f64; 2];
-    let mut slip = [0.0f64; 2];
+    let mut window = SlipWindow::new(cfg.slip_dt_s);
     // The network's uL(t-1), uR(t-1) start at its training runs' speed, as in the thesis's
     // runs, which begin once the rover is commanded forward; from rest it would extrapolate.
     let mut cmd = match (cfg.controller, net) {
@@ -402,13 +397,7 @@ pub fn drive(
             // No reliable fix: hold the last command for one cycle, then slow down by half each
             // cycle, and stand still after a second without a fix; never steer on a bad fix.
             misses += 1;
-            let f = if misses <= 1 {
-                1.0
-            } else if (misses as f64) < rate_hz {
-                0.5f64.powi(misses as i32 - 1)
-            } else {
-                0.0
-            };
+            let f = no_fix_share(misses, rate_hz);
             if let Err(e) = send_wheels(robot, cfg, cmd.0 * f, cmd.1 * f) {
                 break Err(e.into());
             }
@@ -418,8 +407,8 @@ pub fn drive(
                     path,
                     pose: None,
                     carrot_r_m: follower::radius(&gains, speed as f32) as f64,
-                    slip_m: slip,
-                    breadcrumbs: &breadcrumbs,
+                    slip_m: window.slip_m,
+                    breadcrumbs: &window.breadcrumbs,
                 },
                 t_s: t,
                 rate_hz,
@@ -439,23 +428,11 @@ pub fn drive(
                 speed += (v - speed) * 0.5;
             }
             // Dead reckoning from the measured wheel speeds (eq. 4's p_r).
-            let v = 0.5 * (sip.left_mps + sip.right_mps);
-            dead[0] += v * lp.yaw_rad.cos() * dt;
-            dead[1] += v * lp.yaw_rad.sin() * dt;
+            window.dead_reckon(0.5 * (sip.left_mps + sip.right_mps), lp.yaw_rad, dt);
         }
         // Slip vector over the slip-dt window (eq. 4): world minus dead-reckoned travel.
-        let world0 = *win_world.get_or_insert([pose.x_m, pose.y_m]);
-        let travel = [pose.x_m - world0[0], pose.y_m - world0[1]];
-        let dr = [dead[0] - dead_at_win[0], dead[1] - dead_at_win[1]];
-        let sigma = [travel[0] - dr[0], travel[1] - dr[1]];
-        if t - win_t >= cfg.slip_dt_s {
-            breadcrumbs.push([pose.x_m, pose.y_m]);
-            slip = sigma;
-            total_slip += (sigma[0].powi(2) + sigma[1].powi(2)).sqrt();
-            win_t = t;
-            win_world = Some([pose.x_m, pose.y_m]);
-            dead_at_win = dead;
-        }
+        window.observe(t, [pose.x_m, pose.y_m]);
+        let slip = window.slip_m;
         // The follower, as the rollouts ran it: carrot (eq. 5) or adaptive carrot (eq. 6)
         // with the measured speed, the speed schedule and the stop rule.
         let q = [pose.x_m as f32, pose.y_m as f32];
@@ -550,7 +527,7 @@ pub fn drive(
                 pose: Some([pose.x_m, pose.y_m, pose.yaw_rad]),
                 carrot_r_m: r,
                 slip_m: slip,
-                breadcrumbs: &breadcrumbs,
+                breadcrumbs: &window.breadcrumbs,
             },
             t_s: t,
             rate_hz: if dt > 0.0 { 1.0 / dt } else { rate_hz },
@@ -581,8 +558,8 @@ pub fn drive(
         v_avg: length / time.max(1e-6),
         path_error_ms: total_err,
         delta_avg: total_err / time.max(1e-6),
-        total_slip_m: total_slip,
-        sigma_avg: total_slip / time.max(1e-6),
+        total_slip_m: window.total_m,
+        sigma_avg: window.total_m / time.max(1e-6),
         cycles,
         reached,
         link_errors: tel.stats.checksum_errors + tel.stats.skipped_bytes,

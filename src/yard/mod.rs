@@ -11,6 +11,7 @@ pub mod protocol;
 pub mod report;
 pub mod robot;
 pub mod sim;
+pub mod slip;
 pub mod validate;
 #[cfg(feature = "vision")]
 pub mod view;
