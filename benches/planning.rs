@@ -2,8 +2,8 @@
 //! change) and one QP smoothing of a 400-point path. Each checks its answer while timing.
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use hfta::path::{resample, roughness};
 use hfta::plan::dstar::{CostGrid, DStarLite, W_MIN};
-use hfta::plan::path::{resample, roughness};
 use hfta::plan::smooth::{QpStatus, SmoothParams, smooth};
 use hfta::terrain::Grid;
 use rand::{Rng, SeedableRng};

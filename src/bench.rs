@@ -2,9 +2,9 @@
 //! `hfta-512` (hemisphere, rocky8, 512 candidates x 20 m, dt 0.02 s, the whole plan) and
 //! `rollout-scaling` (64 .. 65536 rollouts of the hfta-512 candidates, repeated).
 
+use crate::path::NamedPath;
 use crate::pipeline::PlanRequest;
 use crate::plan::PlanParams;
-use crate::plan::path::NamedPath;
 use crate::plan::perturb::PerturbParams;
 use crate::rollout::cost::{CostWeights, RankBy};
 use crate::rollout::{Batch, BatchSpec, Rover};

@@ -11,6 +11,8 @@
 
 pub mod bench;
 pub mod control;
+pub mod io;
+pub mod path;
 pub mod pipeline;
 pub mod plan;
 pub mod plan_file;

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::plan::path::NamedPath;
+use crate::path::NamedPath;
 use crate::plan::{self, PlanError, PlanParams, Planned};
 use crate::rollout::cost::{self, CostWeights, RankBy, Score};
 use crate::rollout::{Batch, BatchSpec, RolloutError, RolloutResult, Rover};

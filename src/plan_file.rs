@@ -6,11 +6,11 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::io::parse_json;
+use crate::io::{InputError, read_text};
 use crate::pipeline::{StageTimes, Throughput};
-use crate::plan::path::parse_json;
 use crate::rollout::cost::Score;
 use crate::rollout::{Outcome, Rover};
-use crate::terrain::error::{TerrainError, read_text};
 
 /// What the rollouts predicted for one candidate (means over its soil samples).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -86,11 +86,11 @@ pub struct PlanFile {
 
 impl PlanFile {
     /// Read a plan file; errors name the file and the line.
-    pub fn read(path: &Path) -> Result<Self, TerrainError> {
+    pub fn read(path: &Path) -> Result<Self, InputError> {
         let text = read_text(path)?;
         let f: Self = parse_json(path, &text)?;
         if f.chosen.points.len() < 2 {
-            return Err(TerrainError::field(
+            return Err(InputError::field(
                 path,
                 "chosen.points",
                 "two points or more",

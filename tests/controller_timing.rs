@@ -3,7 +3,7 @@
 //! arrival within the goal tolerance.
 
 use hfta::control::follower::{self, Timing};
-use hfta::plan::path::NamedPath;
+use hfta::path::NamedPath;
 use hfta::rollout::cpu::rollout::{attitude, physics, wheel_commands};
 use hfta::rollout::{Batch, BatchSpec, Outcome, Rover};
 use hfta::terrain::Terrain;

@@ -19,8 +19,8 @@
 //! in which case they fail.
 
 use hfta::bench;
+use hfta::path::NamedPath;
 use hfta::pipeline;
-use hfta::plan::path::NamedPath;
 use hfta::rollout::gpu::{GpuContext, adapter_required};
 use hfta::rollout::{Batch, BatchSpec, RolloutResult, Rover};
 use hfta::terrain::Terrain;

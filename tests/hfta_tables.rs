@@ -2,7 +2,7 @@
 //! (`roams-sand`, the soil of the thesis's ROAMS runs): Table 1 on the 2 m hemisphere and
 //! Table 2 on the slopes, plus the traction limit on the climb.
 
-use hfta::plan::path::NamedPath;
+use hfta::path::NamedPath;
 use hfta::rollout::cost::{self, CostWeights, RankBy};
 use hfta::rollout::{Batch, BatchSpec, Outcome, RolloutResult, Rover};
 use hfta::terrain::Terrain;

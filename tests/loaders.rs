@@ -4,7 +4,7 @@
 use std::io::Cursor;
 use std::path::Path;
 
-use hfta::plan::path::PathsFile;
+use hfta::path::PathsFile;
 use hfta::terrain::raster::{self, HeightRange};
 use hfta::terrain::{SoilLibrary, Terrain};
 use proptest::prelude::*;

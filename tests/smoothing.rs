@@ -1,8 +1,8 @@
 //! QP smoothing in a real corridor: outputs stay clear of obstacles, endpoints stay put,
 //! curvature drops, and an infeasible corridor comes back as a status with the input path.
 
+use hfta::path::{resample, roughness};
 use hfta::plan::corridor::clearance_m;
-use hfta::plan::path::{resample, roughness};
 use hfta::plan::smooth::{QpStatus, SmoothParams, smooth};
 use hfta::terrain::Grid;
 use rand::{Rng, SeedableRng};

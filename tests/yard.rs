@@ -165,7 +165,7 @@ fn drive_in_process(soil: &str, path: &str, ctl: ControllerKind, log: &Path) {
         .with_uniform_soil(lib.get(soil).unwrap().clone());
     let p = &t.path(path).unwrap().points;
     let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ctl);
-    let pts: Vec<[f64; 2]> = hfta::plan::path::resample(p, cfg.follower.spacing_m())
+    let pts: Vec<[f64; 2]> = hfta::path::resample(p, cfg.follower.spacing_m())
         .iter()
         .map(|q| [q[0] as f64, q[1] as f64])
         .collect();

@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 
 use anyhow::Context;
 
-use hfta::plan::path::resample;
+use hfta::path::resample;
 use hfta::plan_file::PlanFile;
 use hfta::pose::Pose2;
 use hfta::rollout::Rover;
@@ -138,7 +138,7 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
                 Some((f, n)) if !n.contains('/') && !n.ends_with(".json") => (f, Some(n)),
                 _ => (spec.as_str(), None),
             };
-            let paths = hfta::plan::path::PathsFile::load(Path::new(file))?.paths;
+            let paths = hfta::path::PathsFile::load(Path::new(file))?.paths;
             let p = match pick {
                 Some(n) => paths
                     .iter()

@@ -84,7 +84,7 @@ pub fn run(a: PathArgs) -> anyhow::Result<()> {
     eprintln!(
         "D* Lite: {} cells, {:.2} m, {} vertices expanded; {} candidates{} in {:.0} ms",
         planned.dstar.len(),
-        plan::path::length(&planned.dstar),
+        hfta::path::length(&planned.dstar),
         planned.expanded,
         planned.candidates.len(),
         if a.smooth {
@@ -108,7 +108,7 @@ pub fn run(a: PathArgs) -> anyhow::Result<()> {
             .map(|(index, c)| CandidateOut {
                 index,
                 qp_status: planned.qp_status[index],
-                length_m: plan::path::length(c),
+                length_m: hfta::path::length(c),
                 points: c,
             })
             .collect(),

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use serde::Serialize;
 
-use hfta::plan::path::PathsFile;
+use hfta::path::PathsFile;
 use hfta::rollout::cost::{self, CostWeights, RankBy, Score};
 use hfta::rollout::{Batch, BatchSpec, RolloutResult};
 

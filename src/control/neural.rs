@@ -162,12 +162,12 @@ impl Net {
     }
 
     /// Load a network saved as JSON.
-    pub fn load(path: &Path) -> Result<Self, crate::terrain::TerrainError> {
-        let text = crate::terrain::error::read_text(path)?;
-        let n: Net = crate::plan::path::parse_json(path, &text)?;
+    pub fn load(path: &Path) -> Result<Self, crate::terrain::InputError> {
+        let text = crate::io::read_text(path)?;
+        let n: Net = crate::io::parse_json(path, &text)?;
         if n.w1.len() != N_HID || n.b1.len() != N_HID || n.w2.len() != N_OUT || n.b2.len() != N_OUT
         {
-            return Err(crate::terrain::TerrainError::format(
+            return Err(crate::terrain::InputError::format(
                 path,
                 "expected a 5-10-2 network",
             ));

@@ -2,7 +2,6 @@
 
 pub mod corridor;
 pub mod dstar;
-pub mod path;
 pub mod perturb;
 pub mod smooth;
 
@@ -192,7 +191,7 @@ pub fn plan(
             .cell_of(p)
             .is_some_and(|(i, j)| !*inflated.at(i, j))
     };
-    let base = path::resample(&dstar, pp.spacing_m);
+    let base = crate::path::resample(&dstar, pp.spacing_m);
     let candidates = perturb::perturb(&base, &maps.goodness, &free, &pp.perturb);
     let (candidates, qp_status) = match &pp.smooth {
         None => {

@@ -62,7 +62,7 @@ pub fn perturb(
     // Arc length and unit normals of the base path.
     let mut s = vec![0.0f32; n];
     for k in 1..n {
-        s[k] = s[k - 1] + crate::plan::path::dist(base[k - 1], base[k]);
+        s[k] = s[k - 1] + crate::path::dist(base[k - 1], base[k]);
     }
     let total = s[n - 1].max(1e-6);
     let normals: Vec<[f32; 2]> = (0..n)
@@ -157,7 +157,7 @@ pub fn perturb(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::path::resample;
+    use crate::path::resample;
 
     #[test]
     fn candidates_are_seeded_fixed_at_ends_and_free() {
@@ -182,7 +182,7 @@ mod tests {
         assert_eq!(a.len(), 40);
         for c in &a {
             assert_eq!(c[0], base[0]);
-            assert!(crate::plan::path::dist(*c.last().unwrap(), *base.last().unwrap()) < 1e-5);
+            assert!(crate::path::dist(*c.last().unwrap(), *base.last().unwrap()) < 1e-5);
             assert!(c.iter().all(|&p| free(p)));
         }
         let distinct = a.iter().filter(|c| *c != &base).count();

@@ -223,7 +223,7 @@ pub fn smooth(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::path::roughness;
+    use crate::path::roughness;
 
     fn zigzag(n: usize) -> Vec<[f32; 2]> {
         (0..n)

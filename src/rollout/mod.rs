@@ -14,7 +14,7 @@ pub mod wheel;
 use serde::{Deserialize, Serialize};
 
 use crate::control::follower::{Gains, Timing};
-use crate::plan::path::{self, NamedPath, PathError};
+use crate::path::{self, NamedPath, PathError};
 use crate::terrain::Terrain;
 pub use rover::{Rover, Steering};
 use types::{Job, OBSTACLE_CELL, SimParams, State, status};

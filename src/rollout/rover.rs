@@ -5,7 +5,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::control::follower::FollowerConfig;
-use crate::terrain::error::{TerrainError, read_text};
+use crate::io::{InputError, read_text};
 
 /// How the rover turns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -150,13 +150,13 @@ impl Rover {
     }
 
     /// A preset name, or a TOML file with `base = "rocky8"` and any fields to override.
-    pub fn load(spec: &str) -> Result<Self, TerrainError> {
+    pub fn load(spec: &str) -> Result<Self, InputError> {
         if let Some(r) = Self::preset(spec) {
             return Ok(r);
         }
         let path = Path::new(spec);
         if !path.exists() {
-            return Err(TerrainError::field(
+            return Err(InputError::field(
                 path,
                 "rover",
                 format!(
@@ -170,16 +170,16 @@ impl Rover {
     }
 
     /// Apply a TOML override (`base` picks the preset, default rocky8).
-    pub fn from_toml(path: &Path, text: &str) -> Result<Self, TerrainError> {
+    pub fn from_toml(path: &Path, text: &str) -> Result<Self, InputError> {
         let mut over: toml::Table =
-            toml::from_str(text).map_err(|e| TerrainError::toml(path, text, e))?;
+            toml::from_str(text).map_err(|e| InputError::toml(path, text, e))?;
         let base_name = match over.remove("base") {
             Some(toml::Value::String(s)) => s,
             None => "rocky8".into(),
-            Some(_) => return Err(TerrainError::field(path, "base", "a preset name string")),
+            Some(_) => return Err(InputError::field(path, "base", "a preset name string")),
         };
         let base = Self::preset(&base_name).ok_or_else(|| {
-            TerrainError::field(
+            InputError::field(
                 path,
                 "base",
                 format!("one of {}, got `{base_name}`", Self::PRESETS.join(", ")),
@@ -188,17 +188,17 @@ impl Rover {
         let mut table = toml::Table::try_from(&base).expect("a rover serialises to TOML");
         merge(&mut table, over);
         let text2 = toml::to_string(&table).expect("merged table serialises");
-        let r: Rover = crate::terrain::error::parse_toml(path, &text2)?;
+        let r: Rover = crate::io::parse_toml(path, &text2)?;
         r.validate(path)?;
         Ok(r)
     }
 
-    fn validate(&self, path: &Path) -> Result<(), TerrainError> {
+    fn validate(&self, path: &Path) -> Result<(), InputError> {
         let pos = |v: f32, f: &str| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(TerrainError::field(
+                Err(InputError::field(
                     path,
                     f,
                     format!("a positive number, got {v}"),
@@ -215,9 +215,9 @@ impl Rover {
         pos(self.motor_tau_s, "motor_tau_s")?;
         self.follower
             .check()
-            .map_err(|(f, e)| TerrainError::field(path, f, e))?;
+            .map_err(|(f, e)| InputError::field(path, f, e))?;
         if !(2..=MAX_WHEELS).contains(&self.wheels_b.len()) {
-            return Err(TerrainError::field(
+            return Err(InputError::field(
                 path,
                 "wheels_b",
                 format!("2 to {MAX_WHEELS} wheels"),

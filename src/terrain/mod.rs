@@ -16,7 +16,6 @@
 //! regions = [{ class = "wood-board", rect_m = [1.0, 1.0, 3.0, 2.0] }]
 //! ```
 
-pub mod error;
 pub mod generate;
 pub mod grid;
 pub mod maps;
@@ -28,12 +27,12 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-pub use error::TerrainError;
+pub use crate::io::InputError;
 pub use grid::Grid;
 pub use raster::HeightRange;
 pub use soil::{SoilLibrary, SoilParams};
 
-use crate::plan::path::{NamedPath, PathsFile};
+use crate::path::{NamedPath, PathsFile};
 
 /// Where the heights come from: one sub-table, `[height.NAME]`.
 #[derive(Clone, Debug, Deserialize)]
@@ -206,15 +205,15 @@ pub struct Terrain {
 impl Terrain {
     /// Load a manifest. `spec` may be a path or the name of a shipped terrain (`hemisphere`
     /// finds `terrains/hemisphere.toml`).
-    pub fn load(spec: &str) -> Result<Self, TerrainError> {
+    pub fn load(spec: &str) -> Result<Self, InputError> {
         let path = resolve(spec);
-        let text = error::read_text(&path)?;
+        let text = crate::io::read_text(&path)?;
         Self::from_manifest_text(&path, &text)
     }
 
     /// Build from manifest text; relative paths resolve against `path`'s folder.
-    pub fn from_manifest_text(path: &Path, text: &str) -> Result<Self, TerrainError> {
-        let m: Manifest = error::parse_toml(path, text)?;
+    pub fn from_manifest_text(path: &Path, text: &str) -> Result<Self, InputError> {
+        let m: Manifest = crate::io::parse_toml(path, text)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let lib = match &m.soils {
             Some(p) => SoilLibrary::load(&dir.join(p))?,
@@ -223,26 +222,21 @@ impl Terrain {
         Self::build(path, dir, &m, &lib)
     }
 
-    fn build(
-        path: &Path,
-        dir: &Path,
-        m: &Manifest,
-        lib: &SoilLibrary,
-    ) -> Result<Self, TerrainError> {
+    fn build(path: &Path, dir: &Path, m: &Manifest, lib: &SoilLibrary) -> Result<Self, InputError> {
         if !(m.cell_m > 0.0 && m.cell_m.is_finite()) {
-            return Err(TerrainError::field(
+            return Err(InputError::field(
                 path,
                 "cell_m",
                 format!("a positive number, got {}", m.cell_m),
             ));
         }
-        let size_ok = |s: [f32; 2]| -> Result<(), TerrainError> {
+        let size_ok = |s: [f32; 2]| -> Result<(), InputError> {
             if s.iter()
                 .all(|v| v.is_finite() && *v >= 2.0 * m.cell_m && *v / m.cell_m < 20_000.0)
             {
                 Ok(())
             } else {
-                Err(TerrainError::field(
+                Err(InputError::field(
                     path,
                     "height.size_m",
                     format!("two sizes of at least 2 cells, got {s:?}"),
@@ -267,11 +261,7 @@ impl Terrain {
                     }
                 }
                 if !z_scale.is_finite() {
-                    return Err(TerrainError::field(
-                        path,
-                        "height.z_scale",
-                        "a finite number",
-                    ));
+                    return Err(InputError::field(path, "height.z_scale", "a finite number"));
                 }
                 for v in &mut r.heights.data {
                     *v *= z_scale;
@@ -293,7 +283,7 @@ impl Terrain {
             } => {
                 size_ok(*size_m)?;
                 if pitch_deg.abs() >= 80.0 || roll_deg.abs() >= 80.0 {
-                    return Err(TerrainError::field(
+                    return Err(InputError::field(
                         path,
                         "height.pitch_deg",
                         "slopes within +/-80 deg",
@@ -309,7 +299,7 @@ impl Terrain {
             } => {
                 size_ok(*size_m)?;
                 if !(*radius_m > 0.0 && *height_m > 0.0 && height_m <= radius_m) {
-                    return Err(TerrainError::field(
+                    return Err(InputError::field(
                         path,
                         "height.height_m",
                         "0 < height_m <= radius_m",
@@ -320,11 +310,7 @@ impl Terrain {
             HeightSource::Bumps { size_m, bumps } => {
                 size_ok(*size_m)?;
                 if bumps.iter().any(|b| !(b.sigma_m > 0.0)) {
-                    return Err(TerrainError::field(
-                        path,
-                        "height.bumps.sigma_m",
-                        "positive",
-                    ));
+                    return Err(InputError::field(path, "height.bumps.sigma_m", "positive"));
                 }
                 generate::bumps(*size_m, c, bumps)
             }
@@ -336,11 +322,7 @@ impl Terrain {
             } => {
                 size_ok(*size_m)?;
                 if !(*correlation_m > 0.0) {
-                    return Err(TerrainError::field(
-                        path,
-                        "height.correlation_m",
-                        "positive",
-                    ));
+                    return Err(InputError::field(path, "height.correlation_m", "positive"));
                 }
                 generate::rough(*size_m, c, *seed, *amplitude_m, *correlation_m)
             }
@@ -358,12 +340,12 @@ impl Terrain {
         };
         // Soil classes used, in first-use order; index 0 is the default.
         let mut soils: Vec<SoilParams> = Vec::new();
-        let mut class_index = |name: &str, field: &str| -> Result<u8, TerrainError> {
+        let mut class_index = |name: &str, field: &str| -> Result<u8, InputError> {
             if let Some(k) = soils.iter().position(|s| s.name == name) {
                 return Ok(k as u8);
             }
             let s = lib.get(name).ok_or_else(|| {
-                TerrainError::field(
+                InputError::field(
                     path,
                     field,
                     format!(
@@ -373,7 +355,7 @@ impl Terrain {
                 )
             })?;
             if soils.len() == 255 {
-                return Err(TerrainError::field(
+                return Err(InputError::field(
                     path,
                     field,
                     "at most 255 soil classes per terrain",
@@ -388,7 +370,7 @@ impl Terrain {
             let img_path = dir.join(img);
             let classes = raster::parse_png(
                 &img_path,
-                &error::read_bytes(&img_path)?,
+                &crate::io::read_bytes(&img_path)?,
                 c,
                 HeightRange {
                     min_m: 0.0,
@@ -398,7 +380,7 @@ impl Terrain {
             let mut lut = [None::<u8>; 256];
             for (k, name) in &m.soil.classes {
                 let grey: u8 = k.parse().map_err(|_| {
-                    TerrainError::field(
+                    InputError::field(
                         path,
                         format!("soil.classes.{k}"),
                         "a grey value 0..=255 as key",
@@ -414,7 +396,7 @@ impl Terrain {
                     let sj = (j * g.ny / soil.ny).min(g.ny - 1);
                     let grey = g.at(si, sj).round() as usize;
                     *soil.at_mut(i, j) = lut[grey].ok_or_else(|| {
-                        TerrainError::field(
+                        InputError::field(
                             &img_path,
                             "soil.classes",
                             format!("a class for grey value {grey}"),
@@ -425,7 +407,7 @@ impl Terrain {
         }
         for (k, r) in m.soil.regions.iter().enumerate() {
             let name = r.class.as_deref().ok_or_else(|| {
-                TerrainError::field(
+                InputError::field(
                     path,
                     format!("soil.regions[{k}].class"),
                     "a soil class name",
@@ -458,7 +440,7 @@ impl Terrain {
         let triage = match &m.triage {
             Some(s) => s
                 .parse()
-                .map_err(|e: String| TerrainError::field(path, "triage", e))?,
+                .map_err(|e: String| InputError::field(path, "triage", e))?,
             None => maps::TriageThresholds::default(),
         };
         Ok(Self {
@@ -486,9 +468,9 @@ impl Terrain {
     }
 }
 
-fn region_ok(path: &Path, field: &str, r: &Region) -> Result<(), TerrainError> {
+fn region_ok(path: &Path, field: &str, r: &Region) -> Result<(), InputError> {
     if r.rect_m.is_none() && r.circle_m.is_none() {
-        return Err(TerrainError::field(
+        return Err(InputError::field(
             path,
             field,
             "`rect_m = [x0, y0, x1, y1]` or `circle_m = [cx, cy, r]`",
@@ -496,7 +478,7 @@ fn region_ok(path: &Path, field: &str, r: &Region) -> Result<(), TerrainError> {
     }
     if let Some(rc) = r.rect_m {
         if !(rc.iter().all(|v| v.is_finite()) && rc[0] <= rc[2] && rc[1] <= rc[3]) {
-            return Err(TerrainError::field(
+            return Err(InputError::field(
                 path,
                 format!("{field}.rect_m"),
                 "finite [x0, y0, x1, y1] with x0 <= x1, y0 <= y1",
@@ -505,7 +487,7 @@ fn region_ok(path: &Path, field: &str, r: &Region) -> Result<(), TerrainError> {
     }
     if let Some(c) = r.circle_m {
         if !(c.iter().all(|v| v.is_finite()) && c[2] > 0.0) {
-            return Err(TerrainError::field(
+            return Err(InputError::field(
                 path,
                 format!("{field}.circle_m"),
                 "finite [cx, cy, r] with r > 0",

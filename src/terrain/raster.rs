@@ -7,8 +7,8 @@
 use std::io::Cursor;
 use std::path::Path;
 
-use super::error::{TerrainError, read_bytes, read_text};
 use super::grid::Grid;
+use crate::io::{InputError, read_bytes, read_text};
 
 /// A decoded heightmap.
 #[derive(Clone, Debug)]
@@ -50,10 +50,10 @@ fn from_north_up(
     }
 }
 
-fn check_size(path: &Path, nx: usize, ny: usize) -> Result<(), TerrainError> {
+fn check_size(path: &Path, nx: usize, ny: usize) -> Result<(), InputError> {
     const MAX_CELLS: usize = 1 << 28;
     if nx == 0 || ny == 0 || nx.saturating_mul(ny) > MAX_CELLS {
-        return Err(TerrainError::format(
+        return Err(InputError::format(
             path,
             format!("dimensions {nx} x {ny}: expected both positive and at most {MAX_CELLS} cells"),
         ));
@@ -64,7 +64,7 @@ fn check_size(path: &Path, nx: usize, ny: usize) -> Result<(), TerrainError> {
 /// Load any supported heightmap by extension (`.asc`, `.tif`/`.tiff`, `.png`, `.pgm`).
 /// `range` maps integer image samples to metres (required for PNG/PGM, optional for integer
 /// GeoTIFFs, which otherwise read samples as metres).
-pub fn load(path: &Path, cell_m: f32, range: Option<HeightRange>) -> Result<Raster, TerrainError> {
+pub fn load(path: &Path, cell_m: f32, range: Option<HeightRange>) -> Result<Raster, InputError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -81,7 +81,7 @@ pub fn load(path: &Path, cell_m: f32, range: Option<HeightRange>) -> Result<Rast
             let range = range.ok_or_else(|| need_range(path))?;
             parse_pgm(path, &read_bytes(path)?, cell_m, range)
         }
-        _ => Err(TerrainError::format(
+        _ => Err(InputError::format(
             path,
             format!(
                 "unknown heightmap extension `.{ext}`: expected .asc, .tif, .tiff, .png or .pgm"
@@ -90,8 +90,8 @@ pub fn load(path: &Path, cell_m: f32, range: Option<HeightRange>) -> Result<Rast
     }
 }
 
-fn need_range(path: &Path) -> TerrainError {
-    TerrainError::field(
+fn need_range(path: &Path) -> InputError {
+    InputError::field(
         path,
         "height.range",
         "an image heightmap needs `range = { min_m, max_m }`",
@@ -100,7 +100,7 @@ fn need_range(path: &Path) -> TerrainError {
 
 /// ESRI ASCII grid (`ncols`, `nrows`, `xllcorner|xllcenter`, `yllcorner|yllcenter`, `cellsize`,
 /// optional `NODATA_value`, then `nrows` rows of `ncols` numbers, north first).
-pub fn parse_esri_ascii(path: &Path, text: &str) -> Result<Raster, TerrainError> {
+pub fn parse_esri_ascii(path: &Path, text: &str) -> Result<Raster, InputError> {
     let mut ncols = None;
     let mut nrows = None;
     let mut x0 = None;
@@ -121,9 +121,9 @@ pub fn parse_esri_ascii(path: &Path, text: &str) -> Result<Raster, TerrainError>
         }
         let val = it
             .next()
-            .ok_or_else(|| TerrainError::line(path, no + 1, format!("a value after `{key}`")))?;
+            .ok_or_else(|| InputError::line(path, no + 1, format!("a value after `{key}`")))?;
         let num: f64 = val.parse().map_err(|_| {
-            TerrainError::line(path, no + 1, format!("a number for `{key}`, got `{val}`"))
+            InputError::line(path, no + 1, format!("a number for `{key}`, got `{val}`"))
         })?;
         match key.to_ascii_lowercase().as_str() {
             "ncols" => ncols = Some(num),
@@ -141,7 +141,7 @@ pub fn parse_esri_ascii(path: &Path, text: &str) -> Result<Raster, TerrainError>
             "cellsize" => cell = Some(num),
             "nodata_value" => nodata = Some(num),
             _ => {
-                return Err(TerrainError::line(
+                return Err(InputError::line(
                     path,
                     no + 1,
                     format!("a header keyword, got `{key}`"),
@@ -151,21 +151,21 @@ pub fn parse_esri_ascii(path: &Path, text: &str) -> Result<Raster, TerrainError>
         lines.next();
     }
     let get = |v: Option<f64>, name: &str| {
-        v.ok_or_else(|| TerrainError::field(path, name, "required header field is missing"))
+        v.ok_or_else(|| InputError::field(path, name, "required header field is missing"))
     };
     let ncols_f = get(ncols, "ncols")?;
     let nrows_f = get(nrows, "nrows")?;
     let cell = get(cell, "cellsize")?;
     let (mut x0, mut y0) = (get(x0, "xllcorner")?, get(y0, "yllcorner")?);
     if ncols_f.fract() != 0.0 || nrows_f.fract() != 0.0 || ncols_f < 1.0 || nrows_f < 1.0 {
-        return Err(TerrainError::field(
+        return Err(InputError::field(
             path,
             "ncols/nrows",
             "positive whole numbers",
         ));
     }
     if !(cell > 0.0 && cell.is_finite()) {
-        return Err(TerrainError::field(
+        return Err(InputError::field(
             path,
             "cellsize",
             format!("a positive number, got {cell}"),
@@ -184,16 +184,16 @@ pub fn parse_esri_ascii(path: &Path, text: &str) -> Result<Raster, TerrainError>
         for tok in line.split_whitespace() {
             let v: f64 = tok
                 .parse()
-                .map_err(|_| TerrainError::line(path, no + 1, format!("a number, got `{tok}`")))?;
+                .map_err(|_| InputError::line(path, no + 1, format!("a number, got `{tok}`")))?;
             if v.is_nan() {
-                return Err(TerrainError::line(
+                return Err(InputError::line(
                     path,
                     no + 1,
                     "a height, got NaN (use NODATA_value for missing cells)",
                 ));
             }
             if vals.len() == nx * ny {
-                return Err(TerrainError::line(
+                return Err(InputError::line(
                     path,
                     no + 1,
                     format!("only {} values ({nx} x {ny})", nx * ny),
@@ -207,7 +207,7 @@ pub fn parse_esri_ascii(path: &Path, text: &str) -> Result<Raster, TerrainError>
         }
     }
     if vals.len() != nx * ny {
-        return Err(TerrainError::line(
+        return Err(InputError::line(
             path,
             last_line.max(1),
             format!(
@@ -231,20 +231,21 @@ pub fn parse_geotiff(
     bytes: &[u8],
     cell_m: f32,
     range: Option<HeightRange>,
-) -> Result<Raster, TerrainError> {
+) -> Result<Raster, InputError> {
     use tiff::decoder::{Decoder, DecodingResult};
     use tiff::tags::Tag;
-    let err = |e: tiff::TiffError| TerrainError::format(path, format!("TIFF: {e}"));
+    let err = |e: tiff::TiffError| InputError::format(path, format!("TIFF: {e}"));
     let mut dec = Decoder::new(Cursor::new(bytes)).map_err(err)?;
     let (w, h) = dec.dimensions().map_err(err)?;
     let (nx, ny) = (w as usize, h as usize);
     check_size(path, nx, ny)?;
-    let nodata: Option<f64> = match dec.get_tag_ascii_string(Tag::GdalNodata) {
-        Ok(s) => Some(s.trim_matches(char::from(0)).trim().parse().map_err(|_| {
-            TerrainError::field(path, "GDAL_NODATA", format!("a number, got `{s}`"))
-        })?),
-        Err(_) => None,
-    };
+    let nodata: Option<f64> =
+        match dec.get_tag_ascii_string(Tag::GdalNodata) {
+            Ok(s) => Some(s.trim_matches(char::from(0)).trim().parse().map_err(|_| {
+                InputError::field(path, "GDAL_NODATA", format!("a number, got `{s}`"))
+            })?),
+            Err(_) => None,
+        };
     let scale = dec.get_tag_f64_vec(Tag::ModelPixelScaleTag).ok();
     let tie = dec.get_tag_f64_vec(Tag::ModelTiepointTag).ok();
     let img = dec.read_image().map_err(err)?;
@@ -285,14 +286,14 @@ pub fn parse_geotiff(
             })
             .collect(),
         _ => {
-            return Err(TerrainError::format(
+            return Err(InputError::format(
                 path,
                 "TIFF sample type: expected u8, u16, i16 or f32",
             ));
         }
     };
     if vals.len() != nx * ny {
-        return Err(TerrainError::format(
+        return Err(InputError::format(
             path,
             format!(
                 "TIFF: expected one band of {nx} x {ny} samples, got {} values",
@@ -305,7 +306,7 @@ pub fn parse_geotiff(
             (s[0] as f32, true)
         }
         Some(s) if s.len() >= 2 => {
-            return Err(TerrainError::field(
+            return Err(InputError::field(
                 path,
                 "ModelPixelScaleTag",
                 format!("square positive pixels, got {:?}", &s[..2]),
@@ -333,8 +334,8 @@ pub fn parse_png(
     bytes: &[u8],
     cell_m: f32,
     range: HeightRange,
-) -> Result<Raster, TerrainError> {
-    let err = |e: png::DecodingError| TerrainError::format(path, format!("PNG: {e}"));
+) -> Result<Raster, InputError> {
+    let err = |e: png::DecodingError| InputError::format(path, format!("PNG: {e}"));
     let mut dec = png::Decoder::new(Cursor::new(bytes));
     dec.set_transformations(png::Transformations::IDENTITY);
     let mut reader = dec.read_info().map_err(err)?;
@@ -342,7 +343,7 @@ pub fn parse_png(
     let (nx, ny) = (info.width as usize, info.height as usize);
     check_size(path, nx, ny)?;
     if info.color_type != png::ColorType::Grayscale {
-        return Err(TerrainError::format(
+        return Err(InputError::format(
             path,
             format!("PNG colour type {:?}: expected greyscale", info.color_type),
         ));
@@ -358,7 +359,7 @@ pub fn parse_png(
             .collect(),
         png::BitDepth::Eight => buf.iter().map(|&b| scale(b as f32, 255.0, range)).collect(),
         d => {
-            return Err(TerrainError::format(
+            return Err(InputError::format(
                 path,
                 format!("PNG bit depth {d:?}: expected 8 or 16"),
             ));
@@ -380,7 +381,7 @@ pub fn parse_pgm(
     bytes: &[u8],
     cell_m: f32,
     range: HeightRange,
-) -> Result<Raster, TerrainError> {
+) -> Result<Raster, InputError> {
     // Header tokens: magic, width, height, maxval, separated by whitespace and `#` comments.
     let mut pos = 0usize;
     let mut line = 1usize;
@@ -413,7 +414,7 @@ pub fn parse_pgm(
     };
     let magic = token(&mut pos).map(|t| t.0).unwrap_or_default();
     if magic != "P5" && magic != "P2" {
-        return Err(TerrainError::line(
+        return Err(InputError::line(
             path,
             1,
             format!("PGM magic `P5` or `P2`, got `{magic}`"),
@@ -422,15 +423,15 @@ pub fn parse_pgm(
     let mut header = [0usize; 3];
     for (k, name) in ["width", "height", "maxval"].iter().enumerate() {
         let (t, l) = token(&mut pos)
-            .ok_or_else(|| TerrainError::field(path, *name, "missing (truncated header)"))?;
+            .ok_or_else(|| InputError::field(path, *name, "missing (truncated header)"))?;
         header[k] = t.parse().map_err(|_| {
-            TerrainError::line(path, l, format!("a whole number for {name}, got `{t}`"))
+            InputError::line(path, l, format!("a whole number for {name}, got `{t}`"))
         })?;
     }
     let [nx, ny, maxval] = header;
     check_size(path, nx, ny)?;
     if maxval == 0 || maxval > 65535 {
-        return Err(TerrainError::field(
+        return Err(InputError::field(
             path,
             "maxval",
             format!("1..=65535, got {maxval}"),
@@ -443,7 +444,7 @@ pub fn parse_pgm(
         let bpp = if maxval > 255 { 2 } else { 1 };
         let data = bytes.get(pos..).unwrap_or(&[]);
         if data.len() < n * bpp {
-            return Err(TerrainError::format(
+            return Err(InputError::format(
                 path,
                 format!(
                     "PGM data: expected {} bytes for {nx} x {ny}, found {} (truncated file?)",
@@ -459,7 +460,7 @@ pub fn parse_pgm(
                 data[k] as usize
             };
             if v > maxval {
-                return Err(TerrainError::format(
+                return Err(InputError::format(
                     path,
                     format!("PGM sample {k} = {v} exceeds maxval {maxval}"),
                 ));
@@ -469,16 +470,16 @@ pub fn parse_pgm(
     } else {
         for k in 0..n {
             let (t, l) = token(&mut pos).ok_or_else(|| {
-                TerrainError::format(
+                InputError::format(
                     path,
                     format!("PGM data: expected {n} samples, found {k} (truncated file?)"),
                 )
             })?;
             let v: usize = t.parse().map_err(|_| {
-                TerrainError::line(path, l, format!("a whole-number sample, got `{t}`"))
+                InputError::line(path, l, format!("a whole-number sample, got `{t}`"))
             })?;
             if v > maxval {
-                return Err(TerrainError::line(
+                return Err(InputError::line(
                     path,
                     l,
                     format!("a sample <= maxval {maxval}, got {v}"),

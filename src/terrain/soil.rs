@@ -9,7 +9,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use super::error::{self, TerrainError, read_text};
+use crate::io::{self as error, InputError, read_text};
 
 /// One soil class in SI units, ready for the wheel-soil model.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -62,22 +62,22 @@ pub struct SoilLibrary {
 
 impl SoilLibrary {
     /// Load and validate a soils file.
-    pub fn load(path: &Path) -> Result<Self, TerrainError> {
+    pub fn load(path: &Path) -> Result<Self, InputError> {
         let text = read_text(path)?;
         Self::parse(path, &text)
     }
 
     /// Parse soils TOML; `path` only names the source in errors.
-    pub fn parse(path: &Path, text: &str) -> Result<Self, TerrainError> {
+    pub fn parse(path: &Path, text: &str) -> Result<Self, InputError> {
         let file: SoilFile = error::parse_toml(path, text)?;
         let mut classes = Vec::with_capacity(file.soil.len());
         for (k, row) in file.soil.into_iter().enumerate() {
             let field = |f: &str| format!("soil[{k}].{f} ({})", row.name);
-            let check = |v: f64, f: &str, lo: f64, hi: f64| -> Result<f32, TerrainError> {
+            let check = |v: f64, f: &str, lo: f64, hi: f64| -> Result<f32, InputError> {
                 if v.is_finite() && v >= lo && v <= hi {
                     Ok(v as f32)
                 } else {
-                    Err(TerrainError::field(
+                    Err(InputError::field(
                         path,
                         field(f),
                         format!("a number in [{lo}, {hi}], got {v}"),
@@ -92,21 +92,21 @@ impl SoilLibrary {
             let k_shear_m = check(row.k_m, "k_m", 1e-5, 1.0)?;
             let density_kg_m3 = check(row.density_kg_m3, "density_kg_m3", 1.0, 2e4)?;
             if k_c + k_phi <= 0.0 {
-                return Err(TerrainError::field(
+                return Err(InputError::field(
                     path,
                     field("k_c_kn"),
                     "k_c or k_phi must be positive",
                 ));
             }
             if row.name.trim().is_empty() {
-                return Err(TerrainError::field(
+                return Err(InputError::field(
                     path,
                     format!("soil[{k}].name"),
                     "a non-empty name",
                 ));
             }
             if classes.iter().any(|c: &SoilParams| c.name == row.name) {
-                return Err(TerrainError::field(
+                return Err(InputError::field(
                     path,
                     field("name"),
                     "a name not used before",

@@ -170,7 +170,7 @@ impl LocatorConfig {
             path: path.display().to_string(),
             source: e,
         })?;
-        let cfg: Self = crate::terrain::error::parse_toml(path, &text)?;
+        let cfg: Self = crate::io::parse_toml(path, &text)?;
         cfg.validate().map_err(|msg| VisionError::Config {
             path: path.display().to_string(),
             msg,

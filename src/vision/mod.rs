@@ -50,7 +50,7 @@ pub enum VisionError {
     },
     /// A config file was malformed.
     #[error(transparent)]
-    Parse(#[from] crate::terrain::TerrainError),
+    Parse(#[from] crate::terrain::InputError),
     /// A config or calibration value was out of range.
     #[error("{path}: {msg}")]
     Config {

@@ -221,14 +221,14 @@ pub struct Metrics {
 impl Metrics {
     /// Read a run's metrics: the JSON itself, or the JSON beside a drive log (`run.csv` ->
     /// `run.json`).
-    pub fn read(path: &Path) -> Result<Self, crate::terrain::error::TerrainError> {
+    pub fn read(path: &Path) -> Result<Self, crate::io::InputError> {
         let json = if path.extension().is_some_and(|e| e == "json") {
             path.to_path_buf()
         } else {
             path.with_extension("json")
         };
-        let text = crate::terrain::error::read_text(&json)?;
-        crate::plan::path::parse_json(&json, &text)
+        let text = crate::io::read_text(&json)?;
+        crate::io::parse_json(&json, &text)
     }
 
     /// Write them as pretty JSON, atomically (a temporary file, then a rename).

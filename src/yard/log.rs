@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use crate::terrain::error::{TerrainError, read_text};
+use crate::io::{InputError, read_text};
 
 /// The CSV header of every run log (autonomous and teleoperated alike). Slip is the vector of
 /// eq. 4 over the last slip-dt window in the yard frame; `slip_yaw_rad` is its direction
@@ -73,7 +73,7 @@ impl LogRow {
 
 /// Parse a drive log's text by its header's column names; errors name the file, the line and
 /// the column.
-pub fn parse(path: &Path, text: &str) -> Result<Vec<LogRow>, TerrainError> {
+pub fn parse(path: &Path, text: &str) -> Result<Vec<LogRow>, InputError> {
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
     let names: Vec<&str> = LOG_HEADER.split(',').collect();
@@ -83,7 +83,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<LogRow>, TerrainError> {
             header
                 .iter()
                 .position(|h| h == n)
-                .ok_or_else(|| TerrainError::Line {
+                .ok_or_else(|| InputError::Line {
                     path: path.into(),
                     line: 1,
                     expected: format!("a drive log header with a `{n}` column"),
@@ -96,10 +96,10 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<LogRow>, TerrainError> {
             continue;
         }
         let f: Vec<&str> = line.split(',').collect();
-        let num = |c: usize| -> Result<f64, TerrainError> {
+        let num = |c: usize| -> Result<f64, InputError> {
             f.get(idx[c])
                 .and_then(|s| s.trim().parse::<f64>().ok())
-                .ok_or_else(|| TerrainError::Line {
+                .ok_or_else(|| InputError::Line {
                     path: path.into(),
                     line: k + 2,
                     expected: format!("a number in column `{}`", names[c]),
@@ -126,7 +126,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<LogRow>, TerrainError> {
 }
 
 /// Read a drive log.
-pub fn read(path: &Path) -> Result<Vec<LogRow>, TerrainError> {
+pub fn read(path: &Path) -> Result<Vec<LogRow>, InputError> {
     parse(path, &read_text(path)?)
 }
 

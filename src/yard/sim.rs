@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use bytemuck::Zeroable;
 
 use super::protocol::{self, Decoder, Packet, Sip, cmd};
-use crate::plan::path::NamedPath;
+use crate::path::NamedPath;
 use crate::rollout::cpu::rollout::plant_step;
 use crate::rollout::types::{State, status};
 use crate::rollout::{Batch, BatchSpec, Rover};

@@ -1,10 +1,10 @@
 //! Paths in the world frame: named path files, validation and resampling.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::terrain::error::{TerrainError, read_text};
+use crate::io::{InputError, parse_json, read_text};
 
 /// A path with a name, as shipped with a terrain or written by `hfta path`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -112,7 +112,7 @@ impl NamedPath {
 
 impl PathsFile {
     /// Load and check a paths file (shape only; map checks come with the terrain).
-    pub fn load(path: &Path) -> Result<Self, TerrainError> {
+    pub fn load(path: &Path) -> Result<Self, InputError> {
         let text = read_text(path)?;
         Self::parse(path, &text)
     }
@@ -120,7 +120,7 @@ impl PathsFile {
     /// Parse paths JSON of either layout: `{"paths": [{"name", "points"}]}`, or the output of
     /// `hfta path` (`{"candidates": [{"index", "points"}, ...]}`, named `cand<index>`); `path`
     /// names the source in errors.
-    pub fn parse(path: &Path, text: &str) -> Result<Self, TerrainError> {
+    pub fn parse(path: &Path, text: &str) -> Result<Self, InputError> {
         #[derive(Deserialize)]
         struct Candidates {
             candidates: Vec<Candidate>,
@@ -155,7 +155,7 @@ impl PathsFile {
         };
         for (k, p) in f.paths.iter().enumerate() {
             p.validate(None)
-                .map_err(|e| TerrainError::field(path, format!("paths[{k}]"), e.to_string()))?;
+                .map_err(|e| InputError::field(path, format!("paths[{k}]"), e.to_string()))?;
         }
         Ok(f)
     }
@@ -167,18 +167,6 @@ impl PathsFile {
             serde_json::to_string_pretty(self).expect("paths serialise"),
         )
     }
-}
-
-/// Parse JSON, reporting the file, line and column of a syntax or type error.
-pub fn parse_json<T: serde::de::DeserializeOwned>(
-    path: &Path,
-    text: &str,
-) -> Result<T, TerrainError> {
-    serde_json::from_str(text).map_err(|e| TerrainError::Line {
-        path: PathBuf::from(path),
-        line: e.line(),
-        expected: format!("{e}"),
-    })
 }
 
 /// Euclidean distance.

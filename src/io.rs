@@ -1,10 +1,12 @@
-//! Errors of terrain, soil and path input. Every variant names the file and where in it.
+//! Input files: the crate's one error type for bad or unreadable input (terrains, soils,
+//! rovers, paths, plans, logs, networks, camera settings) and the read and parse helpers that
+//! produce it. Every variant names the file and where in it.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-/// Bad or unreadable terrain input.
+/// Bad or unreadable input.
 #[derive(Debug, thiserror::Error)]
-pub enum TerrainError {
+pub enum InputError {
     /// The file could not be read.
     #[error("{path}: cannot read: {source}")]
     Io {
@@ -43,7 +45,7 @@ pub enum TerrainError {
     },
 }
 
-impl TerrainError {
+impl InputError {
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Self::Io {
             path: path.into(),
@@ -98,8 +100,8 @@ impl TerrainError {
 pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(
     path: &std::path::Path,
     text: &str,
-) -> Result<T, TerrainError> {
-    let de = toml::Deserializer::parse(text).map_err(|e| TerrainError::toml(path, text, e))?;
+) -> Result<T, InputError> {
+    let de = toml::Deserializer::parse(text).map_err(|e| InputError::toml(path, text, e))?;
     serde_path_to_error::deserialize(de).map_err(|e| {
         let field = e.path().to_string();
         let inner = e.into_inner();
@@ -108,24 +110,36 @@ pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(
             .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
         let msg = inner.message().to_string();
         match (line, field.as_str()) {
-            (_, ".") | (_, "") => TerrainError::toml(path, text, inner),
-            (Some(line), _) => TerrainError::Line {
+            (_, ".") | (_, "") => InputError::toml(path, text, inner),
+            (Some(line), _) => InputError::Line {
                 path: path.into(),
                 line,
                 expected: format!("field `{field}`: {msg}"),
             },
-            (None, _) => TerrainError::field(path, field, msg),
+            (None, _) => InputError::field(path, field, msg),
         }
     })
 }
 
 /// Read a whole file, naming it on failure.
-pub(crate) fn read_bytes(path: &std::path::Path) -> Result<Vec<u8>, TerrainError> {
-    std::fs::read(path).map_err(|e| TerrainError::io(path, e))
+pub(crate) fn read_bytes(path: &std::path::Path) -> Result<Vec<u8>, InputError> {
+    std::fs::read(path).map_err(|e| InputError::io(path, e))
 }
 
 /// Read a whole text file, naming it on failure.
-pub(crate) fn read_text(path: &std::path::Path) -> Result<String, TerrainError> {
+pub(crate) fn read_text(path: &std::path::Path) -> Result<String, InputError> {
     let bytes = read_bytes(path)?;
-    String::from_utf8(bytes).map_err(|e| TerrainError::format(path, format!("not UTF-8 text: {e}")))
+    String::from_utf8(bytes).map_err(|e| InputError::format(path, format!("not UTF-8 text: {e}")))
+}
+
+/// Parse JSON, reporting the file, line and column of a syntax or type error.
+pub fn parse_json<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    text: &str,
+) -> Result<T, InputError> {
+    serde_json::from_str(text).map_err(|e| InputError::Line {
+        path: PathBuf::from(path),
+        line: e.line(),
+        expected: format!("{e}"),
+    })
 }
