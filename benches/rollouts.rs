@@ -6,6 +6,7 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use hfta::bench;
 use hfta::pipeline;
 use hfta::rollout::Outcome;
+use hfta::rollout::backend::Backend;
 use hfta::terrain::Terrain;
 
 fn hfta512(c: &mut Criterion) {
@@ -15,12 +16,11 @@ fn hfta512(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("plan_cpu", |b| {
         b.iter(|| {
-            let out =
-                pipeline::plan(&t, &req, &mut pipeline::cpu_runner, &mut |_, _, _| {}).unwrap();
+            let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
             assert!(out.scores[0].outcome == Outcome::Reached);
         })
     });
-    let out = pipeline::plan(&t, &req, &mut pipeline::cpu_runner, &mut |_, _, _| {}).unwrap();
+    let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
     g.throughput(Throughput::Elements(out.batch.jobs.len() as u64));
     g.bench_function("rollouts_cpu", |b| {
         b.iter(|| {

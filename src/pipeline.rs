@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::path::NamedPath;
 use crate::plan::{self, PlanError, PlanParams, Planned};
+use crate::rollout::backend::Backend;
 use crate::rollout::cost::{self, CostWeights, RankBy, Score};
 use crate::rollout::{Batch, BatchSpec, RolloutError, RolloutResult, Rover};
 use crate::terrain::Terrain;
@@ -110,18 +111,12 @@ pub enum PipelineError {
     Rollout(#[from] RolloutError),
 }
 
-/// A function that runs a batch and names its backend.
-pub type Runner<'a> = &'a mut dyn FnMut(
-    &Batch,
-    &mut dyn FnMut(usize, usize),
-) -> Result<(Vec<RolloutResult>, String), RolloutError>;
-
-/// Run the whole pipeline. `runner` executes the rollouts (CPU or GPU); `progress` hears
+/// Run the whole pipeline. `backend` runs the rollouts (CPU lanes or GPU); `progress` hears
 /// about stages (`stage`, done, total).
 pub fn plan(
     t: &Terrain,
     req: &PlanRequest,
-    runner: Runner,
+    backend: &mut Backend,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<PlanOutcome, PipelineError> {
     let t_all = Instant::now();
@@ -155,7 +150,7 @@ pub fn plan(
     let batch = Batch::new(t, &req.rover, &named, &req.batch)?;
     times.batch_s = t0.elapsed().as_secs_f64();
     let t0 = Instant::now();
-    let (results, backend) = runner(&batch, &mut |d, n| progress("rollouts", d, n))?;
+    let (results, backend) = backend.run(&batch, &mut |d, n| progress("rollouts", d, n))?;
     times.rollout_s = t0.elapsed().as_secs_f64();
     let t0 = Instant::now();
     let names: Vec<String> = named.iter().map(|n| n.name.clone()).collect();
@@ -179,12 +174,4 @@ pub fn plan(
         throughput,
         backend,
     })
-}
-
-/// The CPU runner (the CPU [`crate::rollout::backend::Backend`]).
-pub fn cpu_runner(
-    batch: &Batch,
-    progress: &mut dyn FnMut(usize, usize),
-) -> Result<(Vec<RolloutResult>, String), RolloutError> {
-    crate::rollout::backend::Backend::Cpu.run(batch, progress)
 }

@@ -21,6 +21,7 @@
 use hfta::bench;
 use hfta::path::NamedPath;
 use hfta::pipeline;
+use hfta::rollout::backend::Backend;
 use hfta::rollout::gpu::{GpuContext, adapter_required};
 use hfta::rollout::{Batch, BatchSpec, RolloutResult, Rover};
 use hfta::terrain::Terrain;
@@ -112,7 +113,7 @@ fn three_terrains_256_rollouts_each() {
     let out = pipeline::plan(
         &t,
         &bench::hfta512_request(256),
-        &mut pipeline::cpu_runner,
+        &mut Backend::Cpu,
         &mut |_, _, _| {},
     )
     .unwrap();
@@ -123,7 +124,7 @@ fn three_terrains_256_rollouts_each() {
     let mut req = bench::hfta512_request(256);
     req.start = [2.0, 3.0];
     req.goal = [12.0, 3.0];
-    let out = pipeline::plan(&t, &req, &mut pipeline::cpu_runner, &mut |_, _, _| {}).unwrap();
+    let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
     agree(&mut g, &out.batch, "slope-up10-roll20");
     // Rough field with four soils, 16 candidates x 16 soil samples, skid-steer rover too.
     let t = Terrain::load("rough-field").unwrap();
@@ -131,7 +132,7 @@ fn three_terrains_256_rollouts_each() {
     req.start = [2.0, 8.0];
     req.goal = [22.0, 8.0];
     req.batch.soil_samples = 16;
-    let out = pipeline::plan(&t, &req, &mut pipeline::cpu_runner, &mut |_, _, _| {}).unwrap();
+    let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
     assert_eq!(out.batch.jobs.len(), 256);
     agree(&mut g, &out.batch, "rough-field (mixed soils, 16 samples)");
     let paths: Vec<NamedPath> = out
@@ -173,7 +174,7 @@ proptest! {
         if skid {
             req.rover = Rover::p3at();
         }
-        let Ok(out) = pipeline::plan(&t, &req, &mut pipeline::cpu_runner, &mut |_, _, _| {}) else { return Ok(()) };
+        let Ok(out) = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}) else { return Ok(()) };
         agree_within(&mut g, &out.batch, &format!("random case seed {seed}"), if skid { SKID_REL } else { 1e-3 });
     }
 }

@@ -7,6 +7,7 @@ use hfta::path::{NamedPath, PathError};
 use hfta::pipeline::{self, PlanRequest};
 use hfta::plan::PlanParams;
 use hfta::plan::perturb::PerturbParams;
+use hfta::rollout::backend::Backend;
 use hfta::rollout::cost::{self, CostWeights, RankBy};
 use hfta::rollout::{Batch, BatchSpec, Outcome, RolloutError, Rover};
 use hfta::terrain::Terrain;
@@ -91,7 +92,7 @@ fn same_seed_same_plan() {
         pipeline::plan(
             &t,
             &small_request(seed, 1),
-            &mut pipeline::cpu_runner,
+            &mut Backend::Cpu,
             &mut |_, _, _| {},
         )
         .unwrap()
@@ -284,7 +285,7 @@ fn the_lane_engine_gives_the_scalar_twins_states_bit_for_bit() {
             req.rover = rover.clone();
             req.batch.soil_samples = samples;
             req.batch.adaptive = rover.wheels_b.len() == 4;
-            let out = pipeline::plan(&t, &req, &mut pipeline::cpu_runner, &mut |_, _, _| {})
+            let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {})
                 .unwrap_or_else(|e| panic!("{terrain}: {e}"));
             check(terrain, &out.batch);
         }
@@ -322,7 +323,7 @@ fn no_candidate_leaves_the_map_on_the_shipped_terrains() {
         let t = Terrain::load(name).unwrap();
         let mut req = hfta::bench::hfta512_request(n);
         (req.start, req.goal, req.rover) = (start, goal, rover);
-        let out = pipeline::plan(&t, &req, &mut pipeline::cpu_runner, &mut |_, _, _| {}).unwrap();
+        let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
         let off = out
             .results
             .iter()

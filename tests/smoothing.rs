@@ -85,11 +85,12 @@ fn a_point_inside_an_obstacle_makes_the_corridor_infeasible() {
 #[test]
 fn candidates_near_the_map_edge_are_smoothed_onto_the_map() {
     use hfta::pipeline;
+    use hfta::rollout::backend::Backend;
     let t = hfta::terrain::Terrain::load("bump-turns").unwrap();
     let mut req = hfta::bench::hfta512_request(12);
     req.start = [2.0, 2.0];
     req.goal = [17.0, 18.0];
-    let out = pipeline::plan(&t, &req, &mut pipeline::cpu_runner, &mut |_, _, _| {})
+    let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {})
         .unwrap_or_else(|e| panic!("{e}"));
     let [x0, y0, x1, y1] = t.height.extent_w();
     for c in &out.planned.candidates {

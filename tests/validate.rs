@@ -4,6 +4,7 @@
 
 use hfta::pipeline;
 use hfta::rollout::Rover;
+use hfta::rollout::backend::Backend;
 use hfta::terrain::Terrain;
 use hfta::yard::drive::{ControllerKind, DriveConfig};
 use hfta::yard::sim::SimConfig;
@@ -14,7 +15,7 @@ fn drives_across_the_ranking_match_their_predictions() {
     let t = Terrain::load("mars-yard").unwrap();
     let mut req = hfta::bench::hfta512_request(12);
     (req.start, req.goal, req.rover) = ([0.5, 1.5], [3.0, 1.2], Rover::p3at());
-    let out = pipeline::plan(&t, &req, &mut pipeline::cpu_runner, &mut |_, _, _| {}).unwrap();
+    let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
     let picks = validate::span(&out.scores, 3);
     assert_eq!(picks.len(), 3);
     let cfg = DriveConfig::for_rover(&req.rover, ControllerKind::Carrot);

@@ -66,10 +66,10 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     let t = Terrain::load("hemisphere").context("the shipped hemisphere terrain")?;
     let req = bench::hfta512_request(a.candidates.max(1));
-    let mut runner = a.backend.runner()?;
+    let mut backend = a.backend.select()?;
     let mut runs = Vec::new();
     for _ in 0..a.repeat.max(1) {
-        runs.push(pipeline::plan(&t, &req, &mut *runner, &mut |_, _, _| {})?);
+        runs.push(pipeline::plan(&t, &req, &mut backend, &mut |_, _, _| {})?);
     }
     runs.sort_by(|x, y| x.times.total_s.total_cmp(&y.times.total_s));
     let m = &runs[runs.len() / 2];
@@ -103,7 +103,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         for n in bench::scaling_sizes(a.scaling_max) {
             let b = bench::scaling_batch(&t, cands, n);
             let t0 = Instant::now();
-            let (r, _) = runner(&b, &mut |_, _| {})?;
+            let (r, _) = backend.run(&b, &mut |_, _| {})?;
             let wall = t0.elapsed().as_secs_f64();
             let th = Throughput::of(&b, &r, wall);
             println!(

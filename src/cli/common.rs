@@ -113,14 +113,6 @@ pub struct RolloutArgs {
     pub backend: BackendArgs,
 }
 
-/// A boxed batch runner.
-pub type Runner = Box<
-    dyn FnMut(
-        &Batch,
-        &mut dyn FnMut(usize, usize),
-    ) -> Result<(Vec<RolloutResult>, String), hfta::rollout::RolloutError>,
->;
-
 /// Which backend runs the rollouts.
 #[derive(clap::Args, Debug, Clone)]
 pub struct BackendArgs {
@@ -133,10 +125,9 @@ pub struct BackendArgs {
 use hfta::rollout::backend::{Backend, BackendChoice};
 
 impl BackendArgs {
-    /// The runner of the chosen backend.
-    pub fn runner(&self) -> anyhow::Result<Runner> {
-        let mut b = Backend::select(self.backend)?;
-        Ok(Box::new(move |batch, progress| b.run(batch, progress)))
+    /// The chosen backend, acquired.
+    pub fn select(&self) -> anyhow::Result<Backend> {
+        Ok(Backend::select(self.backend)?)
     }
 }
 
@@ -194,12 +185,11 @@ impl RolloutArgs {
     }
     /// Run a batch on the chosen backend; returns the results and the backend's description.
     pub fn run(&self, batch: &Batch) -> anyhow::Result<(Vec<RolloutResult>, String)> {
-        let mut r = self.backend.runner()?;
-        Ok(r(batch, &mut |_, _| {})?)
+        Ok(self.backend.select()?.run(batch, &mut |_, _| {})?)
     }
 
-    /// The batch runner of the chosen backend.
-    pub fn runner(&self) -> anyhow::Result<Runner> {
-        self.backend.runner()
+    /// The chosen backend, acquired.
+    pub fn backend(&self) -> anyhow::Result<Backend> {
+        self.backend.select()
     }
 }

@@ -113,8 +113,8 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
             eprintln!("  {stage} done");
         }
     };
-    let mut runner = a.rollout.runner()?;
-    let out = pipeline::plan(&t, &req, &mut *runner, &mut progress).context("planning")?;
+    let mut backend = a.rollout.backend()?;
+    let out = pipeline::plan(&t, &req, &mut backend, &mut progress).context("planning")?;
     report(&a, &t, &req, &out)
 }
 

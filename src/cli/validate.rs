@@ -80,8 +80,8 @@ pub fn run(mut a: ValidateArgs) -> anyhow::Result<()> {
         req.batch.soil_samples == 1,
         "--soil-samples: validation drives the nominal soil; expected 1"
     );
-    let mut runner = a.rollout.runner()?;
-    let out = pipeline::plan(&t, &req, &mut *runner, &mut |_, _, _| {}).context("planning")?;
+    let mut backend = a.rollout.backend()?;
+    let out = pipeline::plan(&t, &req, &mut backend, &mut |_, _, _| {}).context("planning")?;
     let picks = validate::span(&out.scores, a.drive);
     anyhow::ensure!(
         picks.len() >= 2,
