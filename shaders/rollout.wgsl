@@ -1,5 +1,5 @@
 // SWS-1 rollouts: one invocation drives one rollout (candidate x soil sample) for a chunk of
-// steps. CPU twin: src/rollout/cpu/rollout.rs (same function names, same order of
+// steps. CPU twin: src/rollout/cpu/reference.rs (same function names, same order of
 // operations) and src/rollout/wheel.rs (exp_approx, janosi*, slip). Structs: keep in sync with
 // src/rollout/types.rs and src/rollout/wheel.rs (checked by tests/wgsl_layout.rs).
 

@@ -4,7 +4,7 @@
 
 use hfta::control::follower::{self, Timing};
 use hfta::path::NamedPath;
-use hfta::rollout::cpu::rollout::{attitude, physics, wheel_commands};
+use hfta::rollout::cpu::reference::{attitude, physics, wheel_commands};
 use hfta::rollout::{Batch, BatchSpec, Outcome, Rover};
 use hfta::terrain::Terrain;
 
@@ -39,7 +39,7 @@ fn no_latency_at_the_step_rate_is_control_every_step() {
         let job = b.jobs[0];
         let path = b.path_points(0);
         let g = b.params.gains();
-        let mut s = hfta::rollout::cpu::rollout::initial_state(&b.points, &job);
+        let mut s = hfta::rollout::cpu::reference::initial_state(&b.points, &job);
         let mut poses = Vec::new();
         loop {
             let att = attitude(&inp, &mut s).expect("stays on the map");

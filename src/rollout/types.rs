@@ -214,7 +214,7 @@ mod tests {
 
     use super::{OBSTACLE_CELL, status};
     use crate::control::follower::{COMMAND_QUEUE, NEAR_WINDOW};
-    use crate::rollout::cpu::rollout as twin;
+    use crate::rollout::cpu::reference as twin;
 
     /// `const NAME: TYPE = VALUE;` lines of the kernel, by name.
     fn wgsl_constants() -> HashMap<String, String> {

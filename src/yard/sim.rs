@@ -15,7 +15,7 @@ use bytemuck::Zeroable;
 
 use super::protocol::{self, Decoder, Packet, Sip, cmd};
 use crate::path::NamedPath;
-use crate::rollout::cpu::rollout::plant_step;
+use crate::rollout::cpu::reference::plant_step;
 use crate::rollout::types::{State, status};
 use crate::rollout::{Batch, BatchSpec, Rover};
 use crate::terrain::Terrain;

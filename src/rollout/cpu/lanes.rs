@@ -9,12 +9,12 @@
 //! and the wheel-soil physics (Bekker contact, the lateral and longitudinal Newton solves with a
 //! Janosi exponential per wheel and iteration, the skid-steer yaw balance). [`run_batch`] picks
 //! AVX-512 or AVX2 code at run time where the CPU has them. Every lane does exactly the
-//! arithmetic of the scalar twin ([`super::rollout`]) in the same order (the wheel functions
+//! arithmetic of the scalar twin ([`super::reference`]) in the same order (the wheel functions
 //! are the scalar ones, called lane by lane; inlined, their branches become selects), no fused
 //! multiply-adds (Rust never contracts), and Newton iterations masked per lane (a lane that
 //! converged keeps its iterate and re-evaluates the residual at it, which gives the same
 //! thrusts again). So a batch gives
-//! bit-for-bit the states of [`super::rollout::run_job`], which the tests check.
+//! bit-for-bit the states of [`super::reference::run_job`], which the tests check.
 //!
 //! Why across rollouts and not across wheels: vectorising the per-wheel loops of one rollout
 //! was measured bit-identical and no faster (six wheels fill eight lanes badly, and the solves'
@@ -32,7 +32,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use bytemuck::Zeroable;
 
-use super::rollout::{
+use super::reference::{
     Attitude, BETA_TOL, Command, Inputs, LATERAL_MIN_N, NEWTON_ITERS, OFF_MAP_CELL, Physics,
     SPEED_TOL_MPS, Solved, V_EPS, YAW_TOL_RPS, account, apply_due, cell_at, goal_of, initial_state,
     integrate, issue, newton_update, sense_follow, senses_now,
@@ -273,7 +273,7 @@ fn trunc_u32(v: f32) -> u32 {
         .wrapping_sub(0x4B00_0000)
 }
 
-/// [`super::rollout::attitude`] for the `live` lanes: trigonometry and the body-centre check
+/// [`super::reference::attitude`] for the `live` lanes: trigonometry and the body-centre check
 /// per lane, wheel positions, grid indices and the bilinear heights across lanes, the table
 /// lookups lane by lane. Stopped lanes get their status and `None`.
 #[inline(always)]
@@ -395,7 +395,7 @@ fn attitude_lanes<const L: usize>(
     out
 }
 
-/// [`super::rollout::physics`] for the lanes with a command (`cmds[l]` is `Some`), in step
+/// [`super::reference::physics`] for the lanes with a command (`cmds[l]` is `Some`), in step
 /// with each other. Lanes without one take part with harmless stand-in values and are left
 /// untouched.
 #[inline(always)]
@@ -453,7 +453,7 @@ fn physics_lanes<const L: usize>(
             inv_k[i][l] = soil.inv_k;
         }
     }
-    // Wheel commands ([`super::rollout::wheel_commands`] across lanes).
+    // Wheel commands ([`super::reference::wheel_commands`] across lanes).
     for i in 0..n {
         let xb = p.wheels[i][0];
         let yb = p.wheels[i][1];

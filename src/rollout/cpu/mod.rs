@@ -1,11 +1,11 @@
 //! The CPU backend: rayon workers, each advancing a group of rollouts together on SIMD lanes
-//! ([`lanes`]), every lane running the CPU twin of the WGSL kernel ([`rollout`]).
+//! ([`lanes`]), every lane running the CPU twin of the WGSL kernel ([`reference`](mod@reference)).
 
 pub mod lanes;
-pub mod rollout;
+pub mod reference;
 
 use super::types::State;
-pub use rollout::{Inputs, TracePoint, run_job};
+pub use reference::{Inputs, TracePoint, run_job};
 
 /// Run every job of `inp` on the CPU; `progress(done, total)` is called now and then.
 pub fn run_batch(inp: &Inputs, progress: &mut dyn FnMut(usize, usize)) -> Vec<State> {

@@ -385,7 +385,7 @@ impl GpuContext {
         let init: Vec<State> = b
             .jobs
             .iter()
-            .map(|j| super::cpu::rollout::initial_state(&b.points, j))
+            .map(|j| super::cpu::reference::initial_state(&b.points, j))
             .collect();
         q.write_buffer(&bb.states, 0, bytemuck::cast_slice(&init));
         q.write_buffer(

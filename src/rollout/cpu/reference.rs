@@ -1,8 +1,9 @@
-//! CPU twin of `shaders/rollout.wgsl`: the SWS-1 rollout step, one function per WGSL
-//! function, same names, same order of operations, so the two read side by side. The WGSL
-//! `step` is cut here into [`command`] ([`attitude`], [`steer`]), [`wheel_commands`],
-//! [`physics`] and [`account`], so the lane engine (`super::lanes`) can run each part either per
-//! rollout or across rollouts.
+//! The reference CPU twin of `shaders/rollout.wgsl`: the SWS-1 rollout step, one function per
+//! WGSL function, same names, same order of operations, so the two read side by side. The WGSL
+//! `step` is cut here into [`command`] ([`attitude`], then at a sensing [`sense_follow`],
+//! the follower's body command and [`issue`], then [`apply_due`]), [`wheel_commands`],
+//! [`physics`] and [`account`], so the lane engine (`super::lanes`) can run each part either
+//! per rollout or across rollouts.
 #![allow(
     clippy::too_many_arguments,
     clippy::needless_range_loop,
