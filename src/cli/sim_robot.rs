@@ -103,9 +103,10 @@ pub(super) fn parse_size(s: &str, what: &str) -> anyhow::Result<(u32, u32)> {
 /// Start the synthetic overhead camera: render at `hz`, stream to clients, optionally record.
 fn start_camera(a: &SimArgs, t: &Terrain, robot: Arc<SimRobot>) -> anyhow::Result<()> {
     use hfta::vision::camera_model::CameraModel;
+    use hfta::vision::camera_server::{self, Recorder};
     use hfta::vision::config::DotLayout;
     use hfta::vision::render::{Effects, YardScene};
-    use hfta::vision::stream::{FrameHeader, FrameServer};
+    use hfta::vision::stream::FrameServer;
     let Some(addr) = &a.camera else { return Ok(()) };
     let (w, h) = parse_size(&a.camera_size, "--camera-size")?;
     anyhow::ensure!(
@@ -129,7 +130,7 @@ fn start_camera(a: &SimArgs, t: &Terrain, robot: Arc<SimRobot>) -> anyhow::Resul
         corrupt_prob: a.camera_corrupt,
         ..Default::default()
     };
-    let mut scene = YardScene::new(t, cam, DotLayout::default(), fx, a.camera_seed);
+    let scene = YardScene::new(t, cam, DotLayout::default(), fx, a.camera_seed);
     if let Some(p) = &a.camera_pairs_out {
         let pairs = scene.calibration_pairs(yard, 9, 5);
         hfta::vision::pairs::write_pairs(p, &pairs)?;
@@ -138,79 +139,14 @@ fn start_camera(a: &SimArgs, t: &Terrain, robot: Arc<SimRobot>) -> anyhow::Resul
     let server =
         FrameServer::bind(addr).with_context(|| format!("--camera {addr}: cannot bind"))?;
     println!("camera on {} ({w}x{h} at {} Hz)", server.addr, a.camera_hz);
-    let record = a.camera_record.clone();
-    let mut truth_csv = match &record {
-        Some(dir) => {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("{}: cannot create", dir.display()))?;
-            let f = std::fs::File::create(dir.join("truth.csv"))
-                .with_context(|| format!("{}: cannot create truth.csv", dir.display()))?;
-            let mut f = std::io::BufWriter::new(f);
-            use std::io::Write;
-            writeln!(f, "file,t_s,x_m,y_m,th_rad,flags")?;
-            Some(f)
-        }
+    let recorder = match &a.camera_record {
+        Some(dir) => Some(
+            Recorder::create(dir)
+                .with_context(|| format!("--camera-record {}: cannot create", dir.display()))?,
+        ),
         None => None,
     };
-    let period = Duration::from_secs_f64(1.0 / a.camera_hz);
-    std::thread::spawn(move || {
-        use std::io::Write;
-        let t0 = std::time::Instant::now();
-        let mut next = t0;
-        let mut seq = 0u64;
-        loop {
-            next += period;
-            let now = std::time::Instant::now();
-            if next > now {
-                std::thread::sleep(next - now);
-            }
-            if server.clients() == 0 && truth_csv.is_none() {
-                continue;
-            }
-            let t_s = t0.elapsed().as_secs_f64();
-            let pose = robot.truth();
-            let f = scene.render(Some(pose), t_s);
-            let flags = match f.corruption {
-                Some((_, true)) => 3,
-                Some((_, false)) => 1,
-                None => 0,
-            };
-            let hdr = FrameHeader {
-                seq,
-                t_s,
-                width: f.width as u16,
-                height: f.height as u16,
-                flags,
-                truth: pose,
-            };
-            server.publish(&hdr, &f.bgr);
-            if let (Some(dir), Some(csv)) = (&record, truth_csv.as_mut()) {
-                let name = format!("frame{seq:06}.png");
-                let rgb: Vec<u8> = f
-                    .bgr
-                    .chunks_exact(3)
-                    .flat_map(|p| [p[2], p[1], p[0]])
-                    .collect();
-                let ok = hfta::viz::write_rgb_png(&dir.join(&name), f.width, f.height, &rgb)
-                    .is_ok()
-                    && writeln!(
-                        csv,
-                        "{name},{t_s:.4},{:.5},{:.5},{:.5},{flags}",
-                        pose[0], pose[1], pose[2]
-                    )
-                    .is_ok()
-                    && csv.flush().is_ok();
-                if !ok {
-                    eprintln!(
-                        "sim-robot: cannot record to {}; recording stopped",
-                        dir.display()
-                    );
-                    truth_csv = None;
-                }
-            }
-            seq += 1;
-        }
-    });
+    camera_server::spawn(scene, server, a.camera_hz, recorder, move || robot.truth());
     Ok(())
 }
 

@@ -2,13 +2,14 @@
 //! camera of the simulated yard.
 //!
 //! - [`config`]: the localizer's settings and the image-to-world homography (pure Rust).
-//! - [`camera_model`], [`render`], [`stream`]: the synthetic camera and its frame stream, used by
-//!   `hfta sim-robot` (pure Rust, always built).
+//! - [`camera_model`], [`render`], [`stream`], [`camera_server`]: the synthetic camera, its
+//!   frame stream and the thread that runs it for `hfta sim-robot` (pure Rust, always built).
 //! - `locate`, `source`, `calibrate` (feature `vision`, OpenCV): the Appendix A pipeline, frame
 //!   sources (camera device, video file, image folder, the simulator's stream) and the
 //!   homography fit.
 
 pub mod camera_model;
+pub mod camera_server;
 pub mod config;
 pub mod pairs;
 pub mod render;
