@@ -303,8 +303,9 @@ fn show_view(extras: &mut Extras<'_>, frame: &ViewFrame) -> bool {
     quit
 }
 
-/// Drive `path` (yard frame, dense) to its end. Writes one CSV row per cycle to `log`, stops the
-/// robot and flushes the log however the run ends.
+/// Drive `path` (yard frame, evenly spaced at the follower's spacing, as the rollouts resample
+/// a candidate) to its end with the controller of `cfg`. Writes one CSV row per cycle to
+/// `log`, stops the robot and flushes the log however the run ends.
 #[allow(clippy::too_many_arguments)]
 pub fn drive(
     robot: &mut dyn Robot,
