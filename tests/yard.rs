@@ -158,7 +158,8 @@ fn metrics(log: &Path) -> Metrics {
 /// One drive on the in-process simulated Pioneer (the `Robot` trait, no link): `path` of
 /// mars-yard with every cell of `soil`, from the path's start; writes the log and its metrics.
 fn drive_in_process(soil: &str, path: &str, ctl: ControllerKind, log: &Path) {
-    use hfta::yard::drive::{DriveConfig, Extras, SimTruth};
+    use hfta::yard::drive::{DriveConfig, Extras};
+    use hfta::yard::pose_source::SimTruth;
     let lib = hfta::terrain::SoilLibrary::builtin();
     let t = hfta::terrain::Terrain::load("mars-yard")
         .unwrap()

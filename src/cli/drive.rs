@@ -11,8 +11,9 @@ use hfta::plan_file::PlanFile;
 use hfta::pose::Pose2;
 use hfta::rollout::Rover;
 use hfta::yard::client::Pioneer;
-use hfta::yard::drive::{self, ControllerKind, DriveConfig, Odometry, PoseSource, SimTruth};
+use hfta::yard::drive::{self, ControllerKind, DriveConfig};
 use hfta::yard::link::LinkSpec;
+use hfta::yard::pose_source::{Odometry, PoseSource, SimTruth};
 
 /// Arguments of `hfta drive`.
 #[derive(clap::Args, Debug)]
@@ -321,7 +322,7 @@ fn open_viewer(
     a: &DriveArgs,
     pts: &[[f64; 2]],
     rate_hz: f64,
-    camera: Option<hfta::yard::camera::CameraFeed>,
+    camera: Option<hfta::yard::pose_source::CameraFeed>,
 ) -> anyhow::Result<Option<Box<dyn drive::Viewer>>> {
     if !a.view && a.view_record.is_none() {
         return Ok(None);

@@ -2,70 +2,10 @@
 //! as fast as the camera sends them, localizes each with the Appendix A pipeline and keeps the
 //! newest fix; the loop takes the newest reliable one and gets `None` (hold, then slow) when
 //! the newest frame failed its checks or is stale. Every frame is logged; where the source
-//! knows the truth (the synthetic camera) the errors are summed up into [`CameraStats`].
-
-use serde::{Deserialize, Serialize};
-
-/// How the camera did over a run.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct CameraStats {
-    /// Frames received.
-    pub frames: u64,
-    /// Frames that gave a pose.
-    pub ok: u64,
-    /// Frames without the rover.
-    pub not_found: u64,
-    /// Frames that failed a check (corrupted, torn, a dot missing).
-    pub unreliable: u64,
-    /// Frames the simulator says it corrupted.
-    pub corrupted_by_sim: u64,
-    /// Of those, how many still gave a pose (their band missed the rover or left it intact).
-    pub corrupted_accepted: u64,
-    /// Camera rate, frames per second of run.
-    pub rate_hz: f64,
-    /// Mean processing time per frame, ms.
-    pub mean_ms: f64,
-    /// Position error against the truth, cm: p50, p95, max (empty without truth).
-    pub position_cm: Vec<f64>,
-    /// Heading error, deg: p50, p95, max.
-    pub heading_deg: Vec<f64>,
-}
-
-impl CameraStats {
-    /// Percentiles p50, p95 and max of `v` (empty stays empty).
-    pub fn summary(v: &mut [f64]) -> Vec<f64> {
-        if v.is_empty() {
-            return vec![];
-        }
-        v.sort_by(|a, b| a.total_cmp(b));
-        let at = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
-        vec![at(0.5), at(0.95), at(1.0)]
-    }
-
-    /// One line for people.
-    pub fn line(&self) -> String {
-        let dist = |name: &str, unit: &str, v: &[f64]| match v {
-            [a, b, c] => format!("{name} p50 {a:.2} p95 {b:.2} max {c:.2} {unit}"),
-            _ => format!("{name}: no truth"),
-        };
-        format!(
-            "camera: {} frames at {:.1} Hz, {} ok, {} not found, {} unreliable ({} corrupted by the sim, {} of those still usable); {:.2} ms/frame; {}; {}",
-            self.frames,
-            self.rate_hz,
-            self.ok,
-            self.not_found,
-            self.unreliable,
-            self.corrupted_by_sim,
-            self.corrupted_accepted,
-            self.mean_ms,
-            dist("position error", "cm", &self.position_cm),
-            dist("heading error", "deg", &self.heading_deg),
-        )
-    }
-}
+//! knows the truth (the synthetic camera) the errors are summed up into [`super::pose_source::CameraStats`].
 
 #[cfg(feature = "vision")]
-pub use with_opencv::{CameraFeed, CameraPose, CameraTally, FRAME_LOG_HEADER};
+pub use with_opencv::{CameraPose, CameraTally, FRAME_LOG_HEADER};
 
 #[cfg(feature = "vision")]
 mod with_opencv {
@@ -75,18 +15,16 @@ mod with_opencv {
     use std::sync::{Arc, Mutex};
     use std::time::{Duration, Instant};
 
-    use super::CameraStats;
     use crate::pose::{Pose2, wrap_angle};
     use crate::vision::VisionError;
     use crate::vision::config::LocatorConfig;
     use crate::vision::locate::{Fix, FixStatus, Locator};
     use crate::vision::source::{Captured, FrameSource};
     use crate::yard::YardError;
-    use crate::yard::drive::PoseSource;
+    use crate::yard::pose_source::PoseSource;
+    use crate::yard::pose_source::{CameraFeed, CameraStats};
 
     /// The newest frame and its dot centroids (captured-frame pixels), for the driver's view.
-    pub type CameraFeed = Arc<Mutex<Option<(opencv::core::Mat, [Option<[f64; 2]>; 3])>>>;
-
     /// Columns of the per-frame camera log (`drive`'s `<log>.camera.csv`, `locate --out`).
     pub const FRAME_LOG_HEADER: &str = "seq,t_s,status,x_m,y_m,th_rad,true_x_m,true_y_m,true_th_rad,err_cm,err_deg,ms,sim_flags,detail";
 
@@ -330,7 +268,7 @@ mod with_opencv {
             "camera"
         }
 
-        fn camera_feed(&self) -> Option<super::CameraFeed> {
+        fn camera_feed(&self) -> Option<CameraFeed> {
             Some(self.feed())
         }
 

@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use super::YardError;
 use super::link::{Link, LinkSpec};
 use super::protocol::{self, Decoder, Packet, Sip, cmd};
+use super::robot::{Robot, Telemetry};
 
 /// How long to wait for each handshake reply.
 pub const SYNC_REPLY_TIMEOUT: Duration = Duration::from_millis(1000);
@@ -17,23 +18,6 @@ pub const SYNC_REPLY_TIMEOUT: Duration = Duration::from_millis(1000);
 pub const SYNC_RETRIES: u32 = 4;
 /// The control loop stops the robot when no SIP came for this long.
 pub const SIP_TIMEOUT: Duration = Duration::from_millis(1000);
-
-/// What the reader thread has seen.
-#[derive(Clone, Debug, Default)]
-pub struct Telemetry {
-    /// Latest SIP and when it arrived.
-    pub sip: Option<(Instant, Sip)>,
-    /// Odometry unwrapped from the 15-bit counters: x, y (m) in the robot's start frame.
-    pub odom_m: [f64; 2],
-    /// Latest SIMSTAT true pose (x, y, heading) and when it arrived.
-    pub truth: Option<(Instant, [f64; 3])>,
-    /// Wheel energy the simulator's plant has spent (hfta's SIMSTAT extension), J.
-    pub plant_energy_j: Option<f64>,
-    /// Decoder counters.
-    pub stats: protocol::DecodeStats,
-    /// SIPs received.
-    pub sips: u64,
-}
 
 /// A connected, opened Pioneer.
 pub struct Pioneer {
@@ -284,7 +268,7 @@ fn read_loop(
     }
 }
 
-impl super::robot::Robot for Pioneer {
+impl Robot for Pioneer {
     fn fresh_sip(&self) -> Result<Sip, YardError> {
         Pioneer::fresh_sip(self)
     }

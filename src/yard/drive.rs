@@ -11,67 +11,12 @@ use serde::{Deserialize, Serialize};
 
 use super::YardError;
 use super::log::{LOG_HEADER, LogRow};
+use super::pose_source::PoseSource;
 use super::robot::Robot;
 use super::slip::{SlipWindow, no_fix_share};
 use crate::control::follower::{self, FollowerConfig, Gains};
 use crate::pose::{Pose2, wrap_angle};
 use crate::rollout::Rover;
-
-/// Where the loop's pose comes from. `None` means "no reliable fix this cycle": the loop
-/// holds its last command instead of steering on a bad fix.
-pub trait PoseSource {
-    /// The current pose, if reliable.
-    fn pose(&mut self, robot: &dyn Robot) -> Result<Option<Pose2>, YardError>;
-    /// Name for the log.
-    fn name(&self) -> &'static str;
-    /// How a camera source did (frames, failures, error against the truth).
-    fn camera_stats(&self) -> Option<super::camera::CameraStats> {
-        None
-    }
-    /// The camera's newest frames, for the driver's view.
-    #[cfg(feature = "vision")]
-    fn camera_feed(&self) -> Option<super::camera::CameraFeed> {
-        None
-    }
-}
-
-/// The robot's own odometry, placed in the yard frame by the start pose.
-pub struct Odometry {
-    /// Yard pose of the odometry origin.
-    pub start: Pose2,
-}
-
-impl PoseSource for Odometry {
-    fn pose(&mut self, robot: &dyn Robot) -> Result<Option<Pose2>, YardError> {
-        let sip = robot.fresh_sip()?;
-        let t = robot.telemetry();
-        Ok(Some(self.start.compose(Pose2 {
-            x_m: t.odom_m[0],
-            y_m: t.odom_m[1],
-            yaw_rad: sip.th_rad,
-        })))
-    }
-    fn name(&self) -> &'static str {
-        "robot"
-    }
-}
-
-/// Simulator truth (SIM_STAT), for the simulated Pioneer and MobileSim.
-pub struct SimTruth;
-
-impl PoseSource for SimTruth {
-    /// The answer to a question asked now (an older answer would add a loop period to the
-    /// sensing latency); no fix when none comes within 150 ms.
-    fn pose(&mut self, robot: &dyn Robot) -> Result<Option<Pose2>, YardError> {
-        robot.fresh_sip()?;
-        Ok(robot
-            .fresh_truth(Duration::from_millis(150))?
-            .map(Pose2::from_array))
-    }
-    fn name(&self) -> &'static str {
-        "sim"
-    }
-}
 
 /// Which controller drives.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -209,7 +154,7 @@ pub struct Metrics {
     pub trained_on: Vec<String>,
     /// For a camera run: frames, failures and the error against the simulator's truth.
     #[serde(default)]
-    pub camera: Option<super::camera::CameraStats>,
+    pub camera: Option<super::pose_source::CameraStats>,
     /// Wheel energy the robot spent (eq. 3), J, where it reports it (hfta's simulator does).
     #[serde(default)]
     pub energy_j: Option<f64>,

@@ -7,6 +7,7 @@ pub mod compare;
 pub mod drive;
 pub mod link;
 pub mod log;
+pub mod pose_source;
 pub mod protocol;
 pub mod report;
 pub mod robot;

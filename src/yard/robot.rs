@@ -9,10 +9,26 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use super::YardError;
-use super::client::Telemetry;
 use super::protocol::{self, Sip};
 use super::sim::{SimConfig, SimRobot};
 use crate::terrain::Terrain;
+
+/// What a robot has reported (for the ARCOS client: what its reader thread has seen).
+#[derive(Clone, Debug, Default)]
+pub struct Telemetry {
+    /// Latest SIP and when it arrived.
+    pub sip: Option<(Instant, Sip)>,
+    /// Odometry unwrapped from the 15-bit counters: x, y (m) in the robot's start frame.
+    pub odom_m: [f64; 2],
+    /// Latest SIMSTAT true pose (x, y, heading) and when it arrived.
+    pub truth: Option<(Instant, [f64; 3])>,
+    /// Wheel energy the simulator's plant has spent (hfta's SIMSTAT extension), J.
+    pub plant_energy_j: Option<f64>,
+    /// Decoder counters.
+    pub stats: protocol::DecodeStats,
+    /// SIPs received.
+    pub sips: u64,
+}
 
 /// A robot the drive loop can drive.
 pub trait Robot {

@@ -11,7 +11,8 @@ use std::time::Duration;
 use serde::Serialize;
 
 use super::client::Pioneer;
-use super::drive::{self, DriveConfig, DriveError, Extras, Metrics, SimTruth};
+use super::drive::{self, DriveConfig, DriveError, Extras, Metrics};
+use super::pose_source::SimTruth;
 use super::sim::{SimConfig, SimRobot};
 use crate::plan_file::Prediction;
 use crate::rollout::cost::{CostWeights, FAIL_COST, Score, hfta_cost};

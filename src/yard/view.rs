@@ -9,8 +9,8 @@ use opencv::core::{self, Mat, Point, Rect, Scalar, Size};
 use opencv::prelude::*;
 use opencv::{highgui, imgproc, videoio};
 
-use super::camera::CameraFeed;
 use super::drive::{ViewFrame, Viewer};
+use super::pose_source::CameraFeed;
 use crate::control::human::Key;
 use crate::vision::VisionError;
 use crate::vision::locate::bgr_mat;
