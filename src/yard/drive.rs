@@ -516,3 +516,56 @@ pub fn drive(
         predicted: None,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metrics_round_trip_through_their_json() {
+        let m = Metrics {
+            controller: ControllerKind::Adaptive,
+            terrain: "sand".into(),
+            path: "curvy-cw".into(),
+            pose: "sim".into(),
+            length_m: 6.0,
+            time_s: 27.8,
+            v_avg: 6.0 / 27.8,
+            path_error_ms: 0.17,
+            delta_avg: 0.17 / 27.8,
+            total_slip_m: 1.35,
+            sigma_avg: 1.35 / 27.8,
+            cycles: 250,
+            reached: true,
+            link_errors: 2,
+            path_points: vec![[0.5, 1.5], [1.0, 1.6]],
+            trained_on: vec!["Adaptive,sand,curvy-cw".into()],
+            camera: None,
+            energy_j: Some(148.2),
+            predicted: Some(crate::plan_file::Prediction {
+                outcome: crate::rollout::Outcome::Reached,
+                time_s: 27.8,
+                energy_j: 148.1,
+                path_error_ms: 0.15,
+                slip_dist_m: 1.35,
+                cost: 0.9,
+            }),
+        };
+        let dir = std::env::temp_dir().join(format!("hfta-metrics-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let log = dir.join("run.csv");
+        m.write(&log.with_extension("json")).unwrap();
+        // Read back through the log's name, as `hfta report run.csv` does.
+        let back = Metrics::read(&log).unwrap();
+        assert_eq!(
+            serde_json::to_value(&back).unwrap(),
+            serde_json::to_value(&m).unwrap()
+        );
+        std::fs::write(dir.join("bad.json"), "{\"controller\": \"Fast\"}").unwrap();
+        let e = Metrics::read(&dir.join("bad.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bad.json") && e.contains("line 1"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
