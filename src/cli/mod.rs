@@ -54,7 +54,8 @@ enum Command {
     /// Sinkage, compaction resistance, thrust and torque of one wheel.
     Wheel(wheel::WheelArgs),
     /// Plan, then drive candidates spanning the ranking on the simulated Pioneer: predicted
-    /// beside executed, and the rank correlation of the HFTA cost.
+    /// beside executed, and the rank correlation of the HFTA cost. The rover is the P3-AT here
+    /// (`--rover` takes a TOML with `base = "p3at"`; the simulated robot is skid-steered).
     Validate(validate::ValidateArgs),
 }
 
