@@ -605,11 +605,16 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
             log
         })
     };
-    let train_logs: Vec<PathBuf> = (0..2)
-        .map(|k| {
+    // Two runs of each autonomous law on curvy-cw: the carrot's shorter radius shows the
+    // network larger heading errors and their correction (with the adaptive runs alone it
+    // sometimes learnt to stall on the unseen curvy-ccw).
+    let train_logs: Vec<PathBuf> = ["adaptive", "adaptive", "carrot", "carrot"]
+        .into_iter()
+        .enumerate()
+        .map(|(k, ctl)| {
             run(
                 "curvy-cw",
-                "adaptive",
+                ctl,
                 None,
                 dir.path().join(format!("train{k}.csv")),
             )
@@ -662,7 +667,13 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
             m.path,
             m.delta_avg
         );
-        assert_eq!(m.trained_on, vec!["Adaptive,sand,curvy-cw".to_string()]);
+        assert_eq!(
+            m.trained_on,
+            vec![
+                "Adaptive,sand,curvy-cw".to_string(),
+                "Carrot,sand,curvy-cw".to_string()
+            ]
+        );
     }
     let rep = hfta()
         .arg("report")

@@ -52,6 +52,12 @@ pub struct Net {
     /// from a speed its training never saw the network extrapolates). 0 in older files.
     #[serde(default)]
     pub start_speed_mps: f32,
+    /// The range of wheel commands in its training runs, m/s: [`Net::control`] keeps its
+    /// outputs inside it, so a network trained on forward driving does not extrapolate into
+    /// reversing (seen on an unseen path: it backed into the yard's edge from the start). Absent
+    /// in older files: no limit beyond the top speed.
+    #[serde(default)]
+    pub cmd_range_mps: Option<[f32; 2]>,
 }
 
 /// One training sample in physical units.
@@ -124,6 +130,7 @@ impl Net {
             top_speed_mps,
             trained_on: Vec::new(),
             start_speed_mps: 0.0,
+            cmd_range_mps: None,
         }
     }
 
@@ -144,7 +151,11 @@ impl Net {
     /// Wheel speeds (m/s) for physical inputs.
     pub fn control(&self, x: &[f32; N_IN]) -> (f32, f32) {
         let (_, o) = self.forward(&self.scaled(x));
-        (o[0] * self.top_speed_mps, o[1] * self.top_speed_mps)
+        let (l, r) = (o[0] * self.top_speed_mps, o[1] * self.top_speed_mps);
+        match self.cmd_range_mps {
+            Some([lo, hi]) => (l.clamp(lo, hi), r.clamp(lo, hi)),
+            None => (l, r),
+        }
     }
 
     fn rms(&self, set: &[Sample]) -> f32 {
@@ -225,6 +236,13 @@ pub fn train(samples: &[Sample], top_speed_mps: f32, tp: &TrainParams) -> (Net, 
         .collect();
     forward.sort_by(f32::total_cmp);
     net.start_speed_mps = forward.get(forward.len() / 2).copied().unwrap_or(0.0);
+    let (lo, hi) = samples
+        .iter()
+        .flat_map(|s| s.y)
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    net.cmd_range_mps = (lo <= hi).then_some([lo, hi]);
     // Even samples train, odd ones test.
     let test: Vec<Sample> = samples.iter().skip(1).step_by(2).copied().collect();
     let mut train: Vec<Sample> = Vec::new();
@@ -322,5 +340,16 @@ mod tests {
         assert!(curve.last().unwrap().test < 0.12, "{:?}", curve.last());
         let (l, r) = net.control(&[0.5, 0.01, 0.0, 0.1, 0.5]);
         assert!(r > l, "turns left for a target on the left: {l} {r}");
+        // The training commands spanned 0.3 -/+ 0.32 m/s: far outside its inputs the network
+        // still commands inside that range (never a reverse it never saw).
+        let [lo, hi] = net.cmd_range_mps.unwrap();
+        assert!(
+            (lo - (0.3 - 0.32)).abs() < 0.01 && (hi - 0.62).abs() < 0.01,
+            "{lo} {hi}"
+        );
+        for x in [[3.0, 0.5, 3.0, -0.7, -0.7], [-3.0, 0.0, -3.0, 0.7, -0.7]] {
+            let (l, r) = net.control(&x);
+            assert!((lo..=hi).contains(&l) && (lo..=hi).contains(&r), "{l} {r}");
+        }
     }
 }

@@ -14,6 +14,7 @@ use super::log::{LOG_HEADER, LogRow};
 use super::pose_source::PoseSource;
 use super::robot::Robot;
 use super::slip::{SlipWindow, no_fix_share};
+use super::tracker::PathTracker;
 use crate::control::follower::{self, FollowerConfig, Gains};
 use crate::pose::{Pose2, wrap_angle};
 use crate::rollout::Rover;
@@ -212,16 +213,6 @@ pub enum DriveError {
     },
 }
 
-/// Direction from `p` to the nearest point of segment `k` of `path`, rad (the log's
-/// path-error direction).
-fn error_direction(path: &[[f32; 2]], k: usize, p: [f32; 2]) -> f64 {
-    let (a, b) = (path[k], path[(k + 1).min(path.len() - 1)]);
-    let (_, t) = follower::seg_dist(p, a, b);
-    let t = t.clamp(0.0, 1.0);
-    let q = [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t];
-    ((q[1] - p[1]) as f64).atan2((q[0] - p[0]) as f64)
-}
-
 /// Command side wheel speeds as the body velocity they make (VEL and RVEL, see
 /// [`crate::yard::client::Pioneer::velocity`]).
 fn send_wheels(
@@ -281,14 +272,11 @@ pub fn drive(
     }
     let mut log = std::io::BufWriter::new(std::fs::File::create(log_path).map_err(log_err)?);
     writeln!(log, "{LOG_HEADER}").map_err(log_err)?;
-    // The follower's path, in f32 as the rollouts hold it.
-    let path32: Vec<[f32; 2]> = path.iter().map(|p| [p[0] as f32, p[1] as f32]).collect();
     let length: f64 = path
         .windows(2)
         .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt())
         .sum();
-    let ds_m = (length / (path.len() - 1) as f64) as f32;
-    let gains = cfg.gains();
+    let mut tracker = PathTracker::new(cfg.gains(), path);
     let cruise = cfg.follower.cruise_speed_mps as f64;
     let budget = if cfg.controller == ControllerKind::Human {
         3600.0
@@ -301,7 +289,6 @@ pub fn drive(
     let t0 = Instant::now();
     // The first cycle runs at once (t = 0, as the rollouts' first sensing), then one a period.
     let mut next = t0;
-    let mut wp = 0u32;
     let mut total_err = 0.0f64;
     let mut cycles = 0u64;
     let mut last: Option<(f64, Pose2)> = None;
@@ -352,7 +339,7 @@ pub fn drive(
                 state: crate::viz::driver_view::ViewState {
                     path,
                     pose: None,
-                    carrot_r_m: follower::radius(&gains, speed as f32) as f64,
+                    carrot_r_m: follower::radius(tracker.gains(), speed as f32) as f64,
                     slip_m: window.slip_m,
                     breadcrumbs: &window.breadcrumbs,
                 },
@@ -381,26 +368,11 @@ pub fn drive(
         let slip = window.slip_m;
         // The follower, as the rollouts ran it: carrot (eq. 5) or adaptive carrot (eq. 6)
         // with the measured speed, the speed schedule and the stop rule.
-        let q = [pose.x_m as f32, pose.y_m as f32];
-        let r = follower::radius(&gains, speed as f32);
-        let fol = follower::follow(&gains, &path32, ds_m, &mut wp, q, r);
-        let (err, err_dir) = (
-            fol.path_err_m as f64,
-            error_direction(&path32, wp as usize, q),
-        );
+        let tr = tracker.sense(pose, speed);
+        let (err, err_dir, phi, r) = (tr.err_m, tr.err_dir_rad, tr.phi_rad, tr.carrot_r_m);
+        let (v_cmd, w_cmd) = (tr.v_cmd_mps, tr.w_cmd_rps);
+        reached = tr.arrived;
         total_err += err * dt;
-        let goal = path32[path32.len() - 1];
-        let (v_cmd, w_cmd, dgoal) =
-            follower::body_command(&gains, [q[0], q[1], pose.yaw_rad as f32], fol.carrot, goal);
-        let c = fol.carrot;
-        let phi = wrap_angle((c[1] as f64 - pose.y_m).atan2(c[0] as f64 - pose.x_m) - pose.yaw_rad);
-        reached = follower::arrived(&gains, wp, path32.len() as u32, dgoal);
-        let (v_cmd, w_cmd) = if reached {
-            (0.0, 0.0)
-        } else {
-            (v_cmd as f64, w_cmd as f64)
-        };
-        let r = r as f64;
         let lim = cfg.max_wheel_mps as f64;
         let slip_mag = (slip[0].powi(2) + slip[1].powi(2)).sqrt();
         // Slip direction relative to the heading (what a controller on the rover can use).

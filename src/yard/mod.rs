@@ -13,6 +13,7 @@ pub mod report;
 pub mod robot;
 pub mod sim;
 pub mod slip;
+pub mod tracker;
 pub mod validate;
 #[cfg(feature = "vision")]
 pub mod view;
