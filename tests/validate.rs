@@ -28,6 +28,7 @@ fn drives_across_the_ranking_match_their_predictions() {
         sim: &sim,
         cfg: &cfg,
         weights: req.weights,
+        refs: hfta::rollout::cost::references(&out.results),
         log_dir: dir.path(),
     };
     let rows = validation.run(&out.scores, &picks, &path_of, &mut |done, n, _| {

@@ -119,6 +119,7 @@ pub fn run(mut a: ValidateArgs) -> anyhow::Result<()> {
         sim: &sim,
         cfg: &cfg,
         weights: req.weights,
+        refs: hfta::rollout::cost::references(&out.results),
         log_dir: &a.out_dir,
     };
     let rows = validation.run(&out.scores, &picks, &path_of, &mut |done, n, v| {

@@ -241,6 +241,32 @@ mod tests {
     }
 
     #[test]
+    fn references_are_the_medians_of_the_successful_rollouts() {
+        let rs = [
+            r(Outcome::Reached, 1.0, 1.0),
+            r(Outcome::Reached, 2.0, 1.0),
+            r(Outcome::Stuck, 100.0, 100.0),
+            r(Outcome::Reached, 3.0, 1.0),
+            r(Outcome::Reached, 4.0, 1.0),
+            r(Outcome::Reached, 5.0, 1.0),
+        ];
+        assert_eq!(references(&rs), (3.0, 1.0));
+        // A single sample's mean cost is the cost of its rollout at these references.
+        let s = rank(
+            &rs,
+            &(0..6).map(|k| format!("c{k}")).collect::<Vec<_>>(),
+            1,
+            CostWeights::default(),
+            RankBy::Mean,
+        );
+        let c4 = s.iter().find(|x| x.candidate == 4).unwrap();
+        assert_eq!(
+            c4.cost_mean,
+            hfta_cost(4.0, 1.0, (3.0, 1.0), CostWeights::default())
+        );
+    }
+
+    #[test]
     fn failures_rank_last_and_costs_order() {
         let res = vec![
             r(Outcome::Reached, 100.0, 2.0),

@@ -34,23 +34,6 @@ pub fn span(ranking: &[Score], n: usize) -> Vec<usize> {
     picks
 }
 
-/// The cost references of a ranking: the medians of energy and path error over the candidates
-/// that succeeded (what `cost::rank` normalises by with one soil sample).
-pub fn references(ranking: &[Score]) -> (f32, f32) {
-    let med = |mut v: Vec<f32>| -> f32 {
-        if v.is_empty() {
-            return 1.0;
-        }
-        v.sort_by(f32::total_cmp);
-        v[v.len() / 2].max(1e-3)
-    };
-    let ok: Vec<&Score> = ranking.iter().filter(|s| !s.outcome.failed()).collect();
-    (
-        med(ok.iter().map(|s| s.energy_j).collect()),
-        med(ok.iter().map(|s| s.path_error_ms).collect()),
-    )
-}
-
 /// One validated candidate.
 #[derive(Clone, Debug, Serialize)]
 pub struct Validated {
@@ -137,6 +120,9 @@ pub struct Validation<'a> {
     pub cfg: &'a DriveConfig,
     /// HFTA weights of the plan.
     pub weights: CostWeights,
+    /// The plan's cost references (energy J, path error m s: `cost::references` of its
+    /// rollouts), so a drive's cost compares with the ranking's.
+    pub refs: (f32, f32),
     /// Folder for the drive logs.
     pub log_dir: &'a Path,
 }
@@ -151,7 +137,6 @@ impl Validation<'_> {
         path_of: &dyn Fn(usize) -> Vec<[f32; 2]>,
         progress: &mut dyn FnMut(usize, usize, &Validated),
     ) -> Vec<Validated> {
-        let refs = references(ranking);
         let mut out = Vec::new();
         for (k, &i) in picks.iter().enumerate() {
             let s = &ranking[i];
@@ -166,13 +151,12 @@ impl Validation<'_> {
                 Some(m) if m.reached => hfta_cost(
                     m.energy_j.unwrap_or(f64::NAN) as f32,
                     m.path_error_ms as f32,
-                    refs,
+                    self.refs,
                     self.weights,
                 ),
                 _ => FAIL_COST,
             };
-            let mut predicted = Prediction::from(s);
-            predicted.cost = hfta_cost(s.energy_j, s.path_error_ms, refs, self.weights);
+            let predicted = Prediction::from(s);
             let v = Validated {
                 rank: s.rank,
                 name: s.name.clone(),
@@ -264,6 +248,5 @@ mod tests {
             "{picks:?}"
         );
         assert_eq!(span(&r[..3], 8), [0, 1, 2]);
-        assert_eq!(references(&r[..5]), (3.0, 1.0));
     }
 }
