@@ -143,3 +143,13 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(
         expected: format!("{e}"),
     })
 }
+
+/// Write `v` as pretty JSON atomically: a temporary file beside `path`, then a rename, so a
+/// reader never sees half a file and an interrupted write leaves the old one.
+pub fn write_json_atomic<T: serde::Serialize>(path: &Path, v: &T) -> std::io::Result<()> {
+    let text = serde_json::to_string_pretty(v).map_err(std::io::Error::other)?;
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    std::fs::write(&tmp, text)?;
+    std::fs::rename(&tmp, path)
+}

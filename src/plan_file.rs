@@ -101,10 +101,7 @@ impl PlanFile {
 
     /// Write it atomically (a temporary file beside it, then a rename).
     pub fn write(&self, path: &Path) -> std::io::Result<()> {
-        let text = serde_json::to_string_pretty(self).expect("a plan serialises");
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, text)?;
-        std::fs::rename(&tmp, path)
+        crate::io::write_json_atomic(path, self)
     }
 }
 

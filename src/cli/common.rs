@@ -76,10 +76,10 @@ impl TerrainArgs {
     }
 }
 
-/// Write JSON with a clear error.
+/// Write JSON atomically, with a clear error.
 pub fn write_json<T: serde::Serialize>(path: &std::path::Path, v: &T) -> anyhow::Result<()> {
-    let s = serde_json::to_string_pretty(v)?;
-    std::fs::write(path, s).with_context(|| format!("{}: cannot write", path.display()))
+    hfta::io::write_json_atomic(path, v)
+        .with_context(|| format!("{}: cannot write", path.display()))
 }
 
 /// Rollout options shared by `rank`, `plan` and `bench`.

@@ -179,12 +179,7 @@ impl Metrics {
 
     /// Write them as pretty JSON, atomically (a temporary file, then a rename).
     pub fn write(&self, path: &Path) -> std::io::Result<()> {
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(
-            &tmp,
-            serde_json::to_string_pretty(self).expect("metrics serialise"),
-        )?;
-        std::fs::rename(&tmp, path)
+        crate::io::write_json_atomic(path, self)
     }
 }
 
