@@ -169,6 +169,12 @@ impl PathsFile {
     }
 }
 
+/// The pose at the start of a path: its first point, facing its second (x, y m, yaw rad).
+pub fn start_pose(points: &[[f32; 2]]) -> [f32; 3] {
+    let (a, b) = (points[0], points[1]);
+    [a[0], a[1], (b[1] - a[1]).atan2(b[0] - a[0])]
+}
+
 /// Euclidean distance.
 #[inline]
 pub fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {

@@ -85,9 +85,10 @@ pub fn write_json<T: serde::Serialize>(path: &std::path::Path, v: &T) -> anyhow:
 /// Rollout options shared by `rank`, `plan` and `bench`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct RolloutArgs {
-    /// Rover preset (rocky8, p3at) or a rover TOML with `base = "..."` and overrides.
-    #[arg(long, default_value = "rocky8")]
-    pub rover: String,
+    /// Rover preset (rocky8, p3at) or a rover TOML with `base = "..."` and overrides (default:
+    /// rocky8; p3at for `validate`, which drives the simulated Pioneer).
+    #[arg(long)]
+    pub rover: Option<String>,
     /// Simulation time step, s.
     #[arg(long, default_value_t = 0.02)]
     pub dt: f32,
@@ -136,21 +137,14 @@ use hfta::rollout::{Batch, BatchSpec, RolloutResult, Rover};
 use hfta::terrain::SoilLibrary;
 
 impl RolloutArgs {
-    /// Defaults with only a soil override (for `sim-robot`).
-    pub fn for_soil(soil: Option<String>) -> Self {
-        use clap::Parser;
-        #[derive(Parser)]
-        struct W {
-            #[command(flatten)]
-            r: RolloutArgs,
-        }
-        let mut r = W::parse_from(["x"]).r;
-        r.soil = soil;
-        r
+    /// The rover asked for, else rocky8.
+    pub fn rover(&self) -> anyhow::Result<Rover> {
+        self.rover_or("rocky8")
     }
 
-    pub fn rover(&self) -> anyhow::Result<Rover> {
-        Ok(Rover::load(&self.rover)?)
+    /// The rover asked for, else the preset `default`.
+    pub fn rover_or(&self, default: &str) -> anyhow::Result<Rover> {
+        Ok(Rover::load(self.rover.as_deref().unwrap_or(default))?)
     }
     pub fn spec(&self) -> BatchSpec {
         BatchSpec {
@@ -169,19 +163,7 @@ impl RolloutArgs {
         }
     }
     pub fn apply_soil(&self, t: Terrain) -> anyhow::Result<Terrain> {
-        match &self.soil {
-            None => Ok(t),
-            Some(name) => {
-                let lib = SoilLibrary::builtin();
-                let s = lib.get(name).with_context(|| {
-                    format!(
-                        "--soil: unknown soil `{name}`; known: {}",
-                        lib.names().join(", ")
-                    )
-                })?;
-                Ok(t.with_uniform_soil(s.clone()))
-            }
-        }
+        apply_soil(self.soil.as_deref(), t)
     }
     /// Run a batch on the chosen backend; returns the results and the backend's description.
     pub fn run(&self, batch: &Batch) -> anyhow::Result<(Vec<RolloutResult>, String)> {
@@ -192,4 +174,17 @@ impl RolloutArgs {
     pub fn backend(&self) -> anyhow::Result<Backend> {
         self.backend.select()
     }
+}
+
+/// `--soil NAME`: every cell of `t` gets that soil of the built-in library (`None`: as it is).
+pub fn apply_soil(soil: Option<&str>, t: Terrain) -> anyhow::Result<Terrain> {
+    let Some(name) = soil else { return Ok(t) };
+    let lib = SoilLibrary::builtin();
+    let s = lib.get(name).with_context(|| {
+        format!(
+            "--soil: unknown soil `{name}`; known: {}",
+            lib.names().join(", ")
+        )
+    })?;
+    Ok(t.with_uniform_soil(s.clone()))
 }

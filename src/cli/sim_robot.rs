@@ -13,7 +13,7 @@ use hfta::rollout::Rover;
 use hfta::terrain::Terrain;
 use hfta::yard::sim::{SimConfig, SimRobot};
 
-use super::common::RolloutArgs;
+use super::common::apply_soil;
 
 /// Arguments of `hfta sim-robot`.
 #[derive(clap::Args, Debug)]
@@ -151,15 +151,12 @@ fn start_camera(a: &SimArgs, t: &Terrain, robot: Arc<SimRobot>) -> anyhow::Resul
 }
 
 pub fn run(a: SimArgs) -> anyhow::Result<()> {
-    let ra = RolloutArgs::for_soil(a.soil.clone());
-    let t = ra.apply_soil(
+    let t = apply_soil(
+        a.soil.as_deref(),
         Terrain::load(&a.terrain).with_context(|| format!("loading terrain `{}`", a.terrain))?,
     )?;
     let plan = a.at_plan.as_deref().map(PlanFile::read).transpose()?;
-    let face = |p: &[[f32; 2]]| {
-        let (a0, b0) = (p[0], p[1]);
-        [a0[0], a0[1], (b0[1] - a0[1]).atan2(b0[0] - a0[0])]
-    };
+    let face = hfta::path::start_pose;
     let start = match (&a.start, &a.at_path) {
         (Some(s), _) => {
             let v: Vec<f32> = s

@@ -47,17 +47,13 @@ pub struct ValidateArgs {
     out_dir: PathBuf,
 }
 
-pub fn run(mut a: ValidateArgs) -> anyhow::Result<()> {
-    if a.rollout.rover == "rocky8" {
-        // The yard's robot; the clap default of the rollout options is the planetary rover.
-        a.rollout.rover = "p3at".into();
-    }
+pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
     anyhow::ensure!(a.drive >= 2, "--drive: expected 2 or more, got {}", a.drive);
     let t = a.rollout.apply_soil(
         hfta::terrain::Terrain::load(&a.terrain.terrain)
             .with_context(|| format!("loading terrain `{}`", a.terrain.terrain))?,
     )?;
-    let rover = a.rollout.rover()?;
+    let rover = a.rollout.rover_or("p3at")?;
     let req = PlanRequest {
         start: a.start.0,
         goal: a.goal.0,

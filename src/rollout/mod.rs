@@ -335,7 +335,7 @@ fn path_spacing(rover: &Rover, spec: &BatchSpec) -> f32 {
 }
 
 /// The follower's constants for a batch: the rover's follower with the batch's law.
-pub fn gains(rover: &Rover, spec: &BatchSpec) -> Gains {
+fn gains(rover: &Rover, spec: &BatchSpec) -> Gains {
     Gains::new(
         &rover.follower,
         spec.adaptive,

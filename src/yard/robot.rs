@@ -80,11 +80,6 @@ impl InProcessSim {
         Ok(me)
     }
 
-    /// The simulated robot (its true pose, for checks).
-    pub fn sim(&self) -> &Arc<SimRobot> {
-        &self.sim
-    }
-
     /// Take the newest report into the telemetry.
     fn refresh(&self) -> Option<Sip> {
         let (sip, truth, energy) = self.sim.sensed()?;

@@ -315,8 +315,7 @@ impl SimRobot {
                         self.touch();
                         match p.id {
                             cmd::CLOSE => {
-                                self.command(0.0, 0.0);
-                                self.set_enabled(false);
+                                self.close_session();
                                 return Ok(());
                             }
                             cmd::ENABLE => self.set_enabled(p.int_arg() == Some(1)),

@@ -64,9 +64,8 @@ pub fn drive_on_sim(
     if path.len() < 2 {
         return Err(setup(format!("path `{name}` has fewer than two points")));
     }
-    let (a, b) = (path[0], path[1]);
     let sc = SimConfig {
-        start: [a[0], a[1], (b[1] - a[1]).atan2(b[0] - a[0])],
+        start: crate::path::start_pose(path),
         ..sim.clone()
     };
     let robot = SimRobot::new(terrain, sc).map_err(|e| setup(e.to_string()))?;

@@ -728,12 +728,11 @@ pub fn step(inp: &Inputs, job: &Job, s: &mut State, trace: Option<&mut Vec<Trace
 
 /// The start state of a job: at the first waypoint, facing the first segment, at rest.
 pub fn initial_state(points: &[[f32; 2]], job: &Job) -> State {
-    let a = points[job.path_start as usize];
-    let b = points[job.path_start as usize + 1];
+    let [x, y, yaw] = crate::path::start_pose(&points[job.path_start as usize..]);
     State {
-        x: a[0],
-        y: a[1],
-        yaw: (b[1] - a[1]).atan2(b[0] - a[0]),
+        x,
+        y,
+        yaw,
         ..State::zeroed()
     }
 }
