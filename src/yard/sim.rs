@@ -208,7 +208,7 @@ impl SimRobot {
                 moving: v.abs() > 1e-3,
                 x_raw: ((r.odom[0] * 1000.0).round() as i64 & 0x7FFF) as u16,
                 y_raw: ((r.odom[1] * 1000.0).round() as i64 & 0x7FFF) as u16,
-                th_rad: protocol_angle(r.odom[2]),
+                th_rad: crate::pose::wrap_angle(r.odom[2]),
                 left_mps: ul,
                 right_mps: ur,
                 battery_v: 13.0,
@@ -399,10 +399,4 @@ fn sip_bad_checksum() -> Vec<u8> {
     let k = b.len() - 1;
     b[k] ^= 0x55;
     b
-}
-
-/// Heading in (-pi, pi] as ARCOS reports it.
-fn protocol_angle(a: f64) -> f64 {
-    let t = std::f64::consts::TAU;
-    a - t * ((a + std::f64::consts::PI) / t).floor()
 }
