@@ -201,9 +201,8 @@ impl Batch {
                 expected: "1 to 4096".into(),
             });
         }
-        if let Err((field, expected)) = Timing::new(&rover.follower, spec.dt) {
-            return Err(RolloutError::Setting { field, expected });
-        }
+        let timing = Timing::new(&rover.follower, spec.dt)
+            .map_err(|(field, expected)| RolloutError::Setting { field, expected })?;
         if spec.adaptive && !(rover.follower.adaptive_alpha_s > 0.0) {
             return Err(RolloutError::Setting {
                 field: "follower.adaptive_alpha_s",
@@ -217,7 +216,7 @@ impl Batch {
         for p in paths {
             p.validate(Some(extent))?;
         }
-        let params = sim_params(t, rover, spec);
+        let params = sim_params(t, rover, spec, timing);
         let heights: Vec<f32> = t
             .height
             .data
@@ -344,19 +343,14 @@ fn gains(rover: &Rover, spec: &BatchSpec) -> Gains {
     )
 }
 
-/// Batch constants from terrain, rover and settings. The controller's timing must be valid
-/// for `spec.dt` (checked by [`Batch::new`]).
-pub fn sim_params(t: &Terrain, rover: &Rover, spec: &BatchSpec) -> SimParams {
+/// Batch constants from terrain, rover, settings and the controller's timing at `spec.dt`.
+fn sim_params(t: &Terrain, rover: &Rover, spec: &BatchSpec, timing: Timing) -> SimParams {
     let fit = rover.plane_fit_weights();
     let mut wheels = [[0.0f32; 4]; 8];
     for (k, w) in rover.wheels_b.iter().enumerate() {
         wheels[k] = [w[0], w[1], fit[k][0], fit[k][1]];
     }
     let g = gains(rover, spec);
-    let timing = Timing::new(&rover.follower, spec.dt).unwrap_or(Timing {
-        period_steps: 1.0,
-        latency_steps: 0,
-    });
     SimParams {
         nx: t.height.nx as u32,
         ny: t.height.ny as u32,
