@@ -37,8 +37,7 @@ impl PathTracker {
     /// Follow `path` (two points or more, evenly spaced at the follower's spacing) with `gains`.
     pub fn new(gains: Gains, path: &[[f64; 2]]) -> Self {
         let path: Vec<[f32; 2]> = path.iter().map(|p| [p[0] as f32, p[1] as f32]).collect();
-        let length: f32 = path.windows(2).map(|w| crate::path::dist(w[0], w[1])).sum();
-        let ds_m = length / (path.len().max(2) - 1) as f32;
+        let ds_m = crate::path::length(&path) / (path.len().max(2) - 1) as f32;
         Self {
             gains,
             path,
