@@ -54,6 +54,11 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
             .with_context(|| format!("loading terrain `{}`", a.terrain.terrain))?,
     )?;
     let rover = a.rollout.rover_or("p3at")?;
+    anyhow::ensure!(
+        rover.steering == hfta::rollout::Steering::Skid,
+        "--rover: the simulated robot is a skid-steered Pioneer; `{}` steers every wheel (give p3at or a TOML with base = \"p3at\")",
+        rover.name
+    );
     let req = PlanRequest {
         start: a.start.0,
         goal: a.goal.0,
