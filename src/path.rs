@@ -160,6 +160,36 @@ impl PathsFile {
         Ok(f)
     }
 
+    /// One path of a paths file, named by `FILE:NAME` (or `FILE`: its first path).
+    pub fn load_one(spec: &str) -> Result<NamedPath, InputError> {
+        let (file, pick) = match spec.rsplit_once(':') {
+            Some((f, n)) if !n.contains('/') && !n.ends_with(".json") => (f, Some(n)),
+            _ => (spec, None),
+        };
+        let file = Path::new(file);
+        let mut paths = Self::load(file)?.paths;
+        let found = match pick {
+            Some(n) => paths.iter().position(|p| p.name == n),
+            None => (!paths.is_empty()).then_some(0),
+        };
+        match (found, pick) {
+            (Some(k), _) => Ok(paths.swap_remove(k)),
+            (None, Some(n)) => Err(InputError::field(
+                file,
+                "paths",
+                format!(
+                    "no path named `{n}` (it has {})",
+                    paths
+                        .iter()
+                        .map(|p| p.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )),
+            (None, None) => Err(InputError::field(file, "paths", "no paths")),
+        }
+    }
+
     /// Write as pretty JSON.
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
         std::fs::write(

@@ -1,5 +1,5 @@
 //! The planar pose of the rover, and angle wrapping, for the yard runtime and its tools. (The
-//! kernels keep their own f32 state, laid out for the GPU: `rollout::types::State`.)
+//! kernels keep their own f32 state, laid out for the GPU: `rollout::kernel::types::State`.)
 
 use serde::{Deserialize, Serialize};
 
@@ -38,6 +38,16 @@ impl Pose2 {
             y_m: self.y_m + s * local.x_m + c * local.y_m,
             yaw_rad: self.yaw_rad + local.yaw_rad,
         }
+    }
+
+    /// Where the point `local_m` (in this pose's frame) is in the world frame, m.
+    pub fn apply(self, local_m: [f64; 2]) -> [f64; 2] {
+        let p = self.compose(Pose2 {
+            x_m: local_m[0],
+            y_m: local_m[1],
+            yaw_rad: 0.0,
+        });
+        [p.x_m, p.y_m]
     }
 }
 

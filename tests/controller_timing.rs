@@ -38,7 +38,7 @@ fn no_latency_at_the_step_rate_is_control_every_step() {
         let inp = b.inputs();
         let job = b.jobs[0];
         let path = b.path_points(0);
-        let g = b.params.gains();
+        let g = b.plant.params.gains();
         let mut s = hfta::rollout::cpu::reference::initial_state(&b.points, &job);
         let mut poses = Vec::new();
         loop {
@@ -50,9 +50,9 @@ fn no_latency_at_the_step_rate_is_control_every_step() {
             if follower::arrived(&g, s.wp, path.len() as u32, dgoal) {
                 break;
             }
-            let (u, ex, ey) = wheel_commands(&b.params, v, w);
+            let (u, ex, ey) = wheel_commands(&b.plant.params, v, w);
             physics(&inp, 0, &mut s, &att, &u, &ex, &ey, w).expect("no failure");
-            s.t += b.params.dt;
+            s.t += b.plant.params.dt;
             poses.push([s.x, s.y]);
         }
         assert_eq!(poses.len(), trace.len(), "adaptive {adaptive}");

@@ -64,7 +64,7 @@ fn agree_within(g: &mut GpuContext, b: &Batch, what: &str, rel: f32) -> (usize, 
         .collect();
     assert_eq!(cpu.len(), gpu.len());
     let mut worst = 0.0f32;
-    let period_s = b.params.period_steps * b.params.dt;
+    let period_s = b.plant.params.period_steps * b.plant.params.dt;
     for (k, (c, x)) in cpu.iter().zip(&gpu).enumerate() {
         assert_eq!(
             c.outcome, x.outcome,

@@ -2,11 +2,12 @@
 //! driven on the simulated Pioneer (real time, with its delays) through the library, each
 //! drive set beside its prediction.
 
+use hfta::control::ControllerKind;
 use hfta::pipeline;
 use hfta::rollout::Rover;
 use hfta::rollout::backend::Backend;
 use hfta::terrain::Terrain;
-use hfta::yard::drive::{ControllerKind, DriveConfig};
+use hfta::yard::drive::DriveConfig;
 use hfta::yard::sim::SimConfig;
 use hfta::yard::validate;
 

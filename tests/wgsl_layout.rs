@@ -3,8 +3,8 @@
 
 use std::mem::{offset_of, size_of};
 
-use hfta::rollout::types::{Job, SimParams, State};
-use hfta::rollout::wheel::SoilGpu;
+use hfta::rollout::kernel::types::{Job, SimParams, State};
+use hfta::rollout::kernel::wheel::SoilGpu;
 
 fn module(path: &std::path::Path) -> (naga::Module, naga::valid::ModuleInfo) {
     let src = std::fs::read_to_string(path).unwrap();

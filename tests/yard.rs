@@ -1,12 +1,16 @@
-//! The yard runtime end to end: the ARCOS codec, then `hfta sim-robot` and `hfta drive` as
-//! separate processes over TCP and a pty, both controllers on sand and wood, and the faults.
+//! The yard runtime: the ARCOS codec; the drive loop in process (every controller on the
+//! simulated Pioneer through the `Robot` trait, the link faults over loopback ARCOS); and the
+//! process-level runs of `hfta sim-robot` and `hfta drive`, one per pose source (the
+//! simulator's truth over a pty, the overhead camera) and the robot's watchdog when drive dies.
 
-use std::io::{BufRead, BufReader, Read};
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use hfta::yard::drive::{ControllerKind, Metrics};
+use hfta::control::ControllerKind;
+use hfta::yard::drive::DriveConfig;
+use hfta::yard::metrics::Metrics;
 use hfta::yard::protocol::{Decoder, Packet, Sip};
 use proptest::prelude::*;
 
@@ -99,101 +103,67 @@ fn sim(args: &[&str]) -> Sim {
     Sim { child, addr, out }
 }
 
-fn drive(robot: &str, path: &str, ctl: &str, label: &str, log: &Path) -> std::process::Output {
-    hfta()
-        .args([
-            "drive",
-            "--path",
-            &format!("{}:{path}", paths_file()),
-            "--robot",
-            robot,
-            "--pose",
-            "sim",
-            "--controller",
-            ctl,
-            "--label",
-            label,
-            "--log",
-        ])
-        .arg(log)
-        .output()
-        .unwrap()
-}
-
-/// Drive `path` on sand in a fresh simulator with `--pose sim` and the given controller and
-/// extra `drive` arguments; panics (with drive's stderr) unless the run succeeds.
-fn drive_on_sand(path: &str, ctl: &str, extra: &[std::ffi::OsString], log: &Path) {
-    let s = sim(&[
-        "--listen",
-        "127.0.0.1:0",
-        "--at-path",
-        path,
-        "--soil",
-        "beach-sand",
-    ]);
-    let out = hfta()
-        .args(["drive", "--path", &format!("{}:{path}", paths_file())])
-        .args(["--robot", &format!("tcp:{}", s.addr), "--pose", "sim"])
-        .args(["--controller", ctl, "--label", "sand", "--log"])
-        .arg(log)
-        .args(extra)
-        .output()
-        .unwrap();
-    if !out.status.success() {
-        // Keep the run's log for a look (the test's folder goes with the panic).
-        let kept = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("failed-{ctl}-{path}.csv"));
-        let _ = std::fs::copy(log, &kept);
-        panic!(
-            "{ctl} {path} (log kept as {}): {}",
-            kept.display(),
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
-}
-
 fn metrics(log: &Path) -> Metrics {
     serde_json::from_slice(&std::fs::read(log.with_extension("json")).unwrap()).unwrap()
 }
 
 /// One drive on the in-process simulated Pioneer (the `Robot` trait, no link): `path` of
-/// mars-yard with every cell of `soil`, from the path's start; writes the log and its metrics.
-fn drive_in_process(soil: &str, path: &str, ctl: ControllerKind, log: &Path) {
-    use hfta::yard::drive::{DriveConfig, Extras};
+/// mars-yard with every cell of `soil`, from the path's start, with the controller `cfg` names
+/// (`net` for the neural one, `human` for a person); writes the log and its metrics.
+fn drive_in_process_with(
+    soil: &str,
+    label: &str,
+    path: &str,
+    cfg: &DriveConfig,
+    net: Option<hfta::control::neural::Net>,
+    human: Option<Box<dyn hfta::control::human::HumanInput>>,
+    log: &Path,
+) -> Metrics {
+    use hfta::yard::drive::Run;
     use hfta::yard::pose_source::SimTruth;
     let lib = hfta::terrain::SoilLibrary::builtin();
     let t = hfta::terrain::Terrain::load("mars-yard")
         .unwrap()
         .with_uniform_soil(lib.get(soil).unwrap().clone());
     let p = &t.path(path).unwrap().points;
-    let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ctl);
     let pts: Vec<[f64; 2]> = hfta::path::resample(p, cfg.follower.spacing_m())
         .iter()
         .map(|q| [q[0] as f64, q[1] as f64])
         .collect();
-    let start = [
-        p[0][0],
-        p[0][1],
-        (p[1][1] - p[0][1]).atan2(p[1][0] - p[0][0]),
-    ];
     let sim = hfta::yard::sim::SimConfig {
-        start,
+        start: hfta::path::start_pose(p),
         ..Default::default()
     };
     let mut robot = hfta::yard::robot::InProcessSim::start(&t, sim).unwrap();
     let stop = std::sync::atomic::AtomicBool::new(false);
-    let m = hfta::yard::drive::drive(
-        &mut robot,
-        &mut SimTruth,
-        &pts,
-        path,
-        soil,
-        &cfg,
-        log,
-        &stop,
-        Extras::default(),
-    )
-    .unwrap_or_else(|e| panic!("{soil} {path} {ctl:?}: {e}"));
+    let mut ctl = cfg.make_controller(net, human).unwrap();
+    let run = Run {
+        path: &pts,
+        path_name: path,
+        terrain_label: label,
+        cfg,
+        log_path: log,
+    };
+    let m = hfta::yard::drive::drive(&mut robot, &mut SimTruth, &mut *ctl, &run, &stop, None)
+        .unwrap_or_else(|e| {
+            // Keep the run's log for a look (the test's folder goes with the panic).
+            let kept = Path::new(env!("CARGO_TARGET_TMPDIR"))
+                .join(format!("failed-{:?}-{path}.csv", cfg.controller));
+            let _ = std::fs::copy(log, &kept);
+            panic!(
+                "{soil} {path} {:?} (log kept as {}): {e}",
+                cfg.controller,
+                kept.display()
+            )
+        });
     m.write(&log.with_extension("json")).unwrap();
+    m
+}
+
+/// [`drive_in_process_with`] for the rover's own follower.
+fn drive_in_process(soil: &str, path: &str, ctl: ControllerKind, log: &Path) -> Metrics {
+    let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ctl);
+    drive_in_process_with(soil, soil, path, &cfg, None, None, log)
 }
 
 #[test]
@@ -300,56 +270,152 @@ fn both_controllers_drive_the_yard_paths_on_sand_and_wood_in_process() {
     );
 }
 
+/// The process-level run with the simulator's pose: `hfta sim-robot --pty` and `hfta drive`
+/// over the serial port, with (under Xvfb, `vision`) the driver's view window open and
+/// recorded.
 #[test]
 fn drives_over_a_pty() {
     let dir = tempfile::tempdir().unwrap();
     let s = sim(&["--pty", "--at-path", "curvy-cw"]);
     let log = dir.path().join("pty.csv");
-    let out = drive(
-        &format!("serial:{}", s.addr),
-        "curvy-cw",
-        "carrot",
-        "sand",
-        &log,
-    );
+    let mut cmd = hfta();
+    cmd.args(["drive", "--path", &format!("{}:curvy-cw", paths_file())])
+        .args(["--robot", &format!("serial:{}", s.addr), "--pose", "sim"])
+        .args(["--controller", "carrot", "--label", "sand", "--log"])
+        .arg(&log);
+    #[cfg(feature = "vision")]
+    let x = Xvfb::start();
+    #[cfg(feature = "vision")]
+    let video = dir.path().join("view.avi");
+    #[cfg(feature = "vision")]
+    if let Some(x) = &x {
+        cmd.env("DISPLAY", &x.display)
+            .arg("--view")
+            .arg("--view-record")
+            .arg(&video);
+    }
+    let out = cmd.output().unwrap();
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(metrics(&log).reached);
+    #[cfg(feature = "vision")]
+    if x.is_some() {
+        assert!(
+            std::fs::metadata(&video)
+                .map(|m| m.len() > 10_000)
+                .unwrap_or(false),
+            "the view was recorded"
+        );
+    }
+}
+
+/// The simulated Pioneer served over loopback TCP in this process (its physics and its ARCOS
+/// server on threads of their own), on mars-yard at the start of `path`.
+struct ServedSim {
+    robot: std::sync::Arc<hfta::yard::sim::SimRobot>,
+    addr: String,
+    conn: std::sync::Arc<std::sync::Mutex<Option<std::net::TcpStream>>>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl ServedSim {
+    fn start(path: &str, cfg: hfta::yard::sim::SimConfig) -> Self {
+        let t = hfta::terrain::Terrain::load("mars-yard").unwrap();
+        let cfg = hfta::yard::sim::SimConfig {
+            start: hfta::path::start_pose(&t.path(path).unwrap().points),
+            ..cfg
+        };
+        let robot = hfta::yard::sim::SimRobot::new(&t, cfg).unwrap();
+        let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = l.local_addr().unwrap().to_string();
+        let conn = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let (phys, server, keep) = (robot.clone(), robot.clone(), conn.clone());
+        let threads = vec![
+            std::thread::spawn(move || phys.run_physics()),
+            std::thread::spawn(move || {
+                if let Ok((mut s, _)) = l.accept() {
+                    s.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
+                    *keep.lock().unwrap() = s.try_clone().ok();
+                    let _ = server.serve(&mut s);
+                }
+            }),
+        ];
+        Self {
+            robot,
+            addr,
+            conn,
+            threads,
+        }
+    }
+
+    /// The link fails: the simulator's end of the connection goes.
+    fn cut(&self) {
+        if let Some(s) = self.conn.lock().unwrap().take() {
+            let _ = s.shutdown(std::net::Shutdown::Both);
+        }
+    }
+
+    /// Drive `path` with the carrot, the simulator's pose, over the link (in process).
+    fn drive(&self, path: &str, log: &Path) -> Result<Metrics, hfta::yard::drive::DriveError> {
+        let t = hfta::terrain::Terrain::load("mars-yard").unwrap();
+        let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ControllerKind::Carrot);
+        let pts: Vec<[f64; 2]> =
+            hfta::path::resample(&t.path(path).unwrap().points, cfg.follower.spacing_m())
+                .iter()
+                .map(|q| [q[0] as f64, q[1] as f64])
+                .collect();
+        let mut robot =
+            hfta::yard::client::Pioneer::connect(&format!("tcp:{}", self.addr).parse().unwrap())?;
+        let mut ctl = cfg.make_controller(None, None)?;
+        let run = hfta::yard::drive::Run {
+            path: &pts,
+            path_name: path,
+            terrain_label: "default",
+            cfg: &cfg,
+            log_path: log,
+        };
+        let stop = std::sync::atomic::AtomicBool::new(false);
+        hfta::yard::drive::drive(
+            &mut robot,
+            &mut hfta::yard::pose_source::SimTruth,
+            &mut *ctl,
+            &run,
+            &stop,
+            None,
+        )
+    }
+}
+
+impl Drop for ServedSim {
+    fn drop(&mut self) {
+        self.robot.shutdown();
+        self.cut();
+        // A server still waiting in accept is woken.
+        let _ = std::net::TcpStream::connect(&self.addr);
+        self.threads.drain(..).for_each(|h| {
+            let _ = h.join();
+        });
+    }
 }
 
 #[test]
 fn a_dropped_link_stops_the_run_with_a_clear_error_and_a_flushed_log() {
     let dir = tempfile::tempdir().unwrap();
-    let mut s = sim(&["--listen", "127.0.0.1:0", "--at-path", "circle"]);
+    let s = ServedSim::start("circle", Default::default());
     let log = dir.path().join("drop.csv");
-    let mut d = hfta()
-        .args([
-            "drive",
-            "--path",
-            &format!("{}:circle", paths_file()),
-            "--robot",
-            &format!("tcp:{}", s.addr),
-            "--pose",
-            "sim",
-            "--log",
-        ])
-        .arg(&log)
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_secs(3));
-    let _ = s.child.kill();
-    let status = d.wait().unwrap();
-    let mut err = String::new();
-    d.stderr.take().unwrap().read_to_string(&mut err).unwrap();
-    assert!(!status.success());
-    assert!(
-        err.contains(&format!("tcp:{}", s.addr)),
-        "the error names the link: {err}"
-    );
+    std::thread::scope(|sc| {
+        let run = sc.spawn(|| s.drive("circle", &log));
+        std::thread::sleep(Duration::from_secs(3));
+        s.cut();
+        let err = run.join().unwrap().unwrap_err().to_string();
+        assert!(
+            err.contains(&format!("tcp:{}", s.addr)),
+            "the error names the link: {err}"
+        );
+    });
     let rows = std::fs::read_to_string(&log).unwrap().lines().count();
     assert!(
         rows > 10,
@@ -360,28 +426,16 @@ fn a_dropped_link_stops_the_run_with_a_clear_error_and_a_flushed_log() {
 #[test]
 fn garbage_in_the_stream_is_skipped_and_the_run_completes() {
     let dir = tempfile::tempdir().unwrap();
-    let s = sim(&[
-        "--listen",
-        "127.0.0.1:0",
-        "--at-path",
+    let s = ServedSim::start(
         "curvy-ccw",
-        "--garbage-every-ms",
-        "300",
-    ]);
-    let log = dir.path().join("garbage.csv");
-    let out = drive(
-        &format!("tcp:{}", s.addr),
-        "curvy-ccw",
-        "carrot",
-        "sand",
-        &log,
+        hfta::yard::sim::SimConfig {
+            garbage_every_ms: 300,
+            ..Default::default()
+        },
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let m = metrics(&log);
+    let m = s
+        .drive("curvy-ccw", &dir.path().join("garbage.csv"))
+        .unwrap();
     assert!(m.reached);
     assert!(m.link_errors > 0, "garbage was seen and skipped");
 }
@@ -396,18 +450,10 @@ fn no_answer_to_sync_is_a_timeout_naming_the_port() {
         drop(keep);
     });
     let t0 = Instant::now();
-    let out = hfta()
-        .args([
-            "drive",
-            "--path",
-            &format!("{}:circle", paths_file()),
-            "--robot",
-            &format!("tcp:{addr}"),
-        ])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
+    let err = hfta::yard::client::Pioneer::connect(&format!("tcp:{addr}").parse().unwrap())
+        .err()
+        .expect("a silent port is an error")
+        .to_string();
     assert!(
         err.contains("no answer to SYNC") && err.contains(&addr),
         "{err}"
@@ -588,36 +634,27 @@ fn drives_curvy_cw_on_the_overhead_camera_pose() {
     assert!(text.contains("position error p50") && text.contains("per frame at 320x240"));
 }
 
-/// Issue: human in the loop, the neural controller. Two adaptive-carrot runs on sand along
-/// curvy CW train the 5-10-2 network (seeded: twice gives the same weights); the network then
-/// drives curvy CCW and the circle, paths it never saw, to the end; `hfta report` prints the
-/// Table 8-style comparison.
+/// Issue: human in the loop, the neural controller. Two adaptive and two carrot runs on sand
+/// along curvy CW (in process, on the simulated Pioneer) train the 5-10-2 network with `hfta
+/// train` (seeded: twice gives the same weights); the network then drives curvy CCW and the
+/// circle, paths it never saw, to the end; `hfta report` prints the Table 8-style comparison.
 #[test]
 fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
     let dir = tempfile::tempdir().unwrap();
-    let run = |path: &'static str, ctl: &'static str, net: Option<PathBuf>, log: PathBuf| {
-        std::thread::spawn(move || {
-            let extra: Vec<std::ffi::OsString> = match &net {
-                Some(n) => vec!["--net".into(), n.into()],
-                None => vec![],
-            };
-            drive_on_sand(path, ctl, &extra, &log);
-            log
-        })
-    };
+    let p3at = hfta::rollout::Rover::p3at();
     // Two runs of each autonomous law on curvy-cw: the carrot's shorter radius shows the
-    // network larger heading errors and their correction (with the adaptive runs alone it
-    // sometimes learnt to stall on the unseen curvy-ccw).
+    // network larger heading errors and their correction.
     let train_logs: Vec<PathBuf> = ["adaptive", "adaptive", "carrot", "carrot"]
         .into_iter()
         .enumerate()
         .map(|(k, ctl)| {
-            run(
-                "curvy-cw",
-                ctl,
-                None,
-                dir.path().join(format!("train{k}.csv")),
-            )
+            let log = dir.path().join(format!("train{k}.csv"));
+            let kind = <ControllerKind as clap::ValueEnum>::from_str(ctl, true).unwrap();
+            let cfg = DriveConfig::for_rover(&p3at, kind);
+            std::thread::spawn(move || {
+                drive_in_process_with("beach-sand", "sand", "curvy-cw", &cfg, None, None, &log);
+                log
+            })
         })
         .collect::<Vec<_>>()
         .into_iter()
@@ -644,22 +681,23 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
         std::fs::read(dir.path().join("net2.json")).unwrap(),
         "seeded training is reproducible"
     );
-    let nn_logs: Vec<PathBuf> = ["curvy-ccw", "circle"]
+    let cfg = DriveConfig::for_rover(&p3at, ControllerKind::Neural);
+    let nn: Vec<(PathBuf, Metrics)> = ["curvy-ccw", "circle"]
         .into_iter()
         .map(|p| {
-            run(
-                p,
-                "neural",
-                Some(net.clone()),
-                dir.path().join(format!("nn-{p}.csv")),
-            )
+            let log = dir.path().join(format!("nn-{p}.csv"));
+            let n = hfta::control::neural::Net::load(&net).unwrap();
+            let cfg = cfg.clone();
+            std::thread::spawn(move || {
+                let m = drive_in_process_with("beach-sand", "sand", p, &cfg, Some(n), None, &log);
+                (log, m)
+            })
         })
         .collect::<Vec<_>>()
         .into_iter()
         .map(|j| j.join().unwrap())
         .collect();
-    for l in &nn_logs {
-        let m = metrics(l);
+    for (_, m) in &nn {
         assert!(m.reached, "neural did not finish {}", m.path);
         assert!(
             m.delta_avg < 0.05,
@@ -678,7 +716,7 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
     let rep = hfta()
         .arg("report")
         .args(&train_logs)
-        .args(&nn_logs)
+        .args(nn.iter().map(|(l, _)| l))
         .arg("--png")
         .arg(dir.path().join("r.png"))
         .output()
@@ -756,73 +794,39 @@ impl Drop for Xvfb {
 
 /// Issue: teleoperation without a person. An adaptive run on the circle gives the wheel
 /// commands; they become a script of stick states (forward = mean speed, sideways = half the
-/// difference, over top speed) that `drive --controller human --input script:...` replays on a
-/// fresh simulator. The human run follows the circle, its log has the autonomous columns, and
-/// (with `vision`) it runs with the driver's view window open and recorded under Xvfb; then a
-/// screenshot of `hfta view` at the run's largest slip shows the path, the rover and the slip
-/// vector at the pixels the view's mapping predicts.
+/// difference, over top speed) that the human controller replays (in process, on a fresh
+/// simulated Pioneer). The human run follows the circle and its log has the autonomous
+/// columns; then (with `vision`, under Xvfb) a screenshot of `hfta view` at the run's largest
+/// slip shows the path, the rover and the slip vector at the pixels the view's mapping predicts.
 #[test]
 fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
     let dir = tempfile::tempdir().unwrap();
     let auto_log = dir.path().join("auto.csv");
-    drive_on_sand("circle", "adaptive", &[], &auto_log);
-    let text = std::fs::read_to_string(&auto_log).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let (ct, cl, cr) = (col("t_s"), col("left_cmd_mps"), col("right_cmd_mps"));
+    drive_in_process("beach-sand", "circle", ControllerKind::Adaptive, &auto_log);
+    let rows = hfta::yard::log::read(&auto_log).unwrap();
     let mut script = String::from("t_s,enable,x,y\n");
-    for line in lines {
-        let f: Vec<f64> = line.split(',').filter_map(|v| v.parse().ok()).collect();
-        let (t, l, r) = (f[ct], f[cl], f[cr]);
+    for r in &rows {
+        let (t, [l, rr]) = (r.t_s, r.cmd_mps);
         script += &format!(
             "{t:.3},1,{:.4},{:.4}\n",
-            (l - r) / 2.0 / 0.7,
-            (l + r) / 2.0 / 0.7
+            (l - rr) / 2.0 / 0.7,
+            (l + rr) / 2.0 / 0.7
         );
     }
     let script_path = dir.path().join("stick.csv");
     std::fs::write(&script_path, script).unwrap();
-
-    #[cfg(feature = "vision")]
-    let x = Xvfb::start();
     let human_log = dir.path().join("human.csv");
-    #[cfg(feature = "vision")]
-    let video = dir.path().join("view.avi");
-    {
-        let s = sim(&[
-            "--listen",
-            "127.0.0.1:0",
-            "--at-path",
-            "circle",
-            "--soil",
-            "beach-sand",
-        ]);
-        let mut cmd = hfta();
-        cmd.args(["drive", "--path", &format!("{}:circle", paths_file())])
-            .args(["--robot", &format!("tcp:{}", s.addr), "--pose", "sim"])
-            .args([
-                "--controller",
-                "human",
-                "--input",
-                &format!("script:{}", script_path.display()),
-            ])
-            .args(["--label", "sand", "--log"])
-            .arg(&human_log);
-        #[cfg(feature = "vision")]
-        if let Some(x) = &x {
-            cmd.env("DISPLAY", &x.display)
-                .arg("--view")
-                .arg("--view-record")
-                .arg(&video);
-        }
-        let out = cmd.output().unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
+    let input = hfta::control::human::Script::load(&script_path).unwrap();
+    let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ControllerKind::Human);
+    let m = drive_in_process_with(
+        "beach-sand",
+        "sand",
+        "circle",
+        &cfg,
+        None,
+        Some(Box::new(input)),
+        &human_log,
+    );
     let auto = std::fs::read_to_string(&auto_log).unwrap();
     let human = std::fs::read_to_string(&human_log).unwrap();
     assert_eq!(
@@ -831,17 +835,13 @@ fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
         "same log columns"
     );
     assert!(human.lines().nth(5).unwrap().ends_with(",Human"));
-    let m = metrics(&human_log);
     let end = m.path_points[m.path_points.len() - 1];
-    let last: Vec<f64> = human
-        .lines()
-        .last()
+    let last = hfta::yard::log::read(&human_log)
         .unwrap()
-        .split(',')
-        .take(3)
-        .map(|v| v.parse().unwrap())
-        .collect();
-    let miss = ((last[1] - end[0]).powi(2) + (last[2] - end[1]).powi(2)).sqrt();
+        .pop()
+        .unwrap()
+        .pose;
+    let miss = (last[0] - end[0]).hypot(last[1] - end[1]);
     println!(
         "scripted human on the circle: delta_avg {:.4} m, ends {miss:.3} m from the path's end",
         m.delta_avg
@@ -851,16 +851,9 @@ fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
         "delta_avg {} miss {miss}",
         m.delta_avg
     );
-
     #[cfg(feature = "vision")]
-    if let Some(x) = &x {
-        assert!(
-            std::fs::metadata(&video)
-                .map(|m| m.len() > 10_000)
-                .unwrap_or(false),
-            "the view was recorded"
-        );
-        view_screenshot(x, &human_log, dir.path());
+    if let Some(x) = Xvfb::start() {
+        view_screenshot(&x, &human_log, dir.path());
     }
 }
 

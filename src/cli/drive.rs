@@ -6,12 +6,13 @@ use std::sync::atomic::AtomicBool;
 
 use anyhow::Context;
 
+use hfta::control::ControllerKind;
 use hfta::path::resample;
 use hfta::plan_file::PlanFile;
 use hfta::pose::Pose2;
 use hfta::rollout::Rover;
 use hfta::yard::client::Pioneer;
-use hfta::yard::drive::{self, ControllerKind, DriveConfig};
+use hfta::yard::drive::{self, DriveConfig};
 use hfta::yard::link::LinkSpec;
 use hfta::yard::pose_source::{Odometry, PoseSource, SimTruth};
 
@@ -80,12 +81,87 @@ pub struct DriveArgs {
 
 pub fn run(a: DriveArgs) -> anyhow::Result<()> {
     let plan = a.plan.as_deref().map(PlanFile::read).transpose()?;
-    let rover = match (&a.rover, &plan) {
+    let (rover, cfg) = settings(&a, plan.as_ref())?;
+    let (name, pts) = chosen_path(&a, plan.as_ref(), &cfg)?;
+    let controller = cfg.controller;
+    let log = a.log.clone().unwrap_or_else(|| {
+        PathBuf::from(format!("drive-{controller:?}-{name}.csv").to_lowercase())
+    });
+    let mut src = pose_source(&a, &pts, &log)?;
+    let human = match controller {
+        ControllerKind::Human => Some(human_input(&a.input, a.view)?),
+        _ => None,
+    };
+    #[cfg(feature = "vision")]
+    let camera_feed = src.camera_feed();
+    let mut viewer = open_viewer(
+        &a,
+        &pts,
+        cfg.rate_hz(),
+        #[cfg(feature = "vision")]
+        camera_feed,
+    )?;
+    let net = match (controller, &a.net) {
+        (ControllerKind::Neural, Some(p)) => Some(hfta::control::neural::Net::load(p)?),
+        (ControllerKind::Neural, None) => {
+            anyhow::bail!("--controller neural needs --net FILE (train one with `hfta train`)")
+        }
+        _ => None,
+    };
+    let mut ctl = cfg.make_controller(net, human)?;
+    // Every setting is checked before the robot is touched.
+    let spec: LinkSpec = a.robot.parse().map_err(anyhow::Error::msg)?;
+    let mut robot = Pioneer::connect(&spec)?;
+    eprintln!(
+        "connected to {} on {}",
+        robot.identity.join(" / "),
+        robot.link
+    );
+    let subtype = robot.identity[2].to_lowercase();
+    if !subtype.starts_with(&rover.name.to_lowercase()) {
+        eprintln!(
+            "warning: the follower is set up for rover `{}` but the robot is a `{}`; commands \
+             and any prediction assume the former (give --rover, or plan with --rover p3at)",
+            rover.name, robot.identity[2]
+        );
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    let _ = ctrlc::set_handler(move || s2.store(true, std::sync::atomic::Ordering::SeqCst));
+    let run = drive::Run {
+        path: &pts,
+        path_name: &name,
+        terrain_label: &a.label,
+        cfg: &cfg,
+        log_path: &log,
+    };
+    let mut m = drive::drive(
+        &mut robot,
+        &mut *src,
+        &mut *ctl,
+        &run,
+        &stop,
+        viewer.as_mut().map(|v| &mut **v as &mut dyn drive::Viewer),
+    )
+    .with_context(|| format!("driving `{name}` (log so far in {})", log.display()))?;
+    m.predicted = plan.as_ref().map(|p| p.chosen.predicted);
+    let json = log.with_extension("json");
+    m.write(&json)
+        .with_context(|| format!("{}: cannot write", json.display()))?;
+    print_metrics(&m);
+    println!("wrote {} and {}", log.display(), json.display());
+    Ok(())
+}
+
+/// The rover and the loop settings: `--rover`, else the plan's, else the P3-AT; the
+/// controller given, else the plan's law; the follower's settings from the command line.
+fn settings(a: &DriveArgs, plan: Option<&PlanFile>) -> anyhow::Result<(Rover, DriveConfig)> {
+    let rover = match (&a.rover, plan) {
         (Some(spec), _) => Rover::load(spec)?,
         (None, Some(p)) => p.rover.clone(),
         (None, None) => Rover::p3at(),
     };
-    let planned_law = plan.as_ref().map(|p| {
+    let planned_law = plan.map(|p| {
         if p.adaptive {
             ControllerKind::Adaptive
         } else {
@@ -115,141 +191,79 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         "--rate-hz: expected 0.5..100, got {}",
         f.rate_hz
     );
-    if let (Some(p), Some(law)) = (&plan, planned_law) {
-        let same = p.rover.follower == cfg.follower && law == controller;
-        if !same {
-            eprintln!(
-                "warning: the plan's rollouts simulated {law:?} with rover {}'s follower; this run \
-                 drives {controller:?} with other settings, so its prediction is of another controller",
-                p.rover.name
-            );
-        }
+    if let (Some(p), Some(law)) = (plan, planned_law)
+        && (p.rover.follower != cfg.follower || law != controller)
+    {
+        eprintln!(
+            "warning: the plan's rollouts simulated {law:?} with rover {}'s follower; this run \
+             drives {controller:?} with other settings, so its prediction is of another controller",
+            p.rover.name
+        );
     }
-    let (name, mut pts): (String, Vec<[f64; 2]>) = match (&plan, &a.path) {
-        (Some(p), _) => (
-            p.chosen.name.clone(),
-            p.chosen
-                .points
-                .iter()
-                .map(|q| [q[0] as f64, q[1] as f64])
-                .collect(),
-        ),
+    Ok((rover, cfg))
+}
+
+/// The path to drive (yard frame): the plan's chosen path, or one of a paths file resampled
+/// as the rollouts resample a candidate; moved by `--yard-offset`.
+fn chosen_path(
+    a: &DriveArgs,
+    plan: Option<&PlanFile>,
+    cfg: &DriveConfig,
+) -> anyhow::Result<(String, Vec<[f64; 2]>)> {
+    let (name, points) = match (plan, &a.path) {
+        (Some(p), _) => (p.chosen.name.clone(), p.chosen.points.clone()),
         (None, Some(spec)) => {
-            let (file, pick) = match spec.rsplit_once(':') {
-                Some((f, n)) if !n.contains('/') && !n.ends_with(".json") => (f, Some(n)),
-                _ => (spec.as_str(), None),
-            };
-            let paths = hfta::path::PathsFile::load(Path::new(file))?.paths;
-            let p = match pick {
-                Some(n) => paths
-                    .iter()
-                    .find(|p| p.name == n)
-                    .with_context(|| format!("{file}: no path named `{n}`"))?,
-                None => paths.first().with_context(|| format!("{file}: no paths"))?,
-            };
-            p.validate(None)?;
-            // Resampled as the rollouts resample a candidate (the follower's spacing).
-            (
-                p.name.clone(),
-                resample(&p.points, cfg.follower.spacing_m())
-                    .iter()
-                    .map(|q| [q[0] as f64, q[1] as f64])
-                    .collect(),
-            )
+            let p = hfta::path::PathsFile::load_one(spec)?;
+            (p.name, resample(&p.points, cfg.follower.spacing_m()))
         }
         (None, None) => anyhow::bail!("give --plan FILE or --path FILE[:NAME]"),
     };
-    anyhow::ensure!(pts.len() >= 2, "path `{name}` has fewer than two points");
-    if let Some(o) = &a.yard_offset {
-        let v: Vec<f64> = o
-            .split(',')
-            .map(|x| x.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|_| anyhow::anyhow!("--yard-offset: expected DX,DY,DEG"))?;
-        anyhow::ensure!(v.len() == 3, "--yard-offset: expected DX,DY,DEG");
-        let (c, s) = (v[2].to_radians().cos(), v[2].to_radians().sin());
-        for p in &mut pts {
-            *p = [v[0] + c * p[0] - s * p[1], v[1] + s * p[0] + c * p[1]];
+    anyhow::ensure!(points.len() >= 2, "path `{name}` has fewer than two points");
+    let offset = match &a.yard_offset {
+        Some(o) => {
+            let v: Vec<f64> = o
+                .split(',')
+                .map(|x| x.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| anyhow::anyhow!("--yard-offset: expected DX,DY,DEG, got `{o}`"))?;
+            anyhow::ensure!(
+                v.len() == 3 && v.iter().all(|x| x.is_finite()),
+                "--yard-offset: expected DX,DY,DEG, got `{o}`"
+            );
+            Pose2 {
+                x_m: v[0],
+                y_m: v[1],
+                yaw_rad: v[2].to_radians(),
+            }
         }
-    }
-    let spec: LinkSpec = a.robot.parse().map_err(anyhow::Error::msg)?;
+        None => Pose2::default(),
+    };
+    let pts = points
+        .iter()
+        .map(|q| offset.apply([q[0] as f64, q[1] as f64]))
+        .collect();
+    Ok((name, pts))
+}
+
+/// The pose source `--pose` names.
+fn pose_source(a: &DriveArgs, pts: &[[f64; 2]], log: &Path) -> anyhow::Result<Box<dyn PoseSource>> {
     let start = Pose2 {
         x_m: pts[0][0],
         y_m: pts[0][1],
         yaw_rad: (pts[1][1] - pts[0][1]).atan2(pts[1][0] - pts[0][0]),
     };
-    let log = a.log.clone().unwrap_or_else(|| {
-        PathBuf::from(format!("drive-{controller:?}-{name}.csv").to_lowercase())
-    });
-    let mut src: Box<dyn PoseSource> = match a.pose.as_str() {
+    Ok(match a.pose.as_str() {
         "robot" => Box::new(Odometry { start }),
         "sim" => Box::new(SimTruth),
         other => match other.strip_prefix("camera:") {
-            Some(spec) => camera_pose(spec, a.camera_config.as_deref(), &log)?,
+            Some(spec) => camera_pose(spec, a.camera_config.as_deref(), log)?,
             None => anyhow::bail!("--pose: expected robot, sim or camera:SOURCE, got `{other}`"),
         },
-    };
-    let mut human: Option<Box<dyn hfta::control::human::HumanInput>> = match controller {
-        ControllerKind::Human => Some(human_input(&a.input, a.view)?),
-        _ => None,
-    };
-    #[cfg(feature = "vision")]
-    let camera_feed = src.camera_feed();
-    let mut viewer = open_viewer(
-        &a,
-        &pts,
-        cfg.rate_hz(),
-        #[cfg(feature = "vision")]
-        camera_feed,
-    )?;
-    let net = match (controller, &a.net) {
-        (ControllerKind::Neural, Some(p)) => Some(hfta::control::neural::Net::load(p)?),
-        (ControllerKind::Neural, None) => {
-            anyhow::bail!("--controller neural needs --net FILE (train one with `hfta train`)")
-        }
-        _ => None,
-    };
-    // Every setting is checked before the robot is touched.
-    let mut robot = Pioneer::connect(&spec)?;
-    eprintln!(
-        "connected to {} on {}",
-        robot.identity.join(" / "),
-        robot.link
-    );
-    let subtype = robot.identity[2].to_lowercase();
-    if !subtype.starts_with(&rover.name.to_lowercase()) {
-        eprintln!(
-            "warning: the follower is set up for rover `{}` but the robot is a `{}`; commands \
-             and any prediction assume the former (give --rover, or plan with --rover p3at)",
-            rover.name, robot.identity[2]
-        );
-    }
-    let stop = Arc::new(AtomicBool::new(false));
-    let s2 = stop.clone();
-    let _ = ctrlc::set_handler(move || s2.store(true, std::sync::atomic::Ordering::SeqCst));
-    let m = drive::drive(
-        &mut robot,
-        &mut *src,
-        &pts,
-        &name,
-        &a.label,
-        &cfg,
-        &log,
-        &stop,
-        drive::Extras {
-            net: net.as_ref(),
-            human: human
-                .as_mut()
-                .map(|h| &mut **h as &mut dyn hfta::control::human::HumanInput),
-            viewer: viewer.as_mut().map(|v| &mut **v as &mut dyn drive::Viewer),
-        },
-    )
-    .with_context(|| format!("driving `{name}` (log so far in {})", log.display()))?;
-    let mut m = m;
-    m.predicted = plan.as_ref().map(|p| p.chosen.predicted);
-    let json = log.with_extension("json");
-    m.write(&json)
-        .with_context(|| format!("{}: cannot write", json.display()))?;
+    })
+}
+
+/// The run's metrics, the camera's statistics and the prediction beside the execution.
+fn print_metrics(m: &hfta::yard::metrics::Metrics) {
     println!(
         "{:?} on {} / {}: v_avg {:.3} m/s, delta_avg {:.4} m, sigma_avg {:.4} m/s, path error {:.2} m*s, slip {:.3} m, {:.1} s, {} cycles",
         m.controller,
@@ -268,10 +282,8 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
     }
     if let Some(p) = &m.predicted {
         println!("prediction (plan's rollouts) beside execution:");
-        print!("{}", hfta::yard::compare::table(p, &m));
+        print!("{}", hfta::yard::compare::table(p, m));
     }
-    println!("wrote {} and {}", log.display(), json.display());
-    Ok(())
 }
 
 /// The human's input device (`view`: the driver's-view window is open and can take keys).

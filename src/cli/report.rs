@@ -2,8 +2,9 @@
 
 use std::path::PathBuf;
 
+use hfta::control::ControllerKind;
 use hfta::viz::Canvas;
-use hfta::yard::drive::{ControllerKind, Metrics};
+use hfta::yard::metrics::Metrics;
 
 /// Arguments of `hfta report`.
 #[derive(clap::Args, Debug)]

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use hfta::yard::drive::Metrics;
+use hfta::yard::metrics::Metrics;
 
 use super::common::write_json;
 
@@ -35,6 +35,10 @@ pub struct TrainArgs {
     /// `control::neural::train`).
     #[arg(long, default_value_t = 0.15)]
     augment_cmd_frac: f32,
+    /// Train on the logs as they are, without each sample's mirror image (left and right
+    /// swapped; not in the thesis, see `control::neural::train`).
+    #[arg(long)]
+    no_mirror: bool,
 }
 
 pub fn run(a: TrainArgs) -> anyhow::Result<()> {
@@ -42,7 +46,9 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
     let mut samples = Vec::new();
     let mut names = Vec::new();
     for p in &a.logs {
-        samples.extend(neural::samples_from_log(&hfta::yard::log::read(p)?));
+        samples.extend(hfta::yard::log::training_samples(&hfta::yard::log::read(
+            p,
+        )?));
         if let Ok(m) = Metrics::read(p) {
             names.push(format!("{:?},{},{}", m.controller, m.terrain, m.path));
         }
@@ -67,6 +73,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
         seed: a.seed,
         d_max: a.d_max,
         augment_cmd_frac: a.augment_cmd_frac,
+        mirror: !a.no_mirror,
         ..Default::default()
     };
     let (mut net, curve) = neural::train(&samples, a.top_speed_mps, &tp);

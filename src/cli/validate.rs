@@ -5,10 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
+use hfta::control::ControllerKind;
 use hfta::pipeline::{self, PlanRequest};
 use hfta::plan::PlanParams;
 use hfta::plan::perturb::PerturbParams;
-use hfta::yard::drive::{ControllerKind, DriveConfig};
+use hfta::yard::drive::DriveConfig;
 use hfta::yard::sim::SimConfig;
 use hfta::yard::validate;
 

@@ -5,9 +5,12 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 
 #[cfg(feature = "vision")]
-use hfta::yard::drive::{self, ControllerKind};
-use hfta::yard::drive::{DriveConfig, Metrics};
+use hfta::control::ControllerKind;
+#[cfg(feature = "vision")]
+use hfta::yard::drive;
+use hfta::yard::drive::DriveConfig;
 use hfta::yard::log::LogRow;
+use hfta::yard::metrics::Metrics;
 
 /// Arguments of `hfta view`.
 #[derive(clap::Args, Debug)]

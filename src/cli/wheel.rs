@@ -3,7 +3,7 @@
 use anyhow::Context;
 
 use hfta::rollout::Rover;
-use hfta::rollout::wheel::{SoilGpu, contact, thrust};
+use hfta::rollout::kernel::wheel::{SoilGpu, contact, thrust};
 use hfta::terrain::SoilLibrary;
 
 /// Arguments of `hfta wheel`.

@@ -53,6 +53,66 @@ pub trait HumanInput {
     fn name(&self) -> String;
 }
 
+/// A person driving through an input device: each cycle the stick's wheel speeds
+/// ([`wheel_speeds`]); standing still once the device quits or the follower's stop rule says
+/// the rover is at the goal.
+pub struct HumanControl {
+    input: Box<dyn HumanInput>,
+    max_wheel_mps: f64,
+    enabled: bool,
+    last: [f64; 2],
+}
+
+impl HumanControl {
+    /// Drive from `input`, a full stick giving `max_wheel_mps`.
+    pub fn new(input: Box<dyn HumanInput>, max_wheel_mps: f64) -> Self {
+        Self {
+            input,
+            max_wheel_mps,
+            enabled: false,
+            last: [0.0; 2],
+        }
+    }
+}
+
+impl super::Controller for HumanControl {
+    fn kind(&self) -> super::ControllerKind {
+        super::ControllerKind::Human
+    }
+
+    fn decide(&mut self, obs: &super::Observation) -> super::Decision {
+        let mut quit = false;
+        match self.input.read(obs.t_s) {
+            Reading::Quit => quit = true,
+            Reading::Stick(s) => {
+                self.enabled = s.enabled;
+                let (l, r) = wheel_speeds(&s, self.max_wheel_mps);
+                self.last = [l, r];
+            }
+        }
+        if quit || obs.arrived {
+            self.last = [0.0; 2];
+        }
+        super::Decision {
+            wheels_mps: self.last,
+            enabled: self.enabled,
+            quit,
+        }
+    }
+
+    fn last_wheels_mps(&self) -> [f64; 2] {
+        self.last
+    }
+
+    fn window_key(&mut self, key: Key) {
+        self.input.window_key(key);
+    }
+
+    fn is_human(&self) -> bool {
+        true
+    }
+}
+
 /// The keys teleoperation understands.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Key {

@@ -85,6 +85,9 @@ pub struct TrainParams {
     /// Variation of the copies' previous-command inputs uL(t-1), uR(t-1), as a fraction of top
     /// speed. Not in the thesis: see [`train`].
     pub augment_cmd_frac: f32,
+    /// Add each sample's mirror image (left and right swapped). Not in the thesis: see
+    /// [`train`].
+    pub mirror: bool,
     /// Seed of the weights, the shuffles and the copies.
     pub seed: u64,
 }
@@ -98,6 +101,7 @@ impl Default for TrainParams {
             augment: 4,
             augment_frac: 0.04,
             augment_cmd_frac: 0.15,
+            mirror: true,
             seed: 1,
         }
     }
@@ -187,29 +191,22 @@ impl Net {
     }
 }
 
-/// Samples from a drive log ([`crate::yard::log`]): the inputs of each cycle
-/// with the commands of the previous one, and the commands it chose.
-pub fn samples_from_log(rows: &[crate::yard::log::LogRow]) -> Vec<Sample> {
-    rows.windows(2)
-        .map(|w| {
-            let (p, r) = (&w[0], &w[1]);
-            Sample {
-                x: [
-                    r.phi_err_rad as f32,
-                    r.slip_mag_m as f32,
-                    r.slip_yaw_rad as f32,
-                    p.cmd_mps[0] as f32,
-                    p.cmd_mps[1] as f32,
-                ],
-                y: [r.cmd_mps[0] as f32, r.cmd_mps[1] as f32],
-            }
-        })
-        .collect()
+impl Sample {
+    /// The same moment seen in a mirror along the heading: the rover is symmetric, so a heading
+    /// error to the left with the slip to the left and the wheels' commands swapped is as
+    /// valid a sample as the original.
+    pub fn mirrored(&self) -> Self {
+        let x = &self.x;
+        Self {
+            x: [-x[0], x[1], -x[2], x[4], x[3]],
+            y: [self.y[1], self.y[0]],
+        }
+    }
 }
 
 /// Train a network; returns it and the error curves.
 ///
-/// Two choices beyond the thesis's recipe, both needed for the closed loop (measured in the
+/// Three choices beyond the thesis's recipe, both needed for the closed loop (measured in the
 /// simulated yard: without them the network learnt uL(t) = uL(t-1) and drifted off the path):
 /// - phiError is scaled by [`PHI_SCALE_RAD`] rather than pi, so the steering signal is not
 ///   buried under the previous commands at the input;
@@ -218,7 +215,11 @@ pub fn samples_from_log(rows: &[crate::yard::log::LogRow]) -> Vec<Sample> {
 ///   +/-`augment_cmd_frac` of top speed (default 15%) while keeping the target: the copies show
 ///   the network what the expert would command from a slightly wrong previous command, so its
 ///   map u(t-1) -> u(t) contracts towards the expert's command instead of copying its input
-///   (the idea of noise injection in imitation learning, Laskey et al. 2017, "DART").
+///   (the idea of noise injection in imitation learning, Laskey et al. 2017, "DART");
+/// - with `mirror` each sample joins its mirror image ([`Sample::mirrored`]), in the same set:
+///   a run along a clockwise curve shows heading errors of mostly one sign, and a network
+///   trained on it alone extrapolates on a counter-clockwise one (measured: in about one
+///   training in eight it stalled at the start of curvy-ccw).
 pub fn train(samples: &[Sample], top_speed_mps: f32, tp: &TrainParams) -> (Net, Vec<EpochError>) {
     let mut rng = ChaCha8Rng::seed_from_u64(tp.seed);
     let input_scale = [
@@ -243,10 +244,20 @@ pub fn train(samples: &[Sample], top_speed_mps: f32, tp: &TrainParams) -> (Net, 
             (a.min(v), b.max(v))
         });
     net.cmd_range_mps = (lo <= hi).then_some([lo, hi]);
-    // Even samples train, odd ones test.
-    let test: Vec<Sample> = samples.iter().skip(1).step_by(2).copied().collect();
+    // Even samples train, odd ones test; a mirror image goes with its original.
+    let with_mirror = |s: &Sample| {
+        let m = tp.mirror.then(|| s.mirrored());
+        std::iter::once(*s).chain(m)
+    };
+    let test: Vec<Sample> = samples
+        .iter()
+        .skip(1)
+        .step_by(2)
+        .flat_map(with_mirror)
+        .collect();
     let mut train: Vec<Sample> = Vec::new();
-    for s in samples.iter().step_by(2) {
+    for s in samples.iter().step_by(2).flat_map(with_mirror) {
+        let s = &s;
         train.push(*s);
         for _ in 0..tp.augment {
             // +/-augment_frac of each input's full scale (1 / input_scale).
@@ -311,6 +322,69 @@ pub fn train(samples: &[Sample], top_speed_mps: f32, tp: &TrainParams) -> (Net, 
     (net, curve)
 }
 
+/// The network driving: its inputs each cycle are the follower's heading error to the
+/// carrot, the slip and its own previous command (thesis Figure 8); at the goal (the
+/// follower's stop rule) it stops.
+#[derive(Clone, Debug)]
+pub struct NeuralControl {
+    net: Net,
+    max_wheel_mps: f64,
+    last: [f64; 2],
+}
+
+impl NeuralControl {
+    /// Drive with `net`, wheel speeds limited to `max_wheel_mps`. Its uL(t-1), uR(t-1) start
+    /// at its training runs' speed ([`Net::start_speed_mps`]; `cruise_mps` for older files),
+    /// as in the thesis's runs, which begin once the rover is commanded forward.
+    pub fn new(net: Net, cruise_mps: f64, max_wheel_mps: f64) -> Self {
+        let start = if net.start_speed_mps > 0.0 {
+            net.start_speed_mps as f64
+        } else {
+            cruise_mps
+        };
+        Self {
+            net,
+            max_wheel_mps,
+            last: [start; 2],
+        }
+    }
+}
+
+impl super::Controller for NeuralControl {
+    fn kind(&self) -> super::ControllerKind {
+        super::ControllerKind::Neural
+    }
+
+    fn decide(&mut self, obs: &super::Observation) -> super::Decision {
+        let lim = self.max_wheel_mps;
+        self.last = if obs.arrived {
+            [0.0; 2]
+        } else {
+            let (l, r) = self.net.control(&[
+                obs.phi_rad as f32,
+                obs.slip_mag_m as f32,
+                obs.slip_yaw_rad as f32,
+                self.last[0] as f32,
+                self.last[1] as f32,
+            ]);
+            [(l as f64).clamp(-lim, lim), (r as f64).clamp(-lim, lim)]
+        };
+        super::Decision {
+            wheels_mps: self.last,
+            enabled: true,
+            quit: false,
+        }
+    }
+
+    fn last_wheels_mps(&self) -> [f64; 2] {
+        self.last
+    }
+
+    fn trained_on(&self) -> Vec<String> {
+        self.net.trained_on.clone()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -351,5 +425,36 @@ mod tests {
             let (l, r) = net.control(&x);
             assert!((lo..=hi).contains(&l) && (lo..=hi).contains(&r), "{l} {r}");
         }
+    }
+
+    #[test]
+    fn a_network_trained_on_right_turns_with_mirrors_turns_left_too() {
+        // Only right turns (negative heading errors) in the data, as on a clockwise curve.
+        let samples: Vec<Sample> = (0..400)
+            .map(|k| {
+                let phi = -(((k as f32) * 0.37).sin().abs()) * 0.6;
+                let l = 0.3 - 0.4 * phi;
+                let r = 0.3 + 0.4 * phi;
+                Sample {
+                    x: [phi, 0.01, -0.5, l, r],
+                    y: [l, r],
+                }
+            })
+            .collect();
+        let m = samples[7].mirrored();
+        assert_eq!(m.x[0], -samples[7].x[0]);
+        assert_eq!([m.x[3], m.x[4]], [samples[7].x[4], samples[7].x[3]]);
+        assert_eq!(m.mirrored(), samples[7], "mirroring twice is the identity");
+        let tp = TrainParams {
+            epochs: 60,
+            ..Default::default()
+        };
+        let (net, _) = train(&samples, 0.7, &tp);
+        // A left turn it never saw: the law says l = 0.3 - 0.4 * 0.4, r = 0.3 + 0.4 * 0.4.
+        let (l, r) = net.control(&[0.4, 0.01, 0.5, 0.14, 0.46]);
+        assert!(
+            (l - 0.14).abs() < 0.08 && (r - 0.46).abs() < 0.08,
+            "left turn: {l} {r}"
+        );
     }
 }

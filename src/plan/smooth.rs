@@ -96,84 +96,10 @@ pub fn smooth(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -
             iterations: 0,
         };
     }
-    let half_diag = clearance_m.cell_m * std::f32::consts::FRAC_1_SQRT_2;
-    let [x0, y0, x1, y1] = clearance_m.extent_w();
-    let bounds: Vec<f64> = points
-        .iter()
-        .map(|&p| {
-            let c = clearance_m
-                .cell_of(p)
-                .map(|(i, j)| *clearance_m.at(i, j))
-                .unwrap_or(0.0);
-            let free = (c - sp.margin_m - half_diag) * std::f32::consts::FRAC_1_SQRT_2;
-            // The box also stays on the map (one reaching past the edge let the QP move points
-            // off it, and the rollouts refused the path). No margin here: how close to the
-            // edge a rover may drive is the rollout's call (an `off-map` outcome).
-            let edge = (p[0] - x0).min(x1 - p[0]).min(p[1] - y0).min(y1 - p[1]) - 1e-3;
-            free.min(edge).min(sp.max_shift_m) as f64
-        })
-        .collect();
-    let nv = 2 * n;
-    // P = 2 (lambda D'D + I), upper triangle, per axis.
-    let mut ptri: std::collections::BTreeMap<(usize, usize), f64> = Default::default();
-    for i in 0..n {
-        for ax in 0..2 {
-            *ptri.entry((2 * i + ax, 2 * i + ax)).or_default() += 2.0;
-        }
-    }
-    let coef = [1.0, -2.0, 1.0];
-    for r in 1..n - 1 {
-        for (ka, &ca) in coef.iter().enumerate() {
-            for (kb, &cb) in coef.iter().enumerate() {
-                let (a, b) = (r - 1 + ka, r - 1 + kb);
-                if a <= b {
-                    for ax in 0..2 {
-                        *ptri.entry((2 * a + ax, 2 * b + ax)).or_default() +=
-                            2.0 * sp.smoothness * ca * cb;
-                    }
-                }
-            }
-        }
-    }
-    let (mut pi, mut pj, mut pv) = (vec![], vec![], vec![]);
-    for ((i, j), v) in ptri {
-        pi.push(i);
-        pj.push(j);
-        pv.push(v);
-    }
-    let pmat = CscMatrix::new_from_triplets(nv, nv, pi, pj, pv);
-    let q: Vec<f64> = points
-        .iter()
-        .flat_map(|p| [-2.0 * p[0] as f64, -2.0 * p[1] as f64])
-        .collect();
-    // Constraints: 4 equalities, then 4 inequalities per interior point.
-    let (mut ai, mut aj, mut av, mut b) = (vec![], vec![], vec![], vec![]);
-    let mut row = 0;
-    for &k in &[0, n - 1] {
-        for ax in 0..2 {
-            ai.push(row);
-            aj.push(2 * k + ax);
-            av.push(1.0);
-            b.push(points[k][ax] as f64);
-            row += 1;
-        }
-    }
-    for k in 1..n - 1 {
-        for ax in 0..2 {
-            let c = points[k][ax] as f64;
-            ai.push(row);
-            aj.push(2 * k + ax);
-            av.push(1.0);
-            b.push(c + bounds[k]);
-            row += 1;
-            ai.push(row);
-            aj.push(2 * k + ax);
-            av.push(-1.0);
-            b.push(-(c - bounds[k]));
-            row += 1;
-        }
-    }
-    let amat = CscMatrix::new_from_triplets(row, nv, ai, aj, av);
+    let bounds = box_bounds(points, clearance_m, sp);
+    let (pmat, q) = objective(points, sp.smoothness);
+    let (amat, b) = constraints(points, &bounds);
+    let row = b.len();
     let cones = [ZeroConeT(4), NonnegativeConeT(row - 4)];
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
@@ -218,6 +144,103 @@ pub fn smooth(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -
         status,
         iterations,
     }
+}
+
+/// Half-width of each point's box, m: the corridor's clearance less the margin and half a
+/// cell's diagonal, over sqrt 2 (the box inside the clearance circle), within the map and
+/// `max_shift_m`.
+fn box_bounds(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -> Vec<f64> {
+    let half_diag = clearance_m.cell_m * std::f32::consts::FRAC_1_SQRT_2;
+    let [x0, y0, x1, y1] = clearance_m.extent_w();
+    points
+        .iter()
+        .map(|&p| {
+            let c = clearance_m
+                .cell_of(p)
+                .map(|(i, j)| *clearance_m.at(i, j))
+                .unwrap_or(0.0);
+            let free = (c - sp.margin_m - half_diag) * std::f32::consts::FRAC_1_SQRT_2;
+            // The box also stays on the map (one reaching past the edge let the QP move points
+            // off it, and the rollouts refused the path). No margin here: how close to the
+            // edge a rover may drive is the rollout's call (an `off-map` outcome).
+            let edge = (p[0] - x0).min(x1 - p[0]).min(p[1] - y0).min(y1 - p[1]) - 1e-3;
+            free.min(edge).min(sp.max_shift_m) as f64
+        })
+        .collect()
+}
+
+/// The objective 1/2 x'Px + q'x of `|x - p|^2 + lambda |D x|^2` (D: second differences),
+/// P upper-triangular, x interleaved (x0, y0, x1, ...).
+fn objective(points: &[[f32; 2]], smoothness: f64) -> (CscMatrix<f64>, Vec<f64>) {
+    let n = points.len();
+    let nv = 2 * n;
+    // P = 2 (lambda D'D + I), upper triangle, per axis.
+    let mut ptri: std::collections::BTreeMap<(usize, usize), f64> = Default::default();
+    for i in 0..n {
+        for ax in 0..2 {
+            *ptri.entry((2 * i + ax, 2 * i + ax)).or_default() += 2.0;
+        }
+    }
+    let coef = [1.0, -2.0, 1.0];
+    for r in 1..n - 1 {
+        for (ka, &ca) in coef.iter().enumerate() {
+            for (kb, &cb) in coef.iter().enumerate() {
+                let (a, b) = (r - 1 + ka, r - 1 + kb);
+                if a <= b {
+                    for ax in 0..2 {
+                        *ptri.entry((2 * a + ax, 2 * b + ax)).or_default() +=
+                            2.0 * smoothness * ca * cb;
+                    }
+                }
+            }
+        }
+    }
+    let (mut pi, mut pj, mut pv) = (vec![], vec![], vec![]);
+    for ((i, j), v) in ptri {
+        pi.push(i);
+        pj.push(j);
+        pv.push(v);
+    }
+    let pmat = CscMatrix::new_from_triplets(nv, nv, pi, pj, pv);
+    let q: Vec<f64> = points
+        .iter()
+        .flat_map(|p| [-2.0 * p[0] as f64, -2.0 * p[1] as f64])
+        .collect();
+    (pmat, q)
+}
+
+/// Constraints A x + s = b: the endpoints fixed (4 equalities), then each interior point
+/// within its box (4 inequalities).
+fn constraints(points: &[[f32; 2]], bounds: &[f64]) -> (CscMatrix<f64>, Vec<f64>) {
+    let n = points.len();
+    // Constraints: 4 equalities, then 4 inequalities per interior point.
+    let (mut ai, mut aj, mut av, mut b) = (vec![], vec![], vec![], vec![]);
+    let mut row = 0;
+    for &k in &[0, n - 1] {
+        for ax in 0..2 {
+            ai.push(row);
+            aj.push(2 * k + ax);
+            av.push(1.0);
+            b.push(points[k][ax] as f64);
+            row += 1;
+        }
+    }
+    for k in 1..n - 1 {
+        for ax in 0..2 {
+            let c = points[k][ax] as f64;
+            ai.push(row);
+            aj.push(2 * k + ax);
+            av.push(1.0);
+            b.push(c + bounds[k]);
+            row += 1;
+            ai.push(row);
+            aj.push(2 * k + ax);
+            av.push(-1.0);
+            b.push(-(c - bounds[k]));
+            row += 1;
+        }
+    }
+    (CscMatrix::new_from_triplets(row, 2 * n, ai, aj, av), b)
 }
 
 #[cfg(test)]

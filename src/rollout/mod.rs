@@ -6,19 +6,19 @@ pub mod backend;
 pub mod cost;
 pub mod cpu;
 pub mod gpu;
+pub mod kernel;
+pub mod plant;
 pub mod rover;
 pub mod soil_sample;
-pub mod types;
-pub mod wheel;
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::follower::{Gains, Timing};
 use crate::path::{self, NamedPath, PathError};
 use crate::terrain::Terrain;
+use kernel::types::{Job, State, status};
+pub use plant::Plant;
+use plant::path_spacing;
 pub use rover::{Rover, Steering};
-use types::{Job, OBSTACLE_CELL, SimParams, State, status};
-use wheel::SoilGpu;
 
 /// How a rollout ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -156,17 +156,11 @@ impl Default for BatchSpec {
     }
 }
 
-/// Everything a backend needs, laid out as the kernel's buffers.
+/// Everything a backend needs, laid out as the kernel's buffers: the plant and the jobs.
 #[derive(Clone, Debug)]
 pub struct Batch {
-    /// Constants.
-    pub params: SimParams,
-    /// Heights, row-major.
-    pub heights: Vec<f32>,
-    /// Soil class per cell, or [`OBSTACLE_CELL`].
-    pub cells: Vec<u32>,
-    /// Soil table `sample * n_classes + class`.
-    pub soils: Vec<SoilGpu>,
+    /// Terrain buffers and constants.
+    pub plant: Plant,
     /// Points of all paths.
     pub points: Vec<[f32; 2]>,
     /// One job per candidate x soil sample, candidate-major.
@@ -175,9 +169,6 @@ pub struct Batch {
     pub n_candidates: usize,
     /// Soil samples per candidate.
     pub n_samples: usize,
-    /// Identity of the terrain buffers (a hash of heights and cells), so a backend uploads a
-    /// terrain once per plan.
-    pub terrain_key: u64,
 }
 
 impl Batch {
@@ -189,51 +180,11 @@ impl Batch {
         paths: &[NamedPath],
         spec: &BatchSpec,
     ) -> Result<Self, RolloutError> {
-        if !(spec.dt > 0.0 && spec.dt <= 0.1) {
-            return Err(RolloutError::Setting {
-                field: "dt",
-                expected: format!("0 < dt <= 0.1 s, got {}", spec.dt),
-            });
-        }
-        if spec.soil_samples == 0 || spec.soil_samples > 4096 {
-            return Err(RolloutError::Setting {
-                field: "soil samples",
-                expected: "1 to 4096".into(),
-            });
-        }
-        let timing = Timing::new(&rover.follower, spec.dt)
-            .map_err(|(field, expected)| RolloutError::Setting { field, expected })?;
-        if spec.adaptive && !(rover.follower.adaptive_alpha_s > 0.0) {
-            return Err(RolloutError::Setting {
-                field: "follower.adaptive_alpha_s",
-                expected: format!(
-                    "a positive alpha for the adaptive carrot (rover {}), got {}",
-                    rover.name, rover.follower.adaptive_alpha_s
-                ),
-            });
-        }
+        let plant = Plant::new(t, rover, spec)?;
         let extent = t.height.extent_w();
         for p in paths {
             p.validate(Some(extent))?;
         }
-        let params = sim_params(t, rover, spec, timing);
-        let heights: Vec<f32> = t
-            .height
-            .data
-            .iter()
-            .map(|h| if h.is_finite() { *h } else { 0.0 })
-            .collect();
-        let cells: Vec<u32> = t
-            .soil
-            .data
-            .iter()
-            .zip(&t.obstacle.data)
-            .map(|(&c, &o)| if o { OBSTACLE_CELL } else { c as u32 })
-            .collect();
-        let soils: Vec<SoilGpu> = soil_sample::sample(&t.soils, spec.soil_samples, spec.soil_seed)
-            .into_iter()
-            .map(|s| s.with_wheel(rover.wheel_radius_m, rover.wheel_width_m))
-            .collect();
         let spacing = path_spacing(rover, spec);
         let mut points = Vec::new();
         let mut jobs = Vec::with_capacity(paths.len() * spec.soil_samples);
@@ -255,37 +206,18 @@ impl Batch {
                 });
             }
         }
-        let terrain_key = {
-            use std::hash::Hasher;
-            let mut h = std::hash::DefaultHasher::new();
-            h.write(bytemuck::cast_slice(&heights));
-            h.write(bytemuck::cast_slice(&cells));
-            h.write_u32(t.height.nx as u32);
-            h.finish()
-        };
         Ok(Self {
-            params,
-            heights,
-            cells,
-            soils,
+            plant,
             points,
             jobs,
             n_candidates: paths.len(),
             n_samples: spec.soil_samples,
-            terrain_key,
         })
     }
 
     /// The CPU kernel's view.
     pub fn inputs(&self) -> cpu::Inputs<'_> {
-        cpu::Inputs {
-            params: &self.params,
-            heights: &self.heights,
-            cells: &self.cells,
-            soils: &self.soils,
-            points: &self.points,
-            jobs: &self.jobs,
-        }
+        self.plant.inputs(&self.points, &self.jobs)
     }
 
     /// Path points of candidate `c` as resampled for the rollouts.
@@ -319,87 +251,6 @@ impl Batch {
 
     /// Wheel-steps simulated by a finished batch.
     pub fn wheel_steps(&self, results: &[RolloutResult]) -> u64 {
-        results.iter().map(|r| r.steps as u64).sum::<u64>() * self.params.n_wheels as u64
-    }
-}
-
-/// Spacing the paths are resampled to: the setting, or the follower's (a fifth of the carrot
-/// radius).
-fn path_spacing(rover: &Rover, spec: &BatchSpec) -> f32 {
-    if spec.spacing_m > 0.0 {
-        spec.spacing_m
-    } else {
-        rover.follower.spacing_m()
-    }
-}
-
-/// The follower's constants for a batch: the rover's follower with the batch's law.
-fn gains(rover: &Rover, spec: &BatchSpec) -> Gains {
-    Gains::new(
-        &rover.follower,
-        spec.adaptive,
-        rover.max_yaw_rate_dps.to_radians(),
-        path_spacing(rover, spec),
-    )
-}
-
-/// Batch constants from terrain, rover, settings and the controller's timing at `spec.dt`.
-fn sim_params(t: &Terrain, rover: &Rover, spec: &BatchSpec, timing: Timing) -> SimParams {
-    let fit = rover.plane_fit_weights();
-    let mut wheels = [[0.0f32; 4]; 8];
-    for (k, w) in rover.wheels_b.iter().enumerate() {
-        wheels[k] = [w[0], w[1], fit[k][0], fit[k][1]];
-    }
-    let g = gains(rover, spec);
-    SimParams {
-        nx: t.height.nx as u32,
-        ny: t.height.ny as u32,
-        n_classes: t.soils.len() as u32,
-        n_wheels: rover.wheels_b.len() as u32,
-        origin_x: t.height.origin_w[0],
-        origin_y: t.height.origin_w[1],
-        cell_m: t.height.cell_m,
-        dt: spec.dt,
-        mass_kg: rover.mass_kg,
-        gravity: 9.81,
-        cg_height_m: rover.cg_height_m,
-        yaw_inertia: rover.yaw_inertia_kgm2,
-        wheel_radius_m: rover.wheel_radius_m,
-        wheel_width_m: rover.wheel_width_m,
-        max_speed_mps: rover.max_speed_mps,
-        max_yaw_rate: rover.max_yaw_rate_dps.to_radians(),
-        motor_tau_s: rover.motor_tau_s,
-        steer_mode: match rover.steering {
-            Steering::Skid => 0,
-            Steering::AllWheel => 1,
-        },
-        sum_x2: rover
-            .wheels_b
-            .iter()
-            .map(|w| w[0] * w[0])
-            .sum::<f32>()
-            .max(1e-6),
-        sum_y2: rover
-            .wheels_b
-            .iter()
-            .map(|w| w[1] * w[1])
-            .sum::<f32>()
-            .max(1e-6),
-        carrot_radius_m: g.carrot_radius_m,
-        adaptive_alpha_s: g.adaptive_alpha_s,
-        carrot_min_m: g.carrot_min_m,
-        carrot_max_m: g.carrot_max_m,
-        heading_gain: g.heading_gain,
-        slow_angle_rad: g.slow_angle_rad,
-        cruise_speed_mps: g.cruise_speed_mps,
-        goal_tol_m: g.goal_tol_m,
-        search_window: g.search_window,
-        stuck_window_steps: ((5.0 / spec.dt).round() as u32).max(1),
-        stuck_min_progress_m: 0.05,
-        inv_cell: 1.0 / t.height.cell_m,
-        period_steps: timing.period_steps,
-        latency_steps: timing.latency_steps,
-        _pad_timing: [0; 2],
-        wheels,
+        results.iter().map(|r| r.steps as u64).sum::<u64>() * self.plant.params.n_wheels as u64
     }
 }

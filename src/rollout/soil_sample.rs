@@ -9,7 +9,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use super::wheel::SoilGpu;
+use super::kernel::wheel::SoilGpu;
 use crate::terrain::SoilParams;
 
 /// Log-normal sigma of k_c and k_phi.

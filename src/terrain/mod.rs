@@ -202,6 +202,25 @@ pub struct Terrain {
     pub triage: maps::TriageThresholds,
 }
 
+/// A boulder of the generated Mars yard: centre (m) and radius (m); an obstacle.
+type Boulder = ([f32; 2], f32);
+
+/// A generated terrain's `height.size_m`: finite, at least two cells and under 20,000 cells a
+/// side.
+fn check_size(path: &Path, s: [f32; 2], cell_m: f32) -> Result<(), InputError> {
+    if s.iter()
+        .all(|v| v.is_finite() && *v >= 2.0 * cell_m && *v / cell_m < 20_000.0)
+    {
+        Ok(())
+    } else {
+        Err(InputError::field(
+            path,
+            "height.size_m",
+            format!("two sizes of at least 2 cells, got {s:?}"),
+        ))
+    }
+}
+
 impl Terrain {
     /// Load a manifest. `spec` may be a path or the name of a shipped terrain (`hemisphere`
     /// finds `terrains/hemisphere.toml`).
@@ -223,6 +242,38 @@ impl Terrain {
     }
 
     fn build(path: &Path, dir: &Path, m: &Manifest, lib: &SoilLibrary) -> Result<Self, InputError> {
+        let (height, boulders) = Self::build_height(path, dir, m)?;
+        let (soil, soils) = Self::build_soil(path, dir, m, lib, &height)?;
+        let obstacle = Self::build_obstacles(path, m, &height, &boulders)?;
+        let paths = match &m.paths {
+            Some(p) => PathsFile::load(&dir.join(p))?.paths,
+            None => Vec::new(),
+        };
+        let triage = match &m.triage {
+            Some(s) => s
+                .parse()
+                .map_err(|e: String| InputError::field(path, "triage", e))?,
+            None => maps::TriageThresholds::default(),
+        };
+        Ok(Self {
+            name: m.name.clone(),
+            height,
+            soil,
+            soils,
+            obstacle,
+            paths,
+            source: Some(path.to_path_buf()),
+            triage,
+        })
+    }
+
+    /// The height grid a manifest's `[height]` describes, and the Mars yard's boulders
+    /// (centre, radius; obstacles).
+    fn build_height(
+        path: &Path,
+        dir: &Path,
+        m: &Manifest,
+    ) -> Result<(Grid<f32>, Vec<Boulder>), InputError> {
         if !(m.cell_m > 0.0 && m.cell_m.is_finite()) {
             return Err(InputError::field(
                 path,
@@ -230,19 +281,7 @@ impl Terrain {
                 format!("a positive number, got {}", m.cell_m),
             ));
         }
-        let size_ok = |s: [f32; 2]| -> Result<(), InputError> {
-            if s.iter()
-                .all(|v| v.is_finite() && *v >= 2.0 * m.cell_m && *v / m.cell_m < 20_000.0)
-            {
-                Ok(())
-            } else {
-                Err(InputError::field(
-                    path,
-                    "height.size_m",
-                    format!("two sizes of at least 2 cells, got {s:?}"),
-                ))
-            }
-        };
+        let size_ok = |s: [f32; 2]| check_size(path, s, m.cell_m);
         let c = m.cell_m;
         let mut boulders = Vec::new();
         let height = match &m.height {
@@ -338,6 +377,19 @@ impl Terrain {
                 generate::mars_yard(c, *seed, boards_m, &boulders)
             }
         };
+        Ok((height, boulders))
+    }
+
+    /// The soil class grid (the default, then the class image, then the regions, in that
+    /// order) and the classes used, in first-use order.
+    fn build_soil(
+        path: &Path,
+        dir: &Path,
+        m: &Manifest,
+        lib: &SoilLibrary,
+        height: &Grid<f32>,
+    ) -> Result<(Grid<u8>, Vec<SoilParams>), InputError> {
+        let c = m.cell_m;
         // Soil classes used, in first-use order; index 0 is the default.
         let mut soils: Vec<SoilParams> = Vec::new();
         let mut class_index = |name: &str, field: &str| -> Result<u8, InputError> {
@@ -365,7 +417,7 @@ impl Terrain {
             Ok((soils.len() - 1) as u8)
         };
         let default = class_index(&m.soil.default, "soil.default")?;
-        let mut soil = Grid::like(&height, default);
+        let mut soil = Grid::like(height, default);
         if let Some(img) = &m.soil.image {
             let img_path = dir.join(img);
             let classes = raster::parse_png(
@@ -417,7 +469,17 @@ impl Terrain {
             region_ok(path, &format!("soil.regions[{k}]"), r)?;
             paint(&mut soil, r, idx);
         }
-        let mut obstacle = Grid::like(&height, false);
+        Ok((soil, soils))
+    }
+
+    /// Obstacle cells: the height grid's nodata cells, the manifest's obstacles and boulders.
+    fn build_obstacles(
+        path: &Path,
+        m: &Manifest,
+        height: &Grid<f32>,
+        boulders: &[Boulder],
+    ) -> Result<Grid<bool>, InputError> {
+        let mut obstacle = Grid::like(height, false);
         for (o, h) in obstacle.data.iter_mut().zip(&height.data) {
             *o = !h.is_finite();
         }
@@ -425,7 +487,7 @@ impl Terrain {
             region_ok(path, &format!("obstacles[{k}]"), r)?;
             paint(&mut obstacle, r, true);
         }
-        for (c, rad) in &boulders {
+        for (c, rad) in boulders {
             let r = Region {
                 rect_m: None,
                 circle_m: Some([c[0], c[1], *rad]),
@@ -433,26 +495,7 @@ impl Terrain {
             };
             paint(&mut obstacle, &r, true);
         }
-        let paths = match &m.paths {
-            Some(p) => PathsFile::load(&dir.join(p))?.paths,
-            None => Vec::new(),
-        };
-        let triage = match &m.triage {
-            Some(s) => s
-                .parse()
-                .map_err(|e: String| InputError::field(path, "triage", e))?,
-            None => maps::TriageThresholds::default(),
-        };
-        Ok(Self {
-            name: m.name.clone(),
-            height,
-            soil,
-            soils,
-            obstacle,
-            paths,
-            source: Some(path.to_path_buf()),
-            triage,
-        })
+        Ok(obstacle)
     }
 
     /// A named shipped path.

@@ -177,6 +177,20 @@ pub fn parse_esri_ascii(path: &Path, text: &str) -> Result<Raster, InputError> {
         x0 -= cell / 2.0;
         y0 -= cell / 2.0;
     }
+    let vals = asc_values(path, lines, [nx, ny], nodata)?;
+    Ok(Raster {
+        heights: from_north_up(nx, ny, cell as f32, [x0 as f32, y0 as f32], vals),
+        georeferenced: true,
+    })
+}
+
+/// The `nx` x `ny` values of an ESRI ASCII grid after its header (`NODATA_value` cells NaN).
+fn asc_values<'a>(
+    path: &Path,
+    lines: impl Iterator<Item = (usize, &'a str)>,
+    [nx, ny]: [usize; 2],
+    nodata: Option<f64>,
+) -> Result<Vec<f32>, InputError> {
     let mut vals = Vec::with_capacity(nx * ny);
     let mut last_line = 0;
     for (no, line) in lines {
@@ -217,10 +231,7 @@ pub fn parse_esri_ascii(path: &Path, text: &str) -> Result<Raster, InputError> {
             ),
         ));
     }
-    Ok(Raster {
-        heights: from_north_up(nx, ny, cell as f32, [x0 as f32, y0 as f32], vals),
-        georeferenced: true,
-    })
+    Ok(vals)
 }
 
 /// GeoTIFF (or plain TIFF) with one band of u8, u16, i16 or f32 samples, uncompressed, LZW or

@@ -198,6 +198,33 @@ impl Locator {
         let min_px = self.cfg.min_px.unwrap_or((0.3 * expected).max(3.0) as u32);
         let max_px = self.cfg.max_px.unwrap_or((3.0 * expected).max(12.0) as u32);
 
+        let (found, counts) = self.find_dots(crop, min_px, max_px)?;
+        let fix = Fix {
+            pose: None,
+            status: FixStatus::Ok,
+            dots_px: found.map(|p| p.map(to_raw)),
+            counts,
+            residual_m: f64::NAN,
+            ms: 0.0,
+        };
+        let mut fix = self.pose_from_dots(fix, found, [min_px, max_px], t_s)?;
+        fix.ms = ms(t0);
+        Ok(fix)
+    }
+
+    /// The three dots' centroids (pixels of the cropped image) and pixel counts: first in a
+    /// window around each dot's last position, then, where a count is out of
+    /// `min_px..=max_px`, in the whole crop.
+    #[allow(
+        clippy::type_complexity,
+        reason = "three dots, each an optional centroid"
+    )]
+    fn find_dots(
+        &mut self,
+        crop: Rect,
+        min_px: u32,
+        max_px: u32,
+    ) -> Result<([Option<[f64; 2]>; 3], [u32; 3]), VisionError> {
         let ranges = [self.cfg.yellow, self.cfg.blue, self.cfg.purple];
         let mut found: [Option<[f64; 2]>; 3] = [None; 3];
         let mut counts = [0u32; 3];
@@ -229,18 +256,24 @@ impl Locator {
                 break;
             }
         }
-        let mut fix = Fix {
-            pose: None,
-            status: FixStatus::Ok,
-            dots_px: found.map(|p| p.map(to_raw)),
-            counts,
-            residual_m: f64::NAN,
-            ms: 0.0,
-        };
+        Ok((found, counts))
+    }
+
+    /// Check the dots found (their pixel counts within `px_range`), map them to the world
+    /// through the homography, fit the rover's pose (the triangle's rigid fit), and check the
+    /// fit's residual and the motion since the last fix; the checked `fix`.
+    fn pose_from_dots(
+        &mut self,
+        mut fix: Fix,
+        found: [Option<[f64; 2]>; 3],
+        px_range: [u32; 2],
+        t_s: f64,
+    ) -> Result<Fix, VisionError> {
+        let [min_px, max_px] = px_range;
+        let counts = fix.counts;
         if counts.iter().all(|&n| n < min_px) {
             self.last_px = None;
             fix.status = FixStatus::NotFound;
-            fix.ms = ms(t0);
             return Ok(fix);
         }
         for i in 0..3 {
@@ -250,7 +283,6 @@ impl Locator {
                     "{} dot has {} px (expected {min_px}..{max_px})",
                     DOT_NAMES[i], counts[i]
                 ));
-                fix.ms = ms(t0);
                 return Ok(fix);
             }
         }
@@ -271,7 +303,6 @@ impl Locator {
                 res * 100.0,
                 self.cfg.max_fit_residual_m * 100.0
             ));
-            fix.ms = ms(t0);
             return Ok(fix);
         }
         if let Some((lt, lp)) = self.last_pose
@@ -287,14 +318,12 @@ impl Locator {
                     jump,
                     t_s - lt
                 ));
-                fix.ms = ms(t0);
                 return Ok(fix);
             }
         }
         self.last_px = Some(found.map(|p| p.expect("found")));
         self.last_pose = Some((t_s, [t[0], t[1], th]));
         fix.pose = Some([t[0], t[1], th]);
-        fix.ms = ms(t0);
         Ok(fix)
     }
 

@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use crate::control::neural::Sample;
 use crate::io::{InputError, read_text};
 
 /// The CSV header of every run log (autonomous and teleoperated alike). Slip is the vector of
@@ -128,6 +129,26 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<LogRow>, InputError> {
 /// Read a drive log.
 pub fn read(path: &Path) -> Result<Vec<LogRow>, InputError> {
     parse(path, &read_text(path)?)
+}
+
+/// The neural network's training samples in a drive log: the inputs of each cycle with the
+/// commands of the previous one, and the commands it chose.
+pub fn training_samples(rows: &[LogRow]) -> Vec<Sample> {
+    rows.windows(2)
+        .map(|w| {
+            let (p, r) = (&w[0], &w[1]);
+            Sample {
+                x: [
+                    r.phi_err_rad as f32,
+                    r.slip_mag_m as f32,
+                    r.slip_yaw_rad as f32,
+                    p.cmd_mps[0] as f32,
+                    p.cmd_mps[1] as f32,
+                ],
+                y: [r.cmd_mps[0] as f32, r.cmd_mps[1] as f32],
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]

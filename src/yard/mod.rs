@@ -4,9 +4,11 @@
 pub mod camera;
 pub mod client;
 pub mod compare;
+pub mod cycle;
 pub mod drive;
 pub mod link;
 pub mod log;
+pub mod metrics;
 pub mod pose_source;
 pub mod protocol;
 pub mod report;

@@ -14,10 +14,8 @@ use std::time::{Duration, Instant};
 use bytemuck::Zeroable;
 
 use super::protocol::{self, Decoder, Packet, Sip, cmd};
-use crate::path::NamedPath;
-use crate::rollout::cpu::reference::plant_step;
-use crate::rollout::types::{State, status};
-use crate::rollout::{Batch, BatchSpec, Rover};
+use crate::rollout::kernel::types::{State, status};
+use crate::rollout::{BatchSpec, Plant, Rover};
 use crate::terrain::Terrain;
 
 /// Settings of the simulated robot.
@@ -79,7 +77,7 @@ struct Robot {
 /// The simulated robot, shared between the physics thread and the connection.
 pub struct SimRobot {
     robot: Mutex<Robot>,
-    batch: Batch,
+    plant: Plant,
     cfg: SimConfig,
     track_m: f64,
     stop: AtomicBool,
@@ -103,14 +101,9 @@ impl SimRobot {
         }
         let track_m = rover.wheels_b.iter().map(|w| w[1]).fold(0.0f32, f32::max) as f64 * 2.0;
         let [x, y, th] = cfg.start;
-        let dummy = NamedPath {
-            name: "sim".into(),
-            points: vec![[x, y], [x + th.cos() * 0.1, y + th.sin() * 0.1]],
-        };
-        let batch = Batch::new(
+        let plant = Plant::new(
             terrain,
             &rover,
-            &[dummy],
             &BatchSpec {
                 dt: cfg.dt,
                 ..Default::default()
@@ -137,7 +130,7 @@ impl SimRobot {
                 energy_at_open_j: 0.0,
                 vel_rvel: (0.0, 0.0),
             }),
-            batch,
+            plant,
             cfg,
             track_m,
             stop: AtomicBool::new(false),
@@ -159,7 +152,6 @@ impl SimRobot {
     pub fn run_physics(self: &Arc<Self>) {
         let dt = Duration::from_secs_f32(self.cfg.dt);
         let mut next = Instant::now();
-        let inp = self.batch.inputs();
         while !self.stop.load(Ordering::SeqCst) {
             next += dt;
             let now = Instant::now();
@@ -187,7 +179,7 @@ impl SimRobot {
             let (l, rr) = if r.enabled { r.target } else { (0.0, 0.0) };
             let mut s = r.state;
             if s.status == status::RUNNING {
-                if let Some(ph) = plant_step(&inp, 0, &mut s, l, rr) {
+                if let Some(ph) = self.plant.step_sides(0, &mut s, l, rr) {
                     r.energy_j += ph.power_w as f64 * self.cfg.dt as f64;
                 }
             } else {

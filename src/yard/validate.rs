@@ -11,7 +11,8 @@ use std::time::Duration;
 use serde::Serialize;
 
 use super::client::Pioneer;
-use super::drive::{self, DriveConfig, DriveError, Extras, Metrics};
+use super::drive::{self, DriveConfig, DriveError, Run};
+use super::metrics::Metrics;
 use super::pose_source::SimTruth;
 use super::sim::{SimConfig, SimRobot};
 use crate::plan_file::Prediction;
@@ -88,17 +89,15 @@ pub fn drive_on_sim(
         let mut pioneer = Pioneer::connect(&spec)?;
         let path64: Vec<[f64; 2]> = path.iter().map(|p| [p[0] as f64, p[1] as f64]).collect();
         let stop = AtomicBool::new(false);
-        drive::drive(
-            &mut pioneer,
-            &mut SimTruth,
-            &path64,
-            name,
-            &terrain.name,
+        let mut ctl = cfg.make_controller(None, None)?;
+        let run = Run {
+            path: &path64,
+            path_name: name,
+            terrain_label: &terrain.name,
             cfg,
-            log,
-            &stop,
-            Extras::default(),
-        )
+            log_path: log,
+        };
+        drive::drive(&mut pioneer, &mut SimTruth, &mut *ctl, &run, &stop, None)
     })();
     robot.shutdown();
     let _ = physics.join();

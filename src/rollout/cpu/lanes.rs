@@ -38,8 +38,8 @@ use super::reference::{
     integrate, issue, newton_update, sense_follow, senses_now,
 };
 use crate::control::follower::body_command;
-use crate::rollout::types::{OBSTACLE_CELL, State, status};
-use crate::rollout::wheel::{exp_approx, janosi, janosi_both, slip};
+use crate::rollout::kernel::types::{OBSTACLE_CELL, State, status};
+use crate::rollout::kernel::wheel::{exp_approx, janosi, janosi_both, slip};
 
 /// Values of one quantity across the lanes.
 type V<const L: usize> = [f32; L];

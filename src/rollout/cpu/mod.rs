@@ -4,7 +4,7 @@
 pub mod lanes;
 pub mod reference;
 
-use super::types::State;
+use super::kernel::types::State;
 pub use reference::{Inputs, TracePoint, run_job};
 
 /// Run every job of `inp` on the CPU; `progress(done, total)` is called now and then.

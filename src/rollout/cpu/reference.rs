@@ -14,8 +14,8 @@
 use crate::control::follower::{
     COMMAND_QUEUE, Timing, arrived, body_command, follow, radius, wrap_angle,
 };
-use crate::rollout::types::{Job, OBSTACLE_CELL, SimParams, State, status};
-use crate::rollout::wheel::{SoilGpu, exp_approx, janosi, janosi_both, slip};
+use crate::rollout::kernel::types::{Job, OBSTACLE_CELL, SimParams, State, status};
+use crate::rollout::kernel::wheel::{SoilGpu, exp_approx, janosi, janosi_both, slip};
 
 /// What [`cell_at`] means by "off the map" in the kernel (`OFF_MAP_CELL` in the WGSL).
 pub(crate) const OFF_MAP_CELL: u32 = 0xFFFF_FFFE;

@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use wgpu::util::DeviceExt;
 
 use super::Batch;
-use super::types::{Job, State};
+use super::kernel::types::{Job, State};
 
 /// Steps one dispatch advances every rollout (10 s of simulated time at dt 0.02 s): long
 /// enough that dispatch overhead vanishes, short enough for GPU watchdogs.
@@ -239,7 +239,7 @@ impl GpuContext {
 
     fn ensure_buffers(&mut self, b: &Batch) {
         let need = [
-            (b.soils.len() * size_of::<super::wheel::SoilGpu>()) as u64,
+            (b.plant.soils.len() * size_of::<super::kernel::wheel::SoilGpu>()) as u64,
             (b.points.len() * 8) as u64,
             (b.jobs.len() * size_of::<Job>()) as u64,
             (b.jobs.len() * size_of::<State>()) as u64,
@@ -269,7 +269,10 @@ impl GpuContext {
             })
         };
         self.buffers = Some(BatchBuffers {
-            params: uniform("params", size_of::<super::types::SimParams>() as u64),
+            params: uniform(
+                "params",
+                size_of::<super::kernel::types::SimParams>() as u64,
+            ),
             soils: self.storage("soils", cap[0], wgpu::BufferUsages::empty()),
             points: self.storage("points", cap[1], wgpu::BufferUsages::empty()),
             jobs: self.storage("jobs", cap[2], wgpu::BufferUsages::empty()),
@@ -291,12 +294,12 @@ impl GpuContext {
         if self
             .terrain
             .as_ref()
-            .is_some_and(|t| t.key == b.terrain_key)
+            .is_some_and(|t| t.key == b.plant.terrain_key)
         {
             return Ok(());
         }
         let max = self.device.limits().max_storage_buffer_binding_size;
-        let bytes = (b.heights.len() * 4) as u64;
+        let bytes = (b.plant.heights.len() * 4) as u64;
         if bytes > max {
             return Err(GpuError::TooLarge(format!(
                 "terrain of {bytes} bytes, binding limit {max}"
@@ -305,15 +308,15 @@ impl GpuContext {
         let d = &self.device;
         let usage = wgpu::BufferUsages::STORAGE;
         self.terrain = Some(TerrainBuffers {
-            key: b.terrain_key,
+            key: b.plant.terrain_key,
             heights: d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("heights"),
-                contents: bytemuck::cast_slice(&b.heights),
+                contents: bytemuck::cast_slice(&b.plant.heights),
                 usage,
             }),
             cells: d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("cells"),
-                contents: bytemuck::cast_slice(&b.cells),
+                contents: bytemuck::cast_slice(&b.plant.cells),
                 usage,
             }),
         });
@@ -357,6 +360,42 @@ impl GpuContext {
         Ok(out)
     }
 
+    /// The kernel's bindings, in the order of `shaders/rollout.wgsl`'s `@binding`s.
+    fn bind_group(&self) -> wgpu::BindGroup {
+        let bb = self
+            .buffers
+            .as_ref()
+            .expect("buffers are made before binding");
+        let tb = self
+            .terrain
+            .as_ref()
+            .expect("terrain is uploaded before binding");
+        let bufs = [
+            &bb.params,
+            &tb.heights,
+            &tb.cells,
+            &bb.soils,
+            &bb.points,
+            &bb.jobs,
+            &bb.states,
+            &bb.chunk,
+            &bb.running,
+        ];
+        let entries: Vec<wgpu::BindGroupEntry> = bufs
+            .iter()
+            .enumerate()
+            .map(|(k, buf)| wgpu::BindGroupEntry {
+                binding: k as u32,
+                resource: buf.as_entire_binding(),
+            })
+            .collect();
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("rollout"),
+            layout: &self.layout,
+            entries: &entries,
+        })
+    }
+
     /// Run every rollout of `b` to its end on the device; `progress(done, total)` hears how
     /// many have finished after each sync.
     pub fn run(
@@ -376,10 +415,9 @@ impl GpuContext {
         self.ensure_terrain(b)?;
         self.ensure_buffers(b);
         let bb = self.buffers.as_ref().expect("buffers were just made");
-        let tb = self.terrain.as_ref().expect("terrain was just uploaded");
         let q = &self.queue;
-        q.write_buffer(&bb.params, 0, bytemuck::bytes_of(&b.params));
-        q.write_buffer(&bb.soils, 0, bytemuck::cast_slice(&b.soils));
+        q.write_buffer(&bb.params, 0, bytemuck::bytes_of(&b.plant.params));
+        q.write_buffer(&bb.soils, 0, bytemuck::cast_slice(&b.plant.soils));
         q.write_buffer(&bb.points, 0, bytemuck::cast_slice(&b.points));
         q.write_buffer(&bb.jobs, 0, bytemuck::cast_slice(&b.jobs));
         let init: Vec<State> = b
@@ -397,51 +435,7 @@ impl GpuContext {
                 _pad: [0; 2],
             }),
         );
-        fn whole(buf: &wgpu::Buffer) -> wgpu::BindingResource<'_> {
-            buf.as_entire_binding()
-        }
-        let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("rollout"),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: whole(&bb.params),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: whole(&tb.heights),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: whole(&tb.cells),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: whole(&bb.soils),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: whole(&bb.points),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 5,
-                    resource: whole(&bb.jobs),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 6,
-                    resource: whole(&bb.states),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 7,
-                    resource: whole(&bb.chunk),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 8,
-                    resource: whole(&bb.running),
-                },
-            ],
-        });
+        let bind = self.bind_group();
         let max_steps = b.jobs.iter().map(|j| j.max_steps).max().unwrap_or(0);
         let mut steps_done = 0u32;
         loop {

@@ -218,7 +218,7 @@ mod tests {
 
     /// `const NAME: TYPE = VALUE;` lines of the kernel, by name.
     fn wgsl_constants() -> HashMap<String, String> {
-        let src = include_str!("../../shaders/rollout.wgsl");
+        let src = include_str!("../../../shaders/rollout.wgsl");
         src.lines()
             .filter_map(|l| {
                 let rest = l.trim().strip_prefix("const ")?;
@@ -273,7 +273,7 @@ mod tests {
             ("YAW_TOL_RPS", twin::YAW_TOL_RPS),
             ("ACCEL_TAU_S", twin::ACCEL_TAU_S),
             ("V_EPS", twin::V_EPS),
-            ("SERIES_BELOW", crate::rollout::wheel::SERIES_BELOW),
+            ("SERIES_BELOW", crate::rollout::kernel::wheel::SERIES_BELOW),
             ("LOG2_E", std::f32::consts::LOG2_E),
             ("PI", std::f32::consts::PI),
             ("TAU", std::f32::consts::TAU),

@@ -1,0 +1,127 @@
+//! A drive's metrics (thesis 6.2): the JSON written beside each drive log, read by `hfta
+//! report`, `hfta train` and the tests. This module owns that format.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::ControllerKind;
+
+/// Per-run metrics (thesis 6.2).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Metrics {
+    /// Controller.
+    pub controller: ControllerKind,
+    /// Terrain label (e.g. sand, wood).
+    pub terrain: String,
+    /// Path name.
+    pub path: String,
+    /// Pose2 source.
+    pub pose: String,
+    /// Path length (eq. 7), m.
+    pub length_m: f64,
+    /// Run time tau, s.
+    pub time_s: f64,
+    /// v_avg = length / time, m/s.
+    pub v_avg: f64,
+    /// Total path error delta (eq. 2), m s.
+    pub path_error_ms: f64,
+    /// delta_avg = delta / tau, m.
+    pub delta_avg: f64,
+    /// Total slip: sum of |sigma| over slip windows, m.
+    pub total_slip_m: f64,
+    /// sigma_avg = total slip / tau, m/s.
+    pub sigma_avg: f64,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Whether the last waypoint was reached.
+    pub reached: bool,
+    /// Checksum errors and skipped bytes seen on the link.
+    pub link_errors: u64,
+    /// The path driven (yard frame), for reports.
+    pub path_points: Vec<[f64; 2]>,
+    /// For a neural run: the runs its network was trained on (`controller,terrain,path`).
+    #[serde(default)]
+    pub trained_on: Vec<String>,
+    /// For a camera run: frames, failures and the error against the simulator's truth.
+    #[serde(default)]
+    pub camera: Option<super::pose_source::CameraStats>,
+    /// Wheel energy the robot spent (eq. 3), J, where it reports it (hfta's simulator does).
+    #[serde(default)]
+    pub energy_j: Option<f64>,
+    /// What the plan's rollouts predicted for this path (`drive --plan`).
+    #[serde(default)]
+    pub predicted: Option<crate::plan_file::Prediction>,
+}
+
+impl Metrics {
+    /// Read a run's metrics: the JSON itself, or the JSON beside a drive log (`run.csv` ->
+    /// `run.json`).
+    pub fn read(path: &Path) -> Result<Self, crate::io::InputError> {
+        let json = if path.extension().is_some_and(|e| e == "json") {
+            path.to_path_buf()
+        } else {
+            path.with_extension("json")
+        };
+        let text = crate::io::read_text(&json)?;
+        crate::io::parse_json(&json, &text)
+    }
+
+    /// Write them as pretty JSON, atomically (a temporary file, then a rename).
+    pub fn write(&self, path: &Path) -> std::io::Result<()> {
+        crate::io::write_json_atomic(path, self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metrics_round_trip_through_their_json() {
+        let m = Metrics {
+            controller: ControllerKind::Adaptive,
+            terrain: "sand".into(),
+            path: "curvy-cw".into(),
+            pose: "sim".into(),
+            length_m: 6.0,
+            time_s: 27.8,
+            v_avg: 6.0 / 27.8,
+            path_error_ms: 0.17,
+            delta_avg: 0.17 / 27.8,
+            total_slip_m: 1.35,
+            sigma_avg: 1.35 / 27.8,
+            cycles: 250,
+            reached: true,
+            link_errors: 2,
+            path_points: vec![[0.5, 1.5], [1.0, 1.6]],
+            trained_on: vec!["Adaptive,sand,curvy-cw".into()],
+            camera: None,
+            energy_j: Some(148.2),
+            predicted: Some(crate::plan_file::Prediction {
+                outcome: crate::rollout::Outcome::Reached,
+                time_s: 27.8,
+                energy_j: 148.1,
+                path_error_ms: 0.15,
+                slip_dist_m: 1.35,
+                cost: 0.9,
+            }),
+        };
+        let dir = std::env::temp_dir().join(format!("hfta-metrics-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let log = dir.join("run.csv");
+        m.write(&log.with_extension("json")).unwrap();
+        // Read back through the log's name, as `hfta report run.csv` does.
+        let back = Metrics::read(&log).unwrap();
+        assert_eq!(
+            serde_json::to_value(&back).unwrap(),
+            serde_json::to_value(&m).unwrap()
+        );
+        std::fs::write(dir.join("bad.json"), "{\"controller\": \"Fast\"}").unwrap();
+        let e = Metrics::read(&dir.join("bad.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bad.json") && e.contains("line 1"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
