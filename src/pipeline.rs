@@ -103,6 +103,9 @@ pub struct PlanOutcome {
 /// Why a plan failed.
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
+    /// A goodness knob is out of range.
+    #[error(transparent)]
+    Goodness(#[from] maps::GoodnessError),
     /// Planning failed.
     #[error(transparent)]
     Plan(#[from] PlanError),
@@ -122,7 +125,7 @@ pub fn plan(
     let t_all = Instant::now();
     let mut times = StageTimes::default();
     let t0 = Instant::now();
-    let m = maps::compute(t, &req.goodness, req.triage.unwrap_or(t.triage));
+    let m = maps::compute(t, &req.goodness, req.triage.unwrap_or(t.triage))?;
     times.maps_s = t0.elapsed().as_secs_f64();
     progress("maps", 1, 1);
     let t0 = Instant::now();

@@ -14,6 +14,9 @@ use hfta::yard::metrics::Metrics;
 use hfta::yard::protocol::{Decoder, Packet, Sip};
 use proptest::prelude::*;
 
+mod common;
+use common::{Busy, ServedSim};
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, .. ProptestConfig::default() })]
 
@@ -143,19 +146,27 @@ fn drive_in_process_with(
         terrain_label: label,
         cfg,
         log_path: log,
+        predicted: None,
     };
-    let m = hfta::yard::drive::drive(&mut robot, &mut SimTruth, &mut *ctl, &run, &stop, None)
-        .unwrap_or_else(|e| {
-            // Keep the run's log for a look (the test's folder goes with the panic).
-            let kept = Path::new(env!("CARGO_TARGET_TMPDIR"))
-                .join(format!("failed-{:?}-{path}.csv", cfg.controller));
-            let _ = std::fs::copy(log, &kept);
-            panic!(
-                "{soil} {path} {:?} (log kept as {}): {e}",
-                cfg.controller,
-                kept.display()
-            )
-        });
+    let m = hfta::yard::drive::drive(
+        &mut robot,
+        &mut SimTruth::default(),
+        &mut *ctl,
+        &run,
+        &stop,
+        None,
+    )
+    .unwrap_or_else(|e| {
+        // Keep the run's log for a look (the test's folder goes with the panic).
+        let kept = Path::new(env!("CARGO_TARGET_TMPDIR"))
+            .join(format!("failed-{:?}-{path}.csv", cfg.controller));
+        let _ = std::fs::copy(log, &kept);
+        panic!(
+            "{soil} {path} {:?} (log kept as {}): {e}",
+            cfg.controller,
+            kept.display()
+        )
+    });
     m.write(&log.with_extension("json")).unwrap();
     m
 }
@@ -312,95 +323,6 @@ fn drives_over_a_pty() {
     }
 }
 
-/// The simulated Pioneer served over loopback TCP in this process (its physics and its ARCOS
-/// server on threads of their own), on mars-yard at the start of `path`.
-struct ServedSim {
-    robot: std::sync::Arc<hfta::yard::sim::SimRobot>,
-    addr: String,
-    conn: std::sync::Arc<std::sync::Mutex<Option<std::net::TcpStream>>>,
-    threads: Vec<std::thread::JoinHandle<()>>,
-}
-
-impl ServedSim {
-    fn start(path: &str, cfg: hfta::yard::sim::SimConfig) -> Self {
-        let t = hfta::terrain::Terrain::load("mars-yard").unwrap();
-        let cfg = hfta::yard::sim::SimConfig {
-            start: hfta::path::start_pose(&t.path(path).unwrap().points),
-            ..cfg
-        };
-        let robot = hfta::yard::sim::SimRobot::new(&t, cfg).unwrap();
-        let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-        let addr = l.local_addr().unwrap().to_string();
-        let conn = std::sync::Arc::new(std::sync::Mutex::new(None));
-        let (phys, server, keep) = (robot.clone(), robot.clone(), conn.clone());
-        let threads = vec![
-            std::thread::spawn(move || phys.run_physics()),
-            std::thread::spawn(move || {
-                if let Ok((mut s, _)) = l.accept() {
-                    s.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
-                    *keep.lock().unwrap() = s.try_clone().ok();
-                    let _ = server.serve(&mut s);
-                }
-            }),
-        ];
-        Self {
-            robot,
-            addr,
-            conn,
-            threads,
-        }
-    }
-
-    /// The link fails: the simulator's end of the connection goes.
-    fn cut(&self) {
-        if let Some(s) = self.conn.lock().unwrap().take() {
-            let _ = s.shutdown(std::net::Shutdown::Both);
-        }
-    }
-
-    /// Drive `path` with the carrot, the simulator's pose, over the link (in process).
-    fn drive(&self, path: &str, log: &Path) -> Result<Metrics, hfta::yard::drive::DriveError> {
-        let t = hfta::terrain::Terrain::load("mars-yard").unwrap();
-        let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ControllerKind::Carrot);
-        let pts: Vec<[f64; 2]> =
-            hfta::path::resample(&t.path(path).unwrap().points, cfg.follower.spacing_m())
-                .iter()
-                .map(|q| [q[0] as f64, q[1] as f64])
-                .collect();
-        let mut robot =
-            hfta::yard::client::Pioneer::connect(&format!("tcp:{}", self.addr).parse().unwrap())?;
-        let mut ctl = cfg.make_controller(None, None)?;
-        let run = hfta::yard::drive::Run {
-            path: &pts,
-            path_name: path,
-            terrain_label: "default",
-            cfg: &cfg,
-            log_path: log,
-        };
-        let stop = std::sync::atomic::AtomicBool::new(false);
-        hfta::yard::drive::drive(
-            &mut robot,
-            &mut hfta::yard::pose_source::SimTruth,
-            &mut *ctl,
-            &run,
-            &stop,
-            None,
-        )
-    }
-}
-
-impl Drop for ServedSim {
-    fn drop(&mut self) {
-        self.robot.shutdown();
-        self.cut();
-        // A server still waiting in accept is woken.
-        let _ = std::net::TcpStream::connect(&self.addr);
-        self.threads.drain(..).for_each(|h| {
-            let _ = h.join();
-        });
-    }
-}
-
 #[test]
 fn a_dropped_link_stops_the_run_with_a_clear_error_and_a_flushed_log() {
     let dir = tempfile::tempdir().unwrap();
@@ -459,48 +381,6 @@ fn no_answer_to_sync_is_a_timeout_naming_the_port() {
         "{err}"
     );
     assert!(t0.elapsed() < Duration::from_secs(8));
-}
-
-#[test]
-fn the_robot_watchdog_stops_it_when_drive_dies() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut s = sim(&["--listen", "127.0.0.1:0", "--at-path", "circle"]);
-    let mut d = hfta()
-        .args([
-            "drive",
-            "--path",
-            &format!("{}:circle", paths_file()),
-            "--robot",
-            &format!("tcp:{}", s.addr),
-            "--pose",
-            "sim",
-            "--log",
-        ])
-        .arg(dir.path().join("killed.csv"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_secs(3));
-    d.kill().unwrap();
-    let _ = d.wait();
-    let t0 = Instant::now();
-    let mut line = String::new();
-    let mut seen = false;
-    while t0.elapsed() < Duration::from_secs(6) {
-        line.clear();
-        if s.out.read_line(&mut line).unwrap_or(0) == 0 {
-            break;
-        }
-        if line.contains("watchdog") {
-            seen = true;
-            break;
-        }
-    }
-    assert!(
-        seen,
-        "the simulated robot's watchdog fired after drive was killed"
-    );
 }
 
 #[test]
@@ -634,6 +514,23 @@ fn drives_curvy_cw_on_the_overhead_camera_pose() {
     assert!(text.contains("position error p50") && text.contains("per frame at 320x240"));
 }
 
+/// The carrot and the adaptive carrot on a loaded host (two busy threads beside each drive):
+/// the loop paces on measured time, so both still follow the path to its end.
+#[test]
+fn the_carrot_laws_drive_to_the_end_beside_two_busy_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let _busy = Busy::threads(2);
+    for ctl in [ControllerKind::Carrot, ControllerKind::Adaptive] {
+        let m = drive_in_process(
+            "beach-sand",
+            "curvy-cw",
+            ctl,
+            &dir.path().join(format!("{ctl:?}.csv")),
+        );
+        assert!(m.reached && m.delta_avg < 0.05, "{ctl:?}: {m:?}");
+    }
+}
+
 /// Issue: human in the loop, the neural controller. Two adaptive and two carrot runs on sand
 /// along curvy CW (in process, on the simulated Pioneer) train the 5-10-2 network with `hfta
 /// train` (seeded: twice gives the same weights); the network then drives curvy CCW and the
@@ -682,6 +579,8 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
         "seeded training is reproducible"
     );
     let cfg = DriveConfig::for_rover(&p3at, ControllerKind::Neural);
+    // The closed loop on a loaded host: two busy threads beside the two drives.
+    let busy = Busy::threads(2);
     let nn: Vec<(PathBuf, Metrics)> = ["curvy-ccw", "circle"]
         .into_iter()
         .map(|p| {
@@ -697,6 +596,7 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
         .into_iter()
         .map(|j| j.join().unwrap())
         .collect();
+    drop(busy);
     for (_, m) in &nn {
         assert!(m.reached, "neural did not finish {}", m.path);
         assert!(

@@ -60,7 +60,8 @@ impl TerrainArgs {
         let t0 = std::time::Instant::now();
         let t = Terrain::load(&self.terrain)
             .with_context(|| format!("loading terrain `{}`", self.terrain))?;
-        let m = maps::compute(&t, &self.goodness(), self.triage.unwrap_or(t.triage));
+        let m = maps::compute(&t, &self.goodness(), self.triage.unwrap_or(t.triage))
+            .map_err(|e| anyhow::anyhow!("--footprint-m / goodness: {e}"))?;
         eprintln!(
             "terrain {}: {} x {} cells of {} m, {} soil classes; maps in {:.0} ms (triage goodness thresholds {:.3} / {:.3})",
             t.name,
@@ -155,12 +156,16 @@ impl RolloutArgs {
             adaptive: self.adaptive,
         }
     }
-    pub fn weights(&self) -> CostWeights {
-        let e = self.energy_weight.clamp(0.0, 1.0);
-        CostWeights {
+    pub fn weights(&self) -> anyhow::Result<CostWeights> {
+        let e = self.energy_weight;
+        anyhow::ensure!(
+            e.is_finite() && (0.0..=1.0).contains(&e),
+            "--energy-weight: expected a number from 0 to 1, got {e}"
+        );
+        Ok(CostWeights {
             energy: e,
             path_error: 1.0 - e,
-        }
+        })
     }
     pub fn apply_soil(&self, t: Terrain) -> anyhow::Result<Terrain> {
         apply_soil(self.soil.as_deref(), t)

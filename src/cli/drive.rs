@@ -134,8 +134,9 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         terrain_label: &a.label,
         cfg: &cfg,
         log_path: &log,
+        predicted: plan.as_ref().map(|p| p.chosen.predicted),
     };
-    let mut m = drive::drive(
+    let m = drive::drive(
         &mut robot,
         &mut *src,
         &mut *ctl,
@@ -143,11 +144,14 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         &stop,
         viewer.as_mut().map(|v| &mut **v as &mut dyn drive::Viewer),
     )
-    .with_context(|| format!("driving `{name}` (log so far in {})", log.display()))?;
-    m.predicted = plan.as_ref().map(|p| p.chosen.predicted);
+    .with_context(|| {
+        format!(
+            "driving `{name}` (the log so far in {}, how it ended in {})",
+            log.display(),
+            log.with_extension("json").display()
+        )
+    })?;
     let json = log.with_extension("json");
-    m.write(&json)
-        .with_context(|| format!("{}: cannot write", json.display()))?;
     print_metrics(&m);
     println!("wrote {} and {}", log.display(), json.display());
     Ok(())
@@ -254,7 +258,7 @@ fn pose_source(a: &DriveArgs, pts: &[[f64; 2]], log: &Path) -> anyhow::Result<Bo
     };
     Ok(match a.pose.as_str() {
         "robot" => Box::new(Odometry { start }),
-        "sim" => Box::new(SimTruth),
+        "sim" => Box::new(SimTruth::default()),
         other => match other.strip_prefix("camera:") {
             Some(spec) => camera_pose(spec, a.camera_config.as_deref(), log)?,
             None => anyhow::bail!("--pose: expected robot, sim or camera:SOURCE, got `{other}`"),

@@ -83,7 +83,7 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
         },
         batch: a.rollout.spec(),
         rover: a.rollout.rover()?,
-        weights: a.rollout.weights(),
+        weights: a.rollout.weights()?,
         rank_by: a.rollout.rank_by,
         triage: a.terrain.triage,
         goodness: a.terrain.goodness(),

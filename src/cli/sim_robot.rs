@@ -11,7 +11,7 @@ use anyhow::Context;
 use hfta::plan_file::PlanFile;
 use hfta::rollout::Rover;
 use hfta::terrain::Terrain;
-use hfta::yard::sim::{SimConfig, SimRobot};
+use hfta::yard::sim::{SimConfig, SimRobot, say};
 
 use super::common::apply_soil;
 
@@ -134,11 +134,18 @@ fn start_camera(a: &SimArgs, t: &Terrain, robot: Arc<SimRobot>) -> anyhow::Resul
     if let Some(p) = &a.camera_pairs_out {
         let pairs = scene.calibration_pairs(yard, 9, 5);
         hfta::vision::pairs::write_pairs(p, &pairs)?;
-        println!("wrote {} calibration pairs to {}", pairs.len(), p.display());
+        say(&format!(
+            "wrote {} calibration pairs to {}",
+            pairs.len(),
+            p.display()
+        ));
     }
     let server =
         FrameServer::bind(addr).with_context(|| format!("--camera {addr}: cannot bind"))?;
-    println!("camera on {} ({w}x{h} at {} Hz)", server.addr, a.camera_hz);
+    say(&format!(
+        "camera on {} ({w}x{h} at {} Hz)",
+        server.addr, a.camera_hz
+    ));
     let recorder = match &a.camera_record {
         Some(dir) => Some(
             Recorder::create(dir)
@@ -219,56 +226,25 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     if a.pty {
         let (mut master, slave) = serialport::TTYPort::pair().context("opening a pty pair")?;
         let path = serialport::SerialPort::name(&slave).unwrap_or_default();
-        println!("pty: {path}");
+        say(&format!("pty: {path}"));
         start_camera(&a, &t, robot.clone())?;
-        println!("{banner}");
-        flush();
+        say(&banner);
         let _keep = slave;
-        serialport::SerialPort::set_timeout(&mut master, Duration::from_millis(20))?;
         loop {
-            if let Err(e) = robot.serve(&mut master) {
-                eprintln!("sim-robot: link error: {e}");
-                std::thread::sleep(Duration::from_millis(100));
+            match robot.serve(&mut master) {
+                Ok(end) => say(&format!("session ended: {}", end.describe())),
+                Err(e) => {
+                    eprintln!("sim-robot: link error: {e}");
+                    std::thread::sleep(Duration::from_millis(100));
+                }
             }
         }
     }
     let l = TcpListener::bind(&a.listen)
         .with_context(|| format!("--listen {}: cannot bind", a.listen))?;
-    println!("listening on {}", l.local_addr()?);
+    say(&format!("listening on {}", l.local_addr()?));
     start_camera(&a, &t, robot.clone())?;
-    println!("{banner}");
-    flush();
-    for conn in l.incoming() {
-        let mut s = match conn {
-            Ok(s) => s,
-            Err(e) => {
-                eprintln!("sim-robot: accept: {e}");
-                continue;
-            }
-        };
-        s.set_read_timeout(Some(Duration::from_millis(20)))?;
-        s.set_nodelay(true)?;
-        println!(
-            "client connected: {}",
-            s.peer_addr().map(|p| p.to_string()).unwrap_or_default()
-        );
-        flush();
-        let r = robot.serve(&mut s);
-        let p = robot.truth();
-        println!(
-            "client gone ({}); robot at ({:.3}, {:.3})",
-            r.err()
-                .map(|e| e.to_string())
-                .unwrap_or_else(|| "closed".into()),
-            p[0],
-            p[1]
-        );
-        flush();
-    }
+    say(&banner);
+    hfta::yard::sim_server::serve_tcp(&robot, &l, say);
     Ok(())
-}
-
-fn flush() {
-    use std::io::Write;
-    let _ = std::io::stdout().flush();
 }

@@ -73,7 +73,7 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         },
         batch: a.rollout.spec(),
         rover: rover.clone(),
-        weights: a.rollout.weights(),
+        weights: a.rollout.weights()?,
         rank_by: a.rollout.rank_by,
         triage: a.terrain.triage,
         goodness: a.terrain.goodness(),

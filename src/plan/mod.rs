@@ -38,6 +38,24 @@ pub enum PlanError {
         /// The point.
         point: [f32; 2],
     },
+    /// A setting out of range.
+    #[error("{field}: expected {expected}")]
+    Setting {
+        /// The setting.
+        field: &'static str,
+        /// What was expected, and what came.
+        expected: String,
+    },
+    /// Start and goal are the same cell: there is no path to plan.
+    #[error(
+        "start {start:?} and goal {goal:?} are in the same cell; give points at least one cell apart"
+    )]
+    SameCell {
+        /// Start.
+        start: [f32; 2],
+        /// Goal.
+        goal: [f32; 2],
+    },
     /// No traversable route exists.
     #[error("no traversable route from {start:?} to {goal:?}")]
     NoRoute {
@@ -47,6 +65,10 @@ pub enum PlanError {
         goal: [f32; 2],
     },
 }
+
+/// The most candidates one plan may ask for (each is a path of a few hundred points and a
+/// rollout; the results of more than this many are not worth the memory).
+pub const MAX_CANDIDATES: usize = 65_536;
 
 /// Knobs of the whole planning stage.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
@@ -67,6 +89,35 @@ pub struct PlanParams {
     pub perturb: perturb::PerturbParams,
     /// Smoothing (`None`: candidates are not smoothed).
     pub smooth: Option<SmoothParams>,
+}
+
+impl PlanParams {
+    /// Every knob finite and in range, 1 to [`MAX_CANDIDATES`] candidates.
+    pub fn check(&self) -> Result<(), PlanError> {
+        let bad = |field, expected: String| Err(PlanError::Setting { field, expected });
+        for (field, v) in [
+            ("goodness_weight", self.goodness_weight),
+            ("unknown_factor", self.unknown_factor),
+            ("clearance_m", self.clearance_m),
+            ("perturb.amplitude_m", self.perturb.amplitude_m),
+            ("perturb.detour_share", self.perturb.detour_share),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(field, format!("a number >= 0, got {v}"));
+            }
+        }
+        if !(self.spacing_m.is_finite() && self.spacing_m > 0.0) {
+            return bad(
+                "spacing_m",
+                format!("a positive number, got {}", self.spacing_m),
+            );
+        }
+        let n = self.perturb.count;
+        if !(1..=MAX_CANDIDATES).contains(&n) {
+            return bad("candidates", format!("1 to {MAX_CANDIDATES}, got {n}"));
+        }
+        Ok(())
+    }
 }
 
 impl Default for PlanParams {
@@ -149,8 +200,12 @@ pub fn plan(
             extent: h.extent_w(),
         })
     };
+    pp.check()?;
     let (si, sj) = cell("start", start)?;
     let (gi, gj) = cell("goal", goal)?;
+    if (si, sj) == (gi, gj) {
+        return Err(PlanError::SameCell { start, goal });
+    }
     let blocked = blocked(maps);
     let clearance = corridor::clearance_with_edge_m(&blocked);
     let reach = pp.clearance_m + h.cell_m * std::f32::consts::FRAC_1_SQRT_2;

@@ -33,10 +33,11 @@ impl Plant {
     /// The plant of `rover` on `t` with the settings of `spec` (time step, soil samples and
     /// their seed, the follower's law and spacing).
     pub fn new(t: &Terrain, rover: &Rover, spec: &BatchSpec) -> Result<Self, RolloutError> {
-        if !(spec.dt > 0.0 && spec.dt <= 0.1) {
+        // Below 1 ms a rollout of a few hundred seconds is millions of steps.
+        if !(spec.dt >= 1e-3 && spec.dt <= 0.1) {
             return Err(RolloutError::Setting {
                 field: "dt",
-                expected: format!("0 < dt <= 0.1 s, got {}", spec.dt),
+                expected: format!("0.001 <= dt <= 0.1 s, got {}", spec.dt),
             });
         }
         if spec.soil_samples == 0 || spec.soil_samples > 4096 {

@@ -6,6 +6,28 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The most cells a terrain grid may have: 2^24 (4096 x 4096). The maps, the planner and the
+/// rollouts keep about 30 bytes per cell, so a terrain at the limit needs about 500 MB; every
+/// loader and generator checks its size against this before it allocates.
+pub const MAX_CELLS: usize = 1 << 24;
+
+/// The cell counts `nx x ny` that cover `extent_m` (x, y, m) at `cell_m` (rounded), checked
+/// in f64 before anything is allocated: finite, at least 2 x 2, at most [`MAX_CELLS`]; the
+/// error says what was expected.
+pub fn checked_dims(extent_m: [f64; 2], cell_m: f64) -> Result<(usize, usize), String> {
+    if !(cell_m.is_finite() && cell_m > 0.0) {
+        return Err(format!("a positive cell size, got {cell_m} m"));
+    }
+    let n = extent_m.map(|e| (e / cell_m).round());
+    if !n.iter().all(|v| v.is_finite() && *v >= 2.0) || n[0] * n[1] > MAX_CELLS as f64 {
+        return Err(format!(
+            "a grid of 2 x 2 to {MAX_CELLS} cells, got {} x {} m at {cell_m} m cells ({} x {} cells)",
+            extent_m[0], extent_m[1], n[0], n[1]
+        ));
+    }
+    Ok((n[0] as usize, n[1] as usize))
+}
+
 /// A `nx x ny` grid of `T` with a cell size in metres and a world-frame origin (south-west
 /// corner of cell `(0, 0)`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -144,11 +166,14 @@ impl Grid<f32> {
     }
 
     /// Resample to a new cell size over the same extent (bilinear), keeping NaN where any
-    /// contributing sample is NaN.
-    pub fn resampled(&self, cell_m: f32) -> Grid<f32> {
-        let [x0, y0, x1, y1] = self.extent_w();
-        let nx = (((x1 - x0) / cell_m).round() as usize).max(1);
-        let ny = (((y1 - y0) / cell_m).round() as usize).max(1);
+    /// contributing sample is NaN; an error (from [`checked_dims`]) when the result would
+    /// be smaller than 2 x 2 or larger than [`MAX_CELLS`].
+    pub fn resampled(&self, cell_m: f32) -> Result<Grid<f32>, String> {
+        let extent = [
+            self.nx as f64 * self.cell_m as f64,
+            self.ny as f64 * self.cell_m as f64,
+        ];
+        let (nx, ny) = checked_dims(extent, cell_m as f64)?;
         let mut out = Grid::filled(nx, ny, cell_m, self.origin_w, 0.0f32);
         for j in 0..ny {
             for i in 0..nx {
@@ -156,7 +181,7 @@ impl Grid<f32> {
                 *out.at_mut(i, j) = self.bilinear(p);
             }
         }
-        out
+        Ok(out)
     }
 
     /// Finite minimum and maximum, or `None` if every sample is NaN.
@@ -195,7 +220,7 @@ mod tests {
         }
         let v = g.bilinear([1.1, 0.9]);
         assert!((v - (0.3 * 1.1 - 0.7 * 0.9 + 1.0)).abs() < 1e-5);
-        let r = g.resampled(0.5);
+        let r = g.resampled(0.5).unwrap();
         assert_eq!((r.nx, r.ny), (4, 3));
     }
 }

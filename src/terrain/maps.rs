@@ -91,6 +91,59 @@ pub struct GoodnessParams {
     pub max_step_m: f32,
 }
 
+/// The largest plane-fit disc, in cells of radius: the goodness map costs (2r+1)^2 per cell,
+/// so this bounds it at about 10,000 operations per cell.
+pub const MAX_FOOTPRINT_CELLS: f32 = 50.0;
+
+/// A goodness setting out of range.
+#[derive(Debug, thiserror::Error)]
+#[error("{field}: expected {expected}")]
+pub struct GoodnessError {
+    /// The setting (as `--footprint-m` sets it: `footprint_radius_m`).
+    pub field: &'static str,
+    /// What was expected, and what came.
+    pub expected: String,
+}
+
+impl GoodnessParams {
+    /// Every knob finite and positive, the footprint at least one cell of `cell_m` and at most
+    /// [`MAX_FOOTPRINT_CELLS`] cells in radius.
+    pub fn check(&self, cell_m: f32) -> Result<(), GoodnessError> {
+        for (field, v) in [
+            ("footprint_radius_m", self.footprint_radius_m),
+            ("max_slope_deg", self.max_slope_deg),
+            ("max_roughness_m", self.max_roughness_m),
+            ("max_step_m", self.max_step_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(GoodnessError {
+                    field,
+                    expected: format!("a positive number, got {v}"),
+                });
+            }
+        }
+        if !(self.max_slope_deg < 90.0) {
+            return Err(GoodnessError {
+                field: "max_slope_deg",
+                expected: format!("under 90, got {}", self.max_slope_deg),
+            });
+        }
+        let r = self.footprint_radius_m / cell_m;
+        if r > MAX_FOOTPRINT_CELLS {
+            return Err(GoodnessError {
+                field: "footprint_radius_m",
+                expected: format!(
+                    "at most {MAX_FOOTPRINT_CELLS} cells ({} m at this terrain's {cell_m} m \
+                     cells), got {} m",
+                    MAX_FOOTPRINT_CELLS * cell_m,
+                    self.footprint_radius_m
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
 impl Default for GoodnessParams {
     fn default() -> Self {
         Self {
@@ -115,9 +168,15 @@ pub struct Maps {
     pub thresholds: (f32, f32),
 }
 
-/// Compute goodness and triage for a terrain.
-pub fn compute(t: &Terrain, gp: &GoodnessParams, tt: TriageThresholds) -> Maps {
+/// Compute goodness and triage for a terrain; an error for knobs out of range
+/// ([`GoodnessParams::check`]).
+pub fn compute(
+    t: &Terrain,
+    gp: &GoodnessParams,
+    tt: TriageThresholds,
+) -> Result<Maps, GoodnessError> {
     let h = &t.height;
+    gp.check(h.cell_m)?;
     let rc = (gp.footprint_radius_m / h.cell_m).ceil().max(1.0) as isize;
     let r2 = (gp.footprint_radius_m / h.cell_m).powi(2).max(1.0);
     let tan_max = gp.max_slope_deg.to_radians().tan();
@@ -205,12 +264,12 @@ pub fn compute(t: &Terrain, gp: &GoodnessParams, tt: TriageThresholds) -> Maps {
         slope_deg.data[j * h.nx..(j + 1) * h.nx].copy_from_slice(&s);
     }
     let (triage, thresholds) = triage(&goodness, &t.obstacle, tt);
-    Maps {
+    Ok(Maps {
         goodness,
         slope_deg,
         triage,
         thresholds,
-    }
+    })
 }
 
 /// Split goodness into triage classes; obstacles are always not traversable.
@@ -278,7 +337,8 @@ mod tests {
             &terrain(generate::blank([3.0, 3.0], 0.1)),
             &GoodnessParams::default(),
             TriageThresholds::default(),
-        );
+        )
+        .unwrap();
         assert!(m.goodness.data.iter().all(|g| (*g - 1.0).abs() < 1e-6));
         assert!(m.triage.data.iter().all(|t| *t == Triage::Traversable));
     }
@@ -289,7 +349,8 @@ mod tests {
             &terrain(generate::plane([4.0, 4.0], 0.1, 15.0, 0.0)),
             &GoodnessParams::default(),
             TriageThresholds::default(),
-        );
+        )
+        .unwrap();
         let s = *m.slope_deg.at(20, 20);
         assert!((s - 15.0).abs() < 0.1, "{s}");
         let g = *m.goodness.at(20, 20);
@@ -309,7 +370,8 @@ mod tests {
             &t,
             &GoodnessParams::default(),
             TriageThresholds::Percentile { lo: 20.0, hi: 80.0 },
-        );
+        )
+        .unwrap();
         let n = m.triage.data.len() as f32;
         let bad = m
             .triage

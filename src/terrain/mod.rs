@@ -205,20 +205,11 @@ pub struct Terrain {
 /// A boulder of the generated Mars yard: centre (m) and radius (m); an obstacle.
 type Boulder = ([f32; 2], f32);
 
-/// A generated terrain's `height.size_m`: finite, at least two cells and under 20,000 cells a
-/// side.
+/// A generated terrain's `height.size_m` at `cell_m`: within [`grid::checked_dims`].
 fn check_size(path: &Path, s: [f32; 2], cell_m: f32) -> Result<(), InputError> {
-    if s.iter()
-        .all(|v| v.is_finite() && *v >= 2.0 * cell_m && *v / cell_m < 20_000.0)
-    {
-        Ok(())
-    } else {
-        Err(InputError::field(
-            path,
-            "height.size_m",
-            format!("two sizes of at least 2 cells, got {s:?}"),
-        ))
-    }
+    grid::checked_dims([s[0] as f64, s[1] as f64], cell_m as f64)
+        .map(|_| ())
+        .map_err(|e| InputError::field(path, "height.size_m", e))
 }
 
 impl Terrain {
@@ -293,6 +284,33 @@ impl Terrain {
                 file_cell_m,
             } => {
                 let file = dir.join(file);
+                if let Some(fc) = file_cell_m
+                    && !(fc.is_finite() && *fc > 0.0)
+                {
+                    return Err(InputError::field(
+                        path,
+                        "height.file_cell_m",
+                        format!("a positive number of metres, got {fc}"),
+                    ));
+                }
+                if let Some(o) = origin_m
+                    && !o.iter().all(|v| v.is_finite())
+                {
+                    return Err(InputError::field(
+                        path,
+                        "height.origin_m",
+                        format!("two finite numbers, got {o:?}"),
+                    ));
+                }
+                if let Some(r) = range
+                    && !(r.min_m.is_finite() && r.max_m.is_finite() && r.min_m < r.max_m)
+                {
+                    return Err(InputError::field(
+                        path,
+                        "height.range",
+                        format!("finite min_m < max_m, got {} .. {}", r.min_m, r.max_m),
+                    ));
+                }
                 let mut r = raster::load(&file, file_cell_m.unwrap_or(c), *range)?;
                 if !r.georeferenced {
                     if let Some(o) = origin_m {
@@ -306,7 +324,13 @@ impl Terrain {
                     *v *= z_scale;
                 }
                 if (r.heights.cell_m - c).abs() > 1e-6 * c {
-                    r.heights.resampled(c)
+                    r.heights.resampled(c).map_err(|e| {
+                        InputError::field(
+                            path,
+                            "cell_m",
+                            format!("{e} (resampling {})", file.display()),
+                        )
+                    })?
                 } else {
                     r.heights
                 }
@@ -370,6 +394,7 @@ impl Terrain {
                 boards_m,
                 boulders_m,
             } => {
+                size_ok(generate::MARS_YARD_SIZE_M)?;
                 boulders = boulders_m
                     .iter()
                     .map(|b| ([b[0], b[1]], b[2]))

@@ -51,7 +51,9 @@ fn from_north_up(
 }
 
 fn check_size(path: &Path, nx: usize, ny: usize) -> Result<(), InputError> {
-    const MAX_CELLS: usize = 1 << 28;
+    // A DEM may be read at up to four times the terrain budget (its samples, 4 bytes each,
+    // before it is resampled to the manifest's cell size); checked before decoding.
+    const MAX_CELLS: usize = 4 * super::grid::MAX_CELLS;
     if nx == 0 || ny == 0 || nx.saturating_mul(ny) > MAX_CELLS {
         return Err(InputError::format(
             path,

@@ -161,9 +161,9 @@ impl Pioneer {
         self.send(&Packet::int(cmd::RVEL, w_rps.to_degrees().round() as i32))
     }
 
-    /// Ask a simulator for the true pose (SIM_STAT); the reply lands in the telemetry.
+    /// Ask a simulator for one SIMSTAT reply (SIM_STAT 1); it lands in the telemetry.
     pub fn request_truth(&self) -> Result<(), YardError> {
-        self.send(&Packet::bare(cmd::SIM_STAT))
+        self.send(&super::simstat::request(1))
     }
 
     /// Ask the simulator for its true pose and wait up to `timeout` for a reply newer than the
@@ -211,7 +211,23 @@ impl Pioneer {
             return;
         }
         self.closed = true;
+        // Zero velocity, then wait (up to 1 s, repeating the command) until a SIP newer than
+        // the command says the robot is at rest, and only then disable the motors and close:
+        // a robot still rolling when its motors go limp coasts.
+        let asked = Instant::now();
         let _ = self.wheels(0.0, 0.0);
+        while asked.elapsed() < CLOSE_REST_WAIT {
+            let at_rest = matches!(
+                self.telemetry.lock().expect("telemetry lock").sip,
+                Some((at, s)) if at > asked && !s.moving
+            );
+            let link_gone = self.reader.as_ref().is_none_or(|h| h.is_finished());
+            if at_rest || link_gone {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+            let _ = self.wheels(0.0, 0.0);
+        }
         let _ = self.send(&Packet::int(cmd::ENABLE, 0));
         let _ = self.send(&Packet::int(cmd::CLOSE, 1));
         self.stop.store(true, Ordering::SeqCst);
@@ -220,6 +236,9 @@ impl Pioneer {
         }
     }
 }
+
+/// How long [`Pioneer::close`] waits for the robot to come to rest.
+pub const CLOSE_REST_WAIT: Duration = Duration::from_secs(1);
 
 impl Drop for Pioneer {
     fn drop(&mut self) {
@@ -258,7 +277,7 @@ fn read_loop(
                 last = Some((s.x_raw, s.y_raw));
                 t.sip = Some((Instant::now(), s));
                 t.sips += 1;
-            } else if let Some(st) = protocol::parse_simstat(&p) {
+            } else if let Some(st) = super::simstat::decode(&p) {
                 t.truth = Some((Instant::now(), [st.x_m, st.y_m, st.th_rad]));
                 if st.energy_j.is_some() {
                     t.plant_energy_j = st.energy_j;

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use super::YardError;
 use super::cycle::{CycleState, Pacer};
 use super::log::{LOG_HEADER, LogRow};
-use super::metrics::Metrics;
+use super::metrics::{Ending, Metrics};
 use super::pose_source::PoseSource;
 use super::robot::Robot;
 use crate::control::follower::{FollowerConfig, Gains};
@@ -167,8 +167,11 @@ pub struct Run<'a> {
     pub terrain_label: &'a str,
     /// Loop and follower settings.
     pub cfg: &'a DriveConfig,
-    /// The drive log (CSV, [`super::log`]).
+    /// The drive log (CSV, [`super::log`]); the metrics JSON goes beside it (`run.csv` ->
+    /// `run.json`).
     pub log_path: &'a Path,
+    /// What the plan's rollouts predicted for this path, stored with the metrics.
+    pub predicted: Option<crate::plan_file::Prediction>,
 }
 
 /// What a cycle told the loop.
@@ -272,7 +275,10 @@ impl Loop<'_> {
             controller: format!("{:?}", self.ctl.kind()),
         }
         .to_csv();
-        writeln!(self.log, "{row}").map_err(|e| self.log_err(e))?;
+        // Flushed every cycle: a run killed in any way keeps every cycle it ran.
+        writeln!(self.log, "{row}")
+            .and_then(|_| self.log.flush())
+            .map_err(|e| self.log_err(e))?;
         self.st.logged(t, pose);
         let shown_rate = if s.dt_s > 0.0 { 1.0 / s.dt_s } else { rate_hz };
         let quit = self.show(t, shown_rate, Some(pose), tr.carrot_r_m) | d.quit;
@@ -285,9 +291,11 @@ impl Loop<'_> {
 }
 
 /// Drive `run.path` to its end with `ctl`, at the follower's loop rate, paced on measured time.
-/// Writes one CSV row per cycle to the log, stops the robot and flushes the log however the
-/// run ends (arrival, the controller or the view quitting, Ctrl-C through `interrupted`, the
-/// time budget, a link error).
+/// Writes one CSV row per cycle to the log (flushed each cycle), and however the run ends
+/// (arrival, the controller or the view quitting, Ctrl-C/SIGTERM/SIGHUP through
+/// `interrupted`, the time budget, a link or pose error) stops the robot and writes the
+/// metrics JSON beside the log with how it ended and why. Returns the metrics of a run that
+/// ended well (reached, or quit), else the error.
 pub fn drive<'a>(
     robot: &'a mut dyn Robot,
     pose_src: &'a mut dyn PoseSource,
@@ -314,16 +322,13 @@ pub fn drive<'a>(
         source: e,
     };
     let mut log = std::io::BufWriter::new(std::fs::File::create(run.log_path).map_err(log_err)?);
-    writeln!(log, "{LOG_HEADER}").map_err(log_err)?;
-    let length: f64 = run
-        .path
-        .windows(2)
-        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
-        .sum();
+    writeln!(log, "{LOG_HEADER}")
+        .and_then(|_| log.flush())
+        .map_err(log_err)?;
     let budget = if ctl.is_human() {
         3600.0
     } else {
-        6.0 * length / cfg.follower.cruise_speed_mps as f64 + 20.0
+        6.0 * path_length_m(run.path) / cfg.follower.cruise_speed_mps as f64 + 20.0
     };
     let mut lp = Loop {
         enabled: !ctl.is_human(),
@@ -355,29 +360,63 @@ pub fn drive<'a>(
         let _ = lp.robot.fresh_truth(Duration::from_millis(200));
     }
     lp.robot.close();
-    lp.log.flush().map_err(log_err)?;
-    result?;
-    let time = lp.st.last_fix_s();
-    let tel = lp.robot.telemetry();
-    Ok(Metrics {
-        controller: lp.ctl.kind(),
-        terrain: run.terrain_label.to_string(),
-        path: run.path_name.to_string(),
-        pose: lp.pose_src.name().to_string(),
-        length_m: length,
-        time_s: time,
-        v_avg: length / time.max(1e-6),
-        path_error_ms: lp.st.total_err_ms,
-        delta_avg: lp.st.total_err_ms / time.max(1e-6),
-        total_slip_m: lp.st.window.total_m,
-        sigma_avg: lp.st.window.total_m / time.max(1e-6),
-        cycles: lp.st.cycles,
-        reached: lp.st.reached,
-        link_errors: tel.stats.checksum_errors + tel.stats.skipped_bytes,
-        path_points: run.path.to_vec(),
-        trained_on: lp.ctl.trained_on(),
-        camera: lp.pose_src.camera_stats(),
-        energy_j: tel.plant_energy_j,
-        predicted: None,
-    })
+    let result = result.and(lp.log.flush().map_err(log_err));
+    let m = lp.metrics(&result);
+    let json = run.log_path.with_extension("json");
+    m.write(&json).map_err(|e| DriveError::Log {
+        path: json.display().to_string(),
+        source: e,
+    })?;
+    result.map(|_| m)
+}
+
+/// Length of a polyline, m.
+fn path_length_m(path: &[[f64; 2]]) -> f64 {
+    path.windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .sum()
+}
+
+impl Loop<'_> {
+    /// The run's metrics (thesis 6.2), with how it ended.
+    fn metrics(&self, result: &Result<(), DriveError>) -> Metrics {
+        let run = self.run;
+        let length = path_length_m(run.path);
+        let time = self.st.last_fix_s();
+        let tel = self.robot.telemetry();
+        let ended = match result {
+            Ok(()) if self.st.reached => Ending::Reached,
+            Ok(()) => Ending::Quit,
+            Err(DriveError::Interrupted) => Ending::Interrupted,
+            Err(DriveError::Timeout(_)) => Ending::Timeout,
+            Err(DriveError::Yard(YardError::NoSimulatorPose { .. } | YardError::Camera(_))) => {
+                Ending::NoPose
+            }
+            Err(DriveError::Yard(_)) => Ending::LinkLost,
+            Err(DriveError::Setup(_) | DriveError::Log { .. }) => Ending::Failed,
+        };
+        Metrics {
+            controller: self.ctl.kind(),
+            terrain: run.terrain_label.to_string(),
+            path: run.path_name.to_string(),
+            pose: self.pose_src.name().to_string(),
+            length_m: length,
+            time_s: time,
+            v_avg: length / time.max(1e-6),
+            path_error_ms: self.st.total_err_ms,
+            delta_avg: self.st.total_err_ms / time.max(1e-6),
+            total_slip_m: self.st.window.total_m,
+            sigma_avg: self.st.window.total_m / time.max(1e-6),
+            cycles: self.st.cycles,
+            reached: self.st.reached,
+            link_errors: tel.stats.checksum_errors + tel.stats.skipped_bytes,
+            path_points: run.path.to_vec(),
+            trained_on: self.ctl.trained_on(),
+            camera: self.pose_src.camera_stats(),
+            energy_j: tel.plant_energy_j,
+            predicted: run.predicted,
+            ended: Some(ended),
+            why: result.as_ref().err().map(|e| e.to_string()),
+        }
+    }
 }

@@ -131,10 +131,25 @@ pub fn read(path: &Path) -> Result<Vec<LogRow>, InputError> {
     parse(path, &read_text(path)?)
 }
 
+/// The last stretch of a run left out of its training samples, m from where it ended.
+pub const TRAINING_APPROACH_M: f64 = 0.5;
+
 /// The neural network's training samples in a drive log: the inputs of each cycle with the
-/// commands of the previous one, and the commands it chose.
+/// commands of the previous one, and the commands it chose; without the final approach (the
+/// cycles within [`TRAINING_APPROACH_M`] of where the run ended). There the follower slows to
+/// 30% and stops, and a network taught "slow in, slower out" made a resting point of it: on an
+/// unseen path its speed decayed until it stalled mid-path. The neural controller needs none
+/// of it: the follower's stop rule ends its runs.
 pub fn training_samples(rows: &[LogRow]) -> Vec<Sample> {
-    rows.windows(2)
+    let Some(last) = rows.last() else {
+        return Vec::new();
+    };
+    let near_end = |r: &LogRow| {
+        (r.pose[0] - last.pose[0]).hypot(r.pose[1] - last.pose[1]) < TRAINING_APPROACH_M
+    };
+    let keep = rows.len() - rows.iter().rev().take_while(|r| near_end(r)).count();
+    rows[..keep]
+        .windows(2)
         .map(|w| {
             let (p, r) = (&w[0], &w[1]);
             Sample {
@@ -202,5 +217,29 @@ mod tests {
         );
         let e = parse(Path::new("x.csv"), &text).unwrap_err().to_string();
         assert!(e.contains("line 2") && e.contains("x_m"), "{e}");
+    }
+
+    #[test]
+    fn training_samples_pair_each_cycle_with_the_last_command_and_skip_the_final_approach() {
+        // A run along x at 0.1 m per cycle, ending at x = 2.0, back near its start (a loop).
+        let rows: Vec<LogRow> = (0..=20)
+            .map(|k| {
+                let mut r = row(k as f64 * 0.1);
+                r.pose = [k as f64 * 0.1, 0.0, 0.0];
+                r.cmd_mps = [k as f64, -(k as f64)];
+                r.phi_err_rad = k as f64 * 0.01;
+                r
+            })
+            .collect();
+        let s = training_samples(&rows);
+        // Rows 16..=20 lie within 0.5 m of the end (x >= 1.6): left out, and so is the pair
+        // that would end in row 16.
+        assert_eq!(s.len(), 15);
+        for (k, smp) in s.iter().enumerate() {
+            assert_eq!(smp.x[3], k as f32, "previous command");
+            assert_eq!(smp.y, [(k + 1) as f32, -((k + 1) as f32)], "this command");
+            assert!((smp.x[0] - (k + 1) as f32 * 0.01).abs() < 1e-6);
+        }
+        assert!(training_samples(&rows[..1]).is_empty());
     }
 }

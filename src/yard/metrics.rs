@@ -52,6 +52,32 @@ pub struct Metrics {
     /// What the plan's rollouts predicted for this path (`drive --plan`).
     #[serde(default)]
     pub predicted: Option<crate::plan_file::Prediction>,
+    /// How the run ended (absent in files from before it was recorded).
+    #[serde(default)]
+    pub ended: Option<Ending>,
+    /// Why, when it ended before the goal: the error as `hfta drive` printed it.
+    #[serde(default)]
+    pub why: Option<String>,
+}
+
+/// How a drive ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Ending {
+    /// The follower's stop rule fired at the goal.
+    Reached,
+    /// The controller or the view's Quit key ended it.
+    Quit,
+    /// Ctrl-C, SIGTERM or SIGHUP.
+    Interrupted,
+    /// The time budget ran out.
+    Timeout,
+    /// The link to the robot failed or the robot stopped reporting.
+    LinkLost,
+    /// The pose source gave no pose (the camera failed, or the server is no simulator).
+    NoPose,
+    /// The log could not be written, or the run could not start.
+    Failed,
 }
 
 impl Metrics {
@@ -106,6 +132,8 @@ mod tests {
                 slip_dist_m: 1.35,
                 cost: 0.9,
             }),
+            ended: Some(Ending::Interrupted),
+            why: Some("interrupted; robot stopped".into()),
         };
         let dir = std::env::temp_dir().join(format!("hfta-metrics-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

@@ -14,6 +14,9 @@ pub mod protocol;
 pub mod report;
 pub mod robot;
 pub mod sim;
+pub mod sim_motion;
+pub mod sim_server;
+pub mod simstat;
 pub mod slip;
 pub mod tracker;
 pub mod validate;
@@ -60,6 +63,12 @@ pub enum YardError {
     /// The pose camera failed (its source ended or broke).
     #[error("camera {0}")]
     Camera(String),
+    /// `--pose sim` against a server that does not answer SIM_STAT.
+    #[error("no simulator pose after {after_s:.1} s (is the server a simulator? use --pose robot)")]
+    NoSimulatorPose {
+        /// Time without an answer.
+        after_s: f64,
+    },
     /// The other end closed the link.
     #[error("{link}: closed by the robot")]
     Closed {

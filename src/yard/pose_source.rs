@@ -1,7 +1,7 @@
 //! Where the drive loop's pose comes from: the robot's odometry, a simulator's truth, or the
 //! overhead camera (`super::camera`), and what a camera source reports about itself.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
@@ -53,17 +53,37 @@ impl PoseSource for Odometry {
     }
 }
 
-/// Simulator truth (SIM_STAT), for the simulated Pioneer and MobileSim.
-pub struct SimTruth;
+/// Simulator truth (SIM_STAT), for the simulated Pioneer, MobileSim and AMRISim.
+#[derive(Clone, Debug, Default)]
+pub struct SimTruth {
+    /// When the run of unanswered requests began.
+    unanswered_since: Option<Instant>,
+}
+
+/// How long a simulator may leave SIM_STAT unanswered before the run stops.
+pub const SIM_POSE_TIMEOUT: Duration = Duration::from_secs(2);
 
 impl PoseSource for SimTruth {
     /// The answer to a question asked now (an older answer would add a loop period to the
-    /// sensing latency); no fix when none comes within 150 ms.
+    /// sensing latency); no fix when none comes within 150 ms, and an error once none has
+    /// come for [`SIM_POSE_TIMEOUT`] (a real robot, or a server that is no simulator).
     fn pose(&mut self, robot: &dyn Robot) -> Result<Option<Pose2>, YardError> {
         robot.fresh_sip()?;
-        Ok(robot
-            .fresh_truth(Duration::from_millis(150))?
-            .map(Pose2::from_array))
+        match robot.fresh_truth(Duration::from_millis(150))? {
+            Some(p) => {
+                self.unanswered_since = None;
+                Ok(Some(Pose2::from_array(p)))
+            }
+            None => {
+                let since = *self.unanswered_since.get_or_insert_with(Instant::now);
+                if since.elapsed() >= SIM_POSE_TIMEOUT {
+                    return Err(YardError::NoSimulatorPose {
+                        after_s: since.elapsed().as_secs_f64(),
+                    });
+                }
+                Ok(None)
+            }
+        }
     }
     fn name(&self) -> &'static str {
         "sim"

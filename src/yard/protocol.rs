@@ -27,10 +27,15 @@ pub mod cmd {
     pub const SETA: u8 = 5;
     pub const SETV: u8 = 6;
     pub const SETO: u8 = 7;
+    pub const MOVE: u8 = 8;
+    pub const ROTATE: u8 = 9;
     pub const SETRV: u8 = 10;
     pub const VEL: u8 = 11;
+    pub const HEAD: u8 = 12;
+    pub const DHEAD: u8 = 13;
     pub const CONFIG: u8 = 18;
     pub const RVEL: u8 = 21;
+    pub const STOP: u8 = 29;
     pub const VEL2: u8 = 32;
     pub const ESTOP: u8 = 55;
     pub const SIM_STAT: u8 = 237;
@@ -42,7 +47,9 @@ pub mod id {
     pub const SIP_STOPPED: u8 = 0x32;
     /// Standard SIP, robot moving.
     pub const SIP_MOVING: u8 = 0x33;
-    /// SIMSTAT reply (MobileSim: true pose of the simulated robot).
+    /// CONFIG reply.
+    pub const CONFIG: u8 = 0x20;
+    /// SIMSTAT reply (MobileSim, AMRISim: the simulated robot's true pose; [`super::simstat`]).
     pub const SIMSTAT: u8 = 0x62;
 }
 
@@ -312,53 +319,6 @@ pub fn sync2_reply(name: &str, kind: &str, subtype: &str) -> Packet {
         id: cmd::SYNC2,
         data,
     }
-}
-
-/// What a SIMSTAT reply says: the simulated robot's true pose and, from hfta's simulated
-/// Pioneer, the wheel energy its plant has spent (eq. 3).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SimStat {
-    /// True x, m.
-    pub x_m: f64,
-    /// True y, m.
-    pub y_m: f64,
-    /// True heading, rad.
-    pub th_rad: f64,
-    /// Wheel energy spent since the connection opened, J (hfta's simulator only).
-    pub energy_j: Option<f64>,
-}
-
-/// A SIMSTAT reply: x, y (mm) and heading (mrad) as i32, then hfta's extension, the plant's
-/// wheel energy in mJ as u32 (a reader that stops after the pose ignores it).
-pub fn simstat(st: &SimStat) -> Packet {
-    let mut d = Vec::with_capacity(16);
-    for v in [st.x_m * 1000.0, st.y_m * 1000.0, st.th_rad * 1000.0] {
-        d.extend_from_slice(&(v.round() as i32).to_le_bytes());
-    }
-    if let Some(e) = st.energy_j {
-        d.extend_from_slice(
-            &((e * 1000.0).round().clamp(0.0, u32::MAX as f64) as u32).to_le_bytes(),
-        );
-    }
-    Packet {
-        id: id::SIMSTAT,
-        data: d,
-    }
-}
-
-/// Parse a SIMSTAT reply (the energy only where the reply carries it).
-pub fn parse_simstat(p: &Packet) -> Option<SimStat> {
-    if p.id != id::SIMSTAT || p.data.len() < 12 {
-        return None;
-    }
-    let b4 = |k: usize| [p.data[k], p.data[k + 1], p.data[k + 2], p.data[k + 3]];
-    let i = |k: usize| i32::from_le_bytes(b4(k)) as f64;
-    Some(SimStat {
-        x_m: i(0) / 1000.0,
-        y_m: i(4) / 1000.0,
-        th_rad: i(8) / 1000.0,
-        energy_j: (p.data.len() >= 16).then(|| u32::from_le_bytes(b4(12)) as f64 / 1000.0),
-    })
 }
 
 #[cfg(test)]

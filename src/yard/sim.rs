@@ -6,14 +6,15 @@
 //! for 2 s.
 
 use std::collections::VecDeque;
-use std::io::{Read, Write};
+use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use bytemuck::Zeroable;
 
-use super::protocol::{self, Decoder, Packet, Sip, cmd};
+use super::protocol::Sip;
+use super::sim_motion::Motion;
 use crate::rollout::kernel::types::{State, status};
 use crate::rollout::{BatchSpec, Plant, Rover};
 use crate::terrain::Terrain;
@@ -33,6 +34,8 @@ pub struct SimConfig {
     pub watchdog_ms: u64,
     /// Insert a burst of random bytes into the stream this often, ms (0: never).
     pub garbage_every_ms: u64,
+    /// Close a connection that has sent nothing for this long, ms (AMRISim: 60 s).
+    pub idle_timeout_ms: u64,
     /// Physics step, s.
     pub dt: f32,
     /// The robot (skid-steered; a Pioneer 3-AT unless told otherwise).
@@ -48,6 +51,7 @@ impl Default for SimConfig {
             sip_period_ms: 100,
             watchdog_ms: 2000,
             garbage_every_ms: 0,
+            idle_timeout_ms: 60_000,
             dt: 0.02,
             rover: Rover::p3at(),
         }
@@ -56,9 +60,10 @@ impl Default for SimConfig {
 
 struct Robot {
     state: State,
-    /// Wheel targets (left, right) m/s and when they take effect.
-    pending: VecDeque<(Instant, f32, f32)>,
-    target: (f32, f32),
+    /// Motion commands and when they take effect (after the command delay).
+    pending: VecDeque<(Instant, Motion)>,
+    /// The motion in force.
+    motion: Motion,
     last_command: Instant,
     watchdog_fired: bool,
     enabled: bool,
@@ -120,7 +125,7 @@ impl SimRobot {
             robot: Mutex::new(Robot {
                 state,
                 pending: VecDeque::new(),
-                target: (0.0, 0.0),
+                motion: Motion::Wheels(0.0, 0.0),
                 last_command: now,
                 watchdog_fired: false,
                 enabled: false,
@@ -160,23 +165,30 @@ impl SimRobot {
             }
             let mut r = self.robot.lock().expect("robot lock");
             let now = Instant::now();
-            while r.pending.front().is_some_and(|(t, _, _)| *t <= now) {
-                let (_, l, rr) = r.pending.pop_front().unwrap();
-                r.target = (l, rr);
+            while r.pending.front().is_some_and(|(t, _)| *t <= now) {
+                let (_, m) = r.pending.pop_front().expect("a due command");
+                r.motion = m.started(r.odom);
             }
             if now.duration_since(r.last_command) > Duration::from_millis(self.cfg.watchdog_ms)
                 && !r.watchdog_fired
             {
                 r.watchdog_fired = true;
-                r.target = (0.0, 0.0);
+                r.motion = Motion::Wheels(0.0, 0.0);
                 r.pending.clear();
-                println!(
-                    "watchdog: no command for {} ms, robot stopped",
-                    self.cfg.watchdog_ms
-                );
-                let _ = std::io::stdout().flush();
+                if r.enabled {
+                    say(&format!(
+                        "watchdog: no command for {} ms, robot stopped",
+                        self.cfg.watchdog_ms
+                    ));
+                }
             }
-            let (l, rr) = if r.enabled { r.target } else { (0.0, 0.0) };
+            let (l, rr) = if r.enabled {
+                let (m, sides) = r.motion.sides(r.odom, &self.cfg.rover, self.track_m);
+                r.motion = m;
+                sides
+            } else {
+                (0.0, 0.0)
+            };
             let mut s = r.state;
             if s.status == status::RUNNING {
                 if let Some(ph) = self.plant.step_sides(0, &mut s, l, rr) {
@@ -232,28 +244,86 @@ impl SimRobot {
             .map(|(_, s, t, e)| (*s, *t, (e - r.energy_at_open_j).max(0.0)))
     }
 
-    /// A new client: the energy it will be told counts from now.
-    fn opened(&self) {
+    /// A new session: the energy it will be told counts from now, odometry starts at zero
+    /// (as on a robot whose client connects afresh), nothing of the last session is pending,
+    /// and the reports restart from the present state.
+    pub(super) fn opened(&self) {
         let mut r = self.robot.lock().expect("robot lock");
         r.energy_at_open_j = r.energy_j;
+        r.odom = [0.0; 3];
+        r.pending.clear();
+        r.motion = Motion::Wheels(0.0, 0.0);
+        r.vel_rvel = (0.0, 0.0);
+        r.history.clear();
+    }
+
+    /// The body is at rest (translation under 1 mm/s, rotation under 0.1 deg/s).
+    pub(super) fn at_rest(&self) -> bool {
+        let r = self.robot.lock().expect("robot lock");
+        r.state.v.abs() < 1e-3 && r.state.omega.abs() < 0.1f32.to_radians()
+    }
+
+    /// Set VEL (m/s) or RVEL (rad/s) and command the side wheel speeds they make.
+    pub(super) fn vel_rvel(&self, v_mps: Option<f64>, w_rps: Option<f64>) {
+        let (v, w) = {
+            let mut r = self.robot.lock().expect("robot lock");
+            if let Some(v) = v_mps {
+                r.vel_rvel.0 = v;
+            }
+            if let Some(w) = w_rps {
+                r.vel_rvel.1 = w;
+            }
+            r.vel_rvel
+        };
+        let half = self.track_m / 2.0;
+        self.command((v - w * half) as f32, (v + w * half) as f32);
+    }
+
+    /// ESTOP: stop at once, dropping what is pending (no command delay).
+    pub(super) fn estop(&self) {
+        let mut r = self.robot.lock().expect("robot lock");
+        r.pending.clear();
+        r.motion = Motion::Wheels(0.0, 0.0);
+        r.vel_rvel = (0.0, 0.0);
+        r.last_command = Instant::now();
+    }
+
+    /// SETO: odometry back to zero.
+    pub(super) fn reset_odometry(&self) {
+        self.robot.lock().expect("robot lock").odom = [0.0; 3];
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &SimConfig {
+        &self.cfg
+    }
+
+    /// Whether [`Self::shutdown`] was called.
+    pub fn stopping(&self) -> bool {
+        self.stop.load(Ordering::SeqCst)
     }
 
     /// Wheel speeds (left, right), m/s: they take effect after the command delay.
     pub fn command(&self, left: f32, right: f32) {
+        self.motion(Motion::Wheels(left, right));
+    }
+
+    /// A motion command: it takes effect after the command delay.
+    pub(super) fn motion(&self, m: Motion) {
         let mut r = self.robot.lock().expect("robot lock");
         let at = Instant::now() + Duration::from_millis(self.cfg.command_delay_ms);
-        r.pending.push_back((at, left, right));
+        r.pending.push_back((at, m));
         r.last_command = Instant::now();
         r.watchdog_fired = false;
     }
 
-    fn touch(&self) {
+    pub(super) fn touch(&self) {
         let mut r = self.robot.lock().expect("robot lock");
         r.last_command = Instant::now();
         r.watchdog_fired = false;
     }
 
-    fn set_enabled(&self, on: bool) {
+    pub(super) fn set_enabled(&self, on: bool) {
         self.robot.lock().expect("robot lock").enabled = on;
     }
 
@@ -271,124 +341,11 @@ impl SimRobot {
         self.command(0.0, 0.0);
         self.set_enabled(false);
     }
-
-    /// Serve one client connection until it closes or the link drops.
-    pub fn serve<S: Read + Write>(&self, io: &mut S) -> std::io::Result<()> {
-        let mut dec = Decoder::default();
-        let mut buf = [0u8; 512];
-        let mut open = false;
-        let mut last_sip = Instant::now();
-        let mut last_garbage = Instant::now();
-        let mut rng_state = 0x1234_5678u32;
-        loop {
-            if self.stop.load(Ordering::SeqCst) {
-                return Ok(());
-            }
-            match io.read(&mut buf) {
-                Ok(0) => return Ok(()),
-                Ok(n) => {
-                    for p in dec.push(&buf[..n]) {
-                        if !open {
-                            match p.id {
-                                0..=1 => io.write_all(&Packet::bare(p.id).encode())?,
-                                2 => io.write_all(
-                                    &protocol::sync2_reply("hfta-sim", "Pioneer", "p3at-sh")
-                                        .encode(),
-                                )?,
-                                _ => {}
-                            }
-                            if p.id == cmd::OPEN && p.int_arg().is_some() {
-                                open = true;
-                                self.touch();
-                                self.opened();
-                            }
-                            continue;
-                        }
-                        self.touch();
-                        match p.id {
-                            cmd::CLOSE => {
-                                self.close_session();
-                                return Ok(());
-                            }
-                            cmd::ENABLE => self.set_enabled(p.int_arg() == Some(1)),
-                            cmd::VEL2 => {
-                                if let Some((l, r)) = p.vel2_arg() {
-                                    self.command((l / 1000.0) as f32, (r / 1000.0) as f32);
-                                }
-                            }
-                            cmd::ESTOP => {
-                                self.command(0.0, 0.0);
-                            }
-                            // VEL (mm/s) and RVEL (deg/s) set the translational and rotational
-                            // parts; the robot turns them into side wheel speeds.
-                            cmd::VEL | cmd::RVEL => {
-                                if let Some(a) = p.int_arg() {
-                                    let (v, w) = {
-                                        let mut r = self.robot.lock().expect("robot lock");
-                                        if p.id == cmd::VEL {
-                                            r.vel_rvel.0 = a as f64 / 1000.0;
-                                        } else {
-                                            r.vel_rvel.1 = (a as f64).to_radians();
-                                        }
-                                        r.vel_rvel
-                                    };
-                                    let half = self.track_m / 2.0;
-                                    self.command((v - w * half) as f32, (v + w * half) as f32);
-                                }
-                            }
-                            cmd::SETO => {
-                                self.robot.lock().expect("robot lock").odom = [0.0; 3];
-                            }
-                            cmd::SIM_STAT => {
-                                if let Some((_, t, e)) = self.sensed() {
-                                    let st = protocol::SimStat {
-                                        x_m: t[0],
-                                        y_m: t[1],
-                                        th_rad: t[2],
-                                        energy_j: Some(e),
-                                    };
-                                    io.write_all(&protocol::simstat(&st).encode())?;
-                                }
-                            }
-                            _ => {}
-                        }
-                    }
-                }
-                Err(e) if super::is_quiet(&e) => {}
-                Err(e) => return Err(e),
-            }
-            if open && last_sip.elapsed() >= Duration::from_millis(self.cfg.sip_period_ms) {
-                last_sip = Instant::now();
-                if let Some((sip, _, _)) = self.sensed() {
-                    io.write_all(&sip.to_packet().encode())?;
-                }
-                if self.cfg.garbage_every_ms > 0
-                    && last_garbage.elapsed() >= Duration::from_millis(self.cfg.garbage_every_ms)
-                {
-                    last_garbage = Instant::now();
-                    let junk: Vec<u8> = (0..17)
-                        .map(|_| {
-                            rng_state ^= rng_state << 13;
-                            rng_state ^= rng_state >> 17;
-                            rng_state ^= rng_state << 5;
-                            (rng_state & 0xFF) as u8
-                        })
-                        .collect();
-                    // A burst of noise and a packet with a broken checksum.
-                    io.write_all(&junk)?;
-                    let mut bad = sip_bad_checksum();
-                    bad.extend_from_slice(&[0xFA]);
-                    io.write_all(&bad)?;
-                }
-                io.flush()?;
-            }
-        }
-    }
 }
 
-fn sip_bad_checksum() -> Vec<u8> {
-    let mut b = Packet::int(cmd::VEL, 100).encode();
-    let k = b.len() - 1;
-    b[k] ^= 0x55;
-    b
+/// Print a line on standard output for whoever watches the simulator, flushed; a closed
+/// output (`hfta sim-robot | head -1`) is ignored, never a panic.
+pub fn say(line: &str) {
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{line}").and_then(|_| out.flush());
 }

@@ -79,7 +79,7 @@ pub fn drive_on_sim(
     let server = robot.clone();
     let serving = std::thread::spawn(move || {
         if let Ok((mut s, _)) = listener.accept() {
-            let _ = s.set_read_timeout(Some(Duration::from_millis(20)));
+            let _ = s.set_read_timeout(Some(Duration::from_millis(5)));
             let _ = s.set_nodelay(true);
             let _ = server.serve(&mut s);
         }
@@ -96,8 +96,16 @@ pub fn drive_on_sim(
             terrain_label: &terrain.name,
             cfg,
             log_path: log,
+            predicted: None,
         };
-        drive::drive(&mut pioneer, &mut SimTruth, &mut *ctl, &run, &stop, None)
+        drive::drive(
+            &mut pioneer,
+            &mut SimTruth::default(),
+            &mut *ctl,
+            &run,
+            &stop,
+            None,
+        )
     })();
     robot.shutdown();
     let _ = physics.join();

@@ -1,0 +1,399 @@
+//! ARCOS as ARIA and MobileSim/AMRISim speak it, and how drives end. An ARIA-style client
+//! exchanges bytes with hfta's simulated Pioneer (handshake, CONFIG, SIM_STAT, the SIP
+//! schedule); the drive loop names a server that is no simulator; every ending of `hfta
+//! drive` (arrival, SIGTERM, a hung or vanished client) leaves the robot stopped and the log
+//! and metrics on disk.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use hfta::yard::metrics::{Ending, Metrics};
+use hfta::yard::protocol::{Decoder, Packet, Sip, cmd, id};
+use hfta::yard::sim_server::SessionEnd;
+use hfta::yard::simstat;
+
+mod common;
+use common::ServedSim;
+
+/// Packets read from `s` for `dur`.
+fn read_for(s: &mut TcpStream, dec: &mut Decoder, dur: Duration) -> Vec<(Instant, Packet)> {
+    let mut out = Vec::new();
+    let mut buf = [0u8; 512];
+    let t0 = Instant::now();
+    s.set_read_timeout(Some(Duration::from_millis(5))).unwrap();
+    while t0.elapsed() < dur {
+        if let Ok(n) = s.read(&mut buf) {
+            if n == 0 {
+                break;
+            }
+            let now = Instant::now();
+            out.extend(dec.push(&buf[..n]).into_iter().map(|p| (now, p)));
+        }
+    }
+    out
+}
+
+fn send(s: &mut TcpStream, p: &Packet) {
+    s.write_all(&p.encode()).unwrap();
+}
+
+#[test]
+fn an_aria_style_client_and_the_simulated_pioneer_exchange_what_mobilesim_would() {
+    let sim = ServedSim::start("circle", Default::default());
+    let mut s = TcpStream::connect(&sim.addr).unwrap();
+    let mut dec = Decoder::default();
+    // SYNC0 and SYNC1 come back byte for byte; SYNC2 brings the three identity strings.
+    s.write_all(&[0xFA, 0xFB, 0x03, 0x00, 0x00, 0x00]).unwrap();
+    let mut b = [0u8; 6];
+    s.read_exact(&mut b).unwrap();
+    assert_eq!(b, [0xFA, 0xFB, 0x03, 0x00, 0x00, 0x00]);
+    s.write_all(&[0xFA, 0xFB, 0x03, 0x01, 0x00, 0x01]).unwrap();
+    s.read_exact(&mut b).unwrap();
+    assert_eq!(b, [0xFA, 0xFB, 0x03, 0x01, 0x00, 0x01]);
+    send(&mut s, &Packet::bare(cmd::SYNC2));
+    let got = read_for(&mut s, &mut dec, Duration::from_millis(300));
+    let names: Vec<&[u8]> = got[0].1.data.split(|c| *c == 0).take(3).collect();
+    assert_eq!(
+        (got[0].1.id, names[1], names[2]),
+        (2, &b"Pioneer"[..], &b"p3at-sh"[..])
+    );
+    // OPEN: no echo of it (its id is SYNC1's), SIPs from now on.
+    send(&mut s, &Packet::int(cmd::OPEN, 1));
+    send(&mut s, &Packet::int(cmd::CONFIG, 1));
+    let got = read_for(&mut s, &mut dec, Duration::from_millis(400));
+    assert!(
+        got.iter().all(|(_, p)| p.id != cmd::SYNC1),
+        "nothing but SIPs and CONFIG after OPEN: {:?}",
+        got.iter().map(|(_, p)| p.id).collect::<Vec<_>>()
+    );
+    let config = &got
+        .iter()
+        .find(|(_, p)| p.id == id::CONFIG)
+        .expect("CONFIG")
+        .1;
+    let strs: Vec<&[u8]> = config.data.split(|c| *c == 0).take(3).collect();
+    assert_eq!(
+        strs,
+        [&b"Pioneer"[..], b"p3at-sh", b"SIM"],
+        "serial SIM: a simulator"
+    );
+    // SIM_STAT 1: one reply in AMRISim's layout with hfta's extension.
+    send(&mut s, &simstat::request(1));
+    let got = read_for(&mut s, &mut dec, Duration::from_millis(300));
+    let replies: Vec<&Packet> = got
+        .iter()
+        .map(|(_, p)| p)
+        .filter(|p| p.id == id::SIMSTAT)
+        .collect();
+    assert_eq!(replies.len(), 1);
+    assert_eq!(replies[0].data.len(), simstat::STANDARD_LEN + 8);
+    let st = simstat::decode(replies[0]).unwrap();
+    let start = hfta::path::start_pose(
+        &hfta::terrain::Terrain::load("mars-yard")
+            .unwrap()
+            .path("circle")
+            .unwrap()
+            .points,
+    );
+    assert!((st.x_m - start[0] as f64).abs() < 0.002 && st.energy_j.is_some());
+    // A bare SIM_STAT reads as 0 (stop), as in MobileSim: no reply. 2: one before every SIP.
+    send(&mut s, &Packet::bare(cmd::SIM_STAT));
+    let got = read_for(&mut s, &mut dec, Duration::from_millis(300));
+    assert!(got.iter().all(|(_, p)| p.id != id::SIMSTAT));
+    send(&mut s, &simstat::request(2));
+    let got = read_for(&mut s, &mut dec, Duration::from_millis(2300));
+    let n_stat = got.iter().filter(|(_, p)| p.id == id::SIMSTAT).count();
+    let sips: Vec<Instant> = got
+        .iter()
+        .filter(|(_, p)| Sip::from_packet(p).is_some())
+        .map(|(t, _)| *t)
+        .collect();
+    assert!(
+        n_stat + 1 >= sips.len() && n_stat <= sips.len() + 1,
+        "{n_stat} {}",
+        sips.len()
+    );
+    // The SIP schedule: 100 ms on average, without drift (a fixed schedule, not "100 ms
+    // after the last one was sent").
+    // (The first SIP may have waited in the socket since before this window.)
+    let sips = &sips[1..];
+    let mean_ms = (sips[sips.len() - 1] - sips[0]).as_secs_f64() * 1000.0 / (sips.len() - 1) as f64;
+    let gaps: Vec<u128> = sips.windows(2).map(|w| (w[1] - w[0]).as_millis()).collect();
+    assert!(
+        (mean_ms - 100.0).abs() < 2.0,
+        "SIP period {mean_ms:.1} ms: {gaps:?}"
+    );
+    println!("SIP gaps, ms (as received over loopback): {gaps:?}");
+    // CLOSE ends the session with the robot at rest (it never moved).
+    send(&mut s, &Packet::int(cmd::CLOSE, 1));
+    let t0 = Instant::now();
+    while sim.ended.lock().unwrap().is_none() && t0.elapsed() < Duration::from_secs(2) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert_eq!(
+        *sim.ended.lock().unwrap(),
+        Some(SessionEnd::Closed { at_rest: true })
+    );
+}
+
+#[test]
+fn a_vanished_client_leaves_the_robot_stopped_and_a_drive_closes_at_rest() {
+    // A client that opens, drives forward and goes away without CLOSE.
+    let sim = ServedSim::start("circle", Default::default());
+    {
+        let mut s = TcpStream::connect(&sim.addr).unwrap();
+        for p in [
+            Packet::bare(0),
+            Packet::bare(1),
+            Packet::bare(2),
+            Packet::int(cmd::OPEN, 1),
+            Packet::int(cmd::ENABLE, 1),
+            Packet::int(cmd::VEL, 300),
+        ] {
+            send(&mut s, &p);
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        std::thread::sleep(Duration::from_millis(800));
+    }
+    let t0 = Instant::now();
+    while sim.ended.lock().unwrap().is_none() && t0.elapsed() < Duration::from_secs(2) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert_eq!(*sim.ended.lock().unwrap(), Some(SessionEnd::LinkClosed));
+    // Stopped: after its deceleration (the motors' lag) it stays where it is.
+    std::thread::sleep(Duration::from_millis(700));
+    let at = sim.robot.truth();
+    std::thread::sleep(Duration::from_millis(800));
+    let later = sim.robot.truth();
+    assert!(
+        (later[0] - at[0]).hypot(later[1] - at[1]) < 0.01,
+        "stopped: {at:?} then {later:?}"
+    );
+    // A drive to the end closes with the robot at rest (zero velocity, then wait for rest).
+    let sim = ServedSim::start("curvy-ccw", Default::default());
+    let dir = tempfile::tempdir().unwrap();
+    let m = sim.drive("curvy-ccw", &dir.path().join("d.csv")).unwrap();
+    assert_eq!(m.ended, Some(Ending::Reached));
+    let t0 = Instant::now();
+    while sim.ended.lock().unwrap().is_none() && t0.elapsed() < Duration::from_secs(3) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert_eq!(
+        *sim.ended.lock().unwrap(),
+        Some(SessionEnd::Closed { at_rest: true })
+    );
+    let back = Metrics::read(&dir.path().join("d.csv")).unwrap();
+    assert_eq!(back.ended, Some(Ending::Reached));
+}
+
+/// A robot that reports but never answers SIM_STAT (a real Pioneer, or a server that is no
+/// simulator), through the `Robot` trait.
+struct NoSimulator;
+
+impl hfta::yard::robot::Robot for NoSimulator {
+    fn fresh_sip(&self) -> Result<Sip, hfta::yard::YardError> {
+        std::thread::sleep(Duration::from_millis(2));
+        Ok(Sip {
+            moving: false,
+            x_raw: 0,
+            y_raw: 0,
+            th_rad: 0.0,
+            left_mps: 0.0,
+            right_mps: 0.0,
+            battery_v: 13.0,
+            stall: 0,
+            flags: 1,
+        })
+    }
+    fn telemetry(&self) -> hfta::yard::robot::Telemetry {
+        Default::default()
+    }
+    fn velocity(&self, _: f64, _: f64) -> Result<(), hfta::yard::YardError> {
+        Ok(())
+    }
+    fn fresh_truth(&self, t: Duration) -> Result<Option<[f64; 3]>, hfta::yard::YardError> {
+        std::thread::sleep(t);
+        Ok(None)
+    }
+    fn close(&mut self) {}
+}
+
+#[test]
+fn pose_sim_against_a_server_that_is_no_simulator_says_so_within_two_seconds() {
+    use hfta::control::ControllerKind;
+    use hfta::yard::drive::{DriveConfig, Run};
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ControllerKind::Carrot);
+    let pts: Vec<[f64; 2]> = (0..40).map(|i| [0.5 + i as f64 * 0.09, 1.5]).collect();
+    let log = dir.path().join("nosim.csv");
+    let run = Run {
+        path: &pts,
+        path_name: "straight",
+        terrain_label: "none",
+        cfg: &cfg,
+        log_path: &log,
+        predicted: None,
+    };
+    let mut ctl = cfg.make_controller(None, None).unwrap();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let t0 = Instant::now();
+    let err = hfta::yard::drive::drive(
+        &mut NoSimulator,
+        &mut hfta::yard::pose_source::SimTruth::default(),
+        &mut *ctl,
+        &run,
+        &stop,
+        None,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(t0.elapsed() < Duration::from_secs(4), "{:?}", t0.elapsed());
+    assert!(
+        err.contains("no simulator pose after 2") && err.contains("--pose robot"),
+        "{err}"
+    );
+    let m = Metrics::read(&log).unwrap();
+    assert_eq!(m.ended, Some(Ending::NoPose));
+    assert!(m.why.unwrap().contains("no simulator pose"));
+}
+
+fn hfta() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hfta"))
+}
+
+/// `hfta sim-robot` on loopback at the start of `path`; its stdout lines.
+fn sim_robot(
+    path: &str,
+) -> (
+    std::process::Child,
+    String,
+    std::sync::mpsc::Receiver<String>,
+) {
+    let mut child = hfta()
+        .args(["sim-robot", "--listen", "127.0.0.1:0", "--at-path", path])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut out = BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    out.read_line(&mut line).unwrap();
+    let addr = line
+        .trim()
+        .strip_prefix("listening on ")
+        .unwrap()
+        .to_string();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for l in out.lines().map_while(Result::ok) {
+            let _ = tx.send(l);
+        }
+    });
+    (child, addr, rx)
+}
+
+/// The first line from `rx` containing `what` within `within`.
+fn wait_line(
+    rx: &std::sync::mpsc::Receiver<String>,
+    what: &str,
+    within: Duration,
+) -> Option<String> {
+    let t0 = Instant::now();
+    while t0.elapsed() < within {
+        if let Ok(l) = rx.recv_timeout(Duration::from_millis(100))
+            && l.contains(what)
+        {
+            return Some(l);
+        }
+    }
+    None
+}
+
+fn paths_file() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("terrains/mars-yard.paths.json")
+        .display()
+        .to_string()
+}
+
+fn kill(sig: &str, pid: u32) {
+    assert!(
+        Command::new("kill")
+            .args([sig, &pid.to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+}
+
+#[test]
+fn sigterm_mid_run_stops_the_robot_and_keeps_every_cycle() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut sim, addr, lines) = sim_robot("circle");
+    let log = dir.path().join("term.csv");
+    let mut d = hfta()
+        .args(["drive", "--path", &format!("{}:circle", paths_file())])
+        .args(["--robot", &format!("tcp:{addr}"), "--pose", "sim", "--log"])
+        .arg(&log)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    assert!(wait_line(&lines, "client connected", Duration::from_secs(10)).is_some());
+    std::thread::sleep(Duration::from_secs(3));
+    kill("-TERM", d.id());
+    let status = d.wait().unwrap();
+    let mut err = String::new();
+    d.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    assert!(!status.success() && err.contains("interrupted"), "{err}");
+    let gone = wait_line(&lines, "client gone", Duration::from_secs(5)).expect("session end");
+    assert!(gone.contains("CLOSE with the robot at rest"), "{gone}");
+    let m = Metrics::read(&log).unwrap();
+    assert_eq!(m.ended, Some(Ending::Interrupted));
+    let rows = std::fs::read_to_string(&log).unwrap().lines().count() as u64;
+    assert!(
+        m.cycles > 10 && rows == m.cycles + 1,
+        "{rows} rows, {} cycles",
+        m.cycles
+    );
+    let _ = sim.kill();
+    let _ = sim.wait();
+}
+
+#[test]
+fn a_hung_client_is_stopped_by_the_watchdog_and_a_second_client_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut sim, addr, lines) = sim_robot("circle");
+    let mut d = hfta()
+        .args(["drive", "--path", &format!("{}:circle", paths_file())])
+        .args(["--robot", &format!("tcp:{addr}"), "--pose", "sim", "--log"])
+        .arg(dir.path().join("hung.csv"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    assert!(wait_line(&lines, "client connected", Duration::from_secs(10)).is_some());
+    // A second client while the first drives: refused, its connection closed.
+    let mut other = TcpStream::connect(&addr).unwrap();
+    other
+        .set_read_timeout(Some(Duration::from_secs(3)))
+        .unwrap();
+    assert_eq!(other.read(&mut [0u8; 16]).unwrap_or(0), 0, "closed at once");
+    assert!(wait_line(&lines, "refused", Duration::from_secs(3)).is_some());
+    std::thread::sleep(Duration::from_secs(2));
+    // The driver hangs (SIGSTOP): its link stays open, its commands stop.
+    kill("-STOP", d.id());
+    let t0 = Instant::now();
+    let wd = wait_line(&lines, "watchdog", Duration::from_secs(6));
+    assert!(wd.is_some(), "the watchdog fired");
+    assert!(t0.elapsed() < Duration::from_secs(4), "{:?}", t0.elapsed());
+    kill("-KILL", d.id());
+    let _ = d.wait();
+    let gone = wait_line(&lines, "client gone", Duration::from_secs(5)).expect("session end");
+    assert!(gone.contains("without CLOSE; robot stopped"), "{gone}");
+    let _ = sim.kill();
+    let _ = sim.wait();
+}

@@ -1,0 +1,139 @@
+//! What the yard tests share: the simulated Pioneer served in process.
+#![allow(dead_code, reason = "each test binary uses part of it")]
+
+use std::path::Path;
+use std::time::Duration;
+
+use hfta::control::ControllerKind;
+use hfta::yard::drive::DriveConfig;
+use hfta::yard::metrics::Metrics;
+
+/// The simulated Pioneer served over loopback TCP in this process (its physics and its ARCOS
+/// server on threads of their own), on mars-yard at the start of `path`.
+pub struct ServedSim {
+    pub robot: std::sync::Arc<hfta::yard::sim::SimRobot>,
+    pub addr: String,
+    /// How the served session ended, once it has.
+    pub ended: std::sync::Arc<std::sync::Mutex<Option<hfta::yard::sim_server::SessionEnd>>>,
+    conn: std::sync::Arc<std::sync::Mutex<Option<std::net::TcpStream>>>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl ServedSim {
+    pub fn start(path: &str, cfg: hfta::yard::sim::SimConfig) -> Self {
+        let t = hfta::terrain::Terrain::load("mars-yard").unwrap();
+        let cfg = hfta::yard::sim::SimConfig {
+            start: hfta::path::start_pose(&t.path(path).unwrap().points),
+            ..cfg
+        };
+        let robot = hfta::yard::sim::SimRobot::new(&t, cfg).unwrap();
+        let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = l.local_addr().unwrap().to_string();
+        let conn = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let ended = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let (phys, server, keep, end) = (robot.clone(), robot.clone(), conn.clone(), ended.clone());
+        let threads = vec![
+            std::thread::spawn(move || phys.run_physics()),
+            std::thread::spawn(move || {
+                if let Ok((mut s, _)) = l.accept() {
+                    s.set_read_timeout(Some(Duration::from_millis(5))).unwrap();
+                    *keep.lock().unwrap() = s.try_clone().ok();
+                    *end.lock().unwrap() = server.serve(&mut s).ok();
+                }
+            }),
+        ];
+        Self {
+            robot,
+            addr,
+            ended,
+            conn,
+            threads,
+        }
+    }
+
+    /// The link fails: the simulator's end of the connection goes.
+    pub fn cut(&self) {
+        if let Some(s) = self.conn.lock().unwrap().take() {
+            let _ = s.shutdown(std::net::Shutdown::Both);
+        }
+    }
+
+    /// Drive `path` with the carrot, the simulator's pose, over the link (in process).
+    pub fn drive(&self, path: &str, log: &Path) -> Result<Metrics, hfta::yard::drive::DriveError> {
+        let t = hfta::terrain::Terrain::load("mars-yard").unwrap();
+        let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ControllerKind::Carrot);
+        let pts: Vec<[f64; 2]> =
+            hfta::path::resample(&t.path(path).unwrap().points, cfg.follower.spacing_m())
+                .iter()
+                .map(|q| [q[0] as f64, q[1] as f64])
+                .collect();
+        let mut robot =
+            hfta::yard::client::Pioneer::connect(&format!("tcp:{}", self.addr).parse().unwrap())?;
+        let mut ctl = cfg.make_controller(None, None)?;
+        let run = hfta::yard::drive::Run {
+            path: &pts,
+            path_name: path,
+            terrain_label: "default",
+            cfg: &cfg,
+            log_path: log,
+            predicted: None,
+        };
+        let stop = std::sync::atomic::AtomicBool::new(false);
+        hfta::yard::drive::drive(
+            &mut robot,
+            &mut hfta::yard::pose_source::SimTruth::default(),
+            &mut *ctl,
+            &run,
+            &stop,
+            None,
+        )
+    }
+}
+
+impl Drop for ServedSim {
+    fn drop(&mut self) {
+        self.robot.shutdown();
+        self.cut();
+        // A server still waiting in accept is woken.
+        let _ = std::net::TcpStream::connect(&self.addr);
+        self.threads.drain(..).for_each(|h| {
+            let _ = h.join();
+        });
+    }
+}
+
+/// Threads that keep the CPU busy until dropped (a loaded host beside a real-time test).
+pub struct Busy {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl Busy {
+    /// `n` threads spinning.
+    pub fn threads(n: usize) -> Self {
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let threads = (0..n)
+            .map(|_| {
+                let stop = stop.clone();
+                std::thread::spawn(move || {
+                    let mut x = 0u64;
+                    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                        x = std::hint::black_box(
+                            x.wrapping_mul(6364136223846793005).wrapping_add(1),
+                        );
+                    }
+                })
+            })
+            .collect();
+        Self { stop, threads }
+    }
+}
+
+impl Drop for Busy {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        self.threads.drain(..).for_each(|h| {
+            let _ = h.join();
+        });
+    }
+}

@@ -1,0 +1,203 @@
+//! Hostile and extreme input: every reproduction of the issue gives a clear error (naming the
+//! field and what was expected) or a correct result, never a panic, an abort or an endless
+//! run; and a property test sweeps extreme values through every numeric manifest field.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use hfta::terrain::Terrain;
+use proptest::prelude::*;
+
+/// A manifest of a small heightmap file (`dem.asc`, 4 x 3 cells of 1 m) with `height_extra`
+/// lines in its `[height.file]` table and `top` lines at the top.
+fn file_terrain(dir: &Path, top: &str, height_extra: &str) -> Result<Terrain, String> {
+    std::fs::write(
+        dir.join("dem.asc"),
+        "ncols 4\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2 3 4\n5 6 7 8\n9 10 11 12\n",
+    )
+    .unwrap();
+    let m = format!(
+        "name = \"t\"\n{top}\n[height.file]\npath = \"dem.asc\"\n{height_extra}\n[soil]\ndefault = \"roams-sand\"\n"
+    );
+    let p = dir.join("t.toml");
+    std::fs::write(&p, &m).unwrap();
+    Terrain::load(p.to_str().unwrap()).map_err(|e| e.to_string())
+}
+
+fn generated(top: &str, height: &str) -> Result<Terrain, String> {
+    let m = format!("name = \"g\"\n{top}\n{height}\n[soil]\ndefault = \"roams-sand\"\n");
+    Terrain::from_manifest_text(Path::new("g.toml"), &m).map_err(|e| e.to_string())
+}
+
+#[test]
+fn cell_sizes_that_overflow_or_exhaust_memory_are_refused_before_allocating() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // An image's file_cell_m 1e30 (was: index out of bounds in Grid::resampled).
+    let mut pgm = b"P5\n4 3\n255\n".to_vec();
+    pgm.extend_from_slice(&[10, 20, 30, 40, 50, 60, 70, 80, 90, 100, 110, 120]);
+    std::fs::write(d.join("img.pgm"), pgm).unwrap();
+    let m = "name = \"i\"\ncell_m = 0.5\n[height.file]\npath = \"img.pgm\"\nfile_cell_m = 1e30\nrange = { min_m = 0.0, max_m = 1.0 }\n[soil]\ndefault = \"roams-sand\"\n";
+    std::fs::write(d.join("i.toml"), m).unwrap();
+    let e = Terrain::load(d.join("i.toml").to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cell_m") && e.contains("cells"), "{e}");
+    // cell_m 1e-9 for a file (was: abort allocating 4.8e18 bytes).
+    let e = file_terrain(d, "cell_m = 1e-9", "").unwrap_err();
+    assert!(e.contains("cell_m") && e.contains("16777216 cells"), "{e}");
+    // The ASC's own cellsize 1e30.
+    std::fs::write(
+        d.join("big.asc"),
+        "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1e30\n1 2\n3 4\n",
+    )
+    .unwrap();
+    let m = "name = \"b\"\ncell_m = 1\n[height.file]\npath = \"big.asc\"\n[soil]\ndefault = \"roams-sand\"\n";
+    std::fs::write(d.join("b.toml"), m).unwrap();
+    let e = Terrain::load(d.join("b.toml").to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cells"), "{e}");
+    // size_m [1999.9, 1999.9] at 0.1 m: under 20,000 cells a side, 4e8 cells in all.
+    let e = generated("cell_m = 0.1", "[height.flat]\nsize_m = [1999.9, 1999.9]").unwrap_err();
+    assert!(e.contains("height.size_m") && e.contains("19999"), "{e}");
+    // The Mars yard generator at 1e-9 m cells.
+    let e = generated("cell_m = 1e-9", "[height.mars-yard]\nseed = 1").unwrap_err();
+    assert!(e.contains("height.size_m"), "{e}");
+    // A sane file terrain still loads (and resamples).
+    let t = file_terrain(d, "cell_m = 0.5", "").unwrap();
+    assert_eq!((t.height.nx, t.height.ny), (8, 6));
+}
+
+#[test]
+fn nan_zero_and_negative_numbers_name_their_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (extra, field) in [
+        ("file_cell_m = nan", "height.file_cell_m"),
+        ("file_cell_m = 0.0", "height.file_cell_m"),
+        ("file_cell_m = -1.0", "height.file_cell_m"),
+        ("origin_m = [nan, 0.0]", "height.origin_m"),
+        ("origin_m = [0.0, inf]", "height.origin_m"),
+        ("range = { min_m = nan, max_m = 1.0 }", "height.range"),
+        ("range = { min_m = 0.0, max_m = inf }", "height.range"),
+        ("z_scale = nan", "height.z_scale"),
+    ] {
+        let e = file_terrain(d, "cell_m = 1", extra).unwrap_err();
+        assert!(e.contains(field), "{extra}: {e}");
+    }
+    for cell in ["nan", "0.0", "-1.0", "inf"] {
+        let e = generated(
+            &format!("cell_m = {cell}"),
+            "[height.flat]\nsize_m = [4.0, 4.0]",
+        )
+        .unwrap_err();
+        assert!(e.contains("cell_m"), "{cell}: {e}");
+    }
+}
+
+#[test]
+fn goodness_planning_and_rollout_knobs_out_of_range_are_errors() {
+    use hfta::terrain::maps::{self, GoodnessParams};
+    let t = Terrain::load("hemisphere").unwrap();
+    for f in [-1.0, f32::NAN, f32::INFINITY, 0.0, 1e9] {
+        let gp = GoodnessParams {
+            footprint_radius_m: f,
+            ..Default::default()
+        };
+        let t0 = Instant::now();
+        let e = maps::compute(&t, &gp, t.triage).unwrap_err().to_string();
+        assert!(e.contains("footprint_radius_m"), "{f}: {e}");
+        assert!(
+            t0.elapsed() < Duration::from_secs(1),
+            "refused before the work"
+        );
+    }
+    let maps = maps::compute(&t, &GoodnessParams::default(), t.triage).unwrap();
+    let mut pp = hfta::plan::PlanParams::default();
+    pp.perturb.count = 1_000_000;
+    let e = hfta::plan::plan(&t, &maps, [12.0, 6.0], [32.0, 6.0], &pp)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("candidates") && e.contains("65536"), "{e}");
+    // Start and goal in one cell: an error, not a one-point path.
+    let e = hfta::plan::plan(
+        &t,
+        &maps,
+        [12.0, 6.0],
+        [12.01, 6.01],
+        &hfta::plan::PlanParams::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("same cell"), "{e}");
+    // dt 1e-7 would be 1e9 steps a rollout.
+    let path = t.paths[0].clone();
+    let spec = hfta::rollout::BatchSpec {
+        dt: 1e-7,
+        ..Default::default()
+    };
+    let e = hfta::rollout::Batch::new(&t, &hfta::rollout::Rover::rocky8(), &[path], &spec)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("dt") && e.contains("0.001"), "{e}");
+}
+
+#[test]
+fn cli_numbers_out_of_range_are_errors_naming_the_option() {
+    let hfta = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{args:?} succeeded");
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        err
+    };
+    let plan = ["plan", "hemisphere", "--start", "12,6", "--goal", "32,6"];
+    let with = |extra: &[&'static str]| [&plan[..], extra].concat();
+    assert!(hfta(&with(&["--energy-weight", "nan"])).contains("--energy-weight"));
+    assert!(hfta(&with(&["--footprint-m=-1"])).contains("footprint"));
+    assert!(hfta(&with(&["--footprint-m", "inf"])).contains("footprint"));
+    assert!(hfta(&with(&["--dt", "1e-7"])).contains("dt"));
+    assert!(hfta(&with(&["--candidates", "1000000"])).contains("candidates"));
+}
+
+/// Numeric fields of a generated manifest and where they go.
+const FIELDS: [&str; 6] = [
+    "cell_m",
+    "size_m.0",
+    "center_m.0",
+    "radius_m",
+    "height_m",
+    "size_m.1",
+];
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 120, failure_persistence: None, .. ProptestConfig::default() })]
+
+    /// Any extreme value in any numeric field of a hemisphere manifest: a terrain or an error,
+    /// quickly, never a panic (the budget keeps memory bounded).
+    #[test]
+    fn extreme_manifest_numbers_give_a_terrain_or_an_error(
+        field in 0..FIELDS.len(),
+        v in prop::sample::select(vec![
+            "0.0", "-1.0", "nan", "inf", "-inf", "1e-9", "1e30", "1e6", "3.0",
+        ]),
+    ) {
+        let mut vals = ["0.1", "20.0", "10.0", "8.0", "2.0", "20.0"];
+        vals[field] = v;
+        let top = format!("cell_m = {}", vals[0]);
+        let h = format!(
+            "[height.hemisphere]\nsize_m = [{}, {}]\ncenter_m = [{}, 10.0]\nradius_m = {}\nheight_m = {}",
+            vals[1], vals[5], vals[2], vals[3], vals[4]
+        );
+        let t0 = Instant::now();
+        let r = generated(&top, &h);
+        prop_assert!(t0.elapsed() < Duration::from_secs(20), "{:?}", t0.elapsed());
+        if let Ok(t) = r {
+            prop_assert!(t.height.len() <= hfta::terrain::grid::MAX_CELLS);
+        }
+    }
+}
