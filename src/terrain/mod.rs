@@ -34,24 +34,90 @@ pub use soil::{SoilLibrary, SoilParams};
 
 use crate::path::{NamedPath, PathsFile};
 
+/// `[height.file]`: a heightmap file (`.asc`, `.tif`, `.png`, `.pgm`), relative to the
+/// manifest.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeightFile {
+    /// File path.
+    pub path: PathBuf,
+    /// Maps integer image samples to metres (required for PNG and PGM).
+    pub range: Option<HeightRange>,
+    /// Multiplies every height (default 1).
+    #[serde(default = "one")]
+    pub z_scale: f32,
+    /// Origin of a non-georeferenced image, metres (default 0, 0).
+    pub origin_m: Option<[f32; 2]>,
+    /// Cell size of the file when it has none of its own (default: the manifest's).
+    pub file_cell_m: Option<f32>,
+}
+
+impl HeightFile {
+    /// Read the file's heights (checked: its size before decoding, the numbers of the
+    /// manifest's table), scaled and resampled to `cell_m`; `manifest` names the table's
+    /// file in errors.
+    fn load(&self, manifest: &Path, dir: &Path, cell_m: f32) -> Result<Grid<f32>, InputError> {
+        let (path, c) = (manifest, cell_m);
+        let file = dir.join(&self.path);
+        if let Some(fc) = self.file_cell_m
+            && !(fc.is_finite() && fc > 0.0)
+        {
+            return Err(InputError::field(
+                path,
+                "height.file_cell_m",
+                format!("a positive number of metres, got {fc}"),
+            ));
+        }
+        if let Some(o) = self.origin_m
+            && !o.iter().all(|v| v.is_finite())
+        {
+            return Err(InputError::field(
+                path,
+                "height.origin_m",
+                format!("two finite numbers, got {o:?}"),
+            ));
+        }
+        if let Some(r) = self.range
+            && !(r.min_m.is_finite() && r.max_m.is_finite() && r.min_m < r.max_m)
+        {
+            return Err(InputError::field(
+                path,
+                "height.range",
+                format!("finite min_m < max_m, got {} .. {}", r.min_m, r.max_m),
+            ));
+        }
+        let mut r = raster::load(&file, self.file_cell_m.unwrap_or(c), self.range)?;
+        if !r.georeferenced {
+            if let Some(o) = self.origin_m {
+                r.heights.origin_w = o;
+            }
+        }
+        if !self.z_scale.is_finite() {
+            return Err(InputError::field(path, "height.z_scale", "a finite number"));
+        }
+        for v in &mut r.heights.data {
+            *v *= self.z_scale;
+        }
+        if (r.heights.cell_m - c).abs() > 1e-6 * c {
+            r.heights.resampled(c).map_err(|e| {
+                InputError::field(
+                    path,
+                    "cell_m",
+                    format!("{e} (resampling {})", file.display()),
+                )
+            })
+        } else {
+            Ok(r.heights)
+        }
+    }
+}
+
 /// Where the heights come from: one sub-table, `[height.NAME]`.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
 pub enum HeightSource {
-    /// A heightmap file (`.asc`, `.tif`, `.png`, `.pgm`), relative to the manifest.
-    File {
-        /// File path.
-        path: PathBuf,
-        /// Maps integer image samples to metres (required for PNG and PGM).
-        range: Option<HeightRange>,
-        /// Multiplies every height (default 1).
-        #[serde(default = "one")]
-        z_scale: f32,
-        /// Origin of a non-georeferenced image, metres (default 0, 0).
-        origin_m: Option<[f32; 2]>,
-        /// Cell size of the file when it has none of its own (default: the manifest's).
-        file_cell_m: Option<f32>,
-    },
+    /// A heightmap file.
+    File(HeightFile),
     /// Level ground.
     Flat {
         /// Extent, metres.
@@ -276,65 +342,7 @@ impl Terrain {
         let c = m.cell_m;
         let mut boulders = Vec::new();
         let height = match &m.height {
-            HeightSource::File {
-                path: file,
-                range,
-                z_scale,
-                origin_m,
-                file_cell_m,
-            } => {
-                let file = dir.join(file);
-                if let Some(fc) = file_cell_m
-                    && !(fc.is_finite() && *fc > 0.0)
-                {
-                    return Err(InputError::field(
-                        path,
-                        "height.file_cell_m",
-                        format!("a positive number of metres, got {fc}"),
-                    ));
-                }
-                if let Some(o) = origin_m
-                    && !o.iter().all(|v| v.is_finite())
-                {
-                    return Err(InputError::field(
-                        path,
-                        "height.origin_m",
-                        format!("two finite numbers, got {o:?}"),
-                    ));
-                }
-                if let Some(r) = range
-                    && !(r.min_m.is_finite() && r.max_m.is_finite() && r.min_m < r.max_m)
-                {
-                    return Err(InputError::field(
-                        path,
-                        "height.range",
-                        format!("finite min_m < max_m, got {} .. {}", r.min_m, r.max_m),
-                    ));
-                }
-                let mut r = raster::load(&file, file_cell_m.unwrap_or(c), *range)?;
-                if !r.georeferenced {
-                    if let Some(o) = origin_m {
-                        r.heights.origin_w = *o;
-                    }
-                }
-                if !z_scale.is_finite() {
-                    return Err(InputError::field(path, "height.z_scale", "a finite number"));
-                }
-                for v in &mut r.heights.data {
-                    *v *= z_scale;
-                }
-                if (r.heights.cell_m - c).abs() > 1e-6 * c {
-                    r.heights.resampled(c).map_err(|e| {
-                        InputError::field(
-                            path,
-                            "cell_m",
-                            format!("{e} (resampling {})", file.display()),
-                        )
-                    })?
-                } else {
-                    r.heights
-                }
-            }
+            HeightSource::File(f) => f.load(path, dir, c)?,
             HeightSource::Flat { size_m } => {
                 size_ok(*size_m)?;
                 generate::blank(*size_m, c)
