@@ -109,6 +109,12 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         _ => None,
     };
     let mut ctl = cfg.make_controller(net, human)?;
+    // Ctrl-C, SIGTERM and SIGHUP end the run through the loop, which stops the robot and keeps
+    // the log; installed before the robot is touched.
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    ctrlc::set_handler(move || s2.store(true, std::sync::atomic::Ordering::SeqCst))
+        .context("installing the Ctrl-C/SIGTERM/SIGHUP handler")?;
     // Every setting is checked before the robot is touched.
     let spec: LinkSpec = a.robot.parse().map_err(anyhow::Error::msg)?;
     let mut robot = Pioneer::connect(&spec)?;
@@ -125,9 +131,6 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
             rover.name, robot.identity[2]
         );
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    let s2 = stop.clone();
-    let _ = ctrlc::set_handler(move || s2.store(true, std::sync::atomic::Ordering::SeqCst));
     let run = drive::Run {
         path: &pts,
         path_name: &name,
