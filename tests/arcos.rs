@@ -397,3 +397,61 @@ fn a_hung_client_is_stopped_by_the_watchdog_and_a_second_client_is_refused() {
     let _ = sim.kill();
     let _ = sim.wait();
 }
+
+/// A fake robot on loopback: answers each packet it reads with `reply(packet)`'s packets.
+fn fake_robot(reply: fn(&Packet) -> Vec<Packet>) -> String {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = l.local_addr().unwrap().to_string();
+    std::thread::spawn(move || {
+        let Ok((mut s, _)) = l.accept() else { return };
+        s.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
+        let mut dec = Decoder::default();
+        let mut buf = [0u8; 256];
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_secs(6) {
+            match s.read(&mut buf) {
+                Ok(0) => return,
+                Ok(n) => {
+                    for p in dec.push(&buf[..n]) {
+                        for r in reply(&p) {
+                            if s.write_all(&r.encode()).is_err() {
+                                return;
+                            }
+                        }
+                    }
+                }
+                Err(_) => {}
+            }
+        }
+    });
+    addr
+}
+
+#[test]
+fn a_wrong_sync_reply_and_short_sips_are_named() {
+    use hfta::yard::client::Pioneer;
+    // Answers SYNC0 with packet 0x45.
+    let addr = fake_robot(|_| vec![Packet::bare(0x45)]);
+    let e = Pioneer::connect(&format!("tcp:{addr}").parse().unwrap())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("last reply: packet 0x45") && e.contains("to SYNC0"),
+        "{e}"
+    );
+    // A proper handshake, then SIP-id packets of 4 bytes.
+    let addr = fake_robot(|p| match (p.id, p.int_arg()) {
+        (0 | 1, None) => vec![Packet::bare(p.id)],
+        (2, None) => vec![hfta::yard::protocol::sync2_reply("x", "Pioneer", "p3at-sh")],
+        _ => vec![Packet {
+            id: id::SIP_STOPPED,
+            data: vec![1, 2, 3, 4],
+        }],
+    });
+    let e = Pioneer::connect(&format!("tcp:{addr}").parse().unwrap())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("no SIP") && e.contains("too short"), "{e}");
+}

@@ -58,6 +58,7 @@ impl Pioneer {
         let mut dec = Decoder::default();
         let mut buf = [0u8; 512];
         let mut identity = None;
+        let mut wrong = String::new();
         let started = Instant::now();
         'attempts: for _ in 0..SYNC_RETRIES {
             for n in 0..3u8 {
@@ -94,6 +95,13 @@ impl Pioneer {
                             }
                             done = true;
                         } else {
+                            wrong = format!(
+                                ", last reply: packet 0x{:02x} ({} data bytes) to SYNC{n}",
+                                p.id,
+                                p.data.len()
+                            );
+                            // Give the robot a moment before starting over.
+                            std::thread::sleep(SYNC_REPLY_TIMEOUT / 4);
                             continue 'attempts;
                         }
                     }
@@ -108,6 +116,7 @@ impl Pioneer {
             return Err(YardError::NoSync {
                 link: name,
                 after_ms: started.elapsed().as_millis() as u64,
+                detail: wrong,
             });
         };
         send(&mut *writer, &Packet::int(cmd::OPEN, 1)).map_err(io)?;
@@ -132,6 +141,7 @@ impl Pioneer {
                 return Err(YardError::SipTimeout {
                     link: me.link.clone(),
                     after_ms: t0.elapsed().as_millis() as u64,
+                    detail: me.telemetry().short_sips_detail(),
                 });
             }
             std::thread::sleep(Duration::from_millis(10));
@@ -197,10 +207,12 @@ impl Pioneer {
             Some((at, _)) => Err(YardError::SipTimeout {
                 link: self.link.clone(),
                 after_ms: at.elapsed().as_millis() as u64,
+                detail: t.short_sips_detail(),
             }),
             None => Err(YardError::SipTimeout {
                 link: self.link.clone(),
                 after_ms: SIP_TIMEOUT.as_millis() as u64,
+                detail: t.short_sips_detail(),
             }),
         }
     }
@@ -267,6 +279,11 @@ fn read_loop(
         let mut t = tel.lock().expect("telemetry lock");
         t.stats = dec.stats;
         for p in packets {
+            if (p.id == protocol::id::SIP_MOVING || p.id == protocol::id::SIP_STOPPED)
+                && Sip::from_packet(&p).is_none()
+            {
+                t.short_sips += 1;
+            }
             if let Some(s) = Sip::from_packet(&p) {
                 if let Some((px, py)) = last {
                     t.odom_m[0] +=

@@ -45,20 +45,26 @@ pub enum YardError {
         source: std::io::Error,
     },
     /// The robot never answered the SYNC handshake.
-    #[error("{link}: no answer to SYNC after {after_ms} ms (is a Pioneer or simulator there?)")]
+    #[error(
+        "{link}: no answer to SYNC after {after_ms} ms{detail} (is a Pioneer or simulator there?)"
+    )]
     NoSync {
         /// Link name.
         link: String,
         /// Time spent trying.
         after_ms: u64,
+        /// What came instead, if anything (", last reply: ...").
+        detail: String,
     },
     /// SIPs stopped.
-    #[error("{link}: no SIP for {after_ms} ms; robot stopped")]
+    #[error("{link}: no SIP for {after_ms} ms{detail}; robot stopped")]
     SipTimeout {
         /// Link name.
         link: String,
         /// Time since the last SIP.
         after_ms: u64,
+        /// What came instead, if anything (", but N SIP packets too short to read").
+        detail: String,
     },
     /// The pose camera failed (its source ended or broke).
     #[error("camera {0}")]

@@ -28,6 +28,22 @@ pub struct Telemetry {
     pub stats: protocol::DecodeStats,
     /// SIPs received.
     pub sips: u64,
+    /// Packets with a SIP's id too short to be one.
+    pub short_sips: u64,
+}
+
+impl Telemetry {
+    /// For a "no SIP" error: the SIP-id packets that came but were too short to read.
+    pub fn short_sips_detail(&self) -> String {
+        if self.short_sips > 0 {
+            format!(
+                ", but {} packets with a SIP's id too short to read (a robot of another type?)",
+                self.short_sips
+            )
+        } else {
+            String::new()
+        }
+    }
 }
 
 /// A robot the drive loop can drive.
@@ -106,6 +122,7 @@ impl Robot for InProcessSim {
         self.refresh().ok_or_else(|| YardError::SipTimeout {
             link: "in-process simulator".into(),
             after_ms: 0,
+            detail: String::new(),
         })
     }
 
