@@ -70,6 +70,25 @@ fn cell_sizes_that_overflow_or_exhaust_memory_are_refused_before_allocating() {
 }
 
 #[test]
+fn a_pgm_without_maxval_says_so_without_printing_its_pixels() {
+    let mut pgm = b"P5\n4 3\n".to_vec();
+    pgm.extend_from_slice(&[200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211]);
+    let e = hfta::terrain::raster::parse_pgm(
+        Path::new("x.pgm"),
+        &pgm,
+        1.0,
+        hfta::terrain::HeightRange {
+            min_m: 0.0,
+            max_m: 1.0,
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("maxval") && e.contains("binary data"), "{e}");
+    assert!(e.is_ascii(), "{e}");
+}
+
+#[test]
 fn nan_zero_and_negative_numbers_name_their_field() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

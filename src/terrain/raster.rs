@@ -438,7 +438,16 @@ pub fn parse_pgm(
         let (t, l) = token(&mut pos)
             .ok_or_else(|| InputError::field(path, *name, "missing (truncated header)"))?;
         header[k] = t.parse().map_err(|_| {
-            InputError::line(path, l, format!("a whole number for {name}, got `{t}`"))
+            // A header missing a field runs into the pixel bytes: say so, do not print them.
+            let got = if t.len() <= 20 && t.chars().all(|c| c.is_ascii_graphic()) {
+                format!("`{t}`")
+            } else {
+                format!(
+                    "{} bytes of binary data (is the header missing {name}?)",
+                    t.len()
+                )
+            };
+            InputError::line(path, l, format!("a whole number for {name}, got {got}"))
         })?;
     }
     let [nx, ny, maxval] = header;
