@@ -132,6 +132,22 @@ fn goodness_planning_and_rollout_knobs_out_of_range_are_errors() {
             "refused before the work"
         );
     }
+    // A terrain at the cell budget with a 40-cell footprint: 8e10 window samples, refused
+    // before the work (which would take hours).
+    let big = generated("cell_m = 0.01", "[height.flat]\nsize_m = [40.0, 40.0]").unwrap();
+    let gp = GoodnessParams {
+        footprint_radius_m: 0.4,
+        ..Default::default()
+    };
+    let t0 = Instant::now();
+    let e = maps::compute(&big, &gp, big.triage)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("window samples") && e.contains("coarser cell_m"),
+        "{e}"
+    );
+    assert!(t0.elapsed() < Duration::from_secs(1));
     let maps = maps::compute(&t, &GoodnessParams::default(), t.triage).unwrap();
     let mut pp = hfta::plan::PlanParams::default();
     pp.perturb.count = 1_000_000;

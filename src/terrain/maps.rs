@@ -105,10 +105,15 @@ pub struct GoodnessError {
     pub expected: String,
 }
 
+/// The most window samples the goodness map may visit in all (cells x disc cells, each twice):
+/// about half a minute on two cores; a terrain and footprint beyond it are refused before the
+/// work starts.
+pub const MAX_GOODNESS_WORK: f64 = 4e9;
+
 impl GoodnessParams {
-    /// Every knob finite and positive, the footprint at least one cell of `cell_m` and at most
-    /// [`MAX_FOOTPRINT_CELLS`] cells in radius.
-    pub fn check(&self, cell_m: f32) -> Result<(), GoodnessError> {
+    /// Every knob finite and positive, the footprint at most [`MAX_FOOTPRINT_CELLS`] cells of
+    /// `cell_m` in radius, and the whole map over `n_cells` cells within [`MAX_GOODNESS_WORK`].
+    pub fn check(&self, cell_m: f32, n_cells: usize) -> Result<(), GoodnessError> {
         for (field, v) in [
             ("footprint_radius_m", self.footprint_radius_m),
             ("max_slope_deg", self.max_slope_deg),
@@ -137,6 +142,17 @@ impl GoodnessParams {
                      cells), got {} m",
                     MAX_FOOTPRINT_CELLS * cell_m,
                     self.footprint_radius_m
+                ),
+            });
+        }
+        let work = n_cells as f64 * std::f64::consts::PI * (r as f64).max(1.0).powi(2);
+        if work > MAX_GOODNESS_WORK {
+            return Err(GoodnessError {
+                field: "footprint_radius_m",
+                expected: format!(
+                    "a map within {MAX_GOODNESS_WORK:.0e} window samples, got {work:.1e} \
+                     ({n_cells} cells x a disc of {r:.0} cells radius): use a smaller footprint \
+                     or a coarser cell_m"
                 ),
             });
         }
@@ -176,7 +192,7 @@ pub fn compute(
     tt: TriageThresholds,
 ) -> Result<Maps, GoodnessError> {
     let h = &t.height;
-    gp.check(h.cell_m)?;
+    gp.check(h.cell_m, h.len())?;
     let rc = (gp.footprint_radius_m / h.cell_m).ceil().max(1.0) as isize;
     let r2 = (gp.footprint_radius_m / h.cell_m).powi(2).max(1.0);
     let tan_max = gp.max_slope_deg.to_radians().tan();
