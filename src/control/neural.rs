@@ -206,10 +206,11 @@ impl Sample {
 
 /// Train a network; returns it and the error curves.
 ///
-/// Three choices beyond the thesis's recipe, both needed for the closed loop (measured in the
-/// simulated yard: without them the network learnt uL(t) = uL(t-1) and drifted off the path):
+/// Three choices beyond the thesis's recipe, all needed for the closed loop (measured in the
+/// simulated yard):
 /// - phiError is scaled by [`PHI_SCALE_RAD`] rather than pi, so the steering signal is not
-///   buried under the previous commands at the input;
+///   buried under the previous commands at the input (without this and the next, the network
+///   learnt uL(t) = uL(t-1) and drifted off the path);
 /// - the Monte Carlo copies vary each input by +/-`augment_frac` of its full scale (not of its
 ///   value, which is ~0 for a heading error near zero), and the previous-command inputs by
 ///   +/-`augment_cmd_frac` of top speed (default 15%) while keeping the target: the copies show
@@ -218,8 +219,9 @@ impl Sample {
 ///   (the idea of noise injection in imitation learning, Laskey et al. 2017, "DART");
 /// - with `mirror` each sample joins its mirror image ([`Sample::mirrored`]), in the same set:
 ///   a run along a clockwise curve shows heading errors of mostly one sign, and a network
-///   trained on it alone extrapolates on a counter-clockwise one (measured: in about one
-///   training in eight it stalled at the start of curvy-ccw).
+///   trained on it alone extrapolates on a counter-clockwise one (it stalled on curvy-ccw in
+///   about one training in eight; the other cause, the final approach's low speeds in the
+///   samples, is left out by [`crate::yard::log::training_samples`]).
 pub fn train(samples: &[Sample], top_speed_mps: f32, tp: &TrainParams) -> (Net, Vec<EpochError>) {
     let mut rng = ChaCha8Rng::seed_from_u64(tp.seed);
     let input_scale = [
