@@ -2,8 +2,10 @@
 //! `hfta-512` (hemisphere, rocky8, 512 candidates x 20 m, dt 0.02 s, the whole plan) and
 //! `rollout-scaling` (64 .. 65536 rollouts of the hfta-512 candidates, repeated).
 
+use serde::Serialize;
+
 use crate::path::NamedPath;
-use crate::pipeline::PlanRequest;
+use crate::pipeline::{PlanRequest, StageTimes, Throughput};
 use crate::plan::PlanParams;
 use crate::plan::perturb::PerturbParams;
 use crate::rollout::cost::{CostWeights, RankBy};
@@ -57,4 +59,79 @@ pub fn scaling_sizes(max: usize) -> Vec<usize> {
         v.push(n);
     }
     v
+}
+
+/// The median of each stage's time over `runs` (each stage on its own: the medians need not
+/// add up to the median total).
+pub fn median_stages(runs: &[StageTimes]) -> StageTimes {
+    let med = |f: fn(&StageTimes) -> f64| {
+        let mut v: Vec<f64> = runs.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(0.0)
+    };
+    StageTimes {
+        maps_s: med(|t| t.maps_s),
+        planning_s: med(|t| t.planning_s),
+        batch_s: med(|t| t.batch_s),
+        rollout_s: med(|t| t.rollout_s),
+        rank_s: med(|t| t.rank_s),
+        total_s: med(|t| t.total_s),
+    }
+}
+
+/// One size of the rollout-scaling workload.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ScalingRow {
+    /// Wall time, s.
+    pub wall_s: f64,
+    /// Rollouts, rollouts/s, wheel-steps/s, simulated s per wall s.
+    pub throughput: Throughput,
+}
+
+/// What `hfta bench --json` writes.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    /// The workload (`hfta-512`, or `hfta-N` for another candidate count).
+    pub workload: String,
+    /// The backend as it describes itself.
+    pub backend: String,
+    /// The CPU lane code (`avx512, 16 lanes`, ...), whatever the backend.
+    pub lanes: &'static str,
+    /// Worker threads of the CPU backend.
+    pub threads: usize,
+    /// Time step, s.
+    pub dt_s: f32,
+    /// Candidates.
+    pub candidates: usize,
+    /// Runs of the plan.
+    pub repeats: usize,
+    /// Per-stage medians over the runs.
+    pub stage_medians_s: StageTimes,
+    /// Every run's stage times, in order.
+    pub runs: Vec<StageTimes>,
+    /// The rollout stage's throughput in the run with the median rollout time.
+    pub throughput: Throughput,
+    /// The rollout-scaling workload, when run.
+    pub scaling: Vec<ScalingRow>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_stage_has_its_own_median() {
+        let t = |maps_s, rollout_s, total_s| StageTimes {
+            maps_s,
+            planning_s: 1.0,
+            batch_s: 0.0,
+            rollout_s,
+            rank_s: 0.0,
+            total_s,
+        };
+        // The median total (0.5) belongs to the run with the largest rollout time.
+        let m = median_stages(&[t(0.3, 0.1, 0.4), t(0.1, 0.9, 0.5), t(0.2, 0.2, 0.9)]);
+        assert_eq!((m.maps_s, m.rollout_s, m.total_s), (0.2, 0.2, 0.5));
+        assert_eq!(median_stages(&[]).total_s, 0.0);
+    }
 }

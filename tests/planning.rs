@@ -156,3 +156,44 @@ fn moving_start_replans_correctly() {
     g2.w[p[p.len() / 2]] = 0;
     assert_eq!(d.replan(), dijkstra_cost(&g2, new_start, nx * ny - 1));
 }
+
+/// `hfta bench --json`: the figures machine-readably, the stage medians those of the runs
+/// it lists (recomputed here), the throughput of the rollouts it ran.
+#[test]
+fn bench_json_reports_stage_medians_of_its_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bench.json");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+        .args([
+            "bench",
+            "--backend",
+            "cpu",
+            "--candidates",
+            "16",
+            "--repeat",
+            "3",
+            "--json",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 3);
+    for stage in ["maps_s", "planning_s", "rollout_s", "total_s"] {
+        let mut xs: Vec<f64> = runs.iter().map(|r| r[stage].as_f64().unwrap()).collect();
+        xs.sort_by(f64::total_cmp);
+        assert_eq!(
+            v["stage_medians_s"][stage].as_f64().unwrap(),
+            xs[1],
+            "{stage}"
+        );
+        assert!(xs[0] > 0.0);
+    }
+    assert_eq!(v["throughput"]["rollouts"], 16);
+    assert!(v["throughput"]["wheel_steps_per_s"].as_f64().unwrap() > 0.0);
+    assert!((v["dt_s"].as_f64().unwrap() - 0.02).abs() < 1e-9);
+    assert!(v["threads"].as_u64().unwrap() >= 1 && !v["lanes"].as_str().unwrap().is_empty());
+    assert_eq!(v["workload"], "hfta-16");
+}

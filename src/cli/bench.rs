@@ -28,6 +28,10 @@ pub struct BenchArgs {
     /// 320x240 and 640x480 on one thread (feature `vision`).
     #[arg(long)]
     camera: bool,
+    /// Also write the figures as JSON to this file (stage medians, every run, throughput,
+    /// lane code, threads, dt, the scaling rows).
+    #[arg(long)]
+    json: Option<std::path::PathBuf>,
 }
 
 #[cfg(feature = "vision")]
@@ -71,12 +75,16 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     for _ in 0..a.repeat.max(1) {
         runs.push(pipeline::plan(&t, &req, &mut backend, &mut |_, _, _| {})?);
     }
-    runs.sort_by(|x, y| x.times.total_s.total_cmp(&y.times.total_s));
-    let m = &runs[runs.len() / 2];
-    let tm = &m.times;
+    let times: Vec<_> = runs.iter().map(|r| r.times).collect();
+    let tm = bench::median_stages(&times);
+    // The throughput of the run whose rollout stage took the median time.
+    let mut by_rollout: Vec<usize> = (0..runs.len()).collect();
+    by_rollout.sort_by(|&x, &y| runs[x].times.rollout_s.total_cmp(&runs[y].times.rollout_s));
+    let m = &runs[by_rollout[runs.len() / 2]];
     println!(
-        "hfta-{} (hemisphere, rocky8, 20 m, dt 0.02 s), backend {}, median of {}:",
+        "hfta-{} (hemisphere, rocky8, 20 m, dt {} s), backend {}, per-stage medians of {}:",
         a.candidates,
+        req.batch.dt,
         m.backend,
         runs.len()
     );
@@ -90,6 +98,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     println!("  ranking     {:8.3} s", tm.rank_s);
     println!("  total       {:8.3} s", tm.total_s);
     print_throughput("  ", &m.throughput);
+    let mut scaling = Vec::new();
     if a.scaling_max > 0 {
         println!(
             "rollout-scaling (hfta-512 candidates repeated), backend {}:",
@@ -110,7 +119,29 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
                 "  {:>8} {:>10.3} {:>12.0} {:>14.3e} {:>14.0}",
                 n, wall, th.rollouts_per_s, th.wheel_steps_per_s, th.sim_s_per_s
             );
+            scaling.push(bench::ScalingRow {
+                wall_s: wall,
+                throughput: th,
+            });
         }
+    }
+    if let Some(path) = &a.json {
+        let report = bench::BenchReport {
+            workload: format!("hfta-{}", a.candidates),
+            backend: m.backend.clone(),
+            lanes: hfta::rollout::cpu::lanes::simd_name(),
+            threads: rayon::current_num_threads(),
+            dt_s: req.batch.dt,
+            candidates: a.candidates,
+            repeats: runs.len(),
+            stage_medians_s: tm,
+            runs: times,
+            throughput: m.throughput,
+            scaling,
+        };
+        hfta::io::write_json_atomic(path, &report)
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+        println!("wrote {}", path.display());
     }
     Ok(())
 }
