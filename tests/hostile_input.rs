@@ -176,6 +176,19 @@ fn goodness_planning_and_rollout_knobs_out_of_range_are_errors() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("dt") && e.contains("0.001"), "{e}");
+    // 300 candidates x 4096 soil samples: 1.2 million rollouts, refused before allocating.
+    let paths = vec![t.paths[0].clone(); 300];
+    let spec = hfta::rollout::BatchSpec {
+        soil_samples: 4096,
+        ..Default::default()
+    };
+    let e = hfta::rollout::Batch::new(&t, &hfta::rollout::Rover::rocky8(), &paths, &spec)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("candidates x soil samples") && e.contains("1228800"),
+        "{e}"
+    );
 }
 
 #[test]

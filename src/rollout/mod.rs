@@ -129,6 +129,10 @@ pub enum RolloutError {
     Gpu(String),
 }
 
+/// The most rollouts one batch may hold (candidates x soil samples): each keeps a 208-byte
+/// state and a result, so a batch at the limit needs about 300 MB.
+pub const MAX_ROLLOUTS: usize = 1 << 20;
+
 /// Batch settings.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct BatchSpec {
@@ -181,6 +185,17 @@ impl Batch {
         spec: &BatchSpec,
     ) -> Result<Self, RolloutError> {
         let plant = Plant::new(t, rover, spec)?;
+        let n_jobs = paths.len().saturating_mul(spec.soil_samples);
+        if n_jobs > MAX_ROLLOUTS {
+            return Err(RolloutError::Setting {
+                field: "candidates x soil samples",
+                expected: format!(
+                    "at most {MAX_ROLLOUTS} rollouts in one batch, got {} x {} = {n_jobs}",
+                    paths.len(),
+                    spec.soil_samples
+                ),
+            });
+        }
         let extent = t.height.extent_w();
         for p in paths {
             p.validate(Some(extent))?;
