@@ -1,0 +1,266 @@
+//! The terrain manifest's schema (`terrains/NAME.toml`): the height source, soil and obstacle
+//! regions, and reading a `[height.file]` heightmap with its checks.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::{Grid, HeightRange, InputError, generate, raster};
+
+/// `[height.file]`: a heightmap file (`.asc`, `.tif`, `.png`, `.pgm`), relative to the
+/// manifest.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeightFile {
+    /// File path.
+    pub path: PathBuf,
+    /// Maps integer image samples to metres (required for PNG and PGM).
+    pub range: Option<HeightRange>,
+    /// Multiplies every height (default 1).
+    #[serde(default = "one")]
+    pub z_scale: f32,
+    /// Origin of a non-georeferenced image, metres (default 0, 0).
+    pub origin_m: Option<[f32; 2]>,
+    /// Cell size of the file when it has none of its own (default: the manifest's).
+    pub file_cell_m: Option<f32>,
+}
+
+impl HeightFile {
+    /// Read the file's heights (checked: its size before decoding, the numbers of the
+    /// manifest's table), scaled and resampled to `cell_m`; `manifest` names the table's
+    /// file in errors.
+    pub(super) fn load(
+        &self,
+        manifest: &Path,
+        dir: &Path,
+        cell_m: f32,
+    ) -> Result<Grid<f32>, InputError> {
+        let (path, c) = (manifest, cell_m);
+        let file = dir.join(&self.path);
+        if let Some(fc) = self.file_cell_m
+            && !(fc.is_finite() && fc > 0.0)
+        {
+            return Err(InputError::field(
+                path,
+                "height.file_cell_m",
+                format!("a positive number of metres, got {fc}"),
+            ));
+        }
+        if let Some(o) = self.origin_m
+            && !o.iter().all(|v| v.is_finite())
+        {
+            return Err(InputError::field(
+                path,
+                "height.origin_m",
+                format!("two finite numbers, got {o:?}"),
+            ));
+        }
+        if let Some(r) = self.range
+            && !(r.min_m.is_finite() && r.max_m.is_finite() && r.min_m < r.max_m)
+        {
+            return Err(InputError::field(
+                path,
+                "height.range",
+                format!("finite min_m < max_m, got {} .. {}", r.min_m, r.max_m),
+            ));
+        }
+        let mut r = raster::load(&file, self.file_cell_m.unwrap_or(c), self.range)?;
+        if !r.georeferenced {
+            if let Some(o) = self.origin_m {
+                r.heights.origin_w = o;
+            }
+        }
+        if !self.z_scale.is_finite() {
+            return Err(InputError::field(path, "height.z_scale", "a finite number"));
+        }
+        for v in &mut r.heights.data {
+            *v *= self.z_scale;
+        }
+        if (r.heights.cell_m - c).abs() > 1e-6 * c {
+            r.heights.resampled(c).map_err(|e| {
+                InputError::field(
+                    path,
+                    "cell_m",
+                    format!("{e} (resampling {})", file.display()),
+                )
+            })
+        } else {
+            Ok(r.heights)
+        }
+    }
+}
+
+/// Where the heights come from: one sub-table, `[height.NAME]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub enum HeightSource {
+    /// A heightmap file.
+    File(HeightFile),
+    /// Level ground.
+    Flat {
+        /// Extent, metres.
+        size_m: [f32; 2],
+    },
+    /// A plane with pitch (rising along +x) and roll (rising along +y).
+    Plane {
+        /// Extent, metres.
+        size_m: [f32; 2],
+        /// Slope along +x, degrees.
+        pitch_deg: f32,
+        /// Slope along +y, degrees.
+        roll_deg: f32,
+    },
+    /// A spherical cap.
+    Hemisphere {
+        /// Extent, metres.
+        size_m: [f32; 2],
+        /// Centre, metres.
+        center_m: [f32; 2],
+        /// Base radius, metres.
+        radius_m: f32,
+        /// Peak height, metres.
+        height_m: f32,
+    },
+    /// Gaussian bumps.
+    Bumps {
+        /// Extent, metres.
+        size_m: [f32; 2],
+        /// The bumps.
+        bumps: Vec<generate::Bump>,
+    },
+    /// Seeded fractal roughness.
+    Rough {
+        /// Extent, metres.
+        size_m: [f32; 2],
+        /// Random seed.
+        seed: u64,
+        /// Amplitude, metres.
+        amplitude_m: f32,
+        /// Coarsest feature size, metres.
+        correlation_m: f32,
+    },
+    /// The thesis's 20 ft x 10 ft Mars yard.
+    MarsYard {
+        /// Seed of the sand ripple.
+        #[serde(default)]
+        seed: u64,
+        /// Raised boards `[x0, y0, x1, y1]`, metres (give their soil in `soil.regions`).
+        #[serde(default)]
+        boards_m: Vec<[f32; 4]>,
+        /// Boulders `[cx, cy, r]`, metres (also made obstacles).
+        #[serde(default)]
+        boulders_m: Vec<[f32; 3]>,
+    },
+}
+
+fn one() -> f32 {
+    1.0
+}
+
+/// A region of the map.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Region {
+    /// Axis-aligned rectangle `[x0, y0, x1, y1]`, metres.
+    pub rect_m: Option<[f32; 4]>,
+    /// Disc `[cx, cy, r]`, metres.
+    pub circle_m: Option<[f32; 3]>,
+    /// Soil class inside (soil regions only).
+    pub class: Option<String>,
+}
+
+impl Region {
+    fn contains(&self, p: [f32; 2]) -> bool {
+        let in_rect = self
+            .rect_m
+            .is_some_and(|r| p[0] >= r[0] && p[0] <= r[2] && p[1] >= r[1] && p[1] <= r[3]);
+        let in_circle = self
+            .circle_m
+            .is_some_and(|c| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) <= c[2] * c[2]);
+        in_rect || in_circle
+    }
+}
+
+/// The soil map section.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SoilSection {
+    /// Class of every cell no region or image covers.
+    pub default: String,
+    /// Later regions win.
+    #[serde(default)]
+    pub regions: Vec<Region>,
+    /// An 8-bit greyscale class image (north up, stretched over the map), relative to the manifest.
+    pub image: Option<PathBuf>,
+    /// Grey value (as a string key) to class name, for `image`.
+    #[serde(default)]
+    pub classes: BTreeMap<String, String>,
+}
+
+/// A parsed manifest.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// Terrain name.
+    pub name: String,
+    /// One line on what it is for.
+    #[serde(default)]
+    pub description: String,
+    /// Cell size of the terrain, metres.
+    pub cell_m: f32,
+    /// Heights.
+    pub height: HeightSource,
+    /// Soil map.
+    pub soil: SoilSection,
+    /// Not-traversable regions.
+    #[serde(default)]
+    pub obstacles: Vec<Region>,
+    /// A soils file to use instead of the shipped one, relative to the manifest.
+    pub soils: Option<PathBuf>,
+    /// Named paths (JSON), relative to the manifest.
+    pub paths: Option<PathBuf>,
+    /// Triage thresholds for this terrain (`pct:20,80` or `abs:0.3,0.7`); the thesis's
+    /// percentiles by default. Near-flat terrains want absolute ones: percentiles would mark
+    /// a fifth of a sand ripple not traversable.
+    pub triage: Option<String>,
+}
+
+pub(super) fn region_ok(path: &Path, field: &str, r: &Region) -> Result<(), InputError> {
+    if r.rect_m.is_none() && r.circle_m.is_none() {
+        return Err(InputError::field(
+            path,
+            field,
+            "`rect_m = [x0, y0, x1, y1]` or `circle_m = [cx, cy, r]`",
+        ));
+    }
+    if let Some(rc) = r.rect_m {
+        if !(rc.iter().all(|v| v.is_finite()) && rc[0] <= rc[2] && rc[1] <= rc[3]) {
+            return Err(InputError::field(
+                path,
+                format!("{field}.rect_m"),
+                "finite [x0, y0, x1, y1] with x0 <= x1, y0 <= y1",
+            ));
+        }
+    }
+    if let Some(c) = r.circle_m {
+        if !(c.iter().all(|v| v.is_finite()) && c[2] > 0.0) {
+            return Err(InputError::field(
+                path,
+                format!("{field}.circle_m"),
+                "finite [cx, cy, r] with r > 0",
+            ));
+        }
+    }
+    Ok(())
+}
+
+pub(super) fn paint<T: Copy>(g: &mut Grid<T>, r: &Region, v: T) {
+    for j in 0..g.ny {
+        for i in 0..g.nx {
+            if r.contains(g.center_w(i, j)) {
+                *g.at_mut(i, j) = v;
+            }
+        }
+    }
+}
