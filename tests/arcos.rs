@@ -4,9 +4,8 @@
 //! drive` (arrival, SIGTERM, a hung or vanished client) leaves the robot stopped and the log
 //! and metrics on disk.
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufRead, Read, Write};
 use std::net::TcpStream;
-use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -16,7 +15,7 @@ use hfta::yard::sim_server::SessionEnd;
 use hfta::yard::simstat;
 
 mod common;
-use common::ServedSim;
+use common::{ServedSim, hfta, paths_file};
 
 /// Packets read from `s` for `dur`.
 fn read_for(s: &mut TcpStream, dec: &mut Decoder, dur: Duration) -> Vec<(Instant, Packet)> {
@@ -260,39 +259,17 @@ fn pose_sim_against_a_server_that_is_no_simulator_says_so_within_two_seconds() {
     assert!(m.why.unwrap().contains("no simulator pose"));
 }
 
-fn hfta() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_hfta"))
-}
-
-/// `hfta sim-robot` on loopback at the start of `path`; its stdout lines.
-fn sim_robot(
-    path: &str,
-) -> (
-    std::process::Child,
-    String,
-    std::sync::mpsc::Receiver<String>,
-) {
-    let mut child = hfta()
-        .args(["sim-robot", "--listen", "127.0.0.1:0", "--at-path", path])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut out = BufReader::new(child.stdout.take().unwrap());
-    let mut line = String::new();
-    out.read_line(&mut line).unwrap();
-    let addr = line
-        .trim()
-        .strip_prefix("listening on ")
-        .unwrap()
-        .to_string();
+/// `hfta sim-robot` on loopback at the start of `path`, and its output lines.
+fn sim_robot(path: &str) -> (common::Sim, std::sync::mpsc::Receiver<String>) {
+    let mut s = common::sim(&["--listen", "127.0.0.1:0", "--at-path", path]);
+    let out = s.out.take().unwrap();
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
         for l in out.lines().map_while(Result::ok) {
             let _ = tx.send(l);
         }
     });
-    (child, addr, rx)
+    (s, rx)
 }
 
 /// The first line from `rx` containing `what` within `within`.
@@ -312,13 +289,6 @@ fn wait_line(
     None
 }
 
-fn paths_file() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("terrains/mars-yard.paths.json")
-        .display()
-        .to_string()
-}
-
 fn kill(sig: &str, pid: u32) {
     assert!(
         Command::new("kill")
@@ -332,7 +302,8 @@ fn kill(sig: &str, pid: u32) {
 #[test]
 fn sigterm_mid_run_stops_the_robot_and_keeps_every_cycle() {
     let dir = tempfile::tempdir().unwrap();
-    let (mut sim, addr, lines) = sim_robot("circle");
+    let (sim, lines) = sim_robot("circle");
+    let addr = sim.addr.clone();
     let log = dir.path().join("term.csv");
     let mut d = hfta()
         .args(["drive", "--path", &format!("{}:circle", paths_file())])
@@ -359,14 +330,14 @@ fn sigterm_mid_run_stops_the_robot_and_keeps_every_cycle() {
         "{rows} rows, {} cycles",
         m.cycles
     );
-    let _ = sim.kill();
-    let _ = sim.wait();
+    drop(sim);
 }
 
 #[test]
 fn a_hung_client_is_stopped_by_the_watchdog_and_a_second_client_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let (mut sim, addr, lines) = sim_robot("circle");
+    let (sim, lines) = sim_robot("circle");
+    let addr = sim.addr.clone();
     let mut d = hfta()
         .args(["drive", "--path", &format!("{}:circle", paths_file())])
         .args(["--robot", &format!("tcp:{addr}"), "--pose", "sim", "--log"])
@@ -394,8 +365,7 @@ fn a_hung_client_is_stopped_by_the_watchdog_and_a_second_client_is_refused() {
     let _ = d.wait();
     let gone = wait_line(&lines, "client gone", Duration::from_secs(5)).expect("session end");
     assert!(gone.contains("without CLOSE; robot stopped"), "{gone}");
-    let _ = sim.kill();
-    let _ = sim.wait();
+    drop(sim);
 }
 
 /// A fake robot on loopback: answers each packet it reads with `reply(packet)`'s packets.

@@ -15,7 +15,7 @@ use hfta::yard::protocol::{Decoder, Packet, Sip};
 use proptest::prelude::*;
 
 mod common;
-use common::{Busy, ServedSim};
+use common::{Busy, ServedSim, hfta, paths_file, sim};
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, .. ProptestConfig::default() })]
@@ -60,50 +60,6 @@ fn checksum_errors_are_counted_not_fatal() {
     let got = d.push(&[bad.clone(), good.clone(), bad, good].concat());
     assert_eq!(got.len(), 2);
     assert_eq!(d.stats.checksum_errors, 2);
-}
-
-fn hfta() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_hfta"))
-}
-
-fn paths_file() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("terrains/mars-yard.paths.json")
-        .display()
-        .to_string()
-}
-
-struct Sim {
-    child: Child,
-    addr: String,
-    out: BufReader<std::process::ChildStdout>,
-}
-
-impl Drop for Sim {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn sim(args: &[&str]) -> Sim {
-    let mut child = hfta()
-        .arg("sim-robot")
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut out = BufReader::new(child.stdout.take().unwrap());
-    let mut line = String::new();
-    out.read_line(&mut line).unwrap();
-    let addr = line
-        .trim()
-        .strip_prefix("listening on ")
-        .or_else(|| line.trim().strip_prefix("pty: "))
-        .unwrap_or_else(|| panic!("sim said `{line}`"))
-        .to_string();
-    Sim { child, addr, out }
 }
 
 fn metrics(log: &Path) -> Metrics {
@@ -435,7 +391,7 @@ fn drives_curvy_cw_on_the_overhead_camera_pose() {
     while !cam.starts_with("camera on ") {
         cam.clear();
         assert!(
-            s.out.read_line(&mut cam).unwrap() > 0,
+            s.out.as_mut().unwrap().read_line(&mut cam).unwrap() > 0,
             "sim ended before its camera line"
         );
     }

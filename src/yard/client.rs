@@ -279,12 +279,13 @@ fn read_loop(
         let mut t = tel.lock().expect("telemetry lock");
         t.stats = dec.stats;
         for p in packets {
-            if (p.id == protocol::id::SIP_MOVING || p.id == protocol::id::SIP_STOPPED)
-                && Sip::from_packet(&p).is_none()
+            let sip = Sip::from_packet(&p);
+            if sip.is_none()
+                && (p.id == protocol::id::SIP_MOVING || p.id == protocol::id::SIP_STOPPED)
             {
                 t.short_sips += 1;
             }
-            if let Some(s) = Sip::from_packet(&p) {
+            if let Some(s) = sip {
                 if let Some((px, py)) = last {
                     t.odom_m[0] +=
                         protocol::unwrap15(px, s.x_raw) as f64 * protocol::p3at::DIST_CONV / 1000.0;

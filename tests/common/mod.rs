@@ -1,12 +1,69 @@
 //! What the yard tests share: the simulated Pioneer served in process.
 #![allow(dead_code, reason = "each test binary uses part of it")]
 
+use std::io::{BufRead, BufReader};
 use std::path::Path;
+use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use hfta::control::ControllerKind;
 use hfta::yard::drive::DriveConfig;
 use hfta::yard::metrics::Metrics;
+
+/// The `hfta` binary of this build.
+pub fn hfta() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hfta"))
+}
+
+/// The shipped Mars-yard paths file.
+pub fn paths_file() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("terrains/mars-yard.paths.json")
+        .display()
+        .to_string()
+}
+
+/// A running `hfta sim-robot` process, killed when dropped.
+pub struct Sim {
+    /// The process.
+    pub child: Child,
+    /// Where it listens (`HOST:PORT`, or the pty's path).
+    pub addr: String,
+    /// Its standard output after the first line.
+    pub out: Option<BufReader<std::process::ChildStdout>>,
+}
+
+impl Drop for Sim {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Start `hfta sim-robot ARGS` and read where it listens from its first line.
+pub fn sim(args: &[&str]) -> Sim {
+    let mut child = hfta()
+        .arg("sim-robot")
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut out = BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    out.read_line(&mut line).unwrap();
+    let addr = line
+        .trim()
+        .strip_prefix("listening on ")
+        .or_else(|| line.trim().strip_prefix("pty: "))
+        .unwrap_or_else(|| panic!("sim said `{line}`"))
+        .to_string();
+    Sim {
+        child,
+        addr,
+        out: Some(out),
+    }
+}
 
 /// The simulated Pioneer served over loopback TCP in this process (its physics and its ARCOS
 /// server on threads of their own), on mars-yard at the start of `path`.
