@@ -73,7 +73,7 @@ fn cell_sizes_that_overflow_or_exhaust_memory_are_refused_before_allocating() {
 fn a_pgm_without_maxval_says_so_without_printing_its_pixels() {
     let mut pgm = b"P5\n4 3\n".to_vec();
     pgm.extend_from_slice(&[200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211]);
-    let e = hfta::terrain::raster::parse_pgm(
+    let e = hfta::terrain::pgm::parse_pgm(
         Path::new("x.pgm"),
         &pgm,
         1.0,

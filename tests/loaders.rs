@@ -271,7 +271,7 @@ proptest! {
         let _ = raster::parse_esri_ascii(p, &text);
         let _ = raster::parse_geotiff(p, &bytes, 1.0, None);
         let _ = raster::parse_png(p, &bytes, 1.0, R);
-        let _ = raster::parse_pgm(p, &bytes, 1.0, R);
+        let _ = hfta::terrain::pgm::parse_pgm(p, &bytes, 1.0, R);
         let _ = SoilLibrary::parse(p, &text);
         let _ = PathsFile::parse(p, &text);
         let _ = Terrain::from_manifest_text(Path::new("fuzz.toml"), &text);
@@ -293,7 +293,7 @@ proptest! {
             let _ = raster::parse_esri_ascii(p, &String::from_utf8_lossy(&f));
             let _ = raster::parse_geotiff(p, &f, 1.0, None);
             let _ = raster::parse_png(p, &f, 1.0, R);
-            let _ = raster::parse_pgm(p, &f, 1.0, R);
+            let _ = hfta::terrain::pgm::parse_pgm(p, &f, 1.0, R);
         }
     }
 }

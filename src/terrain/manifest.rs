@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use super::raster::Raster;
 use super::{Grid, HeightRange, InputError, generate, raster};
+use crate::io::{read_bytes, read_text};
 
 /// `[height.file]`: a heightmap file (`.asc`, `.tif`, `.png`, `.pgm`), relative to the
 /// manifest.
@@ -65,7 +67,7 @@ impl HeightFile {
                 format!("finite min_m < max_m, got {} .. {}", r.min_m, r.max_m),
             ));
         }
-        let mut r = raster::load(&file, self.file_cell_m.unwrap_or(c), self.range)?;
+        let mut r = read_heightmap(&file, self.file_cell_m.unwrap_or(c), self.range)?;
         if !r.georeferenced {
             if let Some(o) = self.origin_m {
                 r.heights.origin_w = o;
@@ -263,4 +265,45 @@ pub(super) fn paint<T: Copy>(g: &mut Grid<T>, r: &Region, v: T) {
             }
         }
     }
+}
+
+/// Load any supported heightmap by extension (`.asc`, `.tif`/`.tiff`, `.png`, `.pgm`).
+/// `range` maps integer image samples to metres (required for PNG/PGM, optional for integer
+/// GeoTIFFs, which otherwise read samples as metres).
+fn read_heightmap(
+    path: &Path,
+    cell_m: f32,
+    range: Option<HeightRange>,
+) -> Result<Raster, InputError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    match ext.as_str() {
+        "asc" => raster::parse_esri_ascii(path, &read_text(path)?),
+        "tif" | "tiff" => raster::parse_geotiff(path, &read_bytes(path)?, cell_m, range),
+        "png" => {
+            let range = range.ok_or_else(|| need_range(path))?;
+            raster::parse_png(path, &read_bytes(path)?, cell_m, range)
+        }
+        "pgm" => {
+            let range = range.ok_or_else(|| need_range(path))?;
+            super::pgm::parse_pgm(path, &read_bytes(path)?, cell_m, range)
+        }
+        _ => Err(InputError::format(
+            path,
+            format!(
+                "unknown heightmap extension `.{ext}`: expected .asc, .tif, .tiff, .png or .pgm"
+            ),
+        )),
+    }
+}
+
+fn need_range(path: &Path) -> InputError {
+    InputError::field(
+        path,
+        "height.range",
+        "an image heightmap needs `range = { min_m, max_m }`",
+    )
 }

@@ -20,6 +20,7 @@ pub mod generate;
 pub mod grid;
 pub mod manifest;
 pub mod maps;
+pub mod pgm;
 pub mod raster;
 pub mod soil;
 
