@@ -1,5 +1,7 @@
 //! Planning benchmarks: D* Lite on a 1000 x 1000 grid (fresh, and replanning after a local
-//! change) and one QP smoothing of a 400-point path. Each checks its answer while timing.
+//! change), one QP smoothing of a 400-point path, and the goodness map of a 1000 x 1000 rough
+//! terrain with windows of 3 to 81 cells across (its cost should not grow with the window).
+//! Each checks its answer while timing.
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use hfta::path::{resample, roughness};
@@ -85,5 +87,32 @@ fn qp(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, dstar, qp);
+fn goodness(c: &mut Criterion) {
+    use hfta::terrain::maps::{self, GoodnessParams, TriageThresholds};
+    let t = hfta::terrain::Terrain::load("rough-field").unwrap();
+    let height = hfta::terrain::generate::rough([100.0, 100.0], 0.1, 7, 0.05, 1.0);
+    let t = hfta::terrain::Terrain {
+        soil: Grid::like(&height, 0u8),
+        obstacle: Grid::like(&height, false),
+        height,
+        ..t
+    };
+    let mut grp = c.benchmark_group("goodness_1000x1000");
+    grp.sample_size(10);
+    for half_width in [1usize, 4, 40] {
+        let gp = GoodnessParams {
+            footprint_radius_m: half_width as f32 * 0.1,
+            ..Default::default()
+        };
+        grp.bench_function(format!("window_{}_cells", 2 * half_width + 1), |b| {
+            b.iter(|| {
+                let m = maps::compute(&t, &gp, TriageThresholds::default()).unwrap();
+                assert!(m.goodness.data.iter().any(|g| *g > 0.0));
+            })
+        });
+    }
+    grp.finish();
+}
+
+criterion_group!(benches, dstar, qp, goodness);
 criterion_main!(benches);

@@ -132,22 +132,28 @@ fn goodness_planning_and_rollout_knobs_out_of_range_are_errors() {
             "refused before the work"
         );
     }
-    // A terrain at the cell budget with a 40-cell footprint: 8e10 window samples, refused
-    // before the work (which would take hours).
+    // A terrain at the cell budget with a 40-cell footprint (hours with a per-cell window
+    // scan): the map's cost per cell does not grow with the window, so it is computed, right.
     let big = generated("cell_m = 0.01", "[height.flat]\nsize_m = [40.0, 40.0]").unwrap();
     let gp = GoodnessParams {
         footprint_radius_m: 0.4,
         ..Default::default()
     };
-    let t0 = Instant::now();
+    let m = maps::compute(&big, &gp, big.triage).unwrap();
+    assert_eq!(m.goodness.data.len(), 4000 * 4000);
+    assert!(m.goodness.data.iter().all(|g| *g == 1.0));
+    // A window beyond 256 cells of half-width: refused, with the way out.
+    let gp = GoodnessParams {
+        footprint_radius_m: 2.6,
+        ..Default::default()
+    };
     let e = maps::compute(&big, &gp, big.triage)
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("window samples") && e.contains("coarser cell_m"),
+        e.contains("256 cells") && e.contains("coarser cell_m"),
         "{e}"
     );
-    assert!(t0.elapsed() < Duration::from_secs(1));
     let maps = maps::compute(&t, &GoodnessParams::default(), t.triage).unwrap();
     let mut pp = hfta::plan::PlanParams::default();
     pp.perturb.count = 1_000_000;
@@ -212,40 +218,81 @@ fn cli_numbers_out_of_range_are_errors_naming_the_option() {
     assert!(hfta(&with(&["--candidates", "1000000"])).contains("candidates"));
 }
 
-/// Numeric fields of a generated manifest and where they go.
-const FIELDS: [&str; 6] = [
-    "cell_m",
-    "size_m.0",
-    "center_m.0",
-    "radius_m",
-    "height_m",
-    "size_m.1",
+/// Manifests with every numeric field a generated terrain has, each a `@N` placeholder,
+/// with the value it takes when another field is being varied.
+const TEMPLATES: [(&str, &[&str]); 6] = [
+    (
+        "cell_m = @0\n[height.hemisphere]\nsize_m = [@1, @2]\ncenter_m = [@3, 10.0]\nradius_m = @4\nheight_m = @5",
+        &["0.1", "20.0", "20.0", "10.0", "8.0", "2.0"],
+    ),
+    (
+        "cell_m = 0.1\n[height.plane]\nsize_m = [10.0, 8.0]\npitch_deg = @0\nroll_deg = @1",
+        &["10.0", "5.0"],
+    ),
+    (
+        "cell_m = 0.1\n[height.bumps]\nsize_m = [10.0, 8.0]\nbumps = [{ center_m = [@0, 4.0], sigma_m = @1, height_m = @2 }]",
+        &["5.0", "1.0", "0.5"],
+    ),
+    (
+        "cell_m = 0.1\n[height.rough]\nsize_m = [10.0, 8.0]\nseed = 3\namplitude_m = @0\ncorrelation_m = @1",
+        &["0.05", "1.0"],
+    ),
+    (
+        "cell_m = 0.05\n[height.mars-yard]\nboards_m = [[@0, 0.2, @1, 0.5]]\nboulders_m = [[3.0, 1.5, @2]]",
+        &["1.0", "2.0", "0.15"],
+    ),
+    (
+        "cell_m = 0.1\ntriage = \"abs:@0,0.6\"\n[height.flat]\nsize_m = [10.0, 8.0]\n[[obstacles]]\ncircle_m = [@1, 4.0, @2]\n[[obstacles]]\nrect_m = [1.0, @3, 2.0, 3.0]",
+        &["0.3", "5.0", "0.5", "1.0"],
+    ),
 ];
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 120, failure_persistence: None, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 200, failure_persistence: None, .. ProptestConfig::default() })]
 
-    /// Any extreme value in any numeric field of a hemisphere manifest: a terrain or an error,
-    /// quickly, never a panic (the budget keeps memory bounded).
+    /// Any extreme value in any numeric field of a generated manifest: a terrain (within the
+    /// cell budget, and its maps or an error) or an error naming the problem; never a panic or
+    /// an abort (the budget keeps memory bounded).
     #[test]
     fn extreme_manifest_numbers_give_a_terrain_or_an_error(
-        field in 0..FIELDS.len(),
+        template in 0..TEMPLATES.len(),
+        field in 0..6usize,
         v in prop::sample::select(vec![
-            "0.0", "-1.0", "nan", "inf", "-inf", "1e-9", "1e30", "1e6", "3.0",
+            "0.0", "-1.0", "nan", "inf", "-inf", "1e-9", "1e30", "-1e30", "1e6", "3.0",
         ]),
     ) {
-        let mut vals = ["0.1", "20.0", "10.0", "8.0", "2.0", "20.0"];
-        vals[field] = v;
-        let top = format!("cell_m = {}", vals[0]);
-        let h = format!(
-            "[height.hemisphere]\nsize_m = [{}, {}]\ncenter_m = [{}, 10.0]\nradius_m = {}\nheight_m = {}",
-            vals[1], vals[5], vals[2], vals[3], vals[4]
-        );
-        let t0 = Instant::now();
-        let r = generated(&top, &h);
-        prop_assert!(t0.elapsed() < Duration::from_secs(20), "{:?}", t0.elapsed());
-        if let Ok(t) = r {
-            prop_assert!(t.height.len() <= hfta::terrain::grid::MAX_CELLS);
+        let (text, defaults) = TEMPLATES[template];
+        let field = field % defaults.len();
+        let mut top_height = text.to_string();
+        for (k, d) in defaults.iter().enumerate().rev() {
+            top_height = top_height.replace(&format!("@{k}"), if k == field { v } else { d });
+        }
+        let (top, height) = top_height.split_at(top_height.find("[height").unwrap());
+        match generated(top, height) {
+            Ok(t) => {
+                prop_assert!(t.height.len() <= hfta::terrain::grid::MAX_CELLS);
+                if t.height.len() <= 1 << 20 {
+                    let m = hfta::terrain::maps::compute(
+                        &t,
+                        &hfta::terrain::maps::GoodnessParams::default(),
+                        t.triage,
+                    );
+                    if let Ok(m) = m {
+                        prop_assert!(m.goodness.data.iter().all(|g| (0.0..=1.0).contains(g)));
+                    }
+                }
+            }
+            // The error names the field (or the cell budget the field broke).
+            Err(e) => {
+                let at = text.find(&format!("@{field}")).unwrap();
+                let before = &text[..at];
+                let name = before[..before.rfind('=').unwrap()]
+                    .trim_end()
+                    .rsplit(|c: char| !(c.is_alphanumeric() || c == '_'))
+                    .next()
+                    .unwrap();
+                prop_assert!(e.contains(name) || e.contains("cells"), "{name} = {v}: {e}");
+            }
         }
     }
 }

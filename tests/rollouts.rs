@@ -355,7 +355,7 @@ fn the_footprint_changes_the_maps_hfta_plan_uses() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let mut dstar = Vec::new();
-    for f in ["0.2", "1.0"] {
+    for f in ["0.2", "0.7"] {
         let out = hfta(
             &[
                 "plan",

@@ -3,8 +3,10 @@
 //! process-level runs of `hfta sim-robot` and `hfta drive`, one per pose source (the
 //! simulator's truth over a pty, the overhead camera) and the robot's watchdog when drive dies.
 
+#[cfg(feature = "vision")]
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
+#[cfg(feature = "vision")]
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 

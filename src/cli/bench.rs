@@ -16,13 +16,13 @@ pub struct BenchArgs {
     #[command(flatten)]
     backend: BackendArgs,
     /// Candidates of the plan workload.
-    #[arg(long, default_value_t = 512)]
+    #[arg(long, value_parser = super::numbers::candidates(), default_value_t = 512)]
     candidates: usize,
     /// Repeats of the plan workload (the median is reported).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, value_parser = super::numbers::count(1, 1000), default_value_t = 3)]
     repeat: usize,
     /// Also run the rollout-scaling workload up to this many rollouts (0: skip).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, value_parser = super::numbers::count(0, hfta::rollout::MAX_ROLLOUTS as u64), default_value_t = 0)]
     scaling_max: usize,
     /// Only the camera workload instead: time per frame of the overhead-camera localizer at
     /// 320x240 and 640x480 on one thread (feature `vision`).

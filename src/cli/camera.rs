@@ -22,7 +22,7 @@ pub struct CalibrateArgs {
     #[arg(long, default_value = "camera.toml")]
     out: PathBuf,
     /// Refuse a calibration whose RMS reprojection error (world frame) exceeds this, m.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, value_parser = super::numbers::positive::<f64>(1.0), default_value_t = 0.01)]
     max_rms_m: f64,
 }
 
@@ -38,10 +38,10 @@ pub struct LocateArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Stop after this many frames.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     max_frames: Option<u64>,
     /// OpenCV worker threads (1 measures one core).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=256), default_value_t = 1)]
     threads: i32,
 }
 
@@ -148,7 +148,6 @@ pub fn locate(a: LocateArgs) -> anyhow::Result<()> {
     use hfta::vision::locate::Locator;
     use hfta::vision::source::FrameSource;
     use hfta::yard::camera::{CameraTally, FRAME_LOG_HEADER};
-    anyhow::ensure!(a.threads >= 1, "--threads: expected at least 1");
     opencv::core::set_num_threads(a.threads)?;
     let cfg = LocatorConfig::load(&a.config)?;
     let mut loc = Locator::new(cfg)?;

@@ -41,8 +41,8 @@ pub struct TerrainArgs {
     /// Default: the manifest's `triage`, else pct:20,80.
     #[arg(long)]
     pub triage: Option<TriageThresholds>,
-    /// Radius of the plane fit behind the goodness map, metres.
-    #[arg(long, default_value_t = 0.4)]
+    /// Half-width of the square plane-fit window behind the goodness map, metres.
+    #[arg(long, value_parser = super::numbers::positive::<f32>(1e6), default_value_t = 0.4)]
     pub footprint_m: f32,
 }
 
@@ -91,10 +91,10 @@ pub struct RolloutArgs {
     #[arg(long)]
     pub rover: Option<String>,
     /// Simulation time step, s.
-    #[arg(long, default_value_t = 0.02)]
+    #[arg(long, value_parser = super::numbers::within::<f32>(0.001, 0.1), default_value_t = 0.02)]
     pub dt: f32,
     /// Soil samples per candidate (soil uncertainty); 1 = nominal soil only.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_parser = super::numbers::count(1, hfta::rollout::MAX_ROLLOUTS as u64), default_value_t = 1)]
     pub soil_samples: usize,
     /// Seed of the soil samples.
     #[arg(long, default_value_t = 7)]
@@ -109,7 +109,7 @@ pub struct RolloutArgs {
     #[arg(long, value_enum, default_value_t = RankBy::Mean)]
     pub rank_by: RankBy,
     /// Weight of energy in the HFTA cost (path error gets 1 - this).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, value_parser = super::numbers::within::<f32>(0.0, 1.0), default_value_t = 0.5)]
     pub energy_weight: f32,
     #[command(flatten)]
     pub backend: BackendArgs,

@@ -52,16 +52,16 @@ pub struct DriveArgs {
     #[arg(long, allow_hyphen_values = true)]
     yard_offset: Option<String>,
     /// Loop rate, Hz (default: the rover follower's `rate_hz`).
-    #[arg(long)]
+    #[arg(long, value_parser = super::numbers::within::<f32>(0.5, 100.0))]
     rate_hz: Option<f32>,
     /// Fixed carrot radius, m (default: the rover follower's).
-    #[arg(long)]
+    #[arg(long, value_parser = super::numbers::positive::<f32>(100.0))]
     carrot_m: Option<f32>,
     /// Adaptive carrot alpha, s (radius = alpha |v|; default: the rover follower's).
-    #[arg(long)]
+    #[arg(long, value_parser = super::numbers::positive::<f32>(100.0))]
     alpha_s: Option<f32>,
     /// Top speed of either carrot law, m/s (default: the rover follower's).
-    #[arg(long)]
+    #[arg(long, value_parser = super::numbers::positive::<f32>(10.0))]
     cruise_mps: Option<f32>,
     /// The network for `--controller neural` (from `hfta train`).
     #[arg(long)]

@@ -5,6 +5,7 @@ mod camera;
 mod common;
 mod drive;
 mod map;
+mod numbers;
 mod path;
 mod plan;
 mod rank;

@@ -24,7 +24,7 @@ pub struct PathArgs {
     #[arg(long, allow_hyphen_values = true)]
     goal: Point,
     /// Number of candidates (the first follows the D* path).
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, value_parser = super::numbers::candidates(), default_value_t = 16)]
     candidates: usize,
     /// Smooth every candidate with the corridor QP.
     #[arg(long)]

@@ -28,7 +28,7 @@ pub struct PlanArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub goal: Point,
     /// Candidates (the first follows the D* path).
-    #[arg(long, default_value_t = 512)]
+    #[arg(long, value_parser = super::numbers::candidates(), default_value_t = 512)]
     pub candidates: usize,
     /// Perturbation seed.
     #[arg(long, default_value_t = 1)]

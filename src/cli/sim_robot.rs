@@ -41,16 +41,16 @@ pub struct SimArgs {
     #[arg(long, allow_hyphen_values = true)]
     start: Option<String>,
     /// Command latency, ms (the thesis measured 130-230 ms end to end).
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, value_parser = super::numbers::millis(10_000), default_value_t = 100)]
     command_delay_ms: u64,
     /// Sensing latency, ms.
-    #[arg(long, default_value_t = 130)]
+    #[arg(long, value_parser = super::numbers::millis(10_000), default_value_t = 130)]
     sensing_delay_ms: u64,
     /// Robot watchdog, ms.
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, value_parser = super::numbers::millis(600_000), default_value_t = 2000)]
     watchdog_ms: u64,
     /// Inject garbage bytes and a bad-checksum packet this often, ms (0: never).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, value_parser = super::numbers::millis(3_600_000), default_value_t = 0)]
     garbage_every_ms: u64,
     /// Serve the synthetic overhead camera's frames on this TCP address (port 0 picks one);
     /// `hfta drive --pose camera:tcp:ADDR` reads them.
@@ -60,19 +60,19 @@ pub struct SimArgs {
     #[arg(long, default_value = "640x480")]
     camera_size: String,
     /// Camera rate, Hz (8-30).
-    #[arg(long, default_value_t = 15.0)]
+    #[arg(long, value_parser = super::numbers::within::<f64>(8.0, 30.0), default_value_t = 15.0)]
     camera_hz: f64,
     /// Probability that a frame is corrupted (lost rows, torn, garbage).
-    #[arg(long, default_value_t = 0.03)]
+    #[arg(long, value_parser = super::numbers::within::<f64>(0.0, 1.0), default_value_t = 0.03)]
     camera_corrupt: f64,
     /// Sensor noise, grey levels (standard deviation).
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, value_parser = super::numbers::within::<f64>(0.0, 50.0), default_value_t = 3.0)]
     camera_noise: f64,
     /// Camera tilt from straight down, deg (the yard images as a trapezoid).
-    #[arg(long, default_value_t = 6.0)]
+    #[arg(long, value_parser = super::numbers::within::<f64>(0.0, 30.0), default_value_t = 6.0)]
     camera_tilt_deg: f64,
     /// Barrel distortion k1 of the lens (0: none).
-    #[arg(long, default_value_t = -0.03, allow_hyphen_values = true)]
+    #[arg(long, value_parser = super::numbers::within::<f64>(-0.5, 0.5), default_value_t = -0.03, allow_hyphen_values = true)]
     camera_k1: f64,
     /// Write surveyed calibration pairs (pixel, world point on the dot plane) for `hfta calibrate`.
     #[arg(long)]
@@ -109,19 +109,6 @@ fn start_camera(a: &SimArgs, t: &Terrain, robot: Arc<SimRobot>) -> anyhow::Resul
     use hfta::vision::stream::FrameServer;
     let Some(addr) = &a.camera else { return Ok(()) };
     let (w, h) = parse_size(&a.camera_size, "--camera-size")?;
-    anyhow::ensure!(
-        (8.0..=30.0).contains(&a.camera_hz),
-        "--camera-hz: expected 8..30, got {}",
-        a.camera_hz
-    );
-    anyhow::ensure!(
-        (0.0..=1.0).contains(&a.camera_corrupt),
-        "--camera-corrupt: expected 0..1"
-    );
-    anyhow::ensure!(
-        a.camera_noise >= 0.0 && a.camera_noise < 50.0,
-        "--camera-noise: expected 0..50"
-    );
     let ext = t.height.extent_w();
     let yard = [(ext[2] - ext[0]) as f64, (ext[3] - ext[1]) as f64];
     let cam = CameraModel::overhead(w, h, yard, a.camera_tilt_deg, a.camera_k1);

@@ -16,24 +16,24 @@ pub struct TrainArgs {
     #[arg(long, default_value = "net.json")]
     out: PathBuf,
     /// Passes over the training set.
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, value_parser = super::numbers::count(1, 100_000), default_value_t = 200)]
     epochs: usize,
     /// Seed (weights, shuffles, Monte Carlo copies).
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Output 1.0 is this wheel speed, m/s (the P3-AT's top speed).
-    #[arg(long, default_value_t = 0.7)]
+    #[arg(long, value_parser = super::numbers::positive::<f32>(10.0), default_value_t = 0.7)]
     top_speed_mps: f32,
     /// Error curves of both sets (thesis Figure 13).
     #[arg(long, default_value = "net-error.png")]
     png: PathBuf,
     /// SNNS d_max: output errors below it are not propagated (thesis: 0.1).
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, value_parser = super::numbers::within::<f32>(0.0, 0.99), default_value_t = 0.1)]
     d_max: f32,
     /// Monte Carlo variation of the copies' uL(t-1), uR(t-1) inputs, fraction of top speed
     /// (not in the thesis; 0.15 keeps the closed loop off the previous command, see
     /// `control::neural::train`).
-    #[arg(long, default_value_t = 0.15)]
+    #[arg(long, value_parser = super::numbers::within::<f32>(0.0, 1.0), default_value_t = 0.15)]
     augment_cmd_frac: f32,
     /// Train on the logs as they are, without each sample's mirror image (left and right
     /// swapped; not in the thesis, see `control::neural::train`).
@@ -57,16 +57,6 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
         samples.len() >= 20,
         "only {} samples in the logs; drive more first",
         samples.len()
-    );
-    anyhow::ensure!(
-        (0.0..1.0).contains(&a.d_max),
-        "--d-max: expected 0..1, got {}",
-        a.d_max
-    );
-    anyhow::ensure!(
-        (0.0..=1.0).contains(&a.augment_cmd_frac),
-        "--augment-cmd-frac: expected 0..1, got {}",
-        a.augment_cmd_frac
     );
     let tp = TrainParams {
         epochs: a.epochs,

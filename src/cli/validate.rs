@@ -27,19 +27,19 @@ pub struct ValidateArgs {
     #[arg(long, allow_hyphen_values = true)]
     goal: Point,
     /// Candidates to plan.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, value_parser = super::numbers::candidates(), default_value_t = 64)]
     candidates: usize,
     /// Perturbation seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Candidates to drive: the best, the worst that succeeded and evenly between.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, value_parser = super::numbers::count(2, hfta::plan::MAX_CANDIDATES as u64), default_value_t = 8)]
     drive: usize,
     /// Simulated robot's command latency, ms.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, value_parser = super::numbers::millis(10_000), default_value_t = 100)]
     command_delay_ms: u64,
     /// Simulated robot's sensing latency, ms.
-    #[arg(long, default_value_t = 130)]
+    #[arg(long, value_parser = super::numbers::millis(10_000), default_value_t = 130)]
     sensing_delay_ms: u64,
     #[command(flatten)]
     rollout: RolloutArgs,
@@ -49,7 +49,6 @@ pub struct ValidateArgs {
 }
 
 pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(a.drive >= 2, "--drive: expected 2 or more, got {}", a.drive);
     let t = a.rollout.apply_soil(
         hfta::terrain::Terrain::load(&a.terrain.terrain)
             .with_context(|| format!("loading terrain `{}`", a.terrain.terrain))?,

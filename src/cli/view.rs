@@ -18,13 +18,13 @@ pub struct ViewArgs {
     /// A drive log (CSV); its metrics JSON beside it gives the path.
     log: PathBuf,
     /// Show the run up to this time, s (default: the end).
-    #[arg(long)]
+    #[arg(long, value_parser = super::numbers::within::<f64>(0.0, 1e9))]
     at_s: Option<f64>,
     /// Write the world-frame view at that time as PNG (no window needed).
     #[arg(long)]
     png: Option<PathBuf>,
     /// Replay in a window up to that time (feature `vision`), then keep it up this long, s.
-    #[arg(long)]
+    #[arg(long, value_parser = super::numbers::within::<f64>(0.0, 86_400.0))]
     hold_s: Option<f64>,
     /// Record the replay to a video file (.avi, MJPG; feature `vision`).
     #[arg(long)]

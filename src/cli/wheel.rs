@@ -13,10 +13,10 @@ pub struct WheelArgs {
     #[arg(long)]
     soil: String,
     /// Normal load, N.
-    #[arg(long)]
+    #[arg(long, value_parser = super::numbers::within::<f32>(0.0, 1e6))]
     load: f32,
     /// Slip ratio in [-1, 1] (negative: skidding/braking).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, value_parser = super::numbers::within::<f32>(-1.0, 1.0), allow_hyphen_values = true)]
     slip: f32,
     /// Rover whose wheel to use (preset or TOML).
     #[arg(long, default_value = "rocky8")]
@@ -32,16 +32,6 @@ pub fn run(a: WheelArgs) -> anyhow::Result<()> {
             lib.names().join(", ")
         )
     })?;
-    anyhow::ensure!(
-        a.load.is_finite() && a.load >= 0.0,
-        "--load must be a non-negative number of newtons, got {}",
-        a.load
-    );
-    anyhow::ensure!(
-        a.slip.is_finite() && (-1.0..=1.0).contains(&a.slip),
-        "--slip must be in [-1, 1], got {}",
-        a.slip
-    );
     let rover = Rover::load(&a.rover)?;
     let sg = SoilGpu::from(soil);
     let c = contact(&sg, a.load, rover.wheel_radius_m, rover.wheel_width_m);

@@ -1,17 +1,18 @@
 //! Goodness and triage maps (Livianu 2008, 3.1.2.2).
 //!
 //! Goodness per cell comes from a least-squares plane fitted to the heights inside a
-//! rover-sized disc: its slope, the RMS roughness of the residual and the step (peak-to-peak
-//! residual). Each is mapped linearly to [0, 1] against a limit and the goodness is the worst
+//! rover-sized square window ([`super::window`], O(1) per cell whatever its size): its slope,
+//! the RMS roughness of the residual and the step (the window's height range beyond the
+//! plane's own span). Each is mapped linearly to [0, 1] against a limit and the goodness is the worst
 //! of the three, so one bad property is enough to mark a cell bad. Triage splits the goodness
 //! into not-traversable / unknown / traversable at the 20th and 80th percentiles (the
 //! thesis's split), or at absolute thresholds.
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::Terrain;
 use super::grid::Grid;
+use super::window;
 
 /// Triage class of a cell.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -81,7 +82,8 @@ impl std::str::FromStr for TriageThresholds {
 /// Knobs of the goodness map. Defaults suit a rover of about 1 m footprint.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct GoodnessParams {
-    /// Radius of the plane-fit disc, metres: about half the rover's footprint.
+    /// Half-width of the square plane-fit window, metres: about half the rover's footprint
+    /// (the window is `2 round(r / cell) + 1` cells on a side, at least 3).
     pub footprint_radius_m: f32,
     /// Slope at which goodness reaches 0, degrees (rocky8 loses traction beyond ~20 deg).
     pub max_slope_deg: f32,
@@ -91,9 +93,10 @@ pub struct GoodnessParams {
     pub max_step_m: f32,
 }
 
-/// The largest plane-fit disc, in cells of radius: the goodness map costs (2r+1)^2 per cell,
-/// so this bounds it at about 10,000 operations per cell.
-pub const MAX_FOOTPRINT_CELLS: f32 = 50.0;
+/// The largest plane-fit window half-width, in cells. The map's cost per cell does not depend
+/// on it ([`super::window`]), but each band of rows the map works on holds about `6 s` rows of
+/// sums, so this bounds the memory (and a window of over 500 cells is no rover's footprint).
+pub const MAX_FOOTPRINT_CELLS: f32 = 256.0;
 
 /// A goodness setting out of range.
 #[derive(Debug, thiserror::Error)]
@@ -105,15 +108,10 @@ pub struct GoodnessError {
     pub expected: String,
 }
 
-/// The most window samples the goodness map may visit in all (cells x disc cells, each twice):
-/// about half a minute on two cores; a terrain and footprint beyond it are refused before the
-/// work starts.
-pub const MAX_GOODNESS_WORK: f64 = 4e9;
-
 impl GoodnessParams {
-    /// Every knob finite and positive, the footprint at most [`MAX_FOOTPRINT_CELLS`] cells of
-    /// `cell_m` in radius, and the whole map over `n_cells` cells within [`MAX_GOODNESS_WORK`].
-    pub fn check(&self, cell_m: f32, n_cells: usize) -> Result<(), GoodnessError> {
+    /// Every knob finite and positive, the slope limit under 90 degrees and the footprint at
+    /// most [`MAX_FOOTPRINT_CELLS`] cells of `cell_m`.
+    pub fn check(&self, cell_m: f32) -> Result<(), GoodnessError> {
         for (field, v) in [
             ("footprint_radius_m", self.footprint_radius_m),
             ("max_slope_deg", self.max_slope_deg),
@@ -133,30 +131,23 @@ impl GoodnessParams {
                 expected: format!("under 90, got {}", self.max_slope_deg),
             });
         }
-        let r = self.footprint_radius_m / cell_m;
-        if r > MAX_FOOTPRINT_CELLS {
+        if self.footprint_radius_m / cell_m > MAX_FOOTPRINT_CELLS {
             return Err(GoodnessError {
                 field: "footprint_radius_m",
                 expected: format!(
                     "at most {MAX_FOOTPRINT_CELLS} cells ({} m at this terrain's {cell_m} m \
-                     cells), got {} m",
+                     cells), got {} m: use a smaller footprint or a coarser cell_m",
                     MAX_FOOTPRINT_CELLS * cell_m,
                     self.footprint_radius_m
                 ),
             });
         }
-        let work = n_cells as f64 * std::f64::consts::PI * (r as f64).max(1.0).powi(2);
-        if work > MAX_GOODNESS_WORK {
-            return Err(GoodnessError {
-                field: "footprint_radius_m",
-                expected: format!(
-                    "a map within {MAX_GOODNESS_WORK:.0e} window samples, got {work:.1e} \
-                     ({n_cells} cells x a disc of {r:.0} cells radius): use a smaller footprint \
-                     or a coarser cell_m"
-                ),
-            });
-        }
         Ok(())
+    }
+
+    /// The window's half-width in cells of `cell_m` (at least 1).
+    pub fn half_width_cells(&self, cell_m: f32) -> usize {
+        (self.footprint_radius_m / cell_m).round().max(1.0) as usize
     }
 }
 
@@ -185,99 +176,35 @@ pub struct Maps {
 }
 
 /// Compute goodness and triage for a terrain; an error for knobs out of range
-/// ([`GoodnessParams::check`]).
+/// ([`GoodnessParams::check`]). Cells that are obstacles, or whose window holds nodata, have
+/// goodness 0 and slope 90 degrees.
 pub fn compute(
     t: &Terrain,
     gp: &GoodnessParams,
     tt: TriageThresholds,
 ) -> Result<Maps, GoodnessError> {
     let h = &t.height;
-    gp.check(h.cell_m, h.len())?;
-    let rc = (gp.footprint_radius_m / h.cell_m).ceil().max(1.0) as isize;
-    let r2 = (gp.footprint_radius_m / h.cell_m).powi(2).max(1.0);
-    let tan_max = gp.max_slope_deg.to_radians().tan();
-    let rows: Vec<(Vec<f32>, Vec<f32>)> = (0..h.ny)
-        .into_par_iter()
-        .map(|j| {
-            let mut good = vec![0.0f32; h.nx];
-            let mut slope = vec![90.0f32; h.nx];
-            for i in 0..h.nx {
-                if t.obstacle.data[h.idx(i, j)] {
-                    continue;
-                }
-                // Plane fit z = a + b u + c v in local cell units (u, v) about the window mean.
-                let (mut n, mut su, mut sv, mut sz) = (0.0f64, 0.0, 0.0, 0.0);
-                let (mut suu, mut svv, mut suv, mut suz, mut svz) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
-                let mut nan = false;
-                for dj in -rc..=rc {
-                    for di in -rc..=rc {
-                        if ((di * di + dj * dj) as f32) > r2 {
-                            continue;
-                        }
-                        let (ii, jj) = (i as isize + di, j as isize + dj);
-                        if ii < 0 || jj < 0 || ii >= h.nx as isize || jj >= h.ny as isize {
-                            continue;
-                        }
-                        let z = *h.at(ii as usize, jj as usize) as f64;
-                        if !z.is_finite() {
-                            nan = true;
-                            continue;
-                        }
-                        let (u, v) = (di as f64, dj as f64);
-                        n += 1.0;
-                        su += u;
-                        sv += v;
-                        sz += z;
-                        suu += u * u;
-                        svv += v * v;
-                        suv += u * v;
-                        suz += u * z;
-                        svz += v * z;
-                    }
-                }
-                if nan || n < 3.0 {
-                    continue;
-                }
-                let m = nalgebra::Matrix3::new(n, su, sv, su, suu, suv, sv, suv, svv);
-                let rhs = nalgebra::Vector3::new(sz, suz, svz);
-                let Some(sol) = m.lu().solve(&rhs) else {
-                    continue;
-                };
-                let (a, b, c) = (sol[0], sol[1], sol[2]);
-                let (mut ss, mut rmin, mut rmax) = (0.0f64, f64::INFINITY, f64::NEG_INFINITY);
-                for dj in -rc..=rc {
-                    for di in -rc..=rc {
-                        if ((di * di + dj * dj) as f32) > r2 {
-                            continue;
-                        }
-                        let (ii, jj) = (i as isize + di, j as isize + dj);
-                        if ii < 0 || jj < 0 || ii >= h.nx as isize || jj >= h.ny as isize {
-                            continue;
-                        }
-                        let z = *h.at(ii as usize, jj as usize) as f64;
-                        let res = z - (a + b * di as f64 + c * dj as f64);
-                        ss += res * res;
-                        rmin = rmin.min(res);
-                        rmax = rmax.max(res);
-                    }
-                }
-                let grad = (b * b + c * c).sqrt() / h.cell_m as f64;
-                let rough = (ss / n).sqrt();
-                let step = rmax - rmin;
-                let g_slope = 1.0 - grad / tan_max as f64;
-                let g_rough = 1.0 - rough / gp.max_roughness_m as f64;
-                let g_step = 1.0 - step / gp.max_step_m as f64;
-                good[i] = g_slope.min(g_rough).min(g_step).clamp(0.0, 1.0) as f32;
-                slope[i] = grad.atan().to_degrees() as f32;
-            }
-            (good, slope)
-        })
-        .collect();
+    gp.check(h.cell_m)?;
+    let tan_max = gp.max_slope_deg.to_radians().tan() as f64;
+    let cell_m = h.cell_m as f64;
+    let cells = window::map_fits(h, gp.half_width_cells(h.cell_m), |k, fit| {
+        let fit = fit.filter(|_| !t.obstacle.data[k])?;
+        let grad = fit.dz_di.hypot(fit.dz_dj) / cell_m;
+        let g_slope = 1.0 - grad / tan_max;
+        let g_rough = 1.0 - fit.rms / gp.max_roughness_m as f64;
+        let g_step = 1.0 - fit.step / gp.max_step_m as f64;
+        let good = g_slope.min(g_rough).min(g_step).clamp(0.0, 1.0);
+        Some((good as f32, grad.atan().to_degrees() as f32))
+    });
     let mut goodness = Grid::like(h, 0.0f32);
-    let mut slope_deg = Grid::like(h, 0.0f32);
-    for (j, (g, s)) in rows.into_iter().enumerate() {
-        goodness.data[j * h.nx..(j + 1) * h.nx].copy_from_slice(&g);
-        slope_deg.data[j * h.nx..(j + 1) * h.nx].copy_from_slice(&s);
+    let mut slope_deg = Grid::like(h, 90.0f32);
+    for (k, (g, s)) in cells
+        .into_iter()
+        .enumerate()
+        .filter_map(|(k, c)| Some((k, c?)))
+    {
+        goodness.data[k] = g;
+        slope_deg.data[k] = s;
     }
     let (triage, thresholds) = triage(&goodness, &t.obstacle, tt);
     Ok(Maps {

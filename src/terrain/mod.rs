@@ -23,6 +23,7 @@ pub mod maps;
 pub mod pgm;
 pub mod raster;
 pub mod soil;
+pub mod window;
 
 use std::path::{Path, PathBuf};
 
@@ -63,6 +64,18 @@ fn check_size(path: &Path, s: [f32; 2], cell_m: f32) -> Result<(), InputError> {
     grid::checked_dims([s[0] as f64, s[1] as f64], cell_m as f64)
         .map(|_| ())
         .map_err(|e| InputError::field(path, "height.size_m", e))
+}
+
+/// `Err` naming `field` unless every value is finite.
+fn finite(path: &Path, field: &str, v: &[f32]) -> Result<(), InputError> {
+    match v.iter().find(|x| !x.is_finite()) {
+        Some(x) => Err(InputError::field(
+            path,
+            field,
+            format!("finite numbers, got {x}"),
+        )),
+        None => Ok(()),
+    }
 }
 
 impl Terrain {
@@ -140,12 +153,14 @@ impl Terrain {
                 roll_deg,
             } => {
                 size_ok(*size_m)?;
-                if pitch_deg.abs() >= 80.0 || roll_deg.abs() >= 80.0 {
-                    return Err(InputError::field(
-                        path,
-                        "height.pitch_deg",
-                        "slopes within +/-80 deg",
-                    ));
+                for (field, v) in [("pitch_deg", pitch_deg), ("roll_deg", roll_deg)] {
+                    if !(v.abs() < 80.0) {
+                        return Err(InputError::field(
+                            path,
+                            format!("height.plane.{field}"),
+                            format!("a slope within +/-80 deg, got {v}"),
+                        ));
+                    }
                 }
                 generate::plane(*size_m, c, *pitch_deg, *roll_deg)
             }
@@ -156,19 +171,30 @@ impl Terrain {
                 height_m,
             } => {
                 size_ok(*size_m)?;
+                finite(path, "height.hemisphere.center_m", center_m)?;
+                finite(path, "height.hemisphere.radius_m", &[*radius_m])?;
                 if !(*radius_m > 0.0 && *height_m > 0.0 && height_m <= radius_m) {
                     return Err(InputError::field(
                         path,
-                        "height.height_m",
-                        "0 < height_m <= radius_m",
+                        "height.hemisphere.height_m",
+                        format!("0 < height_m <= radius_m, got {height_m} and {radius_m}"),
                     ));
                 }
                 generate::hemisphere(*size_m, c, *center_m, *radius_m, *height_m)
             }
             HeightSource::Bumps { size_m, bumps } => {
                 size_ok(*size_m)?;
-                if bumps.iter().any(|b| !(b.sigma_m > 0.0)) {
-                    return Err(InputError::field(path, "height.bumps.sigma_m", "positive"));
+                for (k, b) in bumps.iter().enumerate() {
+                    let field = |f: &str| format!("height.bumps.bumps[{k}].{f}");
+                    finite(path, &field("center_m"), &b.center_m)?;
+                    finite(path, &field("height_m"), &[b.height_m])?;
+                    if !(b.sigma_m > 0.0 && b.sigma_m.is_finite()) {
+                        return Err(InputError::field(
+                            path,
+                            field("sigma_m"),
+                            format!("a positive number, got {}", b.sigma_m),
+                        ));
+                    }
                 }
                 generate::bumps(*size_m, c, bumps)
             }
@@ -179,8 +205,13 @@ impl Terrain {
                 correlation_m,
             } => {
                 size_ok(*size_m)?;
-                if !(*correlation_m > 0.0) {
-                    return Err(InputError::field(path, "height.correlation_m", "positive"));
+                finite(path, "height.rough.amplitude_m", &[*amplitude_m])?;
+                if !(*correlation_m > 0.0 && correlation_m.is_finite()) {
+                    return Err(InputError::field(
+                        path,
+                        "height.rough.correlation_m",
+                        format!("a positive number, got {correlation_m}"),
+                    ));
                 }
                 generate::rough(*size_m, c, *seed, *amplitude_m, *correlation_m)
             }
@@ -190,6 +221,20 @@ impl Terrain {
                 boulders_m,
             } => {
                 size_ok(generate::MARS_YARD_SIZE_M)?;
+                for (k, b) in boards_m.iter().enumerate() {
+                    finite(path, &format!("height.mars-yard.boards_m[{k}]"), b)?;
+                }
+                for (k, b) in boulders_m.iter().enumerate() {
+                    let field = format!("height.mars-yard.boulders_m[{k}]");
+                    finite(path, &field, b)?;
+                    if !(b[2] > 0.0) {
+                        return Err(InputError::field(
+                            path,
+                            field,
+                            format!("a positive radius, got {}", b[2]),
+                        ));
+                    }
+                }
                 boulders = boulders_m
                     .iter()
                     .map(|b| ([b[0], b[1]], b[2]))
