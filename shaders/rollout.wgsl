@@ -517,7 +517,7 @@ fn physics(omega_cmd: f32) -> bool {
     let sr = att.w;
     let cy = cos(s.yaw);
     let sy = sin(s.yaw);
-    let lag = min(p.dt / p.motor_tau_s, 1.0);
+    let lag = 1.0 - exp_approx(-p.dt / p.motor_tau_s);
     for (var i = 0u; i < n; i++) {
         s.u[i] += (clamp(uc[i], -p.max_speed_mps, p.max_speed_mps) - s.u[i]) * lag;
     }
@@ -652,13 +652,19 @@ fn physics(omega_cmd: f32) -> bool {
         }
         long_residual(n, v, omega, v_n, grav_x);
     }
+    // The heading at the middle of the step (the twin's `integrate`).
+    let half = 0.5 * omega * p.dt;
+    let ch = 1.0 - 0.5 * half * half;
+    let sh = half * (1.0 - half * half / 6.0);
+    let cm = cy * ch - sy * sh;
+    let sm = sy * ch + cy * sh;
     let v_y = -sgn_req * beta * abs(v);
     let vh = v * cp;
-    s.x += (cy * vh - sy * v_y) * p.dt;
-    s.y += (sy * vh + cy * v_y) * p.dt;
+    s.x += (cm * vh - sm * v_y) * p.dt;
+    s.y += (sm * vh + cm * v_y) * p.dt;
     s.yaw = wrap_angle(s.yaw + omega * p.dt);
     let accel_raw = clamp((v - v_n) / p.dt, -0.5 * g, 0.5 * g);
-    s.accel += (accel_raw - s.accel) * min(p.dt / ACCEL_TAU_S, 1.0);
+    s.accel += (accel_raw - s.accel) * (1.0 - exp_approx(-p.dt / ACCEL_TAU_S));
     s.v = v;
     s.v_y = v_y;
     s.omega = omega;

@@ -69,7 +69,11 @@ fn no_latency_at_the_step_rate_is_control_every_step() {
 fn commands_hold_for_a_period_and_arrive_after_the_latency() {
     let t = Terrain::load("mars-yard").unwrap();
     let rover = Rover::p3at();
-    let spec = BatchSpec::default();
+    // A step fine enough for several steps per period and a latency of many steps.
+    let spec = BatchSpec {
+        dt: 0.02,
+        ..Default::default()
+    };
     let timing = Timing::new(&rover.follower, spec.dt).unwrap();
     assert!(timing.period_steps > 5.0 && timing.latency_steps >= 11);
     let b = Batch::new(&t, &rover, &[yard_path(&t, "curvy-ccw")], &spec).unwrap();

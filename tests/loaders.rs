@@ -103,6 +103,36 @@ fn truncated_geotiff_is_an_error_naming_the_file() {
     assert!(e.to_string().contains("cut.tif"));
 }
 
+/// A 16384 x 16384 Deflate TIFF of zeros (a few hundred KB on disk, 268 million samples):
+/// refused from its header before a byte is decoded, naming the file and the budget.
+#[test]
+fn a_small_file_of_a_huge_raster_is_refused_before_decoding() {
+    let (w, h) = (16384u32, 16384u32);
+    let mut buf = Cursor::new(Vec::new());
+    {
+        let mut enc = TiffEncoder::new(&mut buf)
+            .unwrap()
+            .with_compression(Compression::Deflate(compression::DeflateLevel::Fast));
+        // The whole image at once: tiff 0.10's `write_strip` alone leaves the data
+        // uncompressed under a Deflate tag.
+        enc.write_image::<colortype::Gray8>(w, h, &vec![0u8; (w * h) as usize])
+            .unwrap();
+    }
+    let bytes = buf.into_inner();
+    assert!(bytes.len() < 4 << 20, "{} bytes", bytes.len());
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("huge.tif"), &bytes).unwrap();
+    let m = "name = \"h\"\ncell_m = 1\n[height.file]\npath = \"huge.tif\"\n[soil]\ndefault = \"roams-sand\"\n";
+    std::fs::write(dir.path().join("h.toml"), m).unwrap();
+    let e = Terrain::load(dir.path().join("h.toml").to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("huge.tif") && e.contains("16384 x 16384") && e.contains("67108864 cells"),
+        "{e}"
+    );
+}
+
 fn png_bytes(w: u32, h: u32, depth: png::BitDepth, data: &[u8]) -> Vec<u8> {
     let mut out = Vec::new();
     {

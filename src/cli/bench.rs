@@ -24,6 +24,10 @@ pub struct BenchArgs {
     /// Also run the rollout-scaling workload up to this many rollouts (0: skip).
     #[arg(long, value_parser = super::numbers::count(0, hfta::rollout::MAX_ROLLOUTS as u64), default_value_t = 0)]
     scaling_max: usize,
+    /// Also run the time-step study: the hfta-512 candidates at dt 0.005 to 0.08 s against
+    /// 0.0025 s (energy and path error per rollout, median and p95, and outcome agreement).
+    #[arg(long)]
+    dt_study: bool,
     /// Only the camera workload instead: time per frame of the overhead-camera localizer at
     /// 320x240 and 640x480 on one thread (feature `vision`).
     #[arg(long)]
@@ -125,6 +129,16 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             });
         }
     }
+    let dt_study = if a.dt_study {
+        Some(run_dt_study(
+            &t,
+            &req.rover,
+            &m.planned.candidates,
+            &mut backend,
+        )?)
+    } else {
+        None
+    };
     if let Some(path) = &a.json {
         let report = bench::BenchReport {
             workload: format!("hfta-{}", a.candidates),
@@ -138,6 +152,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             runs: times,
             throughput: m.throughput,
             scaling,
+            dt_study,
         };
         hfta::io::write_json_atomic(path, &report)
             .with_context(|| format!("{}: cannot write", path.display()))?;
@@ -151,4 +166,60 @@ fn print_throughput(ind: &str, th: &Throughput) {
         "{ind}{} rollouts: {:.0} rollouts/s, {:.3e} wheel-steps/s, {:.0} simulated s per wall s",
         th.rollouts, th.rollouts_per_s, th.wheel_steps_per_s, th.sim_s_per_s
     );
+}
+
+/// The dt study on the plan's candidates, printed as a table.
+fn run_dt_study(
+    t: &Terrain,
+    rover: &hfta::rollout::Rover,
+    candidates: &[Vec<[f32; 2]>],
+    backend: &mut hfta::rollout::backend::Backend,
+) -> anyhow::Result<hfta::bench::dt_study::DtStudy> {
+    use hfta::bench::dt_study::{self, MAX_MEDIAN_REL, MAX_P95_REL, MIN_SAME_OUTCOME};
+    let paths: Vec<hfta::path::NamedPath> = candidates
+        .iter()
+        .enumerate()
+        .map(|(k, c)| hfta::path::NamedPath {
+            name: format!("cand{k}"),
+            points: c.clone(),
+        })
+        .collect();
+    let (reference, dts) = bench::DT_STUDY;
+    eprintln!(
+        "dt study: {} rollouts at dt {reference} s (reference) and {dts:?} s",
+        paths.len()
+    );
+    let s = dt_study::study(t, rover, &paths, reference, &dts, backend)?;
+    println!(
+        "dt study ({} rollouts against dt {} s, {:.2} s of rollouts; passes: median <= {}%, \
+         p95 <= {}%, outcomes >= {}% the same):",
+        s.rollouts,
+        s.reference_dt_s,
+        s.reference_wall_s,
+        MAX_MEDIAN_REL * 100.0,
+        MAX_P95_REL * 100.0,
+        MIN_SAME_OUTCOME * 100.0
+    );
+    println!(
+        "  {:>6} {:>8} {:>16} {:>16} {:>8} {:>7}",
+        "dt s", "wall s", "energy med/p95 %", "p.err med/p95 %", "same %", "passes"
+    );
+    for r in &s.rows {
+        println!(
+            "  {:>6} {:>8.3} {:>7.2} / {:>6.2} {:>7.2} / {:>6.2} {:>8.1} {:>7}",
+            r.dt_s,
+            r.wall_s,
+            r.energy_rel.median * 100.0,
+            r.energy_rel.p95 * 100.0,
+            r.path_error_rel.median * 100.0,
+            r.path_error_rel.p95 * 100.0,
+            r.same_outcome * 100.0,
+            if r.passes { "yes" } else { "no" }
+        );
+    }
+    match s.largest_passing_dt_s {
+        Some(dt) => println!("  largest passing dt: {dt} s"),
+        None => println!("  no dt passes"),
+    }
+    Ok(s)
 }

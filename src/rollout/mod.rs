@@ -151,7 +151,9 @@ pub struct BatchSpec {
 impl Default for BatchSpec {
     fn default() -> Self {
         Self {
-            dt: 0.02,
+            // The largest step of the dt study within its bounds on hfta-512 (`hfta bench
+            // --dt-study`, README "Time step").
+            dt: 0.04,
             soil_samples: 1,
             soil_seed: 7,
             spacing_m: 0.0,

@@ -474,7 +474,7 @@ fn physics_lanes<const L: usize>(
     let v_n: V<L> = map(|l| st[l].v);
     let omega_n: V<L> = map(|l| st[l].omega);
     // Motors.
-    let lag = (p.dt / p.motor_tau_s).min(1.0);
+    let lag = 1.0 - exp_approx(-p.dt / p.motor_tau_s);
     for i in 0..n {
         for l in 0..L {
             wh.u[i][l] += (ucmd[i][l].clamp(-p.max_speed_mps, p.max_speed_mps) - wh.u[i][l]) * lag;

@@ -322,7 +322,9 @@ pub fn physics(
     let p = inp.params;
     let n = p.n_wheels as usize;
     let (cp, sp, cr, sr) = (att.cp, att.sp, att.cr, att.sr);
-    let lag = (p.dt / p.motor_tau_s).min(1.0);
+    // The motors' first-order lag, discretized exactly (explicit Euler, dt / tau, would
+    // make the response, and the energy of every transient, depend on dt).
+    let lag = 1.0 - exp_approx(-p.dt / p.motor_tau_s);
     for i in 0..n {
         s.u[i] += (ucmd[i].clamp(-p.max_speed_mps, p.max_speed_mps) - s.u[i]) * lag;
     }
@@ -511,7 +513,12 @@ pub(crate) fn integrate(
         sgn_req,
         v_n,
     } = r;
-    let (cy, sy) = (att.cy, att.sy);
+    // The heading at the middle of the step (the start's turned by omega dt / 2, its cosine
+    // and sine by their Taylor series, exact to 1e-7 for a half-turn of 0.1 rad): the pose is
+    // then second order in dt, where the start's heading lagged every turn by half a step.
+    let half = 0.5 * omega * p.dt;
+    let (ch, sh) = (1.0 - 0.5 * half * half, half * (1.0 - half * half / 6.0));
+    let (cy, sy) = (att.cy * ch - att.sy * sh, att.sy * ch + att.cy * sh);
     let v_y = -sgn_req * beta * v.abs();
     let vh = v * att.cp;
     s.x += (cy * vh - sy * v_y) * p.dt;
@@ -520,7 +527,7 @@ pub(crate) fn integrate(
     // Load transfer sees the acceleration through a 0.2 s low-pass (the body's suspension);
     // the raw step-to-step value is too noisy near standstill.
     let accel_raw = ((v - v_n) / p.dt).clamp(-0.5 * g, 0.5 * g);
-    s.accel += (accel_raw - s.accel) * (p.dt / ACCEL_TAU_S).min(1.0);
+    s.accel += (accel_raw - s.accel) * (1.0 - exp_approx(-p.dt / ACCEL_TAU_S));
     s.v = v;
     s.v_y = v_y;
     s.omega = omega;

@@ -1,8 +1,10 @@
 //! The performance workloads, shared by `hfta bench` and `benches/` (`docs/architecture.md`):
-//! `hfta-512` (hemisphere, rocky8, 512 candidates x 20 m, dt 0.02 s, the whole plan) and
+//! `hfta-512` (hemisphere, rocky8, 512 candidates x 20 m at the default dt, 0.04 s, the whole plan) and
 //! `rollout-scaling` (64 .. 65536 rollouts of the hfta-512 candidates, repeated).
 
 use serde::Serialize;
+
+pub mod dt_study;
 
 use crate::path::NamedPath;
 use crate::pipeline::{PlanRequest, StageTimes, Throughput};
@@ -113,7 +115,12 @@ pub struct BenchReport {
     pub throughput: Throughput,
     /// The rollout-scaling workload, when run.
     pub scaling: Vec<ScalingRow>,
+    /// The time-step study, when run (`--dt-study`).
+    pub dt_study: Option<dt_study::DtStudy>,
 }
+
+/// The time steps of the dt study, s: the reference, then the ones compared with it.
+pub const DT_STUDY: (f32, [f32; 5]) = (0.0025, [0.005, 0.01, 0.02, 0.04, 0.08]);
 
 #[cfg(test)]
 mod tests {
