@@ -104,6 +104,10 @@ pub fn smooth(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(100)
+        .tol_gap_abs(1e-6)
+        .tol_gap_rel(1e-6)
+        .tol_feas(1e-6)
+        .iterative_refinement_enable(false)
         .build()
         .expect("valid settings");
     let fail = |status| Smoothed {
@@ -170,38 +174,31 @@ fn box_bounds(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -
 }
 
 /// The objective 1/2 x'Px + q'x of `|x - p|^2 + lambda |D x|^2` (D: second differences),
-/// P upper-triangular, x interleaved (x0, y0, x1, ...).
+/// P upper-triangular, x interleaved (x0, y0, x1, ...), built column by column: P is banded,
+/// each variable couples to its own axis two points either side.
 fn objective(points: &[[f32; 2]], smoothness: f64) -> (CscMatrix<f64>, Vec<f64>) {
     let n = points.len();
     let nv = 2 * n;
-    // P = 2 (lambda D'D + I), upper triangle, per axis.
-    let mut ptri: std::collections::BTreeMap<(usize, usize), f64> = Default::default();
-    for i in 0..n {
-        for ax in 0..2 {
-            *ptri.entry((2 * i + ax, 2 * i + ax)).or_default() += 2.0;
-        }
-    }
+    // (D'D)[a][b] for points a <= b: the sum over the interior rows r (second differences at
+    // r - 1, r, r + 1) that touch both.
     let coef = [1.0, -2.0, 1.0];
-    for r in 1..n - 1 {
-        for (ka, &ca) in coef.iter().enumerate() {
-            for (kb, &cb) in coef.iter().enumerate() {
-                let (a, b) = (r - 1 + ka, r - 1 + kb);
-                if a <= b {
-                    for ax in 0..2 {
-                        *ptri.entry((2 * a + ax, 2 * b + ax)).or_default() +=
-                            2.0 * smoothness * ca * cb;
-                    }
-                }
+    let dtd = |a: usize, b: usize| -> f64 {
+        let (lo, hi) = (b.saturating_sub(1).max(1), (a + 1).min(n - 2));
+        (lo..=hi).map(|r| coef[a + 1 - r] * coef[b + 1 - r]).sum()
+    };
+    let (mut colptr, mut rowval, mut nzval) = (vec![0usize], vec![], vec![]);
+    for col in 0..nv {
+        let (b, ax) = (col / 2, col % 2);
+        for a in b.saturating_sub(2)..=b {
+            let v = 2.0 * smoothness * dtd(a, b) + if a == b { 2.0 } else { 0.0 };
+            if v != 0.0 {
+                rowval.push(2 * a + ax);
+                nzval.push(v);
             }
         }
+        colptr.push(rowval.len());
     }
-    let (mut pi, mut pj, mut pv) = (vec![], vec![], vec![]);
-    for ((i, j), v) in ptri {
-        pi.push(i);
-        pj.push(j);
-        pv.push(v);
-    }
-    let pmat = CscMatrix::new_from_triplets(nv, nv, pi, pj, pv);
+    let pmat = CscMatrix::new(nv, nv, colptr, rowval, nzval);
     let q: Vec<f64> = points
         .iter()
         .flat_map(|p| [-2.0 * p[0] as f64, -2.0 * p[1] as f64])
@@ -209,38 +206,33 @@ fn objective(points: &[[f32; 2]], smoothness: f64) -> (CscMatrix<f64>, Vec<f64>)
     (pmat, q)
 }
 
-/// Constraints A x + s = b: the endpoints fixed (4 equalities), then each interior point
-/// within its box (4 inequalities).
+/// Constraints A x + s = b: the endpoints fixed (4 equalities: x0, y0, then the last point's),
+/// then each interior point within its box (4 inequalities: x <= p + b, -x <= -(p - b), the
+/// same for y), built column by column.
 fn constraints(points: &[[f32; 2]], bounds: &[f64]) -> (CscMatrix<f64>, Vec<f64>) {
     let n = points.len();
-    // Constraints: 4 equalities, then 4 inequalities per interior point.
-    let (mut ai, mut aj, mut av, mut b) = (vec![], vec![], vec![], vec![]);
-    let mut row = 0;
-    for &k in &[0, n - 1] {
-        for ax in 0..2 {
-            ai.push(row);
-            aj.push(2 * k + ax);
-            av.push(1.0);
-            b.push(points[k][ax] as f64);
-            row += 1;
-        }
+    let rows = 4 + 4 * (n - 2);
+    let mut b = vec![0.0; rows];
+    for ax in 0..2 {
+        b[ax] = points[0][ax] as f64;
+        b[2 + ax] = points[n - 1][ax] as f64;
     }
-    for k in 1..n - 1 {
-        for ax in 0..2 {
+    let (mut colptr, mut rowval, mut nzval) = (vec![0usize], vec![], vec![]);
+    for col in 0..2 * n {
+        let (k, ax) = (col / 2, col % 2);
+        if k == 0 || k == n - 1 {
+            rowval.push(if k == 0 { ax } else { 2 + ax });
+            nzval.push(1.0);
+        } else {
+            let r = 4 + 4 * (k - 1) + 2 * ax;
             let c = points[k][ax] as f64;
-            ai.push(row);
-            aj.push(2 * k + ax);
-            av.push(1.0);
-            b.push(c + bounds[k]);
-            row += 1;
-            ai.push(row);
-            aj.push(2 * k + ax);
-            av.push(-1.0);
-            b.push(-(c - bounds[k]));
-            row += 1;
+            (b[r], b[r + 1]) = (c + bounds[k], -(c - bounds[k]));
+            rowval.extend([r, r + 1]);
+            nzval.extend([1.0, -1.0]);
         }
+        colptr.push(rowval.len());
     }
-    (CscMatrix::new_from_triplets(row, 2 * n, ai, aj, av), b)
+    (CscMatrix::new(rows, 2 * n, colptr, rowval, nzval), b)
 }
 
 #[cfg(test)]
@@ -266,6 +258,51 @@ mod tests {
         for (a, b) in s.points.iter().zip(&p) {
             assert!((a[0] - b[0]).abs() <= 1.0 + 1e-4 && (a[1] - b[1]).abs() <= 1.0 + 1e-4);
         }
+    }
+
+    /// The banded P built column by column is the objective's Hessian: x'Px / 2 equals
+    /// `|x|^2 + lambda |D x|^2` summed straight from the second differences, for random x.
+    #[test]
+    fn the_objective_matrix_is_the_smoothing_objective() {
+        let pts = zigzag(9);
+        let lambda = 3.5;
+        let (pmat, _) = objective(&pts, lambda);
+        let x: Vec<f64> = (0..18)
+            .map(|k| ((k * 37 % 11) as f64 - 5.0) * 0.3)
+            .collect();
+        // Upper triangle stored: x'Px = sum_diag + 2 sum_offdiag.
+        let mut quad = 0.0;
+        for col in 0..18 {
+            for k in pmat.colptr[col]..pmat.colptr[col + 1] {
+                let (row, v) = (pmat.rowval[k], pmat.nzval[k]);
+                quad += v * x[row] * x[col] * if row == col { 1.0 } else { 2.0 };
+            }
+        }
+        let mut want: f64 = x.iter().map(|v| v * v).sum();
+        for ax in 0..2 {
+            for r in 1..8 {
+                let d = x[2 * (r - 1) + ax] - 2.0 * x[2 * r + ax] + x[2 * (r + 1) + ax];
+                want += lambda * d * d;
+            }
+        }
+        assert!(
+            (quad / 2.0 - want).abs() < 1e-9 * want,
+            "{} vs {want}",
+            quad / 2.0
+        );
+        // And the constraints: A x against the endpoints and the boxes.
+        let bounds = vec![0.25; 9];
+        let (amat, b) = constraints(&pts, &bounds);
+        let mut ax = vec![0.0; b.len()];
+        for col in 0..18 {
+            for k in amat.colptr[col]..amat.colptr[col + 1] {
+                ax[amat.rowval[k]] += amat.nzval[k] * x[col];
+            }
+        }
+        assert_eq!(&ax[..4], &[x[0], x[1], x[16], x[17]]);
+        assert_eq!((ax[4], ax[5], ax[6]), (x[2], -x[2], x[3]));
+        assert_eq!(b[4], pts[1][0] as f64 + 0.25);
+        assert_eq!(b[5], -(pts[1][0] as f64 - 0.25));
     }
 
     #[test]
