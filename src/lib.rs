@@ -17,6 +17,7 @@ pub mod pipeline;
 pub mod plan;
 pub mod plan_file;
 pub mod pose;
+pub mod refine;
 pub mod rollout;
 pub mod terrain;
 pub mod vision;

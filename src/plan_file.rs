@@ -82,6 +82,10 @@ pub struct PlanFile {
     pub dstar: Vec<[f32; 2]>,
     /// The ranking, best first.
     pub ranking: Vec<Score>,
+    /// Per refinement iteration: rollouts spent, best and elite cost, the distribution's mean
+    /// and spread (one entry without refinement; none in files of older builds).
+    #[serde(default)]
+    pub refinement: Vec<crate::refine::IterationStats>,
 }
 
 impl PlanFile {
@@ -144,6 +148,7 @@ mod tests {
             throughput: Throughput::default(),
             dstar: vec![[0.5, 1.5], [5.5, 1.5]],
             ranking: vec![score],
+            refinement: vec![],
         };
         let dir = std::env::temp_dir().join(format!("hfta-planfile-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

@@ -5,6 +5,7 @@
 use serde::Serialize;
 
 pub mod dt_study;
+pub mod refine_study;
 
 use crate::path::NamedPath;
 use crate::pipeline::{PlanRequest, StageTimes, Throughput};

@@ -28,6 +28,11 @@ pub struct BenchArgs {
     /// 0.0025 s (energy and path error per rollout, median and p95, and outcome agreement).
     #[arg(long)]
     dt_study: bool,
+    /// Instead of the plan workload: the refinement study, 20 seeded random start/goal pairs
+    /// over hemisphere, bump-turns, rough-field and mars-yard (both rovers), 4 x 128 refined
+    /// against 512 one-shot candidates.
+    #[arg(long)]
+    refine_study: bool,
     /// Only the camera workload instead: time per frame of the overhead-camera localizer at
     /// 320x240 and 640x480 on one thread (feature `vision`).
     #[arg(long)]
@@ -71,6 +76,9 @@ fn camera() -> anyhow::Result<()> {
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     if a.camera {
         return camera();
+    }
+    if a.refine_study {
+        return refine_study(&a);
     }
     let t = Terrain::load("hemisphere").context("the shipped hemisphere terrain")?;
     let req = bench::hfta512_request(a.candidates.max(1));
@@ -222,4 +230,47 @@ fn run_dt_study(
         None => println!("  no dt passes"),
     }
     Ok(s)
+}
+
+/// The refinement study, printed as a table (and written with --json).
+fn refine_study(a: &BenchArgs) -> anyhow::Result<()> {
+    use hfta::bench::refine_study;
+    let mut backend = a.backend.select()?;
+    println!(
+        "refinement study: best cost (one-shot plan's references) of 4 x 128 refined against 512 one-shot candidates"
+    );
+    println!(
+        "  {:>3} {:<12} {:<7} {:>15} {:>15} {:>9} {:>9} {:>8}",
+        "#", "terrain", "rover", "start", "goal", "one-shot", "refined", "better"
+    );
+    let mut k = 0;
+    let rows = refine_study::study(20, 1, 4, 128, &mut backend, &mut |r| {
+        k += 1;
+        println!(
+            "  {:>3} {:<12} {:<7} {:>15} {:>15} {:>9.4} {:>9.4} {:>7.1}%",
+            k,
+            r.terrain,
+            r.rover,
+            format!("{:.1},{:.1}", r.start[0], r.start[1]),
+            format!("{:.1},{:.1}", r.goal[0], r.goal[1]),
+            r.one_shot,
+            r.refined,
+            100.0 * r.improvement()
+        );
+    })?;
+    let lower = rows.iter().filter(|r| r.refined < r.one_shot).count();
+    let higher = rows.iter().filter(|r| r.refined > r.one_shot).count();
+    let mut imp: Vec<f32> = rows.iter().map(|r| r.improvement()).collect();
+    imp.sort_by(f32::total_cmp);
+    println!(
+        "  refined lower on {lower} of {} pairs, higher on {higher}; median improvement {:.1}%",
+        rows.len(),
+        100.0 * imp[imp.len() / 2]
+    );
+    if let Some(path) = &a.json {
+        hfta::io::write_json_atomic(path, &rows)
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
 }

@@ -5,10 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use hfta::pipeline::{self, PlanOutcome, PlanRequest};
+use hfta::pipeline::{PlanOutcome, PlanRequest};
 use hfta::plan::PlanParams;
 use hfta::plan::perturb::PerturbParams;
 use hfta::plan::smooth::SmoothParams;
+use hfta::refine::{self, IterationStats, RefineParams};
 use hfta::rollout::cost::{self, Score};
 use hfta::viz::{self, Canvas, plot};
 
@@ -50,6 +51,24 @@ pub struct PlanArgs {
     /// Rows of the ranking to print.
     #[arg(long, default_value_t = 12)]
     pub top: usize,
+    /// Iterations of the refinement, the one-shot candidates included (1: none): each next
+    /// one draws --population candidates from a distribution over the perturbation shapes
+    /// refitted to the best so far (cross-entropy method), smooths and rolls them out.
+    #[arg(long, value_parser = super::numbers::count(1, 64), default_value_t = 1)]
+    pub iterations: usize,
+    /// Candidates per refining iteration (default: --candidates).
+    #[arg(long, value_parser = super::numbers::candidates())]
+    pub population: Option<usize>,
+    /// Best candidates the distribution refits to (default: a sixteenth of the population).
+    #[arg(long, value_parser = super::numbers::count(1, hfta::plan::MAX_CANDIDATES as u64))]
+    pub elites: Option<usize>,
+    /// Rollouts in all, split evenly over the iterations (sets --candidates and
+    /// --population to budget / (iterations x soil samples)).
+    #[arg(long, value_parser = super::numbers::count(2, hfta::rollout::MAX_ROLLOUTS as u64))]
+    pub budget: Option<usize>,
+    /// Best cost against rollouts spent, when refining.
+    #[arg(long, default_value = "plan-refine.png")]
+    pub refine_png: PathBuf,
 }
 
 impl PlanArgs {
@@ -65,16 +84,44 @@ impl PlanArgs {
     }
 }
 
+/// The candidates of iteration 0 and the refinement's knobs, from --candidates, --iterations,
+/// --population, --elites and --budget.
+fn refinement(a: &PlanArgs) -> anyhow::Result<(usize, RefineParams)> {
+    let samples = a.rollout.soil_samples;
+    let (first, population) = match a.budget {
+        Some(b) => {
+            let per = b / (a.iterations * samples);
+            anyhow::ensure!(
+                per >= 2,
+                "--budget {b}: {} iterations x {samples} soil samples leave {per} candidates \
+                 per iteration; expected 2 or more",
+                a.iterations
+            );
+            (per, per)
+        }
+        None => (a.candidates, a.population.unwrap_or(a.candidates)),
+    };
+    let rp = RefineParams {
+        iterations: a.iterations,
+        population,
+        elites: a.elites.unwrap_or(RefineParams::default_elites(population)),
+        seed: a.seed,
+        ..Default::default()
+    };
+    Ok((first, rp))
+}
+
 pub fn run(a: PlanArgs) -> anyhow::Result<()> {
     let t = hfta::terrain::Terrain::load(&a.terrain.terrain)
         .with_context(|| format!("loading terrain `{}`", a.terrain.terrain))?;
     let t = a.rollout.apply_soil(t)?;
+    let (first, rp) = refinement(&a)?;
     let req = PlanRequest {
         start: a.start.0,
         goal: a.goal.0,
         plan: PlanParams {
             perturb: PerturbParams {
-                count: a.candidates.max(1),
+                count: first,
                 seed: a.seed,
                 ..Default::default()
             },
@@ -109,13 +156,61 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
                 }
             }
             last_pct = pct;
+        } else if stage == "refinement" {
+            eprintln!("  refinement iteration {done}/{total} done");
         } else {
             eprintln!("  {stage} done");
         }
     };
     let mut backend = a.rollout.backend()?;
-    let out = pipeline::plan(&t, &req, &mut backend, &mut progress).context("planning")?;
-    report(&a, &t, &req, &out)
+    let (out, iterations) =
+        refine::plan(&t, &req, &rp, &mut backend, &mut progress).context("planning")?;
+    report(&a, &t, &req, &out, iterations)
+}
+
+/// The refinement's progress: a line per iteration, and best cost against rollouts spent.
+fn report_refinement(a: &PlanArgs, its: &[IterationStats]) -> anyhow::Result<()> {
+    println!("refinement (best and elite-mean cost, iteration 0's references):");
+    println!(
+        "  {:>4} {:>9} {:>10} {:>9} {:>11}",
+        "it", "rollouts", "candidates", "best", "elite mean"
+    );
+    for s in its {
+        println!(
+            "  {:>4} {:>9} {:>10} {:>9.4} {:>11.4}",
+            s.iteration, s.rollouts, s.candidates, s.best, s.elite_mean
+        );
+    }
+    let best: Vec<(f32, f32)> = its.iter().map(|s| (s.rollouts as f32, s.best)).collect();
+    let elite: Vec<(f32, f32)> = its
+        .iter()
+        .map(|s| (s.rollouts as f32, s.elite_mean))
+        .collect();
+    let axes = plot::line_plot(
+        &a.refine_png,
+        &[
+            plot::Series {
+                xy: &elite,
+                color: [150, 150, 220],
+            },
+            plot::Series {
+                xy: &best,
+                color: [30, 30, 200],
+            },
+        ],
+        700,
+        360,
+    )
+    .map_err(anyhow::Error::msg)?;
+    println!(
+        "wrote {} (best cost dark blue, elite mean light, against rollouts {:.0}..{:.0}; cost {:.3}..{:.3})",
+        a.refine_png.display(),
+        axes.x.0,
+        axes.x.1,
+        axes.y.0,
+        axes.y.1
+    );
+    Ok(())
 }
 
 fn report(
@@ -123,7 +218,11 @@ fn report(
     t: &hfta::terrain::Terrain,
     req: &PlanRequest,
     out: &PlanOutcome,
+    iterations: Vec<IterationStats>,
 ) -> anyhow::Result<()> {
+    if iterations.len() > 1 {
+        report_refinement(a, &iterations)?;
+    }
     let tm = &out.times;
     let th = &out.throughput;
     println!(
@@ -177,6 +276,7 @@ fn report(
         throughput: out.throughput,
         dstar: out.planned.dstar.clone(),
         ranking: out.scores.clone(),
+        refinement: iterations,
     };
     file.write(&a.out)
         .with_context(|| format!("{}: cannot write", a.out.display()))?;

@@ -1,11 +1,11 @@
 //! Planning: D* Lite over the triage map, perturbed candidates, QP smoothing.
 
+pub mod candidates;
 pub mod corridor;
 pub mod dstar;
 pub mod perturb;
 pub mod smooth;
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::terrain::maps::{Maps, Triage};
@@ -146,6 +146,11 @@ pub struct Planned {
     pub candidates: Vec<Vec<[f32; 2]>>,
     /// Smoothing outcome per candidate (`None` when smoothing is off).
     pub qp_status: Vec<Option<QpStatus>>,
+    /// Each candidate's perturbation (candidate 0: none).
+    pub shapes: Vec<perturb::Shape>,
+    /// Where more candidates come from (the refinement draws there).
+    #[serde(skip)]
+    pub space: candidates::CandidateSpace,
 }
 
 /// D* cell weights from goodness and triage; cells in `inflated` are blocked.
@@ -241,36 +246,26 @@ pub fn plan(
     if dstar.len() == 2 && dstar[0] == dstar[1] {
         dstar.pop();
     }
-    let free = |p: [f32; 2]| {
-        inflated
-            .cell_of(p)
-            .is_some_and(|(i, j)| !*inflated.at(i, j))
-    };
     let base = crate::path::resample(&dstar, pp.spacing_m);
-    let candidates = perturb::perturb(&base, &maps.goodness, &free, &pp.perturb);
-    let (candidates, qp_status) = match &pp.smooth {
-        None => {
-            let n = candidates.len();
-            (candidates, vec![None; n])
-        }
-        Some(sp) => {
-            let sp = SmoothParams {
-                margin_m: pp.clearance_m,
-                ..*sp
-            };
-            let smoothed: Vec<smooth::Smoothed> = candidates
-                .par_iter()
-                .map(|c| smooth::smooth(c, &clearance, &sp))
-                .collect();
-            let status = smoothed.iter().map(|s| Some(s.status)).collect();
-            (smoothed.into_iter().map(|s| s.points).collect(), status)
-        }
+    let frame = perturb::Frame::new(&base, &maps.goodness, &pp.perturb);
+    let shapes = perturb::shapes(&frame, &pp.perturb);
+    let space = candidates::CandidateSpace {
+        frame,
+        inflated,
+        clearance_m: clearance,
+        smooth: pp.smooth.map(|sp| SmoothParams {
+            margin_m: pp.clearance_m,
+            ..sp
+        }),
     };
+    let (candidates, qp_status) = space.paths(&shapes);
     Ok(Planned {
         dstar,
         dstar_cost: cost,
         expanded: ds.expanded(),
         candidates,
         qp_status,
+        shapes,
+        space,
     })
 }

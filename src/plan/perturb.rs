@@ -37,7 +37,183 @@ impl Default for PerturbParams {
     }
 }
 
-/// Generate candidates from `base` (already resampled to a fine, even spacing).
+/// One candidate's perturbation: the amplitudes of the three sine modes of the lateral
+/// displacement, and the signed height of the detour bulge (0: none), metres.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Shape {
+    /// `a_m` of `sum_m a_m sin(m pi s)`, m = 1, 2, 3.
+    pub modes_m: [f32; 3],
+    /// Height of the raised-cosine detour around the worst stretch (sign: side).
+    pub detour_m: f32,
+}
+
+impl Shape {
+    /// The parameters as one vector (modes, then detour), for the refinement's distribution.
+    pub fn to_array(self) -> [f32; 4] {
+        [
+            self.modes_m[0],
+            self.modes_m[1],
+            self.modes_m[2],
+            self.detour_m,
+        ]
+    }
+    /// From [`Self::to_array`]'s layout.
+    pub fn from_array(v: [f32; 4]) -> Self {
+        Self {
+            modes_m: [v[0], v[1], v[2]],
+            detour_m: v[3],
+        }
+    }
+}
+
+/// The base path's frame for displacing it: arc length, normals, the amplitude scale and the
+/// worst stretch (the lowest mean goodness over ~15% of the path) the detours bulge around.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    base: Vec<[f32; 2]>,
+    s: Vec<f32>,
+    total: f32,
+    normals: Vec<[f32; 2]>,
+    /// Largest lateral amplitude, m.
+    pub amplitude_m: f32,
+    worst_u: f32,
+    half_u: f32,
+}
+
+impl Frame {
+    /// The frame of `base` (resampled to a fine, even spacing) over `goodness`.
+    pub fn new(base: &[[f32; 2]], goodness: &Grid<f32>, pp: &PerturbParams) -> Self {
+        let n = base.len();
+        let mut s = vec![0.0f32; n];
+        for k in 1..n {
+            s[k] = s[k - 1] + crate::path::dist(base[k - 1], base[k]);
+        }
+        let total = s.last().copied().unwrap_or(0.0).max(1e-6);
+        let normals: Vec<[f32; 2]> = (0..n)
+            .map(|k| {
+                let (a, b) = (base[k.saturating_sub(1)], base[(k + 1).min(n - 1)]);
+                let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
+                let l = (tx * tx + ty * ty).sqrt().max(1e-9);
+                [-ty / l, tx / l]
+            })
+            .collect();
+        let amplitude_m = if pp.amplitude_m > 0.0 {
+            pp.amplitude_m
+        } else {
+            (0.15 * total).min(4.0)
+        };
+        let g_at = |p: [f32; 2]| {
+            goodness
+                .cell_of(p)
+                .map(|(i, j)| *goodness.at(i, j))
+                .unwrap_or(0.0)
+        };
+        let w = (n / 7).max(1);
+        let gs: Vec<f32> = base.iter().map(|&p| g_at(p)).collect();
+        let (mut worst_c, mut worst_g) = (n / 2, f32::INFINITY);
+        for c in w..n.saturating_sub(w) {
+            let m: f32 = gs[c - w..c + w].iter().sum::<f32>() / (2 * w) as f32;
+            if m < worst_g {
+                worst_g = m;
+                worst_c = c;
+            }
+        }
+        Self {
+            base: base.to_vec(),
+            worst_u: s[worst_c.min(n.saturating_sub(1))] / total,
+            half_u: (2.0 * w as f32 / n as f32).max(0.1),
+            s,
+            total,
+            normals,
+            amplitude_m,
+        }
+    }
+
+    /// The base path.
+    pub fn base(&self) -> &[[f32; 2]] {
+        &self.base
+    }
+
+    /// The base path displaced by `shape`; where that touches a blocked cell (`free` false at a
+    /// point or a segment's midpoint) the displacement is halved until it does not, down to
+    /// the base path itself.
+    pub fn candidate(&self, shape: &Shape, free: &dyn Fn([f32; 2]) -> bool) -> Vec<[f32; 2]> {
+        if self.base.len() < 3 {
+            return self.base.clone();
+        }
+        let pi = std::f32::consts::PI;
+        let disp: Vec<f32> = self
+            .s
+            .iter()
+            .map(|&si| {
+                let u = si / self.total;
+                let mut d = shape.modes_m[0] * (pi * u).sin()
+                    + shape.modes_m[1] * (2.0 * pi * u).sin()
+                    + shape.modes_m[2] * (3.0 * pi * u).sin();
+                let x = (u - self.worst_u) / self.half_u;
+                if shape.detour_m != 0.0 && x.abs() < 1.0 {
+                    d += shape.detour_m
+                        * 0.5
+                        * (1.0 + (pi * x).cos())
+                        * (4.0 * u * (1.0 - u)).min(1.0);
+                }
+                d
+            })
+            .collect();
+        let mut scale = 1.0f32;
+        loop {
+            let c: Vec<[f32; 2]> = (0..self.base.len())
+                .map(|i| {
+                    [
+                        self.base[i][0] + self.normals[i][0] * disp[i] * scale,
+                        self.base[i][1] + self.normals[i][1] * disp[i] * scale,
+                    ]
+                })
+                .collect();
+            let ok = c.iter().all(|&p| free(p))
+                && c.windows(2)
+                    .all(|w| free([(w[0][0] + w[1][0]) * 0.5, (w[0][1] + w[1][1]) * 0.5]));
+            if ok {
+                return c;
+            }
+            scale *= 0.5;
+            if scale < 0.01 {
+                return self.base.clone();
+            }
+        }
+    }
+}
+
+/// The seeded shapes of candidates `0..count`: candidate 0 is the base path (no
+/// displacement); candidate `k` draws `a_m ~ U(-A, A) / m` and, with probability
+/// `detour_share`, a detour of `U(0.5, 1.5) A` on alternating sides.
+pub fn shapes(frame: &Frame, pp: &PerturbParams) -> Vec<Shape> {
+    let amp = frame.amplitude_m;
+    (0..pp.count)
+        .map(|k| {
+            if k == 0 {
+                return Shape::default();
+            }
+            let mut rng =
+                ChaCha8Rng::seed_from_u64(pp.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k as u64);
+            let a: [f32; 3] = [
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-0.5..0.5),
+                rng.random_range(-0.333..0.333),
+            ];
+            let detour = rng.random::<f32>() < pp.detour_share;
+            let side = if k % 2 == 0 { 1.0 } else { -1.0 };
+            let d_amp = rng.random_range(0.5f32..1.5) * amp * side;
+            Shape {
+                modes_m: a.map(|x| x * amp),
+                detour_m: if detour { d_amp } else { 0.0 },
+            }
+        })
+        .collect()
+}
+
+/// Generate candidates from `base` (already resampled to a fine, even spacing): the paths of
+/// [`shapes`] in `base`'s [`Frame`], with their shapes.
 ///
 /// `free(p)` says whether world point `p` is traversable; `goodness` locates the worst stretch
 /// for the detours.
@@ -46,112 +222,21 @@ pub fn perturb(
     goodness: &Grid<f32>,
     free: &dyn Fn([f32; 2]) -> bool,
     pp: &PerturbParams,
-) -> Vec<Vec<[f32; 2]>> {
-    let n = base.len();
-    let mut out = Vec::with_capacity(pp.count);
-    if pp.count == 0 {
-        return out;
-    }
-    out.push(base.to_vec());
-    if n < 3 {
-        while out.len() < pp.count {
-            out.push(base.to_vec());
-        }
-        return out;
-    }
-    // Arc length and unit normals of the base path.
-    let mut s = vec![0.0f32; n];
-    for k in 1..n {
-        s[k] = s[k - 1] + crate::path::dist(base[k - 1], base[k]);
-    }
-    let total = s[n - 1].max(1e-6);
-    let normals: Vec<[f32; 2]> = (0..n)
-        .map(|k| {
-            let (a, b) = (base[k.saturating_sub(1)], base[(k + 1).min(n - 1)]);
-            let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
-            let l = (tx * tx + ty * ty).sqrt().max(1e-9);
-            [-ty / l, tx / l]
+) -> (Vec<Vec<[f32; 2]>>, Vec<Shape>, Frame) {
+    let frame = Frame::new(base, goodness, pp);
+    let shapes = shapes(&frame, pp);
+    let paths = shapes
+        .iter()
+        .enumerate()
+        .map(|(k, sh)| {
+            if k == 0 {
+                base.to_vec()
+            } else {
+                frame.candidate(sh, free)
+            }
         })
         .collect();
-    let amp = if pp.amplitude_m > 0.0 {
-        pp.amplitude_m
-    } else {
-        (0.15 * total).min(4.0)
-    };
-    // Worst stretch: lowest mean goodness over a window of ~15% of the path.
-    let g_at = |p: [f32; 2]| {
-        goodness
-            .cell_of(p)
-            .map(|(i, j)| *goodness.at(i, j))
-            .unwrap_or(0.0)
-    };
-    let w = (n / 7).max(1);
-    let gs: Vec<f32> = base.iter().map(|&p| g_at(p)).collect();
-    let (mut worst_c, mut worst_g) = (n / 2, f32::INFINITY);
-    for c in w..n.saturating_sub(w) {
-        let m: f32 = gs[c - w..c + w].iter().sum::<f32>() / (2 * w) as f32;
-        if m < worst_g {
-            worst_g = m;
-            worst_c = c;
-        }
-    }
-    let (sc, half) = (
-        s[worst_c] / total,
-        (2.0 * w as f32 * total / n as f32 / total).max(0.1),
-    );
-    for k in 1..pp.count {
-        let mut rng =
-            ChaCha8Rng::seed_from_u64(pp.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k as u64);
-        let a: [f32; 3] = [
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-0.5..0.5),
-            rng.random_range(-0.333..0.333),
-        ];
-        let detour = rng.random::<f32>() < pp.detour_share;
-        let side = if k % 2 == 0 { 1.0 } else { -1.0 };
-        let d_amp = rng.random_range(0.5f32..1.5) * amp * side;
-        let disp: Vec<f32> = s
-            .iter()
-            .map(|&si| {
-                let u = si / total;
-                let pi = std::f32::consts::PI;
-                let mut d = amp
-                    * (a[0] * (pi * u).sin()
-                        + a[1] * (2.0 * pi * u).sin()
-                        + a[2] * (3.0 * pi * u).sin());
-                if detour {
-                    let x = (u - sc) / half;
-                    if x.abs() < 1.0 {
-                        d += d_amp * 0.5 * (1.0 + (pi * x).cos()) * (4.0 * u * (1.0 - u)).min(1.0);
-                    }
-                }
-                d
-            })
-            .collect();
-        let mut scale = 1.0f32;
-        let cand = loop {
-            let c: Vec<[f32; 2]> = (0..n)
-                .map(|i| {
-                    [
-                        base[i][0] + normals[i][0] * disp[i] * scale,
-                        base[i][1] + normals[i][1] * disp[i] * scale,
-                    ]
-                })
-                .collect();
-            let ok = c.iter().all(|&p| free(p))
-                && c.windows(2)
-                    .all(|w| free([(w[0][0] + w[1][0]) * 0.5, (w[0][1] + w[1][1]) * 0.5]));
-            if ok {
-                break c;
-            }
-            scale *= 0.5;
-            if scale < 0.01 {
-                break base.to_vec();
-            }
-        };
-        out.push(cand);
-    }
-    out
+    (paths, shapes, frame)
 }
 
 #[cfg(test)]
@@ -176,8 +261,10 @@ mod tests {
             seed: 3,
             ..Default::default()
         };
-        let a = perturb(&base, &g, &free, &pp);
-        let b = perturb(&base, &g, &free, &pp);
+        let (a, shapes, _) = perturb(&base, &g, &free, &pp);
+        let (b, _, _) = perturb(&base, &g, &free, &pp);
+        assert_eq!(shapes.len(), 40);
+        assert_eq!(shapes[0], Shape::default());
         assert_eq!(a, b);
         assert_eq!(a.len(), 40);
         for c in &a {

@@ -95,7 +95,8 @@ pub fn hfta_cost(energy_j: f32, path_error_ms: f32, refs: (f32, f32), w: CostWei
     (w.energy * energy_j / refs.0 + w.path_error * path_error_ms / refs.1) / wsum
 }
 
-/// Rank candidates from their rollouts (`results[c * samples + k]`).
+/// Rank candidates from their rollouts (`results[c * samples + k]`), against the
+/// [`references`] of these results.
 pub fn rank(
     results: &[RolloutResult],
     names: &[String],
@@ -103,7 +104,19 @@ pub fn rank(
     w: CostWeights,
     by: RankBy,
 ) -> Vec<Score> {
-    let refs = references(results);
+    rank_with_refs(results, names, samples, w, by, references(results))
+}
+
+/// [`rank`] against given references (energy J, path error m s), so rankings of different
+/// sets of rollouts compare (the refinement keeps those of its first iteration).
+pub fn rank_with_refs(
+    results: &[RolloutResult],
+    names: &[String],
+    samples: usize,
+    w: CostWeights,
+    by: RankBy,
+    refs: (f32, f32),
+) -> Vec<Score> {
     let cost = |r: &RolloutResult| -> f32 {
         if r.outcome.failed() {
             FAIL_COST
