@@ -7,13 +7,16 @@
 #   xvfb x11-apps imagemagick        : a virtual display for the window tests and a screenshot tool
 # With --gamepad (the `gamepad` feature: gilrs):
 #   libudev-dev pkg-config           : gilrs finds gamepads through udev
+# With --gdal (the GeoJSON test reads hfta's output back with an independent reader):
+#   gdal-bin                         : ogrinfo
 set -euo pipefail
 pkgs=(mesa-vulkan-drivers libvulkan1)
 for arg in "$@"; do
   case "$arg" in
     --vision) pkgs+=(libopencv-dev clang libclang-dev xvfb x11-apps imagemagick) ;;
     --gamepad) pkgs+=(libudev-dev pkg-config) ;;
-    *) echo "setup-system: unknown option $arg (expected --vision or --gamepad)" >&2; exit 2 ;;
+    --gdal) pkgs+=(gdal-bin) ;;
+    *) echo "setup-system: unknown option $arg (expected --vision, --gamepad or --gdal)" >&2; exit 2 ;;
   esac
 done
 missing=()

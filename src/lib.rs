@@ -11,6 +11,7 @@
 
 pub mod bench;
 pub mod control;
+pub mod geojson;
 pub mod io;
 pub mod path;
 pub mod pipeline;

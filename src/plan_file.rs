@@ -86,6 +86,18 @@ pub struct PlanFile {
     /// and spread (one entry without refinement; none in files of older builds).
     #[serde(default)]
     pub refinement: Vec<crate::refine::IterationStats>,
+    /// The DEM's coordinate system and the chosen path in it, when the terrain has one.
+    #[serde(default)]
+    pub crs: Option<ChosenInCrs>,
+}
+
+/// The chosen path in the DEM's own coordinates.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ChosenInCrs {
+    /// How local metres map to the DEM's coordinates.
+    pub georef: crate::terrain::georef::GeoRef,
+    /// The chosen path's points: easting/northing, or lon/lat, in the DEM's units.
+    pub points: Vec<[f64; 2]>,
 }
 
 impl PlanFile {
@@ -149,6 +161,7 @@ mod tests {
             dstar: vec![[0.5, 1.5], [5.5, 1.5]],
             ranking: vec![score],
             refinement: vec![],
+            crs: None,
         };
         let dir = std::env::temp_dir().join(format!("hfta-planfile-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

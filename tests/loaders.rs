@@ -67,7 +67,9 @@ fn geotiff_sample_types_and_compressions() {
         let g = &r.heights;
         assert!(r.georeferenced, "{name}");
         assert_eq!((g.nx, g.ny, g.cell_m), (3, 2, 0.5));
-        assert_eq!(g.origin_w, [100.0, 199.0]);
+        // Local metres from the south-west corner; the tiepoint's coordinates in the GeoRef.
+        assert_eq!(g.origin_w, [0.0, 0.0]);
+        assert_eq!(r.georef.as_ref().unwrap().origin, [100.0, 199.0]);
         assert_eq!(*g.at(0, 1), 1.0, "{name}: north row first in the file");
         assert_eq!(*g.at(0, 0), 4.0);
         assert!(g.at(1, 0).is_nan(), "{name}: nodata");

@@ -9,7 +9,7 @@ use hfta::terrain::maps::{self, GoodnessParams, Maps, TriageThresholds};
 
 /// A world point given as `X,Y` in metres.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Point(pub [f32; 2]);
+pub struct Point(pub [f32; 2], pub [f64; 2]);
 
 impl FromStr for Point {
     type Err = String;
@@ -17,8 +17,8 @@ impl FromStr for Point {
         let (x, y) = s
             .split_once(',')
             .ok_or_else(|| format!("expected X,Y in metres, got `{s}`"))?;
-        let p = |v: &str| -> Result<f32, String> {
-            let f: f32 = v
+        let p = |v: &str| -> Result<f64, String> {
+            let f: f64 = v
                 .trim()
                 .parse()
                 .map_err(|_| format!("`{v}` is not a number"))?;
@@ -28,7 +28,11 @@ impl FromStr for Point {
                 Err(format!("`{v}` is not finite"))
             }
         };
-        Ok(Point([p(x)?, p(y)?]))
+        let (x, y) = (p(x)?, p(y)?);
+        if x.abs() > f32::MAX as f64 || y.abs() > f32::MAX as f64 {
+            return Err(format!("`{s}` is out of range"));
+        }
+        Ok(Point([x as f32, y as f32], [x, y]))
     }
 }
 

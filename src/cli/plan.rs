@@ -17,6 +17,27 @@ use hfta::plan_file::{Chosen, PlanFile, Prediction};
 
 use super::common::{Point, RolloutArgs, TerrainArgs};
 
+/// The plan as GeoJSON, written atomically.
+fn write_geojson(
+    path: &std::path::Path,
+    t: &hfta::terrain::Terrain,
+    out: &PlanOutcome,
+) -> anyhow::Result<()> {
+    let v = hfta::geojson::plan(t.georef.as_ref(), &out.planned.dstar, &out.scores, &|k| {
+        out.batch.path_points(k).to_vec()
+    })
+    .with_context(|| format!("--geojson {}", path.display()))?;
+    hfta::io::write_json_atomic(path, &v)
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    println!(
+        "wrote {} ({} LineStrings in WGS84 lon/lat from {})",
+        path.display(),
+        out.scores.len() + 1,
+        t.georef.as_ref().map_or("?", |g| g.crs.as_str())
+    );
+    Ok(())
+}
+
 /// Arguments of `hfta plan`.
 #[derive(clap::Args, Debug)]
 pub struct PlanArgs {
@@ -66,9 +87,47 @@ pub struct PlanArgs {
     /// --population to budget / (iterations x soil samples)).
     #[arg(long, value_parser = super::numbers::count(2, hfta::rollout::MAX_ROLLOUTS as u64))]
     pub budget: Option<usize>,
+    /// What --start and --goal are: `local` metres of the terrain (default) or `crs`, the
+    /// DEM's own coordinates (easting,northing, or lon,lat for a geographic DEM).
+    #[arg(long, value_enum, default_value_t = Coords::Local)]
+    pub coords: Coords,
+    /// Also write the D* path, the candidates and the chosen path as GeoJSON (WGS84 lon/lat,
+    /// RFC 7946) for GIS tools; needs a GeoTIFF terrain with GeoKeys (geographic or UTM).
+    #[arg(long)]
+    pub geojson: Option<PathBuf>,
     /// Best cost against rollouts spent, when refining.
     #[arg(long, default_value = "plan-refine.png")]
     pub refine_png: PathBuf,
+}
+
+/// How --start and --goal are given.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Coords {
+    /// Local metres of the terrain.
+    Local,
+    /// The DEM's own coordinates.
+    Crs,
+}
+
+/// `p` in local metres, from the DEM's coordinates when `coords` says so.
+fn local(
+    t: &hfta::terrain::Terrain,
+    p: &Point,
+    coords: Coords,
+    what: &str,
+) -> anyhow::Result<[f32; 2]> {
+    match coords {
+        Coords::Local => Ok(p.0),
+        Coords::Crs => {
+            let g = t.georef.as_ref().ok_or_else(|| {
+                anyhow::anyhow!(
+                    "--{what} with --coords crs: terrain `{}` has no coordinate system",
+                    t.name
+                )
+            })?;
+            Ok(g.from_crs(p.1))
+        }
+    }
 }
 
 impl PlanArgs {
@@ -115,10 +174,18 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
     let t = hfta::terrain::Terrain::load(&a.terrain.terrain)
         .with_context(|| format!("loading terrain `{}`", a.terrain.terrain))?;
     let t = a.rollout.apply_soil(t)?;
+    if let Some(g) = &t.georef {
+        eprintln!("terrain {}: {}", t.name, g.describe(t.height.extent_w()));
+    }
+    anyhow::ensure!(
+        a.geojson.is_none() || t.georef.is_some(),
+        "--geojson: terrain `{}` has no coordinate system (GeoJSON needs a GeoTIFF with GeoKeys)",
+        t.name
+    );
     let (first, rp) = refinement(&a)?;
     let req = PlanRequest {
-        start: a.start.0,
-        goal: a.goal.0,
+        start: local(&t, &a.start, a.coords, "start")?,
+        goal: local(&t, &a.goal, a.coords, "goal")?,
         plan: PlanParams {
             perturb: PerturbParams {
                 count: first,
@@ -277,11 +344,50 @@ fn report(
         dstar: out.planned.dstar.clone(),
         ranking: out.scores.clone(),
         refinement: iterations,
+        crs: t.georef.as_ref().map(|g| hfta::plan_file::ChosenInCrs {
+            georef: g.clone(),
+            points: chosen_pts.iter().map(|&p| g.to_crs(p)).collect(),
+        }),
     };
     file.write(&a.out)
         .with_context(|| format!("{}: cannot write", a.out.display()))?;
     println!("wrote {}", a.out.display());
-    // Terrain picture: candidates coloured by cost rank, failures dark, chosen bold.
+    if let Some(g) = &a.geojson {
+        write_geojson(g, t, out)?;
+    }
+    plan_picture(a, t, req, out, chosen_pts)?;
+    // Power against time of the chosen path, nominal soil.
+    let (_, trace) = out.batch.trace(best.candidate * out.batch.n_samples);
+    let xy: Vec<(f32, f32)> = trace.iter().map(|p| (p.t, p.power_w)).collect();
+    let axes = plot::line_plot(
+        &a.power_png,
+        &[plot::Series {
+            xy: &xy,
+            color: [200, 30, 30],
+        }],
+        900,
+        360,
+    )
+    .map_err(anyhow::Error::msg)?;
+    println!(
+        "wrote {} (wheel power of the chosen path: t {:.0}..{:.0} s, P {:.0}..{:.0} W)",
+        a.power_png.display(),
+        axes.x.0,
+        axes.x.1,
+        axes.y.0,
+        axes.y.1
+    );
+    Ok(())
+}
+
+/// The terrain picture: candidates coloured by cost rank, failures dark, the chosen one bold.
+fn plan_picture(
+    a: &PlanArgs,
+    t: &hfta::terrain::Terrain,
+    req: &PlanRequest,
+    out: &PlanOutcome,
+    chosen_pts: &[[f32; 2]],
+) -> anyhow::Result<()> {
     let mut c = Canvas::new(t.height.extent_w(), 900, 1);
     viz::height_picture(&mut c, &t.height);
     c.raster(&out.maps.triage, |tr| {
@@ -309,27 +415,6 @@ fn report(
     println!(
         "wrote {} (candidates green = low cost .. red = high, black = failed, chosen bold blue)",
         a.png.display()
-    );
-    // Power against time of the chosen path, nominal soil.
-    let (_, trace) = out.batch.trace(best.candidate * out.batch.n_samples);
-    let xy: Vec<(f32, f32)> = trace.iter().map(|p| (p.t, p.power_w)).collect();
-    let axes = plot::line_plot(
-        &a.power_png,
-        &[plot::Series {
-            xy: &xy,
-            color: [200, 30, 30],
-        }],
-        900,
-        360,
-    )
-    .map_err(anyhow::Error::msg)?;
-    println!(
-        "wrote {} (wheel power of the chosen path: t {:.0}..{:.0} s, P {:.0}..{:.0} W)",
-        a.power_png.display(),
-        axes.x.0,
-        axes.x.1,
-        axes.y.0,
-        axes.y.1
     );
     Ok(())
 }

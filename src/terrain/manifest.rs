@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use super::georef::GeoRef;
 use super::raster::Raster;
 use super::{Grid, HeightRange, InputError, generate, raster};
 use crate::io::{read_bytes, read_text};
@@ -37,7 +38,7 @@ impl HeightFile {
         manifest: &Path,
         dir: &Path,
         cell_m: f32,
-    ) -> Result<Grid<f32>, InputError> {
+    ) -> Result<(Grid<f32>, Option<GeoRef>), InputError> {
         let (path, c) = (manifest, cell_m);
         let file = dir.join(&self.path);
         if let Some(fc) = self.file_cell_m
@@ -79,17 +80,18 @@ impl HeightFile {
         for v in &mut r.heights.data {
             *v *= self.z_scale;
         }
-        if (r.heights.cell_m - c).abs() > 1e-6 * c {
+        let heights = if (r.heights.cell_m - c).abs() > 1e-6 * c {
             r.heights.resampled(c).map_err(|e| {
                 InputError::field(
                     path,
                     "cell_m",
                     format!("{e} (resampling {})", file.display()),
                 )
-            })
+            })?
         } else {
-            Ok(r.heights)
-        }
+            r.heights
+        };
+        Ok((heights, r.georef))
     }
 }
 

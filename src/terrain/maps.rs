@@ -271,6 +271,7 @@ mod tests {
             paths: vec![],
             source: None,
             triage: TriageThresholds::default(),
+            georef: None,
         }
     }
 

@@ -17,6 +17,7 @@
 //! ```
 
 pub mod generate;
+pub mod georef;
 pub mod grid;
 pub mod manifest;
 pub mod maps;
@@ -54,6 +55,8 @@ pub struct Terrain {
     pub source: Option<PathBuf>,
     /// Triage thresholds the manifest asks for.
     pub triage: maps::TriageThresholds,
+    /// The DEM's coordinate system, when the heightmap's GeoKeys gave one.
+    pub georef: Option<georef::GeoRef>,
 }
 
 /// A boulder of the generated Mars yard: centre (m) and radius (m); an obstacle.
@@ -65,6 +68,9 @@ fn check_size(path: &Path, s: [f32; 2], cell_m: f32) -> Result<(), InputError> {
         .map(|_| ())
         .map_err(|e| InputError::field(path, "height.size_m", e))
 }
+
+/// A manifest's heights, the Mars yard's boulders and the DEM's coordinate system.
+type BuiltHeight = (Grid<f32>, Vec<Boulder>, Option<georef::GeoRef>);
 
 /// `Err` naming `field` unless every value is finite.
 fn finite(path: &Path, field: &str, v: &[f32]) -> Result<(), InputError> {
@@ -99,7 +105,7 @@ impl Terrain {
     }
 
     fn build(path: &Path, dir: &Path, m: &Manifest, lib: &SoilLibrary) -> Result<Self, InputError> {
-        let (height, boulders) = Self::build_height(path, dir, m)?;
+        let (height, boulders, georef) = Self::build_height(path, dir, m)?;
         let (soil, soils) = Self::build_soil(path, dir, m, lib, &height)?;
         let obstacle = Self::build_obstacles(path, m, &height, &boulders)?;
         let paths = match &m.paths {
@@ -121,16 +127,13 @@ impl Terrain {
             paths,
             source: Some(path.to_path_buf()),
             triage,
+            georef,
         })
     }
 
     /// The height grid a manifest's `[height]` describes, and the Mars yard's boulders
     /// (centre, radius; obstacles).
-    fn build_height(
-        path: &Path,
-        dir: &Path,
-        m: &Manifest,
-    ) -> Result<(Grid<f32>, Vec<Boulder>), InputError> {
+    fn build_height(path: &Path, dir: &Path, m: &Manifest) -> Result<BuiltHeight, InputError> {
         if !(m.cell_m > 0.0 && m.cell_m.is_finite()) {
             return Err(InputError::field(
                 path,
@@ -138,11 +141,30 @@ impl Terrain {
                 format!("a positive number, got {}", m.cell_m),
             ));
         }
-        let size_ok = |s: [f32; 2]| check_size(path, s, m.cell_m);
         let c = m.cell_m;
         let mut boulders = Vec::new();
+        let mut georef = None;
         let height = match &m.height {
-            HeightSource::File(f) => f.load(path, dir, c)?,
+            HeightSource::File(f) => {
+                let (h, g) = f.load(path, dir, c)?;
+                georef = g;
+                h
+            }
+            generated => Self::generated_height(path, generated, c, &mut boulders)?,
+        };
+        Ok((height, boulders, georef))
+    }
+
+    /// The heights of a generator (every `[height.NAME]` but `file`), its numbers checked.
+    fn generated_height(
+        path: &Path,
+        source: &HeightSource,
+        c: f32,
+        boulders: &mut Vec<Boulder>,
+    ) -> Result<Grid<f32>, InputError> {
+        let size_ok = |s: [f32; 2]| check_size(path, s, c);
+        Ok(match source {
+            HeightSource::File(_) => unreachable!("file heights are read by HeightFile::load"),
             HeightSource::Flat { size_m } => {
                 size_ok(*size_m)?;
                 generate::blank(*size_m, c)
@@ -235,14 +257,13 @@ impl Terrain {
                         ));
                     }
                 }
-                boulders = boulders_m
+                *boulders = boulders_m
                     .iter()
                     .map(|b| ([b[0], b[1]], b[2]))
                     .collect::<Vec<_>>();
-                generate::mars_yard(c, *seed, boards_m, &boulders)
+                generate::mars_yard(c, *seed, boards_m, boulders)
             }
-        };
-        Ok((height, boulders))
+        })
     }
 
     /// The soil class grid (the default, then the class image, then the regions, in that

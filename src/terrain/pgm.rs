@@ -141,6 +141,7 @@ pub fn parse_pgm(
     Ok(Raster {
         heights: from_north_up(nx, ny, cell_m, [0.0, 0.0], vals),
         georeferenced: false,
+        georef: None,
     })
 }
 

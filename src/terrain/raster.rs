@@ -7,6 +7,7 @@
 use std::io::Cursor;
 use std::path::Path;
 
+use super::georef::{GeoKeys, GeoRef};
 use super::grid::Grid;
 use crate::io::InputError;
 
@@ -17,6 +18,8 @@ pub struct Raster {
     pub heights: Grid<f32>,
     /// True when the file gave the cell size and origin (so the manifest's are defaults).
     pub georeferenced: bool,
+    /// The DEM's CRS and how local metres map to it, when its GeoKeys say.
+    pub georef: Option<GeoRef>,
 }
 
 /// Height range for integer images: sample 0 maps to `min_m`, the format's maximum to `max_m`.
@@ -146,6 +149,7 @@ pub fn parse_esri_ascii(path: &Path, text: &str) -> Result<Raster, InputError> {
     Ok(Raster {
         heights: from_north_up(nx, ny, cell as f32, [x0 as f32, y0 as f32], vals),
         georeferenced: true,
+        georef: None,
     })
 }
 
@@ -277,30 +281,138 @@ pub fn parse_geotiff(
             ),
         ));
     }
-    let (cell, georef) = match &scale {
-        Some(s) if s.len() >= 2 && s[0] > 0.0 && (s[0] - s[1]).abs() < 1e-9 * s[0].max(1.0) => {
-            (s[0] as f32, true)
+    let keys = match dec.get_tag_u16_vec(Tag::GeoKeyDirectoryTag) {
+        Ok(d) => {
+            Some(GeoKeys::parse(&d).map_err(|e| InputError::field(path, "GeoKeyDirectoryTag", e))?)
         }
-        Some(s) if s.len() >= 2 => {
+        Err(_) => None,
+    };
+    match (&scale, &tie) {
+        (Some(s), Some(t)) if s.len() >= 2 && t.len() >= 6 => georeferenced(
+            path,
+            nx,
+            ny,
+            vals,
+            [s[0], s[1]],
+            [t[0], t[1], t[3], t[4]],
+            keys,
+        ),
+        (Some(s), _) if s.len() >= 2 && !(s[0] > 0.0 && s[1] > 0.0) => Err(InputError::field(
+            path,
+            "ModelPixelScaleTag",
+            format!("positive pixel sizes, got {:?}", &s[..2]),
+        )),
+        _ => Ok(Raster {
+            heights: from_north_up(nx, ny, cell_m, [0.0, 0.0], vals),
+            georeferenced: false,
+            georef: None,
+        }),
+    }
+}
+
+/// A GeoTIFF with pixel scale `(sx, sy)` and tiepoint `(I, J, X, Y)` (raster point (I, J) at
+/// DEM coordinates (X, Y); rows run south): a geographic DEM (GeoKeys model 2) in the local
+/// frame of [`GeoRef::geographic`], a projected one at its easting and northing in metres
+/// (its linear unit applied). Pixels are resampled to square cells of the smaller side where
+/// they are not square (bilinear; nodata where any neighbour is).
+fn georeferenced(
+    path: &Path,
+    nx: usize,
+    ny: usize,
+    vals: Vec<f32>,
+    scale: [f64; 2],
+    tie: [f64; 4],
+    keys: Option<GeoKeys>,
+) -> Result<Raster, InputError> {
+    let [sx, sy] = scale;
+    if !(sx > 0.0 && sy > 0.0 && sx.is_finite() && sy.is_finite()) {
+        return Err(InputError::field(
+            path,
+            "ModelPixelScaleTag",
+            format!("positive pixel sizes, got {scale:?}"),
+        ));
+    }
+    let k = keys.unwrap_or_default();
+    // The north-west corner of pixel (0, 0); PixelIsPoint puts the tiepoint at its centre.
+    let half = if k.pixel_is_point { 0.5 } else { 0.0 };
+    let x0 = tie[2] - (tie[0] + half) * sx;
+    let north = tie[3] + (tie[1] + half) * sy;
+    let south = north - ny as f64 * sy;
+    let (cell_xy, origin, georef) = if k.model == Some(2) {
+        if !(x0 >= -360.0 && x0 + nx as f64 * sx <= 360.0 && south >= -90.0 && north <= 90.0) {
             return Err(InputError::field(
                 path,
-                "ModelPixelScaleTag",
-                format!("square positive pixels, got {:?}", &s[..2]),
+                "ModelTiepointTag",
+                format!("a geographic tile within +-90 deg latitude, got {south}..{north}"),
             ));
         }
-        _ => (cell_m, false),
+        let g = GeoRef::geographic(k.geographic, x0, south, north - south);
+        let cell = [sx * g.m_per_unit[0], sy * g.m_per_unit[1]];
+        (cell, [0.0, 0.0], Some(g))
+    } else {
+        let unit = k
+            .unit_m()
+            .map_err(|e| InputError::field(path, "GeoKeyDirectoryTag", e))?;
+        // Local metres from the south-west corner (f32 world coordinates at a UTM northing
+        // would resolve only a quarter metre); the DEM's own coordinates live in the GeoRef.
+        let g = GeoRef {
+            crs: match (keys, k.projected) {
+                (_, Some(e)) => format!("EPSG:{e}"),
+                (Some(_), None) => "projected".into(),
+                (None, None) => "unknown (no GeoKeys)".into(),
+            },
+            geographic: false,
+            origin: [x0, south],
+            m_per_unit: [unit, unit],
+        };
+        ([sx * unit, sy * unit], [0.0, 0.0], Some(g))
     };
-    // Tiepoint (I, J, K, X, Y, Z): raster point (I, J) is at world (X, Y); rows run south.
-    let origin = match &tie {
-        Some(t) if t.len() >= 6 && georef => [
-            (t[3] - t[0] * cell as f64) as f32,
-            (t[4] - (ny as f64 - t[1]) * cell as f64) as f32,
-        ],
-        _ => [0.0, 0.0],
+    let heights = if (cell_xy[0] - cell_xy[1]).abs() <= 1e-9 * cell_xy[0] {
+        from_north_up(nx, ny, cell_xy[0] as f32, origin, vals)
+    } else {
+        square_cells(path, nx, ny, &vals, cell_xy, origin)?
     };
     Ok(Raster {
-        heights: from_north_up(nx, ny, cell, origin, vals),
-        georeferenced: georef,
+        heights,
+        georeferenced: true,
+        georef,
+    })
+}
+
+/// North-up samples of `dx x dy` m pixels as a south-up grid of square cells of the smaller
+/// side, bilinear between pixel centres; a cell near a nodata pixel is nodata.
+fn square_cells(
+    path: &Path,
+    nx: usize,
+    ny: usize,
+    north_up: &[f32],
+    pixel_m: [f64; 2],
+    origin: [f32; 2],
+) -> Result<Grid<f32>, InputError> {
+    let c = pixel_m[0].min(pixel_m[1]);
+    let (w, h) = (nx as f64 * pixel_m[0], ny as f64 * pixel_m[1]);
+    let (mx, my) = ((w / c).round() as usize, (h / c).round() as usize);
+    check_size(path, mx, my)?;
+    let at = |i: usize, j: usize| north_up[j.min(ny - 1) * nx + i.min(nx - 1)];
+    let mut data = Vec::with_capacity(mx * my);
+    for j in 0..my {
+        // Row j counts from the south; v is the north-up pixel row, u the column.
+        let v = ((h - (j as f64 + 0.5) * c) / pixel_m[1] - 0.5).clamp(0.0, (ny - 1) as f64);
+        for i in 0..mx {
+            let u = (((i as f64 + 0.5) * c) / pixel_m[0] - 0.5).clamp(0.0, (nx - 1) as f64);
+            let (i0, j0) = (u.floor() as usize, v.floor() as usize);
+            let (fu, fv) = ((u - i0 as f64) as f32, (v - j0 as f64) as f32);
+            let top = at(i0, j0) * (1.0 - fu) + at(i0 + 1, j0) * fu;
+            let bottom = at(i0, j0 + 1) * (1.0 - fu) + at(i0 + 1, j0 + 1) * fu;
+            data.push(top * (1.0 - fv) + bottom * fv);
+        }
+    }
+    Ok(Grid {
+        nx: mx,
+        ny: my,
+        cell_m: c as f32,
+        origin_w: origin,
+        data,
     })
 }
 
@@ -344,6 +456,7 @@ pub fn parse_png(
     Ok(Raster {
         heights: from_north_up(nx, ny, cell_m, [0.0, 0.0], vals),
         georeferenced: false,
+        georef: None,
     })
 }
 

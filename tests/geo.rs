@@ -1,0 +1,210 @@
+//! Real-DEM georeferencing end to end: a geographic (lon/lat) GeoTIFF with GeoKeys, written
+//! here like an SRTM 1-arc-second tile, plans from `--coords crs` start and goal, and its
+//! GeoJSON comes back (with GDAL's `ogrinfo`, an independent reader, where installed) with the
+//! right CRS, feature count and the start and goal within half a pixel. A UTM DEM's GeoJSON
+//! lands at the right longitude and latitude.
+
+use std::io::Cursor;
+use std::path::Path;
+use std::process::Command;
+
+use tiff::encoder::{TiffEncoder, colortype};
+use tiff::tags::Tag;
+
+/// An f32 GeoTIFF, north row first, with pixel scale, tiepoint and GeoKeys.
+fn geotiff(path: &Path, w: u32, h: u32, z: &[f32], scale: [f64; 2], tie: [f64; 2], keys: &[u16]) {
+    let mut buf = Cursor::new(Vec::new());
+    {
+        let mut enc = TiffEncoder::new(&mut buf).unwrap();
+        let mut img = enc.new_image::<colortype::Gray32Float>(w, h).unwrap();
+        let e = img.encoder();
+        e.write_tag(Tag::ModelPixelScaleTag, &[scale[0], scale[1], 0.0][..])
+            .unwrap();
+        e.write_tag(
+            Tag::ModelTiepointTag,
+            &[0.0, 0.0, 0.0, tie[0], tie[1], 0.0][..],
+        )
+        .unwrap();
+        e.write_tag(Tag::GeoKeyDirectoryTag, keys).unwrap();
+        img.write_data(z).unwrap();
+    }
+    std::fs::write(path, buf.into_inner()).unwrap();
+}
+
+fn hill(w: usize, h: usize, px_m: f64) -> Vec<f32> {
+    (0..h)
+        .flat_map(|r| {
+            (0..w).map(move |c| {
+                let (x, y) = (c as f64 - 0.6 * w as f64, r as f64 - 0.5 * h as f64);
+                (300.0 + 40.0 * (-(x * x + y * y) / 400.0).exp() + 0.002 * px_m * c as f64) as f32
+            })
+        })
+        .collect()
+}
+
+fn hfta(dir: &Path, args: &[&str]) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_hfta"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn manifest(dir: &Path, tif: &str, cell_m: f32) {
+    let m = format!(
+        "name = \"dem\"\ncell_m = {cell_m}\ntriage = \"abs:0.2,0.5\"\n[height.file]\npath = \"{tif}\"\n[soil]\ndefault = \"roams-sand\"\n"
+    );
+    std::fs::write(dir.join("dem.toml"), m).unwrap();
+}
+
+/// ogrinfo's summary of a GeoJSON file, or None (with a message) where GDAL is missing and
+/// HFTA_REQUIRE_GDAL is unset.
+fn ogrinfo(path: &Path) -> Option<String> {
+    match Command::new("ogrinfo")
+        .args(["-ro", "-al", "-so"])
+        .arg(path)
+        .output()
+    {
+        Ok(o) => {
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            Some(String::from_utf8_lossy(&o.stdout).into_owned())
+        }
+        Err(_) if std::env::var_os("HFTA_REQUIRE_GDAL").is_some() => {
+            panic!(
+                "HFTA_REQUIRE_GDAL is set but ogrinfo is missing (scripts/setup-system.sh --gdal)"
+            )
+        }
+        Err(_) => {
+            eprintln!("skipping the ogrinfo check: no GDAL (scripts/setup-system.sh --gdal)");
+            None
+        }
+    }
+}
+
+#[test]
+fn a_geographic_dem_plans_from_lon_lat_and_its_geojson_round_trips() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // 1 arc-second pixels at 34.2 N: about 25.6 m east-west, 30.8 m north-south.
+    let (w, h, px) = (120usize, 100usize, 1.0 / 3600.0);
+    let (lon0, lat_n) = (-118.20, 34.22);
+    geotiff(
+        &d.join("srtm.tif"),
+        w as u32,
+        h as u32,
+        &hill(w, h, 25.0),
+        [px, px],
+        [lon0, lat_n],
+        &[1, 1, 0, 3, 1024, 0, 1, 2, 1025, 0, 1, 1, 2048, 0, 1, 4326],
+    );
+    manifest(d, "srtm.tif", 25.0);
+    let (start, goal) = ([-118.195, 34.205], [-118.172, 34.21]);
+    let out = hfta(
+        d,
+        &[
+            "plan",
+            "dem.toml",
+            "--coords",
+            "crs",
+            "--start",
+            &format!("{},{}", start[0], start[1]),
+            "--goal",
+            &format!("{},{}", goal[0], goal[1]),
+            "--candidates",
+            "16",
+            "--rover",
+            "p3at",
+            "--geojson",
+            "plan.geojson",
+        ],
+    );
+    assert!(
+        out.contains("17 LineStrings in WGS84 lon/lat from EPSG:4326"),
+        "{out}"
+    );
+    let gj: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("plan.geojson")).unwrap()).unwrap();
+    let feats = gj["features"].as_array().unwrap();
+    assert_eq!(feats.len(), 17);
+    let chosen = feats
+        .iter()
+        .find(|f| f["properties"]["role"] == "chosen")
+        .unwrap();
+    let pts = chosen["geometry"]["coordinates"].as_array().unwrap();
+    let at = |k: usize| [pts[k][0].as_f64().unwrap(), pts[k][1].as_f64().unwrap()];
+    for (p, want) in [(at(0), start), (at(pts.len() - 1), goal)] {
+        assert!(
+            (p[0] - want[0]).abs() < 0.5 * px && (p[1] - want[1]).abs() < 0.5 * px,
+            "{p:?} vs {want:?}"
+        );
+    }
+    // plan.json keeps the DEM's own coordinates of the chosen path.
+    let plan: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("plan.json")).unwrap()).unwrap();
+    assert_eq!(plan["crs"]["georef"]["crs"], "EPSG:4326");
+    let p0 = &plan["crs"]["points"][0];
+    assert!((p0[0].as_f64().unwrap() - start[0]).abs() < 0.5 * px);
+    if let Some(info) = ogrinfo(&d.join("plan.geojson")) {
+        assert!(info.contains("Feature Count: 17"), "{info}");
+        assert!(info.contains("WGS 84"), "{info}");
+        assert!(info.contains("Geometry: Line String"), "{info}");
+    }
+}
+
+#[test]
+fn a_utm_dem_writes_geojson_at_its_longitude_and_latitude() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // 10 m pixels in UTM 11N (EPSG 32611), north-west corner at 392,000 E, 3,786,000 N.
+    let (w, h) = (100usize, 80usize);
+    geotiff(
+        &d.join("utm.tif"),
+        w as u32,
+        h as u32,
+        &hill(w, h, 10.0),
+        [10.0, 10.0],
+        [392_000.0, 3_786_000.0],
+        &[
+            1, 1, 0, 3, 1024, 0, 1, 1, 3072, 0, 1, 32611, 3076, 0, 1, 9001,
+        ],
+    );
+    manifest(d, "utm.tif", 10.0);
+    hfta(
+        d,
+        &[
+            "plan",
+            "dem.toml",
+            "--coords",
+            "crs",
+            "--start",
+            "392100,3785400",
+            "--goal",
+            "392800,3785500",
+            "--candidates",
+            "8",
+            "--rover",
+            "p3at",
+            "--geojson",
+            "plan.geojson",
+        ],
+    );
+    let gj: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("plan.geojson")).unwrap()).unwrap();
+    let p = &gj["features"][0]["geometry"]["coordinates"][0];
+    // 392,100 E 3,785,400 N in 11N: GDAL's `gdaltransform -s_srs EPSG:32611 -t_srs EPSG:4326`
+    // gives -118.171186101, 34.204041055 (within a centimetre, 1e-7 deg).
+    let (lon, lat) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+    assert!(
+        (lon + 118.171186101).abs() < 2e-7 && (lat - 34.204041055).abs() < 2e-7,
+        "{lon} {lat}"
+    );
+    if let Some(info) = ogrinfo(&d.join("plan.geojson")) {
+        assert!(info.contains("Feature Count: 9"), "{info}");
+    }
+}
