@@ -85,6 +85,27 @@ fn geotiff_sample_types_and_compressions() {
         let r = raster::parse_geotiff(p, &b, 1.0, None).unwrap();
         assert_eq!(r.heights.data, vec![-5.0, 7.0], "{name}: i16 metres");
 
+        let b = tiff_bytes::<colortype::GrayI32>(2, 1, &[-70_000, 8_848], comp, None);
+        let r = raster::parse_geotiff(p, &b, 1.0, None).unwrap();
+        assert_eq!(
+            r.heights.data,
+            vec![-70_000.0, 8_848.0],
+            "{name}: i32 metres"
+        );
+        let b =
+            tiff_bytes::<colortype::Gray64Float>(2, 1, &[4321.25, -32768.0], comp, Some("-32768"));
+        let r = raster::parse_geotiff(p, &b, 1.0, None).unwrap();
+        assert_eq!(r.heights.data[0], 4321.25, "{name}: f64");
+        assert!(r.heights.data[1].is_nan(), "{name}: f64 nodata");
+        let b =
+            tiff_bytes::<colortype::Gray32Float>(2, 1, &[-9999.0, -9999.0], comp, Some("-9999"));
+        let e = raster::parse_geotiff(p, &b, 1.0, None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("t.tif") && e.contains("no finite height"),
+            "{name}: {e}"
+        );
         let b = tiff_bytes::<colortype::Gray32Float>(2, 1, &[1.5, -9999.0], comp, Some("-9999"));
         let r = raster::parse_geotiff(p, &b, 1.0, None).unwrap();
         assert_eq!(r.heights.data[0], 1.5, "{name}: f32");

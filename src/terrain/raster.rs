@@ -255,23 +255,29 @@ pub fn parse_geotiff(
             .into_iter()
             .map(|x| conv(x as f64, i16::MAX as f64))
             .collect(),
-        DecodingResult::F32(v) => v
+        DecodingResult::I32(v) => v
             .into_iter()
-            .map(|x| {
-                if !x.is_finite() || Some(x as f64) == nodata {
-                    f32::NAN
-                } else {
-                    x
-                }
-            })
+            .map(|x| conv(x as f64, i32::MAX as f64))
             .collect(),
+        DecodingResult::U32(v) => v
+            .into_iter()
+            .map(|x| conv(x as f64, u32::MAX as f64))
+            .collect(),
+        DecodingResult::F32(v) => v.into_iter().map(|x| float(x as f64, nodata)).collect(),
+        DecodingResult::F64(v) => v.into_iter().map(|x| float(x, nodata)).collect(),
         _ => {
             return Err(InputError::format(
                 path,
-                "TIFF sample type: expected u8, u16, i16 or f32",
+                "TIFF sample type: expected u8, u16, i16, u32, i32, f32 or f64",
             ));
         }
     };
+    if !vals.iter().any(|z| z.is_finite()) {
+        return Err(InputError::format(
+            path,
+            "no finite height: every sample is nodata (GDAL_NODATA) or not a number",
+        ));
+    }
     if vals.len() != nx * ny {
         return Err(InputError::format(
             path,
@@ -307,6 +313,15 @@ pub fn parse_geotiff(
             georeferenced: false,
             georef: None,
         }),
+    }
+}
+
+/// A floating-point sample in metres, NaN for nodata, NaN and infinities.
+fn float(x: f64, nodata: Option<f64>) -> f32 {
+    if !x.is_finite() || Some(x) == nodata {
+        f32::NAN
+    } else {
+        x as f32
     }
 }
 
