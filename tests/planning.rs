@@ -197,3 +197,66 @@ fn bench_json_reports_stage_medians_of_its_runs() {
     assert!(v["threads"].as_u64().unwrap() >= 1 && !v["lanes"].as_str().unwrap().is_empty());
     assert_eq!(v["workload"], "hfta-16");
 }
+
+/// A normal run on a machine without a desktop says nothing that looks like an error (Mesa's
+/// libwayland printed "error: XDG_RUNTIME_DIR is invalid or not set" twice), and `hfta plan`'s
+/// pictures go beside `--out`, not into the working directory.
+#[test]
+fn a_plan_writes_beside_its_out_and_its_stderr_is_clean() {
+    let dir = tempfile::tempdir().unwrap();
+    let work = dir.path().join("work");
+    std::fs::create_dir(&work).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+        .args([
+            "plan",
+            "hemisphere",
+            "--start",
+            "12,6",
+            "--goal",
+            "32,6",
+            "--candidates",
+            "8",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("runs").join("a.json"))
+        .env_remove("XDG_RUNTIME_DIR")
+        .current_dir(&work)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    // The folder of --out does not exist: a clear error naming it, nothing written here.
+    assert!(!o.status.success());
+    assert!(
+        err.contains("a.json") && err.contains("cannot write"),
+        "{err}"
+    );
+    std::fs::create_dir(dir.path().join("runs")).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+        .args([
+            "plan",
+            "hemisphere",
+            "--start",
+            "12,6",
+            "--goal",
+            "32,6",
+            "--candidates",
+            "8",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("runs").join("a.json"))
+        .env_remove("XDG_RUNTIME_DIR")
+        .current_dir(&work)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(!err.to_lowercase().contains("error"), "{err}");
+    for f in ["a.json", "a.png", "a-power.png"] {
+        assert!(dir.path().join("runs").join(f).exists(), "{f}");
+    }
+    assert_eq!(
+        std::fs::read_dir(&work).unwrap().count(),
+        0,
+        "wrote into the working directory"
+    );
+}

@@ -63,12 +63,14 @@ pub struct PlanArgs {
     /// Plan JSON (chosen path, ranking, stage times).
     #[arg(long, default_value = "plan.json")]
     pub out: PathBuf,
-    /// Terrain with the candidates coloured by cost and the chosen one bold.
-    #[arg(long, default_value = "plan.png")]
-    pub png: PathBuf,
-    /// Power against time of the chosen path (thesis Figure 5b).
-    #[arg(long, default_value = "plan-power.png")]
-    pub power_png: PathBuf,
+    /// Terrain with the candidates coloured by cost and the chosen one bold (default: beside
+    /// --out, `STEM.png`).
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Power against time of the chosen path, thesis Figure 5b (default: `STEM-power.png`
+    /// beside --out).
+    #[arg(long)]
+    pub power_png: Option<PathBuf>,
     /// Rows of the ranking to print.
     #[arg(long, default_value_t = 12)]
     pub top: usize,
@@ -95,9 +97,22 @@ pub struct PlanArgs {
     /// RFC 7946) for GIS tools; needs a GeoTIFF terrain with GeoKeys (geographic or UTM).
     #[arg(long)]
     pub geojson: Option<PathBuf>,
-    /// Best cost against rollouts spent, when refining.
-    #[arg(long, default_value = "plan-refine.png")]
-    pub refine_png: PathBuf,
+    /// Best cost against rollouts spent, when refining (default: `STEM-refine.png` beside
+    /// --out).
+    #[arg(long)]
+    pub refine_png: Option<PathBuf>,
+}
+
+/// A picture's path: the one given, else beside `--out` with its stem (`runs/a.json` ->
+/// `runs/a.png`, `runs/a-power.png`), never silently in the working directory.
+fn picture(a: &PlanArgs, given: &Option<PathBuf>, suffix: &str) -> PathBuf {
+    given.clone().unwrap_or_else(|| {
+        let stem = a
+            .out
+            .file_stem()
+            .map_or("plan".into(), |s| s.to_string_lossy());
+        a.out.with_file_name(format!("{stem}{suffix}"))
+    })
 }
 
 /// How --start and --goal are given.
@@ -254,7 +269,7 @@ fn report_refinement(a: &PlanArgs, its: &[IterationStats]) -> anyhow::Result<()>
         .map(|s| (s.rollouts as f32, s.elite_mean))
         .collect();
     let axes = plot::line_plot(
-        &a.refine_png,
+        &picture(a, &a.refine_png, "-refine.png"),
         &[
             plot::Series {
                 xy: &elite,
@@ -271,7 +286,7 @@ fn report_refinement(a: &PlanArgs, its: &[IterationStats]) -> anyhow::Result<()>
     .map_err(anyhow::Error::msg)?;
     println!(
         "wrote {} (best cost dark blue, elite mean light, against rollouts {:.0}..{:.0}; cost {:.3}..{:.3})",
-        a.refine_png.display(),
+        picture(a, &a.refine_png, "-refine.png").display(),
         axes.x.0,
         axes.x.1,
         axes.y.0,
@@ -360,7 +375,7 @@ fn report(
     let (_, trace) = out.batch.trace(best.candidate * out.batch.n_samples);
     let xy: Vec<(f32, f32)> = trace.iter().map(|p| (p.t, p.power_w)).collect();
     let axes = plot::line_plot(
-        &a.power_png,
+        &picture(a, &a.power_png, "-power.png"),
         &[plot::Series {
             xy: &xy,
             color: [200, 30, 30],
@@ -371,7 +386,7 @@ fn report(
     .map_err(anyhow::Error::msg)?;
     println!(
         "wrote {} (wheel power of the chosen path: t {:.0}..{:.0} s, P {:.0}..{:.0} W)",
-        a.power_png.display(),
+        picture(a, &a.power_png, "-power.png").display(),
         axes.x.0,
         axes.x.1,
         axes.y.0,
@@ -411,10 +426,11 @@ fn plan_picture(
     c.polyline(chosen_pts, [40, 200, 255], 2.0, 255);
     c.dot(req.start, 5.0, [40, 220, 40]);
     c.dot(req.goal, 5.0, [230, 40, 230]);
-    c.save(&a.png).map_err(anyhow::Error::msg)?;
+    let png = picture(a, &a.png, ".png");
+    c.save(&png).map_err(anyhow::Error::msg)?;
     println!(
         "wrote {} (candidates green = low cost .. red = high, black = failed, chosen bold blue)",
-        a.png.display()
+        png.display()
     );
     Ok(())
 }
