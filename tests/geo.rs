@@ -208,3 +208,82 @@ fn a_utm_dem_writes_geojson_at_its_longitude_and_latitude() {
         assert!(info.contains("Feature Count: 9"), "{info}");
     }
 }
+
+/// An integer-metre DEM at 5 m cells (a gentle hill on a 2% plain): its rounding alone is
+/// 0.29 m rms and a metre of range in every window, which marked nearly every cell not
+/// traversable. Without the rounding's own noise the goodness is close to that of the same
+/// hill in continuous heights.
+#[test]
+fn quantized_heights_are_not_read_as_rough_ground() {
+    let dir = tempfile::tempdir().unwrap();
+    let (n, cell) = (120usize, 5.0f64);
+    let height = |c: usize, r: usize| {
+        let (x, y) = (c as f64 * cell, r as f64 * cell);
+        0.02 * x + 12.0 * (-((x - 300.0).powi(2) + (y - 300.0).powi(2)) / 2.0e4).exp()
+    };
+    let mut maps = Vec::new();
+    for (name, round) in [("int", true), ("float", false)] {
+        let mut asc = format!("ncols {n}\nnrows {n}\nxllcorner 0\nyllcorner 0\ncellsize {cell}\n");
+        for r in 0..n {
+            let row: Vec<String> = (0..n)
+                .map(|c| {
+                    let z = height(c, n - 1 - r);
+                    if round {
+                        format!("{}", z.round())
+                    } else {
+                        format!("{z:.4}")
+                    }
+                })
+                .collect();
+            asc += &(row.join(" ") + "\n");
+        }
+        std::fs::write(dir.path().join(format!("{name}.asc")), asc).unwrap();
+        let m = format!(
+            "name = \"{name}\"\ncell_m = 5\n[height.file]\npath = \"{name}.asc\"\n[soil]\ndefault = \"roams-sand\"\n"
+        );
+        let p = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&p, m).unwrap();
+        let t = hfta::terrain::Terrain::load(p.to_str().unwrap()).unwrap();
+        assert_eq!(
+            t.vertical_step_m,
+            if round { Some(1.0) } else { None },
+            "{name}"
+        );
+        let gp = hfta::terrain::maps::GoodnessParams {
+            footprint_radius_m: 5.0,
+            ..Default::default()
+        };
+        maps.push(hfta::terrain::maps::compute(&t, &gp, t.triage).unwrap());
+    }
+    let (q, f) = (&maps[0].goodness.data, &maps[1].goodness.data);
+    let good = q.iter().filter(|g| **g > 0.0).count() as f64 / q.len() as f64;
+    assert!(
+        good > 0.9,
+        "{:.0}% of the cells with goodness",
+        good * 100.0
+    );
+    let mean_diff = q
+        .iter()
+        .zip(f)
+        .map(|(a, b)| (a - b).abs() as f64)
+        .sum::<f64>()
+        / q.len() as f64;
+    assert!(mean_diff < 0.15, "{mean_diff}");
+}
+
+#[test]
+fn the_vertical_step_of_quantized_heights_is_found() {
+    use hfta::terrain::manifest::vertical_step;
+    let ints: Vec<f32> = (0..500).map(|k| ((k * 37) % 23) as f32 + 1200.0).collect();
+    assert_eq!(vertical_step(&ints), Some(1.0));
+    let dm: Vec<f32> = (0..500)
+        .map(|k| ((k * 7) % 31) as f32 * 0.1 - 3.0)
+        .collect();
+    assert!((vertical_step(&dm).unwrap() - 0.1).abs() < 1e-4);
+    let smooth: Vec<f32> = (0..500).map(|k| (k as f32 * 0.0137).sin() * 40.0).collect();
+    assert_eq!(vertical_step(&smooth), None);
+    assert_eq!(vertical_step(&[5.0; 10]), None);
+    let mut holes = ints.clone();
+    holes[3] = f32::NAN;
+    assert_eq!(vertical_step(&holes), Some(1.0));
+}

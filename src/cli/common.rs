@@ -64,6 +64,9 @@ impl TerrainArgs {
         let t0 = std::time::Instant::now();
         let t = Terrain::load(&self.terrain)
             .with_context(|| format!("loading terrain `{}`", self.terrain))?;
+        for n in t.notes(self.footprint_m) {
+            eprintln!("terrain {}: {n}", t.name);
+        }
         let m = maps::compute(&t, &self.goodness(), self.triage.unwrap_or(t.triage))
             .map_err(|e| anyhow::anyhow!("--footprint-m / goodness: {e}"))?;
         eprintln!(

@@ -192,6 +192,9 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
     if let Some(g) = &t.georef {
         eprintln!("terrain {}: {}", t.name, g.describe(t.height.extent_w()));
     }
+    for n in t.notes(a.terrain.footprint_m) {
+        eprintln!("terrain {}: {n}", t.name);
+    }
     anyhow::ensure!(
         a.geojson.is_none() || t.georef.is_some(),
         "--geojson: terrain `{}` has no coordinate system (GeoJSON needs a GeoTIFF with GeoKeys)",

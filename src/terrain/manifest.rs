@@ -29,6 +29,45 @@ pub struct HeightFile {
     pub file_cell_m: Option<f32>,
 }
 
+/// A heightmap file as read: the heights at the manifest's cell size, the DEM's coordinate
+/// system and the quantum of its heights.
+pub(super) struct LoadedHeights {
+    pub heights: Grid<f32>,
+    pub georef: Option<GeoRef>,
+    pub vertical_step_m: Option<f32>,
+}
+
+/// The quantum of a DEM's heights when they are quantized (integer metres, decimetres): the
+/// smallest positive difference between distinct heights, when every height is a whole number
+/// of it from the lowest and it is at least a millimetre; `None` for continuous heights.
+/// Looks at up to 200,000 samples spread over the file.
+pub fn vertical_step(heights: &[f32]) -> Option<f32> {
+    let stride = (heights.len() / 200_000).max(1);
+    let mut v: Vec<f64> = heights
+        .iter()
+        .step_by(stride)
+        .filter(|z| z.is_finite())
+        .map(|&z| z as f64)
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    let q = v
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min);
+    if !(q.is_finite() && q >= 1e-3) {
+        return None;
+    }
+    let z0 = v[0];
+    let tol = 1e-3 * q + 1e-6 * v.last().unwrap().abs().max(z0.abs());
+    v.iter()
+        .all(|z| {
+            let k = ((z - z0) / q).round();
+            (z - z0 - k * q).abs() <= tol
+        })
+        .then_some(q as f32)
+}
+
 impl HeightFile {
     /// Read the file's heights (checked: its size before decoding, the numbers of the
     /// manifest's table), scaled and resampled to `cell_m`; `manifest` names the table's
@@ -38,7 +77,7 @@ impl HeightFile {
         manifest: &Path,
         dir: &Path,
         cell_m: f32,
-    ) -> Result<(Grid<f32>, Option<GeoRef>), InputError> {
+    ) -> Result<LoadedHeights, InputError> {
         let (path, c) = (manifest, cell_m);
         let file = dir.join(&self.path);
         if let Some(fc) = self.file_cell_m
@@ -80,6 +119,7 @@ impl HeightFile {
         for v in &mut r.heights.data {
             *v *= self.z_scale;
         }
+        let vertical_step_m = vertical_step(&r.heights.data);
         let heights = if (r.heights.cell_m - c).abs() > 1e-6 * c {
             r.heights.resampled(c).map_err(|e| {
                 InputError::field(
@@ -91,7 +131,11 @@ impl HeightFile {
         } else {
             r.heights
         };
-        Ok((heights, r.georef))
+        Ok(LoadedHeights {
+            heights,
+            georef: r.georef,
+            vertical_step_m,
+        })
     }
 }
 

@@ -187,12 +187,18 @@ pub fn compute(
     gp.check(h.cell_m)?;
     let tan_max = gp.max_slope_deg.to_radians().tan() as f64;
     let cell_m = h.cell_m as f64;
+    let q = t.vertical_step_m.unwrap_or(0.0) as f64;
     let cells = window::map_fits(h, gp.half_width_cells(h.cell_m), |k, fit| {
         let fit = fit.filter(|_| !t.obstacle.data[k])?;
         let grad = fit.dz_di.hypot(fit.dz_dj) / cell_m;
         let g_slope = 1.0 - grad / tan_max;
-        let g_rough = 1.0 - fit.rms / gp.max_roughness_m as f64;
-        let g_step = 1.0 - fit.step / gp.max_step_m as f64;
+        // Quantized heights: the residual holds the rounding's own noise, variance q^2 / 12
+        // (uniform over a quantum; Widrow and Kollar, Quantization Noise, 2008), and any window
+        // spans a quantum of range by rounding alone; neither is terrain.
+        let rms = (fit.rms * fit.rms - q * q / 12.0).max(0.0).sqrt();
+        let step = (fit.step - q).max(0.0);
+        let g_rough = 1.0 - rms / gp.max_roughness_m as f64;
+        let g_step = 1.0 - step / gp.max_step_m as f64;
         let good = g_slope.min(g_rough).min(g_step).clamp(0.0, 1.0);
         Some((good as f32, grad.atan().to_degrees() as f32))
     });
@@ -272,6 +278,7 @@ mod tests {
             source: None,
             triage: TriageThresholds::default(),
             georef: None,
+            vertical_step_m: None,
         }
     }
 

@@ -57,6 +57,9 @@ pub struct Terrain {
     pub triage: maps::TriageThresholds,
     /// The DEM's coordinate system, when the heightmap's GeoKeys gave one.
     pub georef: Option<georef::GeoRef>,
+    /// The quantum of the DEM's heights when they are quantized (integer metres...), m: the
+    /// goodness map does not count roughness and steps within it.
+    pub vertical_step_m: Option<f32>,
 }
 
 /// A boulder of the generated Mars yard: centre (m) and radius (m); an obstacle.
@@ -69,8 +72,9 @@ fn check_size(path: &Path, s: [f32; 2], cell_m: f32) -> Result<(), InputError> {
         .map_err(|e| InputError::field(path, "height.size_m", e))
 }
 
-/// A manifest's heights, the Mars yard's boulders and the DEM's coordinate system.
-type BuiltHeight = (Grid<f32>, Vec<Boulder>, Option<georef::GeoRef>);
+/// A manifest's heights, the Mars yard's boulders, the DEM's coordinate system and the quantum
+/// of its heights.
+type BuiltHeight = (Grid<f32>, Vec<Boulder>, Option<georef::GeoRef>, Option<f32>);
 
 /// `Err` naming `field` unless every value is finite.
 fn finite(path: &Path, field: &str, v: &[f32]) -> Result<(), InputError> {
@@ -85,6 +89,27 @@ fn finite(path: &Path, field: &str, v: &[f32]) -> Result<(), InputError> {
 }
 
 impl Terrain {
+    /// What a user should know about how this terrain's goodness map reads it, once: quantized
+    /// heights, and cells coarser than the rover's footprint (the plane fit then spans 3 x 3
+    /// cells, the DEM's own scale).
+    pub fn notes(&self, footprint_radius_m: f32) -> Vec<String> {
+        let mut v = Vec::new();
+        if let Some(q) = self.vertical_step_m {
+            v.push(format!(
+                "heights are quantized in steps of {q} m: the goodness map does not count \
+                 roughness (rms q/sqrt 12) or steps (q) of the rounding itself"
+            ));
+        }
+        if self.height.cell_m > footprint_radius_m {
+            v.push(format!(
+                "cells of {} m are coarser than the footprint's {footprint_radius_m} m: slope, \
+                 roughness and steps come from 3 x 3 cells, the DEM's own scale",
+                self.height.cell_m
+            ));
+        }
+        v
+    }
+
     /// Load a manifest. `spec` may be a path or the name of a shipped terrain (`hemisphere`
     /// finds `terrains/hemisphere.toml`).
     pub fn load(spec: &str) -> Result<Self, InputError> {
@@ -105,7 +130,7 @@ impl Terrain {
     }
 
     fn build(path: &Path, dir: &Path, m: &Manifest, lib: &SoilLibrary) -> Result<Self, InputError> {
-        let (height, boulders, georef) = Self::build_height(path, dir, m)?;
+        let (height, boulders, georef, vertical_step_m) = Self::build_height(path, dir, m)?;
         let (soil, soils) = Self::build_soil(path, dir, m, lib, &height)?;
         let obstacle = Self::build_obstacles(path, m, &height, &boulders)?;
         let paths = match &m.paths {
@@ -128,6 +153,7 @@ impl Terrain {
             source: Some(path.to_path_buf()),
             triage,
             georef,
+            vertical_step_m,
         })
     }
 
@@ -143,16 +169,16 @@ impl Terrain {
         }
         let c = m.cell_m;
         let mut boulders = Vec::new();
-        let mut georef = None;
+        let (mut georef, mut step) = (None, None);
         let height = match &m.height {
             HeightSource::File(f) => {
-                let (h, g) = f.load(path, dir, c)?;
-                georef = g;
-                h
+                let l = f.load(path, dir, c)?;
+                (georef, step) = (l.georef, l.vertical_step_m);
+                l.heights
             }
             generated => Self::generated_height(path, generated, c, &mut boulders)?,
         };
-        Ok((height, boulders, georef))
+        Ok((height, boulders, georef, step))
     }
 
     /// The heights of a generator (every `[height.NAME]` but `file`), its numbers checked.
