@@ -287,3 +287,66 @@ fn the_vertical_step_of_quantized_heights_is_found() {
     holes[3] = f32::NAN;
     assert_eq!(vertical_step(&holes), Some(1.0));
 }
+
+/// `--window` cuts a DEM in its own coordinates before resampling; the cut keeps the DEM's
+/// frame (its corners map back to the window), plans, and a window off the DEM or on a
+/// generated terrain is an error naming the field.
+#[test]
+fn a_window_cuts_the_dem_in_its_own_coordinates() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (w, h) = (100usize, 80usize);
+    geotiff(
+        &d.join("utm.tif"),
+        w as u32,
+        h as u32,
+        &hill(w, h, 10.0),
+        [10.0, 10.0],
+        [392_000.0, 3_786_000.0],
+        &[
+            1, 1, 0, 3, 1024, 0, 1, 1, 3072, 0, 1, 32611, 3076, 0, 1, 9001,
+        ],
+    );
+    manifest(d, "utm.tif", 10.0);
+    let spec = d.join("dem.toml");
+    let spec = spec.to_str().unwrap();
+    let win = [392_200.0, 3_785_300.0, 392_700.0, 3_785_700.0];
+    let t = hfta::terrain::Terrain::load_window(spec, Some(win)).unwrap();
+    assert_eq!((t.height.nx, t.height.ny), (50, 40));
+    let g = t.georef.as_ref().unwrap();
+    let [x0, y0, x1, y1] = t.height.extent_w();
+    let (a, b) = (g.to_crs([x0, y0]), g.to_crs([x1, y1]));
+    for (got, want) in [a[0], a[1], b[0], b[1]].iter().zip(win) {
+        assert!((got - want).abs() < 0.5, "{got} vs {want}");
+    }
+    hfta(
+        d,
+        &[
+            "plan",
+            "dem.toml",
+            "--coords",
+            "crs",
+            "--window",
+            "392200,3785300,392700,3785700",
+            "--start",
+            "392250,3785400",
+            "--goal",
+            "392650,3785350",
+            "--candidates",
+            "8",
+            "--rover",
+            "p3at",
+        ],
+    );
+    let e = hfta::terrain::Terrain::load_window(spec, Some([0.0, 0.0, 10.0, 10.0]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("height.window") && e.contains("2 x 2"), "{e}");
+    let e = hfta::terrain::Terrain::load_window("hemisphere", Some(win))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("height.window") && e.contains("generated"),
+        "{e}"
+    );
+}

@@ -36,6 +36,24 @@ impl FromStr for Point {
     }
 }
 
+/// `X0,Y0,X1,Y1`: four finite numbers.
+fn window(s: &str) -> Result<[f64; 4], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("`{x}` is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [a, b, c, d] if v.iter().all(|x| x.is_finite()) => Ok([a, b, c, d]),
+        _ => Err(format!(
+            "expected X0,Y0,X1,Y1 (four finite numbers), got `{s}`"
+        )),
+    }
+}
+
 /// Terrain and map options.
 #[derive(clap::Args, Debug, Clone)]
 pub struct TerrainArgs {
@@ -45,6 +63,10 @@ pub struct TerrainArgs {
     /// Default: the manifest's `triage`, else pct:20,80.
     #[arg(long)]
     pub triage: Option<TriageThresholds>,
+    /// Cut a DEM terrain to `X0,Y0,X1,Y1` before resampling, in the DEM's own coordinates
+    /// (easting/northing or lon/lat with GeoKeys, else the file's metres).
+    #[arg(long, value_parser = window, allow_hyphen_values = true)]
+    pub window: Option<[f64; 4]>,
     /// Half-width of the square plane-fit window behind the goodness map, metres.
     #[arg(long, value_parser = super::numbers::positive::<f32>(1e6), default_value_t = 0.4)]
     pub footprint_m: f32,
@@ -62,7 +84,7 @@ impl TerrainArgs {
     /// Load the terrain and compute its maps, reporting time on stderr.
     pub fn load(&self) -> anyhow::Result<(Terrain, Maps)> {
         let t0 = std::time::Instant::now();
-        let t = Terrain::load(&self.terrain)
+        let t = Terrain::load_window(&self.terrain, self.window)
             .with_context(|| format!("loading terrain `{}`", self.terrain))?;
         for n in t.notes(self.footprint_m) {
             eprintln!("terrain {}: {n}", t.name);

@@ -186,7 +186,7 @@ fn refinement(a: &PlanArgs) -> anyhow::Result<(usize, RefineParams)> {
 }
 
 pub fn run(a: PlanArgs) -> anyhow::Result<()> {
-    let t = hfta::terrain::Terrain::load(&a.terrain.terrain)
+    let t = hfta::terrain::Terrain::load_window(&a.terrain.terrain, a.terrain.window)
         .with_context(|| format!("loading terrain `{}`", a.terrain.terrain))?;
     let t = a.rollout.apply_soil(t)?;
     if let Some(g) = &t.georef {

@@ -27,6 +27,9 @@ pub struct HeightFile {
     pub origin_m: Option<[f32; 2]>,
     /// Cell size of the file when it has none of its own (default: the manifest's).
     pub file_cell_m: Option<f32>,
+    /// Keep only this rectangle `[x0, y0, x1, y1]`, cut before resampling, in the DEM's own
+    /// coordinates (its CRS units when its GeoKeys give one, else the file's metres).
+    pub window: Option<[f64; 4]>,
 }
 
 /// A heightmap file as read: the heights at the manifest's cell size, the DEM's coordinate
@@ -66,6 +69,58 @@ pub fn vertical_step(heights: &[f32]) -> Option<f32> {
             (z - z0 - k * q).abs() <= tol
         })
         .then_some(q as f32)
+}
+
+/// The cells of `r` inside `w = [x0, y0, x1, y1]` (DEM coordinates; see
+/// [`HeightFile::window`]), at least 2 x 2 of them.
+fn crop(r: &Raster, w: [f64; 4]) -> Result<Grid<f32>, String> {
+    if !(w.iter().all(|v| v.is_finite()) && w[0] < w[2] && w[1] < w[3]) {
+        return Err(format!("finite x0 < x1 and y0 < y1, got {w:?}"));
+    }
+    let local = |x: f64, y: f64| match &r.georef {
+        Some(g) => g.from_crs([x, y]),
+        None => [x as f32, y as f32],
+    };
+    let (a, b) = (local(w[0], w[1]), local(w[2], w[3]));
+    let h = &r.heights;
+    let idx = |v: f32, o: f32, n: usize| ((v - o) / h.cell_m).clamp(0.0, n as f32);
+    let (i0, i1) = (
+        idx(a[0].min(b[0]), h.origin_w[0], h.nx),
+        idx(a[0].max(b[0]), h.origin_w[0], h.nx),
+    );
+    let (j0, j1) = (
+        idx(a[1].min(b[1]), h.origin_w[1], h.ny),
+        idx(a[1].max(b[1]), h.origin_w[1], h.ny),
+    );
+    let (i0, i1, j0, j1) = (
+        i0.floor() as usize,
+        i1.ceil() as usize,
+        j0.floor() as usize,
+        j1.ceil() as usize,
+    );
+    if i1 < i0 + 2 || j1 < j0 + 2 {
+        return Err(format!(
+            "a window over at least 2 x 2 of the DEM's cells, got {w:?}, which covers {} x {} \
+             (the DEM spans {:?} in local metres)",
+            i1.saturating_sub(i0),
+            j1.saturating_sub(j0),
+            h.extent_w()
+        ));
+    }
+    let mut data = Vec::with_capacity((i1 - i0) * (j1 - j0));
+    for j in j0..j1 {
+        data.extend_from_slice(&h.data[j * h.nx + i0..j * h.nx + i1]);
+    }
+    Ok(Grid {
+        nx: i1 - i0,
+        ny: j1 - j0,
+        cell_m: h.cell_m,
+        origin_w: [
+            h.origin_w[0] + i0 as f32 * h.cell_m,
+            h.origin_w[1] + j0 as f32 * h.cell_m,
+        ],
+        data,
+    })
 }
 
 impl HeightFile {
@@ -120,6 +175,9 @@ impl HeightFile {
             *v *= self.z_scale;
         }
         let vertical_step_m = vertical_step(&r.heights.data);
+        if let Some(w) = self.window {
+            r.heights = crop(&r, w).map_err(|e| InputError::field(path, "height.window", e))?;
+        }
         let heights = if (r.heights.cell_m - c).abs() > 1e-6 * c {
             r.heights.resampled(c).map_err(|e| {
                 InputError::field(

@@ -113,20 +113,43 @@ impl Terrain {
     /// Load a manifest. `spec` may be a path or the name of a shipped terrain (`hemisphere`
     /// finds `terrains/hemisphere.toml`).
     pub fn load(spec: &str) -> Result<Self, InputError> {
+        Self::load_window(spec, None)
+    }
+
+    /// [`Self::load`], with a `[height.file]` DEM cut to `window` (as the manifest's
+    /// `height.window`, which it replaces); an error for a generated terrain.
+    pub fn load_window(spec: &str, window: Option<[f64; 4]>) -> Result<Self, InputError> {
         let path = resolve(spec);
         let text = crate::io::read_text(&path)?;
-        Self::from_manifest_text(&path, &text)
+        let mut m: Manifest = crate::io::parse_toml(&path, &text)?;
+        if let Some(w) = window {
+            match &mut m.height {
+                HeightSource::File(f) => f.window = Some(w),
+                _ => {
+                    return Err(InputError::field(
+                        &path,
+                        "height.window",
+                        "a `[height.file]` DEM to cut (this terrain is generated)",
+                    ));
+                }
+            }
+        }
+        Self::from_manifest(&path, &m)
     }
 
     /// Build from manifest text; relative paths resolve against `path`'s folder.
     pub fn from_manifest_text(path: &Path, text: &str) -> Result<Self, InputError> {
         let m: Manifest = crate::io::parse_toml(path, text)?;
+        Self::from_manifest(path, &m)
+    }
+
+    fn from_manifest(path: &Path, m: &Manifest) -> Result<Self, InputError> {
         let dir = path.parent().unwrap_or(Path::new("."));
         let lib = match &m.soils {
             Some(p) => SoilLibrary::load(&dir.join(p))?,
             None => SoilLibrary::builtin(),
         };
-        Self::build(path, dir, &m, &lib)
+        Self::build(path, dir, m, &lib)
     }
 
     fn build(path: &Path, dir: &Path, m: &Manifest, lib: &SoilLibrary) -> Result<Self, InputError> {
