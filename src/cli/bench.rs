@@ -124,7 +124,9 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         for n in bench::scaling_sizes(a.scaling_max) {
             let b = bench::scaling_batch(&t, cands, n);
             let t0 = Instant::now();
-            let (r, _) = backend.run(&b, &mut |_, _| {})?;
+            let bar = super::progress::bar(n as u64, "rollouts");
+            let (r, _) = backend.run(&b, &mut |d, _| bar.set_position(d as u64))?;
+            bar.finish_and_clear();
             let wall = t0.elapsed().as_secs_f64();
             let th = Throughput::of(&b, &r, wall);
             println!(

@@ -8,6 +8,7 @@ mod map;
 mod numbers;
 mod path;
 mod plan;
+mod progress;
 mod rank;
 mod report;
 mod sim_robot;

@@ -1,6 +1,5 @@
 //! `hfta plan`: the whole pipeline, with the ranking, the plan JSON and two pictures.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use anyhow::Context;
@@ -229,24 +228,8 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
         req.batch.soil_samples,
         req.rover.name
     );
-    let tty = std::io::stderr().is_terminal();
-    let mut last_pct = usize::MAX;
-    let mut progress = |stage: &str, done: usize, total: usize| {
-        if stage == "rollouts" {
-            let pct = done * 100 / total.max(1);
-            if tty && pct != last_pct {
-                eprint!("\r  rollouts {done}/{total} ({pct}%)   ");
-                if done == total {
-                    eprintln!();
-                }
-            }
-            last_pct = pct;
-        } else if stage == "refinement" {
-            eprintln!("  refinement iteration {done}/{total} done");
-        } else {
-            eprintln!("  {stage} done");
-        }
-    };
+    let mut stages = super::progress::Stages::default();
+    let mut progress = |stage: &str, done: usize, total: usize| stages.update(stage, done, total);
     let mut backend = a.rollout.backend()?;
     let (out, iterations) =
         refine::plan(&t, &req, &rp, &mut backend, &mut progress).context("planning")?;
