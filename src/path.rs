@@ -15,6 +15,20 @@ pub struct NamedPath {
     pub points: Vec<[f32; 2]>,
 }
 
+impl NamedPath {
+    /// `paths` named `{prefix}{first}`, `{prefix}{first + 1}`, ... (candidates, test paths).
+    pub fn numbered(prefix: &str, first: usize, paths: &[Vec<[f32; 2]>]) -> Vec<NamedPath> {
+        paths
+            .iter()
+            .enumerate()
+            .map(|(k, p)| NamedPath {
+                name: format!("{prefix}{}", first + k),
+                points: p.clone(),
+            })
+            .collect()
+    }
+}
+
 /// A JSON file of named paths: `{ "paths": [ { "name": ..., "points": [[x, y], ...] } ] }`.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct PathsFile {

@@ -251,14 +251,7 @@ pub fn refine(
         let (paths, qp) = out.planned.space.paths(&shapes);
         out.times.planning_s += t0.elapsed().as_secs_f64();
         let first = names.len();
-        let named: Vec<NamedPath> = paths
-            .iter()
-            .enumerate()
-            .map(|(k, p)| NamedPath {
-                name: format!("it{it}.cand{}", first + k),
-                points: p.clone(),
-            })
-            .collect();
+        let named = NamedPath::numbered(&format!("it{it}.cand"), first, &paths);
         let t0 = Instant::now();
         let batch = Batch::new(t, &req.rover, &named, &req.batch)?;
         out.times.batch_s += t0.elapsed().as_secs_f64();

@@ -12,16 +12,7 @@ fn study(name: &str, start: [f32; 2], goal: [f32; 2], rover: Rover, dts: &[f32])
     let mut req = hfta::bench::hfta512_request(48);
     (req.start, req.goal, req.rover) = (start, goal, rover.clone());
     let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
-    let paths: Vec<hfta::path::NamedPath> = out
-        .planned
-        .candidates
-        .iter()
-        .enumerate()
-        .map(|(k, c)| hfta::path::NamedPath {
-            name: format!("c{k}"),
-            points: c.clone(),
-        })
-        .collect();
+    let paths = hfta::path::NamedPath::numbered("c", 0, &out.planned.candidates);
     let s = dt_study::study(&t, &rover, &paths, 0.0025, dts, &mut Backend::Cpu).unwrap();
     for r in &s.rows {
         println!(

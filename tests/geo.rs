@@ -157,11 +157,9 @@ fn a_geographic_dem_plans_from_lon_lat_and_its_geojson_round_trips() {
     }
 }
 
-#[test]
-fn a_utm_dem_writes_geojson_at_its_longitude_and_latitude() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    // 10 m pixels in UTM 11N (EPSG 32611), north-west corner at 392,000 E, 3,786,000 N.
+/// A 100 x 80 DEM of 10 m pixels in UTM 11N (EPSG 32611), north-west corner at 392,000 E,
+/// 3,786,000 N, and its manifest `dem.toml`.
+fn utm_dem(d: &Path) {
     let (w, h) = (100usize, 80usize);
     geotiff(
         &d.join("utm.tif"),
@@ -175,6 +173,13 @@ fn a_utm_dem_writes_geojson_at_its_longitude_and_latitude() {
         ],
     );
     manifest(d, "utm.tif", 10.0);
+}
+
+#[test]
+fn a_utm_dem_writes_geojson_at_its_longitude_and_latitude() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    utm_dem(d);
     hfta(
         d,
         &[
@@ -295,19 +300,7 @@ fn the_vertical_step_of_quantized_heights_is_found() {
 fn a_window_cuts_the_dem_in_its_own_coordinates() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (w, h) = (100usize, 80usize);
-    geotiff(
-        &d.join("utm.tif"),
-        w as u32,
-        h as u32,
-        &hill(w, h, 10.0),
-        [10.0, 10.0],
-        [392_000.0, 3_786_000.0],
-        &[
-            1, 1, 0, 3, 1024, 0, 1, 1, 3072, 0, 1, 32611, 3076, 0, 1, 9001,
-        ],
-    );
-    manifest(d, "utm.tif", 10.0);
+    utm_dem(d);
     let spec = d.join("dem.toml");
     let spec = spec.to_str().unwrap();
     let win = [392_200.0, 3_785_300.0, 392_700.0, 3_785_700.0];

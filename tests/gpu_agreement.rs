@@ -135,16 +135,7 @@ fn three_terrains_256_rollouts_each() {
     let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
     assert_eq!(out.batch.jobs.len(), 256);
     agree(&mut g, &out.batch, "rough-field (mixed soils, 16 samples)");
-    let paths: Vec<NamedPath> = out
-        .planned
-        .candidates
-        .iter()
-        .enumerate()
-        .map(|(k, c)| NamedPath {
-            name: format!("c{k}"),
-            points: c.clone(),
-        })
-        .collect();
+    let paths = NamedPath::numbered("c", 0, &out.planned.candidates);
     let b = Batch::new(
         &t,
         &Rover::p3at(),

@@ -206,48 +206,26 @@ fn a_plan_writes_beside_its_out_and_its_stderr_is_clean() {
     let dir = tempfile::tempdir().unwrap();
     let work = dir.path().join("work");
     std::fs::create_dir(&work).unwrap();
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
-        .args([
-            "plan",
-            "hemisphere",
-            "--start",
-            "12,6",
-            "--goal",
-            "32,6",
-            "--candidates",
-            "8",
-        ])
-        .arg("--out")
-        .arg(dir.path().join("runs").join("a.json"))
-        .env_remove("XDG_RUNTIME_DIR")
-        .current_dir(&work)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
+    let plan = || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+            .args(["plan", "hemisphere", "--start", "12,6", "--goal", "32,6"])
+            .args(["--candidates", "8", "--out"])
+            .arg(dir.path().join("runs").join("a.json"))
+            .env_remove("XDG_RUNTIME_DIR")
+            .current_dir(&work)
+            .output()
+            .unwrap()
+    };
     // The folder of --out does not exist: a clear error naming it, nothing written here.
+    let o = plan();
+    let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(
         err.contains("a.json") && err.contains("cannot write"),
         "{err}"
     );
     std::fs::create_dir(dir.path().join("runs")).unwrap();
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
-        .args([
-            "plan",
-            "hemisphere",
-            "--start",
-            "12,6",
-            "--goal",
-            "32,6",
-            "--candidates",
-            "8",
-        ])
-        .arg("--out")
-        .arg(dir.path().join("runs").join("a.json"))
-        .env_remove("XDG_RUNTIME_DIR")
-        .current_dir(&work)
-        .output()
-        .unwrap();
+    let o = plan();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(!err.to_lowercase().contains("error"), "{err}");

@@ -186,14 +186,7 @@ fn run_dt_study(
     backend: &mut hfta::rollout::backend::Backend,
 ) -> anyhow::Result<hfta::bench::dt_study::DtStudy> {
     use hfta::bench::dt_study::{self, MAX_MEDIAN_REL, MAX_P95_REL, MIN_SAME_OUTCOME};
-    let paths: Vec<hfta::path::NamedPath> = candidates
-        .iter()
-        .enumerate()
-        .map(|(k, c)| hfta::path::NamedPath {
-            name: format!("cand{k}"),
-            points: c.clone(),
-        })
-        .collect();
+    let paths = hfta::path::NamedPath::numbered("cand", 0, candidates);
     let (reference, dts) = bench::DT_STUDY;
     eprintln!(
         "dt study: {} rollouts at dt {reference} s (reference) and {dts:?} s",
