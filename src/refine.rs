@@ -49,7 +49,7 @@ impl Default for RefineParams {
         Self {
             iterations: 1,
             population: 128,
-            elites: 16,
+            elites: 8,
             tolerance: 1e-3,
             smoothing: 0.7,
             seed: 1,

@@ -343,3 +343,48 @@ fn a_window_cuts_the_dem_in_its_own_coordinates() {
         "{e}"
     );
 }
+
+/// GTRasterTypeGeoKey PixelIsPoint puts the tiepoint at the centre of pixel (0, 0), so the
+/// raster's corner is half a pixel further out than for PixelIsArea (GDAL's reading).
+#[test]
+fn pixel_is_point_moves_the_corner_half_a_pixel() {
+    let dir = tempfile::tempdir().unwrap();
+    let z = vec![1.0f32; 16];
+    let corner = |raster_type: u16| {
+        let p = dir.path().join(format!("t{raster_type}.tif"));
+        geotiff(
+            &p,
+            4,
+            4,
+            &z,
+            [10.0, 10.0],
+            [500_000.0, 4_000_000.0],
+            &[
+                1,
+                1,
+                0,
+                3,
+                1024,
+                0,
+                1,
+                1,
+                1025,
+                0,
+                1,
+                raster_type,
+                3072,
+                0,
+                1,
+                32633,
+            ],
+        );
+        let r = hfta::terrain::raster::parse_geotiff(&p, &std::fs::read(&p).unwrap(), 1.0, None)
+            .unwrap();
+        r.georef.unwrap().origin
+    };
+    // Area: the tiepoint is the north-west corner; the south-west corner is 40 m south.
+    assert_eq!(corner(1), [500_000.0, 3_999_960.0]);
+    // Point: the north-west corner is 5 m west and 5 m north of the tiepoint (gdalinfo on
+    // the same file: Lower Left (499995.000, 3999965.000)).
+    assert_eq!(corner(2), [499_995.0, 3_999_965.0]);
+}
