@@ -388,3 +388,56 @@ fn pixel_is_point_moves_the_corner_half_a_pixel() {
     // the same file: Lower Left (499995.000, 3999965.000)).
     assert_eq!(corner(2), [499_995.0, 3_999_965.0]);
 }
+
+/// A ModelTransformationTag that scales and translates reads as the same pixel scale and
+/// tiepoint; one that rotates is an error that says what to do.
+#[test]
+fn a_model_transformation_reads_as_scale_and_tiepoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, m: [f64; 16]| {
+        let mut buf = Cursor::new(Vec::new());
+        {
+            let mut enc = TiffEncoder::new(&mut buf).unwrap();
+            let mut img = enc.new_image::<colortype::Gray32Float>(4, 4).unwrap();
+            img.encoder()
+                .write_tag(Tag::ModelTransformationTag, &m[..])
+                .unwrap();
+            let keys: [u16; 12] = [1, 1, 0, 2, 1024, 0, 1, 1, 3072, 0, 1, 32633];
+            img.encoder()
+                .write_tag(Tag::GeoKeyDirectoryTag, &keys[..])
+                .unwrap();
+            img.write_data(&[2.0f32; 16]).unwrap();
+        }
+        let p = dir.path().join(name);
+        std::fs::write(&p, buf.into_inner()).unwrap();
+        hfta::terrain::raster::parse_geotiff(&p, &std::fs::read(&p).unwrap(), 1.0, None)
+    };
+    let m = [
+        10.0,
+        0.0,
+        0.0,
+        500_000.0,
+        0.0,
+        -10.0,
+        0.0,
+        4_000_000.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+    ];
+    let r = write("m.tif", m).unwrap();
+    assert_eq!(r.heights.cell_m, 10.0);
+    assert_eq!(r.georef.unwrap().origin, [500_000.0, 3_999_960.0]);
+    let mut rot = m;
+    rot[1] = 2.0;
+    let e = write("rot.tif", rot).unwrap_err().to_string();
+    assert!(
+        e.contains("ModelTransformationTag") && e.contains("gdalwarp"),
+        "{e}"
+    );
+}

@@ -226,8 +226,12 @@ pub fn parse_geotiff(
             })?),
             Err(_) => None,
         };
-    let scale = dec.get_tag_f64_vec(Tag::ModelPixelScaleTag).ok();
-    let tie = dec.get_tag_f64_vec(Tag::ModelTiepointTag).ok();
+    let mut scale = dec.get_tag_f64_vec(Tag::ModelPixelScaleTag).ok();
+    let mut tie = dec.get_tag_f64_vec(Tag::ModelTiepointTag).ok();
+    if let (None, Ok(m)) = (&scale, dec.get_tag_f64_vec(Tag::ModelTransformationTag)) {
+        let (s, t) = transformation(path, &m)?;
+        (scale, tie) = (Some(s), Some(t));
+    }
     let img = dec.read_image().map_err(err)?;
     let to_m = |v: f64, max: f64| -> f32 {
         match range {
@@ -314,6 +318,25 @@ pub fn parse_geotiff(
             georef: None,
         }),
     }
+}
+
+/// The pixel scale and tiepoint of a ModelTransformationTag (a row-major 4 x 4 matrix taking
+/// raster (I, J, 0, 1) to model (X, Y, Z, 1)) that only scales and translates; a rotated or
+/// sheared raster is an error that says how to make it north-up.
+fn transformation(path: &Path, m: &[f64]) -> Result<(Vec<f64>, Vec<f64>), InputError> {
+    let bad = |why: String| InputError::field(path, "ModelTransformationTag", why);
+    if m.len() < 16 || !m.iter().all(|v| v.is_finite()) {
+        return Err(bad(format!("16 finite numbers, got {}", m.len())));
+    }
+    if m[1] != 0.0 || m[4] != 0.0 {
+        return Err(bad(format!(
+            "a north-up raster (no rotation or shear), got row terms {} and {}: warp it first \
+             (gdalwarp)",
+            m[1], m[4]
+        )));
+    }
+    // X = a I + d, Y = f J + h, f < 0 for north-up rows.
+    Ok((vec![m[0], -m[5], 0.0], vec![0.0, 0.0, 0.0, m[3], m[7], 0.0]))
 }
 
 /// A floating-point sample in metres, NaN for nodata, NaN and infinities.
