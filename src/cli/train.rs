@@ -66,7 +66,12 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
         mirror: !a.no_mirror,
         ..Default::default()
     };
-    let (mut net, curve) = neural::train(&samples, a.top_speed_mps, &tp);
+    let bar = super::progress::bar(tp.epochs as u64, "epochs");
+    let (mut net, curve) =
+        neural::train_with_progress(&samples, a.top_speed_mps, &tp, &mut |e, _| {
+            bar.set_position(e as u64)
+        });
+    bar.finish_and_clear();
     names.sort();
     names.dedup();
     net.trained_on = names;

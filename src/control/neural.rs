@@ -223,6 +223,16 @@ impl Sample {
 ///   about one training in eight; the other cause, the final approach's low speeds in the
 ///   samples, is left out by [`crate::yard::log::training_samples`]).
 pub fn train(samples: &[Sample], top_speed_mps: f32, tp: &TrainParams) -> (Net, Vec<EpochError>) {
+    train_with_progress(samples, top_speed_mps, tp, &mut |_, _| {})
+}
+
+/// [`train`], telling `progress(epoch, epochs)` after each epoch.
+pub fn train_with_progress(
+    samples: &[Sample],
+    top_speed_mps: f32,
+    tp: &TrainParams,
+    progress: &mut dyn FnMut(usize, usize),
+) -> (Net, Vec<EpochError>) {
     let mut rng = ChaCha8Rng::seed_from_u64(tp.seed);
     let input_scale = [
         1.0 / PHI_SCALE_RAD,
@@ -320,6 +330,7 @@ pub fn train(samples: &[Sample], top_speed_mps: f32, tp: &TrainParams) -> (Net, 
             train: net.rms(&train),
             test: net.rms(&test),
         });
+        progress(epoch, tp.epochs);
     }
     (net, curve)
 }
@@ -410,8 +421,13 @@ mod tests {
             ..Default::default()
         };
         let (net, curve) = train(&samples, 0.7, &tp);
-        let (net2, _) = train(&samples, 0.7, &tp);
-        assert_eq!(net, net2, "seeded training is reproducible");
+        let mut heard = Vec::new();
+        let (net2, _) = train_with_progress(&samples, 0.7, &tp, &mut |e, n| heard.push((e, n)));
+        assert_eq!(
+            net, net2,
+            "seeded training is reproducible, progress or not"
+        );
+        assert_eq!(heard, (1..=60).map(|e| (e, 60)).collect::<Vec<_>>());
         assert!(curve.last().unwrap().test < curve[0].test, "{curve:?}");
         assert!(curve.last().unwrap().test < 0.12, "{:?}", curve.last());
         let (l, r) = net.control(&[0.5, 0.01, 0.0, 0.1, 0.5]);
