@@ -99,7 +99,11 @@ fn geotiff_sample_types_and_compressions() {
         assert!(r.heights.data[1].is_nan(), "{name}: f64 nodata");
         let b =
             tiff_bytes::<colortype::Gray32Float>(2, 1, &[-9999.0, -9999.0], comp, Some("-9999"));
-        let e = raster::parse_geotiff(p, &b, 1.0, None)
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("t.tif"), &b).unwrap();
+        let m = "name = \"n\"\ncell_m = 0.5\n[height.file]\npath = \"t.tif\"\n[soil]\ndefault = \"roams-sand\"\n";
+        std::fs::write(dir.path().join("n.toml"), m).unwrap();
+        let e = Terrain::load(dir.path().join("n.toml").to_str().unwrap())
             .unwrap_err()
             .to_string();
         assert!(

@@ -9,7 +9,14 @@ use hfta::terrain::maps::{self, GoodnessParams, Maps, TriageThresholds};
 
 /// A world point given as `X,Y` in metres.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Point(pub [f32; 2], pub [f64; 2]);
+pub struct Point(pub [f64; 2]);
+
+impl Point {
+    /// As the terrain's local metres (f32, the grid's precision).
+    pub fn m(&self) -> [f32; 2] {
+        [self.0[0] as f32, self.0[1] as f32]
+    }
+}
 
 impl FromStr for Point {
     type Err = String;
@@ -32,7 +39,7 @@ impl FromStr for Point {
         if x.abs() > f32::MAX as f64 || y.abs() > f32::MAX as f64 {
             return Err(format!("`{s}` is out of range"));
         }
-        Ok(Point([x as f32, y as f32], [x, y]))
+        Ok(Point([x, y]))
     }
 }
 
@@ -186,16 +193,12 @@ impl RolloutArgs {
             adaptive: self.adaptive,
         }
     }
-    pub fn weights(&self) -> anyhow::Result<CostWeights> {
-        let e = self.energy_weight;
-        anyhow::ensure!(
-            e.is_finite() && (0.0..=1.0).contains(&e),
-            "--energy-weight: expected a number from 0 to 1, got {e}"
-        );
-        Ok(CostWeights {
-            energy: e,
-            path_error: 1.0 - e,
-        })
+    /// The HFTA weights (`--energy-weight` is in 0..1 by its parser).
+    pub fn weights(&self) -> CostWeights {
+        CostWeights {
+            energy: self.energy_weight,
+            path_error: 1.0 - self.energy_weight,
+        }
     }
     pub fn apply_soil(&self, t: Terrain) -> anyhow::Result<Terrain> {
         apply_soil(self.soil.as_deref(), t)

@@ -75,7 +75,7 @@ pub fn run(a: PathArgs) -> anyhow::Result<()> {
         ..Default::default()
     };
     let t0 = std::time::Instant::now();
-    let planned = plan::plan(&t, &m, a.start.0, a.goal.0, &pp).context("planning")?;
+    let planned = plan::plan(&t, &m, a.start.m(), a.goal.m(), &pp).context("planning")?;
     let solved = planned
         .qp_status
         .iter()
@@ -96,8 +96,8 @@ pub fn run(a: PathArgs) -> anyhow::Result<()> {
     );
     let out = PathOut {
         terrain: &t.name,
-        start: a.start.0,
-        goal: a.goal.0,
+        start: a.start.m(),
+        goal: a.goal.m(),
         dstar: &planned.dstar,
         dstar_cost: planned.dstar_cost,
         dstar_expanded: planned.expanded,
@@ -125,8 +125,8 @@ pub fn run(a: PathArgs) -> anyhow::Result<()> {
             c.polyline(cand, [120, 200, 255], 1.2, 150);
         }
         c.polyline(&planned.dstar, [255, 255, 255], 2.5, 255);
-        c.dot(a.start.0, 5.0, [40, 220, 40]);
-        c.dot(a.goal.0, 5.0, [230, 40, 230]);
+        c.dot(a.start.m(), 5.0, [40, 220, 40]);
+        c.dot(a.goal.m(), 5.0, [230, 40, 230]);
         c.save(png).map_err(anyhow::Error::msg)?;
         println!(
             "wrote {} (white: D* path, blue: candidates, red: not traversable)",

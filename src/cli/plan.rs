@@ -131,7 +131,7 @@ fn local(
     what: &str,
 ) -> anyhow::Result<[f32; 2]> {
     match coords {
-        Coords::Local => Ok(p.0),
+        Coords::Local => Ok(p.m()),
         Coords::Crs => {
             let g = t.georef.as_ref().ok_or_else(|| {
                 anyhow::anyhow!(
@@ -139,7 +139,7 @@ fn local(
                     t.name
                 )
             })?;
-            Ok(g.from_crs(p.1))
+            Ok(g.from_crs(p.0))
         }
     }
 }
@@ -214,7 +214,7 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
         },
         batch: a.rollout.spec(),
         rover: a.rollout.rover()?,
-        weights: a.rollout.weights()?,
+        weights: a.rollout.weights(),
         rank_by: a.rollout.rank_by,
         triage: a.terrain.triage,
         goodness: a.terrain.goodness(),

@@ -61,7 +61,7 @@ pub fn run(a: RankArgs) -> anyhow::Result<()> {
         &results,
         &names,
         spec.soil_samples,
-        a.rollout.weights()?,
+        a.rollout.weights(),
         a.rollout.rank_by,
     );
     println!(
@@ -78,7 +78,7 @@ pub fn run(a: RankArgs) -> anyhow::Result<()> {
             terrain: &t.name,
             rover: &rover.name,
             spec,
-            weights: a.rollout.weights()?,
+            weights: a.rollout.weights(),
             rank_by: a.rollout.rank_by,
             backend: &backend,
             ranking: &scores,

@@ -60,8 +60,8 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         rover.name
     );
     let req = PlanRequest {
-        start: a.start.0,
-        goal: a.goal.0,
+        start: a.start.m(),
+        goal: a.goal.m(),
         plan: PlanParams {
             perturb: PerturbParams {
                 count: a.candidates.max(2),
@@ -72,7 +72,7 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         },
         batch: a.rollout.spec(),
         rover: rover.clone(),
-        weights: a.rollout.weights()?,
+        weights: a.rollout.weights(),
         rank_by: a.rollout.rank_by,
         triage: a.terrain.triage,
         goodness: a.terrain.goodness(),

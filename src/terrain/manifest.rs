@@ -163,6 +163,13 @@ impl HeightFile {
             ));
         }
         let mut r = read_heightmap(&file, self.file_cell_m.unwrap_or(c), self.range)?;
+        // Whatever the format: a DEM of nothing but nodata has nothing to plan on.
+        if !r.heights.data.iter().any(|z| z.is_finite()) {
+            return Err(InputError::format(
+                &file,
+                "no finite height: every sample is nodata or not a number",
+            ));
+        }
         if !r.georeferenced {
             if let Some(o) = self.origin_m {
                 r.heights.origin_w = o;

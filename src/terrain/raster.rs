@@ -276,12 +276,7 @@ pub fn parse_geotiff(
             ));
         }
     };
-    if !vals.iter().any(|z| z.is_finite()) {
-        return Err(InputError::format(
-            path,
-            "no finite height: every sample is nodata (GDAL_NODATA) or not a number",
-        ));
-    }
+
     if vals.len() != nx * ny {
         return Err(InputError::format(
             path,
