@@ -9,27 +9,42 @@
 #   libudev-dev pkg-config           : gilrs finds gamepads through udev
 # With --gdal (the GeoJSON test reads hfta's output back with an independent reader):
 #   gdal-bin                         : ogrinfo
+# With --mcap (the MCAP test reads a drive log back with an independent reader):
+#   python3-venv                     : a virtual environment at /opt/hfta-py (Debian's Python
+#                                      is externally managed) with PyPI's `mcap` package
 set -euo pipefail
 pkgs=(mesa-vulkan-drivers libvulkan1)
+want_mcap=0
 for arg in "$@"; do
   case "$arg" in
     --vision) pkgs+=(libopencv-dev clang libclang-dev xvfb x11-apps imagemagick) ;;
     --gamepad) pkgs+=(libudev-dev pkg-config) ;;
     --gdal) pkgs+=(gdal-bin) ;;
-    *) echo "setup-system: unknown option $arg (expected --vision, --gamepad or --gdal)" >&2; exit 2 ;;
+    --mcap) pkgs+=(python3-venv); want_mcap=1 ;;
+    *) echo "setup-system: unknown option $arg (expected --vision, --gamepad, --gdal or --mcap)" >&2; exit 2 ;;
   esac
 done
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
-if [[ ${#missing[@]} -eq 0 ]]; then
-  echo "setup-system: all present (${pkgs[*]})"
-  exit 0
-fi
 SUDO=""
 [[ $(id -u) -ne 0 ]] && SUDO="sudo"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
-echo "setup-system: installed ${missing[*]}"
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "setup-system: all present (${pkgs[*]})"
+else
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  echo "setup-system: installed ${missing[*]}"
+fi
+if [[ $want_mcap -eq 1 ]]; then
+  venv=/opt/hfta-py
+  if "$venv/bin/python" -c "import mcap.reader" 2>/dev/null; then
+    echo "setup-system: $venv has mcap"
+  else
+    $SUDO python3 -m venv "$venv"
+    $SUDO "$venv/bin/pip" install -q "mcap>=1.1,<2"
+    echo "setup-system: installed mcap into $venv"
+  fi
+fi

@@ -148,8 +148,14 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(
 /// reader never sees half a file and an interrupted write leaves the old one.
 pub fn write_json_atomic<T: serde::Serialize>(path: &Path, v: &T) -> std::io::Result<()> {
     let text = serde_json::to_string_pretty(v).map_err(std::io::Error::other)?;
+    write_atomic(path, text.as_bytes())
+}
+
+/// Write `bytes` atomically: a temporary file beside `path` (same folder, so the rename cannot
+/// cross file systems), then a rename over `path`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
-    std::fs::write(&tmp, text)?;
+    std::fs::write(&tmp, bytes)?;
     std::fs::rename(&tmp, path)
 }

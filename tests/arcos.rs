@@ -234,6 +234,7 @@ fn pose_sim_against_a_server_that_is_no_simulator_says_so_within_two_seconds() {
         terrain_label: "none",
         cfg: &cfg,
         log_path: &log,
+        mcap_path: None,
         predicted: None,
     };
     let mut ctl = cfg.make_controller(None, None).unwrap();

@@ -104,6 +104,7 @@ fn drive_in_process_with(
         terrain_label: label,
         cfg,
         log_path: log,
+        mcap_path: None,
         predicted: None,
     };
     let m = hfta::yard::drive::drive(
@@ -179,6 +180,7 @@ fn both_controllers_drive_the_yard_paths_on_sand_and_wood_in_process() {
         .unwrap();
     assert!(report.status.success());
     println!("{}", String::from_utf8_lossy(&report.stdout));
+    common::figure::assert_readable_figure(&dir.path().join("r.png"));
     // What the rollouts predicted for each run is what the simulated yard did.
     let yard = hfta::terrain::Terrain::load("mars-yard").unwrap();
     let lib = hfta::terrain::SoilLibrary::builtin();
@@ -251,7 +253,9 @@ fn drives_over_a_pty() {
     cmd.args(["drive", "--path", &format!("{}:curvy-cw", paths_file())])
         .args(["--robot", &format!("serial:{}", s.addr), "--pose", "sim"])
         .args(["--controller", "carrot", "--label", "sand", "--log"])
-        .arg(&log);
+        .arg(&log)
+        .arg("--mcap")
+        .arg(dir.path().join("pty.mcap"));
     #[cfg(feature = "vision")]
     let x = Xvfb::start();
     #[cfg(feature = "vision")]
@@ -270,6 +274,19 @@ fn drives_over_a_pty() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(metrics(&log).reached);
+    // The MCAP copy, read by an independent reader, has a pose per logged cycle.
+    if let Some(py) = common::mcap_python() {
+        let counts = common::mcap_topic_counts(&py, &dir.path().join("pty.mcap"));
+        let cycles = std::fs::read_to_string(&log).unwrap().lines().count() - 1;
+        assert!(cycles > 50, "{cycles} cycles");
+        for topic in ["/pose", "/command", "/wheels", "/slip", "/carrot"] {
+            assert_eq!(counts.get(topic), Some(&cycles), "{topic}: {counts:?}");
+        }
+        assert!(
+            counts["/fix"] >= cycles && counts["/path"] == 1,
+            "{counts:?}"
+        );
+    }
     #[cfg(feature = "vision")]
     if x.is_some() {
         assert!(
@@ -582,6 +599,8 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
     let text = String::from_utf8_lossy(&rep.stdout);
     println!("{text}");
     assert!(rep.status.success());
+    common::figure::assert_readable_figure(&dir.path().join("r.png"));
+    common::figure::assert_readable_figure(&dir.path().join("err.png"));
     assert!(text.contains("Tables 6-8") && text.matches("unseen").count() == 2);
 }
 

@@ -114,6 +114,29 @@ impl TerrainArgs {
 }
 
 /// Write JSON atomically, with a clear error.
+/// Figure options shared by the commands that draw.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct FigureArgs {
+    /// Also write every figure as SVG next to its PNG (same name, `.svg`).
+    #[arg(long)]
+    pub svg: bool,
+}
+
+impl FigureArgs {
+    /// Save `fig` to `png` (and its SVG) and print what was written, with `what` it shows.
+    pub fn save(
+        &self,
+        fig: &impl hfta::viz::figure::Figure,
+        png: &std::path::Path,
+        what: &str,
+    ) -> anyhow::Result<()> {
+        let files = hfta::viz::figure::save(fig, png, self.svg)?;
+        let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+        println!("wrote {} ({what})", names.join(" and "));
+        Ok(())
+    }
+}
+
 pub fn write_json<T: serde::Serialize>(path: &std::path::Path, v: &T) -> anyhow::Result<()> {
     hfta::io::write_json_atomic(path, v)
         .with_context(|| format!("{}: cannot write", path.display()))

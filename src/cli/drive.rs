@@ -45,6 +45,10 @@ pub struct DriveArgs {
     /// Run log (CSV); metrics go beside it as .json.
     #[arg(long)]
     log: Option<PathBuf>,
+    /// Also log the run as MCAP (Foxglove and other MCAP tools): poses, commands, wheel
+    /// speeds, slip, carrot and camera fixes as timestamped JSON messages.
+    #[arg(long)]
+    mcap: Option<PathBuf>,
     /// Terrain label for reports (e.g. sand, wood).
     #[arg(long, default_value = "yard")]
     label: String,
@@ -137,6 +141,7 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         terrain_label: &a.label,
         cfg: &cfg,
         log_path: &log,
+        mcap_path: a.mcap.as_deref(),
         predicted: plan.as_ref().map(|p| p.chosen.predicted),
     };
     let m = drive::drive(

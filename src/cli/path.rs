@@ -8,7 +8,7 @@ use serde::Serialize;
 use hfta::plan::perturb::PerturbParams;
 use hfta::plan::smooth::{QpStatus, SmoothParams};
 use hfta::plan::{self, PlanParams};
-use hfta::viz::{self, Canvas};
+use hfta::viz::figures;
 
 use super::common::{Point, TerrainArgs, write_json};
 
@@ -38,6 +38,8 @@ pub struct PathArgs {
     /// Also draw the terrain, the D* path and the candidates.
     #[arg(long)]
     png: Option<PathBuf>,
+    #[command(flatten)]
+    figures: super::common::FigureArgs,
     /// Rover preset or TOML: its half-width sets the clearance from obstacles and the edge.
     #[arg(long, default_value = "rocky8")]
     rover: String,
@@ -116,22 +118,21 @@ pub fn run(a: PathArgs) -> anyhow::Result<()> {
     write_json(&a.out, &out)?;
     println!("wrote {}", a.out.display());
     if let Some(png) = &a.png {
-        let mut c = Canvas::new(t.height.extent_w(), 900, 1);
-        viz::height_picture(&mut c, &t.height);
-        c.raster(&m.triage, |tr| {
-            (*tr == hfta::terrain::maps::Triage::NotTraversable).then_some([150, 40, 40])
-        });
-        for cand in planned.candidates.iter().skip(1) {
-            c.polyline(cand, [120, 200, 255], 1.2, 150);
-        }
-        c.polyline(&planned.dstar, [255, 255, 255], 2.5, 255);
-        c.dot(a.start.m(), 5.0, [40, 220, 40]);
-        c.dot(a.goal.m(), 5.0, [230, 40, 230]);
-        c.save(png).map_err(anyhow::Error::msg)?;
-        println!(
-            "wrote {} (white: D* path, blue: candidates, red: not traversable)",
-            png.display()
+        let fig = figures::path_map(
+            &format!(
+                "{}: D* Lite and {} candidates",
+                t.name,
+                planned.candidates.len()
+            ),
+            &t.height,
+            &m.triage,
+            &planned.dstar,
+            planned.candidates.get(1..).unwrap_or(&[]),
+            a.start.m(),
+            a.goal.m(),
         );
+        a.figures
+            .save(&fig, png, "terrain, D* path and candidates")?;
     }
     Ok(())
 }

@@ -10,7 +10,7 @@ use hfta::plan::perturb::PerturbParams;
 use hfta::plan::smooth::SmoothParams;
 use hfta::refine::{self, IterationStats, RefineParams};
 use hfta::rollout::cost::{self, Score};
-use hfta::viz::{self, Canvas, plot};
+use hfta::viz::figures;
 
 use hfta::plan_file::{Chosen, PlanFile, Prediction};
 
@@ -100,6 +100,8 @@ pub struct PlanArgs {
     /// --out).
     #[arg(long)]
     pub refine_png: Option<PathBuf>,
+    #[command(flatten)]
+    pub figures: super::common::FigureArgs,
 }
 
 /// A picture's path: the one given, else beside `--out` with its stem (`runs/a.json` ->
@@ -249,36 +251,14 @@ fn report_refinement(a: &PlanArgs, its: &[IterationStats]) -> anyhow::Result<()>
             s.iteration, s.rollouts, s.candidates, s.best, s.elite_mean
         );
     }
-    let best: Vec<(f32, f32)> = its.iter().map(|s| (s.rollouts as f32, s.best)).collect();
-    let elite: Vec<(f32, f32)> = its
-        .iter()
-        .map(|s| (s.rollouts as f32, s.elite_mean))
-        .collect();
-    let axes = plot::line_plot(
+    let rollouts: Vec<usize> = its.iter().map(|s| s.rollouts).collect();
+    let best: Vec<f32> = its.iter().map(|s| s.best).collect();
+    let elite: Vec<f32> = its.iter().map(|s| s.elite_mean).collect();
+    a.figures.save(
+        &figures::refine_chart(&rollouts, &best, &elite),
         &picture(a, &a.refine_png, "-refine.png"),
-        &[
-            plot::Series {
-                xy: &elite,
-                color: [150, 150, 220],
-            },
-            plot::Series {
-                xy: &best,
-                color: [30, 30, 200],
-            },
-        ],
-        700,
-        360,
+        "best and elite-mean cost against rollouts spent",
     )
-    .map_err(anyhow::Error::msg)?;
-    println!(
-        "wrote {} (best cost dark blue, elite mean light, against rollouts {:.0}..{:.0}; cost {:.3}..{:.3})",
-        picture(a, &a.refine_png, "-refine.png").display(),
-        axes.x.0,
-        axes.x.1,
-        axes.y.0,
-        axes.y.1
-    );
-    Ok(())
 }
 
 fn report(
@@ -359,29 +339,16 @@ fn report(
     plan_picture(a, t, req, out, chosen_pts)?;
     // Power against time of the chosen path, nominal soil.
     let (_, trace) = out.batch.trace(best.candidate * out.batch.n_samples);
-    let xy: Vec<(f32, f32)> = trace.iter().map(|p| (p.t, p.power_w)).collect();
-    let axes = plot::line_plot(
+    let t_s: Vec<f32> = trace.iter().map(|p| p.t).collect();
+    let power_w: Vec<f32> = trace.iter().map(|p| p.power_w).collect();
+    a.figures.save(
+        &figures::power_chart(&best.name, &t_s, &power_w, best.energy_j),
         &picture(a, &a.power_png, "-power.png"),
-        &[plot::Series {
-            xy: &xy,
-            color: [200, 30, 30],
-        }],
-        900,
-        360,
+        "wheel power of the chosen path against time",
     )
-    .map_err(anyhow::Error::msg)?;
-    println!(
-        "wrote {} (wheel power of the chosen path: t {:.0}..{:.0} s, P {:.0}..{:.0} W)",
-        picture(a, &a.power_png, "-power.png").display(),
-        axes.x.0,
-        axes.x.1,
-        axes.y.0,
-        axes.y.1
-    );
-    Ok(())
 }
 
-/// The terrain picture: candidates coloured by cost rank, failures dark, the chosen one bold.
+/// The terrain picture: candidates coloured by cost, failures dark, D* and the chosen path.
 fn plan_picture(
     a: &PlanArgs,
     t: &hfta::terrain::Terrain,
@@ -389,34 +356,30 @@ fn plan_picture(
     out: &PlanOutcome,
     chosen_pts: &[[f32; 2]],
 ) -> anyhow::Result<()> {
-    let mut c = Canvas::new(t.height.extent_w(), 900, 1);
-    viz::height_picture(&mut c, &t.height);
-    c.raster(&out.maps.triage, |tr| {
-        (*tr == hfta::terrain::maps::Triage::NotTraversable).then_some([120, 40, 40])
-    });
-    let n = out.scores.len().max(2) as f32;
-    for s in out.scores.iter().rev() {
-        let pts = out.batch.path_points(s.candidate);
-        if s.p_fail >= 1.0 {
-            c.polyline(pts, [30, 30, 30], 1.0, 200);
-        } else {
-            c.polyline(
-                pts,
-                viz::cost_color((s.rank - 1) as f32 / (n - 1.0)),
-                1.2,
-                200,
-            );
-        }
-    }
-    c.polyline(chosen_pts, [255, 255, 255], 4.0, 255);
-    c.polyline(chosen_pts, [40, 200, 255], 2.0, 255);
-    c.dot(req.start, 5.0, [40, 220, 40]);
-    c.dot(req.goal, 5.0, [230, 40, 230]);
-    let png = picture(a, &a.png, ".png");
-    c.save(&png).map_err(anyhow::Error::msg)?;
-    println!(
-        "wrote {} (candidates green = low cost .. red = high, black = failed, chosen bold blue)",
-        png.display()
+    let layers = figures::PlanLayers {
+        dstar: &out.planned.dstar,
+        candidates: out
+            .scores
+            .iter()
+            .rev()
+            .map(|s| figures::CandidateLine {
+                pts: out.batch.path_points(s.candidate),
+                cost: (s.p_fail < 1.0).then_some(s.cost_mean),
+            })
+            .collect(),
+        chosen: Some(chosen_pts),
+        start: req.start,
+        goal: req.goal,
+    };
+    let title = format!(
+        "{}: {} candidates, rover {}",
+        t.name,
+        out.scores.len(),
+        req.rover.name
     );
-    Ok(())
+    a.figures.save(
+        &figures::plan_map(&title, &t.height, &out.maps.triage, &layers),
+        &picture(a, &a.png, ".png"),
+        "terrain, candidates by cost, D* and chosen path",
+    )
 }

@@ -2,8 +2,8 @@
 
 use std::path::PathBuf;
 
-use hfta::control::ControllerKind;
-use hfta::viz::Canvas;
+use clap::ValueEnum;
+use hfta::viz::figures::{self, RunTrack};
 use hfta::yard::metrics::Metrics;
 
 /// Arguments of `hfta report`.
@@ -13,8 +13,11 @@ pub struct ReportArgs {
     #[arg(required = true)]
     logs: Vec<PathBuf>,
     /// Picture of the driven tracks over the paths.
-    #[arg(long, default_value = "report.png")]
-    png: PathBuf,
+    /// (Default: `report.png` beside the first log.)
+    #[arg(long)]
+    png: Option<PathBuf>,
+    #[command(flatten)]
+    figures: super::common::FigureArgs,
 }
 
 pub fn run(a: ReportArgs) -> anyhow::Result<()> {
@@ -46,37 +49,46 @@ pub fn run(a: ReportArgs) -> anyhow::Result<()> {
         runs.push(m);
     }
     print!("{}", hfta::yard::report::tables(&runs));
-    let all: Vec<[f32; 2]> = tracks
+    // One colour per run (the Tableau 10 palette), so runs of one controller stay apart.
+    const PALETTE: [[u8; 3]; 10] = [
+        [31, 119, 180],
+        [255, 127, 14],
+        [44, 160, 44],
+        [214, 39, 40],
+        [148, 103, 189],
+        [140, 86, 75],
+        [227, 119, 194],
+        [127, 127, 127],
+        [188, 189, 34],
+        [23, 190, 207],
+    ];
+    let shown: Vec<RunTrack> = tracks
         .iter()
-        .flat_map(|(_, t, p)| t.iter().chain(p.iter()).copied())
+        .zip(&a.logs)
+        .enumerate()
+        .filter(|(_, ((_, t, _), _))| !t.is_empty())
+        .map(|(k, ((ctl, track, path), log))| RunTrack {
+            name: format!(
+                "{}: {}",
+                log.file_stem().unwrap_or_default().to_string_lossy(),
+                ctl.to_possible_value()
+                    .map_or("?".into(), |v| v.get_name().to_string())
+            ),
+            color: PALETTE[k % PALETTE.len()],
+            path,
+            track,
+        })
         .collect();
-    if !all.is_empty() {
-        let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
-        for p in &all {
-            x0 = x0.min(p[0]);
-            y0 = y0.min(p[1]);
-            x1 = x1.max(p[0]);
-            y1 = y1.max(p[1]);
-        }
-        let m = 0.2;
-        let mut c = Canvas::new([x0 - m, y0 - m, x1 + m, y1 + m], 900, 1);
-        for (_, _, path) in &tracks {
-            c.polyline(path, [230, 230, 230], 2.0, 255);
-        }
-        for (ctl, t, _) in &tracks {
-            let col = match ctl {
-                ControllerKind::Carrot => [255, 160, 40],
-                ControllerKind::Adaptive => [60, 200, 255],
-                ControllerKind::Neural => [200, 80, 255],
-                ControllerKind::Human => [80, 230, 80],
-            };
-            c.polyline(t, col, 1.5, 220);
-        }
-        c.save(&a.png).map_err(anyhow::Error::msg)?;
-        println!(
-            "wrote {} (paths white, carrot orange, adaptive blue, neural purple, human green)",
-            a.png.display()
-        );
+    if !shown.is_empty() {
+        let png = a
+            .png
+            .clone()
+            .unwrap_or_else(|| a.logs[0].with_file_name("report.png"));
+        a.figures.save(
+            &figures::report_tracks(&format!("{} runs", shown.len()), &shown),
+            &png,
+            "planned paths and driven tracks",
+        )?;
     }
     Ok(())
 }

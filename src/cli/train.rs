@@ -24,9 +24,11 @@ pub struct TrainArgs {
     /// Output 1.0 is this wheel speed, m/s (the P3-AT's top speed).
     #[arg(long, value_parser = super::numbers::positive::<f32>(10.0), default_value_t = 0.7)]
     top_speed_mps: f32,
-    /// Error curves of both sets (thesis Figure 13).
-    #[arg(long, default_value = "net-error.png")]
-    png: PathBuf,
+    /// Error curves of both sets, thesis Figure 13 (default: beside --out, `STEM-error.png`).
+    #[arg(long)]
+    png: Option<PathBuf>,
+    #[command(flatten)]
+    figures: super::common::FigureArgs,
     /// SNNS d_max: output errors below it are not propagated (thesis: 0.1).
     #[arg(long, value_parser = super::numbers::within::<f32>(0.0, 0.99), default_value_t = 0.1)]
     d_max: f32,
@@ -92,30 +94,21 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
         println!("{:>6} {:>10.4} {:>10.4}", e.epoch, e.train, e.test);
     }
     write_json(&a.out, &net)?;
-    let tr: Vec<(f32, f32)> = curve.iter().map(|e| (e.epoch as f32, e.train)).collect();
-    let te: Vec<(f32, f32)> = curve.iter().map(|e| (e.epoch as f32, e.test)).collect();
-    let axes = hfta::viz::plot::line_plot(
-        &a.png,
-        &[
-            hfta::viz::plot::Series {
-                xy: &tr,
-                color: [30, 90, 200],
-            },
-            hfta::viz::plot::Series {
-                xy: &te,
-                color: [200, 40, 40],
-            },
-        ],
-        800,
-        360,
-    )
-    .map_err(anyhow::Error::msg)?;
-    println!(
-        "wrote {} and {} (blue train, red test; RMS {:.3}..{:.3})",
-        a.out.display(),
-        a.png.display(),
-        axes.y.0,
-        axes.y.1
-    );
+    let png = a.png.clone().unwrap_or_else(|| {
+        let stem = a
+            .out
+            .file_stem()
+            .map_or("net".into(), |s| s.to_string_lossy());
+        a.out.with_file_name(format!("{stem}-error.png"))
+    });
+    let epochs: Vec<usize> = curve.iter().map(|e| e.epoch).collect();
+    let train: Vec<f32> = curve.iter().map(|e| e.train).collect();
+    let test: Vec<f32> = curve.iter().map(|e| e.test).collect();
+    println!("wrote {}", a.out.display());
+    a.figures.save(
+        &hfta::viz::figures::net_error_chart(&epochs, &train, &test),
+        &png,
+        "training and test RMS error against epoch",
+    )?;
     Ok(())
 }

@@ -1,130 +1,20 @@
-//! Pictures: rasters (heights, goodness, triage), paths and simple plots, drawn with
-//! tiny-skia and written as PNG.
+//! Pictures. Figures (maps with colour bars, line charts) are drawn with plotters and saved
+//! as PNG and optionally SVG ([`figure`]); the live driver view is drawn with tiny-skia
+//! ([`driver_view`]). This module holds the colour ramps they share.
 
 use std::path::Path;
-
-use tiny_skia::{Color, Paint, PathBuilder, Pixmap, Stroke, Transform};
 
 use crate::terrain::Grid;
 use crate::terrain::maps::Triage;
 
+pub mod chart;
 pub mod driver_view;
-pub mod plot;
+pub mod figure;
+pub mod figures;
+pub mod map_figure;
 
 /// RGB colour.
 pub type Rgb = [u8; 3];
-
-/// A picture of a world-frame rectangle, north up.
-pub struct Canvas {
-    /// The pixels.
-    pub pixmap: Pixmap,
-    extent: [f32; 4],
-    px_per_m: f32,
-    x_off: f32,
-}
-
-impl Canvas {
-    /// A canvas over `extent_w = [x0, y0, x1, y1]` at most `max_px` wide or tall, with `panels`
-    /// side-by-side copies (each its own extent, see [`Self::panel`]).
-    pub fn new(extent_w: [f32; 4], max_px: u32, panels: u32) -> Self {
-        let (w, h) = (extent_w[2] - extent_w[0], extent_w[3] - extent_w[1]);
-        let px_per_m = max_px as f32 / w.max(h);
-        let pw = (w * px_per_m).ceil().max(1.0) as u32;
-        let ph = (h * px_per_m).ceil().max(1.0) as u32;
-        let mut pixmap = Pixmap::new(pw * panels, ph).expect("non-zero canvas");
-        pixmap.fill(Color::from_rgba8(20, 20, 20, 255));
-        Self {
-            pixmap,
-            extent: extent_w,
-            px_per_m,
-            x_off: 0.0,
-        }
-    }
-
-    /// Draw into panel `k` from now on.
-    pub fn panel(&mut self, k: u32) {
-        let w = ((self.extent[2] - self.extent[0]) * self.px_per_m).ceil();
-        self.x_off = k as f32 * w;
-    }
-
-    /// World to pixel.
-    pub fn px(&self, p: [f32; 2]) -> (f32, f32) {
-        (
-            self.x_off + (p[0] - self.extent[0]) * self.px_per_m,
-            (self.extent[3] - p[1]) * self.px_per_m,
-        )
-    }
-
-    /// Paint every pixel of the current panel from the grid cell under it.
-    pub fn raster<T>(&mut self, g: &Grid<T>, color: impl Fn(&T) -> Option<Rgb>) {
-        let pw = ((self.extent[2] - self.extent[0]) * self.px_per_m).ceil() as u32;
-        let ph = self.pixmap.height();
-        let stride = self.pixmap.width();
-        let x_off = self.x_off as u32;
-        let data = self.pixmap.data_mut();
-        for py in 0..ph {
-            for px in 0..pw {
-                let x = self.extent[0] + (px as f32 + 0.5) / self.px_per_m;
-                let y = self.extent[3] - (py as f32 + 0.5) / self.px_per_m;
-                let Some((i, j)) = g.cell_of([x, y]) else {
-                    continue;
-                };
-                if let Some(c) = color(g.at(i, j)) {
-                    let k = 4 * (py * stride + px + x_off) as usize;
-                    data[k..k + 4].copy_from_slice(&[c[0], c[1], c[2], 255]);
-                }
-            }
-        }
-    }
-
-    /// A polyline in world coordinates.
-    pub fn polyline(&mut self, pts: &[[f32; 2]], c: Rgb, width_px: f32, alpha: u8) {
-        if pts.len() < 2 {
-            return;
-        }
-        let mut pb = PathBuilder::new();
-        let (x, y) = self.px(pts[0]);
-        pb.move_to(x, y);
-        for &p in &pts[1..] {
-            let (x, y) = self.px(p);
-            pb.line_to(x, y);
-        }
-        let Some(path) = pb.finish() else { return };
-        let mut paint = Paint::default();
-        paint.set_color_rgba8(c[0], c[1], c[2], alpha);
-        paint.anti_alias = true;
-        let stroke = Stroke {
-            width: width_px,
-            ..Stroke::default()
-        };
-        self.pixmap
-            .stroke_path(&path, &paint, &stroke, Transform::identity(), None);
-    }
-
-    /// A filled disc of `r_px` pixels at world point `p`.
-    pub fn dot(&mut self, p: [f32; 2], r_px: f32, c: Rgb) {
-        let (x, y) = self.px(p);
-        if let Some(path) = PathBuilder::from_circle(x, y, r_px) {
-            let mut paint = Paint::default();
-            paint.set_color_rgba8(c[0], c[1], c[2], 255);
-            paint.anti_alias = true;
-            self.pixmap.fill_path(
-                &path,
-                &paint,
-                tiny_skia::FillRule::Winding,
-                Transform::identity(),
-                None,
-            );
-        }
-    }
-
-    /// Write PNG.
-    pub fn save(&self, path: &Path) -> Result<(), String> {
-        self.pixmap
-            .save_png(path)
-            .map_err(|e| format!("{}: cannot write PNG: {e}", path.display()))
-    }
-}
 
 /// A perceptual-ish ramp (dark blue -> teal -> yellow) for `t` in [0, 1].
 pub fn ramp(t: f32) -> Rgb {
@@ -166,16 +56,21 @@ pub fn triage_color(t: &Triage) -> Option<Rgb> {
     })
 }
 
-/// Shaded heights: ramp by height, darkened by a simple hillshade; nodata black.
-pub fn height_picture(c: &mut Canvas, h: &Grid<f32>) {
+/// The height colour ramp (the middle of [`ramp`], so shading stays readable).
+pub fn height_ramp(t: f32) -> Rgb {
+    ramp(0.15 + 0.7 * t.clamp(0.0, 1.0))
+}
+
+/// Shaded heights: [`height_ramp`] by height, darkened by a simple hillshade (light from the
+/// north-west); nodata cells are `None`. Returns the grid and its finite height range (m).
+pub fn shaded_heights(h: &Grid<f32>) -> (Grid<Option<Rgb>>, (f32, f32)) {
     let (lo, hi) = h.finite_range().unwrap_or((0.0, 1.0));
     let span = (hi - lo).max(1e-6);
-    let mut shade = Grid::like(h, [0u8; 3]);
+    let mut shade = Grid::like(h, None);
     for j in 0..h.ny {
         for i in 0..h.nx {
             let z = *h.at(i, j);
             if !z.is_finite() {
-                *shade.at_mut(i, j) = [0, 0, 0];
                 continue;
             }
             let zx = *h.at((i + 1).min(h.nx - 1), j) - *h.at(i.saturating_sub(1), j);
@@ -183,11 +78,23 @@ pub fn height_picture(c: &mut Canvas, h: &Grid<f32>) {
             let (nx, ny) = (-zx / (2.0 * h.cell_m), -zy / (2.0 * h.cell_m));
             let lit =
                 ((nx * -0.5 + ny * 0.5 + 1.0) / (nx * nx + ny * ny + 1.0).sqrt()).clamp(0.35, 1.2);
-            let base = ramp(0.15 + 0.7 * (z - lo) / span);
-            *shade.at_mut(i, j) = base.map(|v| ((v as f32 * lit).min(255.0)) as u8);
+            let lit = if lit.is_finite() { lit } else { 1.0 };
+            let base = height_ramp((z - lo) / span);
+            *shade.at_mut(i, j) = Some(base.map(|v| ((v as f32 * lit).min(255.0)) as u8));
         }
     }
-    c.raster(&shade, |v| Some(*v));
+    (shade, (lo, hi))
+}
+
+/// `a` over `b` with opacity `alpha` in [0, 1].
+pub fn blend(a: Rgb, b: Rgb, alpha: f32) -> Rgb {
+    let m = |x: u8, y: u8| (x as f32 * alpha + y as f32 * (1.0 - alpha)).round() as u8;
+    [m(a[0], b[0]), m(a[1], b[1]), m(a[2], b[2])]
+}
+
+/// The grid value under world point `p` (m), if inside.
+pub fn sample<T: Copy>(g: &Grid<T>, p: [f32; 2]) -> Option<T> {
+    g.cell_of(p).map(|(i, j)| *g.at(i, j))
 }
 
 /// Write 8-bit RGB rows (`width` x `height` x 3 bytes) as a PNG file.

@@ -153,6 +153,9 @@ pub enum DriveError {
         /// Underlying error.
         source: std::io::Error,
     },
+    /// The MCAP copy of the log failed.
+    #[error(transparent)]
+    Mcap(#[from] super::mcap_log::McapError),
 }
 
 /// One run: the path (yard frame, evenly spaced at the follower's spacing, as the rollouts
@@ -170,6 +173,9 @@ pub struct Run<'a> {
     /// The drive log (CSV, [`super::log`]); the metrics JSON goes beside it (`run.csv` ->
     /// `run.json`).
     pub log_path: &'a Path,
+    /// Also log the run as MCAP here (poses, commands, slip, carrot, fixes; see
+    /// [`super::mcap_log`]).
+    pub mcap_path: Option<&'a Path>,
     /// What the plan's rollouts predicted for this path, stored with the metrics.
     pub predicted: Option<crate::plan_file::Prediction>,
 }
@@ -189,6 +195,7 @@ struct Loop<'a> {
     run: &'a Run<'a>,
     st: CycleState,
     log: std::io::BufWriter<std::fs::File>,
+    mcap: Option<super::mcap_log::McapLog>,
     enabled: bool,
 }
 
@@ -245,6 +252,9 @@ impl Loop<'_> {
             let c = self.ctl.last_wheels_mps();
             self.send_wheels([c[0] * f, c[1] * f])?;
             let r = self.st.carrot_radius_m();
+            if let Some(m) = &mut self.mcap {
+                m.no_fix(t)?;
+            }
             return Ok(if self.show(t, rate_hz, None, r) {
                 Flow::Done
             } else {
@@ -273,12 +283,14 @@ impl Loop<'_> {
             phi_err_rad: tr.phi_rad,
             carrot_r_m: tr.carrot_r_m,
             controller: format!("{:?}", self.ctl.kind()),
-        }
-        .to_csv();
+        };
         // Flushed every cycle: a run killed in any way keeps every cycle it ran.
-        writeln!(self.log, "{row}")
+        writeln!(self.log, "{}", row.to_csv())
             .and_then(|_| self.log.flush())
             .map_err(|e| self.log_err(e))?;
+        if let Some(m) = &mut self.mcap {
+            m.cycle(&row)?;
+        }
         self.st.logged(t, pose);
         let shown_rate = if s.dt_s > 0.0 { 1.0 / s.dt_s } else { rate_hz };
         let quit = self.show(t, shown_rate, Some(pose), tr.carrot_r_m) | d.quit;
@@ -330,8 +342,18 @@ pub fn drive<'a>(
     } else {
         6.0 * path_length_m(run.path) / cfg.follower.cruise_speed_mps as f64 + 20.0
     };
+    let mcap = match run.mcap_path {
+        Some(p) => Some(super::mcap_log::McapLog::create(
+            p,
+            run.path_name,
+            run.path,
+            pose_src.name(),
+        )?),
+        None => None,
+    };
     let mut lp = Loop {
         enabled: !ctl.is_human(),
+        mcap,
         robot,
         pose_src,
         ctl,
@@ -361,6 +383,10 @@ pub fn drive<'a>(
     }
     lp.robot.close();
     let result = result.and(lp.log.flush().map_err(log_err));
+    let result = match lp.mcap.take() {
+        Some(m) => result.and(m.finish().map_err(DriveError::from)),
+        None => result,
+    };
     let m = lp.metrics(&result);
     let json = run.log_path.with_extension("json");
     m.write(&json).map_err(|e| DriveError::Log {
@@ -393,7 +419,9 @@ impl Loop<'_> {
                 Ending::NoPose
             }
             Err(DriveError::Yard(_)) => Ending::LinkLost,
-            Err(DriveError::Setup(_) | DriveError::Log { .. }) => Ending::Failed,
+            Err(DriveError::Setup(_) | DriveError::Log { .. } | DriveError::Mcap(_)) => {
+                Ending::Failed
+            }
         };
         Metrics {
             controller: self.ctl.kind(),

@@ -8,6 +8,7 @@ pub mod cycle;
 pub mod drive;
 pub mod link;
 pub mod log;
+pub mod mcap_log;
 pub mod metrics;
 pub mod pose_source;
 pub mod protocol;

@@ -91,6 +91,7 @@ pub fn drive_on_sim(
         let stop = AtomicBool::new(false);
         let mut ctl = cfg.make_controller(None, None)?;
         let run = Run {
+            mcap_path: None,
             path: &path64,
             path_name: name,
             terrain_label: &terrain.name,

@@ -10,6 +10,8 @@ use hfta::control::ControllerKind;
 use hfta::yard::drive::DriveConfig;
 use hfta::yard::metrics::Metrics;
 
+pub mod figure;
+
 /// The `hfta` binary of this build.
 pub fn hfta() -> Command {
     Command::new(env!("CARGO_BIN_EXE_hfta"))
@@ -133,6 +135,7 @@ impl ServedSim {
             terrain_label: "default",
             cfg: &cfg,
             log_path: log,
+            mcap_path: None,
             predicted: None,
         };
         let stop = std::sync::atomic::AtomicBool::new(false);
@@ -193,4 +196,58 @@ impl Drop for Busy {
             let _ = h.join();
         });
     }
+}
+
+/// The Python with the `mcap` package (`scripts/setup-system.sh --mcap` makes it), or `None`
+/// with a message where it is missing, unless `HFTA_REQUIRE_MCAP` is set (CI): then a failure.
+pub fn mcap_python() -> Option<std::path::PathBuf> {
+    let candidates = [
+        std::env::var_os("HFTA_PYTHON").map(std::path::PathBuf::from),
+        Some("/opt/hfta-py/bin/python".into()),
+    ];
+    for py in candidates.into_iter().flatten() {
+        let ok = Command::new(&py)
+            .args(["-c", "import mcap.reader"])
+            .output()
+            .is_ok_and(|o| o.status.success());
+        if ok {
+            return Some(py);
+        }
+    }
+    let msg = "no Python with the `mcap` package (run scripts/setup-system.sh --mcap)";
+    if std::env::var_os("HFTA_REQUIRE_MCAP").is_some() {
+        panic!("{msg}; HFTA_REQUIRE_MCAP is set");
+    }
+    eprintln!("skipping the MCAP read-back: {msg}");
+    None
+}
+
+/// Messages per topic of an MCAP file, read by the Python `mcap` package (an implementation
+/// independent of the Rust writer), which also checks that every message is JSON on a channel
+/// with a JSON Schema.
+pub fn mcap_topic_counts(py: &Path, file: &Path) -> std::collections::BTreeMap<String, usize> {
+    const SCRIPT: &str = r#"
+import json, sys
+from mcap.reader import make_reader
+counts = {}
+with open(sys.argv[1], "rb") as f:
+    for schema, channel, message in make_reader(f).iter_messages():
+        assert channel.message_encoding == "json", channel.message_encoding
+        assert schema.encoding == "jsonschema", schema.encoding
+        json.loads(schema.data)
+        json.loads(message.data)
+        counts[channel.topic] = counts.get(channel.topic, 0) + 1
+print(json.dumps(counts))
+"#;
+    let o = Command::new(py)
+        .args(["-c", SCRIPT])
+        .arg(file)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "python mcap reader: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).unwrap()
 }
