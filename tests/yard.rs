@@ -931,3 +931,96 @@ fn view_screenshot(x: &Xvfb, log: &Path, dir: &Path) {
         shown_as_drawn(&shot_rgb, ox, oy).1
     );
 }
+
+/// Keyboard teleoperation in a terminal, as a person would run it (here under `script`, which
+/// gives `hfta drive` a pseudo-terminal): a live status line while driving, and the terminal
+/// back in its normal mode before the summary, so the summary's newlines come out as CR LF
+/// (the terminal's own output processing, off in raw mode: the "staircase").
+#[test]
+fn terminal_teleoperation_shows_a_status_line_and_restores_the_terminal() {
+    use std::io::{Read, Write};
+    use std::sync::{Arc, Mutex};
+    let dir = tempfile::tempdir().unwrap();
+    let s = ServedSim::start("circle", Default::default());
+    let log = dir.path().join("tty.csv");
+    let drive = format!(
+        "{} drive --path {}:circle --robot tcp:{} --pose sim --controller human --input keyboard --log {}",
+        env!("CARGO_BIN_EXE_hfta"),
+        paths_file(),
+        s.addr,
+        log.display()
+    );
+    let mut child = std::process::Command::new("script")
+        .args(["-q", "-e", "-f", "-c", &drive, "/dev/null"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("util-linux `script`");
+    let out = Arc::new(Mutex::new(Vec::new()));
+    let reader = {
+        let out = out.clone();
+        let mut so = child.stdout.take().unwrap();
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 4096];
+            while let Ok(n) = so.read(&mut buf) {
+                if n == 0 {
+                    break;
+                }
+                out.lock().unwrap().extend_from_slice(&buf[..n]);
+            }
+        })
+    };
+    let seen = |pat: &str| String::from_utf8_lossy(&out.lock().unwrap()).contains(pat);
+    let wait_for = |pat: &str| {
+        let t0 = std::time::Instant::now();
+        while !seen(pat) {
+            assert!(t0.elapsed().as_secs() < 60, "no `{pat}` on the terminal");
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+    };
+    wait_for("disabled");
+    let mut stdin = child.stdin.take().unwrap();
+    stdin.write_all(b" ").unwrap();
+    wait_for("ENABLED");
+    // Hold "forward" for a second and a half (a press holds its axis for 350 ms).
+    for _ in 0..15 {
+        stdin.write_all(b"w").unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    stdin.write_all(b"q").unwrap();
+    let status = child.wait().unwrap();
+    reader.join().unwrap();
+    let text = String::from_utf8_lossy(&out.lock().unwrap()).to_string();
+    assert!(status.success(), "{text}");
+    assert!(
+        text.contains("\r\x1b[K") || text.contains("\x1b[K"),
+        "{text:?}"
+    );
+    for part in ["cmd L", "speed", "goal", "slip"] {
+        assert!(
+            text.contains(part),
+            "status line without `{part}`: {text:?}"
+        );
+    }
+    // The summary after the run: every line ends CR LF, none is a bare LF.
+    let summary = &text[text.rfind("\x1b[K").unwrap()..];
+    let lf = summary.matches('\n').count();
+    assert!(lf >= 3, "{summary:?}");
+    assert_eq!(
+        summary.matches("\r\n").count(),
+        lf,
+        "staircase output: {summary:?}"
+    );
+    assert!(summary.contains("wrote"), "{summary:?}");
+    // The robot moved while enabled.
+    let rows = hfta::yard::log::read(&log).unwrap();
+    let moved = rows.iter().map(|r| r.pose[0]).fold(f64::NAN, f64::max)
+        - rows.iter().map(|r| r.pose[0]).fold(f64::NAN, f64::min);
+    let dy = rows.iter().map(|r| r.pose[1]).fold(f64::NAN, f64::max)
+        - rows.iter().map(|r| r.pose[1]).fold(f64::NAN, f64::min);
+    assert!(
+        moved.hypot(dy) > 0.05,
+        "the rover did not move: {moved} {dy}"
+    );
+}

@@ -105,6 +105,13 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         #[cfg(feature = "vision")]
         camera_feed,
     )?;
+    // A person driving from a terminal sees a live status line (in front of the window).
+    if controller == ControllerKind::Human && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        viewer = Some(Box::new(hfta::yard::status_line::StatusLine::new(
+            std::io::stderr(),
+            viewer,
+        )));
+    }
     let net = match (controller, &a.net) {
         (ControllerKind::Neural, Some(p)) => Some(hfta::control::neural::Net::load(p)?),
         (ControllerKind::Neural, None) => {
@@ -151,8 +158,11 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         &run,
         &stop,
         viewer.as_mut().map(|v| &mut **v as &mut dyn drive::Viewer),
-    )
-    .with_context(|| {
+    );
+    // The terminal back to normal (the status line ended, raw mode off) before any output.
+    drop(viewer);
+    drop(ctl);
+    let m = m.with_context(|| {
         format!(
             "driving `{name}` (the log so far in {}, how it ended in {})",
             log.display(),

@@ -130,6 +130,8 @@ fn replay_window(
             rate_hz: if dt > 0.0 { 1.0 / dt } else { 0.0 },
             controller,
             enabled: true,
+            wheels_cmd_mps: c.cmd_mps,
+            speed_mps: 0.5 * (c.wheels_mps[0] + c.wheels_mps[1]),
         };
         w.show_frame(&frame)?;
     }

@@ -163,6 +163,7 @@ pub struct Keyboard {
     /// How long one press holds its axis.
     pub hold: Duration,
     terminal: bool,
+    raw: bool,
 }
 
 impl Keyboard {
@@ -175,12 +176,17 @@ impl Keyboard {
             quit: false,
             hold: Duration::from_millis(350),
             terminal: false,
+            raw: false,
         }
     }
 
-    /// Keys from the terminal (raw mode, restored on drop) and the view window.
+    /// Keys from the terminal and the view window. The terminal goes into raw mode at the
+    /// first read (the drive's first cycle), so what is printed before the run prints
+    /// normally, and back on drop, before the run's summary; raw mode is tried here once so
+    /// a terminal that refuses it is an error now.
     pub fn terminal() -> std::io::Result<Self> {
         crossterm::terminal::enable_raw_mode()?;
+        crossterm::terminal::disable_raw_mode()?;
         Ok(Self {
             terminal: true,
             ..Self::window_only()
@@ -230,7 +236,7 @@ impl Keyboard {
 
 impl Drop for Keyboard {
     fn drop(&mut self) {
-        if self.terminal {
+        if self.raw {
             let _ = crossterm::terminal::disable_raw_mode();
         }
     }
@@ -238,7 +244,10 @@ impl Drop for Keyboard {
 
 impl HumanInput for Keyboard {
     fn read(&mut self, _t_s: f64) -> Reading {
-        if self.terminal {
+        if self.terminal && !self.raw {
+            self.raw = crossterm::terminal::enable_raw_mode().is_ok();
+        }
+        if self.raw {
             self.poll_terminal();
         }
         if self.quit {

@@ -33,6 +33,18 @@ pub struct ViewFrame<'a> {
     pub controller: ControllerKind,
     /// Driving enabled (the human's trigger; always true for the autonomous controllers).
     pub enabled: bool,
+    /// The wheel speeds commanded this cycle (left, right), m/s.
+    pub wheels_cmd_mps: [f64; 2],
+    /// The robot's speed from its wheel speeds, m/s.
+    pub speed_mps: f64,
+}
+
+impl ViewFrame<'_> {
+    /// Straight-line distance from the pose to the path's last point, m.
+    pub fn to_goal_m(&self) -> Option<f64> {
+        let (p, g) = (self.state.pose?, self.state.path.last()?);
+        Some((g[0] - p[0]).hypot(g[1] - p[1]))
+    }
 }
 
 /// Something that shows the run as it goes (a window) and may hand back the keys pressed in it.
@@ -217,7 +229,14 @@ impl Loop<'_> {
 
     /// Show one cycle in the view, if there is one, handing its keys to the controller; true
     /// when the Quit key (Esc/q) was pressed, which ends any run.
-    fn show(&mut self, t_s: f64, rate_hz: f64, pose: Option<Pose2>, carrot_r_m: f64) -> bool {
+    fn show(
+        &mut self,
+        t_s: f64,
+        rate_hz: f64,
+        pose: Option<Pose2>,
+        carrot_r_m: f64,
+        wheels_mps: [f64; 2],
+    ) -> bool {
         let Some(v) = self.viewer.as_deref_mut() else {
             return false;
         };
@@ -233,6 +252,8 @@ impl Loop<'_> {
             rate_hz,
             controller: self.ctl.kind(),
             enabled: self.enabled,
+            wheels_cmd_mps: self.ctl.last_wheels_mps(),
+            speed_mps: 0.5 * (wheels_mps[0] + wheels_mps[1]),
         };
         let keys = v.show(&frame);
         let quit = keys.contains(&crate::control::human::Key::Quit);
@@ -255,7 +276,8 @@ impl Loop<'_> {
             if let Some(m) = &mut self.mcap {
                 m.no_fix(t)?;
             }
-            return Ok(if self.show(t, rate_hz, None, r) {
+            let w = [sip.left_mps, sip.right_mps];
+            return Ok(if self.show(t, rate_hz, None, r, w) {
                 Flow::Done
             } else {
                 Flow::Next
@@ -293,7 +315,8 @@ impl Loop<'_> {
         }
         self.st.logged(t, pose);
         let shown_rate = if s.dt_s > 0.0 { 1.0 / s.dt_s } else { rate_hz };
-        let quit = self.show(t, shown_rate, Some(pose), tr.carrot_r_m) | d.quit;
+        let w = [sip.left_mps, sip.right_mps];
+        let quit = self.show(t, shown_rate, Some(pose), tr.carrot_r_m, w) | d.quit;
         Ok(if tr.arrived || quit {
             Flow::Done
         } else {

@@ -19,6 +19,7 @@ pub mod sim_motion;
 pub mod sim_server;
 pub mod simstat;
 pub mod slip;
+pub mod status_line;
 pub mod tracker;
 pub mod validate;
 #[cfg(feature = "vision")]
