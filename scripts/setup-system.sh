@@ -9,6 +9,8 @@
 #   libudev-dev pkg-config           : gilrs finds gamepads through udev
 # With --gdal (the GeoJSON test reads hfta's output back with an independent reader):
 #   gdal-bin                         : ogrinfo
+# With --slurm (the campaign tests run a single-node SLURM cluster, scripts/slurm-local.sh):
+#   slurm-wlm munge                  : slurmctld, slurmd, sbatch, squeue, scancel and munged
 # With --mcap (the MCAP test reads a drive log back with an independent reader):
 #   python3-venv                     : a virtual environment at /opt/hfta-py (Debian's Python
 #                                      is externally managed) with PyPI's `mcap` package
@@ -21,7 +23,8 @@ for arg in "$@"; do
     --gamepad) pkgs+=(libudev-dev pkg-config) ;;
     --gdal) pkgs+=(gdal-bin) ;;
     --mcap) pkgs+=(python3-venv); want_mcap=1 ;;
-    *) echo "setup-system: unknown option $arg (expected --vision, --gamepad, --gdal or --mcap)" >&2; exit 2 ;;
+    --slurm) pkgs+=(slurm-wlm munge) ;;
+    *) echo "setup-system: unknown option $arg (expected --vision, --gamepad, --gdal, --mcap or --slurm)" >&2; exit 2 ;;
   esac
 done
 missing=()

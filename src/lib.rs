@@ -10,6 +10,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bench;
+pub mod campaign;
 pub mod control;
 pub mod geojson;
 pub mod io;

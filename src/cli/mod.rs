@@ -2,6 +2,7 @@
 
 mod bench;
 mod camera;
+mod campaign;
 mod common;
 mod drive;
 mod map;
@@ -53,6 +54,11 @@ enum Command {
     Locate(camera::LocateArgs),
     /// Roll out given paths and rank them by the HFTA cost.
     Rank(rank::RankArgs),
+    /// Reassemble the shards of one `hfta rank --shard I/N` batch into its ranking.
+    RankMerge(rank::RankMergeArgs),
+    /// Many plans as one job (terrains x start/goal pairs x rovers x settings), run locally
+    /// with a pool or as a SLURM job array; resumable, merged into one table.
+    Campaign(campaign::CampaignArgs),
     /// Sinkage, compaction resistance, thrust and torque of one wheel.
     Wheel(wheel::WheelArgs),
     /// Plan, then drive candidates spanning the ranking on the simulated Pioneer: predicted
@@ -69,6 +75,8 @@ pub fn run() -> anyhow::Result<()> {
         Some(Command::Path(a)) => path::run(a),
         Some(Command::Wheel(a)) => wheel::run(a),
         Some(Command::Rank(a)) => rank::run(a),
+        Some(Command::RankMerge(a)) => rank::merge(a),
+        Some(Command::Campaign(a)) => campaign::run(a),
         Some(Command::Plan(a)) => plan::run(a),
         Some(Command::Bench(a)) => bench::run(a),
         Some(Command::SimRobot(a)) => sim_robot::run(a),

@@ -22,7 +22,22 @@ pub struct RankArgs {
     paths: Option<PathBuf>,
     #[command(flatten)]
     rollout: RolloutArgs,
-    /// Write the table as JSON.
+    /// Write the table as JSON (with --shard: the shard's raw results, for `hfta rank-merge`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Roll out only shard I of N of the paths (`I/N`, 0-based, contiguous blocks); needs
+    /// --out. `hfta rank-merge` reassembles the N shards into the unsharded ranking.
+    #[arg(long, requires = "out")]
+    shard: Option<hfta::rollout::shard::ShardId>,
+}
+
+/// Arguments of `hfta rank-merge`.
+#[derive(clap::Args, Debug)]
+pub struct RankMergeArgs {
+    /// The shard files of one batch (`hfta rank --shard I/N --out FILE`), any order.
+    #[arg(required = true)]
+    shards: Vec<PathBuf>,
+    /// Write the merged table as JSON, as `hfta rank --out` writes it unsharded.
     #[arg(long)]
     out: Option<PathBuf>,
 }
@@ -54,6 +69,9 @@ pub fn run(a: RankArgs) -> anyhow::Result<()> {
     );
     let rover = a.rollout.rover()?;
     let spec = a.rollout.spec();
+    if let Some(shard) = a.shard {
+        return run_shard(&a, &t, &rover, &paths, shard);
+    }
     let batch = Batch::new(&t, &rover, &paths, &spec).context("building the rollout batch")?;
     let (results, backend) = a.rollout.run(&batch)?;
     let names: Vec<String> = paths.iter().map(|p| p.name.clone()).collect();
@@ -83,6 +101,95 @@ pub fn run(a: RankArgs) -> anyhow::Result<()> {
             backend: &backend,
             ranking: &scores,
             rollouts: &results,
+        };
+        write_json(out, &o)?;
+        println!("wrote {}", out.display());
+    }
+    Ok(())
+}
+
+/// One shard of the batch: its block of paths rolled out, raw results written.
+fn run_shard(
+    a: &RankArgs,
+    t: &hfta::terrain::Terrain,
+    rover: &hfta::rollout::Rover,
+    paths: &[hfta::path::NamedPath],
+    shard: hfta::rollout::shard::ShardId,
+) -> anyhow::Result<()> {
+    let range = shard.paths(paths.len());
+    anyhow::ensure!(
+        !range.is_empty(),
+        "--shard {}/{}: {} paths leave this shard empty (use fewer shards)",
+        shard.index,
+        shard.count,
+        paths.len()
+    );
+    let spec = a.rollout.spec();
+    let batch =
+        Batch::new(t, rover, &paths[range.clone()], &spec).context("building the rollout batch")?;
+    let (results, backend) = a.rollout.run(&batch)?;
+    let out = a.out.as_ref().expect("clap requires --out with --shard");
+    let s = hfta::rollout::shard::RankShard {
+        shard,
+        terrain: t.name.clone(),
+        rover: rover.name.clone(),
+        spec,
+        weights: a.rollout.weights(),
+        rank_by: a.rollout.rank_by,
+        backend,
+        names: paths.iter().map(|p| p.name.clone()).collect(),
+        first_path: range.start,
+        results,
+    };
+    write_json(out, &s)?;
+    println!(
+        "shard {}/{}: paths {}..{} of {}, {} rollouts ({}); wrote {}",
+        shard.index,
+        shard.count,
+        range.start,
+        range.end,
+        paths.len(),
+        s.results.len(),
+        s.backend,
+        out.display()
+    );
+    Ok(())
+}
+
+pub fn merge(a: RankMergeArgs) -> anyhow::Result<()> {
+    let mut shards = Vec::new();
+    for p in &a.shards {
+        shards.push((p.clone(), hfta::rollout::shard::RankShard::read(p)?));
+    }
+    let m = hfta::rollout::shard::merge(shards)?;
+    let h = &m.header;
+    let scores = cost::rank(
+        &m.results,
+        &h.names,
+        h.spec.soil_samples,
+        h.weights,
+        h.rank_by,
+    );
+    println!(
+        "terrain {}, rover {}, {} paths x {} soil samples ({}; merged from {} shards)",
+        h.terrain,
+        h.rover,
+        h.names.len(),
+        h.spec.soil_samples,
+        h.backend,
+        h.shard.count
+    );
+    print!("{}", cost::table(&scores, h.spec.soil_samples));
+    if let Some(out) = &a.out {
+        let o = RankOut {
+            terrain: &h.terrain,
+            rover: &h.rover,
+            spec: h.spec,
+            weights: h.weights,
+            rank_by: h.rank_by,
+            backend: &h.backend,
+            ranking: &scores,
+            rollouts: &m.results,
         };
         write_json(out, &o)?;
         println!("wrote {}", out.display());

@@ -9,6 +9,7 @@ pub mod gpu;
 pub mod kernel;
 pub mod plant;
 pub mod rover;
+pub mod shard;
 pub mod soil_sample;
 
 use serde::{Deserialize, Serialize};

@@ -1,0 +1,176 @@
+//! Running one campaign job: the plan it names, on the CPU lanes (the same figures on every
+//! machine of a cluster), and its result file, written atomically (temporary file, rename)
+//! so a killed job leaves either its whole result or none. This module owns the result file.
+
+use std::path::Path;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::{Campaign, Job};
+use crate::pipeline::PlanRequest;
+use crate::plan::PlanParams;
+use crate::plan::perturb::PerturbParams;
+use crate::plan::smooth::SmoothParams;
+use crate::refine::{self, RefineParams};
+use crate::rollout::backend::Backend;
+use crate::rollout::{BatchSpec, Rover};
+use crate::terrain::Terrain;
+
+/// How a job ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Planned and ranked.
+    Done,
+    /// An error (no path, every candidate failed, a bad terrain); `error` says which.
+    Failed,
+}
+
+/// What a job found: the chosen candidate's figures and the head of the ranking.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Found {
+    /// Chosen candidate.
+    pub chosen: String,
+    /// Its outcome (reached, tipped, ...).
+    pub outcome: String,
+    /// Its ranking key (HFTA cost, mean or CVaR per the spec).
+    pub cost: f32,
+    /// Mean HFTA cost over soil samples.
+    pub cost_mean: f32,
+    /// CVaR 0.9 of the cost.
+    pub cost_cvar90: f32,
+    /// Share of soil samples that failed.
+    pub p_fail: f32,
+    /// Wheel energy, J (nominal soil).
+    pub energy_j: f32,
+    /// Path error, m*s.
+    pub path_error_ms: f32,
+    /// Simulated time, s.
+    pub time_s: f32,
+    /// Candidates ranked.
+    pub ranked: usize,
+    /// Candidates that failed in every soil sample.
+    pub failed_candidates: usize,
+    /// The first five of the ranking, best first.
+    pub top: Vec<String>,
+}
+
+/// A job's result file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct JobResult {
+    /// The job as expanded (a result for a changed job is stale and reruns).
+    pub job: Job,
+    /// How it ended.
+    pub status: Status,
+    /// The error of a failed job.
+    pub error: Option<String>,
+    /// The figures of a done job.
+    pub found: Option<Found>,
+    /// Wall time, s (not part of the merged table: it differs run to run).
+    pub wall_s: f64,
+}
+
+impl JobResult {
+    /// Read a result file; `None` if it is missing, unreadable or half-written.
+    pub fn read(path: &Path) -> Option<Self> {
+        let text = std::fs::read_to_string(path).ok()?;
+        serde_json::from_str(&text).ok()
+    }
+}
+
+fn request(job: &Job, rover: Rover) -> PlanRequest {
+    PlanRequest {
+        start: job.start,
+        goal: job.goal,
+        plan: PlanParams {
+            perturb: PerturbParams {
+                count: job.candidates,
+                seed: job.seed,
+                ..Default::default()
+            },
+            smooth: Some(SmoothParams::default()),
+            ..Default::default()
+        },
+        batch: BatchSpec {
+            soil_samples: job.soil_samples,
+            ..Default::default()
+        },
+        rover,
+        weights: Default::default(),
+        rank_by: job.rank_by,
+        triage: None,
+        goodness: Default::default(),
+    }
+}
+
+/// Plan `job` on the CPU; `Err` carries the message of a failed job.
+fn plan(job: &Job) -> Result<Found, String> {
+    let t = Terrain::load(&job.terrain).map_err(|e| e.to_string())?;
+    let rover = Rover::load(&job.rover).map_err(|e| e.to_string())?;
+    let req = request(job, rover);
+    let rp = RefineParams {
+        iterations: job.iterations,
+        population: job.candidates,
+        elites: RefineParams::default_elites(job.candidates),
+        seed: job.seed,
+        ..Default::default()
+    };
+    let mut backend = Backend::Cpu;
+    let (out, _) =
+        refine::plan(&t, &req, &rp, &mut backend, &mut |_, _, _| {}).map_err(|e| e.to_string())?;
+    let best = out.scores.first().ok_or("no candidates ranked")?;
+    if best.p_fail >= 1.0 {
+        return Err(format!(
+            "every candidate failed (best: {} {})",
+            best.name,
+            best.outcome.name()
+        ));
+    }
+    Ok(Found {
+        chosen: best.name.clone(),
+        outcome: best.outcome.name().to_string(),
+        cost: refine::key(best, job.rank_by),
+        cost_mean: best.cost_mean,
+        cost_cvar90: best.cost_cvar90,
+        p_fail: best.p_fail,
+        energy_j: best.energy_j,
+        path_error_ms: best.path_error_ms,
+        time_s: best.time_s,
+        ranked: out.scores.len(),
+        failed_candidates: out.scores.iter().filter(|s| s.p_fail >= 1.0).count(),
+        top: out.scores.iter().take(5).map(|s| s.name.clone()).collect(),
+    })
+}
+
+/// Run `job` and write its result into the campaign folder.
+pub fn run(c: &Campaign, job: &Job) -> std::io::Result<JobResult> {
+    let t0 = Instant::now();
+    let (status, error, found) = match plan(job) {
+        Ok(f) => (Status::Done, None, Some(f)),
+        Err(e) => (Status::Failed, Some(e), None),
+    };
+    let r = JobResult {
+        job: job.clone(),
+        status,
+        error,
+        found,
+        wall_s: t0.elapsed().as_secs_f64(),
+    };
+    let path = c.result_path(job);
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d)?;
+    }
+    crate::io::write_json_atomic(&path, &r)?;
+    Ok(r)
+}
+
+/// Whether `job` still has to run: no result, a result for a different job (the spec
+/// changed), or a failure when `retry_failed`.
+pub fn pending(c: &Campaign, job: &Job, retry_failed: bool) -> bool {
+    match JobResult::read(&c.result_path(job)) {
+        None => true,
+        Some(r) if r.job != *job => true,
+        Some(r) => retry_failed && r.status == Status::Failed,
+    }
+}
