@@ -441,3 +441,160 @@ fn a_model_transformation_reads_as_scale_and_tiepoint() {
         "{e}"
     );
 }
+
+/// GeoTIFF layouts as GDAL writes them (`gdal_translate` from an ASCII grid the test writes):
+/// striped and tiled, uncompressed, LZW, Deflate and PackBits, horizontal (2) and
+/// floating-point (3) predictors, i16 and f32 samples, BigTIFF; every one reads back to the
+/// grid's own values, origin and cell. Skipped without GDAL unless HFTA_REQUIRE_GDAL is set.
+#[test]
+fn gdal_written_layouts_read_back_to_the_source_grid() {
+    if Command::new("gdal_translate")
+        .arg("--version")
+        .output()
+        .is_err()
+    {
+        assert!(
+            std::env::var_os("HFTA_REQUIRE_GDAL").is_none(),
+            "HFTA_REQUIRE_GDAL is set but gdal_translate is missing"
+        );
+        eprintln!(
+            "skipping the GDAL layout test: no gdal_translate (scripts/setup-system.sh --gdal)"
+        );
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let (nx, ny, cell) = (301usize, 203usize, 2.0f64);
+    // Integer-valued heights so i16 holds them exactly; the south-west corner at (500000, 4e6).
+    let z = |i: usize, j: usize| ((i * 7 + j * 13) % 500) as f64 - 100.0;
+    let mut asc = format!(
+        "ncols {nx}\nnrows {ny}\nxllcorner 500000\nyllcorner 4000000\ncellsize {cell}\nNODATA_value -9999\n"
+    );
+    for r in 0..ny {
+        let j = ny - 1 - r; // ASCII grids list the north row first
+        let row: Vec<String> = (0..nx)
+            .map(|i| {
+                if (i, j) == (5, 7) {
+                    "-9999".into()
+                } else {
+                    format!("{}", z(i, j))
+                }
+            })
+            .collect();
+        asc.push_str(&row.join(" "));
+        asc.push('\n');
+    }
+    let src = d.path().join("src.asc");
+    std::fs::write(&src, asc).unwrap();
+    let cases: &[(&str, &[&str])] = &[
+        ("strip-none-f32", &["-ot", "Float32"]),
+        (
+            "strip-lzw-pred2-i16",
+            &["-ot", "Int16", "-co", "COMPRESS=LZW", "-co", "PREDICTOR=2"],
+        ),
+        (
+            "tiled-deflate-pred3-f32",
+            &[
+                "-ot",
+                "Float32",
+                "-co",
+                "TILED=YES",
+                "-co",
+                "COMPRESS=DEFLATE",
+                "-co",
+                "PREDICTOR=3",
+            ],
+        ),
+        (
+            "tiled-packbits-i16",
+            &[
+                "-ot",
+                "Int16",
+                "-co",
+                "TILED=YES",
+                "-co",
+                "BLOCKXSIZE=64",
+                "-co",
+                "BLOCKYSIZE=32",
+                "-co",
+                "COMPRESS=PACKBITS",
+            ],
+        ),
+        (
+            "bigtiff-tiled-lzw-f32",
+            &[
+                "-ot",
+                "Float32",
+                "-co",
+                "BIGTIFF=YES",
+                "-co",
+                "TILED=YES",
+                "-co",
+                "COMPRESS=LZW",
+            ],
+        ),
+    ];
+    for (name, opts) in cases {
+        let tif = d.path().join(format!("{name}.tif"));
+        let o = Command::new("gdal_translate")
+            .args(["-q", "-of", "GTiff", "-a_srs", "EPSG:32611"])
+            .args(*opts)
+            .arg(&src)
+            .arg(&tif)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let bytes = std::fs::read(&tif).unwrap();
+        let r = hfta::terrain::raster::parse_geotiff(&tif, &bytes, 1.0, None)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let h = &r.heights;
+        assert_eq!((h.nx, h.ny, h.cell_m), (nx, ny, cell as f32), "{name}");
+        let g = r.georef.as_ref().expect("GeoKeys");
+        let sw = g.to_crs([0.0, 0.0]);
+        assert!(
+            (sw[0] - 500000.0).abs() < 1e-6 && (sw[1] - 4000000.0).abs() < 1e-6,
+            "{name}: {sw:?}"
+        );
+        for j in 0..ny {
+            for i in 0..nx {
+                let got = *h.at(i, j);
+                if (i, j) == (5, 7) {
+                    assert!(got.is_nan(), "{name}: nodata at (5, 7) read as {got}");
+                } else {
+                    assert_eq!(got as f64, z(i, j), "{name}: cell ({i}, {j})");
+                }
+            }
+        }
+    }
+}
+
+/// A DEM file given where a terrain is expected loads at its own cell; a TIFF without a pixel
+/// scale cannot, and says to give a manifest with `cell_m`.
+#[test]
+fn a_bare_dem_is_a_terrain_at_its_own_cell() {
+    let d = tempfile::tempdir().unwrap();
+    utm_dem(d.path());
+    let t = hfta::terrain::Terrain::load(d.path().join("utm.tif").to_str().unwrap()).unwrap();
+    assert_eq!(
+        (t.name.as_str(), t.height.nx, t.height.ny, t.height.cell_m),
+        ("utm", 100, 80, 10.0)
+    );
+    assert!(t.georef.is_some());
+    // The same heights as the manifest at 10 m.
+    let m = hfta::terrain::Terrain::load(d.path().join("dem.toml").to_str().unwrap()).unwrap();
+    assert_eq!(t.height.data, m.height.data);
+    let plain = d.path().join("plain.tif");
+    let mut buf = Cursor::new(Vec::new());
+    TiffEncoder::new(&mut buf)
+        .unwrap()
+        .write_image::<colortype::Gray32Float>(4, 3, &[1.0; 12])
+        .unwrap();
+    std::fs::write(&plain, buf.into_inner()).unwrap();
+    let e = hfta::terrain::Terrain::load(plain.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cell_m") && e.contains("plain.tif"), "{e}");
+}

@@ -70,6 +70,7 @@ enum Command {
 /// Parse the arguments and run; errors are printed by `main`.
 pub fn run() -> anyhow::Result<()> {
     let cli = Cli::parse();
+    progress::listen_to_terrain_loads();
     match cli.command {
         Some(Command::Map(a)) => map::run(a),
         Some(Command::Path(a)) => path::run(a),

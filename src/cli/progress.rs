@@ -43,3 +43,21 @@ pub fn bar(len: u64, what: &str) -> ProgressBar {
     b.set_message(what.to_string());
     b
 }
+
+/// Show long terrain loads (a large DEM's strips or tiles) as a bar on a terminal.
+pub fn listen_to_terrain_loads() {
+    let current: std::sync::Mutex<Option<ProgressBar>> = std::sync::Mutex::new(None);
+    hfta::terrain::load_progress::listen(Some(Box::new(move |what, done, total| {
+        // A few chunks load in a blink: no bar for them.
+        if total < 16 {
+            return;
+        }
+        let Ok(mut cur) = current.lock() else { return };
+        let b = cur.get_or_insert_with(|| bar(total, what));
+        b.set_position(done);
+        if done >= total {
+            b.finish_and_clear();
+            *cur = None;
+        }
+    })));
+}

@@ -125,15 +125,15 @@ fn crop(r: &Raster, w: [f64; 4]) -> Result<Grid<f32>, String> {
 
 impl HeightFile {
     /// Read the file's heights (checked: its size before decoding, the numbers of the
-    /// manifest's table), scaled and resampled to `cell_m`; `manifest` names the table's
-    /// file in errors.
+    /// manifest's table), scaled and resampled to `cell_m` (`None`: the DEM's own cell);
+    /// `manifest` names the table's file in errors.
     pub(super) fn load(
         &self,
         manifest: &Path,
         dir: &Path,
-        cell_m: f32,
+        cell_m: Option<f32>,
     ) -> Result<LoadedHeights, InputError> {
-        let (path, c) = (manifest, cell_m);
+        let path = manifest;
         let file = dir.join(&self.path);
         if let Some(fc) = self.file_cell_m
             && !(fc.is_finite() && fc > 0.0)
@@ -162,7 +162,22 @@ impl HeightFile {
                 format!("finite min_m < max_m, got {} .. {}", r.min_m, r.max_m),
             ));
         }
-        let mut r = read_heightmap(&file, self.file_cell_m.unwrap_or(c), self.range)?;
+        let mut r = read_heightmap(
+            &file,
+            self.file_cell_m.or(cell_m).unwrap_or(1.0),
+            self.range,
+        )?;
+        if cell_m.is_none() && self.file_cell_m.is_none() && !r.georeferenced {
+            return Err(InputError::field(
+                path,
+                "cell_m",
+                format!(
+                    "a cell size in metres: {} gives none (no GeoTIFF pixel scale)",
+                    file.display()
+                ),
+            ));
+        }
+        let c = cell_m.unwrap_or(r.heights.cell_m);
         // Whatever the format: a DEM of nothing but nodata has nothing to plan on.
         if !r.heights.data.iter().any(|z| z.is_finite()) {
             return Err(InputError::format(
@@ -320,8 +335,10 @@ pub struct Manifest {
     /// One line on what it is for.
     #[serde(default)]
     pub description: String,
-    /// Cell size of the terrain, metres.
-    pub cell_m: f32,
+    /// Cell size of the terrain, metres; optional for a georeferenced DEM (`[height.file]`),
+    /// which then keeps its own cell.
+    #[serde(default)]
+    pub cell_m: Option<f32>,
     /// Heights.
     pub height: HeightSource,
     /// Soil map.

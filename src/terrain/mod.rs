@@ -19,6 +19,7 @@
 pub mod generate;
 pub mod georef;
 pub mod grid;
+pub mod load_progress;
 pub mod manifest;
 pub mod maps;
 pub mod pgm;
@@ -64,6 +65,28 @@ pub struct Terrain {
 
 /// A boulder of the generated Mars yard: centre (m) and radius (m); an obstacle.
 type Boulder = ([f32; 2], f32);
+
+/// The manifest a bare DEM file stands for (its name the file's stem, its own cell, one soil),
+/// or `None` when `path` is not a DEM.
+fn dem_manifest(path: &Path) -> Option<String> {
+    let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+    if !matches!(ext.as_str(), "tif" | "tiff" | "asc") {
+        return None;
+    }
+    let name = path.file_stem()?.to_string_lossy().to_string();
+    let file = path.file_name()?.to_string_lossy().to_string();
+    let q = |s: &str| toml::Value::String(s.to_string()).to_string();
+    Some(format!(
+        "name = {}
+[height.file]
+path = {}
+[soil]
+default = \"roams-sand\"
+",
+        q(&name),
+        q(&file)
+    ))
+}
 
 /// A generated terrain's `height.size_m` at `cell_m`: within [`grid::checked_dims`].
 fn check_size(path: &Path, s: [f32; 2], cell_m: f32) -> Result<(), InputError> {
@@ -111,7 +134,8 @@ impl Terrain {
     }
 
     /// Load a manifest. `spec` may be a path or the name of a shipped terrain (`hemisphere`
-    /// finds `terrains/hemisphere.toml`).
+    /// finds `terrains/hemisphere.toml`), or a GeoTIFF / ESRI ASCII DEM (`.tif`, `.tiff`,
+    /// `.asc`), which loads as a manifest of that file alone: its own cell, soil `roams-sand`.
     pub fn load(spec: &str) -> Result<Self, InputError> {
         Self::load_window(spec, None)
     }
@@ -120,7 +144,10 @@ impl Terrain {
     /// `height.window`, which it replaces); an error for a generated terrain.
     pub fn load_window(spec: &str, window: Option<[f64; 4]>) -> Result<Self, InputError> {
         let path = resolve(spec);
-        let text = crate::io::read_text(&path)?;
+        let text = match dem_manifest(&path) {
+            Some(t) => t,
+            None => crate::io::read_text(&path)?,
+        };
         let mut m: Manifest = crate::io::parse_toml(&path, &text)?;
         if let Some(w) = window {
             match &mut m.height {
@@ -183,23 +210,31 @@ impl Terrain {
     /// The height grid a manifest's `[height]` describes, and the Mars yard's boulders
     /// (centre, radius; obstacles).
     fn build_height(path: &Path, dir: &Path, m: &Manifest) -> Result<BuiltHeight, InputError> {
-        if !(m.cell_m > 0.0 && m.cell_m.is_finite()) {
+        if let Some(c) = m.cell_m
+            && !(c > 0.0 && c.is_finite())
+        {
             return Err(InputError::field(
                 path,
                 "cell_m",
-                format!("a positive number, got {}", m.cell_m),
+                format!("a positive number, got {c}"),
             ));
         }
-        let c = m.cell_m;
         let mut boulders = Vec::new();
         let (mut georef, mut step) = (None, None);
-        let height = match &m.height {
-            HeightSource::File(f) => {
+        let height = match (&m.height, m.cell_m) {
+            (HeightSource::File(f), c) => {
                 let l = f.load(path, dir, c)?;
                 (georef, step) = (l.georef, l.vertical_step_m);
                 l.heights
             }
-            generated => Self::generated_height(path, generated, c, &mut boulders)?,
+            (generated, Some(c)) => Self::generated_height(path, generated, c, &mut boulders)?,
+            (_, None) => {
+                return Err(InputError::field(
+                    path,
+                    "cell_m",
+                    "a positive number of metres (a generated terrain has no cell of its own)",
+                ));
+            }
         };
         Ok((height, boulders, georef, step))
     }
@@ -324,7 +359,7 @@ impl Terrain {
         lib: &SoilLibrary,
         height: &Grid<f32>,
     ) -> Result<(Grid<u8>, Vec<SoilParams>), InputError> {
-        let c = m.cell_m;
+        let c = height.cell_m;
         // Soil classes used, in first-use order; index 0 is the default.
         let mut soils: Vec<SoilParams> = Vec::new();
         let mut class_index = |name: &str, field: &str| -> Result<u8, InputError> {

@@ -203,8 +203,9 @@ fn asc_values<'a>(
     Ok(vals)
 }
 
-/// GeoTIFF (or plain TIFF) with one band of u8, u16, i16 or f32 samples, uncompressed, LZW or
-/// Deflate. `GDAL_NODATA` cells become NaN; `ModelPixelScaleTag` and `ModelTiepointTag` give
+/// GeoTIFF (or plain TIFF, or BigTIFF), striped or tiled, with one band of u8, u16, i16, u32,
+/// i32, f32 or f64 samples, uncompressed, LZW, Deflate or PackBits, predictors 2 and 3 (all
+/// decoded by the `tiff` crate). `GDAL_NODATA` cells become NaN; `ModelPixelScaleTag` and `ModelTiepointTag` give
 /// cell size and origin when present. Integer samples are metres unless `range` is given.
 pub fn parse_geotiff(
     path: &Path,
@@ -232,7 +233,6 @@ pub fn parse_geotiff(
         let (s, t) = transformation(path, &m)?;
         (scale, tie) = (Some(s), Some(t));
     }
-    let img = dec.read_image().map_err(err)?;
     let to_m = |v: f64, max: f64| -> f32 {
         match range {
             Some(r) => (r.min_m as f64 + (r.max_m - r.min_m) as f64 * v / max) as f32,
@@ -246,46 +246,39 @@ pub fn parse_geotiff(
             to_m(v, max)
         }
     };
-    let vals: Vec<f32> = match img {
-        DecodingResult::U8(v) => v
-            .into_iter()
-            .map(|x| conv(x as f64, u8::MAX as f64))
-            .collect(),
-        DecodingResult::U16(v) => v
-            .into_iter()
-            .map(|x| conv(x as f64, u16::MAX as f64))
-            .collect(),
-        DecodingResult::I16(v) => v
-            .into_iter()
-            .map(|x| conv(x as f64, i16::MAX as f64))
-            .collect(),
-        DecodingResult::I32(v) => v
-            .into_iter()
-            .map(|x| conv(x as f64, i32::MAX as f64))
-            .collect(),
-        DecodingResult::U32(v) => v
-            .into_iter()
-            .map(|x| conv(x as f64, u32::MAX as f64))
-            .collect(),
-        DecodingResult::F32(v) => v.into_iter().map(|x| float(x as f64, nodata)).collect(),
-        DecodingResult::F64(v) => v.into_iter().map(|x| float(x, nodata)).collect(),
-        _ => {
-            return Err(InputError::format(
-                path,
-                "TIFF sample type: expected u8, u16, i16, u32, i32, f32 or f64",
-            ));
-        }
+    let to_f32 = |img: DecodingResult| -> Result<Vec<f32>, InputError> {
+        Ok(match img {
+            DecodingResult::U8(v) => v
+                .into_iter()
+                .map(|x| conv(x as f64, u8::MAX as f64))
+                .collect(),
+            DecodingResult::U16(v) => v
+                .into_iter()
+                .map(|x| conv(x as f64, u16::MAX as f64))
+                .collect(),
+            DecodingResult::I16(v) => v
+                .into_iter()
+                .map(|x| conv(x as f64, i16::MAX as f64))
+                .collect(),
+            DecodingResult::I32(v) => v
+                .into_iter()
+                .map(|x| conv(x as f64, i32::MAX as f64))
+                .collect(),
+            DecodingResult::U32(v) => v
+                .into_iter()
+                .map(|x| conv(x as f64, u32::MAX as f64))
+                .collect(),
+            DecodingResult::F32(v) => v.into_iter().map(|x| float(x as f64, nodata)).collect(),
+            DecodingResult::F64(v) => v.into_iter().map(|x| float(x, nodata)).collect(),
+            _ => {
+                return Err(InputError::format(
+                    path,
+                    "TIFF sample type: expected u8, u16, i16, u32, i32, f32 or f64",
+                ));
+            }
+        })
     };
-
-    if vals.len() != nx * ny {
-        return Err(InputError::format(
-            path,
-            format!(
-                "TIFF: expected one band of {nx} x {ny} samples, got {} values",
-                vals.len()
-            ),
-        ));
-    }
+    let vals = read_chunks(path, &mut dec, nx, ny, to_f32)?;
     let keys = match dec.get_tag_u16_vec(Tag::GeoKeyDirectoryTag) {
         Ok(d) => {
             Some(GeoKeys::parse(&d).map_err(|e| InputError::field(path, "GeoKeyDirectoryTag", e))?)
@@ -313,6 +306,52 @@ pub fn parse_geotiff(
             georef: None,
         }),
     }
+}
+
+/// The image's samples as f32, north-up rows, decoded strip by strip or tile by tile (each
+/// converted as it comes, so no second full-size copy in the file's sample type exists) with
+/// progress reported to [`super::load_progress`].
+fn read_chunks<R: std::io::Read + std::io::Seek>(
+    path: &Path,
+    dec: &mut tiff::decoder::Decoder<R>,
+    nx: usize,
+    ny: usize,
+    to_f32: impl Fn(tiff::decoder::DecodingResult) -> Result<Vec<f32>, InputError>,
+) -> Result<Vec<f32>, InputError> {
+    use tiff::decoder::ChunkType;
+    let err = |e: tiff::TiffError| InputError::format(path, format!("TIFF: {e}"));
+    let n_chunks = match dec.get_chunk_type() {
+        ChunkType::Strip => dec.strip_count().map_err(err)?,
+        ChunkType::Tile => dec.tile_count().map_err(err)?,
+    };
+    let (cw, ch) = dec.chunk_dimensions();
+    let (cw, ch) = (cw as usize, ch as usize);
+    if cw == 0 || ch == 0 {
+        return Err(InputError::format(path, "TIFF: zero-sized strips or tiles"));
+    }
+    let across = nx.div_ceil(cw);
+    let mut out = vec![f32::NAN; nx * ny];
+    let what = format!("reading {}", path.display());
+    for i in 0..n_chunks {
+        let (dw, dh) = dec.chunk_data_dimensions(i);
+        let (dw, dh) = (dw as usize, dh as usize);
+        let v = to_f32(dec.read_chunk(i).map_err(err)?)?;
+        let (x0, y0) = ((i as usize % across) * cw, (i as usize / across) * ch);
+        if v.len() != dw * dh || x0 + dw > nx || y0 + dh > ny {
+            return Err(InputError::format(
+                path,
+                format!(
+                    "TIFF: chunk {i} holds {} samples for {dw} x {dh} at ({x0}, {y0}); expected one band of {nx} x {ny}",
+                    v.len()
+                ),
+            ));
+        }
+        for r in 0..dh {
+            out[(y0 + r) * nx + x0..][..dw].copy_from_slice(&v[r * dw..(r + 1) * dw]);
+        }
+        super::load_progress::report(&what, i as u64 + 1, n_chunks as u64);
+    }
+    Ok(out)
 }
 
 /// The pixel scale and tiepoint of a ModelTransformationTag (a row-major 4 x 4 matrix taking
