@@ -207,8 +207,9 @@ impl Campaign {
             return Err(field("rovers", "at least one rover".into()));
         }
         let spec_dir = spec_path.parent().unwrap_or(Path::new("."));
-        for r in &spec.rovers {
-            crate::rollout::Rover::load(&resolve(spec_dir, r))?;
+        for (k, r) in spec.rovers.iter().enumerate() {
+            crate::rollout::Rover::load(&resolve(spec_dir, r))
+                .map_err(|e| field(&format!("rovers[{k}]"), e.to_string()))?;
         }
         let mut jobs = Vec::new();
         for (k, e) in spec.terrains.iter().enumerate() {
