@@ -74,13 +74,29 @@ impl CostGrid {
 
 type Key = (u64, u64);
 
+/// The `queued` entry of a vertex not in the queue: keys are at most `(INF, INF)`, so this is
+/// never a real key (16 bytes a vertex instead of an `Option`'s 24: 512 MB less on an 8000^2
+/// grid).
+const NOT_QUEUED: Key = (u64::MAX, u64::MAX);
+
+/// The up-to-8 neighbours of a vertex, without an allocation per expansion.
+fn neighbour_array(grid: &CostGrid, u: usize) -> ([usize; 9], usize) {
+    let mut out = [0usize; 9];
+    let mut n = 0;
+    for s in grid.neighbours(u) {
+        out[n] = s;
+        n += 1;
+    }
+    (out, n)
+}
+
 /// An incremental planner from `start` to `goal` over a [`CostGrid`].
 pub struct DStarLite {
     grid: CostGrid,
     g: Vec<u64>,
     rhs: Vec<u64>,
-    /// Current queue key of each vertex, or `None` when not queued (lazy deletion).
-    queued: Vec<Option<Key>>,
+    /// Current queue key of each vertex, or [`NOT_QUEUED`] (lazy deletion).
+    queued: Vec<Key>,
     heap: BinaryHeap<Reverse<(Key, usize)>>,
     start: usize,
     last: usize,
@@ -103,7 +119,7 @@ impl DStarLite {
             grid,
             g: vec![INF; n],
             rhs: vec![INF; n],
-            queued: vec![None; n],
+            queued: vec![NOT_QUEUED; n],
             heap: BinaryHeap::new(),
             start,
             last: start,
@@ -134,13 +150,13 @@ impl DStarLite {
     }
 
     fn push(&mut self, s: usize, k: Key) {
-        self.queued[s] = Some(k);
+        self.queued[s] = k;
         self.heap.push(Reverse((k, s)));
     }
 
     fn top(&mut self) -> Option<(Key, usize)> {
         while let Some(&Reverse((k, s))) = self.heap.peek() {
-            if self.queued[s] == Some(k) {
+            if self.queued[s] == k {
                 return Some((k, s));
             }
             self.heap.pop();
@@ -151,11 +167,11 @@ impl DStarLite {
     fn update_vertex(&mut self, u: usize) {
         if self.g[u] != self.rhs[u] {
             let k = self.key(u);
-            if self.queued[u] != Some(k) {
+            if self.queued[u] != k {
                 self.push(u, k);
             }
         } else {
-            self.queued[u] = None;
+            self.queued[u] = NOT_QUEUED;
         }
     }
 
@@ -180,10 +196,10 @@ impl DStarLite {
             } else if self.g[u] > self.rhs[u] {
                 self.expanded += 1;
                 self.g[u] = self.rhs[u];
-                self.queued[u] = None;
+                self.queued[u] = NOT_QUEUED;
                 let gu = self.g[u];
-                let preds: Vec<usize> = self.grid.neighbours(u).collect();
-                for s in preds {
+                let (preds, n) = neighbour_array(&self.grid, u);
+                for &s in &preds[..n] {
                     if s != self.goal {
                         let c = self.grid.edge(s, u).saturating_add(gu).min(INF);
                         if c < self.rhs[s] {
@@ -196,9 +212,9 @@ impl DStarLite {
                 self.expanded += 1;
                 let g_old = self.g[u];
                 self.g[u] = INF;
-                let mut touched: Vec<usize> = self.grid.neighbours(u).collect();
-                touched.push(u);
-                for s in touched {
+                let (mut touched, n) = neighbour_array(&self.grid, u);
+                touched[n] = u;
+                for &s in &touched[..n + 1] {
                     if s != self.goal {
                         let via_u = if s == u {
                             INF
