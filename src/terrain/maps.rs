@@ -10,6 +10,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use rayon::prelude::*;
+
 use super::Terrain;
 use super::grid::Grid;
 use super::window;
@@ -188,7 +190,7 @@ pub fn compute(
     let tan_max = gp.max_slope_deg.to_radians().tan() as f64;
     let cell_m = h.cell_m as f64;
     let q = t.vertical_step_m.unwrap_or(0.0) as f64;
-    let cells = window::map_fits(h, gp.half_width_cells(h.cell_m), |k, fit| {
+    let f = |k: usize, fit: Option<window::PlaneFit>| {
         let fit = fit.filter(|_| !t.obstacle.data[k])?;
         let grad = fit.dz_di.hypot(fit.dz_dj) / cell_m;
         let g_slope = 1.0 - grad / tan_max;
@@ -201,17 +203,28 @@ pub fn compute(
         let g_step = 1.0 - step / gp.max_step_m as f64;
         let good = g_slope.min(g_rough).min(g_step).clamp(0.0, 1.0);
         Some((good as f32, grad.atan().to_degrees() as f32))
-    });
+    };
+    // Band by band straight into the two grids (no whole-map list of fits: on an 8000^2 DEM
+    // that was 1.5 GB at its peak).
+    let s = gp.half_width_cells(h.cell_m);
+    let band = window::band_rows(h, s);
     let mut goodness = Grid::like(h, 0.0f32);
     let mut slope_deg = Grid::like(h, 90.0f32);
-    for (k, (g, s)) in cells
-        .into_iter()
+    goodness
+        .data
+        .par_chunks_mut(band * h.nx)
+        .zip(slope_deg.data.par_chunks_mut(band * h.nx))
         .enumerate()
-        .filter_map(|(k, c)| Some((k, c?)))
-    {
-        goodness.data[k] = g;
-        slope_deg.data[k] = s;
-    }
+        .for_each(|(b, (gc, sc))| {
+            let j0 = b * band;
+            let fits = window::band_fits(h, s, j0, (j0 + band).min(h.ny), &f);
+            for (k, c) in fits.into_iter().enumerate() {
+                if let Some((g, sl)) = c {
+                    gc[k] = g;
+                    sc[k] = sl;
+                }
+            }
+        });
     let (triage, thresholds) = triage(&goodness, &t.obstacle, tt);
     Ok(Maps {
         goodness,

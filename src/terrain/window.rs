@@ -41,13 +41,20 @@ pub fn map_fits<T: Send>(
     s: usize,
     f: impl Fn(usize, Option<PlaneFit>) -> T + Sync,
 ) -> Vec<T> {
-    let band = (2 * s).max(64).min(h.ny.max(1));
+    let band = band_rows(h, s);
     let starts: Vec<usize> = (0..h.ny).step_by(band).collect();
     let bands: Vec<Vec<T>> = starts
         .into_par_iter()
         .map(|j0| band_fits(h, s, j0, (j0 + band).min(h.ny), &f))
         .collect();
     bands.into_iter().flatten().collect()
+}
+
+/// Rows of one band of [`map_fits`] (and of [`band_fits`] for callers that write each band
+/// straight into their own grids): at least the window's reach, so its overlap stays a small
+/// share.
+pub(crate) fn band_rows(h: &Grid<f32>, s: usize) -> usize {
+    (2 * s).max(64).min(h.ny.max(1))
 }
 
 /// Window sums along one axis, for the centre `c` of a window clipped to `[lo, hi]`:
@@ -98,7 +105,7 @@ impl ColumnPrefix {
 }
 
 /// The fits of rows `j0..j1`, from rows `j0 - s .. j1 + s` (clipped).
-fn band_fits<T>(
+pub(crate) fn band_fits<T>(
     h: &Grid<f32>,
     s: usize,
     j0: usize,

@@ -4,7 +4,7 @@
 
 use super::chart::{LineChart, Series};
 use super::map_figure::{ColourBar, Line, MapFigure, MapPanel, Marker, Shape};
-use super::{Rgb, blend, cost_color, height_ramp, ramp, sample, shaded_heights, triage_color};
+use super::{Rgb, ShadedHeights, blend, cost_color, height_ramp, ramp, sample, triage_color};
 use crate::terrain::Grid;
 use crate::terrain::maps::{Maps, Triage};
 
@@ -29,10 +29,11 @@ fn terrain_panel<'a>(
     heights: &'a Grid<f32>,
     triage: &'a Grid<Triage>,
 ) -> MapPanel<'a> {
-    let (shade, (lo, hi)) = shaded_heights(heights);
+    let shade = ShadedHeights::new(heights);
+    let (lo, hi) = shade.range;
     let mut p = MapPanel::new(title, extent_f64(heights.extent_w()));
     p.pixel = Some(Box::new(move |w| {
-        let base = sample(&shade, w).flatten()?;
+        let base = shade.at(w)?;
         Some(match sample(triage, w) {
             Some(Triage::NotTraversable) => blend(NOT_TRAVERSABLE, base, 0.55),
             _ => base,
@@ -166,9 +167,10 @@ pub fn plan_map<'a>(
 /// map.png: heights, goodness and triage side by side, each with its bar or legend.
 pub fn terrain_maps<'a>(title: &str, heights: &'a Grid<f32>, maps: &'a Maps) -> MapFigure<'a> {
     let e = extent_f64(heights.extent_w());
-    let (shade, (lo, hi)) = shaded_heights(heights);
+    let shade = ShadedHeights::new(heights);
+    let (lo, hi) = shade.range;
     let mut h = MapPanel::new("heights (hillshaded)", e);
-    h.pixel = Some(Box::new(move |w| sample(&shade, w).flatten()));
+    h.pixel = Some(Box::new(move |w| shade.at(w)));
     h.bars.push(ColourBar {
         label: "height (m)".into(),
         range: (lo as f64, hi as f64),

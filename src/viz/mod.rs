@@ -62,28 +62,41 @@ pub fn height_ramp(t: f32) -> Rgb {
 }
 
 /// Shaded heights: [`height_ramp`] by height, darkened by a simple hillshade (light from the
-/// north-west); nodata cells are `None`. Returns the grid and its finite height range (m).
-pub fn shaded_heights(h: &Grid<f32>) -> (Grid<Option<Rgb>>, (f32, f32)) {
-    let (lo, hi) = h.finite_range().unwrap_or((0.0, 1.0));
-    let span = (hi - lo).max(1e-6);
-    let mut shade = Grid::like(h, None);
-    for j in 0..h.ny {
-        for i in 0..h.nx {
-            let z = *h.at(i, j);
-            if !z.is_finite() {
-                continue;
-            }
-            let zx = *h.at((i + 1).min(h.nx - 1), j) - *h.at(i.saturating_sub(1), j);
-            let zy = *h.at(i, (j + 1).min(h.ny - 1)) - *h.at(i, j.saturating_sub(1));
-            let (nx, ny) = (-zx / (2.0 * h.cell_m), -zy / (2.0 * h.cell_m));
-            let lit =
-                ((nx * -0.5 + ny * 0.5 + 1.0) / (nx * nx + ny * ny + 1.0).sqrt()).clamp(0.35, 1.2);
-            let lit = if lit.is_finite() { lit } else { 1.0 };
-            let base = height_ramp((z - lo) / span);
-            *shade.at_mut(i, j) = Some(base.map(|v| ((v as f32 * lit).min(255.0)) as u8));
+/// north-west), computed cell by cell where a figure samples them (a map of 8000^2 cells is
+/// drawn without shading all of them); nodata cells are `None`.
+pub struct ShadedHeights<'a> {
+    h: &'a Grid<f32>,
+    /// The finite height range (m).
+    pub range: (f32, f32),
+}
+
+impl<'a> ShadedHeights<'a> {
+    /// Shading of `h`.
+    pub fn new(h: &'a Grid<f32>) -> Self {
+        Self {
+            h,
+            range: h.finite_range().unwrap_or((0.0, 1.0)),
         }
     }
-    (shade, (lo, hi))
+
+    /// The colour at world point `p` (m).
+    pub fn at(&self, p: [f32; 2]) -> Option<Rgb> {
+        let h = self.h;
+        let (i, j) = h.cell_of(p)?;
+        let z = *h.at(i, j);
+        if !z.is_finite() {
+            return None;
+        }
+        let (lo, hi) = self.range;
+        let zx = *h.at((i + 1).min(h.nx - 1), j) - *h.at(i.saturating_sub(1), j);
+        let zy = *h.at(i, (j + 1).min(h.ny - 1)) - *h.at(i, j.saturating_sub(1));
+        let (nx, ny) = (-zx / (2.0 * h.cell_m), -zy / (2.0 * h.cell_m));
+        let lit =
+            ((nx * -0.5 + ny * 0.5 + 1.0) / (nx * nx + ny * ny + 1.0).sqrt()).clamp(0.35, 1.2);
+        let lit = if lit.is_finite() { lit } else { 1.0 };
+        let base = height_ramp((z - lo) / (hi - lo).max(1e-6));
+        Some(base.map(|v| ((v as f32 * lit).min(255.0)) as u8))
+    }
 }
 
 /// `a` over `b` with opacity `alpha` in [0, 1].
