@@ -25,6 +25,7 @@ pub mod maps;
 pub mod pgm;
 pub mod raster;
 pub mod soil;
+mod tiff_chunks;
 pub mod window;
 
 use std::path::{Path, PathBuf};
