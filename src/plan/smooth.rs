@@ -97,10 +97,51 @@ pub fn smooth(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -
         };
     }
     let bounds = box_bounds(points, clearance_m, sp);
-    let (pmat, q) = objective(points, sp.smoothness);
-    let (amat, b) = constraints(points, &bounds);
-    let row = b.len();
-    let cones = [ZeroConeT(4), NonnegativeConeT(row - 4)];
+    let q = linear_term(points);
+    let b = constraints_rhs(points, &bounds);
+    let fail = |status| Smoothed {
+        points: points.to_vec(),
+        status,
+        iterations: 0,
+    };
+    SOLVERS.with_borrow_mut(|cache| {
+        let Some(solver) = cached_solver(cache, n, sp.smoothness) else {
+            return fail(QpStatus::NumericalError);
+        };
+        if solver.update_q(&q).is_err() || solver.update_b(&b).is_err() {
+            return fail(QpStatus::NumericalError);
+        }
+        solver.solve();
+        read_solution(solver, points)
+    })
+}
+
+thread_local! {
+    /// Solvers by (points, smoothness bits), one set per thread: every path of a length has
+    /// the same P and A (they depend on the count and the smoothness only), so a solver set up
+    /// once (equilibration, the KKT system's symbolic factorization) takes each path's q and b
+    /// as a data update. It is always set up from the same canonical q and b, so a path's
+    /// result does not depend on which path a thread solved before it.
+    static SOLVERS: std::cell::RefCell<Vec<((usize, u64), DefaultSolver<f64>)>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Distinct path lengths kept per thread.
+const CACHED_SOLVERS: usize = 16;
+
+fn cached_solver(
+    cache: &mut Vec<((usize, u64), DefaultSolver<f64>)>,
+    n: usize,
+    smoothness: f64,
+) -> Option<&mut DefaultSolver<f64>> {
+    let key = (n, smoothness.to_bits());
+    if let Some(k) = cache.iter().position(|(c, _)| *c == key) {
+        return Some(&mut cache[k].1);
+    }
+    let pmat = objective(n, smoothness);
+    let amat = constraints_matrix(n);
+    let (q0, b0) = (vec![0.0; 2 * n], vec![1.0; 4 + 4 * (n - 2)]);
+    let cones = [ZeroConeT(4), NonnegativeConeT(4 * (n - 2))];
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(100)
@@ -108,17 +149,20 @@ pub fn smooth(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -
         .tol_gap_rel(1e-6)
         .tol_feas(1e-6)
         .iterative_refinement_enable(false)
+        .presolve_enable(false)
+        .input_sparse_dropzeros(false)
         .build()
         .expect("valid settings");
-    let fail = |status| Smoothed {
-        points: points.to_vec(),
-        status,
-        iterations: 0,
-    };
-    let Ok(mut solver) = DefaultSolver::new(&pmat, &q, &amat, &b, &cones, settings) else {
-        return fail(QpStatus::NumericalError);
-    };
-    solver.solve();
+    let solver = DefaultSolver::new(&pmat, &q0, &amat, &b0, &cones, settings).ok()?;
+    if cache.len() >= CACHED_SOLVERS {
+        cache.remove(0);
+    }
+    cache.push((key, solver));
+    cache.last_mut().map(|(_, s)| s)
+}
+
+fn read_solution(solver: &DefaultSolver<f64>, points: &[[f32; 2]]) -> Smoothed {
+    let n = points.len();
     let status = match solver.solution.status {
         SolverStatus::Solved => QpStatus::Solved,
         SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
@@ -176,8 +220,7 @@ fn box_bounds(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -
 /// The objective 1/2 x'Px + q'x of `|x - p|^2 + lambda |D x|^2` (D: second differences),
 /// P upper-triangular, x interleaved (x0, y0, x1, ...), built column by column: P is banded,
 /// each variable couples to its own axis two points either side.
-fn objective(points: &[[f32; 2]], smoothness: f64) -> (CscMatrix<f64>, Vec<f64>) {
-    let n = points.len();
+fn objective(n: usize, smoothness: f64) -> CscMatrix<f64> {
     let nv = 2 * n;
     // (D'D)[a][b] for points a <= b: the sum over the interior rows r (second differences at
     // r - 1, r, r + 1) that touch both.
@@ -198,25 +241,22 @@ fn objective(points: &[[f32; 2]], smoothness: f64) -> (CscMatrix<f64>, Vec<f64>)
         }
         colptr.push(rowval.len());
     }
-    let pmat = CscMatrix::new(nv, nv, colptr, rowval, nzval);
-    let q: Vec<f64> = points
+    CscMatrix::new(nv, nv, colptr, rowval, nzval)
+}
+
+/// The objective's linear term q = -2 p.
+fn linear_term(points: &[[f32; 2]]) -> Vec<f64> {
+    points
         .iter()
         .flat_map(|p| [-2.0 * p[0] as f64, -2.0 * p[1] as f64])
-        .collect();
-    (pmat, q)
+        .collect()
 }
 
 /// Constraints A x + s = b: the endpoints fixed (4 equalities: x0, y0, then the last point's),
 /// then each interior point within its box (4 inequalities: x <= p + b, -x <= -(p - b), the
-/// same for y), built column by column.
-fn constraints(points: &[[f32; 2]], bounds: &[f64]) -> (CscMatrix<f64>, Vec<f64>) {
-    let n = points.len();
+/// same for y). A depends on the point count only, built column by column.
+fn constraints_matrix(n: usize) -> CscMatrix<f64> {
     let rows = 4 + 4 * (n - 2);
-    let mut b = vec![0.0; rows];
-    for ax in 0..2 {
-        b[ax] = points[0][ax] as f64;
-        b[2 + ax] = points[n - 1][ax] as f64;
-    }
     let (mut colptr, mut rowval, mut nzval) = (vec![0usize], vec![], vec![]);
     for col in 0..2 * n {
         let (k, ax) = (col / 2, col % 2);
@@ -225,14 +265,30 @@ fn constraints(points: &[[f32; 2]], bounds: &[f64]) -> (CscMatrix<f64>, Vec<f64>
             nzval.push(1.0);
         } else {
             let r = 4 + 4 * (k - 1) + 2 * ax;
-            let c = points[k][ax] as f64;
-            (b[r], b[r + 1]) = (c + bounds[k], -(c - bounds[k]));
             rowval.extend([r, r + 1]);
             nzval.extend([1.0, -1.0]);
         }
         colptr.push(rowval.len());
     }
-    (CscMatrix::new(rows, 2 * n, colptr, rowval, nzval), b)
+    CscMatrix::new(rows, 2 * n, colptr, rowval, nzval)
+}
+
+/// The right-hand side b of [`constraints_matrix`] for `points` and their box half-widths.
+fn constraints_rhs(points: &[[f32; 2]], bounds: &[f64]) -> Vec<f64> {
+    let n = points.len();
+    let mut b = vec![0.0; 4 + 4 * (n - 2)];
+    for ax in 0..2 {
+        b[ax] = points[0][ax] as f64;
+        b[2 + ax] = points[n - 1][ax] as f64;
+    }
+    for k in 1..n - 1 {
+        for ax in 0..2 {
+            let r = 4 + 4 * (k - 1) + 2 * ax;
+            let c = points[k][ax] as f64;
+            (b[r], b[r + 1]) = (c + bounds[k], -(c - bounds[k]));
+        }
+    }
+    b
 }
 
 #[cfg(test)]
@@ -244,6 +300,28 @@ mod tests {
         (0..n)
             .map(|k| [k as f32 * 0.2, if k % 2 == 0 { 0.05 } else { -0.05 } + 5.0])
             .collect()
+    }
+
+    /// A thread's cached solver gives a path the same bits whatever it solved before (the
+    /// plan's determinism across threads and machines rests on this).
+    #[test]
+    fn a_result_does_not_depend_on_what_the_solver_solved_before() {
+        let free = Grid::filled(100, 100, 0.1, [0.0, 0.0], f32::INFINITY);
+        let a = zigzag(30);
+        let b: Vec<[f32; 2]> = a.iter().map(|p| [p[0], 10.0 - 0.7 * p[1]]).collect();
+        let sp = SmoothParams::default();
+        let first = smooth(&a, &free, &sp);
+        let other = smooth(&b, &free, &sp);
+        let again = smooth(&a, &free, &sp);
+        assert_eq!(first.status, QpStatus::Solved);
+        assert_ne!(first.points, other.points);
+        assert_eq!(first.points, again.points);
+        assert_eq!(first.iterations, again.iterations);
+        // And on a thread that never saw `a` before.
+        let fresh = std::thread::spawn(move || smooth(&a, &free, &sp).points)
+            .join()
+            .unwrap();
+        assert_eq!(first.points, fresh);
     }
 
     #[test]
@@ -266,7 +344,7 @@ mod tests {
     fn the_objective_matrix_is_the_smoothing_objective() {
         let pts = zigzag(9);
         let lambda = 3.5;
-        let (pmat, _) = objective(&pts, lambda);
+        let pmat = objective(pts.len(), lambda);
         let x: Vec<f64> = (0..18)
             .map(|k| ((k * 37 % 11) as f64 - 5.0) * 0.3)
             .collect();
@@ -292,7 +370,10 @@ mod tests {
         );
         // And the constraints: A x against the endpoints and the boxes.
         let bounds = vec![0.25; 9];
-        let (amat, b) = constraints(&pts, &bounds);
+        let (amat, b) = (
+            constraints_matrix(pts.len()),
+            constraints_rhs(&pts, &bounds),
+        );
         let mut ax = vec![0.0; b.len()];
         for col in 0..18 {
             for k in amat.colptr[col]..amat.colptr[col + 1] {
