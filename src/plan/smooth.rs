@@ -122,15 +122,17 @@ thread_local! {
     /// once (equilibration, the KKT system's symbolic factorization) takes each path's q and b
     /// as a data update. It is always set up from the same canonical q and b, so a path's
     /// result does not depend on which path a thread solved before it.
-    static SOLVERS: std::cell::RefCell<Vec<((usize, u64), DefaultSolver<f64>)>> =
-        const { std::cell::RefCell::new(Vec::new()) };
+    static SOLVERS: std::cell::RefCell<SolverCache> = const { std::cell::RefCell::new(Vec::new()) };
 }
+
+/// Solvers by (point count, smoothness bits).
+type SolverCache = Vec<((usize, u64), DefaultSolver<f64>)>;
 
 /// Distinct path lengths kept per thread.
 const CACHED_SOLVERS: usize = 16;
 
 fn cached_solver(
-    cache: &mut Vec<((usize, u64), DefaultSolver<f64>)>,
+    cache: &mut SolverCache,
     n: usize,
     smoothness: f64,
 ) -> Option<&mut DefaultSolver<f64>> {
