@@ -218,6 +218,8 @@ pub fn plan(
     for (o, c) in inflated.data.iter_mut().zip(&clearance.data) {
         *o = *c < reach;
     }
+    // Only the clearance and the inflated obstacles are needed from here.
+    drop(blocked);
     let grid = cost_grid(maps, &inflated, pp);
     let cl = pp.clearance_m;
     if grid.w[h.idx(si, sj)] == 0 {

@@ -164,13 +164,12 @@ impl Default for GoodnessParams {
     }
 }
 
-/// Goodness (0 = worst, 1 = best) and triage for every cell, plus the plane-fit slope.
+/// Goodness (0 = worst, 1 = best) and triage for every cell. (The plane fit's slope is one of
+/// goodness's terms; no grid of it is kept, which on an 8000^2 DEM is 256 MB.)
 #[derive(Clone, Debug)]
 pub struct Maps {
     /// Goodness in [0, 1].
     pub goodness: Grid<f32>,
-    /// Fitted slope per cell, degrees.
-    pub slope_deg: Grid<f32>,
     /// Triage class per cell.
     pub triage: Grid<Triage>,
     /// The goodness thresholds that were applied (lo, hi).
@@ -179,7 +178,7 @@ pub struct Maps {
 
 /// Compute goodness and triage for a terrain; an error for knobs out of range
 /// ([`GoodnessParams::check`]). Cells that are obstacles, or whose window holds nodata, have
-/// goodness 0 and slope 90 degrees.
+/// goodness 0.
 pub fn compute(
     t: &Terrain,
     gp: &GoodnessParams,
@@ -202,33 +201,27 @@ pub fn compute(
         let g_rough = 1.0 - rms / gp.max_roughness_m as f64;
         let g_step = 1.0 - step / gp.max_step_m as f64;
         let good = g_slope.min(g_rough).min(g_step).clamp(0.0, 1.0);
-        Some((good as f32, grad.atan().to_degrees() as f32))
+        Some(good as f32)
     };
     // Band by band straight into the two grids (no whole-map list of fits: on an 8000^2 DEM
     // that was 1.5 GB at its peak).
     let s = gp.half_width_cells(h.cell_m);
     let band = window::band_rows(h, s);
     let mut goodness = Grid::like(h, 0.0f32);
-    let mut slope_deg = Grid::like(h, 90.0f32);
     goodness
         .data
         .par_chunks_mut(band * h.nx)
-        .zip(slope_deg.data.par_chunks_mut(band * h.nx))
         .enumerate()
-        .for_each(|(b, (gc, sc))| {
+        .for_each(|(b, gc)| {
             let j0 = b * band;
             let fits = window::band_fits(h, s, j0, (j0 + band).min(h.ny), &f);
             for (k, c) in fits.into_iter().enumerate() {
-                if let Some((g, sl)) = c {
-                    gc[k] = g;
-                    sc[k] = sl;
-                }
+                gc[k] = c.unwrap_or(0.0);
             }
         });
     let (triage, thresholds) = triage(&goodness, &t.obstacle, tt);
     Ok(Maps {
         goodness,
-        slope_deg,
         triage,
         thresholds,
     })
@@ -315,8 +308,6 @@ mod tests {
             TriageThresholds::default(),
         )
         .unwrap();
-        let s = *m.slope_deg.at(20, 20);
-        assert!((s - 15.0).abs() < 0.1, "{s}");
         let g = *m.goodness.at(20, 20);
         assert!((g - (1.0 - 15f32.to_radians().tan() / 30f32.to_radians().tan())).abs() < 1e-3);
     }
