@@ -74,10 +74,9 @@ impl CostGrid {
 
 type Key = (u64, u64);
 
-/// The `queued` entry of a vertex not in the queue: keys are at most `(INF, INF)`, so this is
-/// never a real key (16 bytes a vertex instead of an `Option`'s 24: 512 MB less on an 8000^2
-/// grid).
-const NOT_QUEUED: Key = (u64::MAX, u64::MAX);
+/// The `queued` entry of a vertex not in the queue: a key's first part is at most `INF`, so
+/// this is never one.
+const NOT_QUEUED: u64 = u64::MAX;
 
 /// The up-to-8 neighbours of a vertex, without an allocation per expansion.
 fn neighbour_array(grid: &CostGrid, u: usize) -> ([usize; 9], usize) {
@@ -95,8 +94,12 @@ pub struct DStarLite {
     grid: CostGrid,
     g: Vec<u64>,
     rhs: Vec<u64>,
-    /// Current queue key of each vertex, or [`NOT_QUEUED`] (lazy deletion).
-    queued: Vec<Key>,
+    /// First part of each queued vertex's current key, or [`NOT_QUEUED`] (lazy deletion). The
+    /// second part is always `min(g, rhs)` of the vertex as it is now: every change of `g` or
+    /// `rhs` goes through [`Self::update_vertex`], which re-queues the vertex when its key
+    /// changed. 8 bytes a vertex instead of a whole key's 16 (an `Option`'s 24): on an
+    /// 8000^2 grid that is 1 GB less.
+    queued: Vec<u64>,
     heap: BinaryHeap<Reverse<(Key, usize)>>,
     start: usize,
     last: usize,
@@ -150,13 +153,13 @@ impl DStarLite {
     }
 
     fn push(&mut self, s: usize, k: Key) {
-        self.queued[s] = k;
+        self.queued[s] = k.0;
         self.heap.push(Reverse((k, s)));
     }
 
     fn top(&mut self) -> Option<(Key, usize)> {
         while let Some(&Reverse((k, s))) = self.heap.peek() {
-            if self.queued[s] == k {
+            if self.queued[s] == k.0 && k.1 == self.g[s].min(self.rhs[s]) {
                 return Some((k, s));
             }
             self.heap.pop();
@@ -164,10 +167,12 @@ impl DStarLite {
         None
     }
 
-    fn update_vertex(&mut self, u: usize) {
+    /// Re-queue `u` after its `g` or `rhs` changed; `old_min` is `min(g, rhs)` before the
+    /// change (the second part of the key it is queued with, if it is).
+    fn update_vertex(&mut self, u: usize, old_min: u64) {
         if self.g[u] != self.rhs[u] {
             let k = self.key(u);
-            if self.queued[u] != k {
+            if (self.queued[u], old_min) != k {
                 self.push(u, k);
             }
         } else {
@@ -200,21 +205,28 @@ impl DStarLite {
                 let gu = self.g[u];
                 let (preds, n) = neighbour_array(&self.grid, u);
                 for &s in &preds[..n] {
+                    let old_min = self.g[s].min(self.rhs[s]);
                     if s != self.goal {
                         let c = self.grid.edge(s, u).saturating_add(gu).min(INF);
                         if c < self.rhs[s] {
                             self.rhs[s] = c;
                         }
                     }
-                    self.update_vertex(s);
+                    self.update_vertex(s, old_min);
                 }
             } else {
                 self.expanded += 1;
                 let g_old = self.g[u];
+                let u_old_min = g_old.min(self.rhs[u]);
                 self.g[u] = INF;
                 let (mut touched, n) = neighbour_array(&self.grid, u);
                 touched[n] = u;
                 for &s in &touched[..n + 1] {
+                    let old_min = if s == u {
+                        u_old_min
+                    } else {
+                        self.g[s].min(self.rhs[s])
+                    };
                     if s != self.goal {
                         let via_u = if s == u {
                             INF
@@ -225,7 +237,7 @@ impl DStarLite {
                             self.rhs[s] = self.best_rhs(s);
                         }
                     }
-                    self.update_vertex(s);
+                    self.update_vertex(s, old_min);
                 }
             }
         }
@@ -252,10 +264,11 @@ impl DStarLite {
         affected.sort_unstable();
         affected.dedup();
         for u in affected {
+            let old_min = self.g[u].min(self.rhs[u]);
             if u != self.goal {
                 self.rhs[u] = self.best_rhs(u);
             }
-            self.update_vertex(u);
+            self.update_vertex(u, old_min);
         }
     }
 
