@@ -55,27 +55,12 @@ pub fn counts(c: &Campaign) -> Counts {
     n
 }
 
-/// One row of the merged table.
+/// One row of the merged table: the job, how it ended, what it found.
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
-    /// Job id.
-    pub id: String,
-    /// Terrain.
-    pub terrain: String,
-    /// Pair number.
-    pub pair: usize,
-    /// Start x, y (m).
-    pub start: [f32; 2],
-    /// Goal x, y (m).
-    pub goal: [f32; 2],
-    /// Rover.
-    pub rover: String,
-    /// Soil samples.
-    pub soil_samples: usize,
-    /// Candidates.
-    pub candidates: usize,
-    /// Iterations.
-    pub iterations: usize,
+    /// The job.
+    #[serde(flatten)]
+    pub job: super::Job,
     /// done or failed.
     pub status: Status,
     /// Chosen candidate and figures (done jobs).
@@ -130,17 +115,8 @@ pub fn merge(c: &Campaign) -> Merged {
             pending += 1;
             continue;
         };
-        let j = r.job;
         rows.push(Row {
-            id: j.id,
-            terrain: j.terrain,
-            pair: j.pair,
-            start: j.start,
-            goal: j.goal,
-            rover: j.rover,
-            soil_samples: j.soil_samples,
-            candidates: j.candidates,
-            iterations: j.iterations,
+            job: r.job,
             status: r.status,
             found: r.found,
             error: r.error,
@@ -149,7 +125,7 @@ pub fn merge(c: &Campaign) -> Merged {
     let mut groups: BTreeMap<String, (usize, usize, Vec<f32>, Vec<f32>)> = BTreeMap::new();
     for r in &rows {
         let g = groups
-            .entry(format!("{} / {}", r.terrain, r.rover))
+            .entry(format!("{} / {}", r.job.terrain, r.job.rover))
             .or_default();
         match &r.found {
             Some(f) => {
@@ -197,6 +173,7 @@ pub fn csv(m: &Merged) -> String {
     };
     let mut out = format!("{CSV_HEADER}\n");
     for r in &m.rows {
+        let j = &r.job;
         let status = match r.status {
             Status::Done => "done",
             Status::Failed => "failed",
@@ -222,17 +199,17 @@ pub fn csv(m: &Merged) -> String {
         );
         out.push_str(&format!(
             "{},{},{},{},{},{},{},{},{},{},{},{status},{found},{}\n",
-            q(&r.id),
-            q(&r.terrain),
-            r.pair,
-            r.start[0],
-            r.start[1],
-            r.goal[0],
-            r.goal[1],
-            q(&r.rover),
-            r.soil_samples,
-            r.candidates,
-            r.iterations,
+            q(&j.id),
+            q(&j.terrain),
+            j.pair,
+            j.start[0],
+            j.start[1],
+            j.goal[0],
+            j.goal[1],
+            q(&j.rover),
+            j.soil_samples,
+            j.candidates,
+            j.iterations,
             q(r.error.as_deref().unwrap_or(""))
         ));
     }
