@@ -119,6 +119,9 @@ pub struct Campaign {
     pub jobs: Vec<Job>,
 }
 
+/// Most random pairs one terrain may ask for.
+pub const MAX_RANDOM_PAIRS: usize = 10_000;
+
 /// Most jobs one spec may expand to.
 pub const MAX_JOBS: usize = 1_000_000;
 
@@ -215,6 +218,12 @@ impl Campaign {
         for (k, e) in spec.terrains.iter().enumerate() {
             let t = Terrain::load(&resolve(spec_dir, &e.terrain))?;
             let mut pairs = e.pairs.clone();
+            if e.random_pairs > MAX_RANDOM_PAIRS {
+                return Err(field(
+                    &format!("terrains[{k}].random_pairs"),
+                    format!("at most {MAX_RANDOM_PAIRS}, got {}", e.random_pairs),
+                ));
+            }
             if e.random_pairs > 0 {
                 let maps = crate::terrain::maps::compute(&t, &Default::default(), t.triage)
                     .map_err(|m| field(&format!("terrains[{k}]"), m.to_string()))?;
