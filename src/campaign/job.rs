@@ -104,10 +104,41 @@ fn request(job: &Job, rover: Rover) -> PlanRequest {
     }
 }
 
+/// The terrains the last jobs planned on, shared by a process's workers: jobs come terrain by
+/// terrain, so a large DEM is read once per run of its jobs, not once per job.
+#[derive(Default)]
+pub struct Terrains {
+    recent: std::sync::Mutex<Vec<(String, std::sync::Arc<Terrain>)>>,
+}
+
+impl Terrains {
+    /// Terrains kept.
+    const KEEP: usize = 2;
+
+    fn get(&self, spec: &str) -> Result<std::sync::Arc<Terrain>, String> {
+        let hit = |r: &[(String, std::sync::Arc<Terrain>)]| {
+            r.iter().find(|(k, _)| k == spec).map(|(_, t)| t.clone())
+        };
+        if let Some(t) = self.recent.lock().ok().and_then(|r| hit(&r)) {
+            return Ok(t);
+        }
+        let t = std::sync::Arc::new(Terrain::load(spec).map_err(|e| e.to_string())?);
+        if let Ok(mut r) = self.recent.lock()
+            && hit(&r).is_none()
+        {
+            if r.len() >= Self::KEEP {
+                r.remove(0);
+            }
+            r.push((spec.to_string(), t.clone()));
+        }
+        Ok(t)
+    }
+}
+
 /// Plan `job` on the CPU; `Err` carries the message of a failed job.
-fn plan(job: &Job) -> Result<Found, String> {
-    let t = Terrain::load(&job.terrain).map_err(|e| e.to_string())?;
-    let rover = Rover::load(&job.rover).map_err(|e| e.to_string())?;
+fn plan(c: &Campaign, job: &Job, terrains: &Terrains) -> Result<Found, String> {
+    let t = terrains.get(&c.resolve(&job.terrain))?;
+    let rover = Rover::load(&c.resolve(&job.rover)).map_err(|e| e.to_string())?;
     let req = request(job, rover);
     let rp = RefineParams {
         iterations: job.iterations,
@@ -143,10 +174,11 @@ fn plan(job: &Job) -> Result<Found, String> {
     })
 }
 
-/// Run `job` and write its result into the campaign folder.
-pub fn run(c: &Campaign, job: &Job) -> std::io::Result<JobResult> {
+/// Run `job` and write its result into the campaign folder; `terrains` keeps what the last
+/// jobs loaded.
+pub fn run(c: &Campaign, job: &Job, terrains: &Terrains) -> std::io::Result<JobResult> {
     let t0 = Instant::now();
-    let (status, error, found) = match plan(job) {
+    let (status, error, found) = match plan(c, job, terrains) {
         Ok(f) => (Status::Done, None, Some(f)),
         Err(e) => (Status::Failed, Some(e), None),
     };

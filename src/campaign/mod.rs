@@ -179,6 +179,123 @@ pub fn random_pairs(
     out
 }
 
+/// A spec's expansion as kept in the campaign folder, with what it was expanded from.
+#[derive(Serialize, Deserialize)]
+struct Expansion {
+    key: String,
+    jobs: Vec<Job>,
+}
+
+/// What an expansion depends on: the spec's text and, for each terrain that is a file, its
+/// size and modification time (random pairs are drawn on its maps).
+fn expansion_key(spec_dir: &Path, text: &str, spec: &Spec) -> String {
+    let mut key = text.to_string();
+    for (k, e) in spec.terrains.iter().enumerate() {
+        let p = crate::terrain::resolve(&resolve(spec_dir, &e.terrain));
+        if let Ok(m) = std::fs::metadata(&p) {
+            let t = m
+                .modified()
+                .ok()
+                .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok());
+            key.push_str(&format!(
+                "\n# terrains[{k}]: {} bytes, modified {t:?}",
+                m.len()
+            ));
+        }
+    }
+    key
+}
+
+/// Expand the spec into its jobs: terrain by terrain (loaded to draw its random pairs on its
+/// triage), pair by pair, then rovers, soil samples, candidates and iterations.
+fn expand(spec_path: &Path, spec: &Spec) -> Result<Vec<Job>, InputError> {
+    let field = |f: &str, msg: String| InputError::field(spec_path, f, msg);
+    let spec_dir = spec_path.parent().unwrap_or(Path::new("."));
+    let mut jobs = Vec::new();
+    for (k, e) in spec.terrains.iter().enumerate() {
+        let t = Terrain::load(&resolve(spec_dir, &e.terrain))?;
+        let mut pairs = e.pairs.clone();
+        if e.random_pairs > MAX_RANDOM_PAIRS {
+            return Err(field(
+                &format!("terrains[{k}].random_pairs"),
+                format!("at most {MAX_RANDOM_PAIRS}, got {}", e.random_pairs),
+            ));
+        }
+        if e.random_pairs > 0 {
+            let maps = crate::terrain::maps::compute(&t, &Default::default(), t.triage)
+                .map_err(|m| field(&format!("terrains[{k}]"), m.to_string()))?;
+            let drawn = random_pairs(
+                &t,
+                &maps.triage,
+                e.random_pairs,
+                spec.seed ^ (k as u64) << 32,
+            );
+            if drawn.len() < e.random_pairs {
+                return Err(field(
+                    &format!("terrains[{k}].random_pairs"),
+                    format!(
+                        "only {} traversable pairs found on {}",
+                        drawn.len(),
+                        e.terrain
+                    ),
+                ));
+            }
+            pairs.extend(drawn);
+        }
+        if pairs.is_empty() {
+            return Err(field(
+                &format!("terrains[{k}]"),
+                "give pairs or random_pairs".into(),
+            ));
+        }
+        for (pi, p) in pairs.iter().enumerate() {
+            for r in &spec.rovers {
+                for &s in &spec.soil_samples {
+                    for &c in &spec.candidates {
+                        for &it in &spec.iterations {
+                            jobs.push(Job {
+                                id: format!(
+                                    "{}-p{pi:02}-{}-s{s}-c{c}-i{it}",
+                                    slug(&e.terrain),
+                                    slug(r)
+                                ),
+                                terrain: e.terrain.clone(),
+                                pair: pi,
+                                start: [p[0], p[1]],
+                                goal: [p[2], p[3]],
+                                rover: r.clone(),
+                                soil_samples: s,
+                                candidates: c,
+                                iterations: it,
+                                seed: spec.seed,
+                                rank_by: spec.rank_by,
+                            });
+                        }
+                    }
+                }
+            }
+            if jobs.len() > MAX_JOBS {
+                return Err(field(
+                    "terrains",
+                    format!("expands to more than {MAX_JOBS} jobs"),
+                ));
+            }
+        }
+    }
+    let mut ids: Vec<&str> = jobs.iter().map(|j| j.id.as_str()).collect();
+    ids.sort_unstable();
+    if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+        return Err(field(
+            "terrains",
+            format!(
+                "two jobs share the id `{}` (a terrain or rover listed twice?)",
+                w[0]
+            ),
+        ));
+    }
+    Ok(jobs)
+}
+
 impl Campaign {
     /// Load the spec and expand it; `dir` overrides the folder (default: the spec's path
     /// without its extension).
@@ -214,99 +331,43 @@ impl Campaign {
             crate::rollout::Rover::load(&resolve(spec_dir, r))
                 .map_err(|e| field(&format!("rovers[{k}]"), e.to_string()))?;
         }
-        let mut jobs = Vec::new();
-        for (k, e) in spec.terrains.iter().enumerate() {
-            let t = Terrain::load(&resolve(spec_dir, &e.terrain))?;
-            let mut pairs = e.pairs.clone();
-            if e.random_pairs > MAX_RANDOM_PAIRS {
-                return Err(field(
-                    &format!("terrains[{k}].random_pairs"),
-                    format!("at most {MAX_RANDOM_PAIRS}, got {}", e.random_pairs),
-                ));
+        let dir = dir.map_or_else(|| spec_path.with_extension(""), Path::to_path_buf);
+        let key = expansion_key(spec_dir, &text, &spec);
+        let cache = dir.join("expansion.json");
+        let jobs = match crate::io::read_text(&cache)
+            .ok()
+            .and_then(|t| serde_json::from_str::<Expansion>(&t).ok())
+        {
+            Some(e) if e.key == key => e.jobs,
+            _ => {
+                let e = Expansion {
+                    key,
+                    jobs: expand(spec_path, &spec)?,
+                };
+                // Kept for the next load (every SLURM task loads the spec); a folder that
+                // cannot be written is reported by whatever writes results into it.
+                let _ = std::fs::create_dir_all(&dir)
+                    .and_then(|_| crate::io::write_json_atomic(&cache, &e));
+                e.jobs
             }
-            if e.random_pairs > 0 {
-                let maps = crate::terrain::maps::compute(&t, &Default::default(), t.triage)
-                    .map_err(|m| field(&format!("terrains[{k}]"), m.to_string()))?;
-                let drawn = random_pairs(
-                    &t,
-                    &maps.triage,
-                    e.random_pairs,
-                    spec.seed ^ (k as u64) << 32,
-                );
-                if drawn.len() < e.random_pairs {
-                    return Err(field(
-                        &format!("terrains[{k}].random_pairs"),
-                        format!(
-                            "only {} traversable pairs found on {}",
-                            drawn.len(),
-                            e.terrain
-                        ),
-                    ));
-                }
-                pairs.extend(drawn);
-            }
-            if pairs.is_empty() {
-                return Err(field(
-                    &format!("terrains[{k}]"),
-                    "give pairs or random_pairs".into(),
-                ));
-            }
-            for (pi, p) in pairs.iter().enumerate() {
-                for r in &spec.rovers {
-                    for &s in &spec.soil_samples {
-                        for &c in &spec.candidates {
-                            for &it in &spec.iterations {
-                                jobs.push(Job {
-                                    id: format!(
-                                        "{}-p{pi:02}-{}-s{s}-c{c}-i{it}",
-                                        slug(&e.terrain),
-                                        slug(r)
-                                    ),
-                                    terrain: resolve(spec_dir, &e.terrain),
-                                    pair: pi,
-                                    start: [p[0], p[1]],
-                                    goal: [p[2], p[3]],
-                                    rover: resolve(spec_dir, r),
-                                    soil_samples: s,
-                                    candidates: c,
-                                    iterations: it,
-                                    seed: spec.seed,
-                                    rank_by: spec.rank_by,
-                                });
-                            }
-                        }
-                    }
-                }
-                if jobs.len() > MAX_JOBS {
-                    return Err(field(
-                        "terrains",
-                        format!("expands to more than {MAX_JOBS} jobs"),
-                    ));
-                }
-            }
-        }
-        let mut ids: Vec<&str> = jobs.iter().map(|j| j.id.as_str()).collect();
-        ids.sort_unstable();
-        if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
-            return Err(field(
-                "terrains",
-                format!(
-                    "two jobs share the id `{}` (a terrain or rover listed twice?)",
-                    w[0]
-                ),
-            ));
-        }
+        };
         let name = spec
             .name
             .clone()
             .unwrap_or_else(|| slug(&spec_path.display().to_string()));
-        let dir = dir.map_or_else(|| spec_path.with_extension(""), Path::to_path_buf);
         Ok(Self {
             name,
             spec_path: spec_path.to_path_buf(),
             dir,
             jobs,
         })
+    }
+
+    /// A spec's terrain or rover file name as a path from here (relative names are the spec
+    /// folder's; jobs keep them as the spec gives them, so a result stays the job's wherever
+    /// the spec is opened from).
+    pub fn resolve(&self, name: &str) -> String {
+        resolve(self.spec_path.parent().unwrap_or(Path::new(".")), name)
     }
 
     /// Where job `j`'s result goes.
@@ -344,8 +405,32 @@ mod tests {
         assert_eq!(a.jobs.len(), 3 * 2 * 2);
         assert_eq!(a.jobs[0].id, "hemisphere-p00-rocky8-s1-c64-i1");
         assert_eq!(a.dir, d.path().join("c"));
+        // The second load reads the expansion the first kept; a changed spec expands anew.
+        assert!(a.dir.join("expansion.json").exists());
         let b = Campaign::load(&p, None).unwrap();
         assert_eq!(a.jobs, b.jobs);
+        std::fs::write(
+            &p,
+            std::fs::read_to_string(&p)
+                .unwrap()
+                .replace("seed = 3", "seed = 4"),
+        )
+        .unwrap();
+        let c = Campaign::load(&p, None).unwrap();
+        assert_eq!(
+            c.jobs[..4],
+            a.jobs[..4]
+                .iter()
+                .map(|j| Job {
+                    seed: 4,
+                    ..j.clone()
+                })
+                .collect::<Vec<_>>()[..]
+        );
+        assert_ne!(
+            c.jobs[4].start, a.jobs[4].start,
+            "new seed, new random pairs"
+        );
         // The random pairs sit on traversable cells, far enough apart.
         let t = Terrain::load("hemisphere").unwrap();
         let m = crate::terrain::maps::compute(&t, &Default::default(), t.triage).unwrap();
@@ -358,6 +443,30 @@ mod tests {
         }
         assert_eq!(a.chunk(2, 5).len(), 2);
         assert!(a.chunk(3, 5).is_empty());
+    }
+
+    /// Jobs keep a terrain file's name as the spec gives it and resolve it against the spec's
+    /// folder when run, so a result is the same job's whether the spec was opened by a
+    /// relative or an absolute path (a SLURM task opens it by its absolute path).
+    #[test]
+    fn jobs_keep_terrain_files_as_the_spec_names_them() {
+        let d = tempfile::tempdir().unwrap();
+        std::fs::write(
+            d.path().join("flat.toml"),
+            "name = 'flat'\ncell_m = 0.1\n[height.flat]\nsize_m = [6.0, 6.0]\n[soil]\ndefault = 'clay'\n",
+        )
+        .unwrap();
+        let p = spec(
+            d.path(),
+            "[[terrains]]\nterrain = 'flat.toml'\npairs = [[1, 1, 5, 5]]\n",
+        );
+        let c = Campaign::load(&p, None).unwrap();
+        assert_eq!(c.jobs[0].terrain, "flat.toml");
+        assert_eq!(
+            c.resolve(&c.jobs[0].terrain),
+            d.path().join("flat.toml").display().to_string()
+        );
+        assert_eq!(c.resolve("hemisphere"), "hemisphere");
     }
 
     #[test]

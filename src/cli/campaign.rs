@@ -154,12 +154,13 @@ fn run_local(r: &RunArgs) -> anyhow::Result<()> {
         .context("starting the job pool")?;
     let bar = super::progress::bar(pending.len() as u64, "jobs");
     let errors = std::sync::Mutex::new(Vec::new());
+    let terrains = job::Terrains::default();
     pool.install(|| {
         pending.par_iter().for_each(|j| {
             if stop.load(Ordering::SeqCst) {
                 return;
             }
-            match job::run(&c, j) {
+            match job::run(&c, j, &terrains) {
                 Ok(res) if bar.is_hidden() => println!("{}", line(&res)),
                 Ok(res) => bar.println(line(&res)),
                 Err(e) => errors
@@ -259,12 +260,13 @@ fn run_task(t: &TaskArgs) -> anyhow::Result<()> {
         t.chunk,
         c.jobs.len()
     );
+    let terrains = job::Terrains::default();
     for j in jobs {
         if !job::pending(&c, j, t.retry_failed) {
             println!("  skip   {}: finished", j.id);
             continue;
         }
-        let r = job::run(&c, j)
+        let r = job::run(&c, j, &terrains)
             .with_context(|| format!("{}: cannot write", c.result_path(j).display()))?;
         println!("{}", line(&r));
     }
