@@ -745,27 +745,11 @@ struct RgbImage {
 #[cfg(feature = "vision")]
 impl RgbImage {
     fn read(path: &Path) -> Self {
-        let mut dec =
-            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
-        dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
-        let mut r = dec.read_info().unwrap();
-        let mut buf = vec![0; r.output_buffer_size()];
-        let info = r.next_frame(&mut buf).unwrap();
-        let ch = info.color_type.samples();
-        let rgb = buf[..info.buffer_size()]
-            .chunks(ch)
-            .map(|p| {
-                if ch < 3 {
-                    [p[0]; 3]
-                } else {
-                    [p[0], p[1], p[2]]
-                }
-            })
-            .collect();
+        let i = common::figure::Image::read(path);
         Self {
-            w: info.width as i64,
-            h: info.height as i64,
-            rgb,
+            w: i.w as i64,
+            h: i.h as i64,
+            rgb: i.rgb,
         }
     }
 

@@ -248,26 +248,11 @@ pub fn parse_geotiff(
     };
     let to_f32 = |img: DecodingResult| -> Result<Vec<f32>, InputError> {
         Ok(match img {
-            DecodingResult::U8(v) => v
-                .into_iter()
-                .map(|x| conv(x as f64, u8::MAX as f64))
-                .collect(),
-            DecodingResult::U16(v) => v
-                .into_iter()
-                .map(|x| conv(x as f64, u16::MAX as f64))
-                .collect(),
-            DecodingResult::I16(v) => v
-                .into_iter()
-                .map(|x| conv(x as f64, i16::MAX as f64))
-                .collect(),
-            DecodingResult::I32(v) => v
-                .into_iter()
-                .map(|x| conv(x as f64, i32::MAX as f64))
-                .collect(),
-            DecodingResult::U32(v) => v
-                .into_iter()
-                .map(|x| conv(x as f64, u32::MAX as f64))
-                .collect(),
+            DecodingResult::U8(v) => ints(v, u8::MAX, &conv),
+            DecodingResult::U16(v) => ints(v, u16::MAX, &conv),
+            DecodingResult::I16(v) => ints(v, i16::MAX, &conv),
+            DecodingResult::I32(v) => ints(v, i32::MAX, &conv),
+            DecodingResult::U32(v) => ints(v, u32::MAX, &conv),
             DecodingResult::F32(v) => v.into_iter().map(|x| float(x as f64, nodata)).collect(),
             DecodingResult::F64(v) => v.into_iter().map(|x| float(x, nodata)).collect(),
             _ => {
@@ -306,6 +291,12 @@ pub fn parse_geotiff(
             georef: None,
         }),
     }
+}
+
+/// Integer samples through `conv(value, full scale)`.
+fn ints<T: Copy + Into<f64>>(v: Vec<T>, max: T, conv: &impl Fn(f64, f64) -> f32) -> Vec<f32> {
+    let max = max.into();
+    v.into_iter().map(|x| conv(x.into(), max)).collect()
 }
 
 /// The pixel scale and tiepoint of a ModelTransformationTag (a row-major 4 x 4 matrix taking

@@ -4,11 +4,11 @@
 
 use std::path::Path;
 
-/// Decoded RGB pixels.
+/// Decoded pixels as 8-bit RGB, whatever PNG colour type they were written with.
 pub struct Image {
     pub w: usize,
     pub h: usize,
-    pub rgb: Vec<u8>,
+    pub rgb: Vec<[u8; 3]>,
 }
 
 impl Image {
@@ -20,9 +20,16 @@ impl Image {
         let mut buf = vec![0; r.output_buffer_size()];
         let info = r.next_frame(&mut buf).unwrap();
         let ch = info.color_type.samples();
+        // Grey (and grey + alpha) repeat the grey; colour drops any alpha.
         let rgb = buf[..info.buffer_size()]
             .chunks(ch)
-            .flat_map(|p| [p[0], p[1 % ch], p[2 % ch]])
+            .map(|p| {
+                if ch < 3 {
+                    [p[0]; 3]
+                } else {
+                    [p[0], p[1], p[2]]
+                }
+            })
             .collect();
         Image {
             w: info.width as usize,
@@ -31,9 +38,8 @@ impl Image {
         }
     }
 
-    fn px(&self, x: usize, y: usize) -> [u8; 3] {
-        let k = 3 * (y * self.w + x);
-        [self.rgb[k], self.rgb[k + 1], self.rgb[k + 2]]
+    pub fn px(&self, x: usize, y: usize) -> [u8; 3] {
+        self.rgb[y * self.w + x]
     }
 
     /// Black or near-black grey (axis lines, text), not a dark colour of a raster.
