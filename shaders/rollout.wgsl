@@ -175,6 +175,34 @@ fn exp_approx(x: f32) -> f32 {
     return q * bitcast<f32>(u32(i32(i) + 127) << 23u);
 }
 
+// ln(x) for positive normal x: 2^e m, m in [sqrt(1/2), sqrt(2)), 2 atanh((m-1)/(m+1)) by its
+// series, e ln 2 in two parts (the CPU twin's `ln_approx`, operation for operation).
+fn ln_approx(x: f32) -> f32 {
+    let bits = bitcast<u32>(x);
+    let m0 = bitcast<f32>((bits & 0x007FFFFFu) | 0x3F800000u);
+    let e0 = i32((bits >> 23u) & 0xFFu) - 127;
+    let big = m0 > 1.4142135;
+    let m = select(m0, 0.5 * m0, big);
+    let e = f32(select(e0, e0 + 1, big));
+    let s = (m - 1.0) / (m + 1.0);
+    let z = s * s;
+    let series = 2.0 * s * (1.0 + z * (1.0 / 3.0 + z * (0.2 + z * (1.0 / 7.0 + z * (1.0 / 9.0)))));
+    return e * 0.69314575 + (e * 1.4286068e-6 + series);
+}
+
+// (sin a, cos a): a = q pi/2 + r, pi/2 in three parts, Cephes polynomials, the quadrant by
+// selects (the CPU twin's `sin_cos_approx`).
+fn sin_cos_approx(a: f32) -> vec2<f32> {
+    let q = floor(a * 0.63661975 + 0.5);
+    let r = ((a - q * 1.5703125) - q * 4.837513e-4) - q * 7.5497899e-8;
+    let z = r * r;
+    let sin_r = r + r * z * (-1.6666655e-1 + z * (8.332161e-3 + z * -1.9515296e-4));
+    let cos_r = 1.0 - 0.5 * z + z * z * (4.1666646e-2 + z * (-1.3887316e-3 + z * 2.4433157e-5));
+    let quadrant = u32(i32(q) + 64) & 3u;
+    let sc = select(vec2<f32>(sin_r, cos_r), vec2<f32>(cos_r, -sin_r), (quadrant & 1u) == 1u);
+    return select(sc, -sc, (quadrant & 2u) == 2u);
+}
+
 fn janosi(x: f32, a: f32) -> f32 {
     let ax = a * x;
     if ax < SERIES_BELOW {
@@ -462,8 +490,9 @@ fn newton_update(x: f32, g: f32, dg: f32, lo_in: f32, hi_in: f32) -> vec3<f32> {
 // 1. Wheel positions, heights, soils and attitude into `cls`, `att`; false on a stop.
 fn attitude() -> bool {
     let n = p.n_wheels;
-    let cy = cos(s.yaw);
-    let sy = sin(s.yaw);
+    let sc = sin_cos_approx(s.yaw);
+    let cy = sc.y;
+    let sy = sc.x;
     let c0 = cell_at(s.x, s.y);
     if c0 == OFF_MAP_CELL {
         s.status = OFF_MAP;
@@ -515,8 +544,9 @@ fn physics(omega_cmd: f32) -> bool {
     let sp = att.y;
     let cr = att.z;
     let sr = att.w;
-    let cy = cos(s.yaw);
-    let sy = sin(s.yaw);
+    let sc = sin_cos_approx(s.yaw);
+    let cy = sc.y;
+    let sy = sc.x;
     let lag = 1.0 - exp_approx(-p.dt / p.motor_tau_s);
     for (var i = 0u; i < n; i++) {
         s.u[i] += (clamp(uc[i], -p.max_speed_mps, p.max_speed_mps) - s.u[i]) * lag;
@@ -557,7 +587,7 @@ fn physics(omega_cmd: f32) -> bool {
     for (var i = 0u; i < n; i++) {
         let soil = soils[job.soil_sample * p.n_classes + cls[i]];
         let wi = max(w[i], 0.0);
-        let ln_z = min(soil.sink_e * (soil.ln_sink_c + log(max(wi, 1e-30))), ln_r);
+        let ln_z = min(soil.sink_e * (soil.ln_sink_c + ln_approx(max(wi, 1e-30))), ln_r);
         let zs = exp_approx(ln_z);
         let l = max(sqrt(d * zs), 1e-4);
         rc[i] = soil.rc_c * exp_approx((soil.n + 1.0) * ln_z);

@@ -34,12 +34,13 @@ use bytemuck::Zeroable;
 
 use super::reference::{
     Attitude, BETA_TOL, Command, Inputs, LATERAL_MIN_N, NEWTON_ITERS, OFF_MAP_CELL, Physics,
-    SPEED_TOL_MPS, Solved, V_EPS, YAW_TOL_RPS, account, apply_due, cell_at, goal_of, initial_state,
-    integrate, issue, newton_update, sense_follow, senses_now,
+    SPEED_TOL_MPS, Solved, V_EPS, YAW_TOL_RPS, accel_lag, account, apply_due, cell_at, goal_of,
+    initial_state, integrate, issue, newton_update, sense_follow, senses_now,
 };
 use crate::control::follower::body_command;
+use crate::rollout::kernel::approx::{exp_approx, ln_approx, sin_cos_approx};
 use crate::rollout::kernel::types::{OBSTACLE_CELL, State, status};
-use crate::rollout::kernel::wheel::{exp_approx, janosi, janosi_both, slip};
+use crate::rollout::kernel::wheel::{janosi, janosi_both, slip};
 
 /// Values of one quantity across the lanes.
 type V<const L: usize> = [f32; L];
@@ -251,15 +252,16 @@ fn newton_lanes<const L: usize>(
     last: bool,
     done: &mut [bool; L],
 ) {
+    // [`newton_update`] for every lane, kept where the lane steps (selects, so it vectorises).
     for l in 0..L {
-        if done[l] {
-            continue;
-        }
-        if last || (g[l] / dg[l]).abs() < tol {
-            done[l] = true;
-        } else {
-            x[l] = newton_update(x[l], g[l], dg[l], &mut lo[l], &mut hi[l]);
-        }
+        let converged = last || (g[l] / dg[l]).abs() < tol;
+        let step = !done[l] && !converged;
+        let (mut nlo, mut nhi) = (lo[l], hi[l]);
+        let xn = newton_update(x[l], g[l], dg[l], &mut nlo, &mut nhi);
+        x[l] = if step { xn } else { x[l] };
+        lo[l] = if step { nlo } else { lo[l] };
+        hi[l] = if step { nhi } else { hi[l] };
+        done[l] = done[l] || converged;
     }
 }
 
@@ -290,12 +292,17 @@ fn attitude_lanes<const L: usize>(
     let mut y = [0.0; L];
     let mut cy = [1.0; L];
     let mut sy = [0.0; L];
+    // The heading's sine and cosine across lanes (stopped lanes compute and drop them).
+    let yaw: V<L> = map(|l| st[l].yaw);
+    for l in 0..L {
+        (sy[l], cy[l]) = sin_cos_approx(yaw[l]);
+    }
     for l in 0..L {
         if !ok[l] {
             continue;
         }
         let s = &mut st[l];
-        (cy[l], sy[l], x[l], y[l]) = (s.yaw.cos(), s.yaw.sin(), s.x, s.y);
+        (x[l], y[l]) = (s.x, s.y);
         let c0 = cell_at(p, inp.cells, s.x, s.y).unwrap_or(OFF_MAP_CELL);
         if c0 == OFF_MAP_CELL {
             s.status = status::OFF_MAP;
@@ -457,18 +464,21 @@ fn physics_lanes<const L: usize>(
     for i in 0..n {
         let xb = p.wheels[i][0];
         let yb = p.wheels[i][1];
-        for l in 0..L {
-            let (v_cmd, omega_cmd) = (v_cmd[l], omega_cmd[l]);
-            ucmd[i][l] = v_cmd - omega_cmd * yb;
-            if p.steer_mode == 1 {
-                let wvx = v_cmd - omega_cmd * yb;
-                let wvy = omega_cmd * xb;
-                let mag = (wvx * wvx + wvy * wvy).sqrt();
-                let turn = mag > 1e-4;
-                wh.ex[i][l] = if turn { wvx / mag } else { 1.0 };
-                wh.ey[i][l] = if turn { wvy / mag } else { 0.0 };
-                ucmd[i][l] = mag;
+        let wvx: V<L> = map(|l| v_cmd[l] - omega_cmd[l] * yb);
+        if p.steer_mode == 1 {
+            let wvy: V<L> = map(|l| omega_cmd[l] * xb);
+            let mag: V<L> = map(|l| (wvx[l] * wvx[l] + wvy[l] * wvy[l]).sqrt());
+            // The divisions of every lane, then the selects (a vector division, not eight).
+            let ex: V<L> = map(|l| wvx[l] / mag[l]);
+            let ey: V<L> = map(|l| wvy[l] / mag[l]);
+            for l in 0..L {
+                let turn = mag[l] > 1e-4;
+                wh.ex[i][l] = if turn { ex[l] } else { 1.0 };
+                wh.ey[i][l] = if turn { ey[l] } else { 0.0 };
             }
+            ucmd[i] = mag;
+        } else {
+            ucmd[i] = wvx;
         }
     }
     let v_n: V<L> = map(|l| st[l].v);
@@ -527,13 +537,13 @@ fn physics_lanes<const L: usize>(
             ok[l] = false;
         }
     }
-    // 4. Static contact (the logarithm is libm's, lane by lane, as in the scalar twin).
+    // 4. Static contact.
     let d = 2.0 * p.wheel_radius_m;
     let ln_r = p.wheel_radius_m.ln();
     let mut ln_w: W<L> = [[0.0; L]; 8];
     for i in 0..n {
         for l in 0..L {
-            ln_w[i][l] = w[i][l].max(0.0).max(1e-30).ln();
+            ln_w[i][l] = ln_approx(w[i][l].max(0.0).max(1e-30));
         }
     }
     for i in 0..n {
@@ -669,6 +679,7 @@ fn physics_lanes<const L: usize>(
         long_residual_l(inp, &v, &omega, &v_n, &wh, &grav_x, &mut h, &mut sl);
     }
     // Pose update and what the costs need, lane by lane.
+    let accel_lag = accel_lag(p);
     for l in 0..L {
         let Some(c) = &cmds[l] else { continue };
         if !ok[l] {
@@ -690,7 +701,7 @@ fn physics_lanes<const L: usize>(
             sgn_req,
             v_n: v_n[l],
         };
-        out[l] = Some(integrate(p, s, &c.att, r, &hl, &sll, &exl));
+        out[l] = Some(integrate(p, s, &c.att, r, &hl, &sll, &exl, accel_lag));
     }
     out
 }

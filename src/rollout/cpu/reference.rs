@@ -14,8 +14,9 @@
 use crate::control::follower::{
     COMMAND_QUEUE, Timing, arrived, body_command, follow, radius, wrap_angle,
 };
+use crate::rollout::kernel::approx::{exp_approx, ln_approx, sin_cos_approx};
 use crate::rollout::kernel::types::{Job, OBSTACLE_CELL, SimParams, State, status};
-use crate::rollout::kernel::wheel::{SoilGpu, exp_approx, janosi, janosi_both, slip};
+use crate::rollout::kernel::wheel::{SoilGpu, janosi, janosi_both, slip};
 
 /// What [`cell_at`] means by "off the map" in the kernel (`OFF_MAP_CELL` in the WGSL).
 pub(crate) const OFF_MAP_CELL: u32 = 0xFFFF_FFFE;
@@ -237,8 +238,7 @@ pub struct Attitude {
 pub fn attitude(inp: &Inputs, s: &mut State) -> Option<Attitude> {
     let p = inp.params;
     let n = p.n_wheels as usize;
-    let cy = s.yaw.cos();
-    let sy = s.yaw.sin();
+    let (sy, cy) = sin_cos_approx(s.yaw);
     // The body centre must be clear too (a boulder between the wheels stops the rover as
     // surely as one under a wheel).
     let c0 = cell_at(p, inp.cells, s.x, s.y).unwrap_or(OFF_MAP_CELL);
@@ -371,7 +371,7 @@ pub fn physics(
         let wi = w[i].max(0.0);
         // Bekker sinkage z = (c W)^e capped at r, and z^(n+1), through one logarithm (the
         // soil's wheel constants come from SoilGpu::with_wheel).
-        let ln_z = (soil.sink_e * (soil.ln_sink_c + wi.max(1e-30).ln())).min(ln_r);
+        let ln_z = (soil.sink_e * (soil.ln_sink_c + ln_approx(wi.max(1e-30)))).min(ln_r);
         let zs = exp_approx(ln_z);
         let l = (d * zs).sqrt().max(1e-4);
         rc[i] = soil.rc_c * exp_approx((soil.n + 1.0) * ln_z);
@@ -474,6 +474,7 @@ pub fn physics(
         &h,
         &sl,
         ex,
+        accel_lag(p),
     ))
 }
 
@@ -491,9 +492,16 @@ pub(crate) struct Solved {
     pub v_n: f32,
 }
 
+/// The factor of the acceleration's low-pass per step, `1 - exp(-dt / tau)` (computed once per
+/// step by the callers of [`integrate`]: the lane code would otherwise evaluate it per lane).
+#[inline(always)]
+pub(crate) fn accel_lag(p: &SimParams) -> f32 {
+    1.0 - exp_approx(-p.dt / ACCEL_TAU_S)
+}
+
 /// The end of [`physics`]: integrate the pose (speed along the slope projected to the ground
-/// plane), low-pass the acceleration, and sum power and slip over the wheels (thrust `h`, slip
-/// `sl`, rolling direction `ex` per wheel).
+/// plane), low-pass the acceleration with `accel_lag` ([`accel_lag`]), and sum power and slip
+/// over the wheels (thrust `h`, slip `sl`, rolling direction `ex` per wheel).
 #[inline(always)]
 pub(crate) fn integrate(
     p: &SimParams,
@@ -503,6 +511,7 @@ pub(crate) fn integrate(
     h: &[f32; 8],
     sl: &[f32; 8],
     ex: &[f32; 8],
+    accel_lag: f32,
 ) -> Physics {
     let n = p.n_wheels as usize;
     let g = p.gravity;
@@ -528,7 +537,7 @@ pub(crate) fn integrate(
     // Load transfer sees the acceleration through a 0.2 s low-pass (the body's suspension);
     // the raw step-to-step value is too noisy near standstill.
     let accel_raw = ((v - v_n) / p.dt).clamp(-0.5 * g, 0.5 * g);
-    s.accel += (accel_raw - s.accel) * (1.0 - exp_approx(-p.dt / ACCEL_TAU_S));
+    s.accel += (accel_raw - s.accel) * accel_lag;
     s.v = v;
     s.v_y = v_y;
     s.omega = omega;

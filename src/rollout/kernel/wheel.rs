@@ -4,6 +4,8 @@
 //! These are the formulas the rollout kernel (`shaders/rollout.wgsl`) and its CPU twin use,
 //! written once here for the CPU and mirrored in WGSL.
 
+use super::approx::exp_approx;
+
 /// Soil parameters of one class in one soil sample, as the kernels see them.
 /// Keep in sync with `struct Soil` in `shaders/rollout.wgsl`.
 #[repr(C)]
@@ -115,30 +117,6 @@ pub fn contact(soil: &SoilGpu, load_n: f32, radius_m: f32, width_m: f32) -> Cont
 /// catastrophically in f32 there (truncation error of the series at the switch ~1e-8).
 pub(crate) const SERIES_BELOW: f32 = 0.1;
 
-/// exp(x) by range reduction to 2^i * 2^f, |f| <= 1/2, and a degree-6 Taylor polynomial of
-/// 2^f (relative error ~2e-7 near 0, ~1e-6 at |x| = 30 from rounding x log2 e). The kernel's
-/// `exp_approx` is the same arithmetic, so the CPU and GPU backends agree to rounding; it is
-/// also ~3x cheaper than libm's `expf`. `x` is clamped to [-87, 88], where 2^i is a normal
-/// float: below, the result is ~1.6e-38 instead of a denormal or 0; above, f32 overflows anyway.
-#[inline]
-pub fn exp_approx(x: f32) -> f32 {
-    let t = x.clamp(-87.0, 88.0) * std::f32::consts::LOG2_E;
-    let i = (t + 0.5).floor(); // not round(): WGSL rounds ties to even
-    let f = t - i;
-    let p = 1.0
-        + f * (std::f32::consts::LN_2
-            + f * (0.240_226_5
-                + f * (0.055_504_11
-                    + f * (0.009_618_129 + f * (0.001_333_355_8 + f * 0.000_154_035_3)))));
-    // 2^i from the biased exponent i + 127 (1..=254 here), read off the mantissa of
-    // 2^23 + i + 127 instead of a float-to-int conversion: the same bits as
-    // `((i as i32 + 127) as u32) << 23`, and it vectorises (the saturating `as` does not).
-    let biased = (i + 127.0 + 8_388_608.0)
-        .to_bits()
-        .wrapping_sub(0x4B00_0000);
-    p * f32::from_bits(biased << 23)
-}
-
 /// [`janosi`] and [`janosi_d`] together, sharing one exponential.
 #[inline]
 pub fn janosi_both(x: f32, a: f32) -> (f32, f32) {
@@ -185,18 +163,18 @@ pub fn slip(u: f32, vg: f32) -> (f32, f32) {
     // One reciprocal: the denominator is max(|u|, |vg|, eps) in every regime.
     let inv = 1.0 / au.max(av).max(SLIP_EPS_MPS);
     let s = (u - vg) * inv;
+    // Skidding: d/dvg of (u - vg) / |vg| is -u sign(vg) / vg^2 (the sign as a select, not
+    // `signum`: same bits, and the lane code keeps it a vector select).
+    let skid = -u * inv * inv;
+    let skid = if vg.is_sign_negative() { -skid } else { skid };
     let ds = if au >= av || av < SLIP_EPS_MPS {
         -inv
     } else {
-        -u * inv * inv * vg.signum()
+        skid
     };
-    if s > 1.0 {
-        (1.0, 0.0)
-    } else if s < -1.0 {
-        (-1.0, 0.0)
-    } else {
-        (s, ds)
-    }
+    // Saturated beyond +-1, where the slip no longer depends on vg.
+    let saturated = s.abs() > 1.0;
+    (s.clamp(-1.0, 1.0), if saturated { 0.0 } else { ds })
 }
 
 /// Thrust `H = sign(s) S J(|s|)` (N) of a wheel at slip `s`, and dH/ds.
@@ -257,23 +235,7 @@ mod tests {
     }
 
     #[test]
-    fn exp_approx_is_accurate() {
-        let mut x = -30.0f32;
-        while x < 10.0 {
-            let (a, b) = (exp_approx(x), x.exp());
-            assert!(
-                ((a - b) / b).abs() < 3e-7 + 1e-7 * x.abs(),
-                "{x}: {a} vs {b}"
-            );
-            x += 0.0137;
-        }
-        // The ends of the range stay normal floats (a too-wide clamp once gave garbage
-        // exponents there).
-        let tiny = exp_approx(-200.0);
-        assert!(tiny > 0.0 && tiny < 2e-38, "{tiny}");
-        let big = exp_approx(200.0);
-        assert!(big.is_finite() && big > 1e38, "{big}");
-        assert!(exp_approx(f32::NAN).is_nan());
+    fn janosi_both_is_janosi_and_its_derivative() {
         let (j, dj) = janosi_both(0.3, 12.0);
         assert!((j - janosi(0.3, 12.0)).abs() < 1e-6 && (dj - janosi_d(0.3, 12.0)).abs() < 1e-5);
     }
