@@ -1,5 +1,6 @@
 //! Planning: D* Lite over the triage map, perturbed candidates, QP smoothing.
 
+pub mod box_qp;
 pub mod candidates;
 pub mod corridor;
 pub mod dstar;

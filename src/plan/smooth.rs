@@ -12,6 +12,14 @@
 //! axis-aligned box inside the free disc around `p_i`. In Clarabel's form
 //! `min 1/2 x'Px + q'x  s.t.  Ax + s = b, s in K` that is `P = 2 (lambda D'D + I)`,
 //! `q = -2 p`, a zero cone for the endpoints and a non-negative cone for the boxes.
+//!
+//! Neither the objective nor the boxes couple the axes, and each axis's Hessian is
+//! pentadiagonal, so [`smooth`] solves the two axes apart on their band
+//! ([`super::box_qp`], a primal active-set method: one O(n) banded solve when no box is
+//! active, one more per bound it holds or releases): 512 candidates in ~5 ms instead of
+//! ~65 ms with Clarabel's interior-point method on the whole problem. Clarabel stays as the
+//! fallback (an axis that does not converge in [`ACTIVE_SET_ITERS`]) and as the independent
+//! check of the banded solution (the tests hold the two to 2e-5 m).
 #![allow(
     clippy::needless_range_loop,
     reason = "index loops follow the maths (weights, axes)"
@@ -24,6 +32,7 @@ use clarabel::solver::{
 };
 use serde::{Deserialize, Serialize};
 
+use super::box_qp::{self, AxisOutcome};
 use crate::terrain::Grid;
 
 /// Outcome of one smoothing QP. The caller must look at it: anything but `Solved` /
@@ -97,8 +106,59 @@ pub fn smooth(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -
         };
     }
     let bounds = box_bounds(points, clearance_m, sp);
+    if bounds[1..n - 1].iter().any(|&b| !(b >= 0.0)) {
+        return Smoothed {
+            points: points.to_vec(),
+            status: QpStatus::Infeasible,
+            iterations: 0,
+        };
+    }
+    smooth_banded(points, &bounds, sp).unwrap_or_else(|| smooth_clarabel(points, &bounds, sp))
+}
+
+/// Active-set iterations per axis before [`smooth`] hands the QP to Clarabel (never reached
+/// on the shipped terrains; a guard against cycling on degenerate bounds).
+const ACTIVE_SET_ITERS: u32 = 400;
+
+/// The QP axis by axis on its band ([`box_qp::solve_axis`]), or `None` when an axis did not
+/// converge.
+fn smooth_banded(points: &[[f32; 2]], bounds: &[f64], sp: &SmoothParams) -> Option<Smoothed> {
+    let n = points.len();
+    let mut out = points.to_vec();
+    let mut iterations = 0;
+    for ax in 0..2 {
+        let p: Vec<f64> = points.iter().map(|q| q[ax] as f64).collect();
+        let lo: Vec<f64> = p.iter().zip(bounds).map(|(c, b)| c - b).collect();
+        let hi: Vec<f64> = p.iter().zip(bounds).map(|(c, b)| c + b).collect();
+        match box_qp::solve_axis(&p, &lo, &hi, sp.smoothness, ACTIVE_SET_ITERS) {
+            AxisOutcome::Solved { x, iterations: it } => {
+                for k in 1..n - 1 {
+                    out[k][ax] = x[k] as f32;
+                }
+                iterations += it;
+            }
+            AxisOutcome::Infeasible => {
+                return Some(Smoothed {
+                    points: points.to_vec(),
+                    status: QpStatus::Infeasible,
+                    iterations,
+                });
+            }
+            AxisOutcome::NotConverged => return None,
+        }
+    }
+    Some(Smoothed {
+        points: out,
+        status: QpStatus::Solved,
+        iterations,
+    })
+}
+
+/// The QP with Clarabel's interior-point method, both axes in one problem.
+pub(crate) fn smooth_clarabel(points: &[[f32; 2]], bounds: &[f64], sp: &SmoothParams) -> Smoothed {
+    let n = points.len();
     let q = linear_term(points);
-    let b = constraints_rhs(points, &bounds);
+    let b = constraints_rhs(points, bounds);
     let fail = |status| Smoothed {
         points: points.to_vec(),
         status,
@@ -144,23 +204,28 @@ fn cached_solver(
     let amat = constraints_matrix(n);
     let (q0, b0) = (vec![0.0; 2 * n], vec![1.0; 4 + 4 * (n - 2)]);
     let cones = [ZeroConeT(4), NonnegativeConeT(4 * (n - 2))];
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .max_iter(100)
-        .tol_gap_abs(1e-6)
-        .tol_gap_rel(1e-6)
-        .tol_feas(1e-6)
-        .iterative_refinement_enable(false)
-        .presolve_enable(false)
-        .input_sparse_dropzeros(false)
-        .build()
-        .expect("valid settings");
-    let solver = DefaultSolver::new(&pmat, &q0, &amat, &b0, &cones, settings).ok()?;
+    let solver = DefaultSolver::new(&pmat, &q0, &amat, &b0, &cones, settings(1e-6)).ok()?;
     if cache.len() >= CACHED_SOLVERS {
         cache.remove(0);
     }
     cache.push((key, solver));
     cache.last_mut().map(|(_, s)| s)
+}
+
+/// Clarabel's settings at tolerance `tol` (gap and feasibility); below 1e-6 with iterative
+/// refinement.
+fn settings(tol: f64) -> clarabel::solver::DefaultSettings<f64> {
+    DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(100)
+        .tol_gap_abs(tol)
+        .tol_gap_rel(tol)
+        .tol_feas(tol)
+        .iterative_refinement_enable(tol < 1e-6)
+        .presolve_enable(false)
+        .input_sparse_dropzeros(false)
+        .build()
+        .expect("valid settings")
 }
 
 fn read_solution(solver: &DefaultSolver<f64>, points: &[[f32; 2]]) -> Smoothed {
@@ -224,18 +289,11 @@ fn box_bounds(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -
 /// each variable couples to its own axis two points either side.
 fn objective(n: usize, smoothness: f64) -> CscMatrix<f64> {
     let nv = 2 * n;
-    // (D'D)[a][b] for points a <= b: the sum over the interior rows r (second differences at
-    // r - 1, r, r + 1) that touch both.
-    let coef = [1.0, -2.0, 1.0];
-    let dtd = |a: usize, b: usize| -> f64 {
-        let (lo, hi) = (b.saturating_sub(1).max(1), (a + 1).min(n - 2));
-        (lo..=hi).map(|r| coef[a + 1 - r] * coef[b + 1 - r]).sum()
-    };
     let (mut colptr, mut rowval, mut nzval) = (vec![0usize], vec![], vec![]);
     for col in 0..nv {
         let (b, ax) = (col / 2, col % 2);
         for a in b.saturating_sub(2)..=b {
-            let v = 2.0 * smoothness * dtd(a, b) + if a == b { 2.0 } else { 0.0 };
+            let v = 2.0 * smoothness * dtd(n, a, b) + if a == b { 2.0 } else { 0.0 };
             if v != 0.0 {
                 rowval.push(2 * a + ax);
                 nzval.push(v);
@@ -244,6 +302,15 @@ fn objective(n: usize, smoothness: f64) -> CscMatrix<f64> {
         colptr.push(rowval.len());
     }
     CscMatrix::new(nv, nv, colptr, rowval, nzval)
+}
+
+/// (D'D)[a][b] on `n` points, a <= b <= a + 2 (D: the second differences at the interior
+/// points): the sum over the interior rows r (second differences at r - 1, r, r + 1) that
+/// touch both.
+pub(super) fn dtd(n: usize, a: usize, b: usize) -> f64 {
+    let coef = [1.0, -2.0, 1.0];
+    let (lo, hi) = (b.saturating_sub(1).max(1), (a + 1).min(n - 2));
+    (lo..=hi).map(|r| coef[a + 1 - r] * coef[b + 1 - r]).sum()
 }
 
 /// The objective's linear term q = -2 p.
@@ -312,15 +379,16 @@ mod tests {
         let a = zigzag(30);
         let b: Vec<[f32; 2]> = a.iter().map(|p| [p[0], 10.0 - 0.7 * p[1]]).collect();
         let sp = SmoothParams::default();
-        let first = smooth(&a, &free, &sp);
-        let other = smooth(&b, &free, &sp);
-        let again = smooth(&a, &free, &sp);
+        let bounds = box_bounds(&a, &free, &sp);
+        let first = smooth_clarabel(&a, &bounds, &sp);
+        let other = smooth_clarabel(&b, &bounds, &sp);
+        let again = smooth_clarabel(&a, &bounds, &sp);
         assert_eq!(first.status, QpStatus::Solved);
         assert_ne!(first.points, other.points);
         assert_eq!(first.points, again.points);
         assert_eq!(first.iterations, again.iterations);
         // And on a thread that never saw `a` before.
-        let fresh = std::thread::spawn(move || smooth(&a, &free, &sp).points)
+        let fresh = std::thread::spawn(move || smooth_clarabel(&a, &bounds, &sp).points)
             .join()
             .unwrap();
         assert_eq!(first.points, fresh);
@@ -386,6 +454,88 @@ mod tests {
         assert_eq!((ax[4], ax[5], ax[6]), (x[2], -x[2], x[3]));
         assert_eq!(b[4], pts[1][0] as f64 + 0.25);
         assert_eq!(b[5], -(pts[1][0] as f64 - 0.25));
+    }
+
+    /// The banded active-set solution is Clarabel's, an independent interior-point solver of
+    /// the same QP in its general form, to Clarabel's tolerance: free, partly boxed and
+    /// tightly boxed paths; the objective summed straight from the definition.
+    #[test]
+    fn the_banded_solver_agrees_with_clarabel() {
+        let sp = SmoothParams::default();
+        let mut active_seen = 0;
+        for (case, n) in [(0, 12), (1, 40), (2, 90), (3, 200)] {
+            let p: Vec<[f32; 2]> = (0..n)
+                .map(|k| {
+                    let w = ((k * 7919 + case * 31) % 17) as f32 / 17.0 - 0.5;
+                    [
+                        k as f32 * 0.1 + 0.3 * w,
+                        5.0 + 0.4 * w + 0.002 * (k * k) as f32,
+                    ]
+                })
+                .collect();
+            for width in [2.0, 0.1, 0.02] {
+                let bounds: Vec<f64> = (0..n)
+                    .map(|k| width * (0.5 + ((k * 13) % 7) as f64 / 7.0))
+                    .collect();
+                let banded = smooth_banded(&p, &bounds, &sp).expect("converged");
+                // Clarabel on a fresh solver at 1e-10 (the planner's 1e-6 stops up to 0.7 mm
+                // short of the optimum on tight boxes).
+                let cones = [ZeroConeT(4), NonnegativeConeT(4 * (n - 2))];
+                let mut solver = DefaultSolver::new(
+                    &objective(n, sp.smoothness),
+                    &linear_term(&p),
+                    &constraints_matrix(n),
+                    &constraints_rhs(&p, &bounds),
+                    &cones,
+                    settings(1e-10),
+                )
+                .unwrap();
+                solver.solve();
+                let ipm = read_solution(&solver, &p);
+                assert!(banded.status.is_solved() && ipm.status.is_solved());
+                let mut worst = 0.0f32;
+                for (k, (a, b)) in banded.points.iter().zip(&ipm.points).enumerate() {
+                    for ax in 0..2 {
+                        worst = worst.max((a[ax] - b[ax]).abs());
+                        let off = (a[ax] - p[k][ax]).abs() as f64;
+                        // (within the f32 rounding of the coordinate)
+                        let ulp = 1e-6 + 2e-7 * p[k][ax].abs() as f64;
+                        assert!(
+                            off <= bounds[k] + ulp,
+                            "case {case} point {k} outside its box"
+                        );
+                        if k > 0 && k < n - 1 && (off - bounds[k]).abs() < ulp {
+                            active_seen += 1;
+                        }
+                    }
+                }
+                let f = |pts: &[[f32; 2]]| {
+                    let mut f = 0.0f64;
+                    for ax in 0..2 {
+                        for k in 0..n {
+                            let d = pts[k][ax] as f64 - p[k][ax] as f64;
+                            f += d * d;
+                        }
+                        for r in 1..n - 1 {
+                            let d = pts[r - 1][ax] as f64 - 2.0 * pts[r][ax] as f64
+                                + pts[r + 1][ax] as f64;
+                            f += sp.smoothness * d * d;
+                        }
+                    }
+                    f
+                };
+                let (fb, fi) = (f(&banded.points), f(&ipm.points));
+                assert!(
+                    (fb - fi).abs() <= 1e-7 * fi,
+                    "case {case} width {width}: {fb} vs {fi}"
+                );
+                assert!(
+                    worst < 2e-5,
+                    "case {case} n {n} width {width}: off by {worst} m"
+                );
+            }
+        }
+        assert!(active_seen > 20, "the cases hold few bounds: {active_seen}");
     }
 
     #[test]

@@ -433,14 +433,9 @@ fn physics_lanes<const L: usize>(
         capx: [[0.0; L]; 8],
         a: [[1.0; L]; 8],
     };
-    // Soil constants per wheel and lane.
-    let mut sink_e: W<L> = [[0.0; L]; 8];
-    let mut ln_sink_c: W<L> = [[0.0; L]; 8];
-    let mut sn: W<L> = [[0.0; L]; 8];
-    let mut rc_c: W<L> = [[0.0; L]; 8];
-    let mut bc: W<L> = [[0.0; L]; 8];
-    let mut tan_phi: W<L> = [[0.0; L]; 8];
-    let mut inv_k: W<L> = [[1.0; L]; 8];
+    // Soil constants per wheel and lane: the table's row of each wheel's class in its lane's
+    // sample (lanes without a command take the first commanded lane's rows).
+    let mut row = [[u32::MAX; L]; 8];
     for l in 0..L {
         for i in 0..n {
             wh.u[i][l] = st[l].u[i];
@@ -450,7 +445,40 @@ fn physics_lanes<const L: usize>(
         omega_cmd[l] = c.omega_cmd;
         v_cmd[l] = c.v_cmd;
         for i in 0..n {
-            let soil = inp.soils[(soil_sample[l] * p.n_classes + c.att.cls[i]) as usize];
+            row[i][l] = soil_sample[l] * p.n_classes + c.att.cls[i];
+        }
+    }
+    let Some(first) = (0..L).find(|&l| ok[l]) else {
+        return [None; L];
+    };
+    for i in 0..n {
+        for l in 0..L {
+            row[i][l] = if ok[l] { row[i][l] } else { row[i][first] };
+        }
+    }
+    let mut sink_e: W<L> = [[0.0; L]; 8];
+    let mut ln_sink_c: W<L> = [[0.0; L]; 8];
+    let mut sn: W<L> = [[0.0; L]; 8];
+    let mut rc_c: W<L> = [[0.0; L]; 8];
+    let mut bc: W<L> = [[0.0; L]; 8];
+    let mut tan_phi: W<L> = [[0.0; L]; 8];
+    let mut inv_k: W<L> = [[1.0; L]; 8];
+    for i in 0..n {
+        // Mostly one soil under a wheel across the lanes: one row, broadcast.
+        let r0 = row[i][0];
+        if row[i].iter().all(|&r| r == r0) {
+            let soil = inp.soils[r0 as usize];
+            sink_e[i] = [soil.sink_e; L];
+            ln_sink_c[i] = [soil.ln_sink_c; L];
+            sn[i] = [soil.n; L];
+            rc_c[i] = [soil.rc_c; L];
+            bc[i] = [soil.bc; L];
+            tan_phi[i] = [soil.tan_phi; L];
+            inv_k[i] = [soil.inv_k; L];
+            continue;
+        }
+        for l in 0..L {
+            let soil = inp.soils[row[i][l] as usize];
             sink_e[i][l] = soil.sink_e;
             ln_sink_c[i][l] = soil.ln_sink_c;
             sn[i][l] = soil.n;

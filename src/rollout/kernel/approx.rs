@@ -59,7 +59,7 @@ pub fn ln_approx(x: f32) -> f32 {
 pub fn sin_cos_approx(a: f32) -> (f32, f32) {
     const DP1: f32 = 1.570_312_5; // pi/2 = DP1 + DP2 + DP3; q * DP1 exact for small q
     const DP2: f32 = 4.837_513e-4;
-    const DP3: f32 = 7.549_789_9e-8;
+    const DP3: f32 = 7.549_79e-8;
     let q = (a * std::f32::consts::FRAC_2_PI + 0.5).floor(); // not round(): WGSL rounds ties to even
     let r = ((a - q * DP1) - q * DP2) - q * DP3;
     let z = r * r;
