@@ -4,7 +4,7 @@
 //! neural network control of a planetary rover on harsh terrain"), then drive the chosen one.
 //!
 //! Pipeline: [`terrain`] (heightmap, soils, goodness and triage maps) -> [`plan`] (D* Lite,
-//! perturbed candidates, Clarabel QP smoothing) -> rollouts and ranking -> yard runtime.
+//! perturbed candidates, QP smoothing in the corridor) -> rollouts and ranking -> yard runtime.
 #![warn(missing_docs)]
 // Comparisons are written `!(x > 0.0)` on purpose where a NaN must fail the check.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]

@@ -121,7 +121,7 @@ pub struct BenchReport {
 }
 
 /// The time steps of the dt study, s: the reference, then the ones compared with it.
-pub const DT_STUDY: (f32, [f32; 5]) = (0.0025, [0.005, 0.01, 0.02, 0.04, 0.08]);
+pub const DT_STUDY: (f32, [f32; 7]) = (0.0025, [0.005, 0.01, 0.02, 0.04, 0.05, 0.06, 0.08]);
 
 #[cfg(test)]
 mod tests {
