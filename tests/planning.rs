@@ -193,7 +193,7 @@ fn bench_json_reports_stage_medians_of_its_runs() {
     }
     assert_eq!(v["throughput"]["rollouts"], 16);
     assert!(v["throughput"]["wheel_steps_per_s"].as_f64().unwrap() > 0.0);
-    assert!((v["dt_s"].as_f64().unwrap() - 0.04).abs() < 1e-9);
+    assert!((v["dt_s"].as_f64().unwrap() - 0.05).abs() < 1e-9);
     assert!(v["threads"].as_u64().unwrap() >= 1 && !v["lanes"].as_str().unwrap().is_empty());
     assert_eq!(v["workload"], "hfta-16");
 }

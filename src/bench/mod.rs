@@ -1,5 +1,5 @@
 //! The performance workloads, shared by `hfta bench` and `benches/` (`docs/architecture.md`):
-//! `hfta-512` (hemisphere, rocky8, 512 candidates x 20 m at the default dt, 0.04 s, the whole plan) and
+//! `hfta-512` (hemisphere, rocky8, 512 candidates x 20 m at the default dt, 0.05 s, the whole plan) and
 //! `rollout-scaling` (64 .. 65536 rollouts of the hfta-512 candidates, repeated).
 
 use serde::Serialize;

@@ -149,9 +149,9 @@ pub struct RolloutArgs {
     /// rocky8; p3at for `validate`, which drives the simulated Pioneer).
     #[arg(long)]
     pub rover: Option<String>,
-    /// Simulation time step, s (0.04: the largest within 1% of dt 0.0025 s on hfta-512, see
-    /// `hfta bench --dt-study`).
-    #[arg(long, value_parser = super::numbers::within::<f32>(0.001, 0.1), default_value_t = 0.04)]
+    /// Simulation time step, s (default: the batch's, 0.05, chosen by `hfta bench --dt-study`;
+    /// README "Time step").
+    #[arg(long, value_parser = super::numbers::within::<f32>(0.001, 0.1), default_value_t = hfta::rollout::BatchSpec::default().dt)]
     pub dt: f32,
     /// Soil samples per candidate (soil uncertainty); 1 = nominal soil only.
     #[arg(long, value_parser = super::numbers::count(1, hfta::rollout::MAX_ROLLOUTS as u64), default_value_t = 1)]

@@ -152,9 +152,10 @@ pub struct BatchSpec {
 impl Default for BatchSpec {
     fn default() -> Self {
         Self {
-            // The largest step of the dt study within its bounds on hfta-512 (`hfta bench
-            // --dt-study`, README "Time step").
-            dt: 0.04,
+            // The dt study's choice (`hfta bench --dt-study`, README "Time step"): 0.06 s also
+            // passes on hfta-512, but there the 9 Hz loop with 0.5 s of latency needs more
+            // commands in flight than the kernels queue, and the energy bias over bumps grows.
+            dt: 0.05,
             soil_samples: 1,
             soil_seed: 7,
             spacing_m: 0.0,

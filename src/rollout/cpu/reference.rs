@@ -523,8 +523,8 @@ pub(crate) fn integrate(
         v_n,
     } = r;
     // The heading at the middle of the step (the start's turned by omega dt / 2, its cosine
-    // and sine by their Taylor series: off by 7e-9 for the 0.02 rad half-turn of 1 rad/s at
-    // dt 0.04 s): the pose is then second order in dt, where the start's heading lagged every
+    // and sine by their Taylor series: off by 2e-8 for the 0.025 rad half-turn of 1 rad/s
+    // at dt 0.05 s): the pose is then second order in dt, where the start's heading lagged every
     // turn by half a step.
     let half = 0.5 * omega * p.dt;
     let (ch, sh) = (1.0 - 0.5 * half * half, half * (1.0 - half * half / 6.0));
