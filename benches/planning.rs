@@ -85,6 +85,15 @@ fn qp(c: &mut Criterion) {
             assert!(roughness(&s.points) < roughness(&pts));
         })
     });
+    // The same path in a narrow corridor (boxes of 0.06 m against the path's 0.3 m wiggle):
+    // many bounds active, one active-set step each.
+    let narrow = Grid::filled(200, 200, 0.1, [0.0, 0.0], 0.45f32);
+    c.bench_function("qp_smooth_400_points_narrow_corridor", |b| {
+        b.iter(|| {
+            let s = smooth(&pts, &narrow, &SmoothParams::default());
+            assert_eq!(s.status, QpStatus::Solved);
+        })
+    });
 }
 
 fn goodness(c: &mut Criterion) {

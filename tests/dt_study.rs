@@ -47,7 +47,7 @@ fn the_default_dt_passes_the_study_on_rough_ground_and_in_the_yard() {
     }
 }
 
-/// Over the bumps the energy carries a first-order bias in dt (1.3% at 0.02 s, 2.4% at 0.04 s;
+/// Over the bumps the energy carries a first-order bias in dt (1.6% at 0.025 s, 2.7% at 0.05 s;
 /// the wheels' slip on the climbs): the same for every candidate (the 95th percentile stays
 /// within half a point of the median), so the ranking does not see it; path error and
 /// outcomes pass.

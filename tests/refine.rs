@@ -21,7 +21,7 @@ fn params(iterations: usize, population: usize) -> RefineParams {
 
 /// `hfta bench --refine-study`'s workload: 20 seeded pairs over the terrains and both rovers,
 /// 4 x 128 refined against 512 one-shot candidates. The refined best is lower on at least 80%
-/// of the pairs and nowhere more than 1.5% higher (measured: 19 of 20 lower, one 1.0% higher,
+/// of the pairs and nowhere more than 1.5% higher (measured: 19 of 20 lower, one 0.9% higher,
 /// pair 16 on the hemisphere, whose best one-shot candidates are draws 211 and 236, beyond the
 /// refinement's first 128; the "never higher" is not met).
 #[test]

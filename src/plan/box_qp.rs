@@ -113,6 +113,15 @@ pub fn solve_axis(p: &[f64], lo: &[f64], hi: &[f64], lambda: f64, max_iter: u32)
     AxisOutcome::NotConverged
 }
 
+/// (D'D)[a][b] on `n` points, a <= b <= a + 2 (D: the second differences at the interior
+/// points): the sum over the interior rows r (second differences at r - 1, r, r + 1) that
+/// touch both.
+pub(super) fn dtd(n: usize, a: usize, b: usize) -> f64 {
+    let coef = [1.0, -2.0, 1.0];
+    let (lo, hi) = (b.saturating_sub(1).max(1), (a + 1).min(n - 2));
+    (lo..=hi).map(|r| coef[a + 1 - r] * coef[b + 1 - r]).sum()
+}
+
 /// A symmetric pentadiagonal matrix by its diagonals (`d1[i]` = entry (i, i+1), `d2[i]` =
 /// (i, i+2)), or its LDL' factors in the same places.
 struct Band {
@@ -134,12 +143,12 @@ impl Band {
     fn hessian(n: usize, lambda: f64) -> Self {
         let mut h = Self::zeros(n);
         for a in 0..n {
-            h.d0[a] = 2.0 * lambda * super::smooth::dtd(n, a, a) + 2.0;
+            h.d0[a] = 2.0 * lambda * dtd(n, a, a) + 2.0;
             if a + 1 < n {
-                h.d1[a] = 2.0 * lambda * super::smooth::dtd(n, a, a + 1);
+                h.d1[a] = 2.0 * lambda * dtd(n, a, a + 1);
             }
             if a + 2 < n {
-                h.d2[a] = 2.0 * lambda * super::smooth::dtd(n, a, a + 2);
+                h.d2[a] = 2.0 * lambda * dtd(n, a, a + 2);
             }
         }
         h

@@ -18,7 +18,7 @@
 //! ([`super::box_qp`], a primal active-set method: one O(n) banded solve when no box is
 //! active, one more per bound it holds or releases): 512 candidates in ~5 ms instead of
 //! ~65 ms with Clarabel's interior-point method on the whole problem. Clarabel stays as the
-//! fallback (an axis that does not converge in [`ACTIVE_SET_ITERS`]) and as the independent
+//! fallback (an axis that does not converge in [`ACTIVE_SET_ITERS_PER_POINT`] iterations a point) and as the independent
 //! check of the banded solution (the tests hold the two to 2e-5 m).
 #![allow(
     clippy::needless_range_loop,
@@ -32,7 +32,7 @@ use clarabel::solver::{
 };
 use serde::{Deserialize, Serialize};
 
-use super::box_qp::{self, AxisOutcome};
+use super::box_qp::{self, AxisOutcome, dtd};
 use crate::terrain::Grid;
 
 /// Outcome of one smoothing QP. The caller must look at it: anything but `Solved` /
@@ -116,9 +116,10 @@ pub fn smooth(points: &[[f32; 2]], clearance_m: &Grid<f32>, sp: &SmoothParams) -
     smooth_banded(points, &bounds, sp).unwrap_or_else(|| smooth_clarabel(points, &bounds, sp))
 }
 
-/// Active-set iterations per axis before [`smooth`] hands the QP to Clarabel (never reached
-/// on the shipped terrains; a guard against cycling on degenerate bounds).
-const ACTIVE_SET_ITERS: u32 = 400;
+/// Active-set iterations per axis and point before [`smooth`] hands the QP to Clarabel: each
+/// bound is usually taken once and seldom released, so 3 per point is only reached by cycling
+/// on degenerate bounds (never on the shipped terrains).
+const ACTIVE_SET_ITERS_PER_POINT: u32 = 3;
 
 /// The QP axis by axis on its band ([`box_qp::solve_axis`]), or `None` when an axis did not
 /// converge.
@@ -130,7 +131,8 @@ fn smooth_banded(points: &[[f32; 2]], bounds: &[f64], sp: &SmoothParams) -> Opti
         let p: Vec<f64> = points.iter().map(|q| q[ax] as f64).collect();
         let lo: Vec<f64> = p.iter().zip(bounds).map(|(c, b)| c - b).collect();
         let hi: Vec<f64> = p.iter().zip(bounds).map(|(c, b)| c + b).collect();
-        match box_qp::solve_axis(&p, &lo, &hi, sp.smoothness, ACTIVE_SET_ITERS) {
+        let cap = ACTIVE_SET_ITERS_PER_POINT * n as u32;
+        match box_qp::solve_axis(&p, &lo, &hi, sp.smoothness, cap) {
             AxisOutcome::Solved { x, iterations: it } => {
                 for k in 1..n - 1 {
                     out[k][ax] = x[k] as f32;
@@ -302,15 +304,6 @@ fn objective(n: usize, smoothness: f64) -> CscMatrix<f64> {
         colptr.push(rowval.len());
     }
     CscMatrix::new(nv, nv, colptr, rowval, nzval)
-}
-
-/// (D'D)[a][b] on `n` points, a <= b <= a + 2 (D: the second differences at the interior
-/// points): the sum over the interior rows r (second differences at r - 1, r, r + 1) that
-/// touch both.
-pub(super) fn dtd(n: usize, a: usize, b: usize) -> f64 {
-    let coef = [1.0, -2.0, 1.0];
-    let (lo, hi) = (b.saturating_sub(1).max(1), (a + 1).min(n - 2));
-    (lo..=hi).map(|r| coef[a + 1 - r] * coef[b + 1 - r]).sum()
 }
 
 /// The objective's linear term q = -2 p.
@@ -536,6 +529,25 @@ mod tests {
             }
         }
         assert!(active_seen > 20, "the cases hold few bounds: {active_seen}");
+    }
+
+    /// A long path in a narrow corridor holds most of its bounds and still converges on the
+    /// band (no Clarabel fallback), each bound taken about once.
+    #[test]
+    fn a_narrow_corridor_converges_on_the_band() {
+        let narrow = Grid::filled(200, 200, 0.1, [0.0, 0.0], 0.45f32);
+        let p: Vec<[f32; 2]> = (0..400)
+            .map(|k| [1.0 + k as f32 * 0.045, 10.0 + 0.3 * (k as f32 * 0.7).sin()])
+            .collect();
+        let sp = SmoothParams::default();
+        let bounds = box_bounds(&p, &narrow, &sp);
+        let s = smooth_banded(&p, &bounds, &sp).expect("converged on the band");
+        assert_eq!(s.status, QpStatus::Solved);
+        assert!(
+            s.iterations > 100 && s.iterations < 2 * 400,
+            "{}",
+            s.iterations
+        );
     }
 
     #[test]
