@@ -175,26 +175,36 @@ fn exp_approx(x: f32) -> f32 {
     return q * bitcast<f32>(u32(i32(i) + 127) << 23u);
 }
 
+// ln 2 and pi/2 in parts, and the range reductions' constants (the CPU twin's, checked by a
+// unit test).
+const LN2_HI: f32 = 0.69314575;
+const LN2_LO: f32 = 1.4286068e-6;
+const SQRT_2: f32 = 1.4142135;
+const FRAC_2_PI: f32 = 0.63661975;
+const PIO2_1: f32 = 1.5703125;
+const PIO2_2: f32 = 4.837513e-4;
+const PIO2_3: f32 = 7.5497899e-8;
+
 // ln(x) for positive normal x: 2^e m, m in [sqrt(1/2), sqrt(2)), 2 atanh((m-1)/(m+1)) by its
 // series, e ln 2 in two parts (the CPU twin's `ln_approx`, operation for operation).
 fn ln_approx(x: f32) -> f32 {
     let bits = bitcast<u32>(x);
     let m0 = bitcast<f32>((bits & 0x007FFFFFu) | 0x3F800000u);
     let e0 = i32((bits >> 23u) & 0xFFu) - 127;
-    let big = m0 > 1.4142135;
+    let big = m0 > SQRT_2;
     let m = select(m0, 0.5 * m0, big);
     let e = f32(select(e0, e0 + 1, big));
     let s = (m - 1.0) / (m + 1.0);
     let z = s * s;
     let series = 2.0 * s * (1.0 + z * (1.0 / 3.0 + z * (0.2 + z * (1.0 / 7.0 + z * (1.0 / 9.0)))));
-    return e * 0.69314575 + (e * 1.4286068e-6 + series);
+    return e * LN2_HI + (e * LN2_LO + series);
 }
 
 // (sin a, cos a): a = q pi/2 + r, pi/2 in three parts, Cephes polynomials, the quadrant by
 // selects (the CPU twin's `sin_cos_approx`).
 fn sin_cos_approx(a: f32) -> vec2<f32> {
-    let q = floor(a * 0.63661975 + 0.5);
-    let r = ((a - q * 1.5703125) - q * 4.837513e-4) - q * 7.5497899e-8;
+    let q = floor(a * FRAC_2_PI + 0.5);
+    let r = ((a - q * PIO2_1) - q * PIO2_2) - q * PIO2_3;
     let z = r * r;
     let sin_r = r + r * z * (-1.6666655e-1 + z * (8.332161e-3 + z * -1.9515296e-4));
     let cos_r = 1.0 - 0.5 * z + z * z * (4.1666646e-2 + z * (-1.3887316e-3 + z * 2.4433157e-5));

@@ -2,10 +2,13 @@
 //! registers.
 //!
 //! What differs in kind from rollout to rollout stays per lane: the follower's segment search
-//! at each sensing ([`sense_follow`]), the command queue, table lookups (soil class, heights,
-//! soil constants), sin/cos of the heading, costs and stops ([`account`]). The arithmetic runs across the lanes in fixed-size
-//! arrays that the compiler turns into SIMD: attitude (wheel positions, grid indices, bilinear
-//! heights, plane fit), body and wheel commands ([`body_command`] with its polynomial atan2),
+//! at each sensing ([`sense_follow`]; only the lanes that sense need it, so it does not pay
+//! across lanes), the command queue, table lookups (soil class, heights, soil constants, the
+//! latter broadcast when every lane has the same row), costs and stops ([`account`]). The
+//! arithmetic runs across the lanes in fixed-size arrays that the compiler turns into SIMD,
+//! written as selects where the scalar twin branches: attitude (heading sine and cosine,
+//! wheel positions, grid indices, bilinear heights, plane fit), body and wheel commands
+//! ([`body_command`] with its polynomial atan2),
 //! and the wheel-soil physics (Bekker contact, the lateral and longitudinal Newton solves with a
 //! Janosi exponential per wheel and iteration, the skid-steer yaw balance). [`run_batch`] picks
 //! AVX-512 or AVX2 code at run time where the CPU has them. Every lane does exactly the
@@ -19,8 +22,9 @@
 //! Why across rollouts and not across wheels: vectorising the per-wheel loops of one rollout
 //! was measured bit-identical and no faster (six wheels fill eight lanes badly, and the solves'
 //! sums over wheels serialise); across rollouts every lane is busy and the sums stay per lane.
-//! On the development box (2 cores, AVX-512) hfta-512's rollouts take 0.22 s with 16 lanes,
-//! 0.27 s with AVX2, 0.33 s portable, 0.47 s one rollout at a time (one run, see README).
+//! On an earlier 2-core AVX-512 box hfta-512's rollouts took 0.22 s with 16 lanes, 0.27 s with
+//! AVX2, 0.33 s portable, 0.47 s one rollout at a time (dt 0.02 s); on the 2-core AVX2 box now
+//! 0.09 s at dt 0.05 s (README, Performance).
 
 #![allow(
     clippy::too_many_arguments,

@@ -29,6 +29,19 @@ pub fn exp_approx(x: f32) -> f32 {
     p * f32::from_bits(biased << 23)
 }
 
+pub(crate) use std::f32::consts::{FRAC_2_PI, SQRT_2};
+
+/// ln 2 in two parts: `e * LN2_HI` is exact for |e| < 2^11 (0x3F317200, 16 significant bits).
+pub(crate) const LN2_HI: f32 = 0.693_145_75;
+/// ln 2 - LN2_HI.
+pub(crate) const LN2_LO: f32 = 1.428_606_8e-6;
+/// pi/2 in three parts (Cephes `sinf`): `q * PIO2_1` exact for small q.
+pub(crate) const PIO2_1: f32 = 1.570_312_5;
+/// The second part of pi/2.
+pub(crate) const PIO2_2: f32 = 4.837_513e-4;
+/// The third part of pi/2.
+pub(crate) const PIO2_3: f32 = 7.549_79e-8;
+
 /// ln(x) for a positive normal `x` (the kernel's loads, clamped to at least 1e-30 by its
 /// callers): `x = 2^e m` with `m` in [sqrt(1/2), sqrt(2)) off the float's bits, then
 /// `ln m = 2 atanh(s)`, `s = (m - 1) / (m + 1)`, by the odd series to `s^9` (|s| <= 0.1716:
@@ -37,12 +50,10 @@ pub fn exp_approx(x: f32) -> f32 {
 /// any `e`. Zero, negative, subnormal, infinite or NaN inputs give meaningless values.
 #[inline]
 pub fn ln_approx(x: f32) -> f32 {
-    const LN2_HI: f32 = 0.693_145_75; // 0x3F317200: e * LN2_HI is exact for |e| < 2^11
-    const LN2_LO: f32 = 1.428_606_8e-6;
     let bits = x.to_bits();
     let m = f32::from_bits((bits & 0x007F_FFFF) | 0x3F80_0000); // [1, 2)
     let e = ((bits >> 23) & 0xFF) as i32 - 127;
-    let big = m > std::f32::consts::SQRT_2;
+    let big = m > SQRT_2;
     let m = if big { 0.5 * m } else { m };
     let e = (if big { e + 1 } else { e }) as f32;
     let s = (m - 1.0) / (m + 1.0);
@@ -57,11 +68,8 @@ pub fn ln_approx(x: f32) -> f32 {
 /// the quadrant of `q` by selects. Off by at most ~2e-7 absolute from libm's.
 #[inline]
 pub fn sin_cos_approx(a: f32) -> (f32, f32) {
-    const DP1: f32 = 1.570_312_5; // pi/2 = DP1 + DP2 + DP3; q * DP1 exact for small q
-    const DP2: f32 = 4.837_513e-4;
-    const DP3: f32 = 7.549_79e-8;
-    let q = (a * std::f32::consts::FRAC_2_PI + 0.5).floor(); // not round(): WGSL rounds ties to even
-    let r = ((a - q * DP1) - q * DP2) - q * DP3;
+    let q = (a * FRAC_2_PI + 0.5).floor(); // not round(): WGSL rounds ties to even
+    let r = ((a - q * PIO2_1) - q * PIO2_2) - q * PIO2_3;
     let z = r * r;
     let sin_r = r + r * z * (-1.666_665_5e-1 + z * (8.332_161e-3 + z * -1.951_529_6e-4));
     let cos_r =

@@ -266,7 +266,8 @@ mod tests {
         for (name, v) in ints {
             assert_eq!(as_u32(get(name)), v, "{name}");
         }
-        let floats: [(&str, f32); 10] = [
+        use crate::rollout::kernel::approx as ap;
+        let floats: [(&str, f32); 17] = [
             ("LATERAL_MIN_N", twin::LATERAL_MIN_N),
             ("SPEED_TOL_MPS", twin::SPEED_TOL_MPS),
             ("BETA_TOL", twin::BETA_TOL),
@@ -277,6 +278,13 @@ mod tests {
             ("LOG2_E", std::f32::consts::LOG2_E),
             ("PI", std::f32::consts::PI),
             ("TAU", std::f32::consts::TAU),
+            ("LN2_HI", ap::LN2_HI),
+            ("LN2_LO", ap::LN2_LO),
+            ("SQRT_2", ap::SQRT_2),
+            ("FRAC_2_PI", ap::FRAC_2_PI),
+            ("PIO2_1", ap::PIO2_1),
+            ("PIO2_2", ap::PIO2_2),
+            ("PIO2_3", ap::PIO2_3),
         ];
         for (name, v) in floats {
             let x: f32 = get(name).parse().unwrap();
