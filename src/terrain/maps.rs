@@ -10,8 +10,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use rayon::prelude::*;
-
 use super::Terrain;
 use super::grid::Grid;
 use super::window;
@@ -203,22 +201,9 @@ pub fn compute(
         let good = g_slope.min(g_rough).min(g_step).clamp(0.0, 1.0);
         Some(good as f32)
     };
-    // Band by band straight into the two grids (no whole-map list of fits: on an 8000^2 DEM
-    // that was 1.5 GB at its peak).
-    let s = gp.half_width_cells(h.cell_m);
-    let band = window::band_rows(h, s);
     let mut goodness = Grid::like(h, 0.0f32);
-    goodness
-        .data
-        .par_chunks_mut(band * h.nx)
-        .enumerate()
-        .for_each(|(b, gc)| {
-            let j0 = b * band;
-            let fits = window::band_fits(h, s, j0, (j0 + band).min(h.ny), &f);
-            for (k, c) in fits.into_iter().enumerate() {
-                gc[k] = c.unwrap_or(0.0);
-            }
-        });
+    let s = gp.half_width_cells(h.cell_m);
+    window::fill_fits(h, s, &mut goodness.data, |k, fit| f(k, fit).unwrap_or(0.0));
     let (triage, thresholds) = triage(&goodness, &t.obstacle, tt);
     Ok(Maps {
         goodness,

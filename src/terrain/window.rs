@@ -33,28 +33,28 @@ pub struct PlaneFit {
     pub step: f64,
 }
 
-/// `f(cell index, fit)` for every cell of `h`, row-major, with the plane fitted to the
+/// `out[k] = f(k, fit)` for every cell `k` of `h` (row-major), with the plane fitted to the
 /// `(2s+1) x (2s+1)` window about it (clipped at the edges; `None` where the window holds a
-/// non-finite height or is one cell wide).
-pub fn map_fits<T: Send>(
+/// non-finite height or is one cell wide). Bands of rows run in parallel, each written straight
+/// into its rows of `out` (no whole-map list of fits: on an 8000^2 DEM that was 1.5 GB).
+pub fn fill_fits<T: Send>(
     h: &Grid<f32>,
     s: usize,
+    out: &mut [T],
     f: impl Fn(usize, Option<PlaneFit>) -> T + Sync,
-) -> Vec<T> {
-    let band = band_rows(h, s);
-    let starts: Vec<usize> = (0..h.ny).step_by(band).collect();
-    let bands: Vec<Vec<T>> = starts
-        .into_par_iter()
-        .map(|j0| band_fits(h, s, j0, (j0 + band).min(h.ny), &f))
-        .collect();
-    bands.into_iter().flatten().collect()
-}
-
-/// Rows of one band of [`map_fits`] (and of [`band_fits`] for callers that write each band
-/// straight into their own grids): at least the window's reach, so its overlap stays a small
-/// share.
-pub(crate) fn band_rows(h: &Grid<f32>, s: usize) -> usize {
-    (2 * s).max(64).min(h.ny.max(1))
+) {
+    assert_eq!(out.len(), h.nx * h.ny, "one output per cell");
+    if out.is_empty() {
+        return;
+    }
+    // At least the window's reach, so its overlap stays a small share.
+    let band = (2 * s).max(64).min(h.ny.max(1));
+    out.par_chunks_mut(band * h.nx)
+        .enumerate()
+        .for_each(|(b, rows)| {
+            let j0 = b * band;
+            band_fits(h, s, j0, (j0 + band).min(h.ny), rows, &f);
+        });
 }
 
 /// Window sums along one axis, for the centre `c` of a window clipped to `[lo, hi]`:
@@ -104,14 +104,15 @@ impl ColumnPrefix {
     }
 }
 
-/// The fits of rows `j0..j1`, from rows `j0 - s .. j1 + s` (clipped).
-pub(crate) fn band_fits<T>(
+/// The fits of rows `j0..j1` into `out` (those rows), from rows `j0 - s .. j1 + s` (clipped).
+fn band_fits<T>(
     h: &Grid<f32>,
     s: usize,
     j0: usize,
     j1: usize,
+    out: &mut [T],
     f: &(impl Fn(usize, Option<PlaneFit>) -> T + Sync),
-) -> Vec<T> {
+) {
     let (nx, ny) = (h.nx, h.ny);
     let (r0, r1) = (j0.saturating_sub(s), (j1 + s).min(ny));
     let rows = &h.data[r0 * nx..r1 * nx];
@@ -165,7 +166,6 @@ pub(crate) fn band_fits<T>(
     // Column pass.
     let col_max = sliding(&row_max, nr, nx, s, f32::max);
     let col_min = sliding(&row_min, nr, nx, s, f32::min);
-    let mut out = Vec::with_capacity((j1 - j0) * nx);
     for j in j0..j1 {
         let (lo_j, hi_j) = clip(j, s, ny);
         let (a, b, rr) = (lo_j - r0, hi_j - r0, j - r0);
@@ -191,10 +191,9 @@ pub(crate) fn band_fits<T>(
                 let range = (col_max[rr * nx + i] - col_min[rr * nx + i]) as f64;
                 sums.fit(range, (hi_i - lo_i) as f64, (hi_j - lo_j) as f64)
             };
-            out.push(f(j * nx + i, fit));
+            out[(j - j0) * nx + i] = f(j * nx + i, fit);
         }
     }
-    out
 }
 
 /// The sums over one rectangular window (`u`, `v` about its cell; `z` about a reference).
@@ -342,7 +341,8 @@ mod tests {
         *h.at_mut(20, 5) = f32::NAN;
         // Window larger than the grid along both axes, wider than the band, and small.
         for s in [1, 3, 7, 40] {
-            let fits = map_fits(&h, s, |_, f| f);
+            let mut fits = vec![None; h.nx * h.ny];
+            fill_fits(&h, s, &mut fits, |_, f| f);
             for j in 0..h.ny {
                 for i in 0..h.nx {
                     let (got, want) = (fits[h.idx(i, j)], brute(&h, s, i, j));
@@ -384,7 +384,8 @@ mod tests {
     fn a_tall_band_grid_is_split_into_bands_without_seams() {
         // 200 rows: several 64-row bands; a 1-cell window must see across band edges.
         let h = rough_grid(5, 200);
-        let fits = map_fits(&h, 1, |_, f| f);
+        let mut fits = vec![None; h.nx * h.ny];
+        fill_fits(&h, 1, &mut fits, |_, f| f);
         for j in [62, 63, 64, 65, 127, 128, 199] {
             let (g, w) = (fits[h.idx(2, j)].unwrap(), brute(&h, 1, 2, j).unwrap());
             assert!((g.rms - w.rms).abs() < 1e-5 && (g.step - w.step).abs() < 1e-5);
