@@ -18,7 +18,7 @@
     reason = "index loops follow the factorization's recurrences"
 )]
 
-/// How [`solve_axis`] ended.
+/// How [`AxisQp::solve`] ended.
 #[derive(Clone, Debug, PartialEq)]
 pub enum AxisOutcome {
     /// The minimiser.
@@ -34,83 +34,100 @@ pub enum AxisOutcome {
     NotConverged,
 }
 
-/// Minimise `lambda |D x|^2 + |x - p|^2` over `x` with `x_0 = p_0`, `x_{n-1} = p_{n-1}` and
-/// `lo_i <= x_i <= hi_i` for the interior points (`lo`, `hi` have `n` entries; the ends'
-/// are ignored), `p_i` inside its bounds. At most `max_iter` active-set iterations.
-pub fn solve_axis(p: &[f64], lo: &[f64], hi: &[f64], lambda: f64, max_iter: u32) -> AxisOutcome {
-    let n = p.len();
-    debug_assert!(n >= 3 && lo.len() == n && hi.len() == n);
-    if (1..n - 1).any(|i| !(lo[i] <= hi[i])) {
-        return AxisOutcome::Infeasible;
-    }
-    let h = Band::hessian(n, lambda);
-    // Which variables are held, and at what: the ends always; a bound while it is active.
-    let mut held = vec![false; n];
-    (held[0], held[n - 1]) = (true, true);
-    let mut x = p.to_vec();
-    for i in 1..n - 1 {
-        x[i] = x[i].clamp(lo[i], hi[i]);
-    }
-    let scale = p.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-    let mut work = Band::zeros(n);
-    for iteration in 1..=max_iter {
-        let target = work.minimiser(&h, p, &x, &held);
-        // Step toward the subproblem's minimiser until the first bound it would cross.
-        let mut alpha = 1.0;
-        let mut blocking = None;
-        for i in 1..n - 1 {
-            if held[i] {
-                continue;
-            }
-            let d = target[i] - x[i];
-            let room = if d > 0.0 {
-                hi[i] - x[i]
-            } else if d < 0.0 {
-                lo[i] - x[i]
-            } else {
-                continue;
-            };
-            if room / d < alpha {
-                (alpha, blocking) = ((room / d).max(0.0), Some(i));
-            }
+/// The smoothing QP of one axis on `n` points: its Hessian (it depends on `n` and the
+/// smoothness only, so one serves both axes of a path) and the factorization's workspace.
+pub struct AxisQp {
+    h: Band,
+    work: Band,
+}
+
+impl AxisQp {
+    /// The QP of `n` points (at least 3) with curvature weight `lambda`.
+    pub fn new(n: usize, lambda: f64) -> Self {
+        debug_assert!(n >= 3);
+        Self {
+            h: Band::hessian(n, lambda),
+            work: Band::zeros(n),
         }
-        if let Some(j) = blocking {
+    }
+
+    /// Minimise `lambda |D x|^2 + |x - p|^2` over `x` with `x_0 = p_0`, `x_{n-1} = p_{n-1}`
+    /// and `lo_i <= x_i <= hi_i` for the interior points (`p`, `lo`, `hi` have the QP's `n`
+    /// entries; the ends' bounds are ignored). At most `max_iter` active-set iterations.
+    pub fn solve(&mut self, p: &[f64], lo: &[f64], hi: &[f64], max_iter: u32) -> AxisOutcome {
+        let n = p.len();
+        assert!(n == self.h.d0.len() && lo.len() == n && hi.len() == n);
+        if (1..n - 1).any(|i| !(lo[i] <= hi[i])) {
+            return AxisOutcome::Infeasible;
+        }
+        let (h, work) = (&self.h, &mut self.work);
+        // Which variables are held: the ends always; a bound while it is active.
+        let mut held = vec![false; n];
+        (held[0], held[n - 1]) = (true, true);
+        let mut x = p.to_vec();
+        for i in 1..n - 1 {
+            x[i] = x[i].clamp(lo[i], hi[i]);
+        }
+        let scale = p.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        for iteration in 1..=max_iter {
+            let target = work.minimiser(h, p, &x, &held);
+            // Step toward the subproblem's minimiser until the first bound it would cross.
+            let mut alpha = 1.0;
+            let mut blocking = None;
             for i in 1..n - 1 {
-                if !held[i] {
-                    x[i] += alpha * (target[i] - x[i]);
+                if held[i] {
+                    continue;
+                }
+                let d = target[i] - x[i];
+                let room = if d > 0.0 {
+                    hi[i] - x[i]
+                } else if d < 0.0 {
+                    lo[i] - x[i]
+                } else {
+                    continue;
+                };
+                if room / d < alpha {
+                    (alpha, blocking) = ((room / d).max(0.0), Some(i));
                 }
             }
-            x[j] = if target[j] > x[j] { hi[j] } else { lo[j] };
-            held[j] = true;
-            continue;
-        }
-        x = target;
-        // Multipliers of the held bounds: the gradient H x - 2 p must push against the bound.
-        let grad = h.times(&x);
-        let mut worst = (0.0, None);
-        for i in 1..n - 1 {
-            if !held[i] {
+            if let Some(j) = blocking {
+                for i in 1..n - 1 {
+                    if !held[i] {
+                        x[i] += alpha * (target[i] - x[i]);
+                    }
+                }
+                x[j] = if target[j] > x[j] { hi[j] } else { lo[j] };
+                held[j] = true;
                 continue;
             }
-            let g = grad[i] - 2.0 * p[i];
-            // At the lower bound the multiplier is g, at the upper one -g (lo = hi: either).
-            let mu = if x[i] <= lo[i] { g } else { -g };
-            let mu = if lo[i] == hi[i] { mu.abs() } else { mu };
-            if mu < worst.0 - 1e-11 * scale {
-                worst = (mu, Some(i));
+            x = target;
+            // Multipliers of the held bounds: the gradient H x - 2 p must push against the bound.
+            let grad = h.times(&x);
+            let mut worst = (0.0, None);
+            for i in 1..n - 1 {
+                if !held[i] {
+                    continue;
+                }
+                let g = grad[i] - 2.0 * p[i];
+                // At the lower bound the multiplier is g, at the upper one -g (lo = hi: either).
+                let mu = if x[i] <= lo[i] { g } else { -g };
+                let mu = if lo[i] == hi[i] { mu.abs() } else { mu };
+                if mu < worst.0 - 1e-11 * scale {
+                    worst = (mu, Some(i));
+                }
+            }
+            match worst.1 {
+                Some(i) => held[i] = false,
+                None => {
+                    return AxisOutcome::Solved {
+                        x,
+                        iterations: iteration,
+                    };
+                }
             }
         }
-        match worst.1 {
-            Some(i) => held[i] = false,
-            None => {
-                return AxisOutcome::Solved {
-                    x,
-                    iterations: iteration,
-                };
-            }
-        }
+        AxisOutcome::NotConverged
     }
-    AxisOutcome::NotConverged
 }
 
 /// (D'D)[a][b] on `n` points, a <= b <= a + 2 (D: the second differences at the interior
@@ -288,7 +305,8 @@ mod tests {
         let wide = vec![1e9; n];
         let lo: Vec<f64> = p.iter().zip(&wide).map(|(a, b)| a - b).collect();
         let hi: Vec<f64> = p.iter().zip(&wide).map(|(a, b)| a + b).collect();
-        let AxisOutcome::Solved { x, iterations } = solve_axis(&p, &lo, &hi, 50.0, 100) else {
+        let AxisOutcome::Solved { x, iterations } = AxisQp::new(n, 50.0).solve(&p, &lo, &hi, 100)
+        else {
             panic!("not solved");
         };
         assert_eq!(iterations, 1);
@@ -316,7 +334,8 @@ mod tests {
             .collect();
         let lo: Vec<f64> = p.iter().zip(&b).map(|(a, b)| a - b).collect();
         let hi: Vec<f64> = p.iter().zip(&b).map(|(a, b)| a + b).collect();
-        let AxisOutcome::Solved { x, iterations } = solve_axis(&p, &lo, &hi, 20.0, 1000) else {
+        let AxisOutcome::Solved { x, iterations } = AxisQp::new(n, 20.0).solve(&p, &lo, &hi, 1000)
+        else {
             panic!("not solved");
         };
         assert!(iterations > 1);
@@ -342,6 +361,9 @@ mod tests {
     fn crossed_bounds_are_infeasible() {
         let p = vec![0.0; 5];
         let (lo, hi) = (vec![0.1; 5], vec![-0.1; 5]);
-        assert_eq!(solve_axis(&p, &lo, &hi, 1.0, 10), AxisOutcome::Infeasible);
+        assert_eq!(
+            AxisQp::new(5, 1.0).solve(&p, &lo, &hi, 10),
+            AxisOutcome::Infeasible
+        );
     }
 }
