@@ -5,6 +5,8 @@
 //! are calls, one lane at a time), and CPU and GPU differ only by the rounding of their
 //! divisions and square roots.
 
+use std::f32::consts::{FRAC_2_PI, SQRT_2};
+
 /// exp(x) by range reduction to 2^i * 2^f, |f| <= 1/2, and a degree-6 Taylor polynomial of
 /// 2^f (relative error ~2e-7 near 0, ~1e-6 at |x| = 30 from rounding x log2 e). The kernel's
 /// `exp_approx` is the same arithmetic, so the CPU and GPU backends agree to rounding; it is
@@ -28,8 +30,6 @@ pub fn exp_approx(x: f32) -> f32 {
         .wrapping_sub(0x4B00_0000);
     p * f32::from_bits(biased << 23)
 }
-
-pub(crate) use std::f32::consts::{FRAC_2_PI, SQRT_2};
 
 /// ln 2 in two parts: `e * LN2_HI` is exact for |e| < 2^11 (0x3F317200, 16 significant bits).
 pub(crate) const LN2_HI: f32 = 0.693_145_75;
