@@ -21,7 +21,7 @@ fn params(iterations: usize, population: usize) -> RefineParams {
 
 /// `hfta bench --refine-study`'s workload: 20 seeded pairs over the terrains and both rovers,
 /// 4 x 128 refined against 512 one-shot candidates. The refined best is lower on at least 80%
-/// of the pairs and nowhere more than 1.5% higher (measured: 19 of 20 lower, one 0.9% higher,
+/// of the pairs and nowhere more than 1% higher (measured: 19 of 20 lower, one 0.96% higher,
 /// pair 16 on the hemisphere, whose best one-shot candidates are draws 211 and 236, beyond the
 /// refinement's first 128; the "never higher" is not met).
 #[test]
@@ -31,7 +31,7 @@ fn at_equal_budget_the_refined_plan_beats_the_one_shot_plan() {
     let lower = rows.iter().filter(|r| r.refined < r.one_shot).count();
     assert!(lower >= 16, "lower on {lower} of 20: {rows:?}");
     for r in &rows {
-        assert!(r.refined <= r.one_shot * 1.015, "{r:?}");
+        assert!(r.refined <= r.one_shot * 1.01, "{r:?}");
     }
 }
 
