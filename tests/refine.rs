@@ -21,9 +21,8 @@ fn params(iterations: usize, population: usize) -> RefineParams {
 
 /// `hfta bench --refine-study`'s workload: 20 seeded pairs over the terrains and both rovers,
 /// 4 x 128 refined against 512 one-shot candidates. The refined best is lower on at least 80%
-/// of the pairs and nowhere more than 1% higher (measured: 19 of 20 lower, one 0.96% higher,
-/// pair 16 on the hemisphere, whose best one-shot candidates are draws 211 and 236, beyond the
-/// refinement's first 128; the "never higher" is not met).
+/// of the pairs and never higher (measured: lower on all 20, median 2.2%; over 24 pair seeds,
+/// 480 pairs, it was higher on 20, so this holds for these pairs, not for every draw).
 #[test]
 fn at_equal_budget_the_refined_plan_beats_the_one_shot_plan() {
     let rows =
@@ -31,8 +30,35 @@ fn at_equal_budget_the_refined_plan_beats_the_one_shot_plan() {
     let lower = rows.iter().filter(|r| r.refined < r.one_shot).count();
     assert!(lower >= 16, "lower on {lower} of 20: {rows:?}");
     for r in &rows {
-        assert!(r.refined <= r.one_shot * 1.01, "{r:?}");
+        assert!(r.refined <= r.one_shot, "{r:?}");
     }
+}
+
+/// Where no candidate beats the D* path there is nothing to fit: the population comes from the
+/// prior, and is what a larger one-shot plan draws (here iteration 0 is the D* path alone).
+#[test]
+fn with_nothing_better_than_the_dstar_path_it_samples_on_like_a_larger_one_shot_plan() {
+    let t = Terrain::load("hemisphere").unwrap();
+    let req = hfta::bench::hfta512_request(1);
+    let (refined, stats) = refine::plan(
+        &t,
+        &req,
+        &params(2, 24),
+        &mut Backend::Cpu,
+        &mut |_, _, _| {},
+    )
+    .unwrap();
+    assert_eq!(stats[1].from_prior, 24);
+    assert!(stats[1].spread_m.is_none());
+    let wide = hfta::pipeline::plan(
+        &t,
+        &hfta::bench::hfta512_request(25),
+        &mut Backend::Cpu,
+        &mut |_, _, _| {},
+    )
+    .unwrap();
+    assert_eq!(refined.planned.candidates, wide.planned.candidates);
+    assert_eq!(refined.planned.shapes, wide.planned.shapes);
 }
 
 #[test]

@@ -33,6 +33,9 @@ pub struct BenchArgs {
     /// against 512 one-shot candidates.
     #[arg(long)]
     refine_study: bool,
+    /// Seed of the refinement study's start/goal pairs.
+    #[arg(long, default_value_t = 1)]
+    pairs_seed: u64,
     /// Only the camera workload instead: time per frame of the overhead-camera localizer at
     /// 320x240 and 640x480 on one thread (feature `vision`).
     #[arg(long)]
@@ -239,7 +242,7 @@ fn refine_study(a: &BenchArgs) -> anyhow::Result<()> {
         "#", "terrain", "rover", "start", "goal", "one-shot", "refined", "better"
     );
     let mut k = 0;
-    let rows = refine_study::study(20, 1, 4, 128, &mut backend, &mut |r| {
+    let rows = refine_study::study(20, a.pairs_seed, 4, 128, &mut backend, &mut |r| {
         k += 1;
         println!(
             "  {:>3} {:<12} {:<7} {:>15} {:>15} {:>9.4} {:>9.4} {:>7.1}%",

@@ -74,14 +74,15 @@ pub struct PlanArgs {
     #[arg(long, default_value_t = 12)]
     pub top: usize,
     /// Iterations of the refinement, the one-shot candidates included (1: none): each next
-    /// one draws --population candidates from a distribution over the perturbation shapes
-    /// refitted to the best so far (cross-entropy method), smooths and rolls them out.
+    /// one draws --population candidates from a kernel density estimate over the shapes of
+    /// the best so far that beat the D* path (cross-entropy method), smooths and rolls them
+    /// out.
     #[arg(long, value_parser = super::numbers::count(1, 64), default_value_t = 1)]
     pub iterations: usize,
     /// Candidates per refining iteration (default: --candidates).
     #[arg(long, value_parser = super::numbers::candidates())]
     pub population: Option<usize>,
-    /// Best candidates the distribution refits to (default: a sixteenth of the population).
+    /// Best candidates the distribution is fitted to (default: a sixteenth of the population).
     #[arg(long, value_parser = super::numbers::count(1, hfta::plan::MAX_CANDIDATES as u64))]
     pub elites: Option<usize>,
     /// Rollouts in all, split evenly over the iterations (sets --candidates and
@@ -242,13 +243,13 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
 fn report_refinement(a: &PlanArgs, its: &[IterationStats]) -> anyhow::Result<()> {
     println!("refinement (best and elite-mean cost, iteration 0's references):");
     println!(
-        "  {:>4} {:>9} {:>10} {:>9} {:>11}",
-        "it", "rollouts", "candidates", "best", "elite mean"
+        "  {:>4} {:>9} {:>10} {:>9} {:>11} {:>10}",
+        "it", "rollouts", "candidates", "best", "elite mean", "from prior"
     );
     for s in its {
         println!(
-            "  {:>4} {:>9} {:>10} {:>9.4} {:>11.4}",
-            s.iteration, s.rollouts, s.candidates, s.best, s.elite_mean
+            "  {:>4} {:>9} {:>10} {:>9.4} {:>11.4} {:>10}",
+            s.iteration, s.rollouts, s.candidates, s.best, s.elite_mean, s.from_prior
         );
     }
     let rollouts: Vec<usize> = its.iter().map(|s| s.rollouts).collect();

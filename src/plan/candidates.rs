@@ -32,24 +32,42 @@ impl CandidateSpace {
 
     /// The candidate path of each shape (the zero shape: the base path itself), smoothed in
     /// parallel, with the QP's outcome per path (`None` without smoothing).
-    pub fn paths(&self, shapes: &[Shape]) -> (Vec<Vec<[f32; 2]>>, Vec<Option<QpStatus>>) {
+    pub fn paths(&self, shapes: &[Shape]) -> Candidates {
         let free = |p: [f32; 2]| self.free(p);
-        shapes
+        let made: Vec<_> = shapes
             .par_iter()
             .map(|sh| {
-                let raw = if *sh == Shape::default() {
-                    self.frame.base().to_vec()
+                let (raw, took) = if *sh == Shape::default() {
+                    (self.frame.base().to_vec(), Shape::default())
                 } else {
                     self.frame.candidate(sh, &free)
                 };
                 match &self.smooth {
-                    None => (raw, None),
+                    None => (raw, None, took),
                     Some(sp) => {
                         let s = smooth::smooth(&raw, &self.clearance_m, sp);
-                        (s.points, Some(s.status))
+                        (s.points, Some(s.status), took)
                     }
                 }
             })
-            .unzip()
+            .collect();
+        let mut c = Candidates::default();
+        for (p, q, t) in made {
+            c.paths.push(p);
+            c.qp_status.push(q);
+            c.shapes.push(t);
+        }
+        c
     }
+}
+
+/// Candidate paths made from shapes.
+#[derive(Clone, Debug, Default)]
+pub struct Candidates {
+    /// The smoothed paths.
+    pub paths: Vec<Vec<[f32; 2]>>,
+    /// The QP's outcome per path (`None` without smoothing).
+    pub qp_status: Vec<Option<QpStatus>>,
+    /// The shape each path took: the one asked for, scaled by the pull-back.
+    pub shapes: Vec<Shape>,
 }

@@ -147,7 +147,7 @@ pub struct Planned {
     pub candidates: Vec<Vec<[f32; 2]>>,
     /// Smoothing outcome per candidate (`None` when smoothing is off).
     pub qp_status: Vec<Option<QpStatus>>,
-    /// Each candidate's perturbation (candidate 0: none).
+    /// The perturbation each candidate took (candidate 0: none), after the pull-back.
     pub shapes: Vec<perturb::Shape>,
     /// Where more candidates come from (the refinement draws there).
     #[serde(skip)]
@@ -261,14 +261,14 @@ pub fn plan(
             ..sp
         }),
     };
-    let (candidates, qp_status) = space.paths(&shapes);
+    let made = space.paths(&shapes);
     Ok(Planned {
         dstar,
         dstar_cost: cost,
         expanded: ds.expanded(),
-        candidates,
-        qp_status,
-        shapes,
+        candidates: made.paths,
+        qp_status: made.qp_status,
+        shapes: made.shapes,
         space,
     })
 }

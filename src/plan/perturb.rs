@@ -64,6 +64,11 @@ impl Shape {
             detour_m: v[3],
         }
     }
+
+    /// Every amplitude times `k`.
+    pub fn scaled(self, k: f32) -> Self {
+        Self::from_array(self.to_array().map(|v| v * k))
+    }
 }
 
 /// The base path's frame for displacing it: arc length, normals, the amplitude scale and the
@@ -136,10 +141,15 @@ impl Frame {
 
     /// The base path displaced by `shape`; where that touches a blocked cell (`free` false at a
     /// point or a segment's midpoint) the displacement is halved until it does not, down to
-    /// the base path itself.
-    pub fn candidate(&self, shape: &Shape, free: &dyn Fn([f32; 2]) -> bool) -> Vec<[f32; 2]> {
+    /// the base path itself. Also the shape the path took: `shape` scaled by what the
+    /// pull-back left of it (zero for the base path).
+    pub fn candidate(
+        &self,
+        shape: &Shape,
+        free: &dyn Fn([f32; 2]) -> bool,
+    ) -> (Vec<[f32; 2]>, Shape) {
         if self.base.len() < 3 {
-            return self.base.clone();
+            return (self.base.clone(), Shape::default());
         }
         let pi = std::f32::consts::PI;
         let disp: Vec<f32> = self
@@ -174,69 +184,43 @@ impl Frame {
                 && c.windows(2)
                     .all(|w| free([(w[0][0] + w[1][0]) * 0.5, (w[0][1] + w[1][1]) * 0.5]));
             if ok {
-                return c;
+                return (c, shape.scaled(scale));
             }
             scale *= 0.5;
             if scale < 0.01 {
-                return self.base.clone();
+                return (self.base.clone(), Shape::default());
             }
         }
     }
 }
 
-/// The seeded shapes of candidates `0..count`: candidate 0 is the base path (no
-/// displacement); candidate `k` draws `a_m ~ U(-A, A) / m` and, with probability
-/// `detour_share`, a detour of `U(0.5, 1.5) A` on alternating sides.
+/// The seeded shapes of candidates `0..count` ([`prior`] of each).
 pub fn shapes(frame: &Frame, pp: &PerturbParams) -> Vec<Shape> {
-    let amp = frame.amplitude_m;
-    (0..pp.count)
-        .map(|k| {
-            if k == 0 {
-                return Shape::default();
-            }
-            let mut rng =
-                ChaCha8Rng::seed_from_u64(pp.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k as u64);
-            let a: [f32; 3] = [
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-0.5..0.5),
-                rng.random_range(-0.333..0.333),
-            ];
-            let detour = rng.random::<f32>() < pp.detour_share;
-            let side = if k % 2 == 0 { 1.0 } else { -1.0 };
-            let d_amp = rng.random_range(0.5f32..1.5) * amp * side;
-            Shape {
-                modes_m: a.map(|x| x * amp),
-                detour_m: if detour { d_amp } else { 0.0 },
-            }
-        })
-        .collect()
+    (0..pp.count).map(|k| prior(frame, pp, k)).collect()
 }
 
-/// Generate candidates from `base` (already resampled to a fine, even spacing): the paths of
-/// [`shapes`] in `base`'s [`Frame`], with their shapes.
-///
-/// `free(p)` says whether world point `p` is traversable; `goodness` locates the worst stretch
-/// for the detours.
-pub fn perturb(
-    base: &[[f32; 2]],
-    goodness: &Grid<f32>,
-    free: &dyn Fn([f32; 2]) -> bool,
-    pp: &PerturbParams,
-) -> (Vec<Vec<[f32; 2]>>, Vec<Shape>, Frame) {
-    let frame = Frame::new(base, goodness, pp);
-    let shapes = shapes(&frame, pp);
-    let paths = shapes
-        .iter()
-        .enumerate()
-        .map(|(k, sh)| {
-            if k == 0 {
-                base.to_vec()
-            } else {
-                frame.candidate(sh, free)
-            }
-        })
-        .collect();
-    (paths, shapes, frame)
+/// Candidate `k`'s draw from the prior: `k = 0` is the base path (no displacement); candidate
+/// `k` draws `a_m ~ U(-A, A) / m` and, with probability `detour_share`, a detour of
+/// `U(0.5, 1.5) A` on alternating sides. Each `k` has its own seeded stream, so the draws of
+/// a larger plan extend those of a smaller one.
+pub fn prior(frame: &Frame, pp: &PerturbParams, k: usize) -> Shape {
+    if k == 0 {
+        return Shape::default();
+    }
+    let amp = frame.amplitude_m;
+    let mut rng = ChaCha8Rng::seed_from_u64(pp.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k as u64);
+    let a: [f32; 3] = [
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-0.5..0.5),
+        rng.random_range(-0.333..0.333),
+    ];
+    let detour = rng.random::<f32>() < pp.detour_share;
+    let side = if k.is_multiple_of(2) { 1.0 } else { -1.0 };
+    let d_amp = rng.random_range(0.5f32..1.5) * amp * side;
+    Shape {
+        modes_m: a.map(|x| x * amp),
+        detour_m: if detour { d_amp } else { 0.0 },
+    }
 }
 
 #[cfg(test)]
@@ -261,17 +245,46 @@ mod tests {
             seed: 3,
             ..Default::default()
         };
-        let (a, shapes, _) = perturb(&base, &g, &free, &pp);
-        let (b, _, _) = perturb(&base, &g, &free, &pp);
-        assert_eq!(shapes.len(), 40);
-        assert_eq!(shapes[0], Shape::default());
-        assert_eq!(a, b);
-        assert_eq!(a.len(), 40);
-        for c in &a {
+        let frame = Frame::new(&base, &g, &pp);
+        let drawn = shapes(&frame, &pp);
+        assert_eq!(drawn, shapes(&frame, &pp));
+        assert_eq!(drawn.len(), 40);
+        assert_eq!(drawn[0], Shape::default());
+        let (a, took): (Vec<_>, Vec<_>) = drawn.iter().map(|s| frame.candidate(s, &free)).unzip();
+        assert_eq!(a[0], base);
+        let mut pulled_back = 0;
+        for ((c, t), d) in a.iter().zip(&took).zip(&drawn) {
             assert_eq!(c[0], base[0]);
             assert!(crate::path::dist(*c.last().unwrap(), *base.last().unwrap()) < 1e-5);
             assert!(c.iter().all(|&p| free(p)));
+            // The shape taken is the drawn one scaled down by halvings, and displaces the base
+            // path onto the candidate with nothing in the way.
+            let k = if d.modes_m[0] != 0.0 {
+                t.modes_m[0] / d.modes_m[0]
+            } else {
+                1.0
+            };
+            assert!(
+                k == 0.0 || (k.log2().round() - k.log2()).abs() < 1e-4,
+                "{k}"
+            );
+            assert!(
+                t.to_array()
+                    .iter()
+                    .zip(d.to_array())
+                    .all(|(t, d)| (t - k * d).abs() < 1e-5)
+            );
+            pulled_back += (k < 1.0) as usize;
+            let (again, same) = frame.candidate(t, &|_| true);
+            assert_eq!(same, *t);
+            assert!(
+                again
+                    .iter()
+                    .zip(c)
+                    .all(|(p, q)| crate::path::dist(*p, *q) < 1e-5)
+            );
         }
+        assert!(pulled_back > 0, "the disc pulls some candidates back");
         let distinct = a.iter().filter(|c| *c != &base).count();
         assert!(distinct > 30, "{distinct}");
     }

@@ -1,27 +1,32 @@
 //! Rollout-driven refinement of the candidates: the cross-entropy method (Rubinstein 1999; de
 //! Boer, Kroese, Mannor and Rubinstein, "A tutorial on the cross-entropy method", 2005) over
-//! the perturbation [`Shape`] (three sine-mode amplitudes and a detour height).
+//! the perturbation [`Shape`] (three sine-mode amplitudes and a detour height), with a kernel
+//! density estimate over the elites ([`ShapeKde`]) as its sampling distribution.
 //!
-//! Iteration 0 is the one-shot plan. Each next iteration fits a diagonal Gaussian to the shapes
-//! of the elites of all rollouts so far (by the ranking's own key: mean cost, CVaR 0.9 or
-//! failure probability), smoothed with the previous fit and kept above a floor so it never
-//! collapses, draws a population of shapes from it (seeded), turns them into paths in the same
-//! candidate space (displacement, pull-back, Clarabel QP), rolls them out and ranks everything
-//! again. Costs use the energy and path-error references of iteration 0 throughout, so they
-//! stay comparable, and the best candidate is the best of everything rolled out: it never gets
-//! worse. Stops after the iterations asked for, or once the best has improved by less than the
-//! tolerance in two iterations in a row.
+//! Iteration 0 is the one-shot plan. Each next iteration takes the elites of all rollouts so
+//! far (by the ranking's own key: mean cost, CVaR 0.9 or failure probability) among the
+//! candidates that beat the base path (the D* path itself), by the shapes their paths took
+//! after the pull-back; draws a share of its population from the estimate over them, as large
+//! as the share of the elites wanted that were found, and the rest from the prior, continuing
+//! the one-shot draws (so with no candidate better than the D* path, it samples on as a larger
+//! one-shot plan would); turns the shapes into paths in the same candidate space
+//! (displacement, pull-back, QP), rolls them out and ranks everything again. Costs use the
+//! energy and path-error references of iteration 0 throughout, so they stay comparable, and the
+//! best candidate is the best of everything rolled out: it never gets worse. Stops after the
+//! iterations asked for, or once the best has improved by less than the tolerance in two
+//! iterations in a row.
+
+mod shape_kde;
+
+pub use shape_kde::ShapeKde;
 
 use std::time::Instant;
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
 use crate::path::NamedPath;
 use crate::pipeline::{PipelineError, PlanOutcome, PlanRequest, Throughput};
-use crate::plan::perturb::Shape;
+use crate::plan::perturb::{self, Shape};
 use crate::rollout::backend::Backend;
 use crate::rollout::cost::{self, RankBy, Score};
 use crate::rollout::{Batch, RolloutResult};
@@ -38,8 +43,6 @@ pub struct RefineParams {
     pub elites: usize,
     /// Stop once the best cost improved by less than this in two iterations in a row.
     pub tolerance: f32,
-    /// Weight of the new fit against the previous one (1: no memory).
-    pub smoothing: f32,
     /// Seed of the draws.
     pub seed: u64,
 }
@@ -51,7 +54,6 @@ impl Default for RefineParams {
             population: 128,
             elites: 8,
             tolerance: 1e-3,
-            smoothing: 0.7,
             seed: 1,
         }
     }
@@ -70,62 +72,14 @@ pub struct IterationStats {
     pub best: f32,
     /// Mean key of the elites after this iteration.
     pub elite_mean: f32,
-    /// Mean of the distribution this iteration drew from (none for iteration 0), m.
+    /// Mean of the elites this iteration's distribution was fitted to (none for iteration 0
+    /// and where none beat the base path; modes, then detour), m.
     pub mean_m: Option<[f32; 4]>,
-    /// Its standard deviation, m.
+    /// Its spread: the kernels' bandwidth, m.
     pub spread_m: Option<[f32; 4]>,
-}
-
-/// A diagonal Gaussian over shapes (modes, then detour; metres).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Gaussian {
-    /// Mean.
-    pub mean: [f32; 4],
-    /// Standard deviation.
-    pub std: [f32; 4],
-}
-
-impl Gaussian {
-    /// The maximum-likelihood fit to `elites`, blended with `prev` (`smoothing` of the new
-    /// one), each deviation at least `floor`.
-    pub fn fit(elites: &[Shape], prev: Option<&Gaussian>, smoothing: f32, floor: f32) -> Self {
-        let n = elites.len().max(1) as f32;
-        let mut mean = [0.0f32; 4];
-        for e in elites {
-            for (m, v) in mean.iter_mut().zip(e.to_array()) {
-                *m += v / n;
-            }
-        }
-        let mut std = [0.0f32; 4];
-        for e in elites {
-            for ((s, v), m) in std.iter_mut().zip(e.to_array()).zip(mean) {
-                *s += (v - m) * (v - m) / n;
-            }
-        }
-        let mut g = Self {
-            mean,
-            std: std.map(f32::sqrt),
-        };
-        if let Some(p) = prev {
-            for k in 0..4 {
-                g.mean[k] = smoothing * g.mean[k] + (1.0 - smoothing) * p.mean[k];
-                g.std[k] = smoothing * g.std[k] + (1.0 - smoothing) * p.std[k];
-            }
-        }
-        g.std = g.std.map(|s| s.max(floor));
-        g
-    }
-
-    /// `n` seeded draws.
-    pub fn sample(&self, n: usize, seed: u64) -> Vec<Shape> {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let normals: Vec<Normal<f32>> = (0..4)
-            .map(|k| Normal::new(self.mean[k], self.std[k]).expect("finite deviation"))
-            .collect();
-        (0..n)
-            .map(|_| Shape::from_array(std::array::from_fn(|k| normals[k].sample(&mut rng))))
-            .collect()
-    }
+    /// Candidates of this iteration drawn from the prior rather than the distribution.
+    #[serde(default)]
+    pub from_prior: usize,
 }
 
 /// The one-shot plan of `req`, refined by `rp` (with `rp.iterations == 1`, the one-shot plan
@@ -143,8 +97,8 @@ pub fn plan(
 }
 
 impl RefineParams {
-    /// The elites for a population unless told: a sixteenth of it (8 of 128; a quarter and an
-    /// eighth did worse on `hfta bench --refine-study`), at least 1.
+    /// The elites for a population unless told: a sixteenth of it, at least 1 (8 of 128; 4 and
+    /// 16 did worse on `hfta bench --refine-study` over several pair seeds).
     pub fn default_elites(population: usize) -> usize {
         (population / 16).max(1)
     }
@@ -181,12 +135,8 @@ impl RefineParams {
                 ),
             ));
         }
-        let tolerance_ok = self.tolerance.is_finite() && self.tolerance >= 0.0;
-        if !(tolerance_ok && self.smoothing > 0.0 && self.smoothing <= 1.0) {
-            return Err(bad(
-                "tolerance",
-                "a tolerance of 0 or more and a smoothing in (0, 1]".into(),
-            ));
+        if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
+            return Err(bad("tolerance", "a finite tolerance of 0 or more".into()));
         }
         Ok(())
     }
@@ -221,37 +171,29 @@ pub fn refine(
         cost::rank_with_refs(results, names, samples, req.weights, req.rank_by, refs)
     };
     let floor = 0.02 * out.planned.space.frame.amplitude_m;
-    let mut stats = vec![iteration_stats(
-        0,
-        &out.scores,
-        out.results.len(),
-        names.len(),
-        rp,
-        req.rank_by,
-        None,
-    )];
-    let (mut dist, mut stall) = (None::<Gaussian>, 0);
+    let mut stats = vec![iteration_stats(0, &out, rp.elites, req.rank_by, None, 0)];
+    let mut stall = 0;
+    let pp = req.plan.perturb;
+    let mut next_prior = pp.count;
     for it in 1..rp.iterations {
-        let elites: Vec<Shape> = out
-            .scores
-            .iter()
-            .filter(|s| s.p_fail < 1.0)
-            .take(rp.elites)
-            .map(|s| out.planned.shapes[s.candidate])
-            .collect();
-        if elites.is_empty() {
-            break;
-        }
-        let g = Gaussian::fit(&elites, dist.as_ref(), rp.smoothing, floor);
-        let shapes = g.sample(
-            rp.population,
-            rp.seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ it as u64,
-        );
+        let elites = elites(&out, rp.elites, req.rank_by);
+        let kde = ShapeKde::fit(&elites, floor);
+        let fitted = rp.population * elites.len() / rp.elites;
+        let mut shapes = kde.as_ref().map_or_else(Vec::new, |k| {
+            k.sample(
+                fitted,
+                rp.seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ it as u64,
+            )
+        });
+        let from_prior = rp.population - shapes.len();
+        let frame = &out.planned.space.frame;
+        shapes.extend((next_prior..next_prior + from_prior).map(|k| perturb::prior(frame, &pp, k)));
+        next_prior += from_prior;
         let t0 = Instant::now();
-        let (paths, qp) = out.planned.space.paths(&shapes);
+        let made = out.planned.space.paths(&shapes);
         out.times.planning_s += t0.elapsed().as_secs_f64();
         let first = names.len();
-        let named = NamedPath::numbered(&format!("it{it}.cand"), first, &paths);
+        let named = NamedPath::numbered(&format!("it{it}.cand"), first, &made.paths);
         let t0 = Instant::now();
         let batch = Batch::new(t, &req.rover, &named, &req.batch)?;
         out.times.batch_s += t0.elapsed().as_secs_f64();
@@ -260,23 +202,21 @@ pub fn refine(
         out.times.rollout_s += t0.elapsed().as_secs_f64();
         names.extend(named.into_iter().map(|n| n.name));
         out.results.extend(results);
-        out.planned.candidates.extend(paths);
-        out.planned.qp_status.extend(qp);
-        out.planned.shapes.extend(shapes);
+        out.planned.candidates.extend(made.paths);
+        out.planned.qp_status.extend(made.qp_status);
+        out.planned.shapes.extend(made.shapes);
         let before = key(&out.scores[0], req.rank_by);
         out.scores = rank(&out.results, &names);
         let after = key(&out.scores[0], req.rank_by);
         stats.push(iteration_stats(
             it,
-            &out.scores,
-            out.results.len(),
-            names.len(),
-            rp,
+            &out,
+            rp.elites,
             req.rank_by,
-            Some(g),
+            kde.as_ref(),
+            from_prior,
         ));
         progress("refinement", it + 1, rp.iterations);
-        dist = Some(g);
         stall = if before - after < rp.tolerance {
             stall + 1
         } else {
@@ -308,50 +248,40 @@ pub fn refine(
     Ok((out, stats))
 }
 
+/// The figures of `out` after `iteration` (every candidate so far ranked in `out.scores`).
 fn iteration_stats(
     iteration: usize,
-    scores: &[Score],
-    rollouts: usize,
-    candidates: usize,
-    rp: &RefineParams,
+    out: &PlanOutcome,
+    elites: usize,
     by: RankBy,
-    g: Option<Gaussian>,
+    kde: Option<&ShapeKde>,
+    from_prior: usize,
 ) -> IterationStats {
-    let elite: Vec<f32> = scores.iter().take(rp.elites).map(|s| key(s, by)).collect();
+    let elite: Vec<f32> = out.scores.iter().take(elites).map(|s| key(s, by)).collect();
     IterationStats {
         iteration,
-        rollouts,
-        candidates,
-        best: scores.first().map(|s| key(s, by)).unwrap_or(f32::NAN),
+        rollouts: out.results.len(),
+        candidates: out.scores.len(),
+        best: out.scores.first().map(|s| key(s, by)).unwrap_or(f32::NAN),
         elite_mean: elite.iter().sum::<f32>() / elite.len().max(1) as f32,
-        mean_m: g.map(|g| g.mean),
-        spread_m: g.map(|g| g.std),
+        mean_m: kde.map(|k| k.mean_m()),
+        spread_m: kde.map(|k| k.bandwidth_m),
+        from_prior,
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_fit_is_the_elites_mean_and_deviation_above_the_floor() {
-        let e = [
-            Shape::from_array([1.0, 0.0, 0.0, 0.0]),
-            Shape::from_array([3.0, 0.0, 0.0, 2.0]),
-        ];
-        let g = Gaussian::fit(&e, None, 1.0, 0.1);
-        assert_eq!(g.mean, [2.0, 0.0, 0.0, 1.0]);
-        assert_eq!(g.std, [1.0, 0.1, 0.1, 1.0]);
-        let h = Gaussian::fit(&e, Some(&g), 0.5, 0.0);
-        assert_eq!(h.mean, [2.0, 0.0, 0.0, 1.0]);
-        // Draws follow the fit and repeat with the seed.
-        let d = g.sample(4000, 9);
-        assert_eq!(d, g.sample(4000, 9));
-        let m: f32 = d.iter().map(|s| s.modes_m[0]).sum::<f32>() / 4000.0;
-        let v: f32 = d.iter().map(|s| (s.modes_m[0] - m).powi(2)).sum::<f32>() / 4000.0;
-        assert!(
-            (m - 2.0).abs() < 0.05 && (v.sqrt() - 1.0).abs() < 0.05,
-            "{m} {v}"
-        );
-    }
+/// The shapes the best `n` candidates took, among those that beat the base path (candidate 0,
+/// the D* path itself) and do not always fail.
+fn elites(out: &PlanOutcome, n: usize, by: RankBy) -> Vec<Shape> {
+    let base = out
+        .scores
+        .iter()
+        .find(|s| s.candidate == 0)
+        .map_or(f32::INFINITY, |s| key(s, by));
+    out.scores
+        .iter()
+        .filter(|s| s.p_fail < 1.0 && key(s, by) < base)
+        .take(n)
+        .map(|s| out.planned.shapes[s.candidate])
+        .collect()
 }
