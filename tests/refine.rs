@@ -3,7 +3,8 @@
 //! soil samples, and the same on the GPU backend (lavapipe in CI).
 
 use hfta::bench::refine_study;
-use hfta::refine::{self, RefineParams};
+use hfta::pipeline::{PlanOutcome, PlanRequest};
+use hfta::refine::{self, IterationStats, RefineParams};
 use hfta::rollout::Rover;
 use hfta::rollout::backend::Backend;
 use hfta::rollout::cost::{self, RankBy};
@@ -17,6 +18,11 @@ fn params(iterations: usize, population: usize) -> RefineParams {
         elites: RefineParams::default_elites(population),
         ..Default::default()
     }
+}
+
+/// The refined plan of `req` on the CPU backend.
+fn on_cpu(t: &Terrain, req: &PlanRequest, rp: &RefineParams) -> (PlanOutcome, Vec<IterationStats>) {
+    refine::plan(t, req, rp, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap()
 }
 
 /// `hfta bench --refine-study`'s workload: 20 seeded pairs over the terrains and both rovers,
@@ -40,14 +46,7 @@ fn at_equal_budget_the_refined_plan_beats_the_one_shot_plan() {
 fn with_nothing_better_than_the_dstar_path_it_samples_on_like_a_larger_one_shot_plan() {
     let t = Terrain::load("hemisphere").unwrap();
     let req = hfta::bench::hfta512_request(1);
-    let (refined, stats) = refine::plan(
-        &t,
-        &req,
-        &params(2, 24),
-        &mut Backend::Cpu,
-        &mut |_, _, _| {},
-    )
-    .unwrap();
+    let (refined, stats) = on_cpu(&t, &req, &params(2, 24));
     assert_eq!(stats[1].from_prior, 24);
     assert!(stats[1].spread_m.is_none());
     let wide = hfta::pipeline::plan(
@@ -67,8 +66,8 @@ fn the_best_never_gets_worse_and_a_seed_repeats_the_run() {
     let mut req = hfta::bench::hfta512_request(64);
     req.rover = Rover::rocky8();
     let rp = params(4, 64);
-    let (a, sa) = refine::plan(&t, &req, &rp, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
-    let (b, sb) = refine::plan(&t, &req, &rp, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
+    let (a, sa) = on_cpu(&t, &req, &rp);
+    let (b, sb) = on_cpu(&t, &req, &rp);
     assert_eq!(sa.len(), 4);
     for w in sa.windows(2) {
         assert!(w[1].best <= w[0].best, "{sa:?}");
@@ -91,14 +90,7 @@ fn with_soil_samples_refinement_lowers_the_best_cvar_on_the_rough_field() {
     (req.start, req.goal) = ([2.0, 8.0], [22.0, 8.0]);
     req.batch.soil_samples = 8;
     req.rank_by = RankBy::Cvar;
-    let (out, stats) = refine::plan(
-        &t,
-        &req,
-        &params(4, 32),
-        &mut Backend::Cpu,
-        &mut |_, _, _| {},
-    )
-    .unwrap();
+    let (out, stats) = on_cpu(&t, &req, &params(4, 32));
     println!("{stats:?}");
     assert!(stats.last().unwrap().best < stats[0].best, "{stats:?}");
     // The key is the CVaR 0.9: recomputed from the chosen candidate's own eight rollouts.
@@ -134,7 +126,7 @@ fn the_gpu_backend_refines_to_the_same_plan() {
     let t = Terrain::load("hemisphere").unwrap();
     let req = hfta::bench::hfta512_request(32);
     let rp = params(3, 32);
-    let (c, sc) = refine::plan(&t, &req, &rp, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
+    let (c, sc) = on_cpu(&t, &req, &rp);
     let (x, sx) = refine::plan(
         &t,
         &req,

@@ -34,7 +34,7 @@ pub struct BenchArgs {
     #[arg(long)]
     refine_study: bool,
     /// Seed of the refinement study's start/goal pairs.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, requires = "refine_study")]
     pairs_seed: u64,
     /// Only the camera workload instead: time per frame of the overhead-camera localizer at
     /// 320x240 and 640x480 on one thread (feature `vision`).

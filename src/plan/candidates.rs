@@ -34,7 +34,7 @@ impl CandidateSpace {
     /// parallel, with the QP's outcome per path (`None` without smoothing).
     pub fn paths(&self, shapes: &[Shape]) -> Candidates {
         let free = |p: [f32; 2]| self.free(p);
-        let made: Vec<_> = shapes
+        let (paths, (qp_status, shapes)) = shapes
             .par_iter()
             .map(|sh| {
                 let (raw, took) = if *sh == Shape::default() {
@@ -43,26 +43,24 @@ impl CandidateSpace {
                     self.frame.candidate(sh, &free)
                 };
                 match &self.smooth {
-                    None => (raw, None, took),
+                    None => (raw, (None, took)),
                     Some(sp) => {
                         let s = smooth::smooth(&raw, &self.clearance_m, sp);
-                        (s.points, Some(s.status), took)
+                        (s.points, (Some(s.status), took))
                     }
                 }
             })
-            .collect();
-        let mut c = Candidates::default();
-        for (p, q, t) in made {
-            c.paths.push(p);
-            c.qp_status.push(q);
-            c.shapes.push(t);
+            .unzip();
+        Candidates {
+            paths,
+            qp_status,
+            shapes,
         }
-        c
     }
 }
 
 /// Candidate paths made from shapes.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct Candidates {
     /// The smoothed paths.
     pub paths: Vec<Vec<[f32; 2]>>,

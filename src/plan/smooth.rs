@@ -151,7 +151,7 @@ fn smooth_banded(points: &[[f32; 2]], bounds: &[f64], sp: &SmoothParams) -> Opti
 }
 
 /// The QP with Clarabel's interior-point method, both axes in one problem.
-pub(crate) fn smooth_clarabel(points: &[[f32; 2]], bounds: &[f64], sp: &SmoothParams) -> Smoothed {
+fn smooth_clarabel(points: &[[f32; 2]], bounds: &[f64], sp: &SmoothParams) -> Smoothed {
     let n = points.len();
     let q = linear_term(points);
     let b = constraints_rhs(points, bounds);

@@ -39,7 +39,7 @@ pub struct RefineParams {
     pub iterations: usize,
     /// Candidates drawn per refining iteration.
     pub population: usize,
-    /// Best candidates the distribution is refitted to.
+    /// Best candidates the distribution is fitted to (its kernels' centres).
     pub elites: usize,
     /// Stop once the best cost improved by less than this in two iterations in a row.
     pub tolerance: f32,
