@@ -5,15 +5,31 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
+use crate::control::follower::Law;
 use crate::path::NamedPath;
 use crate::plan::{self, PlanError, PlanParams, Planned};
 use crate::rollout::backend::Backend;
 use crate::rollout::cost::{self, CostWeights, RankBy, Score};
-use crate::rollout::{Batch, BatchSpec, RolloutError, RolloutResult, Rover};
+use crate::rollout::{Batch, BatchSpec, Plant, RolloutError, RolloutResult, Rover};
 use crate::terrain::Terrain;
 use crate::terrain::maps::{self, GoodnessParams, Maps, TriageThresholds};
 
-/// What to plan.
+/// What to plan: [`PlanRequest::new`] gives the defaults (64 candidates of seed 1, smoothed,
+/// rocky8, the batch's default step, nominal soil, the carrot law, equal HFTA weights, ranked
+/// by the mean, the terrain's triage), and the builder methods change one knob each, as
+/// Clarabel's settings builder does.
+///
+/// ```
+/// use hfta::pipeline::PlanRequest;
+/// use hfta::rollout::Rover;
+///
+/// let req = PlanRequest::new([12.0, 6.0], [32.0, 6.0]).candidates(512).rover(Rover::p3at());
+/// assert_eq!(req.plan.perturb.count, 512);
+/// assert_eq!(req.plan.perturb.seed, 1); // left at its default
+/// assert_eq!(req.rover.name, "p3at");
+/// ```
 #[derive(Clone, Debug)]
 pub struct PlanRequest {
     /// Start, world m.
@@ -36,6 +52,99 @@ pub struct PlanRequest {
     pub goodness: GoodnessParams,
 }
 
+impl PlanRequest {
+    /// A plan from `start` to `goal` (world m) with every other knob at its default.
+    pub fn new(start: [f32; 2], goal: [f32; 2]) -> Self {
+        Self {
+            start,
+            goal,
+            plan: PlanParams::default(),
+            batch: BatchSpec::default(),
+            rover: Rover::rocky8(),
+            weights: CostWeights::default(),
+            rank_by: RankBy::Mean,
+            triage: None,
+            goodness: GoodnessParams::default(),
+        }
+    }
+
+    /// Candidates of the one-shot plan (the first follows the D* path).
+    pub fn candidates(mut self, n: usize) -> Self {
+        self.plan.perturb.count = n;
+        self
+    }
+
+    /// Seed of the perturbations.
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.plan.perturb.seed = seed;
+        self
+    }
+
+    /// QP smoothing on or off.
+    pub fn smooth(mut self, on: bool) -> Self {
+        self.plan.smooth = on.then(Default::default);
+        self
+    }
+
+    /// The rover.
+    pub fn rover(mut self, rover: Rover) -> Self {
+        self.rover = rover;
+        self
+    }
+
+    /// The rollout settings.
+    pub fn batch(mut self, batch: BatchSpec) -> Self {
+        self.batch = batch;
+        self
+    }
+
+    /// Soil samples per candidate.
+    pub fn soil_samples(mut self, n: usize) -> Self {
+        self.batch.soil_samples = n;
+        self
+    }
+
+    /// The follower's law.
+    pub fn law(mut self, law: Law) -> Self {
+        self.batch.law = law;
+        self
+    }
+
+    /// HFTA weights.
+    pub fn weights(mut self, w: CostWeights) -> Self {
+        self.weights = w;
+        self
+    }
+
+    /// The statistic candidates rank on.
+    pub fn rank_by(mut self, by: RankBy) -> Self {
+        self.rank_by = by;
+        self
+    }
+
+    /// Triage thresholds (`None`: the terrain's).
+    pub fn triage(mut self, t: Option<TriageThresholds>) -> Self {
+        self.triage = t;
+        self
+    }
+
+    /// Goodness-map knobs.
+    pub fn goodness(mut self, g: GoodnessParams) -> Self {
+        self.goodness = g;
+        self
+    }
+}
+
+/// The name of candidate `k` of refinement iteration `iteration` (0: the one-shot plan, whose
+/// candidate 0 follows the D* path): `cand0 (D*)`, `cand7`, `it2.cand600`.
+pub fn candidate_name(iteration: usize, k: usize) -> String {
+    match (iteration, k) {
+        (0, 0) => "cand0 (D*)".into(),
+        (0, k) => format!("cand{k}"),
+        (it, k) => format!("it{it}.cand{k}"),
+    }
+}
+
 /// Wall time per stage, seconds.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct StageTimes {
@@ -49,7 +158,7 @@ pub struct StageTimes {
     pub rollout_s: f64,
     /// Ranking.
     pub rank_s: f64,
-    /// All of it.
+    /// Wall time of the whole plan, refinement included (more than the stages' sum).
     pub total_s: f64,
 }
 
@@ -100,6 +209,24 @@ pub struct PlanOutcome {
     pub backend: String,
 }
 
+impl PlanOutcome {
+    /// The candidate to drive: the best ranked, unless every candidate failed in every soil
+    /// sample. The one rule for `hfta plan`'s plan file and a campaign's result.
+    pub fn chosen(&self) -> Result<&Score, PipelineError> {
+        match self.scores.first() {
+            Some(best) if best.p_fail < 1.0 => Ok(best),
+            Some(best) => Err(PipelineError::AllFailed {
+                best: best.name.clone(),
+                outcome: best.outcome.name(),
+            }),
+            None => Err(PipelineError::AllFailed {
+                best: "none".into(),
+                outcome: "not ranked",
+            }),
+        }
+    }
+}
+
 /// Why a plan failed.
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
@@ -112,16 +239,46 @@ pub enum PipelineError {
     /// Rollouts failed.
     #[error(transparent)]
     Rollout(#[from] RolloutError),
+    /// Every candidate failed in every soil sample: nothing to drive.
+    #[error("every candidate failed (best: {best} {outcome}); nothing to drive")]
+    AllFailed {
+        /// The best-ranked candidate.
+        best: String,
+        /// How it ended.
+        outcome: &'static str,
+    },
 }
 
 /// Run the whole pipeline. `backend` runs the rollouts (CPU lanes or GPU); `progress` hears
-/// about stages (`stage`, done, total).
+/// about stages (`stage`, done, total). The plant is built once, in the batch stage, and
+/// every batch of the plan shares it.
 pub fn plan(
     t: &Terrain,
     req: &PlanRequest,
     backend: &mut Backend,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<PlanOutcome, PipelineError> {
+    plan_on(t, None, req, backend, progress)
+}
+
+/// [`plan`] on a plant already built for `t`, `req.rover` and `req.batch` (a campaign worker's
+/// plans on one terrain share one), or on a new one when `plant` is `None`.
+pub fn plan_on(
+    t: &Terrain,
+    plant: Option<Arc<Plant>>,
+    req: &PlanRequest,
+    backend: &mut Backend,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<PlanOutcome, PipelineError> {
+    if let Some(p) = &plant {
+        if p.rover != req.rover || p.spec != req.batch {
+            return Err(RolloutError::Setting {
+                field: "plant",
+                expected: "a plant built for the request's rover and batch settings".into(),
+            }
+            .into());
+        }
+    }
     let t_all = Instant::now();
     let mut times = StageTimes::default();
     let t0 = Instant::now();
@@ -142,15 +299,15 @@ pub fn plan(
         .iter()
         .enumerate()
         .map(|(k, c)| NamedPath {
-            name: if k == 0 {
-                "cand0 (D*)".into()
-            } else {
-                format!("cand{k}")
-            },
+            name: candidate_name(0, k),
             points: c.clone(),
         })
         .collect();
-    let batch = Batch::new(t, &req.rover, &named, &req.batch)?;
+    let plant = match plant {
+        Some(p) => p,
+        None => Arc::new(Plant::new(t, &req.rover, &req.batch)?),
+    };
+    let batch = Batch::on(&plant, &named)?;
     times.batch_s = t0.elapsed().as_secs_f64();
     let t0 = Instant::now();
     let (results, backend) = backend.run(&batch, &mut |d, n| progress("rollouts", d, n))?;

@@ -8,9 +8,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::io::parse_json;
 use crate::io::{InputError, read_text};
-use crate::pipeline::{StageTimes, Throughput};
+use crate::control::follower::Law;
+use crate::pipeline::{PipelineError, PlanOutcome, PlanRequest, StageTimes, Throughput};
+use crate::refine::IterationStats;
 use crate::rollout::cost::Score;
 use crate::rollout::{Outcome, Rover};
+use crate::terrain::Terrain;
 
 /// What the rollouts predicted for one candidate (means over its soil samples).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -62,8 +65,8 @@ pub struct PlanFile {
     pub terrain: String,
     /// The rover the rollouts simulated, every setting (the follower and its timing too).
     pub rover: Rover,
-    /// Whether the rollouts ran the adaptive carrot (eq. 6).
-    pub adaptive: bool,
+    /// The follower's law the rollouts ran.
+    pub law: Law,
     /// Rollout time step, s.
     pub dt_s: f32,
     /// Start, m.
@@ -101,6 +104,44 @@ pub struct ChosenInCrs {
 }
 
 impl PlanFile {
+    /// The plan file of `out`, planned on `t` for `req` (`refinement`: the iterations'
+    /// figures): its chosen candidate ([`PlanOutcome::chosen`]) as the rollouts drove it, and
+    /// that path in the DEM's coordinates when the terrain has them. The one place a plan's
+    /// outcome becomes its file.
+    pub fn from_outcome(
+        t: &Terrain,
+        req: &PlanRequest,
+        out: &PlanOutcome,
+        refinement: Vec<IterationStats>,
+    ) -> Result<Self, PipelineError> {
+        let best = out.chosen()?;
+        let points = out.batch.path_points(best.candidate).to_vec();
+        Ok(Self {
+            terrain: t.name.clone(),
+            rover: req.rover.clone(),
+            law: req.batch.law,
+            dt_s: req.batch.dt,
+            start: req.start,
+            goal: req.goal,
+            backend: out.backend.clone(),
+            crs: t.georef.as_ref().map(|g| ChosenInCrs {
+                georef: g.clone(),
+                points: points.iter().map(|&p| g.to_crs(p)).collect(),
+            }),
+            chosen: Chosen {
+                candidate: best.candidate,
+                name: best.name.clone(),
+                points,
+                predicted: Prediction::from(best),
+            },
+            times: out.times,
+            throughput: out.throughput,
+            dstar: out.planned.dstar.clone(),
+            ranking: out.scores.clone(),
+            refinement,
+        })
+    }
+
     /// Read a plan file; errors name the file and the line.
     pub fn read(path: &Path) -> Result<Self, InputError> {
         let text = read_text(path)?;
@@ -145,7 +186,7 @@ mod tests {
         let f = PlanFile {
             terrain: "mars-yard".into(),
             rover: Rover::p3at(),
-            adaptive: true,
+            law: Law::Adaptive,
             dt_s: 0.02,
             start: [0.5, 1.5],
             goal: [5.5, 1.5],
@@ -171,7 +212,7 @@ mod tests {
         assert_eq!(g.rover, f.rover);
         assert_eq!(g.chosen.points, f.chosen.points);
         assert_eq!(g.chosen.predicted, f.chosen.predicted);
-        assert!(g.adaptive && g.ranking[0].name == "cand3");
+        assert!(g.law == Law::Adaptive && g.ranking[0].name == "cand3");
         std::fs::write(&p, "{\"terrain\": 3}").unwrap();
         let e = PlanFile::read(&p).unwrap_err().to_string();
         assert!(e.contains("plan.json") && e.contains("line 1"), "{e}");

@@ -2,7 +2,7 @@
 //! rate, held for a period, reaching the motors after the sensing and command latency; and
 //! arrival within the goal tolerance.
 
-use hfta::control::follower::{self, Timing};
+use hfta::control::follower::{self, Law, Timing};
 use hfta::path::NamedPath;
 use hfta::rollout::cpu::reference::{attitude, physics, wheel_commands};
 use hfta::rollout::{Batch, BatchSpec, Outcome, Rover};
@@ -26,9 +26,9 @@ fn with_timing(rate_hz: f32, command_s: f32, sensing_s: f32) -> Rover {
 #[test]
 fn no_latency_at_the_step_rate_is_control_every_step() {
     let t = Terrain::load("mars-yard").unwrap();
-    for adaptive in [false, true] {
+    for law in [Law::Carrot, Law::Adaptive] {
         let spec = BatchSpec {
-            adaptive,
+            law,
             ..Default::default()
         };
         let rover = with_timing(1.0 / spec.dt, 0.0, 0.0);
@@ -55,7 +55,7 @@ fn no_latency_at_the_step_rate_is_control_every_step() {
             s.t += b.plant.params.dt;
             poses.push([s.x, s.y]);
         }
-        assert_eq!(poses.len(), trace.len(), "adaptive {adaptive}");
+        assert_eq!(poses.len(), trace.len(), "{law:?}");
         for (k, (a, b)) in poses.iter().zip(&trace).enumerate() {
             assert_eq!(*a, [b.x, b.y], "step {k}");
         }

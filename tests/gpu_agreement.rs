@@ -142,7 +142,7 @@ fn three_terrains_256_rollouts_each() {
         &paths,
         &BatchSpec {
             soil_samples: 16,
-            adaptive: true,
+            law: hfta::control::follower::Law::Adaptive,
             ..Default::default()
         },
     )

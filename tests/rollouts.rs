@@ -62,27 +62,10 @@ fn a_path_through_a_boulder_ends_in_an_obstacle_outcome() {
 }
 
 fn small_request(seed: u64, samples: usize) -> PlanRequest {
-    PlanRequest {
-        start: [12.0, 6.0],
-        goal: [32.0, 6.0],
-        plan: PlanParams {
-            perturb: PerturbParams {
-                count: 24,
-                seed,
-                ..Default::default()
-            },
-            ..Default::default()
-        },
-        batch: BatchSpec {
-            soil_samples: samples,
-            ..Default::default()
-        },
-        rover: Rover::rocky8(),
-        weights: CostWeights::default(),
-        rank_by: RankBy::Mean,
-        triage: None,
-        goodness: Default::default(),
-    }
+    PlanRequest::new([12.0, 6.0], [32.0, 6.0])
+        .candidates(24)
+        .seed(seed)
+        .soil_samples(samples)
 }
 
 #[test]
@@ -284,7 +267,9 @@ fn the_lane_engine_gives_the_scalar_twins_states_bit_for_bit() {
             req.goal = goal;
             req.rover = rover.clone();
             req.batch.soil_samples = samples;
-            req.batch.adaptive = rover.wheels_b.len() == 4;
+            if rover.wheels_b.len() == 4 {
+                req.batch.law = hfta::control::follower::Law::Adaptive;
+            }
             let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {})
                 .unwrap_or_else(|e| panic!("{terrain}: {e}"));
             check(terrain, &out.batch);

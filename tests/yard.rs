@@ -190,7 +190,7 @@ fn both_controllers_drive_the_yard_paths_on_sand_and_wood_in_process() {
             .clone()
             .with_uniform_soil(lib.get(&m.terrain).unwrap().clone());
         let spec = hfta::rollout::BatchSpec {
-            adaptive: m.controller == ControllerKind::Adaptive,
+            law: m.controller.law().unwrap_or_default(),
             ..Default::default()
         };
         let path = t.path(&m.path).unwrap().clone();

@@ -9,9 +9,6 @@ pub mod refine_study;
 
 use crate::path::NamedPath;
 use crate::pipeline::{PlanRequest, StageTimes, Throughput};
-use crate::plan::PlanParams;
-use crate::plan::perturb::PerturbParams;
-use crate::rollout::cost::{CostWeights, RankBy};
 use crate::rollout::{Batch, BatchSpec, Rover};
 use crate::terrain::Terrain;
 
@@ -22,24 +19,7 @@ pub const HFTA512_GOAL: [f32; 2] = [32.0, 6.0];
 
 /// The hfta-512 request with `candidates` candidates.
 pub fn hfta512_request(candidates: usize) -> PlanRequest {
-    PlanRequest {
-        start: HFTA512_START,
-        goal: HFTA512_GOAL,
-        plan: PlanParams {
-            perturb: PerturbParams {
-                count: candidates,
-                seed: 1,
-                ..Default::default()
-            },
-            ..Default::default()
-        },
-        batch: BatchSpec::default(),
-        rover: Rover::rocky8(),
-        weights: CostWeights::default(),
-        rank_by: RankBy::Mean,
-        triage: None,
-        goodness: Default::default(),
-    }
+    PlanRequest::new(HFTA512_START, HFTA512_GOAL).candidates(candidates)
 }
 
 /// A batch of `n` rollouts cycling through `candidates`.

@@ -107,7 +107,7 @@ pub fn study(
     Ok(out)
 }
 
-/// The best ranking key of a plan's rollouts against `refs`.
+/// The best cost (the statistic ranked on) of a plan's rollouts against `refs`.
 fn best(out: &PlanOutcome, req: &PlanRequest, refs: (f32, f32)) -> f32 {
     let names: Vec<String> = (0..out.results.len() / req.batch.soil_samples)
         .map(|k| k.to_string())
@@ -120,7 +120,7 @@ fn best(out: &PlanOutcome, req: &PlanRequest, refs: (f32, f32)) -> f32 {
         req.rank_by,
         refs,
     );
-    refine::key(&scores[0], req.rank_by)
+    scores[0].cost(req.rank_by)
 }
 
 /// A start and a goal inside the map (15% margin), at least 40% of its smaller side apart.

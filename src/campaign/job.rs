@@ -8,13 +8,12 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::{Campaign, Job};
+use std::sync::{Arc, Mutex};
+
 use crate::pipeline::PlanRequest;
-use crate::plan::PlanParams;
-use crate::plan::perturb::PerturbParams;
-use crate::plan::smooth::SmoothParams;
 use crate::refine::{self, RefineParams};
 use crate::rollout::backend::Backend;
-use crate::rollout::{BatchSpec, Rover};
+use crate::rollout::{Plant, Rover};
 use crate::terrain::Terrain;
 
 /// How a job ended.
@@ -80,66 +79,88 @@ impl JobResult {
 }
 
 fn request(job: &Job, rover: Rover) -> PlanRequest {
-    PlanRequest {
-        start: job.start,
-        goal: job.goal,
-        plan: PlanParams {
-            perturb: PerturbParams {
-                count: job.candidates,
-                seed: job.seed,
-                ..Default::default()
-            },
-            smooth: Some(SmoothParams::default()),
-            ..Default::default()
-        },
-        batch: BatchSpec {
-            soil_samples: job.soil_samples,
-            ..Default::default()
-        },
-        rover,
-        weights: Default::default(),
-        rank_by: job.rank_by,
-        triage: None,
-        goodness: Default::default(),
-    }
+    PlanRequest::new(job.start, job.goal)
+        .candidates(job.candidates)
+        .seed(job.seed)
+        .soil_samples(job.soil_samples)
+        .rover(rover)
+        .rank_by(job.rank_by)
 }
 
-/// The terrains the last jobs planned on, shared by a process's workers: jobs come terrain by
-/// terrain, so a large DEM is read once per run of its jobs, not once per job.
+/// One terrain of [`Terrains`] and the plants built on it.
+struct Kept {
+    spec: String,
+    terrain: Arc<Terrain>,
+    plants: Vec<Arc<Plant>>,
+}
+
+/// The terrains the last jobs planned on, with their plants, shared by a process's workers:
+/// jobs come terrain by terrain, so a large DEM is read once per run of its jobs, not once per
+/// job, and the jobs of one rover and one set of batch settings on it share one plant.
 #[derive(Default)]
 pub struct Terrains {
-    recent: std::sync::Mutex<Vec<(String, std::sync::Arc<Terrain>)>>,
+    recent: Mutex<Vec<Kept>>,
 }
 
 impl Terrains {
     /// Terrains kept.
     const KEEP: usize = 2;
+    /// Plants kept per terrain (rovers x soil-sample counts of a spec).
+    const PLANTS: usize = 8;
 
-    fn get(&self, spec: &str) -> Result<std::sync::Arc<Terrain>, String> {
-        let hit = |r: &[(String, std::sync::Arc<Terrain>)]| {
-            r.iter().find(|(k, _)| k == spec).map(|(_, t)| t.clone())
-        };
+    fn get(&self, spec: &str) -> Result<Arc<Terrain>, String> {
+        let hit = |r: &[Kept]| r.iter().find(|k| k.spec == spec).map(|k| k.terrain.clone());
         if let Some(t) = self.recent.lock().ok().and_then(|r| hit(&r)) {
             return Ok(t);
         }
-        let t = std::sync::Arc::new(Terrain::load(spec).map_err(|e| e.to_string())?);
+        let t = Arc::new(Terrain::load(spec).map_err(|e| e.to_string())?);
         if let Ok(mut r) = self.recent.lock()
             && hit(&r).is_none()
         {
             if r.len() >= Self::KEEP {
                 r.remove(0);
             }
-            r.push((spec.to_string(), t.clone()));
+            r.push(Kept {
+                spec: spec.to_string(),
+                terrain: t.clone(),
+                plants: Vec::new(),
+            });
         }
         Ok(t)
+    }
+
+    /// The plant of `req` on terrain `spec` (loaded by [`Terrains::get`]), built once.
+    fn plant(&self, spec: &str, t: &Terrain, req: &PlanRequest) -> Result<Arc<Plant>, String> {
+        let fits = |p: &Arc<Plant>| p.rover == req.rover && p.spec == req.batch;
+        let find = |r: &[Kept]| {
+            r.iter()
+                .find(|k| k.spec == spec)
+                .and_then(|k| k.plants.iter().find(|p| fits(p)).cloned())
+        };
+        if let Some(p) = self.recent.lock().ok().and_then(|r| find(&r)) {
+            return Ok(p);
+        }
+        let p = Arc::new(Plant::new(t, &req.rover, &req.batch).map_err(|e| e.to_string())?);
+        if let Ok(mut r) = self.recent.lock()
+            && let Some(k) = r.iter_mut().find(|k| k.spec == spec)
+            && !k.plants.iter().any(fits)
+        {
+            if k.plants.len() >= Self::PLANTS {
+                k.plants.remove(0);
+            }
+            k.plants.push(p.clone());
+        }
+        Ok(p)
     }
 }
 
 /// Plan `job` on the CPU; `Err` carries the message of a failed job.
 fn plan(c: &Campaign, job: &Job, terrains: &Terrains) -> Result<Found, String> {
-    let t = terrains.get(&c.resolve(&job.terrain))?;
+    let spec = c.resolve(&job.terrain);
+    let t = terrains.get(&spec)?;
     let rover = Rover::load(&c.resolve(&job.rover)).map_err(|e| e.to_string())?;
     let req = request(job, rover);
+    let plant = terrains.plant(&spec, &t, &req)?;
     let rp = RefineParams {
         iterations: job.iterations,
         population: job.candidates,
@@ -148,20 +169,13 @@ fn plan(c: &Campaign, job: &Job, terrains: &Terrains) -> Result<Found, String> {
         ..Default::default()
     };
     let mut backend = Backend::Cpu;
-    let (out, _) =
-        refine::plan(&t, &req, &rp, &mut backend, &mut |_, _, _| {}).map_err(|e| e.to_string())?;
-    let best = out.scores.first().ok_or("no candidates ranked")?;
-    if best.p_fail >= 1.0 {
-        return Err(format!(
-            "every candidate failed (best: {} {})",
-            best.name,
-            best.outcome.name()
-        ));
-    }
+    let (out, _) = refine::plan_on(&t, Some(plant), &req, &rp, &mut backend, &mut |_, _, _| {})
+        .map_err(|e| e.to_string())?;
+    let best = out.chosen().map_err(|e| e.to_string())?;
     Ok(Found {
         chosen: best.name.clone(),
         outcome: best.outcome.name().to_string(),
-        cost: refine::key(best, job.rank_by),
+        cost: best.cost(job.rank_by),
         cost_mean: best.cost_mean,
         cost_cvar90: best.cost_cvar90,
         p_fail: best.p_fail,

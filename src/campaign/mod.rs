@@ -17,6 +17,7 @@ use crate::terrain::Terrain;
 use crate::terrain::maps::Triage;
 
 pub mod job;
+pub mod pool;
 pub mod slurm;
 pub mod table;
 

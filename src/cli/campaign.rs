@@ -2,13 +2,11 @@
 //! run one array task, count what is done, merge the results.
 
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
-use rayon::prelude::*;
 
 use hfta::campaign::job::{self, Status};
+use hfta::campaign::pool;
 use hfta::campaign::slurm::{self, SlurmOptions};
 use hfta::campaign::{Campaign, table};
 
@@ -126,11 +124,7 @@ pub fn run(a: CampaignArgs) -> anyhow::Result<()> {
 
 fn run_local(r: &RunArgs) -> anyhow::Result<()> {
     let c = r.folder.load()?;
-    let pending: Vec<&hfta::campaign::Job> = c
-        .jobs
-        .iter()
-        .filter(|j| job::pending(&c, j, r.retry_failed))
-        .collect();
+    let pending = pool::pending(&c, r.retry_failed);
     let workers = r
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -142,37 +136,18 @@ fn run_local(r: &RunArgs) -> anyhow::Result<()> {
         pending.len(),
         c.dir.display()
     );
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // Ctrl-C: no new job starts; those running finish and write their results.
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(workers)
-        .build()
-        .context("starting the job pool")?;
+    let stop = pool::stop_on_ctrl_c();
     let bar = super::progress::bar(pending.len() as u64, "jobs");
-    let errors = std::sync::Mutex::new(Vec::new());
-    let terrains = job::Terrains::default();
-    pool.install(|| {
-        pending.par_iter().for_each(|j| {
-            if stop.load(Ordering::SeqCst) {
-                return;
-            }
-            match job::run(&c, j, &terrains) {
-                Ok(res) if bar.is_hidden() => println!("{}", line(&res)),
-                Ok(res) => bar.println(line(&res)),
-                Err(e) => errors
-                    .lock()
-                    .expect("no panics hold it")
-                    .push(format!("{}: {e}", c.result_path(j).display())),
-            }
-            bar.inc(1);
-        })
-    });
+    let run = pool::run(&c, &pending, workers, &stop, &|res| {
+        if bar.is_hidden() {
+            println!("{}", line(res));
+        } else {
+            bar.println(line(res));
+        }
+        bar.inc(1);
+    })
+    .context("starting the job pool")?;
     bar.finish_and_clear();
-    let errors = errors.into_inner().expect("no panics hold it");
     let n = table::counts(&c);
     println!(
         "{} done, {} failed, {} pending",
@@ -181,11 +156,11 @@ fn run_local(r: &RunArgs) -> anyhow::Result<()> {
         n.pending
     );
     anyhow::ensure!(
-        errors.is_empty(),
+        run.write_errors.is_empty(),
         "cannot write results: {}",
-        errors.join("; ")
+        run.write_errors.join("; ")
     );
-    if stop.load(Ordering::SeqCst) {
+    if run.interrupted {
         anyhow::bail!(
             "interrupted: {} jobs pending; run the same command again to resume",
             n.pending

@@ -5,7 +5,8 @@ use std::str::FromStr;
 use anyhow::Context;
 
 use hfta::terrain::Terrain;
-use hfta::terrain::maps::{self, GoodnessParams, Maps, TriageThresholds};
+use hfta::terrain::maps::{GoodnessParams, Maps, TriageThresholds};
+use hfta::terrain::open::{MapOptions, TerrainSource};
 
 /// A world point given as `X,Y` in metres.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -61,43 +62,68 @@ fn window(s: &str) -> Result<[f64; 4], String> {
     }
 }
 
-/// Terrain and map options.
+/// Where the terrain comes from: every command that takes a terrain flattens these.
 #[derive(clap::Args, Debug, Clone)]
 pub struct TerrainArgs {
     /// Terrain manifest path, or the name of a shipped terrain (see `terrains/`).
     pub terrain: String,
-    /// Triage thresholds: `pct:LO,HI` (percentiles; the thesis's 20,80) or `abs:LO,HI`.
-    /// Default: the manifest's `triage`, else pct:20,80.
-    #[arg(long)]
-    pub triage: Option<TriageThresholds>,
     /// Cut a DEM terrain to `X0,Y0,X1,Y1` before resampling, in the DEM's own coordinates
     /// (easting/northing or lon/lat with GeoKeys, else the file's metres).
     #[arg(long, value_parser = window, allow_hyphen_values = true)]
     pub window: Option<[f64; 4]>,
+}
+
+/// How the goodness and triage maps are made: every command that computes maps flattens these.
+#[derive(clap::Args, Debug, Clone)]
+pub struct MapsArgs {
+    /// Triage thresholds: `pct:LO,HI` (percentiles; the thesis's 20,80) or `abs:LO,HI`.
+    /// Default: the manifest's `triage`, else pct:20,80.
+    #[arg(long)]
+    pub triage: Option<TriageThresholds>,
     /// Half-width of the square plane-fit window behind the goodness map, metres.
     #[arg(long, value_parser = super::numbers::positive::<f32>(1e6), default_value_t = 0.4)]
     pub footprint_m: f32,
 }
 
 impl TerrainArgs {
-    /// The goodness-map knobs these options set: every command builds its maps with them.
-    pub fn goodness(&self) -> GoodnessParams {
-        GoodnessParams {
-            footprint_radius_m: self.footprint_m,
-            ..Default::default()
+    /// The terrain these options name, with the soil override `soil` (`--soil` of the
+    /// commands that roll out).
+    pub fn source(&self, soil: Option<&str>) -> TerrainSource {
+        TerrainSource {
+            spec: self.terrain.clone(),
+            window: self.window,
+            soil: soil.map(str::to_string),
         }
     }
 
-    /// Load the terrain and compute its maps, reporting time on stderr.
-    pub fn load(&self) -> anyhow::Result<(Terrain, Maps)> {
-        let t0 = std::time::Instant::now();
-        let t = Terrain::load_window(&self.terrain, self.window)
-            .with_context(|| format!("loading terrain `{}`", self.terrain))?;
-        for n in t.notes(self.footprint_m) {
-            eprintln!("terrain {}: {n}", t.name);
+    /// Open the terrain (`footprint_m`: the goodness map's, where the command makes maps),
+    /// printing its notes on stderr.
+    pub fn open(&self, soil: Option<&str>, footprint_m: Option<f32>) -> anyhow::Result<Terrain> {
+        let o = self.source(soil).open(footprint_m)?;
+        for n in &o.notes {
+            eprintln!("terrain {}: {n}", o.terrain.name);
         }
-        let m = maps::compute(&t, &self.goodness(), self.triage.unwrap_or(t.triage))
-            .map_err(|e| anyhow::anyhow!("--footprint-m / goodness: {e}"))?;
+        Ok(o.terrain)
+    }
+}
+
+impl MapsArgs {
+    /// The map options these set.
+    pub fn options(&self) -> MapOptions {
+        MapOptions {
+            triage: self.triage,
+            goodness: GoodnessParams {
+                footprint_radius_m: self.footprint_m,
+                ..Default::default()
+            },
+        }
+    }
+
+    /// Open `terrain` and compute its maps, reporting time on stderr (`map`, `path`).
+    pub fn open_with_maps(&self, terrain: &TerrainArgs) -> anyhow::Result<(Terrain, Maps)> {
+        let t0 = std::time::Instant::now();
+        let t = terrain.open(None, Some(self.footprint_m))?;
+        let m = self.options().maps(&t)?;
         eprintln!(
             "terrain {}: {} x {} cells of {} m, {} soil classes; maps in {:.0} ms (triage goodness thresholds {:.3} / {:.3})",
             t.name,
@@ -159,8 +185,12 @@ pub struct RolloutArgs {
     /// Seed of the soil samples.
     #[arg(long, default_value_t = 7)]
     pub soil_seed: u64,
-    /// Adaptive carrot-following (eq. 6) instead of a fixed radius.
-    #[arg(long)]
+    /// The follower's law: `carrot` (fixed radius, eq. 5) or `adaptive` (radius alpha |v|,
+    /// eq. 6).
+    #[arg(long, value_enum, default_value_t = Law::Carrot)]
+    pub law: Law,
+    /// Shorthand for `--law adaptive`.
+    #[arg(long, conflicts_with = "law")]
     pub adaptive: bool,
     /// Replace every cell's soil by this class (for example the yard "on wood").
     #[arg(long)]
@@ -195,7 +225,7 @@ impl BackendArgs {
 
 use hfta::rollout::cost::{CostWeights, RankBy};
 use hfta::rollout::{Batch, BatchSpec, RolloutResult, Rover};
-use hfta::terrain::SoilLibrary;
+use hfta::control::follower::Law;
 
 impl RolloutArgs {
     /// The rover asked for, else rocky8.
@@ -207,13 +237,18 @@ impl RolloutArgs {
     pub fn rover_or(&self, default: &str) -> anyhow::Result<Rover> {
         Ok(Rover::load(self.rover.as_deref().unwrap_or(default))?)
     }
+    /// The law asked for (`--law`, or `--adaptive`).
+    pub fn law(&self) -> Law {
+        if self.adaptive { Law::Adaptive } else { self.law }
+    }
+    /// The batch settings these options set.
     pub fn spec(&self) -> BatchSpec {
         BatchSpec {
             dt: self.dt,
             soil_samples: self.soil_samples,
             soil_seed: self.soil_seed,
             spacing_m: 0.0,
-            adaptive: self.adaptive,
+            law: self.law(),
         }
     }
     /// The HFTA weights (`--energy-weight` is in 0..1 by its parser).
@@ -222,9 +257,6 @@ impl RolloutArgs {
             energy: self.energy_weight,
             path_error: 1.0 - self.energy_weight,
         }
-    }
-    pub fn apply_soil(&self, t: Terrain) -> anyhow::Result<Terrain> {
-        apply_soil(self.soil.as_deref(), t)
     }
     /// Run a batch on the chosen backend; returns the results and the backend's description.
     pub fn run(&self, batch: &Batch) -> anyhow::Result<(Vec<RolloutResult>, String)> {
@@ -235,17 +267,4 @@ impl RolloutArgs {
     pub fn backend(&self) -> anyhow::Result<Backend> {
         self.backend.select()
     }
-}
-
-/// `--soil NAME`: every cell of `t` gets that soil of the built-in library (`None`: as it is).
-pub fn apply_soil(soil: Option<&str>, t: Terrain) -> anyhow::Result<Terrain> {
-    let Some(name) = soil else { return Ok(t) };
-    let lib = SoilLibrary::builtin();
-    let s = lib.get(name).with_context(|| {
-        format!(
-            "--soil: unknown soil `{name}`; known: {}",
-            lib.names().join(", ")
-        )
-    })?;
-    Ok(t.with_uniform_soil(s.clone()))
 }

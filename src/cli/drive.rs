@@ -183,13 +183,7 @@ fn settings(a: &DriveArgs, plan: Option<&PlanFile>) -> anyhow::Result<(Rover, Dr
         (None, Some(p)) => p.rover.clone(),
         (None, None) => Rover::p3at(),
     };
-    let planned_law = plan.map(|p| {
-        if p.adaptive {
-            ControllerKind::Adaptive
-        } else {
-            ControllerKind::Carrot
-        }
-    });
+    let planned_law = plan.map(|p| ControllerKind::from(p.law));
     let controller = a
         .controller
         .or(planned_law)
@@ -207,12 +201,7 @@ fn settings(a: &DriveArgs, plan: Option<&PlanFile>) -> anyhow::Result<(Rover, Dr
         }
     }
     f.check()
-        .map_err(|(field, e)| anyhow::anyhow!("{field} (from the command line): {e}"))?;
-    anyhow::ensure!(
-        f.rate_hz >= 0.5 && f.rate_hz <= 100.0,
-        "--rate-hz: expected 0.5..100, got {}",
-        f.rate_hz
-    );
+        .map_err(|e| anyhow::anyhow!("{e} (from the command line)"))?;
     if let (Some(p), Some(law)) = (plan, planned_law)
         && (p.rover.follower != cfg.follower || law != controller)
     {

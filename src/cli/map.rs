@@ -5,13 +5,15 @@ use std::path::PathBuf;
 use hfta::terrain::maps::Triage;
 use hfta::viz::figures;
 
-use super::common::TerrainArgs;
+use super::common::{MapsArgs, TerrainArgs};
 
 /// Arguments of `hfta map`.
 #[derive(clap::Args, Debug)]
 pub struct MapArgs {
     #[command(flatten)]
     terrain: TerrainArgs,
+    #[command(flatten)]
+    maps: MapsArgs,
     /// Output PNG: shaded heights | goodness | triage, side by side.
     #[arg(long)]
     png: PathBuf,
@@ -20,7 +22,7 @@ pub struct MapArgs {
 }
 
 pub fn run(a: MapArgs) -> anyhow::Result<()> {
-    let (t, m) = a.terrain.load()?;
+    let (t, m) = a.maps.open_with_maps(&a.terrain)?;
     let title = format!(
         "{}: {} x {} cells of {} m",
         t.name, t.height.nx, t.height.ny, t.height.cell_m

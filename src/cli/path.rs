@@ -10,13 +10,15 @@ use hfta::plan::smooth::{QpStatus, SmoothParams};
 use hfta::plan::{self, PlanParams};
 use hfta::viz::figures;
 
-use super::common::{Point, TerrainArgs, write_json};
+use super::common::{MapsArgs, Point, TerrainArgs, write_json};
 
 /// Arguments of `hfta path`.
 #[derive(clap::Args, Debug)]
 pub struct PathArgs {
     #[command(flatten)]
     terrain: TerrainArgs,
+    #[command(flatten)]
+    maps: MapsArgs,
     /// Start `X,Y`, metres.
     #[arg(long, allow_hyphen_values = true)]
     start: Point,
@@ -65,7 +67,7 @@ struct PathOut<'a> {
 }
 
 pub fn run(a: PathArgs) -> anyhow::Result<()> {
-    let (t, m) = a.terrain.load()?;
+    let (t, m) = a.maps.open_with_maps(&a.terrain)?;
     let pp = PlanParams {
         perturb: PerturbParams {
             count: a.candidates.max(1),

@@ -5,16 +5,13 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use hfta::pipeline::{PlanOutcome, PlanRequest};
-use hfta::plan::PlanParams;
-use hfta::plan::perturb::PerturbParams;
-use hfta::plan::smooth::SmoothParams;
-use hfta::refine::{self, IterationStats, RefineParams};
+use hfta::plan_file::PlanFile;
+use hfta::refine::{self, IterationStats, RefineBudget};
 use hfta::rollout::cost::{self, Score};
+use hfta::terrain::open::Coords;
 use hfta::viz::figures;
 
-use hfta::plan_file::{Chosen, PlanFile, Prediction};
-
-use super::common::{Point, RolloutArgs, TerrainArgs};
+use super::common::{MapsArgs, Point, RolloutArgs, TerrainArgs};
 
 /// The plan as GeoJSON, written atomically.
 fn write_geojson(
@@ -42,6 +39,8 @@ fn write_geojson(
 pub struct PlanArgs {
     #[command(flatten)]
     pub terrain: TerrainArgs,
+    #[command(flatten)]
+    pub maps: MapsArgs,
     /// Start `X,Y`, metres.
     #[arg(long, allow_hyphen_values = true)]
     pub start: Point,
@@ -117,36 +116,6 @@ fn picture(a: &PlanArgs, given: &Option<PathBuf>, suffix: &str) -> PathBuf {
     })
 }
 
-/// How --start and --goal are given.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Coords {
-    /// Local metres of the terrain.
-    Local,
-    /// The DEM's own coordinates.
-    Crs,
-}
-
-/// `p` in local metres, from the DEM's coordinates when `coords` says so.
-fn local(
-    t: &hfta::terrain::Terrain,
-    p: &Point,
-    coords: Coords,
-    what: &str,
-) -> anyhow::Result<[f32; 2]> {
-    match coords {
-        Coords::Local => Ok(p.m()),
-        Coords::Crs => {
-            let g = t.georef.as_ref().ok_or_else(|| {
-                anyhow::anyhow!(
-                    "--{what} with --coords crs: terrain `{}` has no coordinate system",
-                    t.name
-                )
-            })?;
-            Ok(g.from_crs(p.0))
-        }
-    }
-}
-
 impl PlanArgs {
     /// `cargo run --release` with no arguments: the hfta-512 workload.
     pub fn demo() -> Self {
@@ -160,68 +129,37 @@ impl PlanArgs {
     }
 }
 
-/// The candidates of iteration 0 and the refinement's knobs, from --candidates, --iterations,
-/// --population, --elites and --budget.
-fn refinement(a: &PlanArgs) -> anyhow::Result<(usize, RefineParams)> {
-    let samples = a.rollout.soil_samples;
-    let (first, population) = match a.budget {
-        Some(b) => {
-            let per = b / (a.iterations * samples);
-            anyhow::ensure!(
-                per >= 2,
-                "--budget {b}: {} iterations x {samples} soil samples leave {per} candidates \
-                 per iteration; expected 2 or more",
-                a.iterations
-            );
-            (per, per)
-        }
-        None => (a.candidates, a.population.unwrap_or(a.candidates)),
-    };
-    let rp = RefineParams {
-        iterations: a.iterations,
-        population,
-        elites: a.elites.unwrap_or(RefineParams::default_elites(population)),
-        seed: a.seed,
-        ..Default::default()
-    };
-    Ok((first, rp))
-}
-
 pub fn run(a: PlanArgs) -> anyhow::Result<()> {
-    let t = hfta::terrain::Terrain::load_window(&a.terrain.terrain, a.terrain.window)
-        .with_context(|| format!("loading terrain `{}`", a.terrain.terrain))?;
-    let t = a.rollout.apply_soil(t)?;
-    if let Some(g) = &t.georef {
-        eprintln!("terrain {}: {}", t.name, g.describe(t.height.extent_w()));
-    }
-    for n in t.notes(a.terrain.footprint_m) {
-        eprintln!("terrain {}: {n}", t.name);
-    }
+    let t = a.terrain.open(a.rollout.soil.as_deref(), Some(a.maps.footprint_m))?;
     anyhow::ensure!(
         a.geojson.is_none() || t.georef.is_some(),
         "--geojson: terrain `{}` has no coordinate system (GeoJSON needs a GeoTIFF with GeoKeys)",
         t.name
     );
-    let (first, rp) = refinement(&a)?;
-    let req = PlanRequest {
-        start: local(&t, &a.start, a.coords, "start")?,
-        goal: local(&t, &a.goal, a.coords, "goal")?,
-        plan: PlanParams {
-            perturb: PerturbParams {
-                count: first,
-                seed: a.seed,
-                ..Default::default()
-            },
-            smooth: (!a.no_smooth).then(SmoothParams::default),
-            ..Default::default()
-        },
-        batch: a.rollout.spec(),
-        rover: a.rollout.rover()?,
-        weights: a.rollout.weights(),
-        rank_by: a.rollout.rank_by,
-        triage: a.terrain.triage,
-        goodness: a.terrain.goodness(),
+    let budget = RefineBudget {
+        candidates: a.candidates,
+        iterations: a.iterations,
+        population: a.population,
+        elites: a.elites,
+        budget: a.budget,
+        seed: a.seed,
     };
+    let (first, rp) = budget.resolve(a.rollout.soil_samples)?;
+    let point = |p: &Point, what: &str| {
+        t.local_point(p.0, a.coords)
+            .with_context(|| format!("--{what} with --coords crs"))
+    };
+    let maps = a.maps.options();
+    let req = PlanRequest::new(point(&a.start, "start")?, point(&a.goal, "goal")?)
+        .candidates(first)
+        .seed(a.seed)
+        .smooth(!a.no_smooth)
+        .batch(a.rollout.spec())
+        .rover(a.rollout.rover()?)
+        .weights(a.rollout.weights())
+        .rank_by(a.rollout.rank_by)
+        .triage(maps.triage)
+        .goodness(maps.goodness);
     eprintln!(
         "planning on {} ({} x {} cells), {} candidates x {} soil samples, rover {}",
         t.name,
@@ -292,14 +230,8 @@ fn report(
             failed
         );
     }
-    let best = &out.scores[0];
-    let chosen_pts = out.batch.path_points(best.candidate);
-    anyhow::ensure!(
-        best.p_fail < 1.0,
-        "every candidate failed (best: {} {}); nothing to drive",
-        best.name,
-        best.outcome.name()
-    );
+    let file = PlanFile::from_outcome(t, req, out, iterations)?;
+    let best = out.chosen()?;
     println!(
         "chosen: {} ({}, {:.1} J, {:.2} m*s)",
         best.name,
@@ -307,37 +239,13 @@ fn report(
         best.energy_j,
         best.path_error_ms
     );
-    let file = PlanFile {
-        terrain: t.name.clone(),
-        rover: req.rover.clone(),
-        adaptive: req.batch.adaptive,
-        dt_s: req.batch.dt,
-        start: req.start,
-        goal: req.goal,
-        backend: out.backend.clone(),
-        chosen: Chosen {
-            candidate: best.candidate,
-            name: best.name.clone(),
-            points: chosen_pts.to_vec(),
-            predicted: Prediction::from(best),
-        },
-        times: out.times,
-        throughput: out.throughput,
-        dstar: out.planned.dstar.clone(),
-        ranking: out.scores.clone(),
-        refinement: iterations,
-        crs: t.georef.as_ref().map(|g| hfta::plan_file::ChosenInCrs {
-            georef: g.clone(),
-            points: chosen_pts.iter().map(|&p| g.to_crs(p)).collect(),
-        }),
-    };
     file.write(&a.out)
         .with_context(|| format!("{}: cannot write", a.out.display()))?;
     println!("wrote {}", a.out.display());
     if let Some(g) = &a.geojson {
         write_geojson(g, t, out)?;
     }
-    plan_picture(a, t, req, out, chosen_pts)?;
+    plan_picture(a, t, req, out, &file.chosen.points)?;
     // Power against time of the chosen path, nominal soil.
     let (_, trace) = out.batch.trace(best.candidate * out.batch.n_samples);
     let t_s: Vec<f32> = trace.iter().map(|p| p.t).collect();

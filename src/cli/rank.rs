@@ -9,13 +9,14 @@ use hfta::path::PathsFile;
 use hfta::rollout::cost::{self, CostWeights, RankBy, Score};
 use hfta::rollout::{Batch, BatchSpec, RolloutResult};
 
-use super::common::{RolloutArgs, write_json};
+use super::common::{RolloutArgs, TerrainArgs, write_json};
 
 /// Arguments of `hfta rank`.
 #[derive(clap::Args, Debug)]
 pub struct RankArgs {
-    /// Terrain manifest path, or the name of a shipped terrain (rollouts need no maps).
-    terrain: String,
+    /// The terrain (rollouts need no maps).
+    #[command(flatten)]
+    terrain: TerrainArgs,
     /// Paths JSON (`{"paths": [{"name", "points"}]}` or the output of `hfta path`); default:
     /// the terrain's own paths.
     #[arg(long)]
@@ -55,9 +56,7 @@ pub struct RankOut<'a> {
 }
 
 pub fn run(a: RankArgs) -> anyhow::Result<()> {
-    let t = hfta::terrain::Terrain::load(&a.terrain)
-        .with_context(|| format!("loading terrain `{}`", a.terrain))?;
-    let t = a.rollout.apply_soil(t)?;
+    let t = a.terrain.open(a.rollout.soil.as_deref(), None)?;
     let paths = match &a.paths {
         Some(p) => PathsFile::load(p)?.paths,
         None => t.paths.clone(),

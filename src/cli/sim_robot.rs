@@ -10,10 +10,9 @@ use anyhow::Context;
 
 use hfta::plan_file::PlanFile;
 use hfta::rollout::Rover;
-use hfta::terrain::Terrain;
+use hfta::terrain::open::TerrainSource;
 use hfta::yard::sim::{SimConfig, SimRobot, say};
 
-use super::common::apply_soil;
 
 /// Arguments of `hfta sim-robot`.
 #[derive(clap::Args, Debug)]
@@ -101,7 +100,7 @@ pub(super) fn parse_size(s: &str, what: &str) -> anyhow::Result<(u32, u32)> {
 }
 
 /// Start the synthetic overhead camera: render at `hz`, stream to clients, optionally record.
-fn start_camera(a: &SimArgs, t: &Terrain, robot: Arc<SimRobot>) -> anyhow::Result<()> {
+fn start_camera(a: &SimArgs, t: &hfta::terrain::Terrain, robot: Arc<SimRobot>) -> anyhow::Result<()> {
     use hfta::vision::camera_model::CameraModel;
     use hfta::vision::camera_server::{self, Recorder};
     use hfta::vision::config::DotLayout;
@@ -145,10 +144,12 @@ fn start_camera(a: &SimArgs, t: &Terrain, robot: Arc<SimRobot>) -> anyhow::Resul
 }
 
 pub fn run(a: SimArgs) -> anyhow::Result<()> {
-    let t = apply_soil(
-        a.soil.as_deref(),
-        Terrain::load(&a.terrain).with_context(|| format!("loading terrain `{}`", a.terrain))?,
-    )?;
+    let t = TerrainSource {
+        soil: a.soil.clone(),
+        ..TerrainSource::named(&a.terrain)
+    }
+    .open(None)?
+    .terrain;
     let plan = a.at_plan.as_deref().map(PlanFile::read).transpose()?;
     let face = hfta::path::start_pose;
     let start = match (&a.start, &a.at_path) {

@@ -7,19 +7,19 @@ use anyhow::Context;
 
 use hfta::control::ControllerKind;
 use hfta::pipeline::{self, PlanRequest};
-use hfta::plan::PlanParams;
-use hfta::plan::perturb::PerturbParams;
 use hfta::yard::drive::DriveConfig;
 use hfta::yard::sim::SimConfig;
 use hfta::yard::validate;
 
-use super::common::{Point, RolloutArgs, TerrainArgs, write_json};
+use super::common::{MapsArgs, Point, RolloutArgs, TerrainArgs, write_json};
 
 /// Arguments of `hfta validate`.
 #[derive(clap::Args, Debug)]
 pub struct ValidateArgs {
     #[command(flatten)]
     terrain: TerrainArgs,
+    #[command(flatten)]
+    maps: MapsArgs,
     /// Start `X,Y`, metres.
     #[arg(long, allow_hyphen_values = true)]
     start: Point,
@@ -49,34 +49,23 @@ pub struct ValidateArgs {
 }
 
 pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
-    let t = a.rollout.apply_soil(
-        hfta::terrain::Terrain::load(&a.terrain.terrain)
-            .with_context(|| format!("loading terrain `{}`", a.terrain.terrain))?,
-    )?;
+    let t = a.terrain.open(a.rollout.soil.as_deref(), Some(a.maps.footprint_m))?;
     let rover = a.rollout.rover_or("p3at")?;
     anyhow::ensure!(
         rover.steering == hfta::rollout::Steering::Skid,
         "--rover: the simulated robot is a skid-steered Pioneer; `{}` steers every wheel (give p3at or a TOML with base = \"p3at\")",
         rover.name
     );
-    let req = PlanRequest {
-        start: a.start.m(),
-        goal: a.goal.m(),
-        plan: PlanParams {
-            perturb: PerturbParams {
-                count: a.candidates.max(2),
-                seed: a.seed,
-                ..Default::default()
-            },
-            ..Default::default()
-        },
-        batch: a.rollout.spec(),
-        rover: rover.clone(),
-        weights: a.rollout.weights(),
-        rank_by: a.rollout.rank_by,
-        triage: a.terrain.triage,
-        goodness: a.terrain.goodness(),
-    };
+    let maps = a.maps.options();
+    let req = PlanRequest::new(a.start.m(), a.goal.m())
+        .candidates(a.candidates.max(2))
+        .seed(a.seed)
+        .batch(a.rollout.spec())
+        .rover(rover.clone())
+        .weights(a.rollout.weights())
+        .rank_by(a.rollout.rank_by)
+        .triage(maps.triage)
+        .goodness(maps.goodness);
     anyhow::ensure!(
         req.batch.soil_samples == 1,
         "--soil-samples: validation drives the nominal soil; expected 1"
@@ -89,11 +78,7 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         "only {} candidate(s) succeeded in the rollouts; nothing to compare",
         picks.len()
     );
-    let controller = if req.batch.adaptive {
-        ControllerKind::Adaptive
-    } else {
-        ControllerKind::Carrot
-    };
+    let controller = ControllerKind::from(req.batch.law);
     let cfg = DriveConfig::for_rover(&rover, controller);
     let sim = SimConfig {
         command_delay_ms: a.command_delay_ms,

@@ -8,6 +8,51 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The follower's law: how the carrot radius is chosen. One type for the rollouts' batch, the
+/// plan file and the drive.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Law {
+    /// Fixed-radius carrot following (thesis eq. 5).
+    #[default]
+    Carrot,
+    /// Adaptive carrot following, radius alpha |v| clamped (eq. 6).
+    Adaptive,
+}
+
+impl Law {
+    /// Short name, as the command line and the files spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Carrot => "carrot",
+            Self::Adaptive => "adaptive",
+        }
+    }
+}
+
+/// A follower setting out of range: the setting (as a rover file names it) and what was
+/// expected.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field}: expected {expected}")]
+pub struct SettingError {
+    /// The setting, e.g. `follower.rate_hz`.
+    pub field: &'static str,
+    /// What was expected, with the value given.
+    pub expected: String,
+}
+
+impl SettingError {
+    fn new(field: &'static str, expected: String) -> Self {
+        Self { field, expected }
+    }
+}
+
+/// The slowest and fastest control loops the follower accepts, Hz: below 0.5 Hz a command
+/// holds for seconds; above 100 Hz no pose source of the yard keeps up.
+pub const RATE_RANGE_HZ: (f32, f32) = (0.5, 100.0);
+
 /// The follower's settings (a rover file's `[follower]` table).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -49,20 +94,21 @@ impl FollowerConfig {
         self.command_latency_s + self.sensing_latency_s
     }
 
-    /// Check ranges; `field` errors name the setting.
-    pub fn check(&self) -> Result<(), (&'static str, String)> {
+    /// Check ranges (the control rate within [`RATE_RANGE_HZ`] among them); errors name the
+    /// setting. The one check of these settings, for the rollouts and the drive alike.
+    pub fn check(&self) -> Result<(), SettingError> {
         let pos = |v: f32, f: &'static str| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err((f, format!("a positive number, got {v}")))
+                Err(SettingError::new(f, format!("a positive number, got {v}")))
             }
         };
         let non_neg = |v: f32, f: &'static str| {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
             } else {
-                Err((f, format!("a number >= 0, got {v}")))
+                Err(SettingError::new(f, format!("a number >= 0, got {v}")))
             }
         };
         pos(self.carrot_radius_m, "follower.carrot_radius_m")?;
@@ -76,8 +122,15 @@ impl FollowerConfig {
         non_neg(self.adaptive_alpha_s, "follower.adaptive_alpha_s")?;
         non_neg(self.command_latency_s, "follower.command_latency_s")?;
         non_neg(self.sensing_latency_s, "follower.sensing_latency_s")?;
+        let (lo, hi) = RATE_RANGE_HZ;
+        if !(self.rate_hz >= lo && self.rate_hz <= hi) {
+            return Err(SettingError::new(
+                "follower.rate_hz",
+                format!("a control rate of {lo} to {hi} Hz, got {}", self.rate_hz),
+            ));
+        }
         if self.carrot_min_m > self.carrot_max_m {
-            return Err((
+            return Err(SettingError::new(
                 "follower.carrot_min_m",
                 format!(
                     "at most carrot_max_m ({}), got {}",
@@ -114,22 +167,33 @@ pub struct Gains {
     pub search_window: u32,
 }
 
+/// The follower a rover drives with under one law: built once by `Rover::follower_setup`, for
+/// the rollouts and the drive alike.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FollowerSetup {
+    /// The law.
+    pub law: Law,
+    /// The kernels' constants (alpha 0 for the fixed carrot).
+    pub gains: Gains,
+    /// The control loop's timing in rollout steps.
+    pub timing: Timing,
+}
+
 /// Segments searched for the nearest one (the last achieved waypoint) at each sensing.
 pub const NEAR_WINDOW: u32 = 4;
 
 impl Gains {
-    /// The constants of `cfg` with the adaptive law on or off, for a rover whose yaw-rate
-    /// command tops out at `max_yaw_rate_rps`, on a path resampled at `spacing_m`.
-    pub fn new(
-        cfg: &FollowerConfig,
-        adaptive: bool,
-        max_yaw_rate_rps: f32,
-        spacing_m: f32,
-    ) -> Self {
+    /// The constants of `cfg` under `law`, for a rover whose yaw-rate command tops out at
+    /// `max_yaw_rate_rps`, on a path resampled at `spacing_m`. Callers outside this module go
+    /// through `Rover::follower_setup`, which checks the settings first.
+    pub fn new(cfg: &FollowerConfig, law: Law, max_yaw_rate_rps: f32, spacing_m: f32) -> Self {
         let reach = cfg.carrot_radius_m.max(cfg.carrot_max_m);
         Self {
             carrot_radius_m: cfg.carrot_radius_m,
-            adaptive_alpha_s: if adaptive { cfg.adaptive_alpha_s } else { 0.0 },
+            adaptive_alpha_s: match law {
+                Law::Carrot => 0.0,
+                Law::Adaptive => cfg.adaptive_alpha_s,
+            },
             carrot_min_m: cfg.carrot_min_m,
             carrot_max_m: cfg.carrot_max_m,
             heading_gain: cfg.heading_gain,
@@ -340,10 +404,10 @@ pub const COMMAND_QUEUE: usize = 8;
 impl Timing {
     /// The timing of `cfg` at step `dt`; an error names the setting when the rate is faster
     /// than the step or the latency would need more than [`COMMAND_QUEUE`] commands in flight.
-    pub fn new(cfg: &FollowerConfig, dt: f32) -> Result<Self, (&'static str, String)> {
+    pub fn new(cfg: &FollowerConfig, dt: f32) -> Result<Self, SettingError> {
         let period_steps = (1.0 / (cfg.rate_hz as f64 * dt as f64)) as f32;
         if !(period_steps >= 0.999) {
-            return Err((
+            return Err(SettingError::new(
                 "follower.rate_hz",
                 format!(
                     "at most 1/dt = {:.0} Hz (one command per step), got {}",
@@ -360,7 +424,7 @@ impl Timing {
         let latency_steps = (cfg.latency_s() as f64 / dt as f64).round() as u32;
         let in_flight = latency_steps.div_ceil(period_steps.floor() as u32) + 1;
         if in_flight as usize > COMMAND_QUEUE {
-            return Err((
+            return Err(SettingError::new(
                 "follower.command_latency_s",
                 format!(
                     "command plus sensing latency of at most {} control periods, got {:.3} s at {} Hz",
@@ -426,7 +490,7 @@ mod tests {
 
     #[test]
     fn the_carrot_lies_on_the_circle_ahead_and_the_error_is_the_offset() {
-        let g = Gains::new(&cfg(), false, 3.0, 0.1);
+        let g = Gains::new(&cfg(), Law::Carrot, 3.0, 0.1);
         let path = line(51, 0.1);
         let mut wp = 0;
         // 0.3 m to the side of the x axis at x = 1.0: the circle of 0.5 m meets the axis at
@@ -455,17 +519,17 @@ mod tests {
 
     #[test]
     fn adaptive_radius_follows_speed_within_its_clamp() {
-        let g = Gains::new(&cfg(), true, 3.0, 0.1);
+        let g = Gains::new(&cfg(), Law::Adaptive, 3.0, 0.1);
         assert!((radius(&g, 0.25) - 0.5).abs() < 1e-6);
         assert_eq!(radius(&g, 0.01), 0.2);
         assert_eq!(radius(&g, -1.0), 0.8);
-        let fixed = Gains::new(&cfg(), false, 3.0, 0.1);
+        let fixed = Gains::new(&cfg(), Law::Carrot, 3.0, 0.1);
         assert_eq!(radius(&fixed, 0.3), 0.5);
     }
 
     #[test]
     fn the_speed_schedule_slows_for_heading_error_and_near_the_goal() {
-        let g = Gains::new(&cfg(), false, 1.0, 0.1);
+        let g = Gains::new(&cfg(), Law::Carrot, 1.0, 0.1);
         // Straight ahead, far from the goal: cruise, no turn.
         let (v, w, d) = body_command(&g, [0.0, 0.0, 0.0], [1.0, 0.0], [10.0, 0.0]);
         assert_eq!((v, w, d), (0.3, 0.0, 10.0));
@@ -481,7 +545,7 @@ mod tests {
 
     #[test]
     fn arrival_needs_the_last_segment_and_the_tolerance() {
-        let g = Gains::new(&cfg(), false, 1.0, 0.1);
+        let g = Gains::new(&cfg(), Law::Carrot, 1.0, 0.1);
         assert!(arrived(&g, 9, 11, 0.05));
         assert!(!arrived(&g, 9, 11, 0.15));
         // A loop back to the start: near the goal but not yet on the last segment.
@@ -507,7 +571,7 @@ mod tests {
             ..cfg()
         };
         assert_eq!(
-            Timing::new(&too_fast, 0.02).unwrap_err().0,
+            Timing::new(&too_fast, 0.02).unwrap_err().field,
             "follower.rate_hz"
         );
         let too_late = FollowerConfig {
@@ -515,7 +579,7 @@ mod tests {
             ..cfg()
         };
         assert_eq!(
-            Timing::new(&too_late, 0.02).unwrap_err().0,
+            Timing::new(&too_late, 0.02).unwrap_err().field,
             "follower.command_latency_s"
         );
     }

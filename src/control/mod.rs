@@ -22,6 +22,26 @@ pub enum ControllerKind {
     Human,
 }
 
+impl From<follower::Law> for ControllerKind {
+    fn from(law: follower::Law) -> Self {
+        match law {
+            follower::Law::Carrot => Self::Carrot,
+            follower::Law::Adaptive => Self::Adaptive,
+        }
+    }
+}
+
+impl ControllerKind {
+    /// The follower's law this controller drives by; `None` for the network and the human.
+    pub fn law(self) -> Option<follower::Law> {
+        match self {
+            Self::Carrot => Some(follower::Law::Carrot),
+            Self::Adaptive => Some(follower::Law::Adaptive),
+            Self::Neural | Self::Human => None,
+        }
+    }
+}
+
 /// What a controller knows at one cycle: the follower's reading of the sensed pose against the
 /// path (the carrot, the body command of its speed schedule, the stop rule) and the slip over
 /// the slip window (eq. 4).

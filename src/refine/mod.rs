@@ -24,12 +24,14 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
 use crate::path::NamedPath;
-use crate::pipeline::{PipelineError, PlanOutcome, PlanRequest, Throughput};
+use crate::pipeline::{PipelineError, PlanOutcome, PlanRequest, Throughput, candidate_name};
 use crate::plan::perturb::{self, Shape};
 use crate::rollout::backend::Backend;
-use crate::rollout::cost::{self, RankBy, Score};
-use crate::rollout::{Batch, RolloutResult};
+use crate::rollout::cost::{self, RankBy};
+use crate::rollout::{Batch, Plant, RolloutResult};
 use crate::terrain::Terrain;
 
 /// Knobs of the refinement.
@@ -68,9 +70,9 @@ pub struct IterationStats {
     pub rollouts: usize,
     /// Candidates so far.
     pub candidates: usize,
-    /// Best ranking key so far (mean cost, CVaR 0.9 or failure probability).
+    /// Best cost so far (the statistic ranked on: CVaR 0.9 for `cvar`, else the mean).
     pub best: f32,
-    /// Mean key of the elites after this iteration.
+    /// Mean cost of the elites after this iteration.
     pub elite_mean: f32,
     /// Mean of the elites this iteration's distribution was fitted to (none for iteration 0
     /// and where none beat the base path; modes, then detour), m.
@@ -91,9 +93,72 @@ pub fn plan(
     backend: &mut Backend,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<(PlanOutcome, Vec<IterationStats>), PipelineError> {
+    plan_on(t, None, req, rp, backend, progress)
+}
+
+/// [`plan`] on a plant already built for the request ([`crate::pipeline::plan_on`]).
+pub fn plan_on(
+    t: &Terrain,
+    plant: Option<Arc<Plant>>,
+    req: &PlanRequest,
+    rp: &RefineParams,
+    backend: &mut Backend,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<(PlanOutcome, Vec<IterationStats>), PipelineError> {
     rp.check(req.plan.perturb.count, req.batch.soil_samples)?;
-    let out = crate::pipeline::plan(t, req, backend, progress)?;
-    refine(t, req, rp, out, backend, progress)
+    let out = crate::pipeline::plan_on(t, plant, req, backend, progress)?;
+    refine(req, rp, out, backend, progress)
+}
+
+/// What a user asks a refined plan to spend: candidates of the one-shot plan, iterations,
+/// and optionally the population, the elites, or a budget of rollouts in all split evenly
+/// over the iterations (which then sets the candidates and the population).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RefineBudget {
+    /// One-shot candidates.
+    pub candidates: usize,
+    /// Iterations, the one-shot plan included.
+    pub iterations: usize,
+    /// Candidates per refining iteration (default: `candidates`).
+    pub population: Option<usize>,
+    /// Elites (default: [`RefineParams::default_elites`]).
+    pub elites: Option<usize>,
+    /// Rollouts in all.
+    pub budget: Option<usize>,
+    /// Seed of the draws.
+    pub seed: u64,
+}
+
+impl RefineBudget {
+    /// The one-shot candidates and the refinement's knobs, for `samples` soil samples per
+    /// candidate.
+    pub fn resolve(&self, samples: usize) -> Result<(usize, RefineParams), crate::plan::PlanError> {
+        let (first, population) = match self.budget {
+            Some(b) => {
+                let per = b / (self.iterations.max(1) * samples.max(1));
+                if per < 2 {
+                    return Err(crate::plan::PlanError::Setting {
+                        field: "budget",
+                        expected: format!(
+                            "2 or more candidates per iteration; a budget of {b} over {} \
+                             iterations x {samples} soil samples leaves {per}",
+                            self.iterations
+                        ),
+                    });
+                }
+                (per, per)
+            }
+            None => (self.candidates, self.population.unwrap_or(self.candidates)),
+        };
+        let rp = RefineParams {
+            iterations: self.iterations,
+            population,
+            elites: self.elites.unwrap_or(RefineParams::default_elites(population)),
+            seed: self.seed,
+            ..Default::default()
+        };
+        Ok((first, rp))
+    }
 }
 
 impl RefineParams {
@@ -142,25 +207,18 @@ impl RefineParams {
     }
 }
 
-/// The key a candidate ranks on, lower is better.
-pub fn key(s: &Score, by: RankBy) -> f32 {
-    match by {
-        RankBy::Mean => s.cost_mean,
-        RankBy::Cvar => s.cost_cvar90,
-        RankBy::Pfail => s.p_fail + 1e-3 * s.cost_mean,
-    }
-}
-
 /// Refine `out` (the one-shot plan of `req`) by `rp`; returns the plan over every candidate
-/// rolled out, ranked with iteration 0's references, and the figures of each iteration.
+/// rolled out, ranked with iteration 0's references, and the figures of each iteration. Every
+/// iteration's batch is built on the one-shot plan's plant and appended to `out.batch`, so
+/// the outcome's batch holds every candidate in the order of its results.
 pub fn refine(
-    t: &Terrain,
     req: &PlanRequest,
     rp: &RefineParams,
     mut out: PlanOutcome,
     backend: &mut Backend,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<(PlanOutcome, Vec<IterationStats>), PipelineError> {
+    let t_refine = Instant::now();
     let samples = req.batch.soil_samples;
     let refs = cost::references(&out.results);
     let mut names: Vec<String> = out.scores.iter().map(|_| String::new()).collect();
@@ -193,21 +251,28 @@ pub fn refine(
         let made = out.planned.space.paths(&shapes);
         out.times.planning_s += t0.elapsed().as_secs_f64();
         let first = names.len();
-        let named = NamedPath::numbered(&format!("it{it}.cand"), first, &made.paths);
+        let named: Vec<NamedPath> = (first..)
+            .zip(&made.paths)
+            .map(|(k, p)| NamedPath {
+                name: candidate_name(it, k),
+                points: p.clone(),
+            })
+            .collect();
         let t0 = Instant::now();
-        let batch = Batch::new(t, &req.rover, &named, &req.batch)?;
+        let batch = Batch::on(&out.batch.plant, &named)?;
         out.times.batch_s += t0.elapsed().as_secs_f64();
         let t0 = Instant::now();
         let (results, _) = backend.run(&batch, &mut |d, n| progress("rollouts", d, n))?;
         out.times.rollout_s += t0.elapsed().as_secs_f64();
         names.extend(named.into_iter().map(|n| n.name));
+        out.batch.append(batch);
         out.results.extend(results);
         out.planned.candidates.extend(made.paths);
         out.planned.qp_status.extend(made.qp_status);
         out.planned.shapes.extend(made.shapes);
-        let before = key(&out.scores[0], req.rank_by);
+        let before = out.scores[0].key(req.rank_by);
         out.scores = rank(&out.results, &names);
-        let after = key(&out.scores[0], req.rank_by);
+        let after = out.scores[0].key(req.rank_by);
         stats.push(iteration_stats(
             it,
             &out,
@@ -217,7 +282,7 @@ pub fn refine(
             from_prior,
         ));
         progress("refinement", it + 1, rp.iterations);
-        stall = if before - after < rp.tolerance {
+        stall = if !after.improves_on(&before, rp.tolerance) {
             stall + 1
         } else {
             0
@@ -226,25 +291,8 @@ pub fn refine(
             break;
         }
     }
-    // One batch over every candidate, for what reads the plan afterwards (the chosen path's
-    // trace, the plan file); its jobs are in the order of `results`.
-    let named: Vec<NamedPath> = out
-        .planned
-        .candidates
-        .iter()
-        .zip(&names)
-        .map(|(p, n)| NamedPath {
-            name: n.clone(),
-            points: p.clone(),
-        })
-        .collect();
-    out.batch = Batch::new(t, &req.rover, &named, &req.batch)?;
     out.throughput = Throughput::of(&out.batch, &out.results, out.times.rollout_s);
-    out.times.total_s = out.times.maps_s
-        + out.times.planning_s
-        + out.times.batch_s
-        + out.times.rollout_s
-        + out.times.rank_s;
+    out.times.total_s += t_refine.elapsed().as_secs_f64();
     Ok((out, stats))
 }
 
@@ -257,12 +305,12 @@ fn iteration_stats(
     kde: Option<&ShapeKde>,
     from_prior: usize,
 ) -> IterationStats {
-    let elite: Vec<f32> = out.scores.iter().take(elites).map(|s| key(s, by)).collect();
+    let elite: Vec<f32> = out.scores.iter().take(elites).map(|s| s.cost(by)).collect();
     IterationStats {
         iteration,
         rollouts: out.results.len(),
         candidates: out.scores.len(),
-        best: out.scores.first().map(|s| key(s, by)).unwrap_or(f32::NAN),
+        best: out.scores.first().map_or(f32::NAN, |s| s.cost(by)),
         elite_mean: elite.iter().sum::<f32>() / elite.len().max(1) as f32,
         mean_m: kde.map(|k| k.mean_m()),
         spread_m: kde.map(|k| k.bandwidth_m),
@@ -273,14 +321,10 @@ fn iteration_stats(
 /// The shapes the best `n` candidates took, among those that beat the base path (candidate 0,
 /// the D* path itself) and do not always fail.
 fn elites(out: &PlanOutcome, n: usize, by: RankBy) -> Vec<Shape> {
-    let base = out
-        .scores
-        .iter()
-        .find(|s| s.candidate == 0)
-        .map_or(f32::INFINITY, |s| key(s, by));
+    let base = out.scores.iter().find(|s| s.candidate == 0).map(|s| s.key(by));
     out.scores
         .iter()
-        .filter(|s| s.p_fail < 1.0 && key(s, by) < base)
+        .filter(|s| s.p_fail < 1.0 && base.is_none_or(|b| s.key(by) < b))
         .take(n)
         .map(|s| out.planned.shapes[s.candidate])
         .collect()

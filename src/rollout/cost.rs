@@ -6,7 +6,7 @@ use std::collections::HashMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::{Outcome, RolloutResult};
+use super::result::{Outcome, RolloutResult};
 
 /// Cost given to a failed rollout, in units of the normalised cost (a typical successful
 /// candidate costs about 1).
@@ -41,6 +41,78 @@ pub enum RankBy {
     Pfail,
 }
 
+/// What a candidate ranks on, lower first: the one ordering of the ranking's sort, the
+/// refinement's elites and convergence, and a campaign's chosen path. Candidates that failed
+/// in every soil sample come last; then the statistic `by` names, then a second one to break
+/// ties (mean: CVaR; CVaR: mean; failure probability: mean cost).
+///
+/// ```
+/// use hfta::rollout::cost::{RankBy, RankKey};
+///
+/// let safe = RankKey { all_failed: false, primary: 0.0, secondary: 1.3 }; // p_fail, cost
+/// let risky = RankKey { all_failed: false, primary: 0.25, secondary: 0.9 };
+/// assert!(safe < risky); // ranked by failure probability first, whatever the cost
+/// let dead = RankKey { all_failed: true, primary: 1.0, secondary: 10.0 };
+/// assert!(risky < dead);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RankKey {
+    /// Failed in every sample.
+    pub all_failed: bool,
+    /// The statistic ranked on.
+    pub primary: f32,
+    /// The tie-breaker.
+    pub secondary: f32,
+}
+
+impl RankKey {
+    /// The key of `s` ranked by `by`.
+    pub fn of(s: &Score, by: RankBy) -> Self {
+        let (primary, secondary) = match by {
+            RankBy::Mean => (s.cost_mean, s.cost_cvar90),
+            RankBy::Cvar => (s.cost_cvar90, s.cost_mean),
+            RankBy::Pfail => (s.p_fail, s.cost_mean),
+        };
+        Self {
+            all_failed: s.p_fail >= 1.0,
+            primary,
+            secondary,
+        }
+    }
+
+    /// Whether this key improves on `before` by at least `tol` in the first term where the
+    /// two differ (a candidate that does not always fail improves on one that does by any
+    /// margin); equal keys improve only at `tol` 0.
+    pub fn improves_on(&self, before: &Self, tol: f32) -> bool {
+        if self.all_failed != before.all_failed {
+            return !self.all_failed;
+        }
+        let gain = if self.primary != before.primary {
+            before.primary - self.primary
+        } else {
+            before.secondary - self.secondary
+        };
+        gain >= tol
+    }
+}
+
+impl Eq for RankKey {}
+
+impl PartialOrd for RankKey {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for RankKey {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.all_failed
+            .cmp(&other.all_failed)
+            .then(self.primary.total_cmp(&other.primary))
+            .then(self.secondary.total_cmp(&other.secondary))
+    }
+}
+
 /// One candidate's row of the ranking.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Score {
@@ -70,6 +142,22 @@ pub struct Score {
     pub cost_cvar90: f32,
     /// Share of samples that failed.
     pub p_fail: f32,
+}
+
+impl Score {
+    /// The HFTA cost statistic ranking `by` orders on: CVaR 0.9 for `cvar`, else the mean
+    /// (failure probability ranks on the mean once the probabilities tie).
+    pub fn cost(&self, by: RankBy) -> f32 {
+        match by {
+            RankBy::Cvar => self.cost_cvar90,
+            RankBy::Mean | RankBy::Pfail => self.cost_mean,
+        }
+    }
+
+    /// Its [`RankKey`] ranked `by`.
+    pub fn key(&self, by: RankBy) -> RankKey {
+        RankKey::of(self, by)
+    }
 }
 
 /// The normalisation references: medians of energy and path error over successful rollouts.
@@ -174,19 +262,9 @@ pub fn rank_with_refs(
             }
         })
         .collect();
-    let key = |s: &Score| -> (bool, f32, f32) {
-        let all_failed = s.p_fail >= 1.0;
-        match by {
-            RankBy::Mean => (all_failed, s.cost_mean, s.cost_cvar90),
-            RankBy::Cvar => (all_failed, s.cost_cvar90, s.cost_mean),
-            RankBy::Pfail => (all_failed, s.p_fail, s.cost_mean),
-        }
-    };
     scores.sort_by(|a, b| {
-        let (ka, kb) = (key(a), key(b));
-        ka.0.cmp(&kb.0)
-            .then(ka.1.total_cmp(&kb.1))
-            .then(ka.2.total_cmp(&kb.2))
+        a.key(by)
+            .cmp(&b.key(by))
             .then(a.candidate.cmp(&b.candidate))
     });
     for (k, s) in scores.iter_mut().enumerate() {

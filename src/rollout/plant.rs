@@ -1,17 +1,24 @@
 //! The plant: what a rollout's physics needs that does not depend on the path. The terrain as
 //! the kernel's buffers (heights, the soil class of each cell with the obstacle cells marked,
 //! the soil table of every soil sample) and the rover's, the follower's and the controller
-//! timing's constants. A [`super::Batch`] adds the candidates' paths and jobs; the simulated
-//! Pioneer ([`crate::yard::sim`]) steps the same plant with the wheel speeds it is sent.
+//! timing's constants. It is built once per plan and shared by every batch of it
+//! ([`super::batch::Batch::on`] adds the candidates' paths and jobs); the simulated Pioneer
+//! ([`crate::yard::sim`]) steps the same plant with the wheel speeds it is sent.
 
-use crate::control::follower::{Gains, Timing};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::control::follower::FollowerSetup;
 use crate::terrain::Terrain;
 
 use super::cpu::reference::{self, Inputs, Physics};
 use super::kernel::types::{Job, OBSTACLE_CELL, SimParams, State};
 use super::kernel::wheel::SoilGpu;
+use super::rover::{Rover, Steering};
 use super::soil_sample;
-use super::{BatchSpec, RolloutError, Rover, Steering};
+use super::spec::{BatchSpec, RolloutError};
+
+/// Plants built by this process (see [`Plant::built`]).
+static BUILT: AtomicU64 = AtomicU64::new(0);
 
 /// Terrain buffers and constants, laid out as the kernel reads them.
 #[derive(Clone, Debug)]
@@ -27,6 +34,14 @@ pub struct Plant {
     /// Identity of the terrain buffers (a hash of heights and cells), so a backend uploads a
     /// terrain once per plan.
     pub terrain_key: u64,
+    /// The rover it was built for.
+    pub rover: Rover,
+    /// The settings it was built with.
+    pub spec: BatchSpec,
+    /// The rover's follower under the spec's law, checked.
+    pub follower: FollowerSetup,
+    /// The map's extent, world m (`[x0, y0, x1, y1]`): paths must lie inside it.
+    pub extent_w: [f32; 4],
 }
 
 impl Plant {
@@ -46,18 +61,8 @@ impl Plant {
                 expected: "1 to 4096".into(),
             });
         }
-        let timing = Timing::new(&rover.follower, spec.dt)
-            .map_err(|(field, expected)| RolloutError::Setting { field, expected })?;
-        if spec.adaptive && !(rover.follower.adaptive_alpha_s > 0.0) {
-            return Err(RolloutError::Setting {
-                field: "follower.adaptive_alpha_s",
-                expected: format!(
-                    "a positive alpha for the adaptive carrot (rover {}), got {}",
-                    rover.name, rover.follower.adaptive_alpha_s
-                ),
-            });
-        }
-        let params = sim_params(t, rover, spec, timing);
+        let follower = rover.follower_setup(spec.law, spec.dt, path_spacing(rover, spec))?;
+        let params = sim_params(t, rover, spec, &follower);
         let heights: Vec<f32> = t
             .height
             .data
@@ -83,13 +88,28 @@ impl Plant {
             h.write_u32(t.height.nx as u32);
             h.finish()
         };
+        BUILT.fetch_add(1, Ordering::Relaxed);
         Ok(Self {
             params,
             heights,
             cells,
             soils,
             terrain_key,
+            rover: rover.clone(),
+            spec: *spec,
+            follower,
+            extent_w: t.height.extent_w(),
         })
+    }
+
+    /// How many plants this process has built: a plan builds one, whatever its batches.
+    pub fn built() -> u64 {
+        BUILT.load(Ordering::Relaxed)
+    }
+
+    /// Spacing the paths are resampled to, m.
+    pub fn spacing_m(&self) -> f32 {
+        path_spacing(&self.rover, &self.spec)
     }
 
     /// The CPU kernel's view of this plant with `points` and `jobs`.
@@ -127,24 +147,14 @@ pub(crate) fn path_spacing(rover: &Rover, spec: &BatchSpec) -> f32 {
     }
 }
 
-/// The follower's constants for a batch: the rover's follower with the batch's law.
-fn gains(rover: &Rover, spec: &BatchSpec) -> Gains {
-    Gains::new(
-        &rover.follower,
-        spec.adaptive,
-        rover.max_yaw_rate_dps.to_radians(),
-        path_spacing(rover, spec),
-    )
-}
-
-/// Batch constants from terrain, rover, settings and the controller's timing at `spec.dt`.
-fn sim_params(t: &Terrain, rover: &Rover, spec: &BatchSpec, timing: Timing) -> SimParams {
+/// Batch constants from terrain, rover, settings and the rover's follower at `spec.dt`.
+fn sim_params(t: &Terrain, rover: &Rover, spec: &BatchSpec, f: &FollowerSetup) -> SimParams {
+    let (g, timing) = (f.gains, f.timing);
     let fit = rover.plane_fit_weights();
     let mut wheels = [[0.0f32; 4]; 8];
     for (k, w) in rover.wheels_b.iter().enumerate() {
         wheels[k] = [w[0], w[1], fit[k][0], fit[k][1]];
     }
-    let g = gains(rover, spec);
     SimParams {
         nx: t.height.nx as u32,
         ny: t.height.ny as u32,

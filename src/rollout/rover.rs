@@ -4,7 +4,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::follower::FollowerConfig;
+use crate::control::follower::{FollowerConfig, FollowerSetup, Gains, Law, SettingError, Timing};
 use crate::io::{InputError, read_text};
 
 /// How the rover turns.
@@ -169,10 +169,24 @@ impl Rover {
         Self::from_toml(path, &text)
     }
 
-    /// Apply a TOML override (`base` picks the preset, default rocky8).
+    /// A rover file: `base` picks the preset (default rocky8) and every other key overrides
+    /// the preset's field of that name, tables (`[follower]`) key by key. The merged table is
+    /// deserialised directly, so an error names `path` and the field as the user wrote it.
+    ///
+    /// ```
+    /// use std::path::Path;
+    /// use hfta::rollout::Rover;
+    ///
+    /// let r = Rover::from_toml(Path::new("heavy.toml"), "base = 'p3at'\nmass_kg = 20.0\n").unwrap();
+    /// assert_eq!((r.name.as_str(), r.mass_kg), ("p3at", 20.0));
+    /// assert_eq!(r.follower, Rover::p3at().follower); // what the file leaves alone
+    ///
+    /// let e = Rover::from_toml(Path::new("bad.toml"), "[follower]\nrate_hz = 'fast'\n");
+    /// let e = e.unwrap_err().to_string();
+    /// assert!(e.contains("bad.toml") && e.contains("follower.rate_hz"), "{e}");
+    /// ```
     pub fn from_toml(path: &Path, text: &str) -> Result<Self, InputError> {
-        let mut over: toml::Table =
-            toml::from_str(text).map_err(|e| InputError::toml(path, text, e))?;
+        let mut over: toml::Table = crate::io::parse_toml(path, text)?;
         let base_name = match over.remove("base") {
             Some(toml::Value::String(s)) => s,
             None => "rocky8".into(),
@@ -187,10 +201,47 @@ impl Rover {
         })?;
         let mut table = toml::Table::try_from(&base).expect("a rover serialises to TOML");
         merge(&mut table, over);
-        let text2 = toml::to_string(&table).expect("merged table serialises");
-        let r: Rover = crate::io::parse_toml(path, &text2)?;
+        let r: Rover = serde_path_to_error::deserialize(toml::Value::Table(table))
+            .map_err(|e| InputError::field(path, e.path().to_string(), e.into_inner().message()))?;
         r.validate(path)?;
         Ok(r)
+    }
+
+    /// The follower of this rover under `law` at rollout step `dt_s`, on a path resampled at
+    /// `spacing_m`: its gains and timing, built and checked here once for the rollouts and the
+    /// drive alike (the settings' ranges, the control rate against the step and the command
+    /// queue, a positive alpha for the adaptive law).
+    pub fn follower_setup(
+        &self,
+        law: Law,
+        dt_s: f32,
+        spacing_m: f32,
+    ) -> Result<FollowerSetup, SettingError> {
+        self.follower.check()?;
+        if law == Law::Adaptive && !(self.follower.adaptive_alpha_s > 0.0) {
+            return Err(SettingError {
+                field: "follower.adaptive_alpha_s",
+                expected: format!(
+                    "a positive alpha for the adaptive carrot (rover {}), got {}",
+                    self.name, self.follower.adaptive_alpha_s
+                ),
+            });
+        }
+        let timing = Timing::new(&self.follower, dt_s)?;
+        let gains = Gains::new(
+            &self.follower,
+            law,
+            self.max_yaw_rate_dps.to_radians(),
+            spacing_m,
+        );
+        Ok(FollowerSetup { law, gains, timing })
+    }
+
+    /// Time allowed to drive a path of `length_m`, s: four times the cruise time plus 30 s.
+    /// One rule for a rollout's step budget and the drive's timeout, so a path the ranking
+    /// saw time out is the path the drive gives up on.
+    pub fn time_budget_s(&self, length_m: f32) -> f32 {
+        4.0 * length_m / self.follower.cruise_speed_mps + 30.0
     }
 
     fn validate(&self, path: &Path) -> Result<(), InputError> {
@@ -215,7 +266,7 @@ impl Rover {
         pos(self.motor_tau_s, "motor_tau_s")?;
         self.follower
             .check()
-            .map_err(|(f, e)| InputError::field(path, f, e))?;
+            .map_err(|e| InputError::field(path, e.field, e.expected))?;
         if !(2..=MAX_WHEELS).contains(&self.wheels_b.len()) {
             return Err(InputError::field(
                 path,

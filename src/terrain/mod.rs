@@ -22,6 +22,7 @@ pub mod grid;
 pub mod load_progress;
 pub mod manifest;
 pub mod maps;
+pub mod open;
 pub mod pgm;
 pub mod raster;
 pub mod soil;

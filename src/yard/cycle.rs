@@ -174,14 +174,16 @@ impl CycleState {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::follower::Law;
     use crate::rollout::Rover;
 
     fn state(adaptive: bool) -> CycleState {
         let rover = Rover::p3at();
         let f = &rover.follower;
+        let law = if adaptive { Law::Adaptive } else { Law::Carrot };
         let g = Gains::new(
             f,
-            adaptive,
+            law,
             rover.max_yaw_rate_dps.to_radians(),
             f.spacing_m(),
         );
@@ -232,7 +234,7 @@ mod tests {
         }
         let g = Gains::new(
             &Rover::p3at().follower,
-            true,
+            Law::Adaptive,
             1.0,
             Rover::p3at().follower.spacing_m(),
         );

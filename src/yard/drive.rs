@@ -129,7 +129,7 @@ impl DriveConfig {
     pub fn gains(&self) -> Gains {
         Gains::new(
             &self.follower,
-            self.controller == ControllerKind::Adaptive,
+            self.controller.law().unwrap_or_default(),
             self.max_yaw_rate_rps,
             self.follower.spacing_m(),
         )
