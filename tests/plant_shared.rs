@@ -46,12 +46,13 @@ fn a_plan_and_a_campaign_worker_build_each_plant_once() {
         assert_eq!(alone.jobs[0].max_steps, out.batch.jobs[k].max_steps);
     }
 
-    // A campaign worker: two pairs on one terrain, one rover, one soil-sample count.
+    // A campaign worker: two jobs (16 and 24 candidates) on one terrain, one rover, one
+    // soil-sample count.
     let d = tempfile::tempdir().unwrap();
     let spec = d.path().join("c.toml");
     std::fs::write(
         &spec,
-        "candidates = [16]\n[[terrains]]\nterrain = 'hemisphere'\npairs = [[12, 6, 32, 6], [12, 8, 30, 10]]\n",
+        "candidates = [16, 24]\n[[terrains]]\nterrain = 'hemisphere'\npairs = [[12, 6, 32, 6]]\n",
     )
     .unwrap();
     let c = Campaign::load(&spec, None).unwrap();

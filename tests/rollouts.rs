@@ -5,8 +5,6 @@ use std::process::Command;
 
 use hfta::path::{NamedPath, PathError};
 use hfta::pipeline::{self, PlanRequest};
-use hfta::plan::PlanParams;
-use hfta::plan::perturb::PerturbParams;
 use hfta::rollout::backend::Backend;
 use hfta::rollout::cost::{self, CostWeights, RankBy};
 use hfta::rollout::{Batch, BatchSpec, Outcome, RolloutError, Rover};

@@ -81,19 +81,20 @@ fn triage_reaches_the_maps_of_every_command_that_makes_them() {
     let d = tempfile::tempdir().unwrap();
     let out = |f: &str| d.path().join(f).display().to_string();
     let (plan, png, path, vdir) = (out("p.json"), out("m.png"), out("path.json"), out("v"));
-    // Goodness lies in 0..1: thresholds above 1 leave nothing traversable.
-    let o = run(&["map", "hemisphere", "--png", &png, "--triage", "abs:2,3"]);
+    // Goodness lies in 0..1 and only flat cells reach 1: at abs:1,1 every sloping cell is not
+    // traversable, the start of hfta-512 among them (it lies near the hemisphere's foot).
+    let o = run(&["map", "hemisphere", "--png", &png, "--triage", "abs:1,1"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("thresholds 2.000 / 3.000"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("thresholds 1.000 / 1.000"), "{}", stderr(&o));
     for c in [
         vec!["plan", "hemisphere", "--start", "12,6", "--goal", "32,6", "--out", &plan],
         vec!["path", "hemisphere", "--start", "12,6", "--goal", "32,6", "--out", &path],
         vec!["validate", "hemisphere", "--start", "12,6", "--goal", "32,6", "--out-dir", &vdir],
     ] {
         let mut args = c.clone();
-        args.extend(["--triage", "abs:2,3"]);
+        args.extend(["--triage", "abs:1,1"]);
         let o = run(&args);
         assert!(!o.status.success(), "{}: planned on ground triaged all not traversable", c[0]);
-        assert!(stderr(&o).contains("traversable"), "{}: {}", c[0], stderr(&o));
+        assert!(stderr(&o).contains("not-traversable"), "{}: {}", c[0], stderr(&o));
     }
 }

@@ -45,7 +45,7 @@ impl FromStr for Point {
 }
 
 /// `X0,Y0,X1,Y1`: four finite numbers.
-fn window(s: &str) -> Result<[f64; 4], String> {
+pub fn window(s: &str) -> Result<[f64; 4], String> {
     let v: Vec<f64> = s
         .split(',')
         .map(|x| {

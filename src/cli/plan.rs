@@ -144,7 +144,9 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
         budget: a.budget,
         seed: a.seed,
     };
-    let (first, rp) = budget.resolve(a.rollout.soil_samples)?;
+    let (first, rp) = budget
+        .resolve(a.rollout.soil_samples)
+        .with_context(|| format!("--budget {}", a.budget.unwrap_or_default()))?;
     let point = |p: &Point, what: &str| {
         t.local_point(p.0, a.coords)
             .with_context(|| format!("--{what} with --coords crs"))

@@ -20,6 +20,10 @@ pub struct SimArgs {
     /// Yard terrain.
     #[arg(long, default_value = "mars-yard")]
     terrain: String,
+    /// Cut a DEM terrain to `X0,Y0,X1,Y1` in its own coordinates (as every command's
+    /// `--window`).
+    #[arg(long, value_parser = super::common::window, allow_hyphen_values = true)]
+    window: Option<[f64; 4]>,
     /// Replace every cell's soil (e.g. wood-board for the thesis's wood runs).
     #[arg(long)]
     soil: Option<String>,
@@ -145,8 +149,9 @@ fn start_camera(a: &SimArgs, t: &hfta::terrain::Terrain, robot: Arc<SimRobot>) -
 
 pub fn run(a: SimArgs) -> anyhow::Result<()> {
     let t = TerrainSource {
+        spec: a.terrain.clone(),
+        window: a.window,
         soil: a.soil.clone(),
-        ..TerrainSource::named(&a.terrain)
     }
     .open(None)?
     .terrain;
