@@ -351,28 +351,18 @@ impl Locator {
         let hi = Scalar::new(r.y[1] as f64, r.cr[1] as f64, r.cb[1] as f64, 0.0);
         core::in_range(&roi, &lo, &hi, &mut self.mask)?;
         let border = imgproc::morphology_default_border_value()?;
-        if self.cfg.dilate_px > 1 {
-            imgproc::dilate(
-                &self.mask,
-                &mut self.tmp2,
-                &self.kernel_dilate,
-                Point::new(-1, -1),
-                1,
-                core::BORDER_CONSTANT,
-                border,
-            )?;
-            std::mem::swap(&mut self.mask, &mut self.tmp2);
-        }
-        if self.cfg.erode_px > 1 {
-            imgproc::erode(
-                &self.mask,
-                &mut self.tmp2,
-                &self.kernel_erode,
-                Point::new(-1, -1),
-                1,
-                core::BORDER_CONSTANT,
-                border,
-            )?;
+        // Dilate, then erode (a closing), each only where its kernel is wider than a pixel.
+        for (px, erode) in [(self.cfg.dilate_px, false), (self.cfg.erode_px, true)] {
+            if px <= 1 {
+                continue;
+            }
+            let (src, dst, anchor) = (&self.mask, &mut self.tmp2, Point::new(-1, -1));
+            let bc = core::BORDER_CONSTANT;
+            if erode {
+                imgproc::erode(src, dst, &self.kernel_erode, anchor, 1, bc, border)?;
+            } else {
+                imgproc::dilate(src, dst, &self.kernel_dilate, anchor, 1, bc, border)?;
+            }
             std::mem::swap(&mut self.mask, &mut self.tmp2);
         }
         if self.cfg.median_px > 1 {

@@ -269,68 +269,75 @@ pub fn power_chart(name: &str, t_s: &[f32], power_w: &[f32], energy_j: f32) -> L
     }
 }
 
+/// Two named curves over one integer abscissa, in the style of the product's line charts.
+struct TwoCurves<'a> {
+    title: &'a str,
+    x_label: &'a str,
+    y_label: &'a str,
+    x: &'a [usize],
+    curves: [(&'a str, [u8; 3], &'a [f32]); 2],
+    markers: bool,
+    width_px: u32,
+    y_from_zero: bool,
+}
+
+impl TwoCurves<'_> {
+    fn chart(self) -> LineChart {
+        let series = self
+            .curves
+            .iter()
+            .map(|&(name, color, v)| Series {
+                name: name.into(),
+                color,
+                xy: self.x.iter().zip(v).map(|(&x, &y)| (x as f64, y as f64)).collect(),
+                markers: self.markers,
+            })
+            .collect();
+        LineChart {
+            title: self.title.into(),
+            x_label: self.x_label.into(),
+            y_label: self.y_label.into(),
+            series,
+            size_px: (self.width_px, 380),
+            y_from_zero: self.y_from_zero,
+        }
+    }
+}
+
 /// plan-refine.png: best and elite-mean cost against rollouts spent.
 pub fn refine_chart(rollouts: &[usize], best: &[f32], elite_mean: &[f32]) -> LineChart {
-    let xy = |v: &[f32]| {
-        rollouts
-            .iter()
-            .zip(v)
-            .map(|(&r, &c)| (r as f64, c as f64))
-            .collect()
-    };
-    LineChart {
-        title: "refinement: cost against rollouts spent (iteration 0 references)".into(),
-        x_label: "rollouts spent".into(),
-        y_label: "HFTA cost (-)".into(),
-        series: vec![
-            Series {
-                name: "elite mean".into(),
-                color: [150, 150, 220],
-                xy: xy(elite_mean),
-                markers: true,
-            },
-            Series {
-                name: "best so far".into(),
-                color: [30, 30, 200],
-                xy: xy(best),
-                markers: true,
-            },
+    TwoCurves {
+        title: "refinement: cost against rollouts spent (iteration 0 references)",
+        x_label: "rollouts spent",
+        y_label: "HFTA cost (-)",
+        x: rollouts,
+        curves: [
+            ("elite mean", [150, 150, 220], elite_mean),
+            ("best so far", [30, 30, 200], best),
         ],
-        size_px: (760, 380),
+        markers: true,
+        width_px: 760,
         y_from_zero: false,
     }
+    .chart()
 }
 
 /// net-error.png: training and test RMS error against epoch (thesis Fig. 13).
 pub fn net_error_chart(epochs: &[usize], train: &[f32], test: &[f32]) -> LineChart {
-    let xy = |v: &[f32]| {
-        epochs
-            .iter()
-            .zip(v)
-            .map(|(&e, &r)| (e as f64, r as f64))
-            .collect()
-    };
-    LineChart {
-        title: "neural controller: RMS error against epoch".into(),
-        x_label: "epoch".into(),
-        y_label: "RMS error of the wheel commands (-)".into(),
-        series: vec![
-            Series {
-                name: "training set".into(),
-                color: [30, 90, 200],
-                xy: xy(train),
-                markers: false,
-            },
-            Series {
-                name: "test set".into(),
-                color: [200, 40, 40],
-                xy: xy(test),
-                markers: false,
-            },
+    TwoCurves {
+        title: "neural controller: RMS error against epoch",
+        x_label: "epoch",
+        y_label: "RMS error of the wheel commands (-)",
+        x: epochs,
+        curves: [
+            ("training set", [30, 90, 200], train),
+            ("test set", [200, 40, 40], test),
         ],
-        size_px: (820, 380),
+        markers: false,
+        width_px: 820,
         y_from_zero: true,
     }
+    .chart()
 }
 
 /// One run of a report figure: the planned path and the driven track (world m).
