@@ -97,7 +97,8 @@ fn qp(c: &mut Criterion) {
 }
 
 fn goodness(c: &mut Criterion) {
-    use hfta::terrain::maps::{self, GoodnessParams, TriageThresholds};
+    use hfta::terrain::TriageThresholds;
+    use hfta::terrain::maps::{self, GoodnessParams};
     let t = hfta::terrain::Terrain::load("rough-field").unwrap();
     let height = hfta::terrain::generate::rough([100.0, 100.0], 0.1, 7, 0.05, 1.0);
     let t = hfta::terrain::Terrain {

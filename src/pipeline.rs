@@ -10,8 +10,8 @@ use crate::plan::{self, PlanError, PlanParams, Planned};
 use crate::rollout::backend::Backend;
 use crate::rollout::cost::{self, CostWeights, RankBy, Score};
 use crate::rollout::{Batch, BatchSpec, RolloutError, RolloutResult, Rover};
-use crate::terrain::Terrain;
-use crate::terrain::maps::{self, GoodnessParams, Maps, TriageThresholds};
+use crate::terrain::maps::{self, GoodnessParams, Maps};
+use crate::terrain::{Terrain, TriageThresholds};
 
 /// What to plan.
 #[derive(Clone, Debug)]

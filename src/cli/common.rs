@@ -4,8 +4,8 @@ use std::str::FromStr;
 
 use anyhow::Context;
 
-use hfta::terrain::Terrain;
-use hfta::terrain::maps::{self, GoodnessParams, Maps, TriageThresholds};
+use hfta::terrain::maps::{self, GoodnessParams, Maps};
+use hfta::terrain::{Terrain, TriageThresholds};
 
 /// A world point given as `X,Y` in metres.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -6,10 +6,11 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use super::generate;
 use super::georef::GeoRef;
-use super::raster::Raster;
-use super::{Grid, HeightRange, InputError, generate, raster};
-use crate::io::{read_bytes, read_text};
+use super::grid::Grid;
+use super::raster::{self, HeightRange, Raster};
+use crate::io::{InputError, read_bytes, read_text};
 
 /// `[height.file]`: a heightmap file (`.asc`, `.tif`, `.png`, `.pgm`), relative to the
 /// manifest.

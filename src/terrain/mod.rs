@@ -26,6 +26,7 @@ pub mod pgm;
 pub mod raster;
 pub mod soil;
 mod tiff_chunks;
+mod triage;
 pub mod window;
 
 use std::path::{Path, PathBuf};
@@ -34,6 +35,7 @@ pub use crate::io::InputError;
 pub use grid::Grid;
 pub use raster::HeightRange;
 pub use soil::{SoilLibrary, SoilParams};
+pub use triage::TriageThresholds;
 
 use crate::path::{NamedPath, PathsFile};
 use manifest::{HeightSource, Manifest, Region, paint, region_ok};
@@ -56,7 +58,7 @@ pub struct Terrain {
     /// The manifest file, if loaded from one.
     pub source: Option<PathBuf>,
     /// Triage thresholds the manifest asks for.
-    pub triage: maps::TriageThresholds,
+    pub triage: TriageThresholds,
     /// The DEM's coordinate system, when the heightmap's GeoKeys gave one.
     pub georef: Option<georef::GeoRef>,
     /// The quantum of the DEM's heights when they are quantized (integer metres...), m: the
@@ -192,7 +194,7 @@ impl Terrain {
             Some(s) => s
                 .parse()
                 .map_err(|e: String| InputError::field(path, "triage", e))?,
-            None => maps::TriageThresholds::default(),
+            None => TriageThresholds::default(),
         };
         Ok(Self {
             name: m.name.clone(),
