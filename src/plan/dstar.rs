@@ -12,6 +12,8 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
+use crate::terrain::grid::neighbours8;
+
 /// Cost that means "unreachable".
 pub const INF: u64 = u64::MAX / 4;
 /// Weight of a free cell of perfect goodness.
@@ -42,25 +44,12 @@ impl CostGrid {
         (base * (wa as u64 + wb as u64) + 1000) / 2000
     }
 
-    /// 8-connected neighbours of flat index `s`.
+    /// 8-connected neighbours of flat index `s`, as flat indices, in the order of
+    /// [`Grid::neighbours8`](crate::terrain::Grid::neighbours8) (the one neighbour iterator).
     #[inline]
     pub fn neighbours(&self, s: usize) -> impl Iterator<Item = usize> + '_ {
-        let (i, j) = ((s % self.nx) as isize, (s / self.nx) as isize);
-        const D: [(isize, isize); 8] = [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ];
-        D.iter().filter_map(move |&(di, dj)| {
-            let (a, b) = (i + di, j + dj);
-            (a >= 0 && b >= 0 && (a as usize) < self.nx && (b as usize) < self.ny)
-                .then(|| b as usize * self.nx + a as usize)
-        })
+        let nx = self.nx;
+        neighbours8(nx, self.ny, s % nx, s / nx).map(move |(i, j)| j * nx + i)
     }
 
     /// Octile distance heuristic between flat indices.

@@ -123,24 +123,53 @@ impl<T> Grid<T> {
         self.data.is_empty()
     }
 
-    /// The 8-connected neighbours of cell `(i, j)` inside the grid.
+    /// The 8-connected neighbours of cell `(i, j)` inside the grid ([`neighbours8`] of its
+    /// `nx x ny`): the four edge neighbours first (+x, -x, +y, -y), then the four diagonal
+    /// ones (+x+y, +x-y, -x+y, -x-y), leaving out those off the grid. `(i, j)` itself is
+    /// never among them.
+    ///
+    /// ```
+    /// use hfta::terrain::Grid;
+    ///
+    /// let g = Grid::filled(4, 3, 0.1, [0.0, 0.0], 0u8);
+    /// // An inner cell has all eight, edge neighbours before diagonal ones.
+    /// let inner: Vec<_> = g.neighbours8(1, 1).collect();
+    /// assert_eq!(
+    ///     inner,
+    ///     [(2, 1), (0, 1), (1, 2), (1, 0), (2, 2), (2, 0), (0, 2), (0, 0)]
+    /// );
+    /// // A corner has three, an edge cell five: nothing off the grid.
+    /// assert_eq!(g.neighbours8(0, 0).collect::<Vec<_>>(), [(1, 0), (0, 1), (1, 1)]);
+    /// assert_eq!(g.neighbours8(3, 1).count(), 5);
+    /// // A 1 x 1 grid's only cell has none.
+    /// assert_eq!(Grid::filled(1, 1, 0.1, [0.0, 0.0], 0u8).neighbours8(0, 0).count(), 0);
+    /// ```
+    #[inline]
     pub fn neighbours8(&self, i: usize, j: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
-        const D: [(isize, isize); 8] = [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ];
-        D.iter().filter_map(move |&(di, dj)| {
-            let (ni, nj) = (i as isize + di, j as isize + dj);
-            (ni >= 0 && nj >= 0 && (ni as usize) < self.nx && (nj as usize) < self.ny)
-                .then_some((ni as usize, nj as usize))
-        })
+        neighbours8(self.nx, self.ny, i, j)
     }
+}
+
+/// The 8-connected neighbours of cell `(i, j)` of an `nx x ny` grid, in the order of
+/// [`Grid::neighbours8`] (which is this over its own size); for grids kept as bare
+/// dimensions and a flat vector (the planner's cost grid).
+#[inline]
+pub fn neighbours8(nx: usize, ny: usize, i: usize, j: usize) -> impl Iterator<Item = (usize, usize)> {
+    const D: [(isize, isize); 8] = [
+        (1, 0),
+        (-1, 0),
+        (0, 1),
+        (0, -1),
+        (1, 1),
+        (1, -1),
+        (-1, 1),
+        (-1, -1),
+    ];
+    D.iter().filter_map(move |&(di, dj)| {
+        let (ni, nj) = (i as isize + di, j as isize + dj);
+        (ni >= 0 && nj >= 0 && (ni as usize) < nx && (nj as usize) < ny)
+            .then_some((ni as usize, nj as usize))
+    })
 }
 
 impl Grid<f32> {
