@@ -187,9 +187,13 @@ pub struct BackendArgs {
 use hfta::rollout::backend::{Backend, BackendChoice};
 
 impl BackendArgs {
-    /// The chosen backend, acquired.
+    /// The chosen backend, acquired; what `auto` picked is said on stderr.
     pub fn select(&self) -> anyhow::Result<Backend> {
-        Ok(Backend::select(self.backend)?)
+        let (backend, note) = Backend::select(self.backend)?;
+        if let Some(note) = note {
+            eprintln!("hfta: {note}");
+        }
+        Ok(backend)
     }
 }
 

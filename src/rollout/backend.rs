@@ -3,7 +3,11 @@
 //! `auto` takes a hardware GPU adapter when there is one and says which; a software adapter
 //! (lavapipe) is only used when asked for with `gpu`, because on a CPU-only machine the native
 //! CPU backend is the faster way to use those cores. A device lost mid-batch falls back to the
-//! CPU with a warning, and the whole batch is rerun there, so no result is lost.
+//! CPU and the whole batch is rerun there, so no result is lost.
+//!
+//! The library prints nothing: what `auto` picked comes back from [`Backend::select`] as a note,
+//! and a fallback is told by the description [`Backend::run`] returns (it starts
+//! `cpu fallback after GPU failure` and names the failure); the caller says them.
 
 use super::gpu::{GpuContext, GpuError};
 use super::{Batch, RolloutError, RolloutResult};
@@ -28,29 +32,31 @@ pub enum Backend {
 }
 
 impl Backend {
-    /// Acquire the backend the user chose. `auto` prints which adapter it picked.
-    pub fn select(choice: BackendChoice) -> Result<Self, RolloutError> {
+    /// Acquire the backend the user chose, with a note for the user when the choice was
+    /// `auto` (which adapter it picked, or why the CPU): `cpu` and `gpu` give no note, and
+    /// `gpu` without a usable adapter is an error.
+    pub fn select(choice: BackendChoice) -> Result<(Self, Option<String>), RolloutError> {
         match choice {
-            BackendChoice::Cpu => Ok(Self::Cpu),
+            BackendChoice::Cpu => Ok((Self::Cpu, None)),
             BackendChoice::Gpu => match GpuContext::acquire(true) {
-                Ok(Some(g)) => Ok(Self::Gpu(Box::new(g))),
+                Ok(Some(g)) => Ok((Self::Gpu(Box::new(g)), None)),
                 Ok(None) => Err(RolloutError::Gpu(GpuError::NoAdapter.to_string())),
                 Err(e) => Err(RolloutError::Gpu(e.to_string())),
             },
-            BackendChoice::Auto => match GpuContext::acquire(false) {
+            BackendChoice::Auto => Ok(match GpuContext::acquire(false) {
                 Ok(Some(g)) => {
-                    eprintln!("hfta: --backend auto picked {}", g.describe());
-                    Ok(Self::Gpu(Box::new(g)))
+                    let note = format!("--backend auto picked {}", g.describe());
+                    (Self::Gpu(Box::new(g)), Some(note))
                 }
-                Ok(None) => {
-                    eprintln!("hfta: --backend auto: no hardware GPU adapter, using the CPU");
-                    Ok(Self::Cpu)
-                }
-                Err(e) => {
-                    eprintln!("hfta: --backend auto: GPU unusable ({e}), using the CPU");
-                    Ok(Self::Cpu)
-                }
-            },
+                Ok(None) => (
+                    Self::Cpu,
+                    Some("--backend auto: no hardware GPU adapter, using the CPU".into()),
+                ),
+                Err(e) => (
+                    Self::Cpu,
+                    Some(format!("--backend auto: GPU unusable ({e}), using the CPU")),
+                ),
+            }),
         }
     }
 
@@ -66,7 +72,10 @@ impl Backend {
         }
     }
 
-    /// Run a batch; a GPU failure mid-batch falls back to the CPU with a warning.
+    /// Run a batch: its results and the description of what ran them. A GPU lost mid-batch
+    /// (or a batch too large for it) falls back to the CPU, reruns the whole batch there and
+    /// stays on the CPU; the description then reads `cpu fallback after GPU failure (GPU:
+    /// what failed); the batch was rerun on the CPU`, which is the caller's to show.
     pub fn run(
         &mut self,
         b: &Batch,
@@ -80,8 +89,10 @@ impl Backend {
                     g.describe(),
                 )),
                 Err(e @ (GpuError::Lost(_) | GpuError::TooLarge(_))) => {
-                    eprintln!("hfta: warning: {e}; rerunning the batch on the CPU");
-                    let desc = format!("cpu fallback after GPU failure ({})", g.describe());
+                    let desc = format!(
+                        "cpu fallback after GPU failure ({}: {e}); the batch was rerun on the CPU",
+                        g.describe()
+                    );
                     *self = Self::Cpu;
                     Ok((b.run_cpu_with_progress(progress), desc))
                 }
