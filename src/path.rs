@@ -225,12 +225,50 @@ pub fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
 
-/// Length of a polyline, metres.
+/// Length of a polyline, metres: the sum of its segments' Euclidean lengths, 0 for fewer than
+/// two points.
+///
+/// ```
+/// use hfta::path::length;
+///
+/// assert_eq!(length(&[[0.0, 0.0], [3.0, 4.0], [3.0, 6.0]]), 7.0);
+/// // A point, or nothing, has no length; a repeated point adds none.
+/// assert_eq!(length(&[[1.0, 1.0]]), 0.0);
+/// assert_eq!(length(&[]), 0.0);
+/// assert_eq!(length(&[[0.0, 0.0], [0.0, 0.0], [1.0, 0.0]]), 1.0);
+/// ```
 pub fn length(points: &[[f32; 2]]) -> f32 {
     points.windows(2).map(|w| dist(w[0], w[1])).sum()
 }
 
 /// Resample a polyline to (nearly) uniform spacing `ds_m`, keeping both endpoints.
+///
+/// The polyline's [`length`] `L` is cut into `n = ceil(L / ds_m)` equal steps of `L / n <=
+/// ds_m` along the line, so the result has `n + 1` points on the polyline: the first and the
+/// last exactly, the others at arc length `k L / n` (a corner between two of them is cut, so
+/// their straight-line distance can be shorter than the step). A path shorter than `ds_m`
+/// becomes its two endpoints; fewer than two points, or a path of zero length, come back
+/// unchanged. `ds_m` must be positive.
+///
+/// ```
+/// use hfta::path::{length, resample};
+///
+/// // 10 m straight at 3 m: ceil(10 / 3) = 4 steps of 2.5 m.
+/// let r = resample(&[[0.0, 0.0], [10.0, 0.0]], 3.0);
+/// assert_eq!(r, [[0.0, 0.0], [2.5, 0.0], [5.0, 0.0], [7.5, 0.0], [10.0, 0.0]]);
+///
+/// // An L of 2 m + 2 m at 1 m: the corner is a sample, the length is kept.
+/// let l = [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]];
+/// let r = resample(&l, 1.0);
+/// assert_eq!(r.len(), 5);
+/// assert_eq!((r[0], r[2], r[4]), ([0.0, 0.0], [2.0, 0.0], [2.0, 2.0]));
+/// assert!((length(&r) - length(&l)).abs() < 1e-6);
+///
+/// // Shorter than the spacing: just the endpoints. Degenerate paths: as they are.
+/// assert_eq!(resample(&[[0.0, 0.0], [0.5, 0.0]], 1.0), [[0.0, 0.0], [0.5, 0.0]]);
+/// assert_eq!(resample(&[[1.0, 2.0]], 0.1), [[1.0, 2.0]]);
+/// assert_eq!(resample(&[[1.0, 2.0], [1.0, 2.0]], 0.1), [[1.0, 2.0], [1.0, 2.0]]);
+/// ```
 pub fn resample(points: &[[f32; 2]], ds_m: f32) -> Vec<[f32; 2]> {
     let total = length(points);
     if points.len() < 2 || total <= 0.0 {

@@ -139,6 +139,31 @@ impl Terrain {
     /// Load a manifest. `spec` may be a path or the name of a shipped terrain (`hemisphere`
     /// finds `terrains/hemisphere.toml`), or a GeoTIFF / ESRI ASCII DEM (`.tif`, `.tiff`,
     /// `.asc`), which loads as a manifest of that file alone: its own cell, soil `roams-sand`.
+    ///
+    /// A name is looked up by [`resolve`]: `terrains/NAME.toml` under the current folder, then
+    /// under the crate's own. What comes back has every grid (height, soil, obstacles) of the
+    /// manifest's size at its cell, the manifest's named paths and its triage thresholds
+    /// (pct:20,80 when it names none). A file that is missing or does not parse is an
+    /// [`InputError`] naming the file.
+    ///
+    /// ```
+    /// use hfta::terrain::{Terrain, TriageThresholds};
+    ///
+    /// // 44 x 36 m at 0.1 m cells, a 2 m cap in the middle, the thesis's four paths.
+    /// let t = Terrain::load("hemisphere").unwrap();
+    /// assert_eq!(t.name, "hemisphere");
+    /// assert_eq!((t.height.nx, t.height.ny, t.height.cell_m), (440, 360, 0.1));
+    /// assert_eq!((t.soil.nx, t.obstacle.ny), (440, 360));
+    /// assert!(t.source.unwrap().ends_with("terrains/hemisphere.toml"));
+    /// assert_eq!(t.triage, TriageThresholds::default());
+    /// assert_eq!(t.paths.len(), 4);
+    /// let peak = t.height.data.iter().cloned().fold(f32::MIN, f32::max);
+    /// assert!((peak - 2.0).abs() < 0.01, "{peak}");
+    ///
+    /// // A name that is no terrain: an error that says which file it looked for.
+    /// let e = Terrain::load("no-such-terrain").unwrap_err();
+    /// assert!(e.to_string().contains("no-such-terrain.toml"), "{e}");
+    /// ```
     pub fn load(spec: &str) -> Result<Self, InputError> {
         Self::load_window(spec, None)
     }
