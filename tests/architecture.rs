@@ -279,8 +279,18 @@ fn module_of(path: &str) -> Option<ModFile> {
     let rel = path.strip_prefix("src/")?.strip_suffix(".rs")?;
     let mut segs: Vec<String> = rel.split('/').map(str::to_string).collect();
     match segs.as_slice() {
-        [one] if one == "lib" => return Some(ModFile { krate: Crate::Lib, module: vec![] }),
-        [one] if one == "main" => return Some(ModFile { krate: Crate::Bin, module: vec![] }),
+        [one] if one == "lib" => {
+            return Some(ModFile {
+                krate: Crate::Lib,
+                module: vec![],
+            });
+        }
+        [one] if one == "main" => {
+            return Some(ModFile {
+                krate: Crate::Bin,
+                module: vec![],
+            });
+        }
         _ => {}
     }
     if segs.last().map(String::as_str) == Some("mod") {
@@ -294,7 +304,10 @@ fn module_of(path: &str) -> Option<ModFile> {
     } else {
         Crate::Lib
     };
-    Some(ModFile { krate, module: segs })
+    Some(ModFile {
+        krate,
+        module: segs,
+    })
 }
 
 /// The file a module path of a crate lives in.
@@ -403,7 +416,10 @@ fn parse_use_tree(toks: &[(Tok, usize)], i: &mut usize, prefix: &[String], out: 
                         if leaf.last().map(String::as_str) == Some("self") {
                             leaf.pop();
                         }
-                        out.push(UseLeaf { segs: leaf, binds: name });
+                        out.push(UseLeaf {
+                            segs: leaf,
+                            binds: name,
+                        });
                         return;
                     }
                     _ => {
@@ -413,7 +429,10 @@ fn parse_use_tree(toks: &[(Tok, usize)], i: &mut usize, prefix: &[String], out: 
                             leaf.pop();
                             name = leaf.last().cloned();
                         }
-                        out.push(UseLeaf { segs: leaf, binds: name });
+                        out.push(UseLeaf {
+                            segs: leaf,
+                            binds: name,
+                        });
                         return;
                     }
                 }
@@ -475,7 +494,9 @@ fn module_graph(files: &[(String, String)]) -> Graph {
         // Child modules: module files one level down, and inline `mod x {` blocks.
         let mut children: BTreeSet<Vec<String>> = index
             .keys()
-            .filter(|(k, m)| *k == me.krate && m.len() == me.module.len() + 1 && m.starts_with(&me.module))
+            .filter(|(k, m)| {
+                *k == me.krate && m.len() == me.module.len() + 1 && m.starts_with(&me.module)
+            })
             .map(|(_, m)| m.clone())
             .collect();
         // Inline modules, with their brace depth, to know the scope of each token.
@@ -540,7 +561,13 @@ fn module_graph(files: &[(String, String)]) -> Graph {
                     } else {
                         absolute(me.krate, &scope, &leaf.segs, scope_aliases, &children)
                     };
-                    edges.push((t.clone(), Evidence { line, path: leaf.segs.join("::") }));
+                    edges.push((
+                        t.clone(),
+                        Evidence {
+                            line,
+                            path: leaf.segs.join("::"),
+                        },
+                    ));
                     if let Some(name) = leaf.binds {
                         scope_aliases.insert(name, t);
                     }
@@ -557,7 +584,10 @@ fn module_graph(files: &[(String, String)]) -> Graph {
             let starts = !in_use[k]
                 && matches!(toks[k].0, Tok::Ident(_))
                 && matches!(toks.get(k + 1), Some((Tok::Path, _)))
-                && !matches!(k.checked_sub(1).map(|p| &toks[p].0), Some(Tok::Path) | Some(Tok::Punct('$')));
+                && !matches!(
+                    k.checked_sub(1).map(|p| &toks[p].0),
+                    Some(Tok::Path) | Some(Tok::Punct('$'))
+                );
             if !starts {
                 k += 1;
                 continue;
@@ -577,12 +607,20 @@ fn module_graph(files: &[(String, String)]) -> Graph {
             }
             let al = aliases.get(scope).unwrap_or(&empty);
             let t = absolute(me.krate, scope, &segs, al, &children);
-            edges.push((t, Evidence { line, path: segs.join("::") }));
+            edges.push((
+                t,
+                Evidence {
+                    line,
+                    path: segs.join("::"),
+                },
+            ));
             k = j.max(k + 1);
         }
         let out = graph.get_mut(path).expect("inserted above");
         for (t, ev) in edges {
-            let Target::Local(krate, abs) = t else { continue };
+            let Target::Local(krate, abs) = t else {
+                continue;
+            };
             if let Some(to) = resolve(&index, krate, &abs) {
                 if &to != path {
                     out.entry(to).or_insert(ev);
@@ -695,7 +733,8 @@ fn cycles(graph: &Graph) -> Vec<Vec<String>> {
                 // Rotate to start at the least file.
                 let body = &cyc[..];
                 let m = (0..body.len()).min_by_key(|&i| &body[i]).unwrap();
-                let mut rot: Vec<String> = body[m..].iter().chain(body[..m].iter()).cloned().collect();
+                let mut rot: Vec<String> =
+                    body[m..].iter().chain(body[..m].iter()).cloned().collect();
                 rot.push(rot[0].clone());
                 found.insert(rot);
             }
@@ -709,7 +748,10 @@ fn describe(graph: &Graph, cyc: &[String]) -> String {
     let mut s = cyc.join(" -> ");
     for w in cyc.windows(2) {
         let ev = &graph[&w[0]][&w[1]];
-        s.push_str(&format!("\n    {}:{} names `{}` ({})", w[0], ev.line, ev.path, w[1]));
+        s.push_str(&format!(
+            "\n    {}:{} names `{}` ({})",
+            w[0], ev.line, ev.path, w[1]
+        ));
     }
     s
 }
@@ -728,7 +770,11 @@ fn source_files() -> Vec<(String, String)> {
             if p.is_dir() {
                 walk(&p, root, out);
             } else if p.extension().is_some_and(|e| e == "rs") {
-                let rel = p.strip_prefix(root).unwrap().to_string_lossy().replace('\\', "/");
+                let rel = p
+                    .strip_prefix(root)
+                    .unwrap()
+                    .to_string_lossy()
+                    .replace('\\', "/");
                 let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{rel}: {e}"));
                 out.push((rel, text));
             }
@@ -747,7 +793,9 @@ fn oversized(files: &[(String, String)]) -> Vec<String> {
         let n = text.lines().count();
         let is_cli = path.starts_with("src/cli/") && path.matches('/').count() == 2;
         if is_cli && n > MAX_CLI_LINES {
-            out.push(format!("{path}: {n} lines (src/cli/*.rs: at most {MAX_CLI_LINES})"));
+            out.push(format!(
+                "{path}: {n} lines (src/cli/*.rs: at most {MAX_CLI_LINES})"
+            ));
         } else if n > MAX_LINES && !LONG_FILE_EXEMPT.contains(&path.as_str()) {
             out.push(format!("{path}: {n} lines (at most {MAX_LINES})"));
         }
@@ -760,7 +808,10 @@ fn no_module_imports_one_that_imports_it_back() {
     let files = source_files();
     let graph = module_graph(&files);
     let edges: usize = graph.values().map(BTreeMap::len).sum();
-    assert!(edges > 100, "only {edges} edges: the checker has gone blind");
+    assert!(
+        edges > 100,
+        "only {edges} edges: the checker has gone blind"
+    );
     let found = cycles(&graph);
     let report: Vec<String> = found.iter().map(|c| describe(&graph, c)).collect();
     assert!(
@@ -782,11 +833,17 @@ fn no_file_is_oversized() {
 // The checker on files with known answers.
 
 fn synthetic(files: &[(&str, &str)]) -> Vec<(String, String)> {
-    files.iter().map(|(p, t)| (p.to_string(), t.to_string())).collect()
+    files
+        .iter()
+        .map(|(p, t)| (p.to_string(), t.to_string()))
+        .collect()
 }
 
 fn cycle_strings(files: &[(String, String)]) -> Vec<String> {
-    cycles(&module_graph(files)).iter().map(|c| c.join(" -> ")).collect()
+    cycles(&module_graph(files))
+        .iter()
+        .map(|c| c.join(" -> "))
+        .collect()
 }
 
 #[test]
@@ -794,16 +851,28 @@ fn checker_finds_a_cycle_and_a_parent_child_cycle() {
     let files = synthetic(&[
         ("src/lib.rs", "pub mod a;\npub mod b;\npub mod p;\n"),
         // a -> b by a multi-line grouped use, b -> a by an inline path.
-        ("src/a.rs", "use crate::{\n    b::{self, Thing},\n    p,\n};\npub fn g() {}\n"),
-        ("src/b.rs", "pub struct Thing;\npub fn f() { crate::a::g(); }\n"),
+        (
+            "src/a.rs",
+            "use crate::{\n    b::{self, Thing},\n    p,\n};\npub fn g() {}\n",
+        ),
+        (
+            "src/b.rs",
+            "pub struct Thing;\npub fn f() { crate::a::g(); }\n",
+        ),
         // p re-exports its child, the child names a type defined in p.
-        ("src/p/mod.rs", "mod c;\npub use c::X;\npub struct Shared;\n"),
+        (
+            "src/p/mod.rs",
+            "mod c;\npub use c::X;\npub struct Shared;\n",
+        ),
         ("src/p/c.rs", "use super::Shared;\npub struct X(Shared);\n"),
     ]);
     let found = cycle_strings(&files);
     assert_eq!(
         found,
-        vec!["src/a.rs -> src/b.rs -> src/a.rs", "src/p/c.rs -> src/p/mod.rs -> src/p/c.rs"],
+        vec![
+            "src/a.rs -> src/b.rs -> src/a.rs",
+            "src/p/c.rs -> src/p/mod.rs -> src/p/c.rs"
+        ],
     );
 }
 
@@ -813,11 +882,20 @@ fn checker_resolves_relative_paths_aliases_and_the_binary() {
         ("src/lib.rs", "pub mod x;\n"),
         ("src/x/mod.rs", "pub mod y;\npub mod z;\npub fn top() {}\n"),
         // `self::` in a mod.rs is the module itself; `super::super` from an inline module.
-        ("src/x/y.rs", "mod inner { fn f() { super::super::z::go(); } }\n"),
+        (
+            "src/x/y.rs",
+            "mod inner { fn f() { super::super::z::go(); } }\n",
+        ),
         // z reaches y through an alias of its parent module.
-        ("src/x/z.rs", "use crate::x as here;\npub fn go() { here::y::nothing(); }\n"),
+        (
+            "src/x/z.rs",
+            "use crate::x as here;\npub fn go() { here::y::nothing(); }\n",
+        ),
         ("src/main.rs", "mod cli;\n"),
-        ("src/cli/mod.rs", "use hfta::x::top;\npub fn run() { crate::cli::helper::h(); }\nmod helper;\n"),
+        (
+            "src/cli/mod.rs",
+            "use hfta::x::top;\npub fn run() { crate::cli::helper::h(); }\nmod helper;\n",
+        ),
         ("src/cli/helper.rs", "pub fn h() { super::run(); }\n"),
     ]);
     let g = module_graph(&files);
@@ -826,7 +904,10 @@ fn checker_resolves_relative_paths_aliases_and_the_binary() {
     assert!(has("src/x/z.rs", "src/x/y.rs"));
     assert!(has("src/cli/mod.rs", "src/x/mod.rs"));
     assert!(has("src/cli/mod.rs", "src/cli/helper.rs"));
-    assert!(!has("src/x/mod.rs", "src/x/y.rs"), "`pub mod y;` is no edge");
+    assert!(
+        !has("src/x/mod.rs", "src/x/y.rs"),
+        "`pub mod y;` is no edge"
+    );
     assert_eq!(
         cycle_strings(&files),
         vec![
@@ -839,8 +920,14 @@ fn checker_resolves_relative_paths_aliases_and_the_binary() {
 #[test]
 fn checker_finds_nothing_in_a_clean_tree() {
     let files = synthetic(&[
-        ("src/lib.rs", "//! Uses crate::b::Thing in a doc comment only.\npub mod a;\npub mod b;\npub mod p;\n"),
-        ("src/a.rs", "use crate::b::Thing;\nuse std::io;\npub fn g(_: Thing) -> io::Result<()> { Ok(()) }\n"),
+        (
+            "src/lib.rs",
+            "//! Uses crate::b::Thing in a doc comment only.\npub mod a;\npub mod b;\npub mod p;\n",
+        ),
+        (
+            "src/a.rs",
+            "use crate::b::Thing;\nuse std::io;\npub fn g(_: Thing) -> io::Result<()> { Ok(()) }\n",
+        ),
         (
             "src/b.rs",
             concat!(
@@ -855,14 +942,24 @@ fn checker_finds_nothing_in_a_clean_tree() {
             ),
         ),
         // The parent re-exports the child; the child needs nothing of the parent.
-        ("src/p/mod.rs", "mod c;\npub use c::X;\npub fn make() -> X { c::X }\n"),
-        ("src/p/c.rs", "use crate::b::Thing;\npub struct X;\n#[cfg(test)]\nmod tests { use super::super::make; }\n"),
+        (
+            "src/p/mod.rs",
+            "mod c;\npub use c::X;\npub fn make() -> X { c::X }\n",
+        ),
+        (
+            "src/p/c.rs",
+            "use crate::b::Thing;\npub struct X;\n#[cfg(test)]\nmod tests { use super::super::make; }\n",
+        ),
     ]);
     let g = module_graph(&files);
     assert!(g["src/a.rs"].contains_key("src/b.rs"));
     assert!(g["src/p/mod.rs"].contains_key("src/p/c.rs"));
     assert!(g["src/p/c.rs"].contains_key("src/b.rs"));
-    assert!(!g["src/b.rs"].contains_key("src/a.rs"), "{:?}", g["src/b.rs"]);
+    assert!(
+        !g["src/b.rs"].contains_key("src/a.rs"),
+        "{:?}",
+        g["src/b.rs"]
+    );
     assert_eq!(cycle_strings(&files), Vec::<String>::new());
 }
 

@@ -154,7 +154,12 @@ impl<T> Grid<T> {
 /// [`Grid::neighbours8`] (which is this over its own size); for grids kept as bare
 /// dimensions and a flat vector (the planner's cost grid).
 #[inline]
-pub fn neighbours8(nx: usize, ny: usize, i: usize, j: usize) -> impl Iterator<Item = (usize, usize)> {
+pub fn neighbours8(
+    nx: usize,
+    ny: usize,
+    i: usize,
+    j: usize,
+) -> impl Iterator<Item = (usize, usize)> {
     const D: [(isize, isize); 8] = [
         (1, 0),
         (-1, 0),
