@@ -13,8 +13,8 @@ use crate::plan::{self, PlanError, PlanParams, Planned};
 use crate::rollout::backend::Backend;
 use crate::rollout::cost::{self, CostWeights, RankBy, Score};
 use crate::rollout::{Batch, BatchSpec, Plant, RolloutError, RolloutResult, Rover};
-use crate::terrain::Terrain;
-use crate::terrain::maps::{self, GoodnessParams, Maps, TriageThresholds};
+use crate::terrain::maps::{self, GoodnessParams, Maps};
+use crate::terrain::{Terrain, TriageThresholds};
 
 /// What to plan: [`PlanRequest::new`] gives the defaults (64 candidates of seed 1, smoothed,
 /// rocky8, the batch's default step, nominal soil, the carrot law, equal HFTA weights, ranked

@@ -4,9 +4,9 @@ use std::str::FromStr;
 
 use anyhow::Context;
 
-use hfta::terrain::Terrain;
-use hfta::terrain::maps::{GoodnessParams, Maps, TriageThresholds};
+use hfta::terrain::maps::{GoodnessParams, Maps};
 use hfta::terrain::open::{MapOptions, TerrainSource};
+use hfta::terrain::{Terrain, TriageThresholds};
 
 /// A world point given as `X,Y` in metres.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -217,9 +217,13 @@ pub struct BackendArgs {
 use hfta::rollout::backend::{Backend, BackendChoice};
 
 impl BackendArgs {
-    /// The chosen backend, acquired.
+    /// The chosen backend, acquired; what `auto` picked is said on stderr.
     pub fn select(&self) -> anyhow::Result<Backend> {
-        Ok(Backend::select(self.backend)?)
+        let (backend, note) = Backend::select(self.backend)?;
+        if let Some(note) = note {
+            eprintln!("hfta: {note}");
+        }
+        Ok(backend)
     }
 }
 

@@ -5,7 +5,8 @@
 use crate::io::InputError;
 
 use super::Terrain;
-use super::maps::{self, GoodnessError, GoodnessParams, Maps, TriageThresholds};
+use super::maps::{self, GoodnessError, GoodnessParams, Maps};
+use super::triage::TriageThresholds;
 use super::soil::SoilLibrary;
 
 /// Where a terrain comes from and what is changed on loading it.
