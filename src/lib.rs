@@ -14,6 +14,7 @@ pub mod campaign;
 pub mod control;
 pub mod geojson;
 pub mod io;
+pub mod kernel_math;
 pub mod path;
 pub mod pipeline;
 pub mod plan;

@@ -8,6 +8,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::kernel_math::approx::atan2_approx;
+use crate::kernel_math::{COMMAND_QUEUE, NEAR_WINDOW};
+
 /// The follower's settings (a rover file's `[follower]` table).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -114,9 +117,6 @@ pub struct Gains {
     pub search_window: u32,
 }
 
-/// Segments searched for the nearest one (the last achieved waypoint) at each sensing.
-pub const NEAR_WINDOW: u32 = 4;
-
 impl Gains {
     /// The constants of `cfg` with the adaptive law on or off, for a rover whose yaw-rate
     /// command tops out at `max_yaw_rate_rps`, on a path resampled at `spacing_m`.
@@ -140,28 +140,6 @@ impl Gains {
             search_window: ((2.5 * reach / spacing_m).ceil() as u32 + 2).min(64),
         }
     }
-}
-
-/// atan2(y, x) in (-pi, pi], to ~2e-7 rad: the ratio min/max of |x|, |y| in [0, 1], reduced
-/// once more above tan(pi/8) by atan(a) = pi/4 + atan((a - 1)/(a + 1)), and the Cephes `atanf`
-/// polynomial (Moshier, *Methods and Programs for Mathematical Functions*, 1989); then the
-/// octant and quadrant. Branch-free (selects), so it vectorises across rollouts, and the WGSL
-/// twin's `atan2_approx` is the same arithmetic. `atan2(0, 0)` is 0, as in libm.
-#[inline(always)]
-pub fn atan2_approx(y: f32, x: f32) -> f32 {
-    use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
-    let (ax, ay) = (x.abs(), y.abs());
-    let hi = ax.max(ay);
-    let lo = ax.min(ay);
-    let a = if hi > 0.0 { lo / hi } else { 0.0 };
-    let reduce = a > 0.414_213_57;
-    let t = if reduce { (a - 1.0) / (a + 1.0) } else { a };
-    let z = t * t;
-    let r = (((0.080_537_445 * z - 0.138_776_86) * z + 0.199_777_1) * z - 0.333_329_5) * z * t + t;
-    let r = if reduce { r + FRAC_PI_4 } else { r };
-    let r = if ay > ax { FRAC_PI_2 - r } else { r };
-    let r = if x < 0.0 { PI - r } else { r };
-    if y < 0.0 { -r } else { r }
 }
 
 /// Wrap an angle to [-pi, pi).
@@ -334,9 +312,6 @@ pub struct Timing {
     pub latency_steps: u32,
 }
 
-/// Commands waiting between sensing and the motors (the kernels' queue length).
-pub const COMMAND_QUEUE: usize = 8;
-
 impl Timing {
     /// The timing of `cfg` at step `dt`; an error names the setting when the rate is faster
     /// than the step or the latency would need more than [`COMMAND_QUEUE`] commands in flight.
@@ -405,23 +380,6 @@ mod tests {
 
     fn line(n: usize, ds: f32) -> Vec<[f32; 2]> {
         (0..n).map(|i| [i as f32 * ds, 0.0]).collect()
-    }
-
-    #[test]
-    fn atan2_approx_is_accurate_everywhere() {
-        let mut worst = 0.0f64;
-        for i in -200..=200 {
-            for j in -200..=200 {
-                let (y, x) = (i as f32 * 0.037, j as f32 * 0.029);
-                let e = (atan2_approx(y, x) as f64 - (y as f64).atan2(x as f64)).abs();
-                worst = worst.max(e);
-            }
-        }
-        assert!(worst < 4e-7, "max error {worst} rad");
-        assert_eq!(atan2_approx(0.0, 0.0), 0.0);
-        assert_eq!(atan2_approx(0.0, -1.0), std::f32::consts::PI);
-        assert!((atan2_approx(-1e-30, -1.0) + std::f32::consts::PI).abs() < 1e-6);
-        assert!((atan2_approx(1.0, 1e-30) - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
     }
 
     #[test]

@@ -42,7 +42,7 @@ use super::reference::{
     initial_state, integrate, issue, newton_update, sense_follow, senses_now,
 };
 use crate::control::follower::body_command;
-use crate::rollout::kernel::approx::{exp_approx, ln_approx, sin_cos_approx};
+use crate::kernel_math::approx::{exp_approx, ln_approx, sin_cos_approx};
 use crate::rollout::kernel::types::{OBSTACLE_CELL, State, status};
 use crate::rollout::kernel::wheel::{janosi, janosi_both, slip};
 

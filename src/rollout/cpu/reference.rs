@@ -11,10 +11,9 @@
     reason = "mirrors the WGSL"
 )]
 
-use crate::control::follower::{
-    COMMAND_QUEUE, Timing, arrived, body_command, follow, radius, wrap_angle,
-};
-use crate::rollout::kernel::approx::{exp_approx, ln_approx, sin_cos_approx};
+use crate::control::follower::{Timing, arrived, body_command, follow, radius, wrap_angle};
+use crate::kernel_math::COMMAND_QUEUE;
+use crate::kernel_math::approx::{exp_approx, ln_approx, sin_cos_approx};
 use crate::rollout::kernel::types::{Job, OBSTACLE_CELL, SimParams, State, status};
 use crate::rollout::kernel::wheel::{SoilGpu, janosi, janosi_both, slip};
 

@@ -3,7 +3,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
-pub use crate::control::follower::COMMAND_QUEUE;
+use crate::kernel_math::COMMAND_QUEUE;
 use crate::control::follower::Gains;
 
 /// Rollout status codes (`State::status`).
@@ -213,7 +213,7 @@ mod tests {
     use std::collections::HashMap;
 
     use super::{OBSTACLE_CELL, status};
-    use crate::control::follower::{COMMAND_QUEUE, NEAR_WINDOW};
+    use crate::kernel_math::{COMMAND_QUEUE, NEAR_WINDOW};
     use crate::rollout::cpu::reference as twin;
 
     /// `const NAME: TYPE = VALUE;` lines of the kernel, by name.
@@ -266,7 +266,7 @@ mod tests {
         for (name, v) in ints {
             assert_eq!(as_u32(get(name)), v, "{name}");
         }
-        use crate::rollout::kernel::approx as ap;
+        use crate::kernel_math::approx as ap;
         let floats: [(&str, f32); 17] = [
             ("LATERAL_MIN_N", twin::LATERAL_MIN_N),
             ("SPEED_TOL_MPS", twin::SPEED_TOL_MPS),

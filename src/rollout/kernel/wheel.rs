@@ -4,7 +4,7 @@
 //! These are the formulas the rollout kernel (`shaders/rollout.wgsl`) and its CPU twin use,
 //! written once here for the CPU and mirrored in WGSL.
 
-use super::approx::exp_approx;
+use crate::kernel_math::approx::exp_approx;
 
 /// Soil parameters of one class in one soil sample, as the kernels see them.
 /// Keep in sync with `struct Soil` in `shaders/rollout.wgsl`.

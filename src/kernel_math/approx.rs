@@ -1,9 +1,9 @@
-//! The transcendental functions of the rollout kernel, written out so that the scalar twin,
-//! the SIMD lanes and the WGSL kernel (`exp_approx`, `ln_approx`, `sin_cos_approx` in
-//! `shaders/rollout.wgsl`) do the same arithmetic: range reduction and a polynomial, with
-//! selects instead of branches. The lanes then vectorise them (libm's `logf` and `sincosf`
-//! are calls, one lane at a time), and CPU and GPU differ only by the rounding of their
-//! divisions and square roots.
+//! The transcendental functions of the rollout kernel and the follower, written out so that
+//! the scalar twin, the SIMD lanes and the WGSL kernel (`exp_approx`, `ln_approx`,
+//! `sin_cos_approx`, `atan2_approx` in `shaders/rollout.wgsl`, its "approx" section) do the same
+//! arithmetic: range reduction and a polynomial, with selects instead of branches. The lanes
+//! then vectorise them (libm's `logf`, `sincosf` and `atan2f` are calls, one lane at a time),
+//! and CPU and GPU differ only by the rounding of their divisions and square roots.
 
 use std::f32::consts::{FRAC_2_PI, SQRT_2};
 
@@ -85,6 +85,28 @@ pub fn sin_cos_approx(a: f32) -> (f32, f32) {
     if quadrant & 2 == 2 { (-s, -c) } else { (s, c) }
 }
 
+/// atan2(y, x) in (-pi, pi], to ~2e-7 rad: the ratio min/max of |x|, |y| in [0, 1], reduced
+/// once more above tan(pi/8) by atan(a) = pi/4 + atan((a - 1)/(a + 1)), and the Cephes `atanf`
+/// polynomial (Moshier, *Methods and Programs for Mathematical Functions*, 1989); then the
+/// octant and quadrant. Branch-free (selects), so it vectorises across rollouts, and the WGSL
+/// twin's `atan2_approx` is the same arithmetic. `atan2(0, 0)` is 0, as in libm.
+#[inline(always)]
+pub fn atan2_approx(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    let (ax, ay) = (x.abs(), y.abs());
+    let hi = ax.max(ay);
+    let lo = ax.min(ay);
+    let a = if hi > 0.0 { lo / hi } else { 0.0 };
+    let reduce = a > 0.414_213_57;
+    let t = if reduce { (a - 1.0) / (a + 1.0) } else { a };
+    let z = t * t;
+    let r = (((0.080_537_445 * z - 0.138_776_86) * z + 0.199_777_1) * z - 0.333_329_5) * z * t + t;
+    let r = if reduce { r + FRAC_PI_4 } else { r };
+    let r = if ay > ax { FRAC_PI_2 - r } else { r };
+    let r = if x < 0.0 { PI - r } else { r };
+    if y < 0.0 { -r } else { r }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -149,5 +171,22 @@ mod tests {
             assert!((s as f64 - (a as f64).sin()).abs() < 2.5e-7, "{k}");
             assert!((c as f64 - (a as f64).cos()).abs() < 2.5e-7, "{k}");
         }
+    }
+
+    #[test]
+    fn atan2_approx_is_accurate_everywhere() {
+        let mut worst = 0.0f64;
+        for i in -200..=200 {
+            for j in -200..=200 {
+                let (y, x) = (i as f32 * 0.037, j as f32 * 0.029);
+                let e = (atan2_approx(y, x) as f64 - (y as f64).atan2(x as f64)).abs();
+                worst = worst.max(e);
+            }
+        }
+        assert!(worst < 4e-7, "max error {worst} rad");
+        assert_eq!(atan2_approx(0.0, 0.0), 0.0);
+        assert_eq!(atan2_approx(0.0, -1.0), std::f32::consts::PI);
+        assert!((atan2_approx(-1e-30, -1.0) + std::f32::consts::PI).abs() < 1e-6);
+        assert!((atan2_approx(1.0, 1e-30) - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
     }
 }
