@@ -27,6 +27,22 @@ const LOG2_E: f32 = 1.442695;
 const PI: f32 = 3.1415927;
 const TAU: f32 = 6.2831855;
 
+// control/follower.rs `Gains`: 48 bytes, a multiple of 16 as a struct in a uniform needs.
+struct Gains {
+    carrot_radius_m: f32,
+    adaptive_alpha_s: f32,
+    carrot_min_m: f32,
+    carrot_max_m: f32,
+    heading_gain: f32,
+    slow_angle_rad: f32,
+    cruise_speed_mps: f32,
+    goal_tol_m: f32,
+    max_yaw_rate_rps: f32,
+    search_window: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
 struct SimParams {
     nx: u32,
     ny: u32,
@@ -43,27 +59,16 @@ struct SimParams {
     wheel_radius_m: f32,
     wheel_width_m: f32,
     max_speed_mps: f32,
-    max_yaw_rate: f32,
     motor_tau_s: f32,
     steer_mode: u32,
     sum_x2: f32,
     sum_y2: f32,
-    carrot_radius_m: f32,
-    adaptive_alpha_s: f32,
-    carrot_min_m: f32,
-    carrot_max_m: f32,
-    heading_gain: f32,
-    slow_angle_rad: f32,
-    cruise_speed_mps: f32,
-    goal_tol_m: f32,
-    search_window: u32,
     stuck_window_steps: u32,
     stuck_min_progress_m: f32,
     inv_cell: f32,
     period_steps: f32,
     latency_steps: u32,
-    _pad_timing0: u32,
-    _pad_timing1: u32,
+    gains: Gains,
     wheels: array<vec4<f32>, 8>,
 }
 
@@ -351,7 +356,7 @@ struct Follow {
 fn follow(radius: f32) -> Follow {
     let q = vec2<f32>(s.x, s.y);
     let nseg = job.path_len - 1u;
-    let last = min(s.wp + p.search_window, nseg - 1u);
+    let last = min(s.wp + p.gains.search_window, nseg - 1u);
     let near = min(s.wp + NEAR_WINDOW, nseg - 1u);
     var best = 3.4e38;
     var best_k = s.wp;
@@ -399,7 +404,7 @@ fn follow(radius: f32) -> Follow {
     }
     let gx = goal.x - q.x;
     let gy = goal.y - q.y;
-    if !found && s.wp + p.search_window >= nseg && gx * gx + gy * gy <= r2 {
+    if !found && s.wp + p.gains.search_window >= nseg && gx * gx + gy * gy <= r2 {
         carrot = goal;
     }
     return Follow(carrot, err, progress);
@@ -736,25 +741,25 @@ fn step() {
     // 2. At a sensing (the loop's rate): the follower (eq. 5 / eq. 6) on the pose now, its body
     // command queued for the motors, and the stop at the goal.
     if s.step == sense_step(s.n_sensed) {
-        var radius = p.carrot_radius_m;
-        if p.adaptive_alpha_s > 0.0 {
-            radius = clamp(p.adaptive_alpha_s * abs(s.v), p.carrot_min_m, p.carrot_max_m);
+        var radius = p.gains.carrot_radius_m;
+        if p.gains.adaptive_alpha_s > 0.0 {
+            radius = clamp(p.gains.adaptive_alpha_s * abs(s.v), p.gains.carrot_min_m, p.gains.carrot_max_m);
         }
         let fol = follow(radius);
         s.err_m = fol.path_err_m;
         s.progress_m = fol.progress_m;
         let herr = wrap_angle(atan2_approx(fol.carrot.y - s.y, fol.carrot.x - s.x) - s.yaw);
-        let w_cmd = clamp(p.heading_gain * herr, -p.max_yaw_rate, p.max_yaw_rate);
+        let w_cmd = clamp(p.gains.heading_gain * herr, -p.gains.max_yaw_rate_rps, p.gains.max_yaw_rate_rps);
         let goal = points[job.path_start + job.path_len - 1u];
         let dgoal = sqrt((goal.x - s.x) * (goal.x - s.x) + (goal.y - s.y) * (goal.y - s.y));
-        let v_new = p.cruise_speed_mps
-            * clamp(1.0 - abs(herr) / p.slow_angle_rad, 0.0, 1.0)
-            * clamp(dgoal / (3.0 * p.goal_tol_m), 0.3, 1.0);
+        let v_new = p.gains.cruise_speed_mps
+            * clamp(1.0 - abs(herr) / p.gains.slow_angle_rad, 0.0, 1.0)
+            * clamp(dgoal / (3.0 * p.gains.goal_tol_m), 0.3, 1.0);
         let kq = s.n_sensed % COMMAND_QUEUE;
         s.queue_v[kq] = v_new;
         s.queue_omega[kq] = w_cmd;
         s.n_sensed += 1u;
-        if s.wp + 2u >= job.path_len && dgoal < p.goal_tol_m {
+        if s.wp + 2u >= job.path_len && dgoal < p.gains.goal_tol_m {
             s.status = REACHED;
             return;
         }
@@ -802,7 +807,7 @@ fn step() {
     s.t += p.dt;
     s.step += 1u;
     // 8. Stops.
-    if v < -0.5 * p.cruise_speed_mps {
+    if v < -0.5 * p.gains.cruise_speed_mps {
         s.status = SLIDE;
     } else if s.step % p.stuck_window_steps == 0u {
         if s.progress_m - s.checkpoint_m < p.stuck_min_progress_m {

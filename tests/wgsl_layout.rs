@@ -3,6 +3,7 @@
 
 use std::mem::{offset_of, size_of};
 
+use hfta::control::follower::Gains;
 use hfta::rollout::kernel::types::{Job, SimParams, State};
 use hfta::rollout::kernel::wheel::SoilGpu;
 
@@ -54,6 +55,22 @@ fn layout(m: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
     panic!("no struct {name}");
 }
 
+/// The name of the type of member `field` of the WGSL struct `name`.
+fn member_type(m: &naga::Module, name: &str, field: &str) -> String {
+    for (_, ty) in m.types.iter() {
+        if ty.name.as_deref() == Some(name) {
+            if let naga::TypeInner::Struct { members, .. } = &ty.inner {
+                let mm = members
+                    .iter()
+                    .find(|mm| mm.name.as_deref() == Some(field))
+                    .unwrap_or_else(|| panic!("{name}.{field} missing in WGSL"));
+                return m.types[mm.ty].name.clone().unwrap_or_default();
+            }
+        }
+    }
+    panic!("no struct {name}");
+}
+
 macro_rules! check {
     ($m:expr, $wgsl:literal, $ty:ty, [$($f:ident),* $(,)?]) => {{
         let (size, fields) = layout($m, $wgsl);
@@ -91,11 +108,26 @@ fn shared_structs_match_the_wgsl_layout() {
             wheel_radius_m,
             wheel_width_m,
             max_speed_mps,
-            max_yaw_rate,
             motor_tau_s,
             steer_mode,
             sum_x2,
             sum_y2,
+            stuck_window_steps,
+            stuck_min_progress_m,
+            inv_cell,
+            period_steps,
+            latency_steps,
+            gains,
+            wheels
+        ]
+    );
+    // The follower's constants, nested: the member is the WGSL `Gains`, laid out as the Rust one.
+    assert_eq!(member_type(&m, "SimParams", "gains"), "Gains");
+    check!(
+        &m,
+        "Gains",
+        Gains,
+        [
             carrot_radius_m,
             adaptive_alpha_s,
             carrot_min_m,
@@ -104,13 +136,8 @@ fn shared_structs_match_the_wgsl_layout() {
             slow_angle_rad,
             cruise_speed_mps,
             goal_tol_m,
+            max_yaw_rate_rps,
             search_window,
-            stuck_window_steps,
-            stuck_min_progress_m,
-            inv_cell,
-            period_steps,
-            latency_steps,
-            wheels
         ]
     );
     check!(

@@ -6,6 +6,7 @@
 //!
 //! Everything is `f32` so that the yard computes exactly what the rollouts computed.
 
+use bytemuck::{Pod, Zeroable};
 use serde::{Deserialize, Serialize};
 
 use crate::kernel_math::approx::atan2_approx;
@@ -92,8 +93,12 @@ impl FollowerConfig {
     }
 }
 
-/// The follower's constants as the kernels use them (radians, the law picked).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The follower's constants as the kernels use them (radians, the law picked). Plain data
+/// nested in the kernel's parameter block (`SimParams::gains`, `struct Gains` in
+/// `shaders/rollout.wgsl`, checked field by field by `tests/wgsl_layout.rs`): f32/u32 only,
+/// padded to 48 bytes, since a struct inside a uniform takes a multiple of 16.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct Gains {
     /// Fixed carrot radius, m.
     pub carrot_radius_m: f32,
@@ -115,6 +120,8 @@ pub struct Gains {
     pub max_yaw_rate_rps: f32,
     /// Segments searched ahead of the last achieved waypoint for the carrot.
     pub search_window: u32,
+    /// Padding to 48 bytes (WGSL: a struct member of a uniform struct spans a multiple of 16).
+    pub _pad: [u32; 2],
 }
 
 impl Gains {
@@ -138,6 +145,7 @@ impl Gains {
             goal_tol_m: cfg.goal_tol_m,
             max_yaw_rate_rps,
             search_window: ((2.5 * reach / spacing_m).ceil() as u32 + 2).min(64),
+            _pad: [0; 2],
         }
     }
 }

@@ -161,7 +161,6 @@ fn sim_params(t: &Terrain, rover: &Rover, spec: &BatchSpec, timing: Timing) -> S
         wheel_radius_m: rover.wheel_radius_m,
         wheel_width_m: rover.wheel_width_m,
         max_speed_mps: rover.max_speed_mps,
-        max_yaw_rate: rover.max_yaw_rate_dps.to_radians(),
         motor_tau_s: rover.motor_tau_s,
         steer_mode: match rover.steering {
             Steering::Skid => 0,
@@ -179,21 +178,12 @@ fn sim_params(t: &Terrain, rover: &Rover, spec: &BatchSpec, timing: Timing) -> S
             .map(|w| w[1] * w[1])
             .sum::<f32>()
             .max(1e-6),
-        carrot_radius_m: g.carrot_radius_m,
-        adaptive_alpha_s: g.adaptive_alpha_s,
-        carrot_min_m: g.carrot_min_m,
-        carrot_max_m: g.carrot_max_m,
-        heading_gain: g.heading_gain,
-        slow_angle_rad: g.slow_angle_rad,
-        cruise_speed_mps: g.cruise_speed_mps,
-        goal_tol_m: g.goal_tol_m,
-        search_window: g.search_window,
+        gains: g,
         stuck_window_steps: ((5.0 / spec.dt).round() as u32).max(1),
         stuck_min_progress_m: 0.05,
         inv_cell: 1.0 / t.height.cell_m,
         period_steps: timing.period_steps,
         latency_steps: timing.latency_steps,
-        _pad_timing: [0; 2],
         wheels,
     }
 }

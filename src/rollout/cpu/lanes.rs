@@ -783,10 +783,10 @@ fn run_lanes<const L: usize>(
                 (pose[l], goal[l]) = ([s.x, s.y, s.yaw], goal_of(inp, job));
             }
         }
-        let gains = inp.params.gains();
+        let gains = &inp.params.gains;
         let mut body = [(0.0, 0.0, 0.0); L];
         for l in 0..L {
-            body[l] = body_command(&gains, pose[l], carrot[l], goal[l]);
+            body[l] = body_command(gains, pose[l], carrot[l], goal[l]);
         }
         let mut cmds: [Option<Command>; L] = [None; L];
         let mut soil = [0u32; L];

@@ -590,9 +590,9 @@ pub fn senses_now(p: &SimParams, s: &State) -> bool {
 /// the carrot.
 #[inline]
 pub fn sense_follow(inp: &Inputs, job: &Job, s: &mut State) -> [f32; 2] {
-    let g = inp.params.gains();
-    let r = radius(&g, s.v);
-    let fol = follow(&g, path_of(inp, job), job.ds_m, &mut s.wp, [s.x, s.y], r);
+    let g = &inp.params.gains;
+    let r = radius(g, s.v);
+    let fol = follow(g, path_of(inp, job), job.ds_m, &mut s.wp, [s.x, s.y], r);
     s.err_m = fol.path_err_m;
     s.progress_m = fol.progress_m;
     fol.carrot
@@ -606,7 +606,7 @@ pub fn issue(p: &SimParams, job: &Job, s: &mut State, v_cmd: f32, omega_cmd: f32
     s.queue_v[k] = v_cmd;
     s.queue_omega[k] = omega_cmd;
     s.n_sensed += 1;
-    if arrived(&p.gains(), s.wp, job.path_len, dgoal_m) {
+    if arrived(&p.gains, s.wp, job.path_len, dgoal_m) {
         s.status = status::REACHED;
     }
 }
@@ -633,7 +633,7 @@ pub fn command(inp: &Inputs, job: &Job, s: &mut State) -> Option<Command> {
     let att = attitude(inp, s)?;
     if senses_now(p, s) {
         let carrot = sense_follow(inp, job, s);
-        let (v, w, dgoal) = body_command(&p.gains(), [s.x, s.y, s.yaw], carrot, goal_of(inp, job));
+        let (v, w, dgoal) = body_command(&p.gains, [s.x, s.y, s.yaw], carrot, goal_of(inp, job));
         issue(p, job, s, v, w, dgoal);
         if s.status != status::RUNNING {
             return None;
@@ -703,7 +703,7 @@ pub fn account(
             omega_cmd: s.omega_cmd,
         });
     }
-    if v < -0.5 * p.cruise_speed_mps {
+    if v < -0.5 * p.gains.cruise_speed_mps {
         // Sliding backwards against a forward command: traction lost on the slope.
         s.status = status::SLIDE;
     } else if s.step % p.stuck_window_steps == 0 {

@@ -3,8 +3,8 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::kernel_math::COMMAND_QUEUE;
 use crate::control::follower::Gains;
+use crate::kernel_math::COMMAND_QUEUE;
 
 /// Rollout status codes (`State::status`).
 pub mod status {
@@ -63,8 +63,6 @@ pub struct SimParams {
     pub wheel_width_m: f32,
     /// Rim speed limit, m/s.
     pub max_speed_mps: f32,
-    /// Yaw-rate command limit, rad/s.
-    pub max_yaw_rate: f32,
     /// Motor time constant, s.
     pub motor_tau_s: f32,
     /// 0 skid steer, 1 all-wheel steer.
@@ -73,24 +71,6 @@ pub struct SimParams {
     pub sum_x2: f32,
     /// sum of y_i^2 over the wheels, m^2.
     pub sum_y2: f32,
-    /// Fixed carrot radius, m.
-    pub carrot_radius_m: f32,
-    /// Adaptive carrot alpha, s (0 = fixed).
-    pub adaptive_alpha_s: f32,
-    /// Adaptive clamp, m.
-    pub carrot_min_m: f32,
-    /// Adaptive clamp, m.
-    pub carrot_max_m: f32,
-    /// Heading gain, 1/s.
-    pub heading_gain: f32,
-    /// Heading error of zero speed, rad.
-    pub slow_angle_rad: f32,
-    /// Cruise speed, m/s.
-    pub cruise_speed_mps: f32,
-    /// Arrival tolerance, m.
-    pub goal_tol_m: f32,
-    /// Segments searched ahead of the last achieved waypoint.
-    pub search_window: u32,
     /// Steps between stuck checks.
     pub stuck_window_steps: u32,
     /// Least progress along the path per stuck window, m.
@@ -101,30 +81,18 @@ pub struct SimParams {
     pub period_steps: f32,
     /// Sensing plus command latency, steps.
     pub latency_steps: u32,
-    /// Padding (the wheels start on a 16-byte boundary).
-    pub _pad_timing: [u32; 2],
+    /// The follower's constants (the yaw-rate command limit, the rover's, among them; the
+    /// physics has no yaw-rate limit of its own). At offset 96, a multiple of 16 as a struct
+    /// member of a uniform needs; its 48 bytes end on the wheels' 16-byte boundary.
+    pub gains: Gains,
     /// Per wheel: body x, body y, pitch-fit weight, roll-fit weight.
     pub wheels: [[f32; 4]; 8],
 }
 
-impl SimParams {
-    /// The follower's constants.
-    #[inline(always)]
-    pub fn gains(&self) -> Gains {
-        Gains {
-            carrot_radius_m: self.carrot_radius_m,
-            adaptive_alpha_s: self.adaptive_alpha_s,
-            carrot_min_m: self.carrot_min_m,
-            carrot_max_m: self.carrot_max_m,
-            heading_gain: self.heading_gain,
-            slow_angle_rad: self.slow_angle_rad,
-            cruise_speed_mps: self.cruise_speed_mps,
-            goal_tol_m: self.goal_tol_m,
-            max_yaw_rate_rps: self.max_yaw_rate,
-            search_window: self.search_window,
-        }
-    }
-}
+// WGSL's uniform layout for a struct member: its offset and its span multiples of 16.
+const _: () = assert!(
+    std::mem::offset_of!(SimParams, gains) % 16 == 0 && std::mem::size_of::<Gains>() % 16 == 0
+);
 
 /// One rollout: a path slice of the batch's point buffer and a soil sample.
 #[repr(C)]
