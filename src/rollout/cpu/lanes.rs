@@ -39,11 +39,11 @@ use bytemuck::Zeroable;
 use super::reference::{
     Attitude, BETA_TOL, Command, Inputs, LATERAL_MIN_N, NEWTON_ITERS, OFF_MAP_CELL, Physics,
     SPEED_TOL_MPS, Solved, V_EPS, YAW_TOL_RPS, accel_lag, account, apply_due, cell_at, goal_of,
-    initial_state, integrate, issue, newton_update, sense_follow, senses_now,
+    initial_state, issue, newton_update, sense_follow, senses_now, step_8_integrate,
 };
 use crate::control::follower::body_command;
 use crate::kernel_math::approx::{exp_approx, ln_approx, sin_cos_approx};
-use crate::rollout::kernel::types::{OBSTACLE_CELL, State, status};
+use crate::rollout::kernel::types::{OBSTACLE_CELL, SimParams, State, status};
 use crate::rollout::kernel::wheel::{janosi, janosi_both, slip};
 
 /// Values of one quantity across the lanes.
@@ -406,9 +406,36 @@ fn attitude_lanes<const L: usize>(
     out
 }
 
+/// Per lane: the attitude under the rover and the body commands in effect (lanes without a
+/// command keep a flat, level stand-in and zero commands).
+struct Ground<const L: usize> {
+    /// cos(pitch), sin(pitch), cos(roll), sin(roll).
+    cp: V<L>,
+    sp: V<L>,
+    cr: V<L>,
+    sr: V<L>,
+    /// Body speed command, m/s.
+    v_cmd: V<L>,
+    /// Yaw-rate command, rad/s.
+    omega_cmd: V<L>,
+}
+
+/// Per wheel and lane: the constants of the soil under the wheel (`SoilGpu`'s).
+struct Soils<const L: usize> {
+    sink_e: W<L>,
+    ln_sink_c: W<L>,
+    n: W<L>,
+    rc_c: W<L>,
+    bc: W<L>,
+    tan_phi: W<L>,
+    inv_k: W<L>,
+}
+
 /// [`super::reference::physics`] for the lanes with a command (`cmds[l]` is `Some`), in step
-/// with each other. Lanes without one take part with harmless stand-in values and are left
-/// untouched.
+/// with each other, cut as the twin is: [`gather_lanes`], [`wheel_commands_lanes`],
+/// [`step_3_motors_lanes`], [`step_4_loads_lanes`], [`step_5_contact_lanes`],
+/// [`step_6_lateral_lanes`], [`step_7_longitudinal_lanes`], [`step_8_integrate_lanes`]. Lanes
+/// without one take part with harmless stand-in values and are left untouched.
 #[inline(always)]
 fn physics_lanes<const L: usize>(
     inp: &Inputs,
@@ -417,17 +444,7 @@ fn physics_lanes<const L: usize>(
     cmds: &[Option<Command>; L],
 ) -> [Option<Physics>; L] {
     let p = inp.params;
-    let n = p.n_wheels as usize;
-    let m = p.mass_kg;
-    let g = p.gravity;
     let mut ok: [bool; L] = mask(|l| cmds[l].is_some());
-    let mut cp = [1.0; L];
-    let mut sp = [0.0; L];
-    let mut cr = [1.0; L];
-    let mut sr = [0.0; L];
-    let mut omega_cmd = [0.0; L];
-    let mut v_cmd = [0.0; L];
-    let mut ucmd: W<L> = [[0.0; L]; 8];
     let mut wh = Wheels {
         u: [[0.0; L]; 8],
         ex: [[1.0; L]; 8],
@@ -437,6 +454,42 @@ fn physics_lanes<const L: usize>(
         capx: [[0.0; L]; 8],
         a: [[1.0; L]; 8],
     };
+    let Some((gr, soils)) = gather_lanes(inp, soil_sample, st, cmds, &ok, &mut wh) else {
+        return [None; L];
+    };
+    let ucmd = wheel_commands_lanes(p, &gr, &mut wh);
+    step_3_motors_lanes(p, &ucmd, &mut wh, st, &ok);
+    let w = step_4_loads_lanes(p, st, &gr, &mut ok);
+    step_5_contact_lanes(p, &w, &soils, &mut wh);
+    let (beta, f_req) = step_6_lateral_lanes(p, st, &gr, &mut wh, &mut ok);
+    let mut h: W<L> = [[0.0; L]; 8];
+    let mut sl: W<L> = [[0.0; L]; 8];
+    let (v, omega) = step_7_longitudinal_lanes(inp, st, &gr, &wh, &ok, &mut h, &mut sl);
+    step_8_integrate_lanes(p, st, cmds, &ok, &wh, &beta, &f_req, &v, &omega, &h, &sl)
+}
+
+/// The lanes' inputs to [`physics_lanes`]: the rim speeds (into `wh.u`), the attitude and
+/// commands of the lanes with a command, and the soil constants per wheel, looked up lane by
+/// lane or, where every lane has the same row, once and broadcast. `None` when no lane is `ok`.
+#[inline(always)]
+fn gather_lanes<const L: usize>(
+    inp: &Inputs,
+    soil_sample: &[u32; L],
+    st: &[State; L],
+    cmds: &[Option<Command>; L],
+    ok: &[bool; L],
+    wh: &mut Wheels<L>,
+) -> Option<(Ground<L>, Soils<L>)> {
+    let p = inp.params;
+    let n = p.n_wheels as usize;
+    let mut gr = Ground {
+        cp: [1.0; L],
+        sp: [0.0; L],
+        cr: [1.0; L],
+        sr: [0.0; L],
+        v_cmd: [0.0; L],
+        omega_cmd: [0.0; L],
+    };
     // Soil constants per wheel and lane: the table's row of each wheel's class in its lane's
     // sample (lanes without a command take the first commanded lane's rows).
     let mut row = [[u32::MAX; L]; 8];
@@ -445,55 +498,63 @@ fn physics_lanes<const L: usize>(
             wh.u[i][l] = st[l].u[i];
         }
         let Some(c) = &cmds[l] else { continue };
-        (cp[l], sp[l], cr[l], sr[l]) = (c.att.cp, c.att.sp, c.att.cr, c.att.sr);
-        omega_cmd[l] = c.omega_cmd;
-        v_cmd[l] = c.v_cmd;
+        (gr.cp[l], gr.sp[l], gr.cr[l], gr.sr[l]) = (c.att.cp, c.att.sp, c.att.cr, c.att.sr);
+        gr.omega_cmd[l] = c.omega_cmd;
+        gr.v_cmd[l] = c.v_cmd;
         for i in 0..n {
             row[i][l] = soil_sample[l] * p.n_classes + c.att.cls[i];
         }
     }
-    let Some(first) = (0..L).find(|&l| ok[l]) else {
-        return [None; L];
-    };
+    let first = (0..L).find(|&l| ok[l])?;
     for i in 0..n {
         for l in 0..L {
             row[i][l] = if ok[l] { row[i][l] } else { row[i][first] };
         }
     }
-    let mut sink_e: W<L> = [[0.0; L]; 8];
-    let mut ln_sink_c: W<L> = [[0.0; L]; 8];
-    let mut sn: W<L> = [[0.0; L]; 8];
-    let mut rc_c: W<L> = [[0.0; L]; 8];
-    let mut bc: W<L> = [[0.0; L]; 8];
-    let mut tan_phi: W<L> = [[0.0; L]; 8];
-    let mut inv_k: W<L> = [[1.0; L]; 8];
+    let mut so = Soils {
+        sink_e: [[0.0; L]; 8],
+        ln_sink_c: [[0.0; L]; 8],
+        n: [[0.0; L]; 8],
+        rc_c: [[0.0; L]; 8],
+        bc: [[0.0; L]; 8],
+        tan_phi: [[0.0; L]; 8],
+        inv_k: [[1.0; L]; 8],
+    };
     for i in 0..n {
         // Mostly one soil under a wheel across the lanes: one row, broadcast.
         let r0 = row[i][0];
         if row[i].iter().all(|&r| r == r0) {
             let soil = inp.soils[r0 as usize];
-            sink_e[i] = [soil.sink_e; L];
-            ln_sink_c[i] = [soil.ln_sink_c; L];
-            sn[i] = [soil.n; L];
-            rc_c[i] = [soil.rc_c; L];
-            bc[i] = [soil.bc; L];
-            tan_phi[i] = [soil.tan_phi; L];
-            inv_k[i] = [soil.inv_k; L];
+            so.sink_e[i] = [soil.sink_e; L];
+            so.ln_sink_c[i] = [soil.ln_sink_c; L];
+            so.n[i] = [soil.n; L];
+            so.rc_c[i] = [soil.rc_c; L];
+            so.bc[i] = [soil.bc; L];
+            so.tan_phi[i] = [soil.tan_phi; L];
+            so.inv_k[i] = [soil.inv_k; L];
             continue;
         }
         for l in 0..L {
             let soil = inp.soils[row[i][l] as usize];
-            sink_e[i][l] = soil.sink_e;
-            ln_sink_c[i][l] = soil.ln_sink_c;
-            sn[i][l] = soil.n;
-            rc_c[i][l] = soil.rc_c;
-            bc[i][l] = soil.bc;
-            tan_phi[i][l] = soil.tan_phi;
-            inv_k[i][l] = soil.inv_k;
+            so.sink_e[i][l] = soil.sink_e;
+            so.ln_sink_c[i][l] = soil.ln_sink_c;
+            so.n[i][l] = soil.n;
+            so.rc_c[i][l] = soil.rc_c;
+            so.bc[i][l] = soil.bc;
+            so.tan_phi[i][l] = soil.tan_phi;
+            so.inv_k[i][l] = soil.inv_k;
         }
     }
-    // Wheel commands ([`super::reference::wheel_commands`] across lanes).
-    for i in 0..n {
+    Some((gr, so))
+}
+
+/// Step 3's wheel commands ([`super::reference::wheel_commands`] across lanes): the rim-speed
+/// commands, returned, and the rolling directions, into `wh.ex`, `wh.ey`.
+#[inline(always)]
+fn wheel_commands_lanes<const L: usize>(p: &SimParams, gr: &Ground<L>, wh: &mut Wheels<L>) -> W<L> {
+    let (v_cmd, omega_cmd) = (&gr.v_cmd, &gr.omega_cmd);
+    let mut ucmd: W<L> = [[0.0; L]; 8];
+    for i in 0..p.n_wheels as usize {
         let xb = p.wheels[i][0];
         let yb = p.wheels[i][1];
         let wvx: V<L> = map(|l| v_cmd[l] - omega_cmd[l] * yb);
@@ -513,9 +574,20 @@ fn physics_lanes<const L: usize>(
             ucmd[i] = wvx;
         }
     }
-    let v_n: V<L> = map(|l| st[l].v);
-    let omega_n: V<L> = map(|l| st[l].omega);
-    // Motors.
+    ucmd
+}
+
+/// Step 3, the motors ([`super::reference::step_3_motors`] across lanes): the exact first-order
+/// lag toward `ucmd` in `wh.u`, kept in the states of the `ok` lanes.
+#[inline(always)]
+fn step_3_motors_lanes<const L: usize>(
+    p: &SimParams,
+    ucmd: &W<L>,
+    wh: &mut Wheels<L>,
+    st: &mut [State; L],
+    ok: &[bool; L],
+) {
+    let n = p.n_wheels as usize;
     let lag = 1.0 - exp_approx(-p.dt / p.motor_tau_s);
     for i in 0..n {
         for l in 0..L {
@@ -529,7 +601,20 @@ fn physics_lanes<const L: usize>(
             }
         }
     }
-    // 3. Normal loads with load transfer.
+}
+
+/// Step 4, the normal loads with load transfer ([`super::reference::step_4_loads`] across
+/// lanes). An `ok` lane whose side, front or rear carries nothing tips over (no longer `ok`).
+#[inline(always)]
+fn step_4_loads_lanes<const L: usize>(
+    p: &SimParams,
+    st: &mut [State; L],
+    gr: &Ground<L>,
+    ok: &mut [bool; L],
+) -> W<L> {
+    let n = p.n_wheels as usize;
+    let m = p.mass_kg;
+    let g = p.gravity;
     let mut w: W<L> = [[0.0; L]; 8];
     let mut left = [0.0; L];
     let mut right = [0.0; L];
@@ -539,9 +624,9 @@ fn physics_lanes<const L: usize>(
     let mut ax_eff = [0.0; L];
     let mut ay_eff = [0.0; L];
     for l in 0..L {
-        w0[l] = m * g * cp[l] * cr[l] / n as f32;
-        ax_eff[l] = g * sp[l] + st[l].accel;
-        ay_eff[l] = g * sr[l] + st[l].v * st[l].omega;
+        w0[l] = m * g * gr.cp[l] * gr.cr[l] / n as f32;
+        ax_eff[l] = g * gr.sp[l] + st[l].accel;
+        ay_eff[l] = g * gr.sr[l] + st[l].v * st[l].omega;
     }
     for i in 0..n {
         let xb = p.wheels[i][0];
@@ -562,14 +647,26 @@ fn physics_lanes<const L: usize>(
             }
         }
     }
-    let mut out: [Option<Physics>; L] = [None; L];
     for l in 0..L {
         if ok[l] && (left[l] <= 0.0 || right[l] <= 0.0 || front[l] <= 0.0 || rear[l] <= 0.0) {
             st[l].status = status::TIP_OVER;
             ok[l] = false;
         }
     }
-    // 4. Static contact.
+    w
+}
+
+/// Step 5, the contact per wheel ([`super::reference::step_5_contact`] across lanes): the
+/// loads' logarithms first (one vector pass), then sinkage, compaction resistance, shear
+/// capacity and the Janosi shape factor into `wh`.
+#[inline(always)]
+fn step_5_contact_lanes<const L: usize>(
+    p: &SimParams,
+    w: &W<L>,
+    so: &Soils<L>,
+    wh: &mut Wheels<L>,
+) {
+    let n = p.n_wheels as usize;
     let d = 2.0 * p.wheel_radius_m;
     let ln_r = p.wheel_radius_m.ln();
     let mut ln_w: W<L> = [[0.0; L]; 8];
@@ -581,20 +678,35 @@ fn physics_lanes<const L: usize>(
     for i in 0..n {
         for l in 0..L {
             let wi = w[i][l].max(0.0);
-            let ln_z = (sink_e[i][l] * (ln_sink_c[i][l] + ln_w[i][l])).min(ln_r);
+            let ln_z = (so.sink_e[i][l] * (so.ln_sink_c[i][l] + ln_w[i][l])).min(ln_r);
             let zs = exp_approx(ln_z);
             let len = (d * zs).sqrt().max(1e-4);
-            wh.rc[i][l] = rc_c[i][l] * exp_approx((sn[i][l] + 1.0) * ln_z);
-            wh.cap[i][l] = bc[i][l] * len + wi * tan_phi[i][l];
-            wh.a[i][l] = len * inv_k[i][l];
+            wh.rc[i][l] = so.rc_c[i][l] * exp_approx((so.n[i][l] + 1.0) * ln_z);
+            wh.cap[i][l] = so.bc[i][l] * len + wi * so.tan_phi[i][l];
+            wh.a[i][l] = len * so.inv_k[i][l];
         }
     }
-    // 6. Lateral drift.
+}
+
+/// Step 6, the lateral drift ([`super::reference::step_6_lateral`] across lanes, Newton masked
+/// per lane): an `ok` lane whose demand passes the capacity slides (no longer `ok`). Returns
+/// beta and the demand per lane; the capacities left for thrust into `wh.capx`.
+#[inline(always)]
+fn step_6_lateral_lanes<const L: usize>(
+    p: &SimParams,
+    st: &mut [State; L],
+    gr: &Ground<L>,
+    wh: &mut Wheels<L>,
+    ok: &mut [bool; L],
+) -> (V<L>, V<L>) {
+    let n = p.n_wheels as usize;
+    let m = p.mass_kg;
+    let g = p.gravity;
     let mut f_req = [0.0; L];
     let mut need = [false; L];
     let mut f_lb = [0.0; L];
     for l in 0..L {
-        f_req[l] = m * (g * sr[l] + st[l].v * st[l].omega);
+        f_req[l] = m * (g * gr.sr[l] + st[l].v * st[l].omega);
         need[l] = ok[l] && f_req[l].abs() > LATERAL_MIN_N;
     }
     for i in 0..n {
@@ -642,16 +754,37 @@ fn physics_lanes<const L: usize>(
             wh.capx[i][l] = (cap * cap - fy * fy).max(0.0).sqrt();
         }
     }
-    // 5. Longitudinal force balance, implicit in v.
+    (beta, f_req)
+}
+
+/// Step 7, the longitudinal balance and the skid-steer yaw balance
+/// ([`super::reference::step_7_longitudinal`] across lanes, Newton masked per lane). Returns
+/// (v, omega) per lane and leaves thrust `h` and slip `sl` at them.
+#[inline(always)]
+fn step_7_longitudinal_lanes<const L: usize>(
+    inp: &Inputs,
+    st: &[State; L],
+    gr: &Ground<L>,
+    wh: &Wheels<L>,
+    ok: &[bool; L],
+    h: &mut W<L>,
+    sl: &mut W<L>,
+) -> (V<L>, V<L>) {
+    let p = inp.params;
+    let n = p.n_wheels as usize;
+    let m = p.mass_kg;
+    let g = p.gravity;
+    let v_n: V<L> = map(|l| st[l].v);
+    let omega_n: V<L> = map(|l| st[l].omega);
     let mut omega: V<L> = if p.steer_mode == 1 {
-        omega_cmd
+        gr.omega_cmd
     } else {
         omega_n
     };
     let mut grav_x = [0.0; L];
     let mut amax = [0.0; L];
     for l in 0..L {
-        grav_x[l] = m * g * sp[l];
+        grav_x[l] = m * g * gr.sp[l];
         amax[l] = grav_x[l].abs();
     }
     for i in 0..n {
@@ -662,11 +795,9 @@ fn physics_lanes<const L: usize>(
     let mut lo: V<L> = map(|l| v_n[l] - amax[l] / m * p.dt - 1e-4);
     let mut hi: V<L> = map(|l| v_n[l] + amax[l] / m * p.dt + 1e-4);
     let mut v = v_n;
-    let mut h: W<L> = [[0.0; L]; 8];
-    let mut sl: W<L> = [[0.0; L]; 8];
     let mut done: [bool; L] = mask(|l| !ok[l]);
     for it in 0..=NEWTON_ITERS {
-        let (gv, dgv) = long_residual_l(inp, &v, &omega, &v_n, &wh, &grav_x, &mut h, &mut sl);
+        let (gv, dgv) = long_residual_l(inp, &v, &omega, &v_n, wh, &grav_x, h, sl);
         newton_lanes(
             &mut v,
             &gv,
@@ -696,7 +827,7 @@ fn physics_lanes<const L: usize>(
             if done.iter().all(|&d| d) {
                 break;
             }
-            let (gw, dgw) = yaw_residual_l(inp, &v, &omega, &omega_n, &wh);
+            let (gw, dgw) = yaw_residual_l(inp, &v, &omega, &omega_n, wh);
             newton_lanes(
                 &mut omega,
                 &gw,
@@ -708,16 +839,37 @@ fn physics_lanes<const L: usize>(
                 &mut done,
             );
         }
-        long_residual_l(inp, &v, &omega, &v_n, &wh, &grav_x, &mut h, &mut sl);
+        long_residual_l(inp, &v, &omega, &v_n, wh, &grav_x, h, sl);
     }
-    // Pose update and what the costs need, lane by lane.
+    (v, omega)
+}
+
+/// Step 8, the integration, lane by lane ([`step_8_integrate`], the twin's own) for the `ok`
+/// lanes: their lateral slip, pose, acceleration and what the costs need.
+#[inline(always)]
+fn step_8_integrate_lanes<const L: usize>(
+    p: &SimParams,
+    st: &mut [State; L],
+    cmds: &[Option<Command>; L],
+    ok: &[bool; L],
+    wh: &Wheels<L>,
+    beta: &V<L>,
+    f_req: &V<L>,
+    v: &V<L>,
+    omega: &V<L>,
+    h: &W<L>,
+    sl: &W<L>,
+) -> [Option<Physics>; L] {
+    let n = p.n_wheels as usize;
     let accel_lag = accel_lag(p);
+    let mut out: [Option<Physics>; L] = [None; L];
     for l in 0..L {
         let Some(c) = &cmds[l] else { continue };
         if !ok[l] {
             continue;
         }
         let s = &mut st[l];
+        let v_n = s.v;
         s.beta = beta[l];
         let sgn_req = if f_req[l] < 0.0 { -1.0 } else { 1.0 };
         let mut hl = [0.0; 8];
@@ -731,9 +883,11 @@ fn physics_lanes<const L: usize>(
             omega: omega[l],
             beta: beta[l],
             sgn_req,
-            v_n: v_n[l],
+            v_n,
         };
-        out[l] = Some(integrate(p, s, &c.att, r, &hl, &sll, &exl, accel_lag));
+        out[l] = Some(step_8_integrate(
+            p, s, &c.att, r, &hl, &sll, &exl, accel_lag,
+        ));
     }
     out
 }

@@ -1,9 +1,10 @@
-//! The reference CPU twin of `shaders/rollout.wgsl`: the SWS-1 rollout step, one function per
-//! WGSL function, same names, same order of operations, so the two read side by side. The WGSL
-//! `step` is cut here into [`command`] ([`attitude`], then at a sensing [`sense_follow`],
-//! the follower's body command and [`issue`], then [`apply_due`]), [`wheel_commands`],
-//! [`physics`] and [`account`], so the lane engine (`super::lanes`) can run each part either
-//! per rollout or across rollouts.
+//! The reference CPU twin of `shaders/rollout.wgsl` (its "reference.rs" section): the SWS-1
+//! rollout step, one function per WGSL function, same names, same order of operations, so the
+//! two read side by side. A step is [`command`] ([`attitude`], then at a sensing
+//! [`sense_follow`], the follower's body command and [`issue`], then [`apply_due`]),
+//! [`wheel_commands`], [`physics`] and [`account`], so the lane engine (`super::lanes`) can run
+//! each part either per rollout or across rollouts; [`physics`] is cut into the numbered steps of
+//! `docs/model.md`, [`step_3_motors`] to [`step_8_integrate`], in all three copies.
 #![allow(
     clippy::too_many_arguments,
     clippy::needless_range_loop,
@@ -304,8 +305,9 @@ pub struct Physics {
     pub u_mean: f32,
 }
 
-/// Steps 3-6: motors, loads, wheel-soil contact, lateral drift, the implicit force (and skid-steer
-/// yaw) balances, and the pose update (the WGSL `physics`). `ucmd`, `ex`, `ey`: rim-speed
+/// Steps 3-8 of `docs/model.md` after the wheel commands: [`step_3_motors`],
+/// [`step_4_loads`], [`step_5_contact`], [`step_6_lateral`], [`step_7_longitudinal`],
+/// [`step_8_integrate`] (the WGSL `physics`, cut the same way). `ucmd`, `ex`, `ey`: rim-speed
 /// command and rolling direction per wheel; `omega_cmd`: yaw-rate command (all-wheel steer).
 /// Sets `s.status` and returns `None` on tip-over or slide.
 pub fn physics(
@@ -319,20 +321,58 @@ pub fn physics(
     omega_cmd: f32,
 ) -> Option<Physics> {
     let p = inp.params;
-    let n = p.n_wheels as usize;
-    let (cp, sp, cr, sr) = (att.cp, att.sp, att.cr, att.sr);
-    // The motors' first-order lag, discretized exactly (explicit Euler, dt / tau, would
-    // make the response, and the energy of every transient, depend on dt).
+    step_3_motors(p, s, ucmd);
+    let w = step_4_loads(p, s, att)?;
+    let c = step_5_contact(inp, soil_sample, att, &w);
+    let lat = step_6_lateral(p, s, att, &c)?;
+    let mut h = [0.0f32; 8];
+    let mut sl = [0.0f32; 8];
+    let (v, omega) =
+        step_7_longitudinal(p, s, att, &c, &lat.capx, ex, ey, omega_cmd, &mut h, &mut sl);
+    let solved = Solved {
+        v,
+        omega,
+        beta: lat.beta,
+        sgn_req: lat.sgn_req,
+        v_n: s.v,
+    };
+    Some(step_8_integrate(
+        p,
+        s,
+        att,
+        solved,
+        &h,
+        &sl,
+        ex,
+        accel_lag(p),
+    ))
+}
+
+/// Step 3, the motors (`docs/model.md` step 3): each rim speed follows its command, clamped to
+/// the rim-speed limit, with the first-order lag `motor_tau_s` discretized exactly,
+/// `u += (u_cmd - u)(1 - exp(-dt/tau))` (explicit Euler, dt / tau, would make the response, and
+/// the energy of every transient, depend on dt).
+#[inline(always)]
+pub(crate) fn step_3_motors(p: &SimParams, s: &mut State, ucmd: &[f32; 8]) {
     let lag = 1.0 - exp_approx(-p.dt / p.motor_tau_s);
-    for i in 0..n {
+    for i in 0..p.n_wheels as usize {
         s.u[i] += (ucmd[i].clamp(-p.max_speed_mps, p.max_speed_mps) - s.u[i]) * lag;
     }
-    // 3. Normal loads with load transfer (pitch, roll, acceleration, centripetal).
+}
+
+/// Step 4, the normal loads (`docs/model.md` step 4): `W_i = m g cos(pitch) cos(roll) / N`
+/// minus the load transfer of the centre of mass height `h`, `m h a_x x_i / sum x_i^2` for
+/// pitch and the (low-passed) longitudinal acceleration, `m h a_y y_i / sum y_i^2` for roll and
+/// the centripetal acceleration. `None` (and `tip-over`) when the left or right side, the front
+/// or the rear carries no load.
+#[inline(always)]
+pub(crate) fn step_4_loads(p: &SimParams, s: &mut State, att: &Attitude) -> Option<[f32; 8]> {
+    let n = p.n_wheels as usize;
     let m = p.mass_kg;
     let g = p.gravity;
-    let w0 = m * g * cp * cr / n as f32;
-    let ax_eff = g * sp + s.accel;
-    let ay_eff = g * sr + s.v * s.omega;
+    let w0 = m * g * att.cp * att.cr / n as f32;
+    let ax_eff = g * att.sp + s.accel;
+    let ay_eff = g * att.sr + s.v * s.omega;
     let mut w = [0.0f32; 8];
     let mut left = 0.0;
     let mut right = 0.0;
@@ -359,26 +399,78 @@ pub fn physics(
         s.status = status::TIP_OVER;
         return None;
     }
-    // 4. Static contact per wheel (Bekker sinkage, compaction resistance, shear capacity).
-    let mut rc = [0.0f32; 8];
-    let mut cap = [0.0f32; 8];
-    let mut a = [1.0f32; 8];
+    Some(w)
+}
+
+/// Each wheel's static contact with its soil ([`step_5_contact`]).
+pub(crate) struct Contacts {
+    /// Compaction resistance R_c, N.
+    pub rc: [f32; 8],
+    /// Shear capacity S, N.
+    pub cap: [f32; 8],
+    /// Janosi shape factor L/K.
+    pub a: [f32; 8],
+}
+
+/// Step 5, the contact per wheel (`docs/model.md` step 5) under loads `w`, soil of the wheel's
+/// cell: Bekker sinkage (Wong eq. 2.47) `z = [3 W / ((3 - n)(k_c + b k_phi) sqrt(D))]^(2/(2n+1))`
+/// capped at the radius, compaction resistance (Wong eq. 2.48) `R_c = (k_c + b k_phi)
+/// z^(n+1) / (n+1)`, contact length `L = sqrt(D z)` and the Mohr-Coulomb shear capacity
+/// `S = b L c + W tan(phi)`. `z` and `z^(n+1)` come through one logarithm of the load (the
+/// soil's wheel constants from `SoilGpu::with_wheel`).
+#[inline(always)]
+pub(crate) fn step_5_contact(
+    inp: &Inputs,
+    soil_sample: u32,
+    att: &Attitude,
+    w: &[f32; 8],
+) -> Contacts {
+    let p = inp.params;
+    let mut c = Contacts {
+        rc: [0.0; 8],
+        cap: [0.0; 8],
+        a: [1.0; 8],
+    };
     let d = 2.0 * p.wheel_radius_m;
     let ln_r = p.wheel_radius_m.ln();
-    for i in 0..n {
+    for i in 0..p.n_wheels as usize {
         let soil = inp.soils[(soil_sample * p.n_classes + att.cls[i]) as usize];
         let wi = w[i].max(0.0);
-        // Bekker sinkage z = (c W)^e capped at r, and z^(n+1), through one logarithm (the
-        // soil's wheel constants come from SoilGpu::with_wheel).
         let ln_z = (soil.sink_e * (soil.ln_sink_c + ln_approx(wi.max(1e-30)))).min(ln_r);
         let zs = exp_approx(ln_z);
         let l = (d * zs).sqrt().max(1e-4);
-        rc[i] = soil.rc_c * exp_approx((soil.n + 1.0) * ln_z);
-        cap[i] = soil.bc * l + wi * soil.tan_phi;
-        a[i] = l * soil.inv_k;
+        c.rc[i] = soil.rc_c * exp_approx((soil.n + 1.0) * ln_z);
+        c.cap[i] = soil.bc * l + wi * soil.tan_phi;
+        c.a[i] = l * soil.inv_k;
     }
-    // 6. Lateral drift: quasi-static Janosi balance of gravity and centripetal demand.
-    let f_req = m * (g * sr + s.v * s.omega);
+    c
+}
+
+/// The lateral drift of one step ([`step_6_lateral`]).
+pub(crate) struct Lateral {
+    /// Lateral slip ratio beta.
+    pub beta: f32,
+    /// Sign of the lateral demand.
+    pub sgn_req: f32,
+    /// Each wheel's capacity left for thrust, `sqrt(S^2 - F_y^2)`, N.
+    pub capx: [f32; 8],
+}
+
+/// Step 6, the lateral drift (`docs/model.md` step 6): the demand `m (g sin(roll) + v omega)`
+/// balanced by the wheels' lateral shear of Janosi form, `sum S_i J(beta L_i / K_i)`, at the
+/// lateral slip beta (safeguarded Newton from last step's beta); demand beyond the capacity at
+/// beta = 1 is a `slide` (`None`). The lateral shear used is taken out of each wheel's
+/// capacity for thrust. Sets `s.beta`.
+#[inline(always)]
+pub(crate) fn step_6_lateral(
+    p: &SimParams,
+    s: &mut State,
+    att: &Attitude,
+    c: &Contacts,
+) -> Option<Lateral> {
+    let n = p.n_wheels as usize;
+    let (cap, a) = (&c.cap, &c.a);
+    let f_req = p.mass_kg * (p.gravity * att.sr + s.v * s.omega);
     let mut beta = 0.0;
     if f_req.abs() > LATERAL_MIN_N {
         // J(1) >= 1 - 1/a: the exact capacity is only needed when demand passes that bound.
@@ -387,7 +479,7 @@ pub fn physics(
             f_lb += cap[i] * (1.0 - 1.0 / a[i]).max(0.0);
         }
         if f_req.abs() > f_lb {
-            let (f_cap, _) = lateral_sum(n, &cap, &a, 1.0);
+            let (f_cap, _) = lateral_sum(n, cap, a, 1.0);
             if f_req.abs() > f_cap {
                 s.status = status::SLIDE;
                 return None;
@@ -397,7 +489,7 @@ pub fn physics(
         let mut blo = 0.0;
         let mut bhi = 1.0;
         for _ in 0..NEWTON_ITERS {
-            let (f, df) = lateral_sum(n, &cap, &a, beta);
+            let (f, df) = lateral_sum(n, cap, a, beta);
             let df = df.max(1e-6);
             if ((f - f_req.abs()) / df).abs() < BETA_TOL {
                 break;
@@ -412,12 +504,41 @@ pub fn physics(
         capx[i] = (cap[i] * cap[i] - fy * fy).max(0.0).sqrt();
     }
     let sgn_req = if f_req < 0.0 { -1.0 } else { 1.0 };
-    // 5. Longitudinal force balance, implicit in v (safeguarded Newton).
+    Some(Lateral {
+        beta,
+        sgn_req,
+        capx,
+    })
+}
+
+/// Step 7, the longitudinal balance (`docs/model.md` step 7), implicit in the body speed v:
+/// `m (v - v_n)/dt = sum (H_i - R_c,i sgn(v)) - m g sin(pitch)` with the Janosi-Hanamoto thrust
+/// `H(s) = S [1 - (K/(s L)) (1 - exp(-s L/K))]` at the unified slip, by safeguarded Newton
+/// ([`long_residual`]); skid steer adds the yaw balance implicit in omega, the wheels' drive
+/// moment against the lateral scrub of wheels turning about the centre (Wong ch. 7,
+/// [`yaw_residual`]), and the thrusts at the new yaw rate; all-wheel steer takes the commanded
+/// `omega_cmd`. Returns (v, omega) and leaves thrust `h` and slip `sl` per wheel at them.
+#[inline(always)]
+pub(crate) fn step_7_longitudinal(
+    p: &SimParams,
+    s: &State,
+    att: &Attitude,
+    c: &Contacts,
+    capx: &[f32; 8],
+    ex: &[f32; 8],
+    ey: &[f32; 8],
+    omega_cmd: f32,
+    h: &mut [f32; 8],
+    sl: &mut [f32; 8],
+) -> (f32, f32) {
+    let n = p.n_wheels as usize;
+    let m = p.mass_kg;
+    let (cap, a, rc) = (&c.cap, &c.a, &c.rc);
     let mut omega = s.omega;
     if p.steer_mode == 1 {
         omega = omega_cmd;
     }
-    let grav_x = m * g * sp;
+    let grav_x = m * p.gravity * att.sp;
     let mut amax = grav_x.abs();
     for i in 0..n {
         amax += cap[i] + rc[i];
@@ -426,13 +547,11 @@ pub fn physics(
     let mut lo = v_n - amax / m * p.dt - 1e-4;
     let mut hi = v_n + amax / m * p.dt + 1e-4;
     let mut v = v_n;
-    let mut h = [0.0f32; 8];
-    let mut sl = [0.0f32; 8];
     // Ends with `h`, `sl` evaluated at the final `v`: either Newton converged there or this is
     // the evaluation after the last update.
     for it in 0..=NEWTON_ITERS {
         let (gv, dgv) = long_residual(
-            p, n, v, omega, v_n, &s.u, ex, ey, &capx, &a, &rc, grav_x, &mut h, &mut sl,
+            p, n, v, omega, v_n, &s.u, ex, ey, capx, a, rc, grav_x, h, sl,
         );
         if it == NEWTON_ITERS || (gv / dgv).abs() < SPEED_TOL_MPS {
             break;
@@ -448,7 +567,7 @@ pub fn physics(
         let mut wlo = s.omega - mmax / p.yaw_inertia * p.dt - 1e-4;
         let mut whi = s.omega + mmax / p.yaw_inertia * p.dt + 1e-4;
         for _ in 0..NEWTON_ITERS {
-            let (gw, dgw) = yaw_residual(p, n, v, omega, s.omega, &s.u, &capx, &cap, &a);
+            let (gw, dgw) = yaw_residual(p, n, v, omega, s.omega, &s.u, capx, cap, a);
             if (gw / dgw).abs() < YAW_TOL_RPS {
                 break;
             }
@@ -456,25 +575,10 @@ pub fn physics(
         }
         // The thrusts at the new yaw rate.
         long_residual(
-            p, n, v, omega, v_n, &s.u, ex, ey, &capx, &a, &rc, grav_x, &mut h, &mut sl,
+            p, n, v, omega, v_n, &s.u, ex, ey, capx, a, rc, grav_x, h, sl,
         );
     }
-    Some(integrate(
-        p,
-        s,
-        att,
-        Solved {
-            v,
-            omega,
-            beta,
-            sgn_req,
-            v_n,
-        },
-        &h,
-        &sl,
-        ex,
-        accel_lag(p),
-    ))
+    (v, omega)
 }
 
 /// The balances' solution for one step.
@@ -492,17 +596,21 @@ pub(crate) struct Solved {
 }
 
 /// The factor of the acceleration's low-pass per step, `1 - exp(-dt / tau)` (computed once per
-/// step by the callers of [`integrate`]: the lane code would otherwise evaluate it per lane).
+/// step by the callers of [`step_8_integrate`]: the lane code would otherwise evaluate it per
+/// lane).
 #[inline(always)]
 pub(crate) fn accel_lag(p: &SimParams) -> f32 {
     1.0 - exp_approx(-p.dt / ACCEL_TAU_S)
 }
 
-/// The end of [`physics`]: integrate the pose (speed along the slope projected to the ground
-/// plane), low-pass the acceleration with `accel_lag` ([`accel_lag`]), and sum power and slip
-/// over the wheels (thrust `h`, slip `sl`, rolling direction `ex` per wheel).
+/// Step 8, the integration (`docs/model.md` step 8; the costs are [`account`]'s): the pose from
+/// the body speed along the slope projected to the ground plane and the drift
+/// `v_y = -sgn beta |v|`, along the heading at the middle of the step; the acceleration
+/// low-passed with `accel_lag` ([`accel_lag`]) for the next step's load transfer; and the sums
+/// over the wheels the costs need, power `sum |u_i H_i|` (eq. 3), mean |slip| and mean rim
+/// speed (thrust `h`, slip `sl`, rolling direction `ex` per wheel).
 #[inline(always)]
-pub(crate) fn integrate(
+pub(crate) fn step_8_integrate(
     p: &SimParams,
     s: &mut State,
     att: &Attitude,
@@ -647,8 +755,9 @@ pub fn command(inp: &Inputs, job: &Job, s: &mut State) -> Option<Command> {
     })
 }
 
-/// Wheel rim-speed commands and rolling directions (body x, y) for body commands `v_cmd`,
-/// `omega_cmd`: skid-steer sides, or each wheel steered along its own velocity.
+/// Step 3's wheel commands (`docs/model.md`; the motors are [`step_3_motors`]): rim-speed
+/// commands and rolling directions (body x, y) for body commands `v_cmd`, `omega_cmd`:
+/// skid-steer sides `u_i = v - omega y_i`, or each wheel steered along its own velocity.
 #[inline]
 pub fn wheel_commands(p: &SimParams, v_cmd: f32, omega_cmd: f32) -> ([f32; 8], [f32; 8], [f32; 8]) {
     let mut ucmd = [0.0f32; 8];
@@ -672,8 +781,8 @@ pub fn wheel_commands(p: &SimParams, v_cmd: f32, omega_cmd: f32) -> ([f32; 8], [
     (ucmd, ex, ey)
 }
 
-/// Steps 7-8 of a step: costs (energy eq. 3, path error eq. 2 on the last sensed error,
-/// slip) and stops.
+/// The rest of step 8 (`docs/model.md`): costs (energy eq. 3, path error eq. 2 on the last
+/// sensed error, slip) and stops.
 #[inline]
 pub fn account(
     p: &SimParams,
