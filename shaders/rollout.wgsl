@@ -1,8 +1,26 @@
 // SWS-1 rollouts: one invocation drives one rollout (candidate x soil sample) for a chunk of
-// steps. CPU twin: src/rollout/cpu/reference.rs (same function names, same order of
-// operations) and src/rollout/wheel.rs (exp_approx, janosi*, slip). Structs: keep in sync with
-// src/rollout/types.rs and src/rollout/wheel.rs (checked by tests/wgsl_layout.rs).
+// steps. Each section below is the twin of one Rust file, with the same function names and the
+// same order of operations, in the order the Rust layers build on each other:
+//
+//   types      src/rollout/kernel/types.rs     status codes, SimParams (its nested Gains:
+//                                              src/control/follower.rs), Job, State; Soil is
+//                                              src/rollout/kernel/wheel.rs's SoilGpu; bindings
+//   approx     src/kernel_math/approx.rs       exp_approx, ln_approx, sin_cos_approx, atan2_approx
+//   wheel      src/rollout/kernel/wheel.rs     janosi, janosi_d, janosi_both, slip
+//   follower   src/control/follower.rs         wrap_angle, seg_dist, radius, follow, body_command,
+//                                              arrived, Timing::sense_step
+//   reference  src/rollout/cpu/reference.rs    height_at ... newton_update, attitude, physics
+//                                              (step_3_motors .. step_8_integrate), the command,
+//                                              wheel_commands, account, step
+//   entry      src/rollout/gpu/mod.rs          main: the twin's run_job, a chunk of steps per
+//                                              dispatch
+//
+// Structs are checked field by field against the Rust ones (tests/wgsl_layout.rs), constants
+// against theirs (the mirrored-constant test in src/rollout/kernel/types.rs).
 
+// ==== types: src/rollout/kernel/types.rs ======================================================
+
+// types.rs `status`.
 const RUNNING: u32 = 0u;
 const REACHED: u32 = 1u;
 const STUCK: u32 = 2u;
@@ -11,23 +29,11 @@ const SLIDE: u32 = 4u;
 const OBSTACLE: u32 = 5u;
 const OFF_MAP: u32 = 6u;
 const TIMEOUT: u32 = 7u;
+// types.rs `OBSTACLE_CELL`.
 const OBSTACLE_CELL: u32 = 0xFFFFFFFFu;
 
-const NEWTON_ITERS: u32 = 3u;
-const NEAR_WINDOW: u32 = 4u;
-const COMMAND_QUEUE: u32 = 8u;
-const LATERAL_MIN_N: f32 = 1e-3;
-const SPEED_TOL_MPS: f32 = 1e-6;
-const BETA_TOL: f32 = 1e-6;
-const YAW_TOL_RPS: f32 = 1e-6;
-const ACCEL_TAU_S: f32 = 0.2;
-const V_EPS: f32 = 0.01;
-const SERIES_BELOW: f32 = 0.1;
-const LOG2_E: f32 = 1.442695;
-const PI: f32 = 3.1415927;
-const TAU: f32 = 6.2831855;
-
-// control/follower.rs `Gains`: 48 bytes, a multiple of 16 as a struct in a uniform needs.
+// src/control/follower.rs `Gains`, nested in SimParams: 48 bytes at offset 96, since a struct
+// member of a uniform struct starts on, and spans, a multiple of 16.
 struct Gains {
     carrot_radius_m: f32,
     adaptive_alpha_s: f32,
@@ -43,6 +49,7 @@ struct Gains {
     _pad1: u32,
 }
 
+// types.rs `SimParams`.
 struct SimParams {
     nx: u32,
     ny: u32,
@@ -72,6 +79,8 @@ struct SimParams {
     wheels: array<vec4<f32>, 8>,
 }
 
+// src/rollout/kernel/wheel.rs `SoilGpu`; types.rs `Job`, `State`; src/rollout/gpu/mod.rs's
+// chunk uniform.
 struct Soil {
     n: f32,
     k_c: f32,
@@ -139,6 +148,7 @@ struct Chunk {
     _pad1: u32,
 }
 
+// The bindings, in the order of src/rollout/gpu/mod.rs's bind group (the twin's `Inputs`).
 @group(0) @binding(0) var<uniform> p: SimParams;
 @group(0) @binding(1) var<storage, read> heights: array<f32>;
 @group(0) @binding(2) var<storage, read> cells: array<u32>;
@@ -149,26 +159,22 @@ struct Chunk {
 @group(0) @binding(7) var<uniform> chunk: Chunk;
 @group(0) @binding(8) var<storage, read_write> running: atomic<u32>;
 
-// Per-invocation working state (the CPU twin passes these as arguments).
-var<private> s: State;
-var<private> job: Job;
-var<private> ex: array<f32, 8>;
-var<private> ey: array<f32, 8>;
-var<private> capx: array<f32, 8>;
-var<private> cap: array<f32, 8>;
-var<private> aa: array<f32, 8>;
-var<private> rc: array<f32, 8>;
-var<private> hh: array<f32, 8>;
-var<private> sl: array<f32, 8>;
-var<private> uc: array<f32, 8>;
-var<private> cls: array<u32, 8>;
-// cos pitch, sin pitch, cos roll, sin roll
-var<private> att: vec4<f32>;
-// power, mean |slip|, mean rim speed
-var<private> ph: vec3<f32>;
+// ==== approx: src/kernel_math/approx.rs ======================================================
 
-// ---- wheel.rs ------------------------------------------------------------------------
+// The range reductions' constants: std's (LOG2_E, PI, TAU, SQRT_2, FRAC_2_PI) and approx.rs's
+// (ln 2 and pi/2 in parts).
+const LOG2_E: f32 = 1.442695;
+const PI: f32 = 3.1415927;
+const TAU: f32 = 6.2831855;
+const LN2_HI: f32 = 0.69314575;
+const LN2_LO: f32 = 1.4286068e-6;
+const SQRT_2: f32 = 1.4142135;
+const FRAC_2_PI: f32 = 0.63661975;
+const PIO2_1: f32 = 1.5703125;
+const PIO2_2: f32 = 4.837513e-4;
+const PIO2_3: f32 = 7.5497899e-8;
 
+// approx.rs `exp_approx`: 2^i 2^f and a degree-6 polynomial.
 fn exp_approx(x: f32) -> f32 {
     // [-87, 88]: 2^i stays a normal float (the CPU twin explains).
     let t = clamp(x, -87.0, 88.0) * LOG2_E;
@@ -180,16 +186,7 @@ fn exp_approx(x: f32) -> f32 {
     return q * bitcast<f32>(u32(i32(i) + 127) << 23u);
 }
 
-// ln 2 and pi/2 in parts, and the range reductions' constants (the CPU twin's, checked by a
-// unit test).
-const LN2_HI: f32 = 0.69314575;
-const LN2_LO: f32 = 1.4286068e-6;
-const SQRT_2: f32 = 1.4142135;
-const FRAC_2_PI: f32 = 0.63661975;
-const PIO2_1: f32 = 1.5703125;
-const PIO2_2: f32 = 4.837513e-4;
-const PIO2_3: f32 = 7.5497899e-8;
-
+// approx.rs `ln_approx`.
 // ln(x) for positive normal x: 2^e m, m in [sqrt(1/2), sqrt(2)), 2 atanh((m-1)/(m+1)) by its
 // series, e ln 2 in two parts (the CPU twin's `ln_approx`, operation for operation).
 fn ln_approx(x: f32) -> f32 {
@@ -218,6 +215,46 @@ fn sin_cos_approx(a: f32) -> vec2<f32> {
     return select(sc, -sc, (quadrant & 2u) == 2u);
 }
 
+// approx.rs `atan2_approx` (the follower's heading error).
+// atan2(y, x) to ~2e-7 rad, the same arithmetic as the CPU twin's `atan2_approx` (Cephes atanf
+// polynomial after an octant and a tan(pi/8) reduction); atan2(0, 0) = 0.
+fn atan2_approx(y: f32, x: f32) -> f32 {
+    let ax = abs(x);
+    let ay = abs(y);
+    let hi = max(ax, ay);
+    let lo = min(ax, ay);
+    var a = 0.0;
+    if hi > 0.0 {
+        a = lo / hi;
+    }
+    let reduce = a > 0.41421357;
+    var t = a;
+    if reduce {
+        t = (a - 1.0) / (a + 1.0);
+    }
+    let z = t * t;
+    var r = (((0.080537445 * z - 0.13877686) * z + 0.1997771) * z - 0.3333295) * z * t + t;
+    if reduce {
+        r = r + 0.7853982;
+    }
+    if ay > ax {
+        r = 1.5707964 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 {
+        r = -r;
+    }
+    return r;
+}
+
+// ==== wheel: src/rollout/kernel/wheel.rs =====================================================
+
+// wheel.rs `SERIES_BELOW`: the Janosi terms switch to their Taylor series below a x = 0.1.
+const SERIES_BELOW: f32 = 0.1;
+
+// wheel.rs `janosi`, `janosi_d`, `janosi_both`, `slip`.
 fn janosi(x: f32, a: f32) -> f32 {
     let ax = a * x;
     if ax < SERIES_BELOW {
@@ -264,69 +301,13 @@ fn slip(u: f32, vg: f32) -> vec2<f32> {
     return r;
 }
 
-// ---- rollout.rs ----------------------------------------------------------------------
+// ==== follower: src/control/follower.rs =======================================================
 
-fn height_at(x: f32, y: f32) -> f32 {
-    let fx = clamp((x - p.origin_x) * p.inv_cell - 0.5, 0.0, f32(p.nx - 1u));
-    let fy = clamp((y - p.origin_y) * p.inv_cell - 0.5, 0.0, f32(p.ny - 1u));
-    let i0 = min(u32(fx), p.nx - 2u);
-    let j0 = min(u32(fy), p.ny - 2u);
-    let tx = fx - f32(i0);
-    let ty = fy - f32(j0);
-    let k = j0 * p.nx + i0;
-    let a = heights[k];
-    let b = heights[k + 1u];
-    let c = heights[k + p.nx];
-    let d = heights[k + p.nx + 1u];
-    let ab = a + (b - a) * tx;
-    let cd = c + (d - c) * tx;
-    return ab + (cd - ab) * ty;
-}
+// The follower's loop sizes (src/kernel_math/mod.rs `COMMAND_QUEUE`, `NEAR_WINDOW`).
+const NEAR_WINDOW: u32 = 4u;
+const COMMAND_QUEUE: u32 = 8u;
 
-// Soil class, OBSTACLE_CELL, or OFF_MAP_CELL (= OBSTACLE_CELL - 1) off the map.
-const OFF_MAP_CELL: u32 = 0xFFFFFFFEu;
-fn cell_at(x: f32, y: f32) -> u32 {
-    let fx = (x - p.origin_x) * p.inv_cell;
-    let fy = (y - p.origin_y) * p.inv_cell;
-    if !(fx >= 0.0 && fy >= 0.0 && fx < f32(p.nx) && fy < f32(p.ny)) {
-        return OFF_MAP_CELL;
-    }
-    return cells[u32(fy) * p.nx + u32(fx)];
-}
-
-// atan2(y, x) to ~2e-7 rad, the same arithmetic as the CPU twin's `atan2_approx` (Cephes atanf
-// polynomial after an octant and a tan(pi/8) reduction); atan2(0, 0) = 0.
-fn atan2_approx(y: f32, x: f32) -> f32 {
-    let ax = abs(x);
-    let ay = abs(y);
-    let hi = max(ax, ay);
-    let lo = min(ax, ay);
-    var a = 0.0;
-    if hi > 0.0 {
-        a = lo / hi;
-    }
-    let reduce = a > 0.41421357;
-    var t = a;
-    if reduce {
-        t = (a - 1.0) / (a + 1.0);
-    }
-    let z = t * t;
-    var r = (((0.080537445 * z - 0.13877686) * z + 0.1997771) * z - 0.3333295) * z * t + t;
-    if reduce {
-        r = r + 0.7853982;
-    }
-    if ay > ax {
-        r = 1.5707964 - r;
-    }
-    if x < 0.0 {
-        r = PI - r;
-    }
-    if y < 0.0 {
-        r = -r;
-    }
-    return r;
-}
-
+// follower.rs `wrap_angle`, `seg_dist`.
 fn wrap_angle(a: f32) -> f32 {
     return a - TAU * floor((a + PI) / TAU);
 }
@@ -343,20 +324,32 @@ fn seg_dist(q: vec2<f32>, a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
     return vec2<f32>(sqrt(px * px + py * py), t);
 }
 
+// The job's path point k (follower.rs takes the path as a slice: here it is the invocation's
+// job's, in `points`).
 fn pt(k: u32) -> vec2<f32> {
     return points[job.path_start + k];
 }
 
+// follower.rs `radius`: fixed (eq. 5), or adaptive r = alpha |v| clamped (eq. 6).
+fn radius(g: Gains, speed_mps: f32) -> f32 {
+    if g.adaptive_alpha_s > 0.0 {
+        return clamp(g.adaptive_alpha_s * abs(speed_mps), g.carrot_min_m, g.carrot_max_m);
+    }
+    return g.carrot_radius_m;
+}
+
+// follower.rs `Follow`.
 struct Follow {
     carrot: vec2<f32>,
     path_err_m: f32,
     progress_m: f32,
 }
 
-fn follow(radius: f32) -> Follow {
-    let q = vec2<f32>(s.x, s.y);
+// follower.rs `follow` from `q` on the job's path (spacing job.ds_m), the last achieved
+// waypoint in s.wp: advance it, the path error (eq. 1), the carrot (eq. 5).
+fn follow(g: Gains, q: vec2<f32>, radius: f32) -> Follow {
     let nseg = job.path_len - 1u;
-    let last = min(s.wp + p.gains.search_window, nseg - 1u);
+    let last = min(s.wp + g.search_window, nseg - 1u);
     let near = min(s.wp + NEAR_WINDOW, nseg - 1u);
     var best = 3.4e38;
     var best_k = s.wp;
@@ -404,12 +397,97 @@ fn follow(radius: f32) -> Follow {
     }
     let gx = goal.x - q.x;
     let gy = goal.y - q.y;
-    if !found && s.wp + p.gains.search_window >= nseg && gx * gx + gy * gy <= r2 {
+    if !found && s.wp + g.search_window >= nseg && gx * gx + gy * gy <= r2 {
         carrot = goal;
     }
     return Follow(carrot, err, progress);
 }
 
+// follower.rs `body_command`: (v_cmd, omega_cmd, distance to the goal).
+fn body_command(g: Gains, pose: vec3<f32>, carrot: vec2<f32>, goal: vec2<f32>) -> vec3<f32> {
+    let herr = wrap_angle(atan2_approx(carrot.y - pose.y, carrot.x - pose.x) - pose.z);
+    let omega_cmd = clamp(g.heading_gain * herr, -g.max_yaw_rate_rps, g.max_yaw_rate_rps);
+    let gx = goal.x - pose.x;
+    let gy = goal.y - pose.y;
+    let dgoal = sqrt(gx * gx + gy * gy);
+    let v_cmd = g.cruise_speed_mps
+        * clamp(1.0 - abs(herr) / g.slow_angle_rad, 0.0, 1.0)
+        * clamp(dgoal / (3.0 * g.goal_tol_m), 0.3, 1.0);
+    return vec3<f32>(v_cmd, omega_cmd, dgoal);
+}
+
+// follower.rs `arrived`: the last achieved waypoint on the last segment and the goal within
+// goal_tol_m.
+fn arrived(g: Gains, wp: u32, path_len: u32, dgoal_m: f32) -> bool {
+    return wp + 2u >= path_len && dgoal_m < g.goal_tol_m;
+}
+
+// follower.rs `Timing::sense_step`: step of the n-th sensing.
+fn sense_step(period_steps: f32, n: u32) -> u32 {
+    return u32(floor(f32(n) * period_steps + 0.5));
+}
+
+// ==== reference: src/rollout/cpu/reference.rs =================================================
+
+// reference.rs's constants: the off-map cell, the Newton solves, the smooth sign.
+const OFF_MAP_CELL: u32 = 0xFFFFFFFEu;
+const NEWTON_ITERS: u32 = 3u;
+const LATERAL_MIN_N: f32 = 1e-3;
+const SPEED_TOL_MPS: f32 = 1e-6;
+const BETA_TOL: f32 = 1e-6;
+const YAW_TOL_RPS: f32 = 1e-6;
+const ACCEL_TAU_S: f32 = 0.2;
+const V_EPS: f32 = 0.01;
+
+// Per-invocation working state (the twin passes these as arguments and returns them).
+var<private> s: State;
+var<private> job: Job;
+var<private> ex: array<f32, 8>;
+var<private> ey: array<f32, 8>;
+var<private> capx: array<f32, 8>;
+var<private> cap: array<f32, 8>;
+var<private> aa: array<f32, 8>;
+var<private> rc: array<f32, 8>;
+var<private> hh: array<f32, 8>;
+var<private> sl: array<f32, 8>;
+var<private> uc: array<f32, 8>;
+var<private> ww: array<f32, 8>;
+var<private> cls: array<u32, 8>;
+// The twin's `Attitude`: cos pitch, sin pitch, cos roll, sin roll; (sin, cos) of the heading.
+var<private> att: vec4<f32>;
+var<private> heading: vec2<f32>;
+// The twin's `Physics`: power, mean |slip|, mean rim speed.
+var<private> ph: vec3<f32>;
+
+// reference.rs `height_at`.
+fn height_at(x: f32, y: f32) -> f32 {
+    let fx = clamp((x - p.origin_x) * p.inv_cell - 0.5, 0.0, f32(p.nx - 1u));
+    let fy = clamp((y - p.origin_y) * p.inv_cell - 0.5, 0.0, f32(p.ny - 1u));
+    let i0 = min(u32(fx), p.nx - 2u);
+    let j0 = min(u32(fy), p.ny - 2u);
+    let tx = fx - f32(i0);
+    let ty = fy - f32(j0);
+    let k = j0 * p.nx + i0;
+    let a = heights[k];
+    let b = heights[k + 1u];
+    let c = heights[k + p.nx];
+    let d = heights[k + p.nx + 1u];
+    let ab = a + (b - a) * tx;
+    let cd = c + (d - c) * tx;
+    return ab + (cd - ab) * ty;
+}
+
+// reference.rs `cell_at`: soil class, OBSTACLE_CELL, or OFF_MAP_CELL off the map.
+fn cell_at(x: f32, y: f32) -> u32 {
+    let fx = (x - p.origin_x) * p.inv_cell;
+    let fy = (y - p.origin_y) * p.inv_cell;
+    if !(fx >= 0.0 && fy >= 0.0 && fx < f32(p.nx) && fy < f32(p.ny)) {
+        return OFF_MAP_CELL;
+    }
+    return cells[u32(fy) * p.nx + u32(fx)];
+}
+
+// reference.rs `lateral_sum`, `long_residual`, `yaw_residual`, `newton_update`.
 // (f, df)
 fn lateral_sum(n: u32, beta: f32) -> vec2<f32> {
     var f = 0.0;
@@ -502,7 +580,8 @@ fn newton_update(x: f32, g: f32, dg: f32, lo_in: f32, hi_in: f32) -> vec3<f32> {
     return vec3<f32>(0.5 * (lo + hi), lo, hi);
 }
 
-// 1. Wheel positions, heights, soils and attitude into `cls`, `att`; false on a stop.
+// reference.rs `attitude`, model step 1: wheel positions, heights, soils and attitude into `cls`,
+// `att` and `heading`; false on a stop.
 fn attitude() -> bool {
     let n = p.n_wheels;
     let sc = sin_cos_approx(s.yaw);
@@ -548,31 +627,51 @@ fn attitude() -> bool {
     let cp = 1.0 / sqrt(1.0 + slope_x * slope_x);
     let cr = 1.0 / sqrt(1.0 + slope_y * slope_y);
     att = vec4<f32>(cp, slope_x * cp, cr, slope_y * cr);
+    heading = sc;
     return true;
 }
 
-// 3-6. Motors, loads, contact, lateral drift, force balances, pose update; commands in `uc`,
-// `ex`, `ey`. Writes `ph` = (power, mean |slip|, mean rim speed); false on a stop.
+// reference.rs `physics`: model steps 3-8 after the wheel commands in `uc`, `ex`, `ey`. Writes
+// `ph`; false on a stop.
 fn physics(omega_cmd: f32) -> bool {
+    step_3_motors();
+    if !step_4_loads() {
+        return false;
+    }
+    step_5_contact();
+    let lat = step_6_lateral();
+    if s.status != RUNNING {
+        return false;
+    }
+    let v_n = s.v;
+    let vw = step_7_longitudinal(omega_cmd);
+    step_8_integrate(vw.x, vw.y, lat.x, lat.y, v_n);
+    return true;
+}
+
+// reference.rs `step_3_motors`, model step 3: u += (u_cmd - u)(1 - exp(-dt/tau)), the command
+// clamped to the rim-speed limit.
+fn step_3_motors() {
+    let lag = 1.0 - exp_approx(-p.dt / p.motor_tau_s);
+    for (var i = 0u; i < p.n_wheels; i++) {
+        s.u[i] += (clamp(uc[i], -p.max_speed_mps, p.max_speed_mps) - s.u[i]) * lag;
+    }
+}
+
+// reference.rs `step_4_loads`, model step 4: W_i = m g cos(pitch) cos(roll) / N plus the load
+// transfer of pitch and acceleration (over sum x_i^2) and of roll and centripetal acceleration
+// (over sum y_i^2), into `ww`; false (tip-over) when a side, the front or the rear has no load.
+fn step_4_loads() -> bool {
     let n = p.n_wheels;
     let cp = att.x;
     let sp = att.y;
     let cr = att.z;
     let sr = att.w;
-    let sc = sin_cos_approx(s.yaw);
-    let cy = sc.y;
-    let sy = sc.x;
-    let lag = 1.0 - exp_approx(-p.dt / p.motor_tau_s);
-    for (var i = 0u; i < n; i++) {
-        s.u[i] += (clamp(uc[i], -p.max_speed_mps, p.max_speed_mps) - s.u[i]) * lag;
-    }
-    // 3. Normal loads with load transfer.
     let m = p.mass_kg;
     let g = p.gravity;
     let w0 = m * g * cp * cr / f32(n);
     let ax_eff = g * sp + s.accel;
     let ay_eff = g * sr + s.v * s.omega;
-    var w: array<f32, 8>;
     var left = 0.0;
     var right = 0.0;
     var front = 0.0;
@@ -580,28 +679,34 @@ fn physics(omega_cmd: f32) -> bool {
     for (var i = 0u; i < n; i++) {
         let xb = p.wheels[i].x;
         let yb = p.wheels[i].y;
-        w[i] = w0 - m * p.cg_height_m * ax_eff * xb / p.sum_x2 - m * p.cg_height_m * ay_eff * yb / p.sum_y2;
+        ww[i] = w0 - m * p.cg_height_m * ax_eff * xb / p.sum_x2 - m * p.cg_height_m * ay_eff * yb / p.sum_y2;
         if yb > 0.0 {
-            left += w[i];
+            left += ww[i];
         } else {
-            right += w[i];
+            right += ww[i];
         }
         if xb > 0.0 {
-            front += w[i];
+            front += ww[i];
         } else if xb < 0.0 {
-            rear += w[i];
+            rear += ww[i];
         }
     }
     if left <= 0.0 || right <= 0.0 || front <= 0.0 || rear <= 0.0 {
         s.status = TIP_OVER;
         return false;
     }
-    // 4. Static contact per wheel.
+    return true;
+}
+
+// reference.rs `step_5_contact`, model step 5: Bekker sinkage (Wong eq. 2.47) capped at the
+// radius, compaction resistance (Wong eq. 2.48), contact length sqrt(D z), Mohr-Coulomb shear
+// capacity, into `rc`, `cap`, `aa` (L/K).
+fn step_5_contact() {
     let d = 2.0 * p.wheel_radius_m;
     let ln_r = log(p.wheel_radius_m);
-    for (var i = 0u; i < n; i++) {
+    for (var i = 0u; i < p.n_wheels; i++) {
         let soil = soils[job.soil_sample * p.n_classes + cls[i]];
-        let wi = max(w[i], 0.0);
+        let wi = max(ww[i], 0.0);
         let ln_z = min(soil.sink_e * (soil.ln_sink_c + ln_approx(max(wi, 1e-30))), ln_r);
         let zs = exp_approx(ln_z);
         let l = max(sqrt(d * zs), 1e-4);
@@ -609,8 +714,15 @@ fn physics(omega_cmd: f32) -> bool {
         cap[i] = soil.bc * l + wi * soil.tan_phi;
         aa[i] = l * soil.inv_k;
     }
-    // 6. Lateral drift.
-    let f_req = m * (g * sr + s.v * s.omega);
+}
+
+// reference.rs `step_6_lateral`, model step 6: the lateral demand m (g sin(roll) + v omega)
+// against the wheels' Janosi lateral shear at slip beta (safeguarded Newton), a slide beyond
+// the capacity at beta = 1; the capacity left for thrust into `capx`. Sets s.beta; returns
+// (beta, sign of the demand), s.status SLIDE on a stop.
+fn step_6_lateral() -> vec2<f32> {
+    let n = p.n_wheels;
+    let f_req = p.mass_kg * (p.gravity * att.w + s.v * s.omega);
     var beta = 0.0;
     if abs(f_req) > LATERAL_MIN_N {
         var f_lb = 0.0;
@@ -621,7 +733,7 @@ fn physics(omega_cmd: f32) -> bool {
             let f_cap = lateral_sum(n, 1.0).x;
             if abs(f_req) > f_cap {
                 s.status = SLIDE;
-                return false;
+                return vec2<f32>(0.0, 1.0);
             }
         }
         beta = clamp(s.beta, 0.0, 1.0);
@@ -650,12 +762,21 @@ fn physics(omega_cmd: f32) -> bool {
     if f_req < 0.0 {
         sgn_req = -1.0;
     }
-    // 5. Longitudinal force balance, implicit in v.
+    return vec2<f32>(beta, sgn_req);
+}
+
+// reference.rs `step_7_longitudinal`, model step 7: m (v - v_n)/dt = sum (H_i - R_c,i sgn v)
+// - m g sin(pitch), implicit in v (safeguarded Newton); skid steer adds the yaw balance implicit
+// in omega and the thrusts at the new yaw rate. Returns (v, omega); thrust and slip in `hh`,
+// `sl`.
+fn step_7_longitudinal(omega_cmd: f32) -> vec2<f32> {
+    let n = p.n_wheels;
+    let m = p.mass_kg;
     var omega = s.omega;
     if p.steer_mode == 1u {
         omega = omega_cmd;
     }
-    let grav_x = m * g * sp;
+    let grav_x = m * p.gravity * att.y;
     var amax = abs(grav_x);
     for (var i = 0u; i < n; i++) {
         amax += cap[i] + rc[i];
@@ -697,14 +818,24 @@ fn physics(omega_cmd: f32) -> bool {
         }
         long_residual(n, v, omega, v_n, grav_x);
     }
-    // The heading at the middle of the step (the twin's `integrate`).
+    return vec2<f32>(v, omega);
+}
+
+// reference.rs `step_8_integrate`, model step 8: the pose along the heading at the middle of the
+// step (its cosine and sine by Taylor series), the drift, the acceleration's 0.2 s low-pass,
+// and into `ph` the power (eq. 3), mean |slip| and mean rim speed.
+fn step_8_integrate(v: f32, omega: f32, beta: f32, sgn_req: f32, v_n: f32) {
+    let n = p.n_wheels;
+    let g = p.gravity;
+    let sy = heading.x;
+    let cy = heading.y;
     let half = 0.5 * omega * p.dt;
     let ch = 1.0 - 0.5 * half * half;
     let sh = half * (1.0 - half * half / 6.0);
     let cm = cy * ch - sy * sh;
     let sm = sy * ch + cy * sh;
     let v_y = -sgn_req * beta * abs(v);
-    let vh = v * cp;
+    let vh = v * att.x;
     s.x += (cm * vh - sm * v_y) * p.dt;
     s.y += (sm * vh + cm * v_y) * p.dt;
     s.yaw = wrap_angle(s.yaw + omega * p.dt);
@@ -722,60 +853,65 @@ fn physics(omega_cmd: f32) -> bool {
         u_mean += s.u[i] * ex[i];
     }
     ph = vec3<f32>(power, slip_abs / f32(n), u_mean / f32(n));
-    return true;
 }
 
-// Step of the n-th sensing (the CPU twin's `Timing::sense_step`).
-fn sense_step(n: u32) -> u32 {
-    return u32(floor(f32(n) * p.period_steps + 0.5));
+// reference.rs `sense_follow`: the follower (eq. 5, or eq. 6 with the radius from the body
+// speed) on the pose now; records the path error and progress, returns the carrot.
+fn sense_follow() -> vec2<f32> {
+    let r = radius(p.gains, s.v);
+    let fol = follow(p.gains, vec2<f32>(s.x, s.y), r);
+    s.err_m = fol.path_err_m;
+    s.progress_m = fol.progress_m;
+    return fol.carrot;
 }
 
-fn step() {
-    if s.status != RUNNING {
-        return;
+// reference.rs `issue`: queue the body command for the motors; REACHED when arrived.
+fn issue(v_cmd: f32, omega_cmd: f32, dgoal_m: f32) {
+    let k = s.n_sensed % COMMAND_QUEUE;
+    s.queue_v[k] = v_cmd;
+    s.queue_omega[k] = omega_cmd;
+    s.n_sensed += 1u;
+    if arrived(p.gains, s.wp, job.path_len, dgoal_m) {
+        s.status = REACHED;
     }
-    let n = p.n_wheels;
-    if !attitude() {
-        return;
-    }
-    // 2. At a sensing (the loop's rate): the follower (eq. 5 / eq. 6) on the pose now, its body
-    // command queued for the motors, and the stop at the goal.
-    if s.step == sense_step(s.n_sensed) {
-        var radius = p.gains.carrot_radius_m;
-        if p.gains.adaptive_alpha_s > 0.0 {
-            radius = clamp(p.gains.adaptive_alpha_s * abs(s.v), p.gains.carrot_min_m, p.gains.carrot_max_m);
-        }
-        let fol = follow(radius);
-        s.err_m = fol.path_err_m;
-        s.progress_m = fol.progress_m;
-        let herr = wrap_angle(atan2_approx(fol.carrot.y - s.y, fol.carrot.x - s.x) - s.yaw);
-        let w_cmd = clamp(p.gains.heading_gain * herr, -p.gains.max_yaw_rate_rps, p.gains.max_yaw_rate_rps);
-        let goal = points[job.path_start + job.path_len - 1u];
-        let dgoal = sqrt((goal.x - s.x) * (goal.x - s.x) + (goal.y - s.y) * (goal.y - s.y));
-        let v_new = p.gains.cruise_speed_mps
-            * clamp(1.0 - abs(herr) / p.gains.slow_angle_rad, 0.0, 1.0)
-            * clamp(dgoal / (3.0 * p.gains.goal_tol_m), 0.3, 1.0);
-        let kq = s.n_sensed % COMMAND_QUEUE;
-        s.queue_v[kq] = v_new;
-        s.queue_omega[kq] = w_cmd;
-        s.n_sensed += 1u;
-        if s.wp + 2u >= job.path_len && dgoal < p.gains.goal_tol_m {
-            s.status = REACHED;
-            return;
-        }
-    }
-    // Commands whose latency has passed take effect.
+}
+
+// reference.rs `apply_due`: commands whose latency has passed take effect (the twin's `while`,
+// bounded by the queue's length).
+fn apply_due() {
     for (var q = 0u; q < COMMAND_QUEUE; q++) {
-        if s.n_applied < s.n_sensed && sense_step(s.n_applied) + p.latency_steps <= s.step {
+        if s.n_applied < s.n_sensed && sense_step(p.period_steps, s.n_applied) + p.latency_steps <= s.step {
             let ka = s.n_applied % COMMAND_QUEUE;
             s.v_cmd = s.queue_v[ka];
             s.omega_cmd = s.queue_omega[ka];
             s.n_applied += 1u;
         }
     }
-    let v_cmd = s.v_cmd;
-    let omega_cmd = s.omega_cmd;
-    for (var i = 0u; i < n; i++) {
+}
+
+// reference.rs `command`, model steps 1-2: `attitude`; at a sensing (the loop's rate) the
+// follower, its body command and `issue`; then the commands due. False when the rover stopped.
+fn command() -> bool {
+    if !attitude() {
+        return false;
+    }
+    if s.step == sense_step(p.period_steps, s.n_sensed) {
+        let carrot = sense_follow();
+        let goal = points[job.path_start + job.path_len - 1u];
+        let b = body_command(p.gains, vec3<f32>(s.x, s.y, s.yaw), carrot, goal);
+        issue(b.x, b.y, b.z);
+        if s.status != RUNNING {
+            return false;
+        }
+    }
+    apply_due();
+    return true;
+}
+
+// reference.rs `wheel_commands`, model step 3: rim-speed commands into `uc`, rolling directions
+// into `ex`, `ey` (skid-steer sides, or each wheel along its own velocity).
+fn wheel_commands(v_cmd: f32, omega_cmd: f32) {
+    for (var i = 0u; i < p.n_wheels; i++) {
         let xb = p.wheels[i].x;
         let yb = p.wheels[i].y;
         ex[i] = 1.0;
@@ -792,10 +928,11 @@ fn step() {
             uc[i] = mag;
         }
     }
-    if !physics(omega_cmd) {
-        return;
-    }
-    // 7. Costs (the path error of the last sensing).
+}
+
+// reference.rs `account`, the rest of model step 8: costs (energy eq. 3, path error eq. 2 on the
+// last sensed error, slip) and stops.
+fn account() {
     let v = s.v;
     let v_y = s.v_y;
     s.energy_j += ph.x * p.dt;
@@ -806,7 +943,6 @@ fn step() {
     s.dist_m += sqrt(v * v + v_y * v_y) * p.dt;
     s.t += p.dt;
     s.step += 1u;
-    // 8. Stops.
     if v < -0.5 * p.gains.cruise_speed_mps {
         s.status = SLIDE;
     } else if s.step % p.stuck_window_steps == 0u {
@@ -819,6 +955,24 @@ fn step() {
         s.status = TIMEOUT;
     }
 }
+
+// reference.rs `step`: `command`, `wheel_commands`, `physics`, `account`.
+fn step() {
+    if s.status != RUNNING {
+        return;
+    }
+    if !command() {
+        return;
+    }
+    let omega_cmd = s.omega_cmd;
+    wheel_commands(s.v_cmd, omega_cmd);
+    if !physics(omega_cmd) {
+        return;
+    }
+    account();
+}
+
+// ==== entry: src/rollout/gpu/mod.rs (reference.rs `run_job`, a chunk of steps) ================
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
