@@ -454,9 +454,36 @@ fn physics_lanes<const L: usize>(
         capx: [[0.0; L]; 8],
         a: [[1.0; L]; 8],
     };
-    let Some((gr, soils)) = gather_lanes(inp, soil_sample, st, cmds, &ok, &mut wh) else {
-        return [None; L];
+    let mut gr = Ground {
+        cp: [1.0; L],
+        sp: [0.0; L],
+        cr: [1.0; L],
+        sr: [0.0; L],
+        v_cmd: [0.0; L],
+        omega_cmd: [0.0; L],
     };
+    let mut soils = Soils {
+        sink_e: [[0.0; L]; 8],
+        ln_sink_c: [[0.0; L]; 8],
+        n: [[0.0; L]; 8],
+        rc_c: [[0.0; L]; 8],
+        bc: [[0.0; L]; 8],
+        tan_phi: [[0.0; L]; 8],
+        inv_k: [[1.0; L]; 8],
+    };
+    // (Filled in place: returned by value, the soils were copied at every step.)
+    if !gather_lanes(
+        inp,
+        soil_sample,
+        st,
+        cmds,
+        &ok,
+        &mut wh,
+        &mut gr,
+        &mut soils,
+    ) {
+        return [None; L];
+    }
     let ucmd = wheel_commands_lanes(p, &gr, &mut wh);
     step_3_motors_lanes(p, &ucmd, &mut wh, st, &ok);
     let w = step_4_loads_lanes(p, st, &gr, &mut ok);
@@ -469,8 +496,9 @@ fn physics_lanes<const L: usize>(
 }
 
 /// The lanes' inputs to [`physics_lanes`]: the rim speeds (into `wh.u`), the attitude and
-/// commands of the lanes with a command, and the soil constants per wheel, looked up lane by
-/// lane or, where every lane has the same row, once and broadcast. `None` when no lane is `ok`.
+/// commands of the lanes with a command (into `gr`), and the soil constants per wheel (into
+/// `so`), looked up lane by lane or, where every lane has the same row, once and broadcast.
+/// False when no lane is `ok`.
 #[inline(always)]
 fn gather_lanes<const L: usize>(
     inp: &Inputs,
@@ -479,17 +507,11 @@ fn gather_lanes<const L: usize>(
     cmds: &[Option<Command>; L],
     ok: &[bool; L],
     wh: &mut Wheels<L>,
-) -> Option<(Ground<L>, Soils<L>)> {
+    gr: &mut Ground<L>,
+    so: &mut Soils<L>,
+) -> bool {
     let p = inp.params;
     let n = p.n_wheels as usize;
-    let mut gr = Ground {
-        cp: [1.0; L],
-        sp: [0.0; L],
-        cr: [1.0; L],
-        sr: [0.0; L],
-        v_cmd: [0.0; L],
-        omega_cmd: [0.0; L],
-    };
     // Soil constants per wheel and lane: the table's row of each wheel's class in its lane's
     // sample (lanes without a command take the first commanded lane's rows).
     let mut row = [[u32::MAX; L]; 8];
@@ -505,21 +527,14 @@ fn gather_lanes<const L: usize>(
             row[i][l] = soil_sample[l] * p.n_classes + c.att.cls[i];
         }
     }
-    let first = (0..L).find(|&l| ok[l])?;
+    let Some(first) = (0..L).find(|&l| ok[l]) else {
+        return false;
+    };
     for i in 0..n {
         for l in 0..L {
             row[i][l] = if ok[l] { row[i][l] } else { row[i][first] };
         }
     }
-    let mut so = Soils {
-        sink_e: [[0.0; L]; 8],
-        ln_sink_c: [[0.0; L]; 8],
-        n: [[0.0; L]; 8],
-        rc_c: [[0.0; L]; 8],
-        bc: [[0.0; L]; 8],
-        tan_phi: [[0.0; L]; 8],
-        inv_k: [[1.0; L]; 8],
-    };
     for i in 0..n {
         // Mostly one soil under a wheel across the lanes: one row, broadcast.
         let r0 = row[i][0];
@@ -545,7 +560,7 @@ fn gather_lanes<const L: usize>(
             so.inv_k[i][l] = soil.inv_k;
         }
     }
-    Some((gr, so))
+    true
 }
 
 /// Step 3's wheel commands ([`super::reference::wheel_commands`] across lanes): the rim-speed
