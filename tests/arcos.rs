@@ -9,10 +9,10 @@ use std::net::TcpStream;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use hfta::yard::metrics::{Ending, Metrics};
-use hfta::yard::protocol::{Decoder, Packet, Sip, cmd, id};
-use hfta::yard::sim_server::SessionEnd;
-use hfta::yard::simstat;
+use hfta::yard::arcos::protocol::{Decoder, Packet, Sip, cmd, id};
+use hfta::yard::arcos::simstat;
+use hfta::yard::record::metrics::{Ending, Metrics};
+use hfta::yard::sim::server::SessionEnd;
 
 mod common;
 use common::{ServedSim, hfta, paths_file};
@@ -193,7 +193,7 @@ fn a_vanished_client_leaves_the_robot_stopped_and_a_drive_closes_at_rest() {
 struct NoSimulator;
 
 impl hfta::yard::robot::Robot for NoSimulator {
-    fn fresh_sip(&self) -> Result<Sip, hfta::yard::YardError> {
+    fn fresh_sip(&self) -> Result<Sip, hfta::yard::error::YardError> {
         std::thread::sleep(Duration::from_millis(2));
         Ok(Sip {
             moving: false,
@@ -210,10 +210,10 @@ impl hfta::yard::robot::Robot for NoSimulator {
     fn telemetry(&self) -> hfta::yard::robot::Telemetry {
         Default::default()
     }
-    fn velocity(&self, _: f64, _: f64) -> Result<(), hfta::yard::YardError> {
+    fn velocity(&self, _: f64, _: f64) -> Result<(), hfta::yard::error::YardError> {
         Ok(())
     }
-    fn fresh_truth(&self, t: Duration) -> Result<Option<[f64; 3]>, hfta::yard::YardError> {
+    fn fresh_truth(&self, t: Duration) -> Result<Option<[f64; 3]>, hfta::yard::error::YardError> {
         std::thread::sleep(t);
         Ok(None)
     }
@@ -223,7 +223,8 @@ impl hfta::yard::robot::Robot for NoSimulator {
 #[test]
 fn pose_sim_against_a_server_that_is_no_simulator_says_so_within_two_seconds() {
     use hfta::control::ControllerKind;
-    use hfta::yard::drive::{DriveConfig, Run};
+    use hfta::yard::drive::config::DriveConfig;
+    use hfta::yard::drive::run::Run;
     let dir = tempfile::tempdir().unwrap();
     let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ControllerKind::Carrot);
     let pts: Vec<[f64; 2]> = (0..40).map(|i| [0.5 + i as f64 * 0.09, 1.5]).collect();
@@ -240,9 +241,9 @@ fn pose_sim_against_a_server_that_is_no_simulator_says_so_within_two_seconds() {
     let mut ctl = cfg.make_controller(None, None).unwrap();
     let stop = std::sync::atomic::AtomicBool::new(false);
     let t0 = Instant::now();
-    let err = hfta::yard::drive::drive(
+    let err = hfta::yard::drive::run::drive(
         &mut NoSimulator,
-        &mut hfta::yard::pose_source::SimTruth::default(),
+        &mut hfta::yard::drive::pose_source::SimTruth::default(),
         &mut *ctl,
         &run,
         &stop,
@@ -400,7 +401,7 @@ fn fake_robot(reply: fn(&Packet) -> Vec<Packet>) -> String {
 
 #[test]
 fn a_wrong_sync_reply_and_short_sips_are_named() {
-    use hfta::yard::client::Pioneer;
+    use hfta::yard::arcos::client::Pioneer;
     // Answers SYNC0 with packet 0x45.
     let addr = fake_robot(|_| vec![Packet::bare(0x45)]);
     let e = Pioneer::connect(&format!("tcp:{addr}").parse().unwrap())
@@ -414,7 +415,9 @@ fn a_wrong_sync_reply_and_short_sips_are_named() {
     // A proper handshake, then SIP-id packets of 4 bytes.
     let addr = fake_robot(|p| match (p.id, p.int_arg()) {
         (0 | 1, None) => vec![Packet::bare(p.id)],
-        (2, None) => vec![hfta::yard::protocol::sync2_reply("x", "Pioneer", "p3at-sh")],
+        (2, None) => vec![hfta::yard::arcos::protocol::sync2_reply(
+            "x", "Pioneer", "p3at-sh",
+        )],
         _ => vec![Packet {
             id: id::SIP_STOPPED,
             data: vec![1, 2, 3, 4],

@@ -7,9 +7,9 @@ use hfta::pipeline;
 use hfta::rollout::Rover;
 use hfta::rollout::backend::Backend;
 use hfta::terrain::Terrain;
-use hfta::yard::drive::DriveConfig;
-use hfta::yard::sim::SimConfig;
-use hfta::yard::validate;
+use hfta::yard::drive::config::DriveConfig;
+use hfta::yard::review::validate;
+use hfta::yard::sim::pioneer::SimConfig;
 
 #[test]
 fn drives_across_the_ranking_match_their_predictions() {

@@ -11,9 +11,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use hfta::control::ControllerKind;
-use hfta::yard::drive::DriveConfig;
-use hfta::yard::metrics::Metrics;
-use hfta::yard::protocol::{Decoder, Packet, Sip};
+use hfta::yard::arcos::protocol::{Decoder, Packet, Sip};
+use hfta::yard::drive::config::DriveConfig;
+use hfta::yard::record::metrics::Metrics;
 use proptest::prelude::*;
 
 mod common;
@@ -80,8 +80,8 @@ fn drive_in_process_with(
     human: Option<Box<dyn hfta::control::human::HumanInput>>,
     log: &Path,
 ) -> Metrics {
-    use hfta::yard::drive::Run;
-    use hfta::yard::pose_source::SimTruth;
+    use hfta::yard::drive::pose_source::SimTruth;
+    use hfta::yard::drive::run::Run;
     let lib = hfta::terrain::SoilLibrary::builtin();
     let t = hfta::terrain::Terrain::load("mars-yard")
         .unwrap()
@@ -91,11 +91,11 @@ fn drive_in_process_with(
         .iter()
         .map(|q| [q[0] as f64, q[1] as f64])
         .collect();
-    let sim = hfta::yard::sim::SimConfig {
+    let sim = hfta::yard::sim::pioneer::SimConfig {
         start: hfta::path::start_pose(p),
         ..Default::default()
     };
-    let mut robot = hfta::yard::robot::InProcessSim::start(&t, sim).unwrap();
+    let mut robot = hfta::yard::sim::in_process::InProcessSim::start(&t, sim).unwrap();
     let stop = std::sync::atomic::AtomicBool::new(false);
     let mut ctl = cfg.make_controller(net, human).unwrap();
     let run = Run {
@@ -107,7 +107,7 @@ fn drive_in_process_with(
         mcap_path: None,
         predicted: None,
     };
-    let m = hfta::yard::drive::drive(
+    let m = hfta::yard::drive::run::drive(
         &mut robot,
         &mut SimTruth::default(),
         &mut *ctl,
@@ -325,7 +325,7 @@ fn garbage_in_the_stream_is_skipped_and_the_run_completes() {
     let dir = tempfile::tempdir().unwrap();
     let s = ServedSim::start(
         "curvy-ccw",
-        hfta::yard::sim::SimConfig {
+        hfta::yard::sim::pioneer::SimConfig {
             garbage_every_ms: 300,
             ..Default::default()
         },
@@ -347,7 +347,7 @@ fn no_answer_to_sync_is_a_timeout_naming_the_port() {
         drop(keep);
     });
     let t0 = Instant::now();
-    let err = hfta::yard::client::Pioneer::connect(&format!("tcp:{addr}").parse().unwrap())
+    let err = hfta::yard::arcos::client::Pioneer::connect(&format!("tcp:{addr}").parse().unwrap())
         .err()
         .expect("a silent port is an error")
         .to_string();
@@ -360,8 +360,8 @@ fn no_answer_to_sync_is_a_timeout_naming_the_port() {
 
 #[test]
 fn vel_rvel_and_seto_move_and_reset_the_simulated_robot() {
-    use hfta::yard::client::Pioneer;
-    use hfta::yard::protocol::cmd;
+    use hfta::yard::arcos::client::Pioneer;
+    use hfta::yard::arcos::protocol::cmd;
     let s = sim(&["--listen", "127.0.0.1:0", "--start", "3.0,1.5,0"]);
     let mut robot = Pioneer::connect(&format!("tcp:{}", s.addr).parse().unwrap()).unwrap();
     assert_eq!(robot.identity[1], "Pioneer");
@@ -473,7 +473,10 @@ fn drives_curvy_cw_on_the_overhead_camera_pose() {
         c.line()
     );
     let header = std::fs::read_to_string(&log).unwrap();
-    assert_eq!(header.lines().next().unwrap(), hfta::yard::log::LOG_HEADER);
+    assert_eq!(
+        header.lines().next().unwrap(),
+        hfta::yard::record::log::LOG_HEADER
+    );
     let loc = hfta()
         .args(["locate", &format!("dir:{}", frames.display()), "--config"])
         .arg(&cfg)
@@ -680,7 +683,7 @@ fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
     let dir = tempfile::tempdir().unwrap();
     let auto_log = dir.path().join("auto.csv");
     drive_in_process("beach-sand", "circle", ControllerKind::Adaptive, &auto_log);
-    let rows = hfta::yard::log::read(&auto_log).unwrap();
+    let rows = hfta::yard::record::log::read(&auto_log).unwrap();
     let mut script = String::from("t_s,enable,x,y\n");
     for r in &rows {
         let (t, [l, rr]) = (r.t_s, r.cmd_mps);
@@ -713,7 +716,7 @@ fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
     );
     assert!(human.lines().nth(5).unwrap().ends_with(",Human"));
     let end = m.path_points[m.path_points.len() - 1];
-    let last = hfta::yard::log::read(&human_log)
+    let last = hfta::yard::record::log::read(&human_log)
         .unwrap()
         .pop()
         .unwrap()
@@ -998,7 +1001,7 @@ fn terminal_teleoperation_shows_a_status_line_and_restores_the_terminal() {
     );
     assert!(summary.contains("wrote"), "{summary:?}");
     // The robot moved while enabled.
-    let rows = hfta::yard::log::read(&log).unwrap();
+    let rows = hfta::yard::record::log::read(&log).unwrap();
     let moved = rows.iter().map(|r| r.pose[0]).fold(f64::NAN, f64::max)
         - rows.iter().map(|r| r.pose[0]).fold(f64::NAN, f64::min);
     let dy = rows.iter().map(|r| r.pose[1]).fold(f64::NAN, f64::max)

@@ -147,7 +147,7 @@ pub fn locate(a: LocateArgs) -> anyhow::Result<()> {
     use hfta::vision::config::LocatorConfig;
     use hfta::vision::locate::Locator;
     use hfta::vision::source::FrameSource;
-    use hfta::yard::camera::{CameraTally, FRAME_LOG_HEADER};
+    use hfta::yard::drive::camera::{CameraTally, FRAME_LOG_HEADER};
     opencv::core::set_num_threads(a.threads)?;
     let cfg = LocatorConfig::load(&a.config)?;
     let mut loc = Locator::new(cfg)?;

@@ -11,10 +11,12 @@ use hfta::path::resample;
 use hfta::plan_file::PlanFile;
 use hfta::pose::Pose2;
 use hfta::rollout::Rover;
-use hfta::yard::client::Pioneer;
-use hfta::yard::drive::{self, DriveConfig};
-use hfta::yard::link::LinkSpec;
-use hfta::yard::pose_source::{Odometry, PoseSource, SimTruth};
+use hfta::yard::arcos::client::Pioneer;
+use hfta::yard::arcos::link::LinkSpec;
+use hfta::yard::drive::config::DriveConfig;
+use hfta::yard::drive::pose_source::{Odometry, PoseSource, SimTruth};
+use hfta::yard::drive::run as drive;
+use hfta::yard::drive::viewer::Viewer;
 
 /// Arguments of `hfta drive`.
 #[derive(clap::Args, Debug)]
@@ -107,7 +109,7 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
     )?;
     // A person driving from a terminal sees a live status line (in front of the window).
     if controller == ControllerKind::Human && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        viewer = Some(Box::new(hfta::yard::status_line::StatusLine::new(
+        viewer = Some(Box::new(hfta::yard::drive::status_line::StatusLine::new(
             std::io::stderr(),
             viewer,
         )));
@@ -157,7 +159,7 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         &mut *ctl,
         &run,
         &stop,
-        viewer.as_mut().map(|v| &mut **v as &mut dyn drive::Viewer),
+        viewer.as_mut().map(|v| &mut **v as &mut dyn Viewer),
     );
     // The terminal back to normal (the status line ended, raw mode off) before any output.
     drop(viewer);
@@ -285,7 +287,7 @@ fn pose_source(a: &DriveArgs, pts: &[[f64; 2]], log: &Path) -> anyhow::Result<Bo
 }
 
 /// The run's metrics, the camera's statistics and the prediction beside the execution.
-fn print_metrics(m: &hfta::yard::metrics::Metrics) {
+fn print_metrics(m: &hfta::yard::record::metrics::Metrics) {
     println!(
         "{:?} on {} / {}: v_avg {:.3} m/s, delta_avg {:.4} m, sigma_avg {:.4} m/s, path error {:.2} m*s, slip {:.3} m, {:.1} s, {} cycles",
         m.controller,
@@ -304,7 +306,7 @@ fn print_metrics(m: &hfta::yard::metrics::Metrics) {
     }
     if let Some(p) = &m.predicted {
         println!("prediction (plan's rollouts) beside execution:");
-        print!("{}", hfta::yard::compare::table(p, m));
+        print!("{}", hfta::yard::review::compare::table(p, m));
     }
 }
 
@@ -356,13 +358,13 @@ fn open_viewer(
     a: &DriveArgs,
     pts: &[[f64; 2]],
     rate_hz: f64,
-    camera: Option<hfta::yard::pose_source::CameraFeed>,
-) -> anyhow::Result<Option<Box<dyn drive::Viewer>>> {
+    camera: Option<hfta::yard::drive::pose_source::CameraFeed>,
+) -> anyhow::Result<Option<Box<dyn Viewer>>> {
     if !a.view && a.view_record.is_none() {
         return Ok(None);
     }
     let view = hfta::viz::driver_view::DriverView::around(pts, 0.5, 120.0);
-    let w = hfta::yard::view::ViewWindow::open(
+    let w = hfta::yard::drive::view_window::ViewWindow::open(
         view,
         camera,
         a.view_record.as_deref(),
@@ -377,7 +379,7 @@ fn open_viewer(
     a: &DriveArgs,
     _pts: &[[f64; 2]],
     _rate_hz: f64,
-) -> anyhow::Result<Option<Box<dyn drive::Viewer>>> {
+) -> anyhow::Result<Option<Box<dyn Viewer>>> {
     anyhow::ensure!(
         !a.view && a.view_record.is_none(),
         "--view and --view-record use an OpenCV window, built with the `vision` feature: \
@@ -397,7 +399,7 @@ fn camera_pose(
         config.context("--pose camera:... needs --camera-config FILE (from `hfta calibrate`)")?;
     let cfg = hfta::vision::config::LocatorConfig::load(cfg_path)?;
     let frames = log.with_extension("camera.csv");
-    let cam = hfta::yard::camera::CameraPose::start(
+    let cam = hfta::yard::drive::camera::CameraPose::start(
         spec,
         cfg,
         &frames,

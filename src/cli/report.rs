@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 use hfta::viz::figures::{self, RunTrack};
-use hfta::yard::metrics::Metrics;
+use hfta::yard::record::metrics::Metrics;
 
 /// Arguments of `hfta report`.
 #[derive(clap::Args, Debug)]
@@ -31,7 +31,7 @@ pub fn run(a: ReportArgs) -> anyhow::Result<()> {
             p.with_extension("csv")
         };
         // A run whose CSV is gone still has its metrics: it shows in the tables, not the picture.
-        let track: Vec<[f32; 2]> = match hfta::yard::log::read(&csv) {
+        let track: Vec<[f32; 2]> = match hfta::yard::record::log::read(&csv) {
             Ok(rows) => rows
                 .iter()
                 .map(|r| [r.pose[0] as f32, r.pose[1] as f32])
@@ -48,7 +48,7 @@ pub fn run(a: ReportArgs) -> anyhow::Result<()> {
         ));
         runs.push(m);
     }
-    print!("{}", hfta::yard::report::tables(&runs));
+    print!("{}", hfta::yard::review::report::tables(&runs));
     // One colour per run (the Tableau 10 palette), so runs of one controller stay apart.
     const PALETTE: [[u8; 3]; 10] = [
         [31, 119, 180],

@@ -11,7 +11,7 @@ use anyhow::Context;
 use hfta::plan_file::PlanFile;
 use hfta::rollout::Rover;
 use hfta::terrain::Terrain;
-use hfta::yard::sim::{SimConfig, SimRobot, say};
+use hfta::yard::sim::pioneer::{SimConfig, SimRobot, say};
 
 use super::common::apply_soil;
 
@@ -232,6 +232,6 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     say(&format!("listening on {}", l.local_addr()?));
     start_camera(&a, &t, robot.clone())?;
     say(&banner);
-    hfta::yard::sim_server::serve_tcp(&robot, &l, say);
+    hfta::yard::sim::server::serve_tcp(&robot, &l, say);
     Ok(())
 }

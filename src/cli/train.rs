@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use hfta::yard::metrics::Metrics;
+use hfta::yard::record::metrics::Metrics;
 
 use super::common::write_json;
 
@@ -48,9 +48,9 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
     let mut samples = Vec::new();
     let mut names = Vec::new();
     for p in &a.logs {
-        samples.extend(hfta::yard::log::training_samples(&hfta::yard::log::read(
-            p,
-        )?));
+        samples.extend(hfta::yard::record::log::training_samples(
+            &hfta::yard::record::log::read(p)?,
+        ));
         if let Ok(m) = Metrics::read(p) {
             names.push(format!("{:?},{},{}", m.controller, m.terrain, m.path));
         }

@@ -9,9 +9,9 @@ use hfta::control::ControllerKind;
 use hfta::pipeline::{self, PlanRequest};
 use hfta::plan::PlanParams;
 use hfta::plan::perturb::PerturbParams;
-use hfta::yard::drive::DriveConfig;
-use hfta::yard::sim::SimConfig;
-use hfta::yard::validate;
+use hfta::yard::drive::config::DriveConfig;
+use hfta::yard::review::validate;
+use hfta::yard::sim::pioneer::SimConfig;
 
 use super::common::{Point, RolloutArgs, TerrainArgs, write_json};
 

@@ -6,11 +6,11 @@ use anyhow::Context;
 
 #[cfg(feature = "vision")]
 use hfta::control::ControllerKind;
+use hfta::yard::drive::config::DriveConfig;
 #[cfg(feature = "vision")]
-use hfta::yard::drive;
-use hfta::yard::drive::DriveConfig;
-use hfta::yard::log::LogRow;
-use hfta::yard::metrics::Metrics;
+use hfta::yard::drive::viewer::ViewFrame;
+use hfta::yard::record::log::LogRow;
+use hfta::yard::record::metrics::Metrics;
 
 /// Arguments of `hfta view`.
 #[derive(clap::Args, Debug)]
@@ -33,7 +33,7 @@ pub struct ViewArgs {
 
 /// The cycles of a drive log (at least one).
 fn read_cycles(p: &Path) -> anyhow::Result<Vec<LogRow>> {
-    let rows = hfta::yard::log::read(p)?;
+    let rows = hfta::yard::record::log::read(p)?;
     anyhow::ensure!(!rows.is_empty(), "{}: no cycles in the log", p.display());
     Ok(rows)
 }
@@ -113,12 +113,18 @@ fn replay_window(
 ) -> anyhow::Result<()> {
     use hfta::viz::driver_view::ViewState;
     let show = a.hold_s.is_some();
-    let mut w = hfta::yard::view::ViewWindow::open(view, None, a.record.as_deref(), 9.0, show)?;
+    let mut w = hfta::yard::drive::view_window::ViewWindow::open(
+        view,
+        None,
+        a.record.as_deref(),
+        9.0,
+        show,
+    )?;
     for (k, c) in upto.iter().enumerate() {
         let dt = if k > 0 { c.t_s - upto[k - 1].t_s } else { 0.0 };
         let controller = <ControllerKind as clap::ValueEnum>::from_str(&c.controller, true)
             .unwrap_or(ControllerKind::Carrot);
-        let frame = drive::ViewFrame {
+        let frame = ViewFrame {
             state: ViewState {
                 path: &m.path_points,
                 pose: Some(c.pose),

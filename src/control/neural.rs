@@ -221,7 +221,7 @@ impl Sample {
 ///   a run along a clockwise curve shows heading errors of mostly one sign, and a network
 ///   trained on it alone extrapolates on a counter-clockwise one (it stalled on curvy-ccw in
 ///   about one training in eight; the other cause, the final approach's low speeds in the
-///   samples, is left out by [`crate::yard::log::training_samples`]).
+///   samples, is left out by [`crate::yard::record::log::training_samples`]).
 pub fn train(samples: &[Sample], top_speed_mps: f32, tp: &TrainParams) -> (Net, Vec<EpochError>) {
     train_with_progress(samples, top_speed_mps, tp, &mut |_, _| {})
 }

@@ -7,8 +7,8 @@ use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use hfta::control::ControllerKind;
-use hfta::yard::drive::DriveConfig;
-use hfta::yard::metrics::Metrics;
+use hfta::yard::drive::config::DriveConfig;
+use hfta::yard::record::metrics::Metrics;
 
 pub mod figure;
 
@@ -70,22 +70,22 @@ pub fn sim(args: &[&str]) -> Sim {
 /// The simulated Pioneer served over loopback TCP in this process (its physics and its ARCOS
 /// server on threads of their own), on mars-yard at the start of `path`.
 pub struct ServedSim {
-    pub robot: std::sync::Arc<hfta::yard::sim::SimRobot>,
+    pub robot: std::sync::Arc<hfta::yard::sim::pioneer::SimRobot>,
     pub addr: String,
     /// How the served session ended, once it has.
-    pub ended: std::sync::Arc<std::sync::Mutex<Option<hfta::yard::sim_server::SessionEnd>>>,
+    pub ended: std::sync::Arc<std::sync::Mutex<Option<hfta::yard::sim::server::SessionEnd>>>,
     conn: std::sync::Arc<std::sync::Mutex<Option<std::net::TcpStream>>>,
     threads: Vec<std::thread::JoinHandle<()>>,
 }
 
 impl ServedSim {
-    pub fn start(path: &str, cfg: hfta::yard::sim::SimConfig) -> Self {
+    pub fn start(path: &str, cfg: hfta::yard::sim::pioneer::SimConfig) -> Self {
         let t = hfta::terrain::Terrain::load("mars-yard").unwrap();
-        let cfg = hfta::yard::sim::SimConfig {
+        let cfg = hfta::yard::sim::pioneer::SimConfig {
             start: hfta::path::start_pose(&t.path(path).unwrap().points),
             ..cfg
         };
-        let robot = hfta::yard::sim::SimRobot::new(&t, cfg).unwrap();
+        let robot = hfta::yard::sim::pioneer::SimRobot::new(&t, cfg).unwrap();
         let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
         let addr = l.local_addr().unwrap().to_string();
         let conn = std::sync::Arc::new(std::sync::Mutex::new(None));
@@ -118,7 +118,11 @@ impl ServedSim {
     }
 
     /// Drive `path` with the carrot, the simulator's pose, over the link (in process).
-    pub fn drive(&self, path: &str, log: &Path) -> Result<Metrics, hfta::yard::drive::DriveError> {
+    pub fn drive(
+        &self,
+        path: &str,
+        log: &Path,
+    ) -> Result<Metrics, hfta::yard::drive::error::DriveError> {
         let t = hfta::terrain::Terrain::load("mars-yard").unwrap();
         let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ControllerKind::Carrot);
         let pts: Vec<[f64; 2]> =
@@ -126,10 +130,11 @@ impl ServedSim {
                 .iter()
                 .map(|q| [q[0] as f64, q[1] as f64])
                 .collect();
-        let mut robot =
-            hfta::yard::client::Pioneer::connect(&format!("tcp:{}", self.addr).parse().unwrap())?;
+        let mut robot = hfta::yard::arcos::client::Pioneer::connect(
+            &format!("tcp:{}", self.addr).parse().unwrap(),
+        )?;
         let mut ctl = cfg.make_controller(None, None)?;
-        let run = hfta::yard::drive::Run {
+        let run = hfta::yard::drive::run::Run {
             path: &pts,
             path_name: path,
             terrain_label: "default",
@@ -139,9 +144,9 @@ impl ServedSim {
             predicted: None,
         };
         let stop = std::sync::atomic::AtomicBool::new(false);
-        hfta::yard::drive::drive(
+        hfta::yard::drive::run::drive(
             &mut robot,
-            &mut hfta::yard::pose_source::SimTruth::default(),
+            &mut hfta::yard::drive::pose_source::SimTruth::default(),
             &mut *ctl,
             &run,
             &stop,

@@ -6,8 +6,8 @@
 use std::io::Write;
 use std::time::{Duration, Instant};
 
-use super::drive::{ViewFrame, Viewer};
 use crate::control::human::Key;
+use crate::yard::drive::viewer::{ViewFrame, Viewer};
 
 /// The status line, optionally in front of another viewer.
 pub struct StatusLine<W: Write> {

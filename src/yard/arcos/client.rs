@@ -7,10 +7,10 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use super::YardError;
-use super::link::{Link, LinkSpec};
-use super::protocol::{self, Decoder, Packet, Sip, cmd};
-use super::robot::{Robot, Telemetry};
+use crate::yard::arcos::link::{Link, LinkSpec};
+use crate::yard::arcos::protocol::{self, Decoder, Packet, Sip, cmd};
+use crate::yard::error::YardError;
+use crate::yard::robot::{Robot, Telemetry};
 
 /// How long to wait for each handshake reply.
 pub const SYNC_REPLY_TIMEOUT: Duration = Duration::from_millis(1000);
@@ -71,7 +71,7 @@ impl Pioneer {
                     let got = match reader.read(&mut buf) {
                         Ok(0) => return Err(YardError::Closed { link: name.clone() }),
                         Ok(k) => k,
-                        Err(e) if super::is_quiet(&e) => 0,
+                        Err(e) if crate::yard::arcos::link::is_quiet(&e) => 0,
                         Err(e) => return Err(io(e)),
                     };
                     let mut done = false;
@@ -173,7 +173,7 @@ impl Pioneer {
 
     /// Ask a simulator for one SIMSTAT reply (SIM_STAT 1); it lands in the telemetry.
     pub fn request_truth(&self) -> Result<(), YardError> {
-        self.send(&super::simstat::request(1))
+        self.send(&crate::yard::arcos::simstat::request(1))
     }
 
     /// Ask the simulator for its true pose and wait up to `timeout` for a reply newer than the
@@ -270,7 +270,7 @@ fn read_loop(
         let n = match r.read(&mut buf) {
             Ok(0) => break,
             Ok(n) => n,
-            Err(e) if super::is_quiet(&e) => {
+            Err(e) if crate::yard::arcos::link::is_quiet(&e) => {
                 continue;
             }
             Err(_) => break,
@@ -295,7 +295,7 @@ fn read_loop(
                 last = Some((s.x_raw, s.y_raw));
                 t.sip = Some((Instant::now(), s));
                 t.sips += 1;
-            } else if let Some(st) = super::simstat::decode(&p) {
+            } else if let Some(st) = crate::yard::arcos::simstat::decode(&p) {
                 t.truth = Some((Instant::now(), [st.x_m, st.y_m, st.th_rad]));
                 if st.energy_j.is_some() {
                     t.plant_energy_j = st.energy_j;

@@ -3,7 +3,7 @@
 
 use crate::plan_file::Prediction;
 
-use super::metrics::Metrics;
+use crate::yard::record::metrics::Metrics;
 
 /// One quantity, predicted and executed.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]

@@ -1,13 +1,12 @@
 //! Where the drive loop's pose comes from: the robot's odometry, a simulator's truth, or the
-//! overhead camera (`super::camera`), and what a camera source reports about itself.
+//! overhead camera (`crate::yard::drive::camera`), and what a camera source reports about itself.
 
 use std::time::{Duration, Instant};
 
-use serde::{Deserialize, Serialize};
-
-use super::YardError;
-use super::robot::Robot;
 use crate::pose::Pose2;
+use crate::yard::error::YardError;
+use crate::yard::record::metrics::CameraStats;
+use crate::yard::robot::Robot;
 
 /// The camera's newest frame and the dots found in it, for the driver's view.
 #[cfg(feature = "vision")]
@@ -87,63 +86,5 @@ impl PoseSource for SimTruth {
     }
     fn name(&self) -> &'static str {
         "sim"
-    }
-}
-
-/// How the camera did over a run.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct CameraStats {
-    /// Frames received.
-    pub frames: u64,
-    /// Frames that gave a pose.
-    pub ok: u64,
-    /// Frames without the rover.
-    pub not_found: u64,
-    /// Frames that failed a check (corrupted, torn, a dot missing).
-    pub unreliable: u64,
-    /// Frames the simulator says it corrupted.
-    pub corrupted_by_sim: u64,
-    /// Of those, how many still gave a pose (their band missed the rover or left it intact).
-    pub corrupted_accepted: u64,
-    /// Camera rate, frames per second of run.
-    pub rate_hz: f64,
-    /// Mean processing time per frame, ms.
-    pub mean_ms: f64,
-    /// Position error against the truth, cm: p50, p95, max (empty without truth).
-    pub position_cm: Vec<f64>,
-    /// Heading error, deg: p50, p95, max.
-    pub heading_deg: Vec<f64>,
-}
-
-impl CameraStats {
-    /// Percentiles p50, p95 and max of `v` (empty stays empty).
-    pub fn summary(v: &mut [f64]) -> Vec<f64> {
-        if v.is_empty() {
-            return vec![];
-        }
-        v.sort_by(|a, b| a.total_cmp(b));
-        let at = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
-        vec![at(0.5), at(0.95), at(1.0)]
-    }
-
-    /// One line for people.
-    pub fn line(&self) -> String {
-        let dist = |name: &str, unit: &str, v: &[f64]| match v {
-            [a, b, c] => format!("{name} p50 {a:.2} p95 {b:.2} max {c:.2} {unit}"),
-            _ => format!("{name}: no truth"),
-        };
-        format!(
-            "camera: {} frames at {:.1} Hz, {} ok, {} not found, {} unreliable ({} corrupted by the sim, {} of those still usable); {:.2} ms/frame; {}; {}",
-            self.frames,
-            self.rate_hz,
-            self.ok,
-            self.not_found,
-            self.unreliable,
-            self.corrupted_by_sim,
-            self.corrupted_accepted,
-            self.mean_ms,
-            dist("position error", "cm", &self.position_cm),
-            dist("heading error", "deg", &self.heading_deg),
-        )
     }
 }

@@ -13,11 +13,11 @@ use std::time::{Duration, Instant};
 
 use bytemuck::Zeroable;
 
-use super::protocol::Sip;
-use super::sim_motion::Motion;
 use crate::rollout::kernel::types::{State, status};
 use crate::rollout::{BatchSpec, Plant, Rover};
 use crate::terrain::Terrain;
+use crate::yard::arcos::protocol::Sip;
+use crate::yard::sim::motion::Motion;
 
 /// Settings of the simulated robot.
 #[derive(Clone, Debug)]

@@ -1,7 +1,7 @@
 //! The drive log as MCAP (<https://mcap.dev>), so Foxglove and other MCAP tools open a run:
 //! the path once, then per control cycle the pose, the commands, the measured wheel speeds,
 //! the slip, the follower's carrot and whether the pose source had a fix, each a timestamped
-//! JSON message on its own topic with a JSON Schema. The CSV ([`super::log`]) stays the
+//! JSON message on its own topic with a JSON Schema. The CSV ([`crate::yard::record::log`]) stays the
 //! format hfta reads back; this module owns the MCAP topics and schemas.
 //!
 //! Every cycle's messages are flushed as one chunk, so a run that is killed keeps every cycle
@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
-use super::log::LogRow;
+use crate::yard::record::log::LogRow;
 
 /// A topic: name, schema name and JSON Schema of its messages.
 struct Topic {

@@ -21,7 +21,7 @@
 //! are too coarse for the path follower) and the wheel energy the simulator's plant has spent
 //! since the session opened, mJ (u32; eq. 3, what the rollouts predict).
 
-use super::protocol::{Packet, cmd, id};
+use crate::yard::arcos::protocol::{Packet, cmd, id};
 
 /// Flag bit: hfta's extension follows the standard fields.
 pub const FLAG_HFTA_EXTENSION: u32 = 1 << 31;
@@ -173,7 +173,7 @@ mod tests {
         let bytes = amrisim_reply();
         // FA FB, LEN = id + 56 data bytes + 2 checksum bytes.
         assert_eq!(&bytes[..4], &[0xFA, 0xFB, 59, 0x62]);
-        let mut dec = super::super::protocol::Decoder::default();
+        let mut dec = crate::yard::arcos::protocol::Decoder::default();
         let p = dec.push(&bytes).pop().unwrap();
         assert_eq!(p.data.len(), STANDARD_LEN);
         let st = decode(&p).unwrap();

@@ -1,14 +1,14 @@
 //! The drive loop's state from one cycle to the next: the pacing on measured time, the path
 //! tracker (the follower against the path), the speed estimate the adaptive carrot uses, the
-//! slip window (eq. 4) and the run's totals. [`super::drive::drive`] is the loop around it.
+//! slip window (eq. 4) and the run's totals. [`crate::yard::drive::run::drive`] is the loop around it.
 
 use std::time::{Duration, Instant};
 
-use super::slip::{SlipWindow, no_fix_share};
-use super::tracker::{PathTracker, Tracked};
 use crate::control::Observation;
 use crate::control::follower::{self, Gains};
 use crate::pose::{Pose2, wrap_angle};
+use crate::yard::drive::slip::{SlipWindow, no_fix_share};
+use crate::yard::drive::tracker::{PathTracker, Tracked};
 
 /// Cycles at a fixed rate on the monotonic clock: the first at once (t = 0, as the rollouts'
 /// first sensing), then one a period after it, however long each took (a late cycle does not

@@ -10,14 +10,16 @@ use std::time::Duration;
 
 use serde::Serialize;
 
-use super::client::Pioneer;
-use super::drive::{self, DriveConfig, DriveError, Run};
-use super::metrics::Metrics;
-use super::pose_source::SimTruth;
-use super::sim::{SimConfig, SimRobot};
 use crate::plan_file::Prediction;
 use crate::rollout::cost::{CostWeights, FAIL_COST, Score, hfta_cost};
 use crate::terrain::Terrain;
+use crate::yard::arcos::client::Pioneer;
+use crate::yard::drive::config::DriveConfig;
+use crate::yard::drive::error::DriveError;
+use crate::yard::drive::pose_source::SimTruth;
+use crate::yard::drive::run::{self as drive, Run};
+use crate::yard::record::metrics::Metrics;
+use crate::yard::sim::pioneer::{SimConfig, SimRobot};
 
 /// Which rows of a ranking to drive: the best, the worst that succeeded, and `n - 2` spread
 /// evenly by rank between them. Fewer when fewer candidates succeeded.
@@ -183,7 +185,7 @@ impl Validation<'_> {
 pub fn cost_correlation(rows: &[Validated]) -> Option<f64> {
     let p: Vec<f64> = rows.iter().map(|r| r.predicted.cost as f64).collect();
     let e: Vec<f64> = rows.iter().map(|r| r.executed_cost as f64).collect();
-    super::compare::spearman(&p, &e)
+    crate::yard::review::compare::spearman(&p, &e)
 }
 
 /// The predicted-vs-executed table, one row per drive.
@@ -213,7 +215,7 @@ pub fn table(rows: &[Validated]) -> String {
             pair(p.slip_dist_m as f64, m.map(|m| m.total_slip_m), 3),
             pair(p.cost as f64, Some(r.executed_cost as f64), 3),
             p.outcome.name(),
-            m.map(super::compare::executed_outcome)
+            m.map(crate::yard::review::compare::executed_outcome)
                 .unwrap_or_else(|| r.error.as_deref().unwrap_or("failed")),
         );
     }

@@ -3,8 +3,8 @@
 //! and each neural network against the runs it was trained on, on the same or an unseen path
 //! (Tables 6-8).
 
-use super::metrics::Metrics;
 use crate::control::ControllerKind;
+use crate::yard::record::metrics::Metrics;
 
 /// Table 4/5 layout: absolute metrics per run, then adaptive relative to carrot for each
 /// terrain x path both ran.

@@ -49,7 +49,7 @@ pub mod id {
     pub const SIP_MOVING: u8 = 0x33;
     /// CONFIG reply.
     pub const CONFIG: u8 = 0x20;
-    /// SIMSTAT reply (MobileSim, AMRISim: the simulated robot's true pose; [`super::simstat`]).
+    /// SIMSTAT reply (MobileSim, AMRISim: the simulated robot's true pose; [`crate::yard::arcos::simstat`]).
     pub const SIMSTAT: u8 = 0x62;
 }
 

@@ -2,7 +2,7 @@
 //! as fast as the camera sends them, localizes each with the Appendix A pipeline and keeps the
 //! newest fix; the loop takes the newest reliable one and gets `None` (hold, then slow) when
 //! the newest frame failed its checks or is stale. Every frame is logged; where the source
-//! knows the truth (the synthetic camera) the errors are summed up into [`super::pose_source::CameraStats`].
+//! knows the truth (the synthetic camera) the errors are summed up into [`crate::yard::drive::pose_source::CameraStats`].
 
 #[cfg(feature = "vision")]
 pub use with_opencv::{CameraPose, CameraTally, FRAME_LOG_HEADER};
@@ -20,9 +20,10 @@ mod with_opencv {
     use crate::vision::config::LocatorConfig;
     use crate::vision::locate::{Fix, FixStatus, Locator};
     use crate::vision::source::{Captured, FrameSource};
-    use crate::yard::YardError;
-    use crate::yard::pose_source::PoseSource;
-    use crate::yard::pose_source::{CameraFeed, CameraStats};
+    use crate::yard::drive::pose_source::CameraFeed;
+    use crate::yard::drive::pose_source::PoseSource;
+    use crate::yard::error::YardError;
+    use crate::yard::record::metrics::CameraStats;
 
     /// The newest frame and its dot centroids (captured-frame pixels), for the driver's view.
     /// Columns of the per-frame camera log (`drive`'s `<log>.camera.csv`, `locate --out`).

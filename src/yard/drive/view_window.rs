@@ -9,12 +9,12 @@ use opencv::core::{self, Mat, Point, Rect, Scalar, Size};
 use opencv::prelude::*;
 use opencv::{highgui, imgproc, videoio};
 
-use super::drive::{ViewFrame, Viewer};
-use super::pose_source::CameraFeed;
 use crate::control::human::Key;
 use crate::vision::VisionError;
 use crate::vision::locate::bgr_mat;
 use crate::viz::driver_view::{DriverView, to_bgr};
+use crate::yard::drive::pose_source::CameraFeed;
+use crate::yard::drive::viewer::{ViewFrame, Viewer};
 
 /// The window title.
 pub const WINDOW: &str = "hfta driver's view";

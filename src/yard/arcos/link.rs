@@ -4,7 +4,7 @@ use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::Duration;
 
-use super::YardError;
+use crate::yard::error::YardError;
 
 /// Where the robot is: `tcp:HOST:PORT`, `serial:DEVICE[@BAUD]` (9600 baud by default, as
 /// ARCOS starts), or `auto` (TCP 127.0.0.1:8101, where MobileSim listens, then
@@ -122,4 +122,14 @@ impl Link {
                 .or_else(|_| Self::open(&LinkSpec::Serial("/dev/ttyUSB0".into(), 9600))),
         }
     }
+}
+
+/// Whether a read error only means "nothing yet" (read timeout or signal), not a broken link.
+pub fn is_quiet(e: &std::io::Error) -> bool {
+    matches!(
+        e.kind(),
+        std::io::ErrorKind::WouldBlock
+            | std::io::ErrorKind::TimedOut
+            | std::io::ErrorKind::Interrupted
+    )
 }

@@ -9,10 +9,10 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use super::protocol::{self, Decoder, Packet, cmd, id};
-use super::sim::SimRobot;
-use super::sim_motion::Motion;
-use super::simstat;
+use crate::yard::arcos::protocol::{self, Decoder, Packet, cmd, id};
+use crate::yard::arcos::simstat;
+use crate::yard::sim::motion::Motion;
+use crate::yard::sim::pioneer::SimRobot;
 
 /// A server-side link: a byte stream whose read timeout can be set (the SIP schedule is kept
 /// by waiting for input only until the next SIP is due).
@@ -239,7 +239,7 @@ impl SimRobot {
                         }
                     }
                 }
-                Err(e) if super::is_quiet(&e) => {}
+                Err(e) if crate::yard::arcos::link::is_quiet(&e) => {}
                 Err(e) => return Err(e),
             }
             if sess.last_input.elapsed() > Duration::from_millis(cfg.idle_timeout_ms) {

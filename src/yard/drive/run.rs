@@ -7,168 +7,17 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use serde::{Deserialize, Serialize};
-
-use super::YardError;
-use super::cycle::{CycleState, Pacer};
-use super::log::{LOG_HEADER, LogRow};
-use super::metrics::{Ending, Metrics};
-use super::pose_source::PoseSource;
-use super::robot::Robot;
-use crate::control::follower::{FollowerConfig, Gains};
-use crate::control::{Controller, ControllerKind};
+use crate::control::Controller;
 use crate::pose::Pose2;
-use crate::rollout::Rover;
-
-/// What a view of the run shows each cycle (the driver's view, thesis Figure 7).
-#[derive(Clone, Copy, Debug)]
-pub struct ViewFrame<'a> {
-    /// The world-frame picture's content.
-    pub state: crate::viz::driver_view::ViewState<'a>,
-    /// Run time, s.
-    pub t_s: f64,
-    /// Control-loop update rate, Hz.
-    pub rate_hz: f64,
-    /// Controller.
-    pub controller: ControllerKind,
-    /// Driving enabled (the human's trigger; always true for the autonomous controllers).
-    pub enabled: bool,
-    /// The wheel speeds commanded this cycle (left, right), m/s.
-    pub wheels_cmd_mps: [f64; 2],
-    /// The robot's speed from its wheel speeds, m/s.
-    pub speed_mps: f64,
-}
-
-impl ViewFrame<'_> {
-    /// Straight-line distance from the pose to the path's last point, m.
-    pub fn to_goal_m(&self) -> Option<f64> {
-        let (p, g) = (self.state.pose?, self.state.path.last()?);
-        Some((g[0] - p[0]).hypot(g[1] - p[1]))
-    }
-}
-
-/// Something that shows the run as it goes (a window) and may hand back the keys pressed in it.
-pub trait Viewer {
-    /// Show one cycle; returns the teleoperation keys pressed since the last call.
-    fn show(&mut self, frame: &ViewFrame) -> Vec<crate::control::human::Key>;
-}
-
-/// Loop and controller settings: the rover's follower (the one its rollouts ran), its wheel
-/// geometry and limits, and the slip window.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct DriveConfig {
-    /// Controller.
-    pub controller: ControllerKind,
-    /// The follower: carrot laws, speed schedule, goal tolerance and the loop rate.
-    pub follower: FollowerConfig,
-    /// Slip window, s (thesis: about 0.5 s).
-    pub slip_dt_s: f64,
-    /// Half the distance between the left and right wheels, m.
-    pub half_track_m: f32,
-    /// Wheel speed limit, m/s.
-    pub max_wheel_mps: f32,
-    /// Yaw-rate command limit, rad/s.
-    pub max_yaw_rate_rps: f32,
-}
-
-impl DriveConfig {
-    /// The settings of `rover` driven by `controller`.
-    pub fn for_rover(rover: &Rover, controller: ControllerKind) -> Self {
-        Self {
-            controller,
-            follower: rover.follower.clone(),
-            slip_dt_s: 0.5,
-            half_track_m: rover.half_track_m(),
-            max_wheel_mps: rover.max_speed_mps,
-            max_yaw_rate_rps: rover.max_yaw_rate_dps.to_radians(),
-        }
-    }
-
-    /// Loop rate, Hz.
-    pub fn rate_hz(&self) -> f64 {
-        self.follower.rate_hz as f64
-    }
-
-    /// The controller these settings name: the follower for the carrot laws, `net` for the
-    /// neural controller, `human` for a person; an error when the one it needs is missing.
-    pub fn make_controller(
-        &self,
-        net: Option<crate::control::neural::Net>,
-        human: Option<Box<dyn crate::control::human::HumanInput>>,
-    ) -> Result<Box<dyn Controller>, DriveError> {
-        use crate::control::{FollowerControl, human::HumanControl, neural::NeuralControl};
-        let lim = self.max_wheel_mps;
-        Ok(match (self.controller, net, human) {
-            (ControllerKind::Carrot | ControllerKind::Adaptive, _, _) => {
-                Box::new(FollowerControl::new(
-                    self.controller == ControllerKind::Adaptive,
-                    self.half_track_m,
-                    lim,
-                ))
-            }
-            (ControllerKind::Neural, Some(n), _) => Box::new(NeuralControl::new(
-                n,
-                self.follower.cruise_speed_mps as f64,
-                lim as f64,
-            )),
-            (ControllerKind::Human, _, Some(h)) => Box::new(HumanControl::new(h, lim as f64)),
-            (ControllerKind::Neural, None, _) => {
-                return Err(DriveError::Setup(
-                    "the neural controller needs a network (train one with `hfta train`)".into(),
-                ));
-            }
-            (ControllerKind::Human, _, None) => {
-                return Err(DriveError::Setup(
-                    "the human controller needs an input device".into(),
-                ));
-            }
-        })
-    }
-
-    /// The follower's constants for a path resampled at the follower's spacing.
-    pub fn gains(&self) -> Gains {
-        Gains::new(
-            &self.follower,
-            self.controller == ControllerKind::Adaptive,
-            self.max_yaw_rate_rps,
-            self.follower.spacing_m(),
-        )
-    }
-}
-
-impl Default for DriveConfig {
-    fn default() -> Self {
-        Self::for_rover(&Rover::p3at(), ControllerKind::Carrot)
-    }
-}
-
-/// Why a drive ended early.
-#[derive(Debug, thiserror::Error)]
-pub enum DriveError {
-    /// The link failed.
-    #[error(transparent)]
-    Yard(#[from] YardError),
-    /// Ctrl-C.
-    #[error("interrupted; robot stopped")]
-    Interrupted,
-    /// Too slow.
-    #[error("did not reach the last waypoint within {0:.0} s; robot stopped")]
-    Timeout(f64),
-    /// The run was asked for something it cannot do.
-    #[error("{0}")]
-    Setup(String),
-    /// Log output failed.
-    #[error("{path}: cannot write the log: {source}")]
-    Log {
-        /// Log path.
-        path: String,
-        /// Underlying error.
-        source: std::io::Error,
-    },
-    /// The MCAP copy of the log failed.
-    #[error(transparent)]
-    Mcap(#[from] super::mcap_log::McapError),
-}
+use crate::yard::drive::config::DriveConfig;
+use crate::yard::drive::cycle::{CycleState, Pacer};
+use crate::yard::drive::error::DriveError;
+use crate::yard::drive::pose_source::PoseSource;
+use crate::yard::drive::viewer::{ViewFrame, Viewer};
+use crate::yard::error::YardError;
+use crate::yard::record::log::{LOG_HEADER, LogRow};
+use crate::yard::record::metrics::{Ending, Metrics};
+use crate::yard::robot::Robot;
 
 /// One run: the path (yard frame, evenly spaced at the follower's spacing, as the rollouts
 /// resample a candidate), its labels, the settings and where the log goes.
@@ -182,11 +31,11 @@ pub struct Run<'a> {
     pub terrain_label: &'a str,
     /// Loop and follower settings.
     pub cfg: &'a DriveConfig,
-    /// The drive log (CSV, [`super::log`]); the metrics JSON goes beside it (`run.csv` ->
+    /// The drive log (CSV, [`crate::yard::record::log`]); the metrics JSON goes beside it (`run.csv` ->
     /// `run.json`).
     pub log_path: &'a Path,
     /// Also log the run as MCAP here (poses, commands, slip, carrot, fixes; see
-    /// [`super::mcap_log`]).
+    /// [`crate::yard::record::mcap_log`]).
     pub mcap_path: Option<&'a Path>,
     /// What the plan's rollouts predicted for this path, stored with the metrics.
     pub predicted: Option<crate::plan_file::Prediction>,
@@ -207,7 +56,7 @@ struct Loop<'a> {
     run: &'a Run<'a>,
     st: CycleState,
     log: std::io::BufWriter<std::fs::File>,
-    mcap: Option<super::mcap_log::McapLog>,
+    mcap: Option<crate::yard::record::mcap_log::McapLog>,
     enabled: bool,
 }
 
@@ -220,7 +69,7 @@ impl Loop<'_> {
     }
 
     /// Command side wheel speeds as the body velocity they make (VEL and RVEL, see
-    /// [`crate::yard::client::Pioneer::velocity`]).
+    /// [`crate::yard::arcos::client::Pioneer::velocity`]).
     fn send_wheels(&self, w: [f64; 2]) -> Result<(), YardError> {
         let half = self.run.cfg.half_track_m as f64;
         self.robot
@@ -366,7 +215,7 @@ pub fn drive<'a>(
         6.0 * path_length_m(run.path) / cfg.follower.cruise_speed_mps as f64 + 20.0
     };
     let mcap = match run.mcap_path {
-        Some(p) => Some(super::mcap_log::McapLog::create(
+        Some(p) => Some(crate::yard::record::mcap_log::McapLog::create(
             p,
             run.path_name,
             run.path,
