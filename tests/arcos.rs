@@ -12,6 +12,7 @@ use std::time::{Duration, Instant};
 use hfta::yard::arcos::protocol::{Decoder, Packet, Sip, cmd, id};
 use hfta::yard::arcos::simstat;
 use hfta::yard::record::metrics::{Ending, Metrics};
+use hfta::yard::robot::{RobotState, SimulatorTruth};
 use hfta::yard::sim::server::SessionEnd;
 
 mod common;
@@ -193,31 +194,41 @@ fn a_vanished_client_leaves_the_robot_stopped_and_a_drive_closes_at_rest() {
 struct NoSimulator;
 
 impl hfta::yard::robot::Robot for NoSimulator {
-    fn fresh_sip(&self) -> Result<Sip, hfta::yard::error::YardError> {
+    fn state(&self) -> Result<RobotState, hfta::yard::error::YardError> {
         std::thread::sleep(Duration::from_millis(2));
-        Ok(Sip {
+        Ok(self.last_state().unwrap())
+    }
+    fn last_state(&self) -> Option<RobotState> {
+        Some(RobotState {
+            seq: 1,
+            at: Instant::now(),
+            wheels_mps: [0.0; 2],
+            odom: Default::default(),
             moving: false,
-            x_raw: 0,
-            y_raw: 0,
-            th_rad: 0.0,
-            left_mps: 0.0,
-            right_mps: 0.0,
-            battery_v: 13.0,
-            stall: 0,
-            flags: 1,
+            stalled: [false; 2],
+            motors_enabled: true,
+            battery_v: Some(13.0),
+            energy_j: None,
+            link_errors: 0,
         })
     }
-    fn telemetry(&self) -> hfta::yard::robot::Telemetry {
-        Default::default()
-    }
-    fn velocity(&self, _: f64, _: f64) -> Result<(), hfta::yard::error::YardError> {
+    fn command_velocity(&self, _: f64, _: f64) -> Result<(), hfta::yard::error::YardError> {
         Ok(())
     }
-    fn fresh_truth(&self, t: Duration) -> Result<Option<[f64; 3]>, hfta::yard::error::YardError> {
+    fn stop(&mut self) {}
+    fn simulator(&self) -> Option<&dyn SimulatorTruth> {
+        Some(self)
+    }
+}
+
+impl SimulatorTruth for NoSimulator {
+    fn true_pose(
+        &self,
+        t: Duration,
+    ) -> Result<Option<hfta::pose::Pose2>, hfta::yard::error::YardError> {
         std::thread::sleep(t);
         Ok(None)
     }
-    fn close(&mut self) {}
 }
 
 #[test]

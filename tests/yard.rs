@@ -371,10 +371,11 @@ fn vel_rvel_and_seto_move_and_reset_the_simulated_robot() {
         robot.send(&Packet::int(cmd::RVEL, 0)).unwrap();
         std::thread::sleep(Duration::from_millis(100));
     }
-    let moved = robot.telemetry().odom_m[0];
+    let state = robot.fresh_state().unwrap();
+    let moved = state.odom.x_m;
     assert!(moved > 0.1, "VEL drove the robot forward ({moved} m)");
-    let sip = robot.fresh_sip().unwrap();
-    assert!(sip.left_mps > 0.1 && sip.right_mps > 0.1, "{sip:?}");
+    let [l, r] = state.wheels_mps;
+    assert!(l > 0.1 && r > 0.1, "{state:?}");
     robot.send(&Packet::int(cmd::VEL, 0)).unwrap();
     robot.close();
 }

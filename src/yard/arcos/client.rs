@@ -7,10 +7,12 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use crate::pose::Pose2;
 use crate::yard::arcos::link::{Link, LinkSpec};
+use crate::yard::arcos::odometry::SipOdometry;
 use crate::yard::arcos::protocol::{self, Decoder, Packet, Sip, cmd};
 use crate::yard::error::YardError;
-use crate::yard::robot::{Robot, Telemetry};
+use crate::yard::robot::{Robot, RobotState, SimulatorTruth};
 
 /// How long to wait for each handshake reply.
 pub const SYNC_REPLY_TIMEOUT: Duration = Duration::from_millis(1000);
@@ -18,6 +20,46 @@ pub const SYNC_REPLY_TIMEOUT: Duration = Duration::from_millis(1000);
 pub const SYNC_RETRIES: u32 = 4;
 /// The control loop stops the robot when no SIP came for this long.
 pub const SIP_TIMEOUT: Duration = Duration::from_millis(1000);
+
+/// What the reader thread has seen.
+#[derive(Clone, Debug, Default)]
+struct Telemetry {
+    /// The newest SIP in the rover's terms.
+    state: Option<RobotState>,
+    /// Odometry over the SIPs so far.
+    odometry: SipOdometry,
+    /// Latest SIMSTAT true pose and when it arrived.
+    truth: Option<(Instant, Pose2)>,
+    /// Wheel energy the simulator's plant has spent (hfta's SIMSTAT extension), J.
+    plant_energy_j: Option<f64>,
+    /// Decoder counters.
+    stats: protocol::DecodeStats,
+    /// Packets with a SIP's id too short to be one.
+    short_sips: u64,
+}
+
+impl Telemetry {
+    /// For a "no SIP" error: the SIP-id packets that came but were too short to read.
+    fn short_sips_detail(&self) -> String {
+        if self.short_sips > 0 {
+            format!(
+                ", but {} packets with a SIP's id too short to read (a robot of another type?)",
+                self.short_sips
+            )
+        } else {
+            String::new()
+        }
+    }
+
+    /// The newest state with the session's energy and link errors.
+    fn state(&self) -> Option<RobotState> {
+        self.state.map(|s| RobotState {
+            energy_j: self.plant_energy_j,
+            link_errors: self.stats.checksum_errors + self.stats.skipped_bytes,
+            ..s
+        })
+    }
+}
 
 /// A connected, opened Pioneer.
 pub struct Pioneer {
@@ -136,12 +178,16 @@ impl Pioneer {
         };
         // The first SIP after OPEN.
         let t0 = Instant::now();
-        while me.telemetry().sip.is_none() {
+        while me.last_state().is_none() {
             if t0.elapsed() > SIP_TIMEOUT {
                 return Err(YardError::SipTimeout {
                     link: me.link.clone(),
                     after_ms: t0.elapsed().as_millis() as u64,
-                    detail: me.telemetry().short_sips_detail(),
+                    detail: me
+                        .telemetry
+                        .lock()
+                        .expect("telemetry lock")
+                        .short_sips_detail(),
                 });
             }
             std::thread::sleep(Duration::from_millis(10));
@@ -178,7 +224,7 @@ impl Pioneer {
 
     /// Ask the simulator for its true pose and wait up to `timeout` for a reply newer than the
     /// question; `None` when none came.
-    pub fn fresh_truth(&self, timeout: Duration) -> Result<Option<[f64; 3]>, YardError> {
+    pub fn fresh_truth(&self, timeout: Duration) -> Result<Option<Pose2>, YardError> {
         let asked = Instant::now();
         self.request_truth()?;
         loop {
@@ -194,19 +240,15 @@ impl Pioneer {
         }
     }
 
-    /// A copy of the telemetry.
-    pub fn telemetry(&self) -> Telemetry {
-        self.telemetry.lock().expect("telemetry lock").clone()
-    }
-
-    /// The latest SIP, or an error naming the link when none came within [`SIP_TIMEOUT`].
-    pub fn fresh_sip(&self) -> Result<Sip, YardError> {
+    /// The latest SIP in the rover's terms, or an error naming the link when none came within
+    /// [`SIP_TIMEOUT`].
+    pub fn fresh_state(&self) -> Result<RobotState, YardError> {
         let t = self.telemetry.lock().expect("telemetry lock");
-        match t.sip {
-            Some((at, s)) if at.elapsed() <= SIP_TIMEOUT => Ok(s),
-            Some((at, _)) => Err(YardError::SipTimeout {
+        match t.state() {
+            Some(s) if s.at.elapsed() <= SIP_TIMEOUT => Ok(s),
+            Some(s) => Err(YardError::SipTimeout {
                 link: self.link.clone(),
-                after_ms: at.elapsed().as_millis() as u64,
+                after_ms: s.at.elapsed().as_millis() as u64,
                 detail: t.short_sips_detail(),
             }),
             None => Err(YardError::SipTimeout {
@@ -215,6 +257,11 @@ impl Pioneer {
                 detail: t.short_sips_detail(),
             }),
         }
+    }
+
+    /// The latest SIP in the rover's terms however old; `None` before the first.
+    pub fn last_state(&self) -> Option<RobotState> {
+        self.telemetry.lock().expect("telemetry lock").state()
     }
 
     /// Zero velocity, motors off, CLOSE. Idempotent; errors are ignored (the link may be gone).
@@ -230,8 +277,8 @@ impl Pioneer {
         let _ = self.wheels(0.0, 0.0);
         while asked.elapsed() < CLOSE_REST_WAIT {
             let at_rest = matches!(
-                self.telemetry.lock().expect("telemetry lock").sip,
-                Some((at, s)) if at > asked && !s.moving
+                self.last_state(),
+                Some(s) if s.at > asked && !s.moving
             );
             let link_gone = self.reader.as_ref().is_none_or(|h| h.is_finished());
             if at_rest || link_gone {
@@ -265,7 +312,6 @@ fn read_loop(
     stop: Arc<AtomicBool>,
 ) {
     let mut buf = [0u8; 1024];
-    let mut last: Option<(u16, u16)> = None;
     while !stop.load(Ordering::SeqCst) {
         let n = match r.read(&mut buf) {
             Ok(0) => break,
@@ -286,17 +332,14 @@ fn read_loop(
                 t.short_sips += 1;
             }
             if let Some(s) = sip {
-                if let Some((px, py)) = last {
-                    t.odom_m[0] +=
-                        protocol::unwrap15(px, s.x_raw) as f64 * protocol::p3at::DIST_CONV / 1000.0;
-                    t.odom_m[1] +=
-                        protocol::unwrap15(py, s.y_raw) as f64 * protocol::p3at::DIST_CONV / 1000.0;
-                }
-                last = Some((s.x_raw, s.y_raw));
-                t.sip = Some((Instant::now(), s));
-                t.sips += 1;
+                t.state = Some(t.odometry.read(Instant::now(), &s));
             } else if let Some(st) = crate::yard::arcos::simstat::decode(&p) {
-                t.truth = Some((Instant::now(), [st.x_m, st.y_m, st.th_rad]));
+                let p = Pose2 {
+                    x_m: st.x_m,
+                    y_m: st.y_m,
+                    yaw_rad: st.th_rad,
+                };
+                t.truth = Some((Instant::now(), p));
                 if st.energy_j.is_some() {
                     t.plant_energy_j = st.energy_j;
                 }
@@ -306,19 +349,27 @@ fn read_loop(
 }
 
 impl Robot for Pioneer {
-    fn fresh_sip(&self) -> Result<Sip, YardError> {
-        Pioneer::fresh_sip(self)
+    fn state(&self) -> Result<RobotState, YardError> {
+        self.fresh_state()
     }
-    fn telemetry(&self) -> Telemetry {
-        Pioneer::telemetry(self)
+    fn last_state(&self) -> Option<RobotState> {
+        Pioneer::last_state(self)
     }
-    fn velocity(&self, v_mps: f64, w_rps: f64) -> Result<(), YardError> {
-        Pioneer::velocity(self, v_mps, w_rps)
+    fn command_velocity(&self, v_mps: f64, w_rps: f64) -> Result<(), YardError> {
+        self.velocity(v_mps, w_rps)
     }
-    fn fresh_truth(&self, timeout: Duration) -> Result<Option<[f64; 3]>, YardError> {
-        Pioneer::fresh_truth(self, timeout)
+    fn stop(&mut self) {
+        self.close()
     }
-    fn close(&mut self) {
-        Pioneer::close(self)
+    /// A Pioneer client may be talking to a simulator (MobileSim, AMRISim, hfta's): it asks
+    /// SIM_STAT, which a real robot leaves unanswered.
+    fn simulator(&self) -> Option<&dyn SimulatorTruth> {
+        Some(self)
+    }
+}
+
+impl SimulatorTruth for Pioneer {
+    fn true_pose(&self, timeout: Duration) -> Result<Option<Pose2>, YardError> {
+        self.fresh_truth(timeout)
     }
 }

@@ -39,13 +39,7 @@ pub struct Odometry {
 
 impl PoseSource for Odometry {
     fn pose(&mut self, robot: &dyn Robot) -> Result<Option<Pose2>, YardError> {
-        let sip = robot.fresh_sip()?;
-        let t = robot.telemetry();
-        Ok(Some(self.start.compose(Pose2 {
-            x_m: t.odom_m[0],
-            y_m: t.odom_m[1],
-            yaw_rad: sip.th_rad,
-        })))
+        Ok(Some(self.start.compose(robot.state()?.odom)))
     }
     fn name(&self) -> &'static str {
         "robot"
@@ -65,13 +59,17 @@ pub const SIM_POSE_TIMEOUT: Duration = Duration::from_secs(2);
 impl PoseSource for SimTruth {
     /// The answer to a question asked now (an older answer would add a loop period to the
     /// sensing latency); no fix when none comes within 150 ms, and an error once none has
-    /// come for [`SIM_POSE_TIMEOUT`] (a real robot, or a server that is no simulator).
+    /// come for [`SIM_POSE_TIMEOUT`] (a real robot, or a server that is no simulator); at
+    /// once for a robot that cannot be a simulator.
     fn pose(&mut self, robot: &dyn Robot) -> Result<Option<Pose2>, YardError> {
-        robot.fresh_sip()?;
-        match robot.fresh_truth(Duration::from_millis(150))? {
+        robot.state()?;
+        let Some(sim) = robot.simulator() else {
+            return Err(YardError::NoSimulatorPose { after_s: 0.0 });
+        };
+        match sim.true_pose(Duration::from_millis(150))? {
             Some(p) => {
                 self.unanswered_since = None;
-                Ok(Some(Pose2::from_array(p)))
+                Ok(Some(p))
             }
             None => {
                 let since = *self.unanswered_since.get_or_insert_with(Instant::now);

@@ -69,11 +69,11 @@ impl Loop<'_> {
     }
 
     /// Command side wheel speeds as the body velocity they make (VEL and RVEL, see
-    /// [`crate::yard::arcos::client::Pioneer::velocity`]).
+    /// [`crate::yard::arcos::client::Pioneer::velocity`] over ARCOS).
     fn send_wheels(&self, w: [f64; 2]) -> Result<(), YardError> {
         let half = self.run.cfg.half_track_m as f64;
         self.robot
-            .velocity(0.5 * (w[0] + w[1]), (w[1] - w[0]) / (2.0 * half))
+            .command_velocity(0.5 * (w[0] + w[1]), (w[1] - w[0]) / (2.0 * half))
     }
 
     /// Show one cycle in the view, if there is one, handing its keys to the controller; true
@@ -113,7 +113,7 @@ impl Loop<'_> {
     /// One cycle at run time `t`: status, pose, controller, command, log, view.
     fn cycle(&mut self, t: f64) -> Result<Flow, DriveError> {
         let rate_hz = self.run.cfg.rate_hz();
-        let sip = self.robot.fresh_sip()?;
+        let state = self.robot.state()?;
         let Some(pose) = self.pose_src.pose(&*self.robot)? else {
             // No reliable fix: hold the last command for one cycle, then slow down by half each
             // cycle, and stand still after a second without a fix; never steer on a bad fix.
@@ -125,7 +125,7 @@ impl Loop<'_> {
             if let Some(m) = &mut self.mcap {
                 m.no_fix(t)?;
             }
-            let w = [sip.left_mps, sip.right_mps];
+            let w = state.wheels_mps;
             return Ok(if self.show(t, rate_hz, None, r, w) {
                 Flow::Done
             } else {
@@ -134,7 +134,7 @@ impl Loop<'_> {
         };
         // The follower, as the rollouts ran it: carrot (eq. 5) or adaptive carrot (eq. 6)
         // with the measured speed, the speed schedule and the stop rule; then the controller.
-        let s = self.st.sense(t, [sip.left_mps, sip.right_mps], pose);
+        let s = self.st.sense(t, state.wheels_mps, pose);
         let d = self.ctl.decide(&s.observation());
         self.enabled = d.enabled;
         self.send_wheels(d.wheels_mps)?;
@@ -145,7 +145,7 @@ impl Loop<'_> {
             v_cmd_mps: tr.v_cmd_mps,
             w_cmd_rps: tr.w_cmd_rps,
             cmd_mps: d.wheels_mps,
-            wheels_mps: [sip.left_mps, sip.right_mps],
+            wheels_mps: state.wheels_mps,
             slip_m: s.slip_m,
             slip_mag_m: s.slip_mag_m,
             slip_yaw_rad: s.slip_yaw_rad,
@@ -164,7 +164,7 @@ impl Loop<'_> {
         }
         self.st.logged(t, pose);
         let shown_rate = if s.dt_s > 0.0 { 1.0 / s.dt_s } else { rate_hz };
-        let w = [sip.left_mps, sip.right_mps];
+        let w = state.wheels_mps;
         let quit = self.show(t, shown_rate, Some(pose), tr.carrot_r_m, w) | d.quit;
         Ok(if tr.arrived || quit {
             Flow::Done
@@ -250,10 +250,13 @@ pub fn drive<'a>(
         }
     };
     // A simulator reports the energy its plant spent (a real robot does not answer).
-    if result.is_ok() && lp.robot.telemetry().plant_energy_j.is_none() {
-        let _ = lp.robot.fresh_truth(Duration::from_millis(200));
+    if result.is_ok()
+        && lp.robot.last_state().is_none_or(|s| s.energy_j.is_none())
+        && let Some(sim) = lp.robot.simulator()
+    {
+        let _ = sim.true_pose(Duration::from_millis(200));
     }
-    lp.robot.close();
+    lp.robot.stop();
     let result = result.and(lp.log.flush().map_err(log_err));
     let result = match lp.mcap.take() {
         Some(m) => result.and(m.finish().map_err(DriveError::from)),
@@ -281,7 +284,7 @@ impl Loop<'_> {
         let run = self.run;
         let length = path_length_m(run.path);
         let time = self.st.last_fix_s();
-        let tel = self.robot.telemetry();
+        let last = self.robot.last_state();
         let ended = match result {
             Ok(()) if self.st.reached => Ending::Reached,
             Ok(()) => Ending::Quit,
@@ -309,11 +312,11 @@ impl Loop<'_> {
             sigma_avg: self.st.window.total_m / time.max(1e-6),
             cycles: self.st.cycles,
             reached: self.st.reached,
-            link_errors: tel.stats.checksum_errors + tel.stats.skipped_bytes,
+            link_errors: last.map_or(0, |s| s.link_errors),
             path_points: run.path.to_vec(),
             trained_on: self.ctl.trained_on(),
             camera: self.pose_src.camera_stats(),
-            energy_j: tel.plant_energy_j,
+            energy_j: last.and_then(|s| s.energy_j),
             predicted: run.predicted,
             ended: Some(ended),
             why: result.as_ref().err().map(|e| e.to_string()),

@@ -5,11 +5,20 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use crate::pose::Pose2;
 use crate::terrain::Terrain;
-use crate::yard::arcos::protocol::{self, Sip};
+use crate::yard::arcos::odometry::SipOdometry;
 use crate::yard::error::YardError;
-use crate::yard::robot::{Robot, Telemetry};
+use crate::yard::robot::{Robot, RobotState, SimulatorTruth};
 use crate::yard::sim::pioneer::{SimConfig, SimRobot};
+
+/// What the simulated robot has reported.
+#[derive(Default)]
+struct Reported {
+    odometry: SipOdometry,
+    state: Option<RobotState>,
+    truth: Option<Pose2>,
+}
 
 /// The simulated Pioneer driven in this process: its physics runs on a thread of its own in
 /// real time, commands take effect after its command delay and reports are as old as its
@@ -19,7 +28,7 @@ pub struct InProcessSim {
     sim: Arc<SimRobot>,
     physics: Option<JoinHandle<()>>,
     half_track_m: f64,
-    tel: Mutex<(Telemetry, Option<(u16, u16)>)>,
+    tel: Mutex<Reported>,
     closed: bool,
 }
 
@@ -35,7 +44,7 @@ impl InProcessSim {
             sim,
             physics: Some(physics),
             half_track_m,
-            tel: Mutex::new((Telemetry::default(), None)),
+            tel: Mutex::default(),
             closed: false,
         };
         // The first report, as a client waits for the first SIP after OPEN.
@@ -46,29 +55,22 @@ impl InProcessSim {
         Ok(me)
     }
 
-    /// Take the newest report into the telemetry.
-    fn refresh(&self) -> Option<Sip> {
+    /// Take the newest report.
+    fn refresh(&self) -> Option<RobotState> {
         let (sip, truth, energy) = self.sim.sensed()?;
-        let mut g = self.tel.lock().expect("telemetry lock");
-        let (t, last) = &mut *g;
-        if let Some((px, py)) = *last {
-            t.odom_m[0] +=
-                protocol::unwrap15(px, sip.x_raw) as f64 * protocol::p3at::DIST_CONV / 1000.0;
-            t.odom_m[1] +=
-                protocol::unwrap15(py, sip.y_raw) as f64 * protocol::p3at::DIST_CONV / 1000.0;
-        }
-        *last = Some((sip.x_raw, sip.y_raw));
-        let now = Instant::now();
-        t.sip = Some((now, sip));
-        t.sips += 1;
-        t.truth = Some((now, truth));
-        t.plant_energy_j = Some(energy);
-        Some(sip)
+        let mut r = self.tel.lock().expect("telemetry lock");
+        let state = RobotState {
+            energy_j: Some(energy),
+            ..r.odometry.read(Instant::now(), &sip)
+        };
+        r.state = Some(state);
+        r.truth = Some(Pose2::from_array(truth));
+        Some(state)
     }
 }
 
 impl Robot for InProcessSim {
-    fn fresh_sip(&self) -> Result<Sip, YardError> {
+    fn state(&self) -> Result<RobotState, YardError> {
         self.refresh().ok_or_else(|| YardError::SipTimeout {
             link: "in-process simulator".into(),
             after_ms: 0,
@@ -76,29 +78,36 @@ impl Robot for InProcessSim {
         })
     }
 
-    fn telemetry(&self) -> Telemetry {
-        self.tel.lock().expect("telemetry lock").0.clone()
+    fn last_state(&self) -> Option<RobotState> {
+        self.tel.lock().expect("telemetry lock").state
     }
 
-    fn velocity(&self, v_mps: f64, w_rps: f64) -> Result<(), YardError> {
+    fn command_velocity(&self, v_mps: f64, w_rps: f64) -> Result<(), YardError> {
         let h = self.half_track_m;
         self.sim
             .command((v_mps - w_rps * h) as f32, (v_mps + w_rps * h) as f32);
         Ok(())
     }
 
-    fn fresh_truth(&self, _timeout: Duration) -> Result<Option<[f64; 3]>, YardError> {
-        self.refresh();
-        Ok(self
-            .tel
-            .lock()
-            .expect("telemetry lock")
-            .0
-            .truth
-            .map(|(_, p)| p))
+    fn stop(&mut self) {
+        self.close();
     }
 
-    fn close(&mut self) {
+    fn simulator(&self) -> Option<&dyn SimulatorTruth> {
+        Some(self)
+    }
+}
+
+impl SimulatorTruth for InProcessSim {
+    fn true_pose(&self, _timeout: Duration) -> Result<Option<Pose2>, YardError> {
+        self.refresh();
+        Ok(self.tel.lock().expect("telemetry lock").truth)
+    }
+}
+
+impl InProcessSim {
+    /// Stop the robot and end the session (idempotent).
+    pub fn close(&mut self) {
         if self.closed {
             return;
         }
