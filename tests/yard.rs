@@ -97,6 +97,11 @@ fn drive_in_process_with(
     };
     let mut robot = hfta::yard::sim::in_process::InProcessSim::start(&t, sim).unwrap();
     let stop = std::sync::atomic::AtomicBool::new(false);
+    // The network's provenance goes to the metrics beside the controller.
+    let trained_on = net
+        .as_ref()
+        .map(|n| n.trained_on.clone())
+        .unwrap_or_default();
     let mut ctl = cfg.make_controller(net, human).unwrap();
     let run = Run {
         path: &pts,
@@ -107,13 +112,16 @@ fn drive_in_process_with(
         mcap_path: None,
         predicted: None,
     };
-    let m = hfta::yard::drive::run::drive(
+    let m = hfta::yard::drive::run::drive_with(
         &mut robot,
         &mut SimTruth::default(),
         &mut *ctl,
         &run,
         &stop,
-        None,
+        hfta::yard::drive::run::Extras {
+            trained_on,
+            ..Default::default()
+        },
     )
     .unwrap_or_else(|e| {
         // Keep the run's log for a look (the test's folder goes with the panic).

@@ -14,8 +14,9 @@ use hfta::rollout::Rover;
 use hfta::yard::arcos::client::Pioneer;
 use hfta::yard::arcos::link::LinkSpec;
 use hfta::yard::drive::config::DriveConfig;
-use hfta::yard::drive::pose_source::{Odometry, PoseSource, SimTruth};
 use hfta::yard::drive::run as drive;
+use hfta::yard::drive::setup;
+use hfta::yard::drive::status_line::StatusLine;
 use hfta::yard::drive::viewer::Viewer;
 
 /// Arguments of `hfta drive`.
@@ -93,26 +94,24 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
     let log = a.log.clone().unwrap_or_else(|| {
         PathBuf::from(format!("drive-{controller:?}-{name}.csv").to_lowercase())
     });
-    let mut src = pose_source(&a, &pts, &log)?;
+    let mut pose = setup::pose_source(&a.pose, start_pose(&pts), a.camera_config.as_deref(), &log)?;
+    if let Some(n) = &pose.note {
+        eprintln!("{n}");
+    }
     let human = match controller {
-        ControllerKind::Human => Some(human_input(&a.input, a.view)?),
+        ControllerKind::Human => {
+            let h = hfta::control::human::open(&a.input, a.view).map_err(anyhow::Error::msg)?;
+            if let Some(n) = h.note {
+                eprintln!("{n}");
+            }
+            Some(h)
+        }
         _ => None,
     };
-    #[cfg(feature = "vision")]
-    let camera_feed = src.camera_feed();
-    let mut viewer = open_viewer(
-        &a,
-        &pts,
-        cfg.rate_hz(),
-        #[cfg(feature = "vision")]
-        camera_feed,
-    )?;
+    let mut viewer = setup::view(&pts, cfg.rate_hz(), a.view, a.view_record.as_deref(), &pose)?;
     // A person driving from a terminal sees a live status line (in front of the window).
     if controller == ControllerKind::Human && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        viewer = Some(Box::new(hfta::yard::drive::status_line::StatusLine::new(
-            std::io::stderr(),
-            viewer,
-        )));
+        viewer = Some(Box::new(StatusLine::new(std::io::stderr(), viewer)));
     }
     let net = match (controller, &a.net) {
         (ControllerKind::Neural, Some(p)) => Some(hfta::control::neural::Net::load(p)?),
@@ -121,6 +120,12 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         }
         _ => None,
     };
+    // What only some controllers and pose sources have goes to the drive beside them.
+    let trained_on = net
+        .as_ref()
+        .map(|n| n.trained_on.clone())
+        .unwrap_or_default();
+    let (human, keys) = human.map_or((None, None), |h| (Some(h.input), h.keys));
     let mut ctl = cfg.make_controller(net, human)?;
     // Ctrl-C, SIGTERM and SIGHUP end the run through the loop, which stops the robot and keeps
     // the log; installed before the robot is touched.
@@ -153,13 +158,19 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         mcap_path: a.mcap.as_deref(),
         predicted: plan.as_ref().map(|p| p.chosen.predicted),
     };
-    let m = drive::drive(
+    let extras = drive::Extras {
+        viewer: viewer.as_mut().map(|v| &mut **v as &mut dyn Viewer),
+        keys,
+        camera: pose.camera.take(),
+        trained_on,
+    };
+    let m = drive::drive_with(
         &mut robot,
-        &mut *src,
+        &mut *pose.source,
         &mut *ctl,
         &run,
         &stop,
-        viewer.as_mut().map(|v| &mut **v as &mut dyn Viewer),
+        extras,
     );
     // The terminal back to normal (the status line ended, raw mode off) before any output.
     drop(viewer);
@@ -172,7 +183,7 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         )
     })?;
     let json = log.with_extension("json");
-    print_metrics(&m);
+    print!("{}", hfta::yard::review::compare::summary(&m));
     println!("wrote {} and {}", log.display(), json.display());
     Ok(())
 }
@@ -269,166 +280,11 @@ fn chosen_path(
     Ok((name, pts))
 }
 
-/// The pose source `--pose` names.
-fn pose_source(a: &DriveArgs, pts: &[[f64; 2]], log: &Path) -> anyhow::Result<Box<dyn PoseSource>> {
-    let start = Pose2 {
+/// The odometry origin: the path's first point, facing its second.
+fn start_pose(pts: &[[f64; 2]]) -> Pose2 {
+    Pose2 {
         x_m: pts[0][0],
         y_m: pts[0][1],
         yaw_rad: (pts[1][1] - pts[0][1]).atan2(pts[1][0] - pts[0][0]),
-    };
-    Ok(match a.pose.as_str() {
-        "robot" => Box::new(Odometry { start }),
-        "sim" => Box::new(SimTruth::default()),
-        other => match other.strip_prefix("camera:") {
-            Some(spec) => camera_pose(spec, a.camera_config.as_deref(), log)?,
-            None => anyhow::bail!("--pose: expected robot, sim or camera:SOURCE, got `{other}`"),
-        },
-    })
-}
-
-/// The run's metrics, the camera's statistics and the prediction beside the execution.
-fn print_metrics(m: &hfta::yard::record::metrics::Metrics) {
-    println!(
-        "{:?} on {} / {}: v_avg {:.3} m/s, delta_avg {:.4} m, sigma_avg {:.4} m/s, path error {:.2} m*s, slip {:.3} m, {:.1} s, {} cycles",
-        m.controller,
-        m.terrain,
-        m.path,
-        m.v_avg,
-        m.delta_avg,
-        m.sigma_avg,
-        m.path_error_ms,
-        m.total_slip_m,
-        m.time_s,
-        m.cycles
-    );
-    if let Some(c) = &m.camera {
-        println!("{}", c.line());
     }
-    if let Some(p) = &m.predicted {
-        println!("prediction (plan's rollouts) beside execution:");
-        print!("{}", hfta::yard::review::compare::table(p, m));
-    }
-}
-
-/// The human's input device (`view`: the driver's-view window is open and can take keys).
-fn human_input(
-    spec: &str,
-    view: bool,
-) -> anyhow::Result<Box<dyn hfta::control::human::HumanInput>> {
-    use hfta::control::human::{Keyboard, Script};
-    if let Some(f) = spec.strip_prefix("script:") {
-        return Ok(Box::new(
-            Script::load(Path::new(f)).map_err(anyhow::Error::msg)?,
-        ));
-    }
-    match spec {
-        "keyboard" => {
-            use std::io::IsTerminal;
-            if std::io::stdin().is_terminal() {
-                eprintln!(
-                    "keyboard: arrows or WASD drive, space enables/disables, Esc or q ends the run"
-                );
-                Ok(Box::new(Keyboard::terminal().context(
-                    "keyboard: cannot put the terminal in raw mode",
-                )?))
-            } else {
-                anyhow::ensure!(
-                    view,
-                    "--input keyboard without a terminal needs --view (the keys then come from the view window)"
-                );
-                eprintln!("keyboard: no terminal; keys come from the driver's view window");
-                Ok(Box::new(Keyboard::window_only()))
-            }
-        }
-        #[cfg(feature = "gamepad")]
-        "gamepad" => Ok(Box::new(
-            hfta::control::human::Gamepad::first().map_err(anyhow::Error::msg)?,
-        )),
-        #[cfg(not(feature = "gamepad"))]
-        "gamepad" => anyhow::bail!(
-            "--input gamepad needs the `gamepad` feature: `bash scripts/setup-system.sh --gamepad`, then build with `--features gamepad`"
-        ),
-        other => anyhow::bail!("--input: expected keyboard, gamepad or script:FILE, got `{other}`"),
-    }
-}
-
-/// The driver's-view window, if asked for.
-#[cfg(feature = "vision")]
-fn open_viewer(
-    a: &DriveArgs,
-    pts: &[[f64; 2]],
-    rate_hz: f64,
-    camera: Option<hfta::yard::drive::pose_source::CameraFeed>,
-) -> anyhow::Result<Option<Box<dyn Viewer>>> {
-    if !a.view && a.view_record.is_none() {
-        return Ok(None);
-    }
-    let view = hfta::viz::driver_view::DriverView::around(pts, 0.5, 120.0);
-    let w = hfta::yard::drive::view_window::ViewWindow::open(
-        view,
-        camera,
-        a.view_record.as_deref(),
-        rate_hz,
-        a.view,
-    )?;
-    Ok(Some(Box::new(w)))
-}
-
-#[cfg(not(feature = "vision"))]
-fn open_viewer(
-    a: &DriveArgs,
-    _pts: &[[f64; 2]],
-    _rate_hz: f64,
-) -> anyhow::Result<Option<Box<dyn Viewer>>> {
-    anyhow::ensure!(
-        !a.view && a.view_record.is_none(),
-        "--view and --view-record use an OpenCV window, built with the `vision` feature: \
-         `bash scripts/setup-system.sh --vision`, then `cargo run --release --features vision -- drive ...`"
-    );
-    Ok(None)
-}
-
-/// The overhead-camera pose source; frames are logged beside the run log.
-#[cfg(feature = "vision")]
-fn camera_pose(
-    spec: &str,
-    config: Option<&Path>,
-    log: &Path,
-) -> anyhow::Result<Box<dyn PoseSource>> {
-    let cfg_path =
-        config.context("--pose camera:... needs --camera-config FILE (from `hfta calibrate`)")?;
-    let cfg = hfta::vision::config::LocatorConfig::load(cfg_path)?;
-    let frames = log.with_extension("camera.csv");
-    let cam = hfta::yard::drive::camera::CameraPose::start(
-        spec,
-        cfg,
-        &frames,
-        std::time::Duration::from_secs(5),
-    )?;
-    match cam.first_pose(std::time::Duration::from_secs(5)) {
-        Some(p) => eprintln!(
-            "camera {spec}: rover found at ({:.3}, {:.3}, {:.1} deg); frames logged to {}",
-            p.x_m,
-            p.y_m,
-            p.yaw_rad.to_degrees(),
-            frames.display()
-        ),
-        None => anyhow::bail!(
-            "camera {spec}: no rover found in 5 s of frames (see {})",
-            frames.display()
-        ),
-    }
-    Ok(Box::new(cam))
-}
-
-#[cfg(not(feature = "vision"))]
-fn camera_pose(
-    _spec: &str,
-    _config: Option<&Path>,
-    _log: &Path,
-) -> anyhow::Result<Box<dyn PoseSource>> {
-    anyhow::bail!(
-        "--pose camera:... needs the overhead-camera localizer, built with the `vision` feature: \
-         `bash scripts/setup-system.sh --vision`, then `cargo run --release --features vision -- drive ...`"
-    )
 }

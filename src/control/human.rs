@@ -7,7 +7,10 @@
 //! reports), so teleoperation can be tested without a person.
 
 use std::path::Path;
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
+
+use super::key::{Key, KeySink};
 
 /// What the driver's hand is doing.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -47,8 +50,6 @@ pub enum Reading {
 pub trait HumanInput {
     /// The stick at `t_s` seconds into the run.
     fn read(&mut self, t_s: f64) -> Reading;
-    /// Feed a key from the driver's-view window (keyboard input only).
-    fn window_key(&mut self, _key: Key) {}
     /// Name for the log.
     fn name(&self) -> String;
 }
@@ -103,59 +104,65 @@ impl super::Controller for HumanControl {
     fn last_wheels_mps(&self) -> [f64; 2] {
         self.last
     }
-
-    fn window_key(&mut self, key: Key) {
-        self.input.window_key(key);
-    }
-
-    fn is_human(&self) -> bool {
-        true
-    }
 }
 
-/// The keys teleoperation understands.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Key {
-    /// Up arrow or W.
-    Forward,
-    /// Down arrow or S.
-    Back,
-    /// Left arrow or A.
-    Left,
-    /// Right arrow or D.
-    Right,
-    /// Space: toggles driving on and off (the trigger).
-    Enable,
-    /// Esc or Q.
-    Quit,
+/// An input device as opened, with where the view window's keys go (the keyboard's).
+pub struct Opened {
+    /// The device.
+    pub input: Box<dyn HumanInput>,
+    /// Where the driver's-view window's keys go.
+    pub keys: Option<KeySink>,
+    /// What to tell the driver (which keys do what).
+    pub note: Option<&'static str>,
 }
 
-impl Key {
-    /// The teleoperation key for an OpenCV `waitKey` code, if any.
-    pub fn from_window_code(c: i32) -> Option<Self> {
-        // Arrow codes from highgui's GTK and Qt backends (waitKeyEx), then letters.
-        match c {
-            0x10ff52 | 0xff52 | 0x0100_0013 => Some(Self::Forward),
-            0x10ff54 | 0xff54 | 0x0100_0015 => Some(Self::Back),
-            0x10ff51 | 0xff51 | 0x0100_0012 => Some(Self::Left),
-            0x10ff53 | 0xff53 | 0x0100_0014 => Some(Self::Right),
-            _ => match (c & 0xff) as u8 {
-                b'w' | b'W' => Some(Self::Forward),
-                b's' | b'S' => Some(Self::Back),
-                b'a' | b'A' => Some(Self::Left),
-                b'd' | b'D' => Some(Self::Right),
-                b' ' => Some(Self::Enable),
-                27 | b'q' | b'Q' => Some(Self::Quit),
-                _ => None,
-            },
+/// The input `spec` names (`keyboard`, `gamepad` or `script:FILE`); `view`: the driver's-view
+/// window is open and can take keys. The keyboard reads the terminal when there is one, else
+/// the window's keys only.
+pub fn open(spec: &str, view: bool) -> Result<Opened, String> {
+    let plain = |input: Box<dyn HumanInput>| Opened {
+        input,
+        keys: None,
+        note: None,
+    };
+    if let Some(f) = spec.strip_prefix("script:") {
+        return Ok(plain(Box::new(Script::load(Path::new(f))?)));
+    }
+    match spec {
+        "keyboard" => {
+            use std::io::IsTerminal;
+            let (kb, note) = if std::io::stdin().is_terminal() {
+                let kb = Keyboard::terminal()
+                    .map_err(|e| format!("keyboard: cannot put the terminal in raw mode: {e}"))?;
+                let note =
+                    "keyboard: arrows or WASD drive, space enables/disables, Esc or q ends the run";
+                (kb, note)
+            } else if view {
+                let note = "keyboard: no terminal; keys come from the driver's view window";
+                (Keyboard::window_only(), note)
+            } else {
+                return Err("--input keyboard without a terminal needs --view (the keys then come from the view window)".into());
+            };
+            Ok(Opened {
+                keys: Some(kb.window_keys()),
+                input: Box::new(kb),
+                note: Some(note),
+            })
         }
+        #[cfg(feature = "gamepad")]
+        "gamepad" => Ok(plain(Box::new(Gamepad::first()?))),
+        #[cfg(not(feature = "gamepad"))]
+        "gamepad" => Err("--input gamepad needs the `gamepad` feature: `bash scripts/setup-system.sh --gamepad`, then build with `--features gamepad`".into()),
+        other => Err(format!("--input: expected keyboard, gamepad or script:FILE, got `{other}`")),
     }
 }
 
 /// Keyboard teleoperation. Terminals and windows report presses (and auto-repeat), not
 /// releases, so a direction key holds its axis for `hold` after the last press: hold a key to
-/// keep going, let go and the rover stops turning (or stops) within `hold`.
+/// keep going, let go and the rover stops turning (or stops) within `hold`. The driver's-view
+/// window's keys come in through [`Keyboard::window_keys`].
 pub struct Keyboard {
+    window: (KeySink, mpsc::Receiver<(Key, Instant)>),
     enabled: bool,
     x_until: Option<(f64, Instant)>,
     y_until: Option<(f64, Instant)>,
@@ -170,6 +177,7 @@ impl Keyboard {
     /// Keys from the driver's-view window only.
     pub fn window_only() -> Self {
         Self {
+            window: KeySink::channel(),
             enabled: false,
             x_until: None,
             y_until: None,
@@ -187,15 +195,24 @@ impl Keyboard {
     pub fn terminal() -> std::io::Result<Self> {
         crossterm::terminal::enable_raw_mode()?;
         crossterm::terminal::disable_raw_mode()?;
-        Ok(Self {
-            terminal: true,
-            ..Self::window_only()
-        })
+        let mut k = Self::window_only();
+        k.terminal = true;
+        Ok(k)
+    }
+
+    /// Where the driver's-view window sends its keys (they count from when they were pressed).
+    pub fn window_keys(&self) -> KeySink {
+        self.window.0.clone()
     }
 
     /// Apply one key.
     pub fn press(&mut self, k: Key) {
-        let until = Instant::now() + self.hold;
+        self.press_at(k, Instant::now());
+    }
+
+    /// Apply one key pressed `at`.
+    fn press_at(&mut self, k: Key, at: Instant) {
+        let until = at + self.hold;
         match k {
             Key::Forward => self.y_until = Some((1.0, until)),
             Key::Back => self.y_until = Some((-1.0, until)),
@@ -244,6 +261,9 @@ impl Drop for Keyboard {
 
 impl HumanInput for Keyboard {
     fn read(&mut self, _t_s: f64) -> Reading {
+        while let Ok((k, at)) = self.window.1.try_recv() {
+            self.press_at(k, at);
+        }
         if self.terminal && !self.raw {
             self.raw = crossterm::terminal::enable_raw_mode().is_ok();
         }
@@ -261,10 +281,6 @@ impl HumanInput for Keyboard {
             x: axis(self.x_until),
             y: axis(self.y_until),
         })
-    }
-
-    fn window_key(&mut self, key: Key) {
-        self.press(key);
     }
 
     fn name(&self) -> String {

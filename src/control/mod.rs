@@ -5,6 +5,7 @@
 
 pub mod follower;
 pub mod human;
+pub mod key;
 pub mod neural;
 
 use serde::{Deserialize, Serialize};
@@ -63,16 +64,6 @@ pub trait Controller {
     /// The last wheel command given, m/s (the drive loop holds, then fades it, while the pose
     /// source has no fix; before the first decision the controller's starting command).
     fn last_wheels_mps(&self) -> [f64; 2];
-    /// A key pressed in the driver's-view window (only the human's keyboard uses them).
-    fn window_key(&mut self, _key: human::Key) {}
-    /// Whether a run needs a person (no time budget beyond an hour).
-    fn is_human(&self) -> bool {
-        false
-    }
-    /// The runs it learnt from (`controller,terrain,path`), for a network.
-    fn trained_on(&self) -> Vec<String> {
-        Vec::new()
-    }
 }
 
 /// The autonomous follower (carrot or adaptive carrot): the follower's body command as wheel

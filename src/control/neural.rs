@@ -392,10 +392,6 @@ impl super::Controller for NeuralControl {
     fn last_wheels_mps(&self) -> [f64; 2] {
         self.last
     }
-
-    fn trained_on(&self) -> Vec<String> {
-        self.net.trained_on.clone()
-    }
 }
 
 #[cfg(test)]

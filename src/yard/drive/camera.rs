@@ -5,7 +5,7 @@
 //! knows the truth (the synthetic camera) the errors are summed up into [`crate::yard::drive::pose_source::CameraStats`].
 
 #[cfg(feature = "vision")]
-pub use with_opencv::{CameraPose, CameraTally, FRAME_LOG_HEADER};
+pub use with_opencv::{CameraFeed, CameraPose, CameraTally, FRAME_LOG_HEADER};
 
 #[cfg(feature = "vision")]
 mod with_opencv {
@@ -20,12 +20,13 @@ mod with_opencv {
     use crate::vision::config::LocatorConfig;
     use crate::vision::locate::{Fix, FixStatus, Locator};
     use crate::vision::source::{Captured, FrameSource};
-    use crate::yard::drive::pose_source::CameraFeed;
-    use crate::yard::drive::pose_source::PoseSource;
+    use crate::yard::drive::pose_source::{CameraReport, PoseSource};
     use crate::yard::error::YardError;
     use crate::yard::record::metrics::CameraStats;
 
     /// The newest frame and its dot centroids (captured-frame pixels), for the driver's view.
+    pub type CameraFeed = Arc<Mutex<Option<(opencv::core::Mat, [Option<[f64; 2]>; 3])>>>;
+
     /// Columns of the per-frame camera log (`drive`'s `<log>.camera.csv`, `locate --out`).
     pub const FRAME_LOG_HEADER: &str = "seq,t_s,status,x_m,y_m,th_rad,true_x_m,true_y_m,true_th_rad,err_cm,err_deg,ms,sim_flags,detail";
 
@@ -221,6 +222,11 @@ mod with_opencv {
             self.feed.clone()
         }
 
+        /// The camera's statistics, for the drive beside this source.
+        pub fn report(&self) -> Box<dyn CameraReport> {
+            Box::new(Tallies(self.shared.clone()))
+        }
+
         /// The first good pose, waiting up to `wait` (the thesis's "the system searches for the
         /// robot" before a run).
         pub fn first_pose(&self, wait: Duration) -> Option<Pose2> {
@@ -268,13 +274,14 @@ mod with_opencv {
         fn name(&self) -> &'static str {
             "camera"
         }
+    }
 
-        fn camera_feed(&self) -> Option<CameraFeed> {
-            Some(self.feed())
-        }
+    /// A camera's tallies, shared with its frame thread.
+    struct Tallies(Arc<Mutex<Shared>>);
 
-        fn camera_stats(&self) -> Option<CameraStats> {
-            Some(self.shared.lock().expect("camera lock").tally.stats())
+    impl CameraReport for Tallies {
+        fn camera_stats(&self) -> CameraStats {
+            self.0.lock().expect("camera lock").tally.stats()
         }
     }
 }

@@ -1,7 +1,8 @@
 //! The drive: the loop ([`run`]) and its settings ([`config`]), its per-cycle state
 //! ([`cycle`]: pacing, the path [`tracker`], the [`slip`] window), where the pose comes from
 //! ([`pose_source`], the overhead [`camera`]), and what shows the run as it goes ([`viewer`]:
-//! the [`status_line`], the driver's [`view_window`]).
+//! the [`status_line`], the driver's `view_window`), and these parts built from what a person
+//! asked for ([`setup`]).
 
 pub mod camera;
 pub mod config;
@@ -9,6 +10,7 @@ pub mod cycle;
 pub mod error;
 pub mod pose_source;
 pub mod run;
+pub mod setup;
 pub mod slip;
 pub mod status_line;
 pub mod tracker;

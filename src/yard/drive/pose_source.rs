@@ -1,5 +1,6 @@
 //! Where the drive loop's pose comes from: the robot's odometry, a simulator's truth, or the
-//! overhead camera (`crate::yard::drive::camera`), and what a camera source reports about itself.
+//! overhead camera ([`crate::yard::drive::camera`]); and what only a camera source reports
+//! about itself ([`CameraReport`]), which the drive is handed beside the source.
 
 use std::time::{Duration, Instant};
 
@@ -8,11 +9,6 @@ use crate::yard::error::YardError;
 use crate::yard::record::metrics::CameraStats;
 use crate::yard::robot::Robot;
 
-/// The camera's newest frame and the dots found in it, for the driver's view.
-#[cfg(feature = "vision")]
-pub type CameraFeed =
-    std::sync::Arc<std::sync::Mutex<Option<(opencv::core::Mat, [Option<[f64; 2]>; 3])>>>;
-
 /// Where the loop's pose comes from. `None` means "no reliable fix this cycle": the loop
 /// holds its last command instead of steering on a bad fix.
 pub trait PoseSource {
@@ -20,15 +16,13 @@ pub trait PoseSource {
     fn pose(&mut self, robot: &dyn Robot) -> Result<Option<Pose2>, YardError>;
     /// Name for the log.
     fn name(&self) -> &'static str;
-    /// How a camera source did (frames, failures, error against the truth).
-    fn camera_stats(&self) -> Option<CameraStats> {
-        None
-    }
-    /// The camera's newest frames, for the driver's view.
-    #[cfg(feature = "vision")]
-    fn camera_feed(&self) -> Option<CameraFeed> {
-        None
-    }
+}
+
+/// How a camera pose source did (frames, failures, error against the truth), for the run's
+/// metrics; the camera hands one out beside itself.
+pub trait CameraReport {
+    /// The statistics so far.
+    fn camera_stats(&self) -> CameraStats;
 }
 
 /// The robot's own odometry, placed in the yard frame by the start pose.

@@ -7,12 +7,13 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use crate::control::Controller;
+use crate::control::key::{Key, KeySink};
+use crate::control::{Controller, ControllerKind};
 use crate::pose::Pose2;
 use crate::yard::drive::config::DriveConfig;
 use crate::yard::drive::cycle::{CycleState, Pacer};
 use crate::yard::drive::error::DriveError;
-use crate::yard::drive::pose_source::PoseSource;
+use crate::yard::drive::pose_source::{CameraReport, PoseSource};
 use crate::yard::drive::viewer::{ViewFrame, Viewer};
 use crate::yard::error::YardError;
 use crate::yard::record::log::{LOG_HEADER, LogRow};
@@ -41,6 +42,23 @@ pub struct Run<'a> {
     pub predicted: Option<crate::plan_file::Prediction>,
 }
 
+/// What only some drives have beside the robot, the pose source and the controller, handed
+/// to the drive by whoever built those parts (the CLI knows which it built).
+#[derive(Default)]
+pub struct Extras<'a> {
+    /// What shows the run as it goes (the driver's view window, the status line).
+    pub viewer: Option<&'a mut dyn Viewer>,
+    /// Where the view's keys go: the human's keyboard
+    /// ([`crate::control::human::Keyboard::window_keys`]). The Quit key ends any run.
+    pub keys: Option<KeySink>,
+    /// How the camera pose source did, for the metrics
+    /// ([`crate::yard::drive::camera::CameraPose::report`]).
+    pub camera: Option<Box<dyn CameraReport + 'a>>,
+    /// The runs the neural controller's network learnt from (its model file's `trained_on`),
+    /// for the metrics.
+    pub trained_on: Vec<String>,
+}
+
 /// What a cycle told the loop.
 enum Flow {
     Next,
@@ -52,7 +70,7 @@ struct Loop<'a> {
     robot: &'a mut dyn Robot,
     pose_src: &'a mut dyn PoseSource,
     ctl: &'a mut dyn Controller,
-    viewer: Option<&'a mut dyn Viewer>,
+    extras: Extras<'a>,
     run: &'a Run<'a>,
     st: CycleState,
     log: std::io::BufWriter<std::fs::File>,
@@ -86,7 +104,7 @@ impl Loop<'_> {
         carrot_r_m: f64,
         wheels_mps: [f64; 2],
     ) -> bool {
-        let Some(v) = self.viewer.as_deref_mut() else {
+        let Some(v) = self.extras.viewer.as_deref_mut() else {
             return false;
         };
         let frame = ViewFrame {
@@ -105,8 +123,10 @@ impl Loop<'_> {
             speed_mps: 0.5 * (wheels_mps[0] + wheels_mps[1]),
         };
         let keys = v.show(&frame);
-        let quit = keys.contains(&crate::control::human::Key::Quit);
-        keys.into_iter().for_each(|k| self.ctl.window_key(k));
+        let quit = keys.contains(&Key::Quit);
+        if let Some(sink) = &self.extras.keys {
+            keys.into_iter().for_each(|k| sink.press(k));
+        }
         quit
     }
 
@@ -188,6 +208,23 @@ pub fn drive<'a>(
     interrupted: &AtomicBool,
     viewer: Option<&'a mut dyn Viewer>,
 ) -> Result<Metrics, DriveError> {
+    let extras = Extras {
+        viewer,
+        ..Extras::default()
+    };
+    drive_with(robot, pose_src, ctl, run, interrupted, extras)
+}
+
+/// [`drive`] with what only some drives have: a view, where its keys go, the camera's report,
+/// the network's provenance.
+pub fn drive_with<'a>(
+    robot: &'a mut dyn Robot,
+    pose_src: &'a mut dyn PoseSource,
+    ctl: &'a mut dyn Controller,
+    run: &'a Run<'a>,
+    interrupted: &AtomicBool,
+    extras: Extras<'a>,
+) -> Result<Metrics, DriveError> {
     let cfg = run.cfg;
     if run.path.len() < 2 {
         return Err(DriveError::Setup(
@@ -209,7 +246,9 @@ pub fn drive<'a>(
     writeln!(log, "{LOG_HEADER}")
         .and_then(|_| log.flush())
         .map_err(log_err)?;
-    let budget = if ctl.is_human() {
+    // A person drives without a budget beyond an hour.
+    let human = ctl.kind() == ControllerKind::Human;
+    let budget = if human {
         3600.0
     } else {
         6.0 * path_length_m(run.path) / cfg.follower.cruise_speed_mps as f64 + 20.0
@@ -224,12 +263,12 @@ pub fn drive<'a>(
         None => None,
     };
     let mut lp = Loop {
-        enabled: !ctl.is_human(),
+        enabled: !human,
         mcap,
         robot,
         pose_src,
         ctl,
-        viewer,
+        extras,
         run,
         st: CycleState::new(cfg.gains(), run.path, cfg.slip_dt_s),
         log,
@@ -314,8 +353,8 @@ impl Loop<'_> {
             reached: self.st.reached,
             link_errors: last.map_or(0, |s| s.link_errors),
             path_points: run.path.to_vec(),
-            trained_on: self.ctl.trained_on(),
-            camera: self.pose_src.camera_stats(),
+            trained_on: self.extras.trained_on.clone(),
+            camera: self.extras.camera.as_ref().map(|c| c.camera_stats()),
             energy_j: last.and_then(|s| s.energy_j),
             predicted: run.predicted,
             ended: Some(ended),

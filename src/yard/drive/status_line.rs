@@ -6,7 +6,7 @@
 use std::io::Write;
 use std::time::{Duration, Instant};
 
-use crate::control::human::Key;
+use crate::control::key::Key;
 use crate::yard::drive::viewer::{ViewFrame, Viewer};
 
 /// The status line, optionally in front of another viewer.

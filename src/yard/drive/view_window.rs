@@ -9,11 +9,11 @@ use opencv::core::{self, Mat, Point, Rect, Scalar, Size};
 use opencv::prelude::*;
 use opencv::{highgui, imgproc, videoio};
 
-use crate::control::human::Key;
+use crate::control::key::Key;
 use crate::vision::VisionError;
 use crate::vision::locate::bgr_mat;
 use crate::viz::driver_view::{DriverView, to_bgr};
-use crate::yard::drive::pose_source::CameraFeed;
+use crate::yard::drive::camera::CameraFeed;
 use crate::yard::drive::viewer::{ViewFrame, Viewer};
 
 /// The window title.

@@ -33,5 +33,5 @@ impl ViewFrame<'_> {
 /// Something that shows the run as it goes (a window) and may hand back the keys pressed in it.
 pub trait Viewer {
     /// Show one cycle; returns the teleoperation keys pressed since the last call.
-    fn show(&mut self, frame: &ViewFrame) -> Vec<crate::control::human::Key>;
+    fn show(&mut self, frame: &ViewFrame) -> Vec<crate::control::key::Key>;
 }

@@ -91,6 +91,32 @@ pub fn table(p: &Prediction, m: &Metrics) -> String {
     s
 }
 
+/// A drive's summary for people: its metrics, the camera's statistics and the prediction
+/// beside the execution, one line each (the table for the prediction).
+pub fn summary(m: &Metrics) -> String {
+    let mut out = format!(
+        "{:?} on {} / {}: v_avg {:.3} m/s, delta_avg {:.4} m, sigma_avg {:.4} m/s, path error {:.2} m*s, slip {:.3} m, {:.1} s, {} cycles\n",
+        m.controller,
+        m.terrain,
+        m.path,
+        m.v_avg,
+        m.delta_avg,
+        m.sigma_avg,
+        m.path_error_ms,
+        m.total_slip_m,
+        m.time_s,
+        m.cycles
+    );
+    if let Some(c) = &m.camera {
+        out += &format!("{}\n", c.line());
+    }
+    if let Some(p) = &m.predicted {
+        out += "prediction (plan's rollouts) beside execution:\n";
+        out += &table(p, m);
+    }
+    out
+}
+
 /// Spearman's rank correlation of two equally long samples (average ranks for ties; Spearman
 /// 1904). `None` for fewer than two pairs or a constant sample.
 pub fn spearman(a: &[f64], b: &[f64]) -> Option<f64> {
