@@ -1,6 +1,6 @@
 //! `hfta drive`: drive a path (or a plan's chosen path) on a Pioneer with a controller.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
