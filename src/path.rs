@@ -233,12 +233,39 @@ pub fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
 ///
 /// assert_eq!(length(&[[0.0, 0.0], [3.0, 4.0], [3.0, 6.0]]), 7.0);
 /// // A point, or nothing, has no length; a repeated point adds none.
-/// assert_eq!(length(&[[1.0, 1.0]]), 0.0);
-/// assert_eq!(length(&[]), 0.0);
+/// assert_eq!(length(&[[1.0f32, 1.0]]), 0.0);
+/// assert_eq!(length::<f64>(&[]), 0.0);
 /// assert_eq!(length(&[[0.0, 0.0], [0.0, 0.0], [1.0, 0.0]]), 1.0);
 /// ```
-pub fn length(points: &[[f32; 2]]) -> f32 {
-    points.windows(2).map(|w| dist(w[0], w[1])).sum()
+pub fn length<T: Coord>(points: &[[T; 2]]) -> T {
+    points
+        .windows(2)
+        .map(|w| {
+            let (dx, dy) = (w[0][0] - w[1][0], w[0][1] - w[1][1]);
+            (dx * dx + dy * dy).sqrt()
+        })
+        .sum()
+}
+
+/// A polyline's coordinate: `f32` in the planner and the rollouts, `f64` in the yard.
+pub trait Coord:
+    Copy + std::iter::Sum + std::ops::Sub<Output = Self> + std::ops::Add<Output = Self>
+    + std::ops::Mul<Output = Self>
+{
+    /// Square root.
+    fn sqrt(self) -> Self;
+}
+
+impl Coord for f32 {
+    fn sqrt(self) -> Self {
+        f32::sqrt(self)
+    }
+}
+
+impl Coord for f64 {
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
 }
 
 /// Resample a polyline to (nearly) uniform spacing `ds_m`, keeping both endpoints.

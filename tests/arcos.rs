@@ -9,10 +9,11 @@ use std::net::TcpStream;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use hfta::yard::metrics::{Ending, Metrics};
-use hfta::yard::protocol::{Decoder, Packet, Sip, cmd, id};
-use hfta::yard::sim_server::SessionEnd;
-use hfta::yard::simstat;
+use hfta::yard::arcos::protocol::{Decoder, Packet, Sip, cmd, id};
+use hfta::yard::arcos::simstat;
+use hfta::yard::record::metrics::{Ending, Metrics};
+use hfta::yard::robot::{RobotState, SimulatorTruth};
+use hfta::yard::sim::server::SessionEnd;
 
 mod common;
 use common::{ServedSim, hfta, paths_file};
@@ -193,39 +194,50 @@ fn a_vanished_client_leaves_the_robot_stopped_and_a_drive_closes_at_rest() {
 struct NoSimulator;
 
 impl hfta::yard::robot::Robot for NoSimulator {
-    fn fresh_sip(&self) -> Result<Sip, hfta::yard::YardError> {
+    fn state(&self) -> Result<RobotState, hfta::yard::error::YardError> {
         std::thread::sleep(Duration::from_millis(2));
-        Ok(Sip {
+        Ok(self.last_state().unwrap())
+    }
+    fn last_state(&self) -> Option<RobotState> {
+        Some(RobotState {
+            seq: 1,
+            at: Instant::now(),
+            wheels_mps: [0.0; 2],
+            odom: Default::default(),
             moving: false,
-            x_raw: 0,
-            y_raw: 0,
-            th_rad: 0.0,
-            left_mps: 0.0,
-            right_mps: 0.0,
-            battery_v: 13.0,
-            stall: 0,
-            flags: 1,
+            stalled: [false; 2],
+            motors_enabled: true,
+            battery_v: Some(13.0),
+            energy_j: None,
+            link_errors: 0,
         })
     }
-    fn telemetry(&self) -> hfta::yard::robot::Telemetry {
-        Default::default()
-    }
-    fn velocity(&self, _: f64, _: f64) -> Result<(), hfta::yard::YardError> {
+    fn command_velocity(&self, _: f64, _: f64) -> Result<(), hfta::yard::error::YardError> {
         Ok(())
     }
-    fn fresh_truth(&self, t: Duration) -> Result<Option<[f64; 3]>, hfta::yard::YardError> {
+    fn stop(&mut self) {}
+    fn simulator(&self) -> Option<&dyn SimulatorTruth> {
+        Some(self)
+    }
+}
+
+impl SimulatorTruth for NoSimulator {
+    fn true_pose(
+        &self,
+        t: Duration,
+    ) -> Result<Option<hfta::pose::Pose2>, hfta::yard::error::YardError> {
         std::thread::sleep(t);
         Ok(None)
     }
-    fn close(&mut self) {}
 }
 
 #[test]
 fn pose_sim_against_a_server_that_is_no_simulator_says_so_within_two_seconds() {
     use hfta::control::ControllerKind;
-    use hfta::yard::drive::{DriveConfig, Run};
+    use hfta::yard::drive::config::DriveConfig;
+    use hfta::yard::drive::run::Run;
     let dir = tempfile::tempdir().unwrap();
-    let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ControllerKind::Carrot);
+    let cfg = DriveConfig::default();
     let pts: Vec<[f64; 2]> = (0..40).map(|i| [0.5 + i as f64 * 0.09, 1.5]).collect();
     let log = dir.path().join("nosim.csv");
     let run = Run {
@@ -240,9 +252,9 @@ fn pose_sim_against_a_server_that_is_no_simulator_says_so_within_two_seconds() {
     let mut ctl = cfg.make_controller(None, None).unwrap();
     let stop = std::sync::atomic::AtomicBool::new(false);
     let t0 = Instant::now();
-    let err = hfta::yard::drive::drive(
+    let err = hfta::yard::drive::run::drive(
         &mut NoSimulator,
-        &mut hfta::yard::pose_source::SimTruth::default(),
+        &mut hfta::yard::drive::pose_source::SimTruth::default(),
         &mut *ctl,
         &run,
         &stop,
@@ -400,7 +412,7 @@ fn fake_robot(reply: fn(&Packet) -> Vec<Packet>) -> String {
 
 #[test]
 fn a_wrong_sync_reply_and_short_sips_are_named() {
-    use hfta::yard::client::Pioneer;
+    use hfta::yard::arcos::client::Pioneer;
     // Answers SYNC0 with packet 0x45.
     let addr = fake_robot(|_| vec![Packet::bare(0x45)]);
     let e = Pioneer::connect(&format!("tcp:{addr}").parse().unwrap())
@@ -414,7 +426,9 @@ fn a_wrong_sync_reply_and_short_sips_are_named() {
     // A proper handshake, then SIP-id packets of 4 bytes.
     let addr = fake_robot(|p| match (p.id, p.int_arg()) {
         (0 | 1, None) => vec![Packet::bare(p.id)],
-        (2, None) => vec![hfta::yard::protocol::sync2_reply("x", "Pioneer", "p3at-sh")],
+        (2, None) => vec![hfta::yard::arcos::protocol::sync2_reply(
+            "x", "Pioneer", "p3at-sh",
+        )],
         _ => vec![Packet {
             id: id::SIP_STOPPED,
             data: vec![1, 2, 3, 4],

@@ -7,9 +7,9 @@ use hfta::pipeline;
 use hfta::rollout::Rover;
 use hfta::rollout::backend::Backend;
 use hfta::terrain::Terrain;
-use hfta::yard::drive::DriveConfig;
-use hfta::yard::sim::SimConfig;
-use hfta::yard::validate;
+use hfta::yard::drive::config::DriveConfig;
+use hfta::yard::review::validate;
+use hfta::yard::sim::pioneer::SimConfig;
 
 #[test]
 fn drives_across_the_ranking_match_their_predictions() {
@@ -19,7 +19,7 @@ fn drives_across_the_ranking_match_their_predictions() {
     let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
     let picks = validate::span(&out.scores, 3);
     assert_eq!(picks.len(), 3);
-    let cfg = DriveConfig::for_rover(&req.rover, ControllerKind::Carrot);
+    let cfg = DriveConfig::for_rover(&req.rover, ControllerKind::Carrot, req.batch.dt).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path_of = |c: usize| out.batch.path_points(c).to_vec();
     let mut seen = 0;

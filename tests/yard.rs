@@ -11,9 +11,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use hfta::control::ControllerKind;
-use hfta::yard::drive::DriveConfig;
-use hfta::yard::metrics::Metrics;
-use hfta::yard::protocol::{Decoder, Packet, Sip};
+use hfta::yard::arcos::protocol::{Decoder, Packet, Sip};
+use hfta::yard::drive::config::DriveConfig;
+use hfta::yard::record::metrics::Metrics;
 use proptest::prelude::*;
 
 mod common;
@@ -80,23 +80,28 @@ fn drive_in_process_with(
     human: Option<Box<dyn hfta::control::human::HumanInput>>,
     log: &Path,
 ) -> Metrics {
-    use hfta::yard::drive::Run;
-    use hfta::yard::pose_source::SimTruth;
+    use hfta::yard::drive::pose_source::SimTruth;
+    use hfta::yard::drive::run::Run;
     let lib = hfta::terrain::SoilLibrary::builtin();
     let t = hfta::terrain::Terrain::load("mars-yard")
         .unwrap()
         .with_uniform_soil(lib.get(soil).unwrap().clone());
     let p = &t.path(path).unwrap().points;
-    let pts: Vec<[f64; 2]> = hfta::path::resample(p, cfg.follower.spacing_m())
+    let pts: Vec<[f64; 2]> = hfta::path::resample(p, cfg.rover.follower.spacing_m())
         .iter()
         .map(|q| [q[0] as f64, q[1] as f64])
         .collect();
-    let sim = hfta::yard::sim::SimConfig {
+    let sim = hfta::yard::sim::pioneer::SimConfig {
         start: hfta::path::start_pose(p),
         ..Default::default()
     };
-    let mut robot = hfta::yard::robot::InProcessSim::start(&t, sim).unwrap();
+    let mut robot = hfta::yard::sim::in_process::InProcessSim::start(&t, sim).unwrap();
     let stop = std::sync::atomic::AtomicBool::new(false);
+    // The network's provenance goes to the metrics beside the controller.
+    let trained_on = net
+        .as_ref()
+        .map(|n| n.trained_on.clone())
+        .unwrap_or_default();
     let mut ctl = cfg.make_controller(net, human).unwrap();
     let run = Run {
         path: &pts,
@@ -107,13 +112,16 @@ fn drive_in_process_with(
         mcap_path: None,
         predicted: None,
     };
-    let m = hfta::yard::drive::drive(
+    let m = hfta::yard::drive::run::drive_with(
         &mut robot,
         &mut SimTruth::default(),
         &mut *ctl,
         &run,
         &stop,
-        None,
+        hfta::yard::drive::run::Extras {
+            trained_on,
+            ..Default::default()
+        },
     )
     .unwrap_or_else(|e| {
         // Keep the run's log for a look (the test's folder goes with the panic).
@@ -132,7 +140,7 @@ fn drive_in_process_with(
 
 /// [`drive_in_process_with`] for the rover's own follower.
 fn drive_in_process(soil: &str, path: &str, ctl: ControllerKind, log: &Path) -> Metrics {
-    let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ctl);
+    let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ctl, 0.05).unwrap();
     drive_in_process_with(soil, soil, path, &cfg, None, None, log)
 }
 
@@ -325,7 +333,7 @@ fn garbage_in_the_stream_is_skipped_and_the_run_completes() {
     let dir = tempfile::tempdir().unwrap();
     let s = ServedSim::start(
         "curvy-ccw",
-        hfta::yard::sim::SimConfig {
+        hfta::yard::sim::pioneer::SimConfig {
             garbage_every_ms: 300,
             ..Default::default()
         },
@@ -347,7 +355,7 @@ fn no_answer_to_sync_is_a_timeout_naming_the_port() {
         drop(keep);
     });
     let t0 = Instant::now();
-    let err = hfta::yard::client::Pioneer::connect(&format!("tcp:{addr}").parse().unwrap())
+    let err = hfta::yard::arcos::client::Pioneer::connect(&format!("tcp:{addr}").parse().unwrap())
         .err()
         .expect("a silent port is an error")
         .to_string();
@@ -360,8 +368,8 @@ fn no_answer_to_sync_is_a_timeout_naming_the_port() {
 
 #[test]
 fn vel_rvel_and_seto_move_and_reset_the_simulated_robot() {
-    use hfta::yard::client::Pioneer;
-    use hfta::yard::protocol::cmd;
+    use hfta::yard::arcos::client::Pioneer;
+    use hfta::yard::arcos::protocol::cmd;
     let s = sim(&["--listen", "127.0.0.1:0", "--start", "3.0,1.5,0"]);
     let mut robot = Pioneer::connect(&format!("tcp:{}", s.addr).parse().unwrap()).unwrap();
     assert_eq!(robot.identity[1], "Pioneer");
@@ -371,10 +379,11 @@ fn vel_rvel_and_seto_move_and_reset_the_simulated_robot() {
         robot.send(&Packet::int(cmd::RVEL, 0)).unwrap();
         std::thread::sleep(Duration::from_millis(100));
     }
-    let moved = robot.telemetry().odom_m[0];
+    let state = robot.fresh_state().unwrap();
+    let moved = state.odom.x_m;
     assert!(moved > 0.1, "VEL drove the robot forward ({moved} m)");
-    let sip = robot.fresh_sip().unwrap();
-    assert!(sip.left_mps > 0.1 && sip.right_mps > 0.1, "{sip:?}");
+    let [l, r] = state.wheels_mps;
+    assert!(l > 0.1 && r > 0.1, "{state:?}");
     robot.send(&Packet::int(cmd::VEL, 0)).unwrap();
     robot.close();
 }
@@ -473,7 +482,10 @@ fn drives_curvy_cw_on_the_overhead_camera_pose() {
         c.line()
     );
     let header = std::fs::read_to_string(&log).unwrap();
-    assert_eq!(header.lines().next().unwrap(), hfta::yard::log::LOG_HEADER);
+    assert_eq!(
+        header.lines().next().unwrap(),
+        hfta::yard::record::log::LOG_HEADER
+    );
     let loc = hfta()
         .args(["locate", &format!("dir:{}", frames.display()), "--config"])
         .arg(&cfg)
@@ -522,7 +534,7 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
         .map(|(k, ctl)| {
             let log = dir.path().join(format!("train{k}.csv"));
             let kind = <ControllerKind as clap::ValueEnum>::from_str(ctl, true).unwrap();
-            let cfg = DriveConfig::for_rover(&p3at, kind);
+            let cfg = DriveConfig::for_rover(&p3at, kind, 0.05).unwrap();
             std::thread::spawn(move || {
                 drive_in_process_with("beach-sand", "sand", "curvy-cw", &cfg, None, None, &log);
                 log
@@ -553,7 +565,7 @@ fn a_network_trained_on_curvy_cw_drives_unseen_paths() {
         std::fs::read(dir.path().join("net2.json")).unwrap(),
         "seeded training is reproducible"
     );
-    let cfg = DriveConfig::for_rover(&p3at, ControllerKind::Neural);
+    let cfg = DriveConfig::for_rover(&p3at, ControllerKind::Neural, 0.05).unwrap();
     // The closed loop on a loaded host: two busy threads beside the two drives.
     let busy = Busy::threads(2);
     let nn: Vec<(PathBuf, Metrics)> = ["curvy-ccw", "circle"]
@@ -680,7 +692,7 @@ fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
     let dir = tempfile::tempdir().unwrap();
     let auto_log = dir.path().join("auto.csv");
     drive_in_process("beach-sand", "circle", ControllerKind::Adaptive, &auto_log);
-    let rows = hfta::yard::log::read(&auto_log).unwrap();
+    let rows = hfta::yard::record::log::read(&auto_log).unwrap();
     let mut script = String::from("t_s,enable,x,y\n");
     for r in &rows {
         let (t, [l, rr]) = (r.t_s, r.cmd_mps);
@@ -694,7 +706,7 @@ fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
     std::fs::write(&script_path, script).unwrap();
     let human_log = dir.path().join("human.csv");
     let input = hfta::control::human::Script::load(&script_path).unwrap();
-    let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ControllerKind::Human);
+    let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ControllerKind::Human, 0.05).unwrap();
     let m = drive_in_process_with(
         "beach-sand",
         "sand",
@@ -713,7 +725,7 @@ fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
     );
     assert!(human.lines().nth(5).unwrap().ends_with(",Human"));
     let end = m.path_points[m.path_points.len() - 1];
-    let last = hfta::yard::log::read(&human_log)
+    let last = hfta::yard::record::log::read(&human_log)
         .unwrap()
         .pop()
         .unwrap()
@@ -998,7 +1010,7 @@ fn terminal_teleoperation_shows_a_status_line_and_restores_the_terminal() {
     );
     assert!(summary.contains("wrote"), "{summary:?}");
     // The robot moved while enabled.
-    let rows = hfta::yard::log::read(&log).unwrap();
+    let rows = hfta::yard::record::log::read(&log).unwrap();
     let moved = rows.iter().map(|r| r.pose[0]).fold(f64::NAN, f64::max)
         - rows.iter().map(|r| r.pose[0]).fold(f64::NAN, f64::min);
     let dy = rows.iter().map(|r| r.pose[1]).fold(f64::NAN, f64::max)

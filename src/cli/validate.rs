@@ -7,9 +7,9 @@ use anyhow::Context;
 
 use hfta::control::ControllerKind;
 use hfta::pipeline::{self, PlanRequest};
-use hfta::yard::drive::DriveConfig;
-use hfta::yard::sim::SimConfig;
-use hfta::yard::validate;
+use hfta::yard::drive::config::DriveConfig;
+use hfta::yard::review::validate;
+use hfta::yard::sim::pioneer::SimConfig;
 
 use super::common::{MapsArgs, Point, RolloutArgs, TerrainArgs, write_json};
 
@@ -79,7 +79,7 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         picks.len()
     );
     let controller = ControllerKind::from(req.batch.law);
-    let cfg = DriveConfig::for_rover(&rover, controller);
+    let cfg = DriveConfig::for_rover(&rover, controller, req.batch.dt)?;
     let sim = SimConfig {
         command_delay_ms: a.command_delay_ms,
         sensing_delay_ms: a.sensing_delay_ms,

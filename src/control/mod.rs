@@ -5,6 +5,7 @@
 
 pub mod follower;
 pub mod human;
+pub mod key;
 pub mod neural;
 
 use serde::{Deserialize, Serialize};
@@ -83,16 +84,6 @@ pub trait Controller {
     /// The last wheel command given, m/s (the drive loop holds, then fades it, while the pose
     /// source has no fix; before the first decision the controller's starting command).
     fn last_wheels_mps(&self) -> [f64; 2];
-    /// A key pressed in the driver's-view window (only the human's keyboard uses them).
-    fn window_key(&mut self, _key: human::Key) {}
-    /// Whether a run needs a person (no time budget beyond an hour).
-    fn is_human(&self) -> bool {
-        false
-    }
-    /// The runs it learnt from (`controller,terrain,path`), for a network.
-    fn trained_on(&self) -> Vec<String> {
-        Vec::new()
-    }
 }
 
 /// The autonomous follower (carrot or adaptive carrot): the follower's body command as wheel
@@ -106,15 +97,11 @@ pub struct FollowerControl {
 }
 
 impl FollowerControl {
-    /// The carrot (`adaptive` false) or adaptive carrot for wheels `half_track_m` from the
-    /// centre, limited to `max_wheel_mps`.
-    pub fn new(adaptive: bool, half_track_m: f32, max_wheel_mps: f32) -> Self {
+    /// The follower under `law` for wheels `half_track_m` from the centre, limited to
+    /// `max_wheel_mps`.
+    pub fn new(law: follower::Law, half_track_m: f32, max_wheel_mps: f32) -> Self {
         Self {
-            kind: if adaptive {
-                ControllerKind::Adaptive
-            } else {
-                ControllerKind::Carrot
-            },
+            kind: ControllerKind::from(law),
             half_track_m,
             max_wheel_mps,
             last: [0.0; 2],

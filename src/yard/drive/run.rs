@@ -7,168 +7,18 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use serde::{Deserialize, Serialize};
-
-use super::YardError;
-use super::cycle::{CycleState, Pacer};
-use super::log::{LOG_HEADER, LogRow};
-use super::metrics::{Ending, Metrics};
-use super::pose_source::PoseSource;
-use super::robot::Robot;
-use crate::control::follower::{FollowerConfig, Gains};
+use crate::control::key::{Key, KeySink};
 use crate::control::{Controller, ControllerKind};
 use crate::pose::Pose2;
-use crate::rollout::Rover;
-
-/// What a view of the run shows each cycle (the driver's view, thesis Figure 7).
-#[derive(Clone, Copy, Debug)]
-pub struct ViewFrame<'a> {
-    /// The world-frame picture's content.
-    pub state: crate::viz::driver_view::ViewState<'a>,
-    /// Run time, s.
-    pub t_s: f64,
-    /// Control-loop update rate, Hz.
-    pub rate_hz: f64,
-    /// Controller.
-    pub controller: ControllerKind,
-    /// Driving enabled (the human's trigger; always true for the autonomous controllers).
-    pub enabled: bool,
-    /// The wheel speeds commanded this cycle (left, right), m/s.
-    pub wheels_cmd_mps: [f64; 2],
-    /// The robot's speed from its wheel speeds, m/s.
-    pub speed_mps: f64,
-}
-
-impl ViewFrame<'_> {
-    /// Straight-line distance from the pose to the path's last point, m.
-    pub fn to_goal_m(&self) -> Option<f64> {
-        let (p, g) = (self.state.pose?, self.state.path.last()?);
-        Some((g[0] - p[0]).hypot(g[1] - p[1]))
-    }
-}
-
-/// Something that shows the run as it goes (a window) and may hand back the keys pressed in it.
-pub trait Viewer {
-    /// Show one cycle; returns the teleoperation keys pressed since the last call.
-    fn show(&mut self, frame: &ViewFrame) -> Vec<crate::control::human::Key>;
-}
-
-/// Loop and controller settings: the rover's follower (the one its rollouts ran), its wheel
-/// geometry and limits, and the slip window.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct DriveConfig {
-    /// Controller.
-    pub controller: ControllerKind,
-    /// The follower: carrot laws, speed schedule, goal tolerance and the loop rate.
-    pub follower: FollowerConfig,
-    /// Slip window, s (thesis: about 0.5 s).
-    pub slip_dt_s: f64,
-    /// Half the distance between the left and right wheels, m.
-    pub half_track_m: f32,
-    /// Wheel speed limit, m/s.
-    pub max_wheel_mps: f32,
-    /// Yaw-rate command limit, rad/s.
-    pub max_yaw_rate_rps: f32,
-}
-
-impl DriveConfig {
-    /// The settings of `rover` driven by `controller`.
-    pub fn for_rover(rover: &Rover, controller: ControllerKind) -> Self {
-        Self {
-            controller,
-            follower: rover.follower.clone(),
-            slip_dt_s: 0.5,
-            half_track_m: rover.half_track_m(),
-            max_wheel_mps: rover.max_speed_mps,
-            max_yaw_rate_rps: rover.max_yaw_rate_dps.to_radians(),
-        }
-    }
-
-    /// Loop rate, Hz.
-    pub fn rate_hz(&self) -> f64 {
-        self.follower.rate_hz as f64
-    }
-
-    /// The controller these settings name: the follower for the carrot laws, `net` for the
-    /// neural controller, `human` for a person; an error when the one it needs is missing.
-    pub fn make_controller(
-        &self,
-        net: Option<crate::control::neural::Net>,
-        human: Option<Box<dyn crate::control::human::HumanInput>>,
-    ) -> Result<Box<dyn Controller>, DriveError> {
-        use crate::control::{FollowerControl, human::HumanControl, neural::NeuralControl};
-        let lim = self.max_wheel_mps;
-        Ok(match (self.controller, net, human) {
-            (ControllerKind::Carrot | ControllerKind::Adaptive, _, _) => {
-                Box::new(FollowerControl::new(
-                    self.controller == ControllerKind::Adaptive,
-                    self.half_track_m,
-                    lim,
-                ))
-            }
-            (ControllerKind::Neural, Some(n), _) => Box::new(NeuralControl::new(
-                n,
-                self.follower.cruise_speed_mps as f64,
-                lim as f64,
-            )),
-            (ControllerKind::Human, _, Some(h)) => Box::new(HumanControl::new(h, lim as f64)),
-            (ControllerKind::Neural, None, _) => {
-                return Err(DriveError::Setup(
-                    "the neural controller needs a network (train one with `hfta train`)".into(),
-                ));
-            }
-            (ControllerKind::Human, _, None) => {
-                return Err(DriveError::Setup(
-                    "the human controller needs an input device".into(),
-                ));
-            }
-        })
-    }
-
-    /// The follower's constants for a path resampled at the follower's spacing.
-    pub fn gains(&self) -> Gains {
-        Gains::new(
-            &self.follower,
-            self.controller.law().unwrap_or_default(),
-            self.max_yaw_rate_rps,
-            self.follower.spacing_m(),
-        )
-    }
-}
-
-impl Default for DriveConfig {
-    fn default() -> Self {
-        Self::for_rover(&Rover::p3at(), ControllerKind::Carrot)
-    }
-}
-
-/// Why a drive ended early.
-#[derive(Debug, thiserror::Error)]
-pub enum DriveError {
-    /// The link failed.
-    #[error(transparent)]
-    Yard(#[from] YardError),
-    /// Ctrl-C.
-    #[error("interrupted; robot stopped")]
-    Interrupted,
-    /// Too slow.
-    #[error("did not reach the last waypoint within {0:.0} s; robot stopped")]
-    Timeout(f64),
-    /// The run was asked for something it cannot do.
-    #[error("{0}")]
-    Setup(String),
-    /// Log output failed.
-    #[error("{path}: cannot write the log: {source}")]
-    Log {
-        /// Log path.
-        path: String,
-        /// Underlying error.
-        source: std::io::Error,
-    },
-    /// The MCAP copy of the log failed.
-    #[error(transparent)]
-    Mcap(#[from] super::mcap_log::McapError),
-}
+use crate::yard::drive::config::DriveConfig;
+use crate::yard::drive::cycle::{CycleState, Pacer};
+use crate::yard::drive::error::DriveError;
+use crate::yard::drive::pose_source::{CameraReport, PoseSource};
+use crate::yard::drive::viewer::{ViewFrame, Viewer};
+use crate::yard::error::YardError;
+use crate::yard::record::log::{LOG_HEADER, LogRow};
+use crate::yard::record::metrics::{Ending, Metrics};
+use crate::yard::robot::Robot;
 
 /// One run: the path (yard frame, evenly spaced at the follower's spacing, as the rollouts
 /// resample a candidate), its labels, the settings and where the log goes.
@@ -182,14 +32,31 @@ pub struct Run<'a> {
     pub terrain_label: &'a str,
     /// Loop and follower settings.
     pub cfg: &'a DriveConfig,
-    /// The drive log (CSV, [`super::log`]); the metrics JSON goes beside it (`run.csv` ->
+    /// The drive log (CSV, [`crate::yard::record::log`]); the metrics JSON goes beside it (`run.csv` ->
     /// `run.json`).
     pub log_path: &'a Path,
     /// Also log the run as MCAP here (poses, commands, slip, carrot, fixes; see
-    /// [`super::mcap_log`]).
+    /// [`crate::yard::record::mcap_log`]).
     pub mcap_path: Option<&'a Path>,
     /// What the plan's rollouts predicted for this path, stored with the metrics.
     pub predicted: Option<crate::plan_file::Prediction>,
+}
+
+/// What only some drives have beside the robot, the pose source and the controller, handed
+/// to the drive by whoever built those parts (the CLI knows which it built).
+#[derive(Default)]
+pub struct Extras<'a> {
+    /// What shows the run as it goes (the driver's view window, the status line).
+    pub viewer: Option<&'a mut dyn Viewer>,
+    /// Where the view's keys go: the human's keyboard
+    /// ([`crate::control::human::Keyboard::window_keys`]). The Quit key ends any run.
+    pub keys: Option<KeySink>,
+    /// How the camera pose source did, for the metrics
+    /// ([`crate::yard::drive::camera::CameraPose::report`]).
+    pub camera: Option<Box<dyn CameraReport + 'a>>,
+    /// The runs the neural controller's network learnt from (its model file's `trained_on`),
+    /// for the metrics.
+    pub trained_on: Vec<String>,
 }
 
 /// What a cycle told the loop.
@@ -203,11 +70,11 @@ struct Loop<'a> {
     robot: &'a mut dyn Robot,
     pose_src: &'a mut dyn PoseSource,
     ctl: &'a mut dyn Controller,
-    viewer: Option<&'a mut dyn Viewer>,
+    extras: Extras<'a>,
     run: &'a Run<'a>,
     st: CycleState,
     log: std::io::BufWriter<std::fs::File>,
-    mcap: Option<super::mcap_log::McapLog>,
+    mcap: Option<crate::yard::record::mcap_log::McapLog>,
     enabled: bool,
 }
 
@@ -220,11 +87,11 @@ impl Loop<'_> {
     }
 
     /// Command side wheel speeds as the body velocity they make (VEL and RVEL, see
-    /// [`crate::yard::client::Pioneer::velocity`]).
+    /// [`crate::yard::arcos::client::Pioneer::velocity`] over ARCOS).
     fn send_wheels(&self, w: [f64; 2]) -> Result<(), YardError> {
-        let half = self.run.cfg.half_track_m as f64;
+        let half = self.run.cfg.rover.half_track_m() as f64;
         self.robot
-            .velocity(0.5 * (w[0] + w[1]), (w[1] - w[0]) / (2.0 * half))
+            .command_velocity(0.5 * (w[0] + w[1]), (w[1] - w[0]) / (2.0 * half))
     }
 
     /// Show one cycle in the view, if there is one, handing its keys to the controller; true
@@ -237,7 +104,7 @@ impl Loop<'_> {
         carrot_r_m: f64,
         wheels_mps: [f64; 2],
     ) -> bool {
-        let Some(v) = self.viewer.as_deref_mut() else {
+        let Some(v) = self.extras.viewer.as_deref_mut() else {
             return false;
         };
         let frame = ViewFrame {
@@ -256,15 +123,17 @@ impl Loop<'_> {
             speed_mps: 0.5 * (wheels_mps[0] + wheels_mps[1]),
         };
         let keys = v.show(&frame);
-        let quit = keys.contains(&crate::control::human::Key::Quit);
-        keys.into_iter().for_each(|k| self.ctl.window_key(k));
+        let quit = keys.contains(&Key::Quit);
+        if let Some(sink) = &self.extras.keys {
+            keys.into_iter().for_each(|k| sink.press(k));
+        }
         quit
     }
 
     /// One cycle at run time `t`: status, pose, controller, command, log, view.
     fn cycle(&mut self, t: f64) -> Result<Flow, DriveError> {
         let rate_hz = self.run.cfg.rate_hz();
-        let sip = self.robot.fresh_sip()?;
+        let state = self.robot.state()?;
         let Some(pose) = self.pose_src.pose(&*self.robot)? else {
             // No reliable fix: hold the last command for one cycle, then slow down by half each
             // cycle, and stand still after a second without a fix; never steer on a bad fix.
@@ -276,7 +145,7 @@ impl Loop<'_> {
             if let Some(m) = &mut self.mcap {
                 m.no_fix(t)?;
             }
-            let w = [sip.left_mps, sip.right_mps];
+            let w = state.wheels_mps;
             return Ok(if self.show(t, rate_hz, None, r, w) {
                 Flow::Done
             } else {
@@ -285,7 +154,7 @@ impl Loop<'_> {
         };
         // The follower, as the rollouts ran it: carrot (eq. 5) or adaptive carrot (eq. 6)
         // with the measured speed, the speed schedule and the stop rule; then the controller.
-        let s = self.st.sense(t, [sip.left_mps, sip.right_mps], pose);
+        let s = self.st.sense(t, state.wheels_mps, pose);
         let d = self.ctl.decide(&s.observation());
         self.enabled = d.enabled;
         self.send_wheels(d.wheels_mps)?;
@@ -296,7 +165,7 @@ impl Loop<'_> {
             v_cmd_mps: tr.v_cmd_mps,
             w_cmd_rps: tr.w_cmd_rps,
             cmd_mps: d.wheels_mps,
-            wheels_mps: [sip.left_mps, sip.right_mps],
+            wheels_mps: state.wheels_mps,
             slip_m: s.slip_m,
             slip_mag_m: s.slip_mag_m,
             slip_yaw_rad: s.slip_yaw_rad,
@@ -315,7 +184,7 @@ impl Loop<'_> {
         }
         self.st.logged(t, pose);
         let shown_rate = if s.dt_s > 0.0 { 1.0 / s.dt_s } else { rate_hz };
-        let w = [sip.left_mps, sip.right_mps];
+        let w = state.wheels_mps;
         let quit = self.show(t, shown_rate, Some(pose), tr.carrot_r_m, w) | d.quit;
         Ok(if tr.arrived || quit {
             Flow::Done
@@ -339,6 +208,23 @@ pub fn drive<'a>(
     interrupted: &AtomicBool,
     viewer: Option<&'a mut dyn Viewer>,
 ) -> Result<Metrics, DriveError> {
+    let extras = Extras {
+        viewer,
+        ..Extras::default()
+    };
+    drive_with(robot, pose_src, ctl, run, interrupted, extras)
+}
+
+/// [`drive`] with what only some drives have: a view, where its keys go, the camera's report,
+/// the network's provenance.
+pub fn drive_with<'a>(
+    robot: &'a mut dyn Robot,
+    pose_src: &'a mut dyn PoseSource,
+    ctl: &'a mut dyn Controller,
+    run: &'a Run<'a>,
+    interrupted: &AtomicBool,
+    extras: Extras<'a>,
+) -> Result<Metrics, DriveError> {
     let cfg = run.cfg;
     if run.path.len() < 2 {
         return Err(DriveError::Setup(
@@ -360,13 +246,10 @@ pub fn drive<'a>(
     writeln!(log, "{LOG_HEADER}")
         .and_then(|_| log.flush())
         .map_err(log_err)?;
-    let budget = if ctl.is_human() {
-        3600.0
-    } else {
-        6.0 * path_length_m(run.path) / cfg.follower.cruise_speed_mps as f64 + 20.0
-    };
+    let human = ctl.kind() == ControllerKind::Human;
+    let budget = cfg.time_budget_s(crate::path::length(run.path));
     let mcap = match run.mcap_path {
-        Some(p) => Some(super::mcap_log::McapLog::create(
+        Some(p) => Some(crate::yard::record::mcap_log::McapLog::create(
             p,
             run.path_name,
             run.path,
@@ -375,12 +258,12 @@ pub fn drive<'a>(
         None => None,
     };
     let mut lp = Loop {
-        enabled: !ctl.is_human(),
+        enabled: !human,
         mcap,
         robot,
         pose_src,
         ctl,
-        viewer,
+        extras,
         run,
         st: CycleState::new(cfg.gains(), run.path, cfg.slip_dt_s),
         log,
@@ -401,10 +284,13 @@ pub fn drive<'a>(
         }
     };
     // A simulator reports the energy its plant spent (a real robot does not answer).
-    if result.is_ok() && lp.robot.telemetry().plant_energy_j.is_none() {
-        let _ = lp.robot.fresh_truth(Duration::from_millis(200));
+    if result.is_ok()
+        && lp.robot.last_state().is_none_or(|s| s.energy_j.is_none())
+        && let Some(sim) = lp.robot.simulator()
+    {
+        let _ = sim.true_pose(Duration::from_millis(200));
     }
-    lp.robot.close();
+    lp.robot.stop();
     let result = result.and(lp.log.flush().map_err(log_err));
     let result = match lp.mcap.take() {
         Some(m) => result.and(m.finish().map_err(DriveError::from)),
@@ -420,19 +306,13 @@ pub fn drive<'a>(
 }
 
 /// Length of a polyline, m.
-fn path_length_m(path: &[[f64; 2]]) -> f64 {
-    path.windows(2)
-        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
-        .sum()
-}
-
 impl Loop<'_> {
     /// The run's metrics (thesis 6.2), with how it ended.
     fn metrics(&self, result: &Result<(), DriveError>) -> Metrics {
         let run = self.run;
-        let length = path_length_m(run.path);
+        let length = crate::path::length(run.path);
         let time = self.st.last_fix_s();
-        let tel = self.robot.telemetry();
+        let last = self.robot.last_state();
         let ended = match result {
             Ok(()) if self.st.reached => Ending::Reached,
             Ok(()) => Ending::Quit,
@@ -460,11 +340,11 @@ impl Loop<'_> {
             sigma_avg: self.st.window.total_m / time.max(1e-6),
             cycles: self.st.cycles,
             reached: self.st.reached,
-            link_errors: tel.stats.checksum_errors + tel.stats.skipped_bytes,
+            link_errors: last.map_or(0, |s| s.link_errors),
             path_points: run.path.to_vec(),
-            trained_on: self.ctl.trained_on(),
-            camera: self.pose_src.camera_stats(),
-            energy_j: tel.plant_energy_j,
+            trained_on: self.extras.trained_on.clone(),
+            camera: self.extras.camera.as_ref().map(|c| c.camera_stats()),
+            energy_j: last.and_then(|s| s.energy_j),
             predicted: run.predicted,
             ended: Some(ended),
             why: result.as_ref().err().map(|e| e.to_string()),
