@@ -1,42 +1,37 @@
 //! `hfta validate` in-process: a small plan on the yard, three candidates across its ranking
-//! driven on the simulated Pioneer (real time, with its delays) through the library, each
-//! drive set beside its prediction.
+//! driven on the simulated Pioneer (real time, with its delays) through the library function
+//! the command calls, each drive set beside its prediction.
 
-use hfta::control::ControllerKind;
-use hfta::pipeline;
+use hfta::pipeline::PlanRequest;
 use hfta::rollout::Rover;
 use hfta::rollout::backend::Backend;
 use hfta::terrain::Terrain;
-use hfta::yard::drive::config::DriveConfig;
-use hfta::yard::review::validate;
-use hfta::yard::sim::pioneer::SimConfig;
+use hfta::yard::review::validate::{self, Progress, ValidateRequest};
 
 #[test]
 fn drives_across_the_ranking_match_their_predictions() {
     let t = Terrain::load("mars-yard").unwrap();
-    let mut req = hfta::bench::hfta512_request(12);
-    (req.start, req.goal, req.rover) = ([0.5, 1.5], [3.0, 1.2], Rover::p3at());
-    let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
-    let picks = validate::span(&out.scores, 3);
-    assert_eq!(picks.len(), 3);
-    let cfg = DriveConfig::for_rover(&req.rover, ControllerKind::Carrot, req.batch.dt).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let path_of = |c: usize| out.batch.path_points(c).to_vec();
-    let mut seen = 0;
-    let sim = SimConfig::default();
-    let validation = validate::Validation {
+    let req = ValidateRequest {
         terrain: &t,
-        sim: &sim,
-        cfg: &cfg,
-        weights: req.weights,
-        refs: hfta::rollout::cost::references(&out.results),
+        plan: PlanRequest::new([0.5, 1.5], [3.0, 1.2])
+            .candidates(12)
+            .rover(Rover::p3at()),
+        drive: 3,
+        sim: Default::default(),
         log_dir: dir.path(),
     };
-    let rows = validation.run(&out.scores, &picks, &path_of, &mut |done, n, _| {
-        assert_eq!(n, 3);
-        seen = done;
-    });
+    let mut seen = 0;
+    let report = validate::validate(&req, &mut Backend::Cpu, &mut |p| {
+        if let Progress::Driven { done, total, .. } = p {
+            assert_eq!(total, 3);
+            seen = done;
+        }
+    })
+    .unwrap();
     assert_eq!(seen, 3);
+    assert_eq!((report.planned, report.rows.len()), (12, 3));
+    let rows = report.rows;
     print!("{}", validate::table(&rows));
     for r in &rows {
         let m = r

@@ -44,6 +44,29 @@ impl FromStr for Point {
     }
 }
 
+/// A pose given as `X,Y,DEG`: metres and a heading in degrees (`--start`, `--yard-offset`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseArg(pub hfta::pose::Pose2);
+
+impl FromStr for PoseArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let v: Vec<f64> = s
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| format!("expected X,Y,DEG (three numbers), got `{s}`"))?;
+        match v[..] {
+            [x, y, deg] if v.iter().all(|x| x.is_finite()) => Ok(Self(hfta::pose::Pose2 {
+                x_m: x,
+                y_m: y,
+                yaw_rad: deg.to_radians(),
+            })),
+            _ => Err(format!("expected X,Y,DEG (three finite numbers), got `{s}`")),
+        }
+    }
+}
+
 /// `X0,Y0,X1,Y1`: four finite numbers.
 pub fn window(s: &str) -> Result<[f64; 4], String> {
     let v: Vec<f64> = s

@@ -57,7 +57,7 @@ pub struct DriveArgs {
     label: String,
     /// Yard frame from the plan frame: `DX,DY,DEG` (default identity).
     #[arg(long, allow_hyphen_values = true)]
-    yard_offset: Option<String>,
+    yard_offset: Option<super::common::PoseArg>,
     /// Loop rate, Hz (default: the rover follower's `rate_hz`).
     #[arg(long, value_parser = super::numbers::within::<f32>(0.5, 100.0))]
     rate_hz: Option<f32>,
@@ -243,25 +243,7 @@ fn chosen_path(
         (None, None) => anyhow::bail!("give --plan FILE or --path FILE[:NAME]"),
     };
     anyhow::ensure!(points.len() >= 2, "path `{name}` has fewer than two points");
-    let offset = match &a.yard_offset {
-        Some(o) => {
-            let v: Vec<f64> = o
-                .split(',')
-                .map(|x| x.trim().parse::<f64>())
-                .collect::<Result<_, _>>()
-                .map_err(|_| anyhow::anyhow!("--yard-offset: expected DX,DY,DEG, got `{o}`"))?;
-            anyhow::ensure!(
-                v.len() == 3 && v.iter().all(|x| x.is_finite()),
-                "--yard-offset: expected DX,DY,DEG, got `{o}`"
-            );
-            Pose2 {
-                x_m: v[0],
-                y_m: v[1],
-                yaw_rad: v[2].to_radians(),
-            }
-        }
-        None => Pose2::default(),
-    };
+    let offset = a.yard_offset.map_or(Pose2::default(), |o| o.0);
     let pts = points
         .iter()
         .map(|q| offset.apply([q[0] as f64, q[1] as f64]))

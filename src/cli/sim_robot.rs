@@ -42,7 +42,7 @@ pub struct SimArgs {
     at_plan: Option<PathBuf>,
     /// Start pose `X,Y,DEG` (overrides --at-path and --at-plan).
     #[arg(long, allow_hyphen_values = true)]
-    start: Option<String>,
+    start: Option<super::common::PoseArg>,
     /// Command latency, ms (the thesis measured 130-230 ms end to end).
     #[arg(long, value_parser = super::numbers::millis(10_000), default_value_t = 100)]
     command_delay_ms: u64,
@@ -158,15 +158,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     let plan = a.at_plan.as_deref().map(PlanFile::read).transpose()?;
     let face = hfta::path::start_pose;
     let start = match (&a.start, &a.at_path) {
-        (Some(s), _) => {
-            let v: Vec<f32> = s
-                .split(',')
-                .map(|x| x.trim().parse::<f32>())
-                .collect::<Result<_, _>>()
-                .map_err(|_| anyhow::anyhow!("--start: expected X,Y,DEG, got `{s}`"))?;
-            anyhow::ensure!(v.len() == 3, "--start: expected X,Y,DEG, got `{s}`");
-            [v[0], v[1], v[2].to_radians()]
-        }
+        (Some(s), _) => [s.0.x_m as f32, s.0.y_m as f32, s.0.yaw_rad as f32],
         (None, Some(name)) => {
             let p = t
                 .path(name)

@@ -3,12 +3,9 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
 
-use hfta::control::ControllerKind;
-use hfta::pipeline::{self, PlanRequest};
-use hfta::yard::drive::config::DriveConfig;
-use hfta::yard::review::validate;
+use hfta::pipeline::PlanRequest;
+use hfta::yard::review::validate::{self, Progress, ValidateRequest};
 use hfta::yard::sim::pioneer::SimConfig;
 
 use super::common::{MapsArgs, Point, RolloutArgs, TerrainArgs, write_json};
@@ -50,101 +47,56 @@ pub struct ValidateArgs {
 
 pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
     let t = a.terrain.open(a.rollout.soil.as_deref(), Some(a.maps.footprint_m))?;
-    let rover = a.rollout.rover_or("p3at")?;
-    anyhow::ensure!(
-        rover.steering == hfta::rollout::Steering::Skid,
-        "--rover: the simulated robot is a skid-steered Pioneer; `{}` steers every wheel (give p3at or a TOML with base = \"p3at\")",
-        rover.name
-    );
     let maps = a.maps.options();
-    let req = PlanRequest::new(a.start.m(), a.goal.m())
-        .candidates(a.candidates.max(2))
-        .seed(a.seed)
-        .batch(a.rollout.spec())
-        .rover(rover.clone())
-        .weights(a.rollout.weights())
-        .rank_by(a.rollout.rank_by)
-        .triage(maps.triage)
-        .goodness(maps.goodness);
-    anyhow::ensure!(
-        req.batch.soil_samples == 1,
-        "--soil-samples: validation drives the nominal soil; expected 1"
-    );
-    let mut backend = a.rollout.backend()?;
-    let out = pipeline::plan(&t, &req, &mut backend, &mut |_, _, _| {}).context("planning")?;
-    let picks = validate::span(&out.scores, a.drive);
-    anyhow::ensure!(
-        picks.len() >= 2,
-        "only {} candidate(s) succeeded in the rollouts; nothing to compare",
-        picks.len()
-    );
-    let controller = ControllerKind::from(req.batch.law);
-    let cfg = DriveConfig::for_rover(&rover, controller, req.batch.dt)?;
-    let sim = SimConfig {
-        command_delay_ms: a.command_delay_ms,
-        sensing_delay_ms: a.sensing_delay_ms,
-        dt: req.batch.dt,
-        rover: rover.clone(),
-        ..Default::default()
-    };
-    std::fs::create_dir_all(&a.out_dir)
-        .with_context(|| format!("{}: cannot create", a.out_dir.display()))?;
-    let total_s: f32 = picks.iter().map(|&i| out.scores[i].time_s).sum();
-    eprintln!(
-        "planned {} candidates on {} ({}); driving {} of them on the simulated {} in real time (about {:.0} s)",
-        out.scores.len(),
-        t.name,
-        out.backend,
-        picks.len(),
-        rover.name,
-        total_s
-    );
-    let path_of = |c: usize| out.batch.path_points(c).to_vec();
-    let validation = validate::Validation {
+    let req = ValidateRequest {
         terrain: &t,
-        sim: &sim,
-        cfg: &cfg,
-        weights: req.weights,
-        refs: hfta::rollout::cost::references(&out.results),
+        plan: PlanRequest::new(a.start.m(), a.goal.m())
+            .candidates(a.candidates.max(2))
+            .seed(a.seed)
+            .batch(a.rollout.spec())
+            .rover(a.rollout.rover_or("p3at")?)
+            .weights(a.rollout.weights())
+            .rank_by(a.rollout.rank_by)
+            .triage(maps.triage)
+            .goodness(maps.goodness),
+        drive: a.drive,
+        sim: SimConfig {
+            command_delay_ms: a.command_delay_ms,
+            sensing_delay_ms: a.sensing_delay_ms,
+            ..Default::default()
+        },
         log_dir: &a.out_dir,
     };
-    let rows = validation.run(&out.scores, &picks, &path_of, &mut |done, n, v| {
-        let how = match (&v.executed, &v.error) {
-            (Some(m), _) => format!("{:.1} s", m.time_s),
-            (None, Some(e)) => format!("failed: {e}"),
-            (None, None) => "failed".into(),
-        };
-        eprintln!("  [{done}/{n}] rank {} {}: {how}", v.rank, v.name);
-    });
+    let mut backend = a.rollout.backend()?;
+    let report = validate::validate(&req, &mut backend, &mut |p| match p {
+        Progress::Planned { out, picks, drive_s } => eprintln!(
+            "planned {} candidates on {} ({}); driving {picks} of them on the simulated {} in \
+             real time (about {drive_s:.0} s)",
+            out.scores.len(),
+            t.name,
+            out.backend,
+            req.plan.rover.name,
+        ),
+        Progress::Driven { done, total, row } => {
+            let how = match (&row.executed, &row.error) {
+                (Some(m), _) => format!("{:.1} s", m.time_s),
+                (None, Some(e)) => format!("failed: {e}"),
+                (None, None) => "failed".into(),
+            };
+            eprintln!("  [{done}/{total}] rank {} {}: {how}", row.rank, row.name);
+        }
+    })?;
     println!(
-        "predicted/executed per candidate ({controller:?}, {}):",
-        rover.name
+        "predicted/executed per candidate ({:?}, {}):",
+        report.controller, report.rover
     );
-    print!("{}", validate::table(&rows));
-    let rho = validate::cost_correlation(&rows);
-    match rho {
+    print!("{}", validate::table(&report.rows));
+    match report.spearman_cost {
         Some(r) => println!("Spearman rank correlation of predicted vs executed HFTA cost: {r:.3}"),
         None => println!("Spearman rank correlation: undefined (a constant cost)"),
     }
-    #[derive(serde::Serialize)]
-    struct Out<'a> {
-        terrain: &'a str,
-        rover: &'a str,
-        controller: ControllerKind,
-        spearman_cost: Option<f64>,
-        rows: &'a [validate::Validated],
-    }
     let json = a.out_dir.join("validate.json");
-    write_json(
-        &json,
-        &Out {
-            terrain: &t.name,
-            rover: &rover.name,
-            controller,
-            spearman_cost: rho,
-            rows: &rows,
-        },
-    )?;
+    write_json(&json, &report)?;
     println!("wrote {} (and a drive log per candidate)", json.display());
     Ok(())
 }

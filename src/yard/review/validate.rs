@@ -10,8 +10,13 @@ use std::time::Duration;
 
 use serde::Serialize;
 
+use crate::control::ControllerKind;
+use crate::control::follower::SettingError;
+use crate::pipeline::{self, PipelineError, PlanOutcome, PlanRequest};
 use crate::plan_file::Prediction;
-use crate::rollout::cost::{CostWeights, FAIL_COST, Score, hfta_cost};
+use crate::rollout::backend::Backend;
+use crate::rollout::cost::{self, CostWeights, FAIL_COST, Score, hfta_cost};
+use crate::rollout::Steering;
 use crate::terrain::Terrain;
 use crate::yard::arcos::client::Pioneer;
 use crate::yard::drive::config::DriveConfig;
@@ -179,6 +184,151 @@ impl Validation<'_> {
         }
         out
     }
+}
+
+/// What `hfta validate` asks: plan `plan` on `terrain`, then drive `drive` candidates that
+/// span its ranking on the simulated Pioneer (`sim`'s delays; its rover and step are the
+/// plan's), logging each drive into `log_dir`.
+pub struct ValidateRequest<'a> {
+    /// The terrain planned on and driven.
+    pub terrain: &'a Terrain,
+    /// The plan (its rover must be skid-steered, one soil sample).
+    pub plan: PlanRequest,
+    /// Candidates to drive (2 or more).
+    pub drive: usize,
+    /// The simulated robot's delays and watchdog.
+    pub sim: SimConfig,
+    /// Folder for the drive logs.
+    pub log_dir: &'a Path,
+}
+
+/// Why a validation could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum ValidateError {
+    /// The simulated robot is a skid-steered Pioneer.
+    #[error(
+        "--rover: the simulated robot is a skid-steered Pioneer; `{0}` steers every wheel (give p3at or a TOML with base = \"p3at\")"
+    )]
+    NotSkidSteered(String),
+    /// Validation drives the nominal soil.
+    #[error("--soil-samples: validation drives the nominal soil; expected 1, got {0}")]
+    SoilSamples(usize),
+    /// Planning failed.
+    #[error("planning: {0}")]
+    Plan(#[from] PipelineError),
+    /// The follower's settings.
+    #[error(transparent)]
+    Setting(#[from] SettingError),
+    /// Too few candidates reached the goal in the rollouts.
+    #[error("only {0} candidate(s) succeeded in the rollouts; nothing to compare")]
+    TooFew(usize),
+    /// The log folder.
+    #[error("{path}: cannot create: {source}")]
+    LogDir {
+        /// The folder.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+}
+
+/// A validation's outcome (`validate.json`).
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    /// Terrain name.
+    pub terrain: String,
+    /// Rover name.
+    pub rover: String,
+    /// The controller driven (the plan's law).
+    pub controller: ControllerKind,
+    /// Candidates planned.
+    pub planned: usize,
+    /// Backend that ran the rollouts.
+    pub backend: String,
+    /// Spearman's rank correlation of predicted and executed cost.
+    pub spearman_cost: Option<f64>,
+    /// A row per candidate driven, by rank.
+    pub rows: Vec<Validated>,
+}
+
+/// What a validation tells its caller as it goes.
+pub enum Progress<'a> {
+    /// The plan is ranked; `picks` of its candidates will be driven, in about `drive_s`.
+    Planned {
+        /// The plan.
+        out: &'a PlanOutcome,
+        /// Candidates to drive.
+        picks: usize,
+        /// Their predicted time together, s.
+        drive_s: f32,
+    },
+    /// The `done`-th of `total` drives ended.
+    Driven {
+        /// Drives done.
+        done: usize,
+        /// Drives in all.
+        total: usize,
+        /// Its row.
+        row: &'a Validated,
+    },
+}
+
+/// Plan `req`, drive the candidates that span its ranking and compare; `progress` hears of the
+/// plan and of each drive.
+pub fn validate(
+    req: &ValidateRequest,
+    backend: &mut Backend,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Report, ValidateError> {
+    let rover = &req.plan.rover;
+    if rover.steering != Steering::Skid {
+        return Err(ValidateError::NotSkidSteered(rover.name.clone()));
+    }
+    if req.plan.batch.soil_samples != 1 {
+        return Err(ValidateError::SoilSamples(req.plan.batch.soil_samples));
+    }
+    let controller = ControllerKind::from(req.plan.batch.law);
+    let cfg = DriveConfig::for_rover(rover, controller, req.plan.batch.dt)?;
+    let out = pipeline::plan(req.terrain, &req.plan, backend, &mut |_, _, _| {})?;
+    let picks = span(&out.scores, req.drive);
+    if picks.len() < 2 {
+        return Err(ValidateError::TooFew(picks.len()));
+    }
+    std::fs::create_dir_all(req.log_dir).map_err(|source| ValidateError::LogDir {
+        path: req.log_dir.display().to_string(),
+        source,
+    })?;
+    progress(Progress::Planned {
+        out: &out,
+        picks: picks.len(),
+        drive_s: picks.iter().map(|&i| out.scores[i].time_s).sum(),
+    });
+    let sim = SimConfig {
+        dt: req.plan.batch.dt,
+        rover: rover.clone(),
+        ..req.sim.clone()
+    };
+    let validation = Validation {
+        terrain: req.terrain,
+        sim: &sim,
+        cfg: &cfg,
+        weights: req.plan.weights,
+        refs: cost::references(&out.results),
+        log_dir: req.log_dir,
+    };
+    let path_of = |c: usize| out.batch.path_points(c).to_vec();
+    let rows = validation.run(&out.scores, &picks, &path_of, &mut |done, total, row| {
+        progress(Progress::Driven { done, total, row })
+    });
+    Ok(Report {
+        terrain: req.terrain.name.clone(),
+        rover: rover.name.clone(),
+        controller,
+        planned: out.scores.len(),
+        backend: out.backend.clone(),
+        spearman_cost: cost_correlation(&rows),
+        rows,
+    })
 }
 
 /// Spearman's rank correlation of predicted and executed HFTA cost over `rows`.
