@@ -233,7 +233,6 @@ impl SimulatorTruth for NoSimulator {
 
 #[test]
 fn pose_sim_against_a_server_that_is_no_simulator_says_so_within_two_seconds() {
-    use hfta::control::ControllerKind;
     use hfta::yard::drive::config::DriveConfig;
     use hfta::yard::drive::run::Run;
     let dir = tempfile::tempdir().unwrap();

@@ -76,11 +76,20 @@ macro_rules! check {
         let (size, fields) = layout($m, $wgsl);
         assert_eq!(size as usize, size_of::<$ty>(), "size of {}", $wgsl);
         let rust: Vec<(&str, usize)> = vec![$((stringify!($f), offset_of!($ty, $f))),*];
-        for (name, off) in rust {
+        for &(name, off) in &rust {
             let w = fields.iter().find(|(n, _)| n == name).unwrap_or_else(|| panic!("{}.{} missing in WGSL", $wgsl, name));
             assert_eq!(w.1 as usize, off, "offset of {}.{}", $wgsl, name);
         }
-        assert_eq!(fields.len(), fields.iter().count());
+        // Every WGSL member but padding (`_pad0`, ...: the WGSL spells out what Rust pads with
+        // an array) is one of the Rust fields checked above: none is left unchecked.
+        for (n, _) in &fields {
+            assert!(
+                n.starts_with('_') || rust.iter().any(|(r, _)| r == n),
+                "{}.{} in the WGSL is not checked against the Rust struct",
+                $wgsl,
+                n
+            );
+        }
     }};
 }
 
@@ -144,7 +153,7 @@ fn shared_structs_match_the_wgsl_layout() {
         &m,
         "Soil",
         SoilGpu,
-        [n, k_c, k_phi, c_pa, tan_phi, k_shear_m]
+        [n, k_c, k_phi, c_pa, tan_phi, k_shear_m, ln_sink_c, sink_e, rc_c, inv_k, bc]
     );
     check!(
         &m,

@@ -6,7 +6,6 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use hfta::control::ControllerKind;
 use hfta::yard::drive::config::DriveConfig;
 use hfta::yard::record::metrics::Metrics;
 
