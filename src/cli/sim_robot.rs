@@ -143,7 +143,7 @@ fn start_camera(a: &SimArgs, t: &hfta::terrain::Terrain, robot: Arc<SimRobot>) -
         ),
         None => None,
     };
-    camera_server::spawn(scene, server, a.camera_hz, recorder, move || robot.truth());
+    camera_server::spawn(scene, server, a.camera_hz, recorder, move || robot.truth().to_array());
     Ok(())
 }
 

@@ -64,7 +64,7 @@ impl InProcessSim {
             ..r.odometry.read(Instant::now(), &sip)
         };
         r.state = Some(state);
-        r.truth = Some(Pose2::from_array(truth));
+        r.truth = Some(truth);
         Some(state)
     }
 }

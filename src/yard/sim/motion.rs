@@ -3,7 +3,7 @@
 //! position moves MOVE (a distance), HEAD (an absolute heading in the odometry frame) and DHEAD
 //! (a heading change), each run to its end by the robot at its speed limits, and STOP.
 
-use crate::pose::wrap_angle;
+use crate::pose::{Pose2, wrap_angle};
 use crate::rollout::Rover;
 
 /// Deceleration a position move plans with, m/s^2 and rad/s^2.
@@ -39,14 +39,14 @@ pub enum Motion {
 
 impl Motion {
     /// The command as it takes effect with the odometry at `odom` (x, y m, heading rad).
-    pub fn started(self, odom: [f64; 3]) -> Self {
+    pub fn started(self, odom: Pose2) -> Self {
         match self {
             Motion::Move { dist_m, from: None } => Motion::Move {
                 dist_m,
-                from: Some([odom[0], odom[1]]),
+                from: Some([odom.x_m, odom.y_m]),
             },
             Motion::DeltaHeading { delta_rad } => Motion::Heading {
-                yaw_rad: wrap_angle(odom[2] + delta_rad),
+                yaw_rad: wrap_angle(odom.yaw_rad + delta_rad),
             },
             m => m,
         }
@@ -54,13 +54,13 @@ impl Motion {
 
     /// Side wheel speeds for this step (left, right, m/s) with the odometry at `odom`, and the
     /// motion still in force (a finished move becomes a stop).
-    pub fn sides(self, odom: [f64; 3], rover: &Rover, track_m: f64) -> (Self, (f32, f32)) {
+    pub fn sides(self, odom: Pose2, rover: &Rover, track_m: f64) -> (Self, (f32, f32)) {
         let stop = (Motion::Wheels(0.0, 0.0), (0.0, 0.0));
         match self {
             Motion::Wheels(l, r) => (self, (l, r)),
             Motion::Move { dist_m, from } => {
-                let from = from.unwrap_or([odom[0], odom[1]]);
-                let done = (odom[0] - from[0]).hypot(odom[1] - from[1]);
+                let from = from.unwrap_or([odom.x_m, odom.y_m]);
+                let done = (odom.x_m - from[0]).hypot(odom.y_m - from[1]);
                 let left = dist_m.abs() - done;
                 if left <= MOVE_TOL_M {
                     return stop;
@@ -73,7 +73,7 @@ impl Motion {
                 (self, (v as f32, v as f32))
             }
             Motion::Heading { yaw_rad } => {
-                let err = wrap_angle(yaw_rad - odom[2]);
+                let err = wrap_angle(yaw_rad - odom.yaw_rad);
                 if err.abs() <= TURN_TOL_RAD {
                     return stop;
                 }
@@ -95,13 +95,14 @@ impl Motion {
 mod tests {
     use super::*;
 
-    /// Integrate a motion on an ideal differential drive (no slip) until it stops.
+    /// Integrate a motion on an ideal differential drive (no slip) until it stops; poses as
+    /// `[x, y, yaw]` for short test tables.
     fn run(m: Motion, odom0: [f64; 3]) -> [f64; 3] {
         let rover = Rover::p3at();
         let track = 2.0 * rover.half_track_m() as f64;
-        let (mut m, mut o, dt) = (m.started(odom0), odom0, 0.02);
+        let (mut m, mut o, dt) = (m.started(Pose2::from_array(odom0)), odom0, 0.02);
         for _ in 0..5000 {
-            let (next, (l, r)) = m.sides(o, &rover, track);
+            let (next, (l, r)) = m.sides(Pose2::from_array(o), &rover, track);
             let (v, w) = (0.5 * (l + r) as f64, (r - l) as f64 / track);
             o = [
                 o[0] + v * o[2].cos() * dt,

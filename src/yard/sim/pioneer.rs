@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 
 use bytemuck::Zeroable;
 
+use crate::pose::Pose2;
 use crate::rollout::kernel::types::{State, status};
 use crate::rollout::{BatchSpec, Plant, Rover};
 use crate::terrain::Terrain;
@@ -58,6 +59,15 @@ impl Default for SimConfig {
     }
 }
 
+/// The pose of a plant state.
+fn true_pose(s: &State) -> Pose2 {
+    Pose2 {
+        x_m: s.x as f64,
+        y_m: s.y as f64,
+        yaw_rad: s.yaw as f64,
+    }
+}
+
 struct Robot {
     state: State,
     /// Motion commands and when they take effect (after the command delay).
@@ -67,10 +77,10 @@ struct Robot {
     last_command: Instant,
     watchdog_fired: bool,
     enabled: bool,
-    /// Encoder odometry: x, y (m), heading (rad).
-    odom: [f64; 3],
+    /// Encoder odometry.
+    odom: Pose2,
     /// (time, SIP, true pose, wheel energy) history for the sensing delay.
-    history: VecDeque<(Instant, Sip, [f64; 3], f64)>,
+    history: VecDeque<(Instant, Sip, Pose2, f64)>,
     /// Wheel energy spent by the plant (eq. 3), J.
     energy_j: f64,
     /// The energy when the current client opened the connection, J.
@@ -129,7 +139,7 @@ impl SimRobot {
                 last_command: now,
                 watchdog_fired: false,
                 enabled: false,
-                odom: [0.0; 3],
+                odom: Pose2::default(),
                 history: VecDeque::new(),
                 energy_j: 0.0,
                 energy_at_open_j: 0.0,
@@ -142,10 +152,9 @@ impl SimRobot {
         }))
     }
 
-    /// True pose (x, y, heading).
-    pub fn truth(&self) -> [f64; 3] {
-        let r = self.robot.lock().expect("robot lock");
-        [r.state.x as f64, r.state.y as f64, r.state.yaw as f64]
+    /// True pose.
+    pub fn truth(&self) -> Pose2 {
+        true_pose(&self.robot.lock().expect("robot lock").state)
     }
 
     /// Stop the physics thread.
@@ -203,16 +212,16 @@ impl SimRobot {
             let (ul, ur) = (s.u[0] as f64, s.u[2] as f64);
             let v = 0.5 * (ul + ur);
             let w = (ur - ul) / self.track_m;
-            let th = r.odom[2];
-            r.odom[0] += v * th.cos() * self.cfg.dt as f64;
-            r.odom[1] += v * th.sin() * self.cfg.dt as f64;
-            r.odom[2] = th + w * self.cfg.dt as f64;
+            let th = r.odom.yaw_rad;
+            r.odom.x_m += v * th.cos() * self.cfg.dt as f64;
+            r.odom.y_m += v * th.sin() * self.cfg.dt as f64;
+            r.odom.yaw_rad = th + w * self.cfg.dt as f64;
             r.state = s;
             let sip = Sip {
                 moving: v.abs() > 1e-3,
-                x_raw: ((r.odom[0] * 1000.0).round() as i64 & 0x7FFF) as u16,
-                y_raw: ((r.odom[1] * 1000.0).round() as i64 & 0x7FFF) as u16,
-                th_rad: crate::pose::wrap_angle(r.odom[2]),
+                x_raw: ((r.odom.x_m * 1000.0).round() as i64 & 0x7FFF) as u16,
+                y_raw: ((r.odom.y_m * 1000.0).round() as i64 & 0x7FFF) as u16,
+                th_rad: crate::pose::wrap_angle(r.odom.yaw_rad),
                 left_mps: ul,
                 right_mps: ur,
                 battery_v: 13.0,
@@ -223,7 +232,7 @@ impl SimRobot {
                 },
                 flags: r.enabled as u16,
             };
-            let truth = [s.x as f64, s.y as f64, s.yaw as f64];
+            let truth = true_pose(&s);
             let energy = r.energy_j;
             r.history.push_back((now, sip, truth, energy));
             while r.history.len() > 2
@@ -237,7 +246,7 @@ impl SimRobot {
 
     /// The report a client gets now: the SIP, true pose and wheel energy since the session
     /// opened, all of `sensing_delay_ms` ago.
-    pub fn sensed(&self) -> Option<(Sip, [f64; 3], f64)> {
+    pub fn sensed(&self) -> Option<(Sip, Pose2, f64)> {
         let r = self.robot.lock().expect("robot lock");
         r.history
             .front()
@@ -250,7 +259,7 @@ impl SimRobot {
     pub(super) fn opened(&self) {
         let mut r = self.robot.lock().expect("robot lock");
         r.energy_at_open_j = r.energy_j;
-        r.odom = [0.0; 3];
+        r.odom = Pose2::default();
         r.pending.clear();
         r.motion = Motion::Wheels(0.0, 0.0);
         r.vel_rvel = (0.0, 0.0);
@@ -290,7 +299,7 @@ impl SimRobot {
 
     /// SETO: odometry back to zero.
     pub(super) fn reset_odometry(&self) {
-        self.robot.lock().expect("robot lock").odom = [0.0; 3];
+        self.robot.lock().expect("robot lock").odom = Pose2::default();
     }
 
     /// The settings.

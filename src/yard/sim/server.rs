@@ -145,8 +145,8 @@ pub fn serve_tcp(robot: &Arc<SimRobot>, l: &TcpListener, say: fn(&str)) {
                     Ok(e) => e.describe().to_string(),
                     Err(e) => format!("link error: {e}; robot stopped"),
                 },
-                p[0],
-                p[1]
+                p.x_m,
+                p.y_m
             ));
             busy.store(false, Ordering::SeqCst);
         });
@@ -167,7 +167,7 @@ impl SimRobot {
     /// Write a SIMSTAT reply: the true pose and hfta's extension (exact heading, energy).
     fn send_simstat<S: Write>(&self, io: &mut S) -> std::io::Result<()> {
         if let Some((_, t, e)) = self.sensed() {
-            let mut st = simstat::SimStat::pose(t[0], t[1], t[2], Some(e));
+            let mut st = simstat::SimStat::pose(t.x_m, t.y_m, t.yaw_rad, Some(e));
             let ms = (self.config().dt * 1000.0).round() as u16;
             st.intervals_ms = [ms, ms, ms];
             io.write_all(&simstat::encode(&st).encode())?;
