@@ -65,7 +65,8 @@ pub struct PlanFile {
     pub terrain: String,
     /// The rover the rollouts simulated, every setting (the follower and its timing too).
     pub rover: Rover,
-    /// The follower's law the rollouts ran.
+    /// The follower's law the rollouts ran (files of older builds say `"adaptive": bool`).
+    #[serde(alias = "adaptive", deserialize_with = "law_or_adaptive_flag")]
     pub law: Law,
     /// Rollout time step, s.
     pub dt_s: f32,
@@ -92,6 +93,21 @@ pub struct PlanFile {
     /// The DEM's coordinate system and the chosen path in it, when the terrain has one.
     #[serde(default)]
     pub crs: Option<ChosenInCrs>,
+}
+
+/// A law, or the `adaptive` flag older plan files hold in its place.
+fn law_or_adaptive_flag<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Law, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Either {
+        Law(Law),
+        Adaptive(bool),
+    }
+    Ok(match Either::deserialize(d)? {
+        Either::Law(l) => l,
+        Either::Adaptive(true) => Law::Adaptive,
+        Either::Adaptive(false) => Law::Carrot,
+    })
 }
 
 /// The chosen path in the DEM's own coordinates.
@@ -213,6 +229,14 @@ mod tests {
         assert_eq!(g.chosen.points, f.chosen.points);
         assert_eq!(g.chosen.predicted, f.chosen.predicted);
         assert!(g.law == Law::Adaptive && g.ranking[0].name == "cand3");
+        // A file of an older build says `"adaptive": true` where this one says the law.
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(text.contains("\"law\": \"adaptive\""), "{text}");
+        for (old, law) in [("true", Law::Adaptive), ("false", Law::Carrot)] {
+            let legacy = text.replace("\"law\": \"adaptive\"", &format!("\"adaptive\": {old}"));
+            std::fs::write(&p, legacy).unwrap();
+            assert_eq!(PlanFile::read(&p).unwrap().law, law);
+        }
         std::fs::write(&p, "{\"terrain\": 3}").unwrap();
         let e = PlanFile::read(&p).unwrap_err().to_string();
         assert!(e.contains("plan.json") && e.contains("line 1"), "{e}");

@@ -169,7 +169,7 @@ fn a_vanished_client_leaves_the_robot_stopped_and_a_drive_closes_at_rest() {
     std::thread::sleep(Duration::from_millis(800));
     let later = sim.robot.truth();
     assert!(
-        (later[0] - at[0]).hypot(later[1] - at[1]) < 0.01,
+        (later.x_m - at.x_m).hypot(later.y_m - at.y_m) < 0.01,
         "stopped: {at:?} then {later:?}"
     );
     // A drive to the end closes with the robot at rest (zero velocity, then wait for rest).
