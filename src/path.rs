@@ -249,7 +249,10 @@ pub fn length<T: Coord>(points: &[[T; 2]]) -> T {
 
 /// A polyline's coordinate: `f32` in the planner and the rollouts, `f64` in the yard.
 pub trait Coord:
-    Copy + std::iter::Sum + std::ops::Sub<Output = Self> + std::ops::Add<Output = Self>
+    Copy
+    + std::iter::Sum
+    + std::ops::Sub<Output = Self>
+    + std::ops::Add<Output = Self>
     + std::ops::Mul<Output = Self>
 {
     /// Square root.

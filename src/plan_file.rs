@@ -6,9 +6,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::follower::Law;
 use crate::io::parse_json;
 use crate::io::{InputError, read_text};
-use crate::control::follower::Law;
 use crate::pipeline::{PipelineError, PlanOutcome, PlanRequest, StageTimes, Throughput};
 use crate::refine::IterationStats;
 use crate::rollout::cost::Score;

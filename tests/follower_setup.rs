@@ -12,7 +12,8 @@ use hfta::rollout::{Batch, BatchSpec, Plant, Rover};
 use hfta::terrain::Terrain;
 use hfta::yard::drive::config::DriveConfig;
 
-const FILE: &str = "base = 'p3at'\n[follower]\ncarrot_radius_m = 0.5\nrate_hz = 8.0\nslow_angle_deg = 45.0\n";
+const FILE: &str =
+    "base = 'p3at'\n[follower]\ncarrot_radius_m = 0.5\nrate_hz = 8.0\nslow_angle_deg = 45.0\n";
 
 #[test]
 fn the_rollouts_and_the_drive_build_one_follower_from_one_rover_file() {
@@ -58,8 +59,16 @@ fn the_rollouts_and_the_drive_build_one_follower_from_one_rover_file() {
 fn the_rollouts_and_the_drive_refuse_the_same_settings() {
     let t = Terrain::load("mars-yard").unwrap();
     for (text, law, field) in [
-        ("base = 'p3at'\n[follower]\nrate_hz = 200.0\n", Law::Carrot, "follower.rate_hz"),
-        ("base = 'p3at'\n[follower]\nrate_hz = 0.2\n", Law::Carrot, "follower.rate_hz"),
+        (
+            "base = 'p3at'\n[follower]\nrate_hz = 200.0\n",
+            Law::Carrot,
+            "follower.rate_hz",
+        ),
+        (
+            "base = 'p3at'\n[follower]\nrate_hz = 0.2\n",
+            Law::Carrot,
+            "follower.rate_hz",
+        ),
         (
             "base = 'p3at'\n[follower]\nadaptive_alpha_s = 0.0\n",
             Law::Adaptive,

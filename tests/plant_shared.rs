@@ -26,7 +26,11 @@ fn a_plan_and_a_campaign_worker_build_each_plant_once() {
     let before = Plant::built();
     let (out, its) = refine::plan(&t, &req, &rp, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
     assert_eq!(its.len(), 3, "every iteration ran");
-    assert_eq!(Plant::built() - before, 1, "one plant for the plan's three batches");
+    assert_eq!(
+        Plant::built() - before,
+        1,
+        "one plant for the plan's three batches"
+    );
     // The outcome's batch holds every candidate, in the order of the results, as a batch of
     // that path alone resamples it.
     assert_eq!(out.batch.n_candidates, 24 + 2 * 12);
@@ -42,7 +46,11 @@ fn a_plan_and_a_campaign_worker_build_each_plant_once() {
             &req.batch,
         )
         .unwrap();
-        assert_eq!(alone.path_points(0), out.batch.path_points(k), "candidate {k}");
+        assert_eq!(
+            alone.path_points(0),
+            out.batch.path_points(k),
+            "candidate {k}"
+        );
         assert_eq!(alone.jobs[0].max_steps, out.batch.jobs[k].max_steps);
     }
 
@@ -63,5 +71,9 @@ fn a_plan_and_a_campaign_worker_build_each_plant_once() {
         let r = job::run(&c, j, &terrains).unwrap();
         assert!(r.found.is_some(), "{:?}", r.error);
     }
-    assert_eq!(Plant::built() - before, 1, "the worker's two jobs share one plant");
+    assert_eq!(
+        Plant::built() - before,
+        1,
+        "the worker's two jobs share one plant"
+    );
 }

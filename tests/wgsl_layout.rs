@@ -153,7 +153,9 @@ fn shared_structs_match_the_wgsl_layout() {
         &m,
         "Soil",
         SoilGpu,
-        [n, k_c, k_phi, c_pa, tan_phi, k_shear_m, ln_sink_c, sink_e, rc_c, inv_k, bc]
+        [
+            n, k_c, k_phi, c_pa, tan_phi, k_shear_m, ln_sink_c, sink_e, rc_c, inv_k, bc
+        ]
     );
     check!(
         &m,

@@ -706,7 +706,8 @@ fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
     std::fs::write(&script_path, script).unwrap();
     let human_log = dir.path().join("human.csv");
     let input = hfta::control::human::Script::load(&script_path).unwrap();
-    let cfg = DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ControllerKind::Human, 0.05).unwrap();
+    let cfg =
+        DriveConfig::for_rover(&hfta::rollout::Rover::p3at(), ControllerKind::Human, 0.05).unwrap();
     let m = drive_in_process_with(
         "beach-sand",
         "sand",

@@ -62,7 +62,9 @@ impl FromStr for PoseArg {
                 y_m: y,
                 yaw_rad: deg.to_radians(),
             })),
-            _ => Err(format!("expected X,Y,DEG (three finite numbers), got `{s}`")),
+            _ => Err(format!(
+                "expected X,Y,DEG (three finite numbers), got `{s}`"
+            )),
         }
     }
 }
@@ -250,9 +252,9 @@ impl BackendArgs {
     }
 }
 
+use hfta::control::follower::Law;
 use hfta::rollout::cost::{CostWeights, RankBy};
 use hfta::rollout::{Batch, BatchSpec, RolloutResult, Rover};
-use hfta::control::follower::Law;
 
 impl RolloutArgs {
     /// The rover asked for, else rocky8.
@@ -266,7 +268,11 @@ impl RolloutArgs {
     }
     /// The law asked for (`--law`, or `--adaptive`).
     pub fn law(&self) -> Law {
-        if self.adaptive { Law::Adaptive } else { self.law }
+        if self.adaptive {
+            Law::Adaptive
+        } else {
+            self.law
+        }
     }
     /// The batch settings these options set.
     pub fn spec(&self) -> BatchSpec {

@@ -130,7 +130,9 @@ impl PlanArgs {
 }
 
 pub fn run(a: PlanArgs) -> anyhow::Result<()> {
-    let t = a.terrain.open(a.rollout.soil.as_deref(), Some(a.maps.footprint_m))?;
+    let t = a
+        .terrain
+        .open(a.rollout.soil.as_deref(), Some(a.maps.footprint_m))?;
     anyhow::ensure!(
         a.geojson.is_none() || t.georef.is_some(),
         "--geojson: terrain `{}` has no coordinate system (GeoJSON needs a GeoTIFF with GeoKeys)",

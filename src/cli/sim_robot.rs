@@ -13,7 +13,6 @@ use hfta::rollout::Rover;
 use hfta::terrain::open::TerrainSource;
 use hfta::yard::sim::pioneer::{SimConfig, SimRobot, say};
 
-
 /// Arguments of `hfta sim-robot`.
 #[derive(clap::Args, Debug)]
 pub struct SimArgs {
@@ -104,7 +103,11 @@ pub(super) fn parse_size(s: &str, what: &str) -> anyhow::Result<(u32, u32)> {
 }
 
 /// Start the synthetic overhead camera: render at `hz`, stream to clients, optionally record.
-fn start_camera(a: &SimArgs, t: &hfta::terrain::Terrain, robot: Arc<SimRobot>) -> anyhow::Result<()> {
+fn start_camera(
+    a: &SimArgs,
+    t: &hfta::terrain::Terrain,
+    robot: Arc<SimRobot>,
+) -> anyhow::Result<()> {
     use hfta::vision::camera_model::CameraModel;
     use hfta::vision::camera_server::{self, Recorder};
     use hfta::vision::config::DotLayout;
@@ -143,7 +146,9 @@ fn start_camera(a: &SimArgs, t: &hfta::terrain::Terrain, robot: Arc<SimRobot>) -
         ),
         None => None,
     };
-    camera_server::spawn(scene, server, a.camera_hz, recorder, move || robot.truth().to_array());
+    camera_server::spawn(scene, server, a.camera_hz, recorder, move || {
+        robot.truth().to_array()
+    });
     Ok(())
 }
 

@@ -3,7 +3,6 @@
 
 use std::path::PathBuf;
 
-
 use hfta::pipeline::PlanRequest;
 use hfta::yard::review::validate::{self, Progress, ValidateRequest};
 use hfta::yard::sim::pioneer::SimConfig;
@@ -46,7 +45,9 @@ pub struct ValidateArgs {
 }
 
 pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
-    let t = a.terrain.open(a.rollout.soil.as_deref(), Some(a.maps.footprint_m))?;
+    let t = a
+        .terrain
+        .open(a.rollout.soil.as_deref(), Some(a.maps.footprint_m))?;
     let maps = a.maps.options();
     let req = ValidateRequest {
         terrain: &t,
@@ -69,7 +70,11 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
     };
     let mut backend = a.rollout.backend()?;
     let report = validate::validate(&req, &mut backend, &mut |p| match p {
-        Progress::Planned { out, picks, drive_s } => eprintln!(
+        Progress::Planned {
+            out,
+            picks,
+            drive_s,
+        } => eprintln!(
             "planned {} candidates on {} ({}); driving {picks} of them on the simulated {} in \
              real time (about {drive_s:.0} s)",
             out.scores.len(),

@@ -153,7 +153,9 @@ impl RefineBudget {
         let rp = RefineParams {
             iterations: self.iterations,
             population,
-            elites: self.elites.unwrap_or(RefineParams::default_elites(population)),
+            elites: self
+                .elites
+                .unwrap_or(RefineParams::default_elites(population)),
             seed: self.seed,
             ..Default::default()
         };
@@ -321,7 +323,11 @@ fn iteration_stats(
 /// The shapes the best `n` candidates took, among those that beat the base path (candidate 0,
 /// the D* path itself) and do not always fail.
 fn elites(out: &PlanOutcome, n: usize, by: RankBy) -> Vec<Shape> {
-    let base = out.scores.iter().find(|s| s.candidate == 0).map(|s| s.key(by));
+    let base = out
+        .scores
+        .iter()
+        .find(|s| s.candidate == 0)
+        .map(|s| s.key(by));
     out.scores
         .iter()
         .filter(|s| s.p_fail < 1.0 && base.is_none_or(|b| s.key(by) < b))

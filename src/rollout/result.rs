@@ -93,4 +93,3 @@ impl From<&State> for RolloutResult {
         }
     }
 }
-

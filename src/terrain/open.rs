@@ -6,8 +6,8 @@ use crate::io::InputError;
 
 use super::Terrain;
 use super::maps::{self, GoodnessError, GoodnessParams, Maps};
-use super::triage::TriageThresholds;
 use super::soil::SoilLibrary;
+use super::triage::TriageThresholds;
 
 /// Where a terrain comes from and what is changed on loading it.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -86,10 +86,11 @@ impl TerrainSource {
     /// assert!(cut.open(None).unwrap_err().to_string().contains("height.window"));
     /// ```
     pub fn open(&self, footprint_m: Option<f32>) -> Result<Opened, OpenError> {
-        let t = Terrain::load_window(&self.spec, self.window).map_err(|source| OpenError::Load {
-            spec: self.spec.clone(),
-            source,
-        })?;
+        let t =
+            Terrain::load_window(&self.spec, self.window).map_err(|source| OpenError::Load {
+                spec: self.spec.clone(),
+                source,
+            })?;
         let t = match &self.soil {
             None => t,
             Some(name) => {

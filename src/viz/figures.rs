@@ -289,7 +289,12 @@ impl TwoCurves<'_> {
             .map(|&(name, color, v)| Series {
                 name: name.into(),
                 color,
-                xy: self.x.iter().zip(v).map(|(&x, &y)| (x as f64, y as f64)).collect(),
+                xy: self
+                    .x
+                    .iter()
+                    .zip(v)
+                    .map(|(&x, &y)| (x as f64, y as f64))
+                    .collect(),
                 markers: self.markers,
             })
             .collect();

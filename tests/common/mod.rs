@@ -124,11 +124,13 @@ impl ServedSim {
     ) -> Result<Metrics, hfta::yard::drive::error::DriveError> {
         let t = hfta::terrain::Terrain::load("mars-yard").unwrap();
         let cfg = DriveConfig::default();
-        let pts: Vec<[f64; 2]> =
-            hfta::path::resample(&t.path(path).unwrap().points, cfg.rover.follower.spacing_m())
-                .iter()
-                .map(|q| [q[0] as f64, q[1] as f64])
-                .collect();
+        let pts: Vec<[f64; 2]> = hfta::path::resample(
+            &t.path(path).unwrap().points,
+            cfg.rover.follower.spacing_m(),
+        )
+        .iter()
+        .map(|q| [q[0] as f64, q[1] as f64])
+        .collect();
         let mut robot = hfta::yard::arcos::client::Pioneer::connect(
             &format!("tcp:{}", self.addr).parse().unwrap(),
         )?;

@@ -68,13 +68,9 @@ impl DriveConfig {
         use crate::control::{FollowerControl, human::HumanControl, neural::NeuralControl};
         let lim = self.rover.max_speed_mps;
         Ok(match (self.controller, net, human) {
-            (ControllerKind::Carrot | ControllerKind::Adaptive, _, _) => {
-                Box::new(FollowerControl::new(
-                    self.follower.law,
-                    self.rover.half_track_m(),
-                    lim,
-                ))
-            }
+            (ControllerKind::Carrot | ControllerKind::Adaptive, _, _) => Box::new(
+                FollowerControl::new(self.follower.law, self.rover.half_track_m(), lim),
+            ),
             (ControllerKind::Neural, Some(n), _) => Box::new(NeuralControl::new(
                 n,
                 self.rover.follower.cruise_speed_mps as f64,
@@ -93,12 +89,15 @@ impl DriveConfig {
             }
         })
     }
-
 }
 
 impl Default for DriveConfig {
     fn default() -> Self {
-        Self::for_rover(&Rover::p3at(), ControllerKind::Carrot, BatchSpec::default().dt)
-            .expect("the p3at preset's follower is valid")
+        Self::for_rover(
+            &Rover::p3at(),
+            ControllerKind::Carrot,
+            BatchSpec::default().dt,
+        )
+        .expect("the p3at preset's follower is valid")
     }
 }

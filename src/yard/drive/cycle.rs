@@ -181,12 +181,7 @@ mod tests {
         let rover = Rover::p3at();
         let f = &rover.follower;
         let law = if adaptive { Law::Adaptive } else { Law::Carrot };
-        let g = Gains::new(
-            f,
-            law,
-            rover.max_yaw_rate_dps.to_radians(),
-            f.spacing_m(),
-        );
+        let g = Gains::new(f, law, rover.max_yaw_rate_dps.to_radians(), f.spacing_m());
         let path: Vec<[f64; 2]> = (0..=40).map(|i| [i as f64 * 0.09, 1.0]).collect();
         CycleState::new(g, &path, 0.5)
     }

@@ -100,7 +100,12 @@ mod tests {
     fn a_rover_on_a_straight_path_cruises_then_stops_at_the_goal() {
         let rover = Rover::p3at();
         let f = &rover.follower;
-        let g = Gains::new(f, Law::Carrot, rover.max_yaw_rate_dps.to_radians(), f.spacing_m());
+        let g = Gains::new(
+            f,
+            Law::Carrot,
+            rover.max_yaw_rate_dps.to_radians(),
+            f.spacing_m(),
+        );
         let path: Vec<[f64; 2]> = (0..=40).map(|i| [i as f64 * 0.09, 1.0]).collect();
         let mut t = PathTracker::new(g, &path);
         // On the path, facing along it: full cruise, no turn, no error.
