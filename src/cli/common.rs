@@ -1,91 +1,10 @@
 //! Arguments shared by several subcommands.
 
-use std::str::FromStr;
-
 use anyhow::Context;
 
 use hfta::terrain::maps::{GoodnessParams, Maps};
 use hfta::terrain::open::{MapOptions, TerrainSource};
 use hfta::terrain::{Terrain, TriageThresholds};
-
-/// A world point given as `X,Y` in metres.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Point(pub [f64; 2]);
-
-impl Point {
-    /// As the terrain's local metres (f32, the grid's precision).
-    pub fn m(&self) -> [f32; 2] {
-        [self.0[0] as f32, self.0[1] as f32]
-    }
-}
-
-impl FromStr for Point {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        let (x, y) = s
-            .split_once(',')
-            .ok_or_else(|| format!("expected X,Y in metres, got `{s}`"))?;
-        let p = |v: &str| -> Result<f64, String> {
-            let f: f64 = v
-                .trim()
-                .parse()
-                .map_err(|_| format!("`{v}` is not a number"))?;
-            if f.is_finite() {
-                Ok(f)
-            } else {
-                Err(format!("`{v}` is not finite"))
-            }
-        };
-        let (x, y) = (p(x)?, p(y)?);
-        if x.abs() > f32::MAX as f64 || y.abs() > f32::MAX as f64 {
-            return Err(format!("`{s}` is out of range"));
-        }
-        Ok(Point([x, y]))
-    }
-}
-
-/// A pose given as `X,Y,DEG`: metres and a heading in degrees (`--start`, `--yard-offset`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PoseArg(pub hfta::pose::Pose2);
-
-impl FromStr for PoseArg {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        let v: Vec<f64> = s
-            .split(',')
-            .map(|x| x.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|_| format!("expected X,Y,DEG (three numbers), got `{s}`"))?;
-        match v[..] {
-            [x, y, deg] if v.iter().all(|x| x.is_finite()) => Ok(Self(hfta::pose::Pose2 {
-                x_m: x,
-                y_m: y,
-                yaw_rad: deg.to_radians(),
-            })),
-            _ => Err(format!(
-                "expected X,Y,DEG (three finite numbers), got `{s}`"
-            )),
-        }
-    }
-}
-
-/// `X0,Y0,X1,Y1`: four finite numbers.
-pub fn window(s: &str) -> Result<[f64; 4], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| {
-            x.trim()
-                .parse::<f64>()
-                .map_err(|_| format!("`{x}` is not a number"))
-        })
-        .collect::<Result<_, _>>()?;
-    match v[..] {
-        [a, b, c, d] if v.iter().all(|x| x.is_finite()) => Ok([a, b, c, d]),
-        _ => Err(format!(
-            "expected X0,Y0,X1,Y1 (four finite numbers), got `{s}`"
-        )),
-    }
-}
 
 /// Where the terrain comes from: every command that takes a terrain flattens these.
 #[derive(clap::Args, Debug, Clone)]
@@ -94,7 +13,7 @@ pub struct TerrainArgs {
     pub terrain: String,
     /// Cut a DEM terrain to `X0,Y0,X1,Y1` before resampling, in the DEM's own coordinates
     /// (easting/northing or lon/lat with GeoKeys, else the file's metres).
-    #[arg(long, value_parser = window, allow_hyphen_values = true)]
+    #[arg(long, value_parser = super::points::window, allow_hyphen_values = true)]
     pub window: Option<[f64; 4]>,
 }
 

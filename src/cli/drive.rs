@@ -57,7 +57,7 @@ pub struct DriveArgs {
     label: String,
     /// Yard frame from the plan frame: `DX,DY,DEG` (default identity).
     #[arg(long, allow_hyphen_values = true)]
-    yard_offset: Option<super::common::PoseArg>,
+    yard_offset: Option<super::points::PoseArg>,
     /// Loop rate, Hz (default: the rover follower's `rate_hz`).
     #[arg(long, value_parser = super::numbers::within::<f32>(0.5, 100.0))]
     rate_hz: Option<f32>,

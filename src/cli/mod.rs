@@ -9,6 +9,7 @@ mod map;
 mod numbers;
 mod path;
 mod plan;
+mod points;
 mod progress;
 mod rank;
 mod report;

@@ -10,7 +10,8 @@ use hfta::plan::smooth::{QpStatus, SmoothParams};
 use hfta::plan::{self, PlanParams};
 use hfta::viz::figures;
 
-use super::common::{MapsArgs, Point, TerrainArgs, write_json};
+use super::common::{MapsArgs, TerrainArgs, write_json};
+use super::points::Point;
 
 /// Arguments of `hfta path`.
 #[derive(clap::Args, Debug)]

@@ -11,7 +11,8 @@ use hfta::rollout::cost::{self, Score};
 use hfta::terrain::open::Coords;
 use hfta::viz::figures;
 
-use super::common::{MapsArgs, Point, RolloutArgs, TerrainArgs};
+use super::common::{MapsArgs, RolloutArgs, TerrainArgs};
+use super::points::Point;
 
 /// The plan as GeoJSON, written atomically.
 fn write_geojson(

@@ -21,7 +21,7 @@ pub struct SimArgs {
     terrain: String,
     /// Cut a DEM terrain to `X0,Y0,X1,Y1` in its own coordinates (as every command's
     /// `--window`).
-    #[arg(long, value_parser = super::common::window, allow_hyphen_values = true)]
+    #[arg(long, value_parser = super::points::window, allow_hyphen_values = true)]
     window: Option<[f64; 4]>,
     /// Replace every cell's soil (e.g. wood-board for the thesis's wood runs).
     #[arg(long)]
@@ -41,7 +41,7 @@ pub struct SimArgs {
     at_plan: Option<PathBuf>,
     /// Start pose `X,Y,DEG` (overrides --at-path and --at-plan).
     #[arg(long, allow_hyphen_values = true)]
-    start: Option<super::common::PoseArg>,
+    start: Option<super::points::PoseArg>,
     /// Command latency, ms (the thesis measured 130-230 ms end to end).
     #[arg(long, value_parser = super::numbers::millis(10_000), default_value_t = 100)]
     command_delay_ms: u64,

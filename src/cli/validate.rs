@@ -7,7 +7,8 @@ use hfta::pipeline::PlanRequest;
 use hfta::yard::review::validate::{self, Progress, ValidateRequest};
 use hfta::yard::sim::pioneer::SimConfig;
 
-use super::common::{MapsArgs, Point, RolloutArgs, TerrainArgs, write_json};
+use super::common::{MapsArgs, RolloutArgs, TerrainArgs, write_json};
+use super::points::Point;
 
 /// Arguments of `hfta validate`.
 #[derive(clap::Args, Debug)]
