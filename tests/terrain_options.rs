@@ -6,9 +6,10 @@
 
 mod common;
 
+use std::path::Path;
 use std::process::Output;
 
-fn run(args: &[&str]) -> Output {
+fn run(args: &[String]) -> Output {
     common::hfta().args(args).output().expect("hfta runs")
 }
 
@@ -16,63 +17,65 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// `words` as owned arguments.
+fn args(words: &[&str]) -> Vec<String> {
+    words.iter().map(|w| w.to_string()).collect()
+}
+
+/// The three commands that plan from `start` to `goal` on `terrain`, each writing into `dir`.
+fn planners(terrain: &str, start: &str, goal: &str, dir: &Path) -> Vec<Vec<String>> {
+    let out = |f: &str| dir.join(f).display().to_string();
+    [
+        ("plan", "--out", out("p.json")),
+        ("path", "--out", out("path.json")),
+        ("validate", "--out-dir", out("v")),
+    ]
+    .into_iter()
+    .map(|(cmd, flag, file)| {
+        let mut a = args(&[cmd, terrain, "--start", start, "--goal", goal, flag]);
+        a.push(file);
+        a
+    })
+    .collect()
+}
+
+/// Run `command` with `extra`: it must fail, its stderr naming `what`.
+fn refused(command: &[String], extra: &[&str], what: &str, why: &str) {
+    let mut a = command.to_vec();
+    a.extend(args(extra));
+    let o = run(&a);
+    assert!(!o.status.success(), "{}: {why}", a[0]);
+    assert!(stderr(&o).contains(what), "{}: {}", a[0], stderr(&o));
+}
+
+/// Run `command`: it must succeed, its stderr saying `what`.
+fn says(command: &[String], what: &str) {
+    let o = run(command);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains(what), "{}", stderr(&o));
+}
+
 #[test]
 fn every_terrain_command_applies_the_window() {
     let d = tempfile::tempdir().unwrap();
-    let out = |f: &str| d.path().join(f).display().to_string();
-    let (plan, png, path, vdir) = (out("p.json"), out("m.png"), out("path.json"), out("v"));
-    let commands: [Vec<&str>; 6] = [
-        vec![
-            "plan",
-            "hemisphere",
-            "--start",
-            "12,6",
-            "--goal",
-            "32,6",
-            "--out",
-            &plan,
-        ],
-        vec!["map", "hemisphere", "--png", &png],
-        vec![
-            "path",
-            "hemisphere",
-            "--start",
-            "12,6",
-            "--goal",
-            "32,6",
-            "--out",
-            &path,
-        ],
-        vec![
-            "validate",
-            "hemisphere",
-            "--start",
-            "12,6",
-            "--goal",
-            "32,6",
-            "--out-dir",
-            &vdir,
-        ],
-        vec!["rank", "hemisphere"],
-        vec![
-            "sim-robot",
-            "--terrain",
-            "hemisphere",
-            "--listen",
-            "127.0.0.1:0",
-        ],
-    ];
+    let png = d.path().join("m.png").display().to_string();
+    let mut commands = planners("hemisphere", "12,6", "32,6", d.path());
+    commands.push(args(&["map", "hemisphere", "--png", &png]));
+    commands.push(args(&["rank", "hemisphere"]));
+    commands.push(args(&[
+        "sim-robot",
+        "--terrain",
+        "hemisphere",
+        "--listen",
+        "127.0.0.1:0",
+    ]));
     for c in &commands {
-        let mut args = c.clone();
-        args.extend(["--window", "0,0,5,5"]);
-        let o = run(&args);
-        assert!(
-            !o.status.success(),
-            "{} accepted a window on a generated terrain",
-            c[0]
+        refused(
+            c,
+            &["--window", "0,0,5,5"],
+            "height.window",
+            "accepted a window on a generated terrain",
         );
-        let e = stderr(&o);
-        assert!(e.contains("height.window"), "{}: {e}", c[0]);
     }
 }
 
@@ -91,108 +94,38 @@ fn a_window_cuts_a_dem_for_every_command() {
     std::fs::write(&dem, asc).unwrap();
     let dem = dem.display().to_string();
     let png = d.path().join("m.png").display().to_string();
-    let whole = run(&["map", &dem, "--png", &png]);
-    assert!(whole.status.success(), "{}", stderr(&whole));
-    assert!(
-        stderr(&whole).contains("40 x 40 cells"),
-        "{}",
-        stderr(&whole)
+    says(&args(&["map", &dem, "--png", &png]), "40 x 40 cells");
+    says(
+        &args(&["map", &dem, "--png", &png, "--window", "0,0,10,10"]),
+        "20 x 20 cells",
     );
-    let cut = run(&["map", &dem, "--png", &png, "--window", "0,0,10,10"]);
-    assert!(cut.status.success(), "{}", stderr(&cut));
-    assert!(stderr(&cut).contains("20 x 20 cells"), "{}", stderr(&cut));
     // Planning and validation on the cut DEM: a goal beyond the window is off its map.
-    let vdir = d.path().join("v").display().to_string();
-    let plan = d.path().join("p.json").display().to_string();
-    for c in [
-        vec![
-            "plan", &dem, "--start", "3,3", "--goal", "15,15", "--out", &plan,
-        ],
-        vec![
-            "validate",
-            &dem,
-            "--start",
-            "3,3",
-            "--goal",
-            "15,15",
-            "--out-dir",
-            &vdir,
-        ],
-        vec![
-            "path", &dem, "--start", "3,3", "--goal", "15,15", "--out", &plan,
-        ],
-    ] {
-        let mut args = c.clone();
-        args.extend(["--window", "0,0,10,10", "--candidates", "4"]);
-        let o = run(&args);
-        assert!(
-            !o.status.success(),
-            "{}: planned to a goal outside the window",
-            c[0]
+    for c in planners(&dem, "3,3", "15,15", d.path()) {
+        refused(
+            &c,
+            &["--window", "0,0,10,10", "--candidates", "4"],
+            "goal",
+            "planned to a goal outside the window",
         );
-        assert!(stderr(&o).contains("goal"), "{}: {}", c[0], stderr(&o));
     }
 }
 
 #[test]
 fn triage_reaches_the_maps_of_every_command_that_makes_them() {
     let d = tempfile::tempdir().unwrap();
-    let out = |f: &str| d.path().join(f).display().to_string();
-    let (plan, png, path, vdir) = (out("p.json"), out("m.png"), out("path.json"), out("v"));
+    let png = d.path().join("m.png").display().to_string();
     // Goodness lies in 0..1 and only flat cells reach 1: at abs:1,1 every sloping cell is not
     // traversable, the start of hfta-512 among them (it lies near the hemisphere's foot).
-    let o = run(&["map", "hemisphere", "--png", &png, "--triage", "abs:1,1"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("thresholds 1.000 / 1.000"),
-        "{}",
-        stderr(&o)
+    says(
+        &args(&["map", "hemisphere", "--png", &png, "--triage", "abs:1,1"]),
+        "thresholds 1.000 / 1.000",
     );
-    for c in [
-        vec![
-            "plan",
-            "hemisphere",
-            "--start",
-            "12,6",
-            "--goal",
-            "32,6",
-            "--out",
-            &plan,
-        ],
-        vec![
-            "path",
-            "hemisphere",
-            "--start",
-            "12,6",
-            "--goal",
-            "32,6",
-            "--out",
-            &path,
-        ],
-        vec![
-            "validate",
-            "hemisphere",
-            "--start",
-            "12,6",
-            "--goal",
-            "32,6",
-            "--out-dir",
-            &vdir,
-        ],
-    ] {
-        let mut args = c.clone();
-        args.extend(["--triage", "abs:1,1"]);
-        let o = run(&args);
-        assert!(
-            !o.status.success(),
-            "{}: planned on ground triaged all not traversable",
-            c[0]
-        );
-        assert!(
-            stderr(&o).contains("not-traversable"),
-            "{}: {}",
-            c[0],
-            stderr(&o)
+    for c in planners("hemisphere", "12,6", "32,6", d.path()) {
+        refused(
+            &c,
+            &["--triage", "abs:1,1"],
+            "not-traversable",
+            "planned on ground triaged all not traversable",
         );
     }
 }
