@@ -26,6 +26,20 @@ const MAX_CLI_LINES: usize = 300;
 // ---------------------------------------------------------------------------------------------
 // Source text: comments, literals and test items blanked out (newlines kept).
 
+/// The literal opened by `quote` at `c[i]` (escapes skipped) blanked into `out`; returns the
+/// index past its closing quote.
+fn blank_quoted(c: &[char], i: usize, quote: char, out: &mut String) -> usize {
+    let mut j = i + 1;
+    while j < c.len() && c[j] != quote {
+        j += if c[j] == '\\' { 2 } else { 1 };
+    }
+    let end = (j + 1).min(c.len());
+    for &x in &c[i..end] {
+        out.push(if x == '\n' { '\n' } else { ' ' });
+    }
+    end
+}
+
 /// `src` with comments, doc comments, string/char literals blanked to spaces; newlines stay so
 /// line numbers survive. Lifetimes (`'a`) are kept.
 fn strip_comments_and_literals(src: &str) -> String {
@@ -98,15 +112,7 @@ fn strip_comments_and_literals(src: &str) -> String {
         }
         // Strings (and byte strings b"..", c"..").
         if ch == '"' {
-            let mut j = i + 1;
-            while j < c.len() && c[j] != '"' {
-                j += if c[j] == '\\' { 2 } else { 1 };
-            }
-            let end = (j + 1).min(c.len());
-            for &x in &c[i..end] {
-                blank(&mut out, x);
-            }
-            i = end;
+            i = blank_quoted(&c, i, '"', &mut out);
             continue;
         }
         // Char literals ('x', '\n', '\u{..}', b'x'); a lifetime ('a) is left alone.
@@ -117,15 +123,7 @@ fn strip_comments_and_literals(src: &str) -> String {
                 _ => false,
             };
             if is_char {
-                let mut j = i + 1;
-                while j < c.len() && c[j] != '\'' {
-                    j += if c[j] == '\\' { 2 } else { 1 };
-                }
-                let end = (j + 1).min(c.len());
-                for &x in &c[i..end] {
-                    blank(&mut out, x);
-                }
-                i = end;
+                i = blank_quoted(&c, i, '\'', &mut out);
                 continue;
             }
         }
