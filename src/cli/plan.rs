@@ -236,13 +236,13 @@ fn report(
         );
     }
     let file = PlanFile::from_outcome(t, req, out, iterations)?;
-    let best = out.chosen()?;
+    let best = &file.chosen;
     println!(
         "chosen: {} ({}, {:.1} J, {:.2} m*s)",
         best.name,
-        best.outcome.name(),
-        best.energy_j,
-        best.path_error_ms
+        best.predicted.outcome.name(),
+        best.predicted.energy_j,
+        best.predicted.path_error_ms
     );
     file.write(&a.out)
         .with_context(|| format!("{}: cannot write", a.out.display()))?;
@@ -256,7 +256,7 @@ fn report(
     let t_s: Vec<f32> = trace.iter().map(|p| p.t).collect();
     let power_w: Vec<f32> = trace.iter().map(|p| p.power_w).collect();
     a.figures.save(
-        &figures::power_chart(&best.name, &t_s, &power_w, best.energy_j),
+        &figures::power_chart(&best.name, &t_s, &power_w, best.predicted.energy_j),
         &picture(a, &a.power_png, "-power.png"),
         "wheel power of the chosen path against time",
     )
