@@ -420,17 +420,6 @@ struct Ground<const L: usize> {
     omega_cmd: V<L>,
 }
 
-/// Per wheel and lane: the constants of the soil under the wheel (`SoilGpu`'s).
-struct Soils<const L: usize> {
-    sink_e: W<L>,
-    ln_sink_c: W<L>,
-    n: W<L>,
-    rc_c: W<L>,
-    bc: W<L>,
-    tan_phi: W<L>,
-    inv_k: W<L>,
-}
-
 /// [`super::reference::physics`] for the lanes with a command (`cmds[l]` is `Some`), in step
 /// with each other, cut as the twin is: [`gather_lanes`], [`wheel_commands_lanes`],
 /// [`step_3_motors_lanes`], [`step_4_loads_lanes`], [`step_5_contact_lanes`],
@@ -462,32 +451,20 @@ fn physics_lanes<const L: usize>(
         v_cmd: [0.0; L],
         omega_cmd: [0.0; L],
     };
-    let mut soils = Soils {
-        sink_e: [[0.0; L]; 8],
-        ln_sink_c: [[0.0; L]; 8],
-        n: [[0.0; L]; 8],
-        rc_c: [[0.0; L]; 8],
-        bc: [[0.0; L]; 8],
-        tan_phi: [[0.0; L]; 8],
-        inv_k: [[1.0; L]; 8],
-    };
-    // (Filled in place: returned by value, the soils were copied at every step.)
-    if !gather_lanes(
-        inp,
-        soil_sample,
-        st,
-        cmds,
-        &ok,
-        &mut wh,
-        &mut gr,
-        &mut soils,
-    ) {
+    // The soil-table row under each wheel per lane, looked up where the contact needs it (a
+    // table of the soils' seven constants per wheel and lane, initialised and filled at every
+    // step, cost a measured 1.5% more instructions than the monolithic function had).
+    let mut rows = [[u32::MAX; L]; 8];
+    if !gather_lanes(inp, soil_sample, st, cmds, &ok, &mut wh, &mut gr, &mut rows) {
         return [None; L];
     }
-    let ucmd = wheel_commands_lanes(p, &gr, &mut wh);
+    // The wheel-by-lane arrays are the caller's, written in place.
+    let mut ucmd: W<L> = [[0.0; L]; 8];
+    wheel_commands_lanes(p, &gr, &mut wh, &mut ucmd);
     step_3_motors_lanes(p, &ucmd, &mut wh, st, &ok);
-    let w = step_4_loads_lanes(p, st, &gr, &mut ok);
-    step_5_contact_lanes(p, &w, &soils, &mut wh);
+    let mut w: W<L> = [[0.0; L]; 8];
+    step_4_loads_lanes(p, st, &gr, &mut ok, &mut w);
+    step_5_contact_lanes(inp, &w, &rows, &mut wh);
     let (beta, f_req) = step_6_lateral_lanes(p, st, &gr, &mut wh, &mut ok);
     let mut h: W<L> = [[0.0; L]; 8];
     let mut sl: W<L> = [[0.0; L]; 8];
@@ -496,9 +473,9 @@ fn physics_lanes<const L: usize>(
 }
 
 /// The lanes' inputs to [`physics_lanes`]: the rim speeds (into `wh.u`), the attitude and
-/// commands of the lanes with a command (into `gr`), and the soil constants per wheel (into
-/// `so`), looked up lane by lane or, where every lane has the same row, once and broadcast.
-/// False when no lane is `ok`.
+/// commands of the lanes with a command (into `gr`), and the soil table's row under each wheel
+/// (into `row`; lanes without a command take the first commanded lane's rows). False when no
+/// lane is `ok`.
 #[inline(always)]
 fn gather_lanes<const L: usize>(
     inp: &Inputs,
@@ -508,13 +485,10 @@ fn gather_lanes<const L: usize>(
     ok: &[bool; L],
     wh: &mut Wheels<L>,
     gr: &mut Ground<L>,
-    so: &mut Soils<L>,
+    row: &mut [[u32; L]; 8],
 ) -> bool {
     let p = inp.params;
     let n = p.n_wheels as usize;
-    // Soil constants per wheel and lane: the table's row of each wheel's class in its lane's
-    // sample (lanes without a command take the first commanded lane's rows).
-    let mut row = [[u32::MAX; L]; 8];
     for l in 0..L {
         for i in 0..n {
             wh.u[i][l] = st[l].u[i];
@@ -535,40 +509,19 @@ fn gather_lanes<const L: usize>(
             row[i][l] = if ok[l] { row[i][l] } else { row[i][first] };
         }
     }
-    for i in 0..n {
-        // Mostly one soil under a wheel across the lanes: one row, broadcast.
-        let r0 = row[i][0];
-        if row[i].iter().all(|&r| r == r0) {
-            let soil = inp.soils[r0 as usize];
-            so.sink_e[i] = [soil.sink_e; L];
-            so.ln_sink_c[i] = [soil.ln_sink_c; L];
-            so.n[i] = [soil.n; L];
-            so.rc_c[i] = [soil.rc_c; L];
-            so.bc[i] = [soil.bc; L];
-            so.tan_phi[i] = [soil.tan_phi; L];
-            so.inv_k[i] = [soil.inv_k; L];
-            continue;
-        }
-        for l in 0..L {
-            let soil = inp.soils[row[i][l] as usize];
-            so.sink_e[i][l] = soil.sink_e;
-            so.ln_sink_c[i][l] = soil.ln_sink_c;
-            so.n[i][l] = soil.n;
-            so.rc_c[i][l] = soil.rc_c;
-            so.bc[i][l] = soil.bc;
-            so.tan_phi[i][l] = soil.tan_phi;
-            so.inv_k[i][l] = soil.inv_k;
-        }
-    }
     true
 }
 
 /// Step 3's wheel commands ([`super::reference::wheel_commands`] across lanes): the rim-speed
-/// commands, returned, and the rolling directions, into `wh.ex`, `wh.ey`.
+/// commands into `ucmd`, and the rolling directions into `wh.ex`, `wh.ey`.
 #[inline(always)]
-fn wheel_commands_lanes<const L: usize>(p: &SimParams, gr: &Ground<L>, wh: &mut Wheels<L>) -> W<L> {
+fn wheel_commands_lanes<const L: usize>(
+    p: &SimParams,
+    gr: &Ground<L>,
+    wh: &mut Wheels<L>,
+    ucmd: &mut W<L>,
+) {
     let (v_cmd, omega_cmd) = (&gr.v_cmd, &gr.omega_cmd);
-    let mut ucmd: W<L> = [[0.0; L]; 8];
     for i in 0..p.n_wheels as usize {
         let xb = p.wheels[i][0];
         let yb = p.wheels[i][1];
@@ -589,7 +542,6 @@ fn wheel_commands_lanes<const L: usize>(p: &SimParams, gr: &Ground<L>, wh: &mut 
             ucmd[i] = wvx;
         }
     }
-    ucmd
 }
 
 /// Step 3, the motors ([`super::reference::step_3_motors`] across lanes): the exact first-order
@@ -619,18 +571,19 @@ fn step_3_motors_lanes<const L: usize>(
 }
 
 /// Step 4, the normal loads with load transfer ([`super::reference::step_4_loads`] across
-/// lanes). An `ok` lane whose side, front or rear carries nothing tips over (no longer `ok`).
+/// lanes), into `w`. An `ok` lane whose side, front or rear carries nothing tips over (no
+/// longer `ok`).
 #[inline(always)]
 fn step_4_loads_lanes<const L: usize>(
     p: &SimParams,
     st: &mut [State; L],
     gr: &Ground<L>,
     ok: &mut [bool; L],
-) -> W<L> {
+    w: &mut W<L>,
+) {
     let n = p.n_wheels as usize;
     let m = p.mass_kg;
     let g = p.gravity;
-    let mut w: W<L> = [[0.0; L]; 8];
     let mut left = [0.0; L];
     let mut right = [0.0; L];
     let mut front = [0.0; L];
@@ -668,19 +621,21 @@ fn step_4_loads_lanes<const L: usize>(
             ok[l] = false;
         }
     }
-    w
 }
 
 /// Step 5, the contact per wheel ([`super::reference::step_5_contact`] across lanes): the
-/// loads' logarithms first (one vector pass), then sinkage, compaction resistance, shear
+/// loads' logarithms first (one vector pass), then per wheel the soil constants of its `row`
+/// per lane (looked up once and broadcast where every lane has the same row, as mostly one
+/// soil lies under a wheel across the lanes), and sinkage, compaction resistance, shear
 /// capacity and the Janosi shape factor into `wh`.
 #[inline(always)]
 fn step_5_contact_lanes<const L: usize>(
-    p: &SimParams,
+    inp: &Inputs,
     w: &W<L>,
-    so: &Soils<L>,
+    row: &[[u32; L]; 8],
     wh: &mut Wheels<L>,
 ) {
+    let p = inp.params;
     let n = p.n_wheels as usize;
     let d = 2.0 * p.wheel_radius_m;
     let ln_r = p.wheel_radius_m.ln();
@@ -691,14 +646,28 @@ fn step_5_contact_lanes<const L: usize>(
         }
     }
     for i in 0..n {
+        let r0 = row[i][0];
+        let (mut sink_e, mut ln_sink_c, mut sn) = ([0.0; L], [0.0; L], [0.0; L]);
+        let (mut rc_c, mut bc, mut tan_phi, mut inv_k) = ([0.0; L], [0.0; L], [0.0; L], [1.0; L]);
+        if row[i].iter().all(|&r| r == r0) {
+            let so = &inp.soils[r0 as usize];
+            (sink_e, ln_sink_c, sn) = ([so.sink_e; L], [so.ln_sink_c; L], [so.n; L]);
+            (rc_c, bc, tan_phi, inv_k) = ([so.rc_c; L], [so.bc; L], [so.tan_phi; L], [so.inv_k; L]);
+        } else {
+            for l in 0..L {
+                let so = &inp.soils[row[i][l] as usize];
+                (sink_e[l], ln_sink_c[l], sn[l]) = (so.sink_e, so.ln_sink_c, so.n);
+                (rc_c[l], bc[l], tan_phi[l], inv_k[l]) = (so.rc_c, so.bc, so.tan_phi, so.inv_k);
+            }
+        }
         for l in 0..L {
             let wi = w[i][l].max(0.0);
-            let ln_z = (so.sink_e[i][l] * (so.ln_sink_c[i][l] + ln_w[i][l])).min(ln_r);
+            let ln_z = (sink_e[l] * (ln_sink_c[l] + ln_w[i][l])).min(ln_r);
             let zs = exp_approx(ln_z);
             let len = (d * zs).sqrt().max(1e-4);
-            wh.rc[i][l] = so.rc_c[i][l] * exp_approx((so.n[i][l] + 1.0) * ln_z);
-            wh.cap[i][l] = so.bc[i][l] * len + wi * so.tan_phi[i][l];
-            wh.a[i][l] = len * so.inv_k[i][l];
+            wh.rc[i][l] = rc_c[l] * exp_approx((sn[l] + 1.0) * ln_z);
+            wh.cap[i][l] = bc[l] * len + wi * tan_phi[l];
+            wh.a[i][l] = len * inv_k[l];
         }
     }
 }
