@@ -15,6 +15,7 @@ pub mod control;
 pub mod geojson;
 pub mod io;
 pub mod kernel_math;
+pub mod learn;
 pub mod path;
 pub mod pipeline;
 pub mod plan;

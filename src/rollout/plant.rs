@@ -102,6 +102,30 @@ impl Plant {
         })
     }
 
+    /// This plant with the soil table `rows` in place of its seeded samples: `samples x
+    /// classes` soils, sample-major (what [`soil_sample::sample`] draws; the soil filter's
+    /// posterior, [`crate::learn::SoilFilter::soil_table`]). The spec's sample count follows,
+    /// so a batch on it rolls every candidate out under every sample.
+    ///
+    /// # Panics
+    /// When `rows` is empty or not a whole number of samples of the plant's classes (a
+    /// caller's bug, not an input).
+    pub fn with_soils(mut self, rows: &[crate::terrain::SoilParams]) -> Self {
+        let n_cls = self.params.n_classes as usize;
+        assert!(
+            !rows.is_empty() && rows.len() % n_cls == 0,
+            "a soil table of {} rows for {n_cls} classes",
+            rows.len()
+        );
+        let (r, w) = (self.rover.wheel_radius_m, self.rover.wheel_width_m);
+        self.soils = rows
+            .iter()
+            .map(|s| SoilGpu::from(s).with_wheel(r, w))
+            .collect();
+        self.spec.soil_samples = rows.len() / n_cls;
+        self
+    }
+
     /// How many plants this process has built: a plan builds one, whatever its batches.
     pub fn built() -> u64 {
         BUILT.load(Ordering::Relaxed)

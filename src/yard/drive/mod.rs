@@ -8,6 +8,7 @@ pub mod camera;
 pub mod config;
 pub mod cycle;
 pub mod error;
+pub mod learner;
 pub mod pose_source;
 pub mod run;
 pub mod setup;

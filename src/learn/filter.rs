@@ -1,0 +1,506 @@
+//! The soil filter: one regularized particle filter per soil class of the map, over
+//! [`Hypothesis`]es of what that class really is, updated from windows of the drive replayed
+//! on the rollouts' plant ([`super::replay`]).
+//!
+//! The prior of a class mixes its map soil, scattered twice as wide as the batch's soil
+//! samples, with every class of the soil library at the samples' width (the ground may be
+//! another soil altogether: boards sanded over, sand where the map has wood). A window updates
+//! the class that carried at least [`FilterSettings::dominance`] of its wheel-samples; its K
+//! particles are replayed in one plant whose soil table holds them as K samples, the other
+//! classes at their posterior means. The weights multiply by the likelihood of the observed
+//! poses (and energy where the robot reports it); below half the particles' effective number,
+//! they are resampled (systematic) and jittered (Musso et al., "Improving regularised particle
+//! filters", 2001).
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::hypothesis::Hypothesis;
+use super::observation::{Sample, travel_m};
+use super::replay::{classes_under, replay};
+use crate::rollout::{BatchSpec, Plant, RolloutError, Rover};
+use crate::terrain::{SoilParams, Terrain};
+
+/// How the filter weighs and moves its particles.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilterSettings {
+    /// Particles per soil class.
+    pub particles: usize,
+    /// Length of a replayed window, s.
+    pub window_s: f64,
+    /// Windows over less travel than this carry no slip to speak of and are skipped, m.
+    pub min_travel_m: f64,
+    /// Pose error sigma: this plus [`Self::pos_sigma_rel`] of the travel so far in the window, m.
+    pub pos_sigma_m: f64,
+    /// Relative part of the pose error sigma.
+    pub pos_sigma_rel: f64,
+    /// Energy error sigma: this share of the observed energy plus [`Self::energy_sigma_j`].
+    pub energy_sigma_rel: f64,
+    /// Absolute part of the energy error sigma, J.
+    pub energy_sigma_j: f64,
+    /// Independent observations a window counts as (its samples' errors are correlated).
+    pub window_weight: f64,
+    /// Share of a window's wheel-samples one class must carry for the window to update it.
+    pub dominance: f64,
+    /// Width of the prior around the map's soil, in the batch's soil-sample sigmas.
+    pub prior_width: f32,
+    /// Share of the prior on the map's own soil (the rest spread over the library).
+    pub prior_map_share: f64,
+    /// Jitter after a resampling, in the soil-sample sigmas.
+    pub jitter_width: f32,
+    /// Plant step of the replays, s.
+    pub dt_s: f32,
+    /// Seed of the prior, resampling and jitter.
+    pub seed: u64,
+}
+
+impl Default for FilterSettings {
+    fn default() -> Self {
+        Self {
+            particles: 64,
+            window_s: 2.0,
+            min_travel_m: 0.2,
+            pos_sigma_m: 0.01,
+            pos_sigma_rel: 0.03,
+            energy_sigma_rel: 0.05,
+            energy_sigma_j: 0.5,
+            window_weight: 3.0,
+            dominance: 0.8,
+            prior_width: 2.0,
+            prior_map_share: 0.5,
+            jitter_width: 0.15,
+            dt_s: 0.02,
+            seed: 11,
+        }
+    }
+}
+
+/// The filter of one class of the map.
+#[derive(Clone, Debug)]
+struct ClassFilter {
+    particles: Vec<Hypothesis>,
+    /// Log weights, normalised so the largest is 0.
+    log_w: Vec<f64>,
+    updates: u32,
+    /// The library index of the map's own soil for this class.
+    map_base: usize,
+}
+
+/// What one window did.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Update {
+    /// The window updated this map class (index into the map's soils).
+    Updated {
+        /// Map class index.
+        class: usize,
+        /// Effective number of particles after the update (before any resampling).
+        ess: f64,
+        /// The particles were resampled.
+        resampled: bool,
+    },
+    /// The window was not used, and why.
+    Skipped(&'static str),
+}
+
+/// The estimate of one class of the map.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ClassEstimate {
+    /// The map's name of the class.
+    pub class: String,
+    /// The library soil with the most posterior weight.
+    pub likely: String,
+    /// Its posterior share.
+    pub likely_share: f64,
+    /// The posterior mean soil (geometric means of the moduli, cohesion, K and tan phi).
+    pub mean: SoilParams,
+    /// Posterior standard deviation of ln k_phi (a relative uncertainty).
+    pub ln_k_phi_sd: f64,
+    /// Posterior mean and standard deviation of the friction angle, degrees.
+    pub phi_deg: f64,
+    /// Its standard deviation, degrees.
+    pub phi_sd_deg: f64,
+    /// Posterior mean of the cohesion, kPa.
+    pub c_kpa: f64,
+    /// Windows that updated this class.
+    pub updates: u32,
+}
+
+impl ClassEstimate {
+    /// One line for a person: `"beach-sand: as dry-sand (82%), k_phi 1.2e6 x/ 1.3, phi 30+-2 deg"`.
+    pub fn line(&self) -> String {
+        format!(
+            "{}: as {} ({:.0}%), k_phi {:.2e} x/ {:.2}, phi {:.0}+-{:.0} deg, c {:.1} kPa, {} updates",
+            self.class,
+            self.likely,
+            100.0 * self.likely_share,
+            self.mean.k_phi,
+            self.ln_k_phi_sd.exp(),
+            self.phi_deg,
+            self.phi_sd_deg,
+            self.c_kpa,
+            self.updates
+        )
+    }
+}
+
+/// The estimate of every class of the map.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SoilEstimate {
+    /// Per map class, in the map's order.
+    pub classes: Vec<ClassEstimate>,
+    /// Windows used so far.
+    pub windows_used: u32,
+    /// Windows skipped so far.
+    pub windows_skipped: u32,
+}
+
+/// The online soil filter of a drive.
+#[derive(Clone, Debug)]
+pub struct SoilFilter {
+    /// The map's plant, its soil table replaced for each update.
+    plant: Plant,
+    /// The map's soils.
+    map_soils: Vec<SoilParams>,
+    /// The hypotheses' base classes: the library, and the map's soils it lacks.
+    library: Vec<SoilParams>,
+    classes: Vec<ClassFilter>,
+    settings: FilterSettings,
+    rng: ChaCha8Rng,
+    used: u32,
+    skipped: u32,
+}
+
+fn lse_normalise(log_w: &mut [f64]) {
+    let m = log_w.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    if m.is_finite() {
+        log_w.iter_mut().for_each(|w| *w -= m);
+    } else {
+        log_w.iter_mut().for_each(|w| *w = 0.0);
+    }
+}
+
+/// Normalised weights of log weights.
+fn weights(log_w: &[f64]) -> Vec<f64> {
+    let w: Vec<f64> = log_w.iter().map(|l| l.exp()).collect();
+    let s: f64 = w.iter().sum();
+    w.into_iter().map(|x| x / s).collect()
+}
+
+/// Systematic resampling: indices of `n` draws from `w` (normalised).
+fn systematic(w: &[f64], n: usize, u0: f64) -> Vec<usize> {
+    let mut out = Vec::with_capacity(n);
+    let (mut c, mut i) = (w[0], 0);
+    for k in 0..n {
+        let u = (u0 + k as f64) / n as f64;
+        while u > c && i + 1 < w.len() {
+            i += 1;
+            c += w[i];
+        }
+        out.push(i);
+    }
+    out
+}
+
+impl SoilFilter {
+    /// A filter for `rover` driving on `map`, its hypotheses spanning `library` (the soils
+    /// file's classes; the map's own are added where missing).
+    pub fn new(
+        map: &Terrain,
+        rover: &Rover,
+        library: &[SoilParams],
+        settings: FilterSettings,
+    ) -> Result<Self, RolloutError> {
+        if settings.particles < 2 {
+            return Err(RolloutError::Setting {
+                field: "particles",
+                expected: "at least 2".into(),
+            });
+        }
+        let spec = BatchSpec {
+            dt: settings.dt_s,
+            ..Default::default()
+        };
+        let plant = Plant::new(map, rover, &spec)?;
+        let mut lib: Vec<SoilParams> = library.to_vec();
+        let mut map_base = Vec::new();
+        for s in &map.soils {
+            let k = match lib.iter().position(|l| l.name == s.name) {
+                Some(k) => {
+                    // The map's numbers are the map's, whatever the library says.
+                    lib[k] = s.clone();
+                    k
+                }
+                None => {
+                    lib.push(s.clone());
+                    lib.len() - 1
+                }
+            };
+            map_base.push(k);
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
+        let k = settings.particles;
+        let n_map = ((k as f64) * settings.prior_map_share).round() as usize;
+        let classes = map_base
+            .iter()
+            .map(|&b| {
+                let particles: Vec<Hypothesis> = (0..k)
+                    .map(|j| {
+                        if j == 0 {
+                            Hypothesis::nominal(b)
+                        } else if j < n_map {
+                            Hypothesis::draw(b, settings.prior_width, &mut rng)
+                        } else {
+                            Hypothesis::draw((j - n_map) % lib.len(), 1.0, &mut rng)
+                        }
+                    })
+                    .collect();
+                ClassFilter {
+                    log_w: vec![0.0; particles.len()],
+                    particles,
+                    updates: 0,
+                    map_base: b,
+                }
+            })
+            .collect();
+        Ok(Self {
+            plant,
+            map_soils: map.soils.clone(),
+            library: lib,
+            classes,
+            settings,
+            rng,
+            used: 0,
+            skipped: 0,
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &FilterSettings {
+        &self.settings
+    }
+
+    /// The posterior mean soil of map class `c`.
+    fn mean_soil(&self, c: usize) -> SoilParams {
+        let f = &self.classes[c];
+        let w = weights(&f.log_w);
+        let soils: Vec<SoilParams> = f.particles.iter().map(|h| h.soil(&self.library)).collect();
+        let gm = |g: &dyn Fn(&SoilParams) -> f64| -> f32 {
+            soils
+                .iter()
+                .zip(&w)
+                .map(|(s, w)| w * g(s).max(1e-30).ln())
+                .sum::<f64>()
+                .exp() as f32
+        };
+        let n = soils
+            .iter()
+            .zip(&w)
+            .map(|(s, w)| w * s.n as f64)
+            .sum::<f64>() as f32;
+        let tan_phi = gm(&|s| (s.phi_rad as f64).tan());
+        SoilParams {
+            name: self.map_soils[c].name.clone(),
+            n,
+            k_c: gm(&|s| s.k_c as f64),
+            k_phi: gm(&|s| s.k_phi as f64),
+            c_pa: gm(&|s| s.c_pa as f64),
+            phi_rad: tan_phi.atan(),
+            k_shear_m: gm(&|s| s.k_shear_m as f64),
+            density_kg_m3: self.map_soils[c].density_kg_m3,
+            source: "posterior mean of the drive's soil filter".into(),
+        }
+    }
+
+    /// Use one window of the drive (samples in time order, the newest last; only its last
+    /// [`FilterSettings::window_s`] is replayed).
+    pub fn update(&mut self, samples: &[Sample]) -> Update {
+        let Some(last) = samples.last() else {
+            return self.skip("no samples");
+        };
+        let from = samples
+            .iter()
+            .position(|s| s.t_s >= last.t_s - self.settings.window_s)
+            .unwrap_or(0);
+        let window = &samples[from..];
+        if window.len() < 3 {
+            return self.skip("fewer than three samples");
+        }
+        if window.iter().any(|s| s.stalled) {
+            return self.skip("a motor stalled");
+        }
+        if travel_m(window) < self.settings.min_travel_m {
+            return self.skip("too little travel");
+        }
+        let under = classes_under(&self.plant, window);
+        let Some(&(class, share)) = under.first() else {
+            return self.skip("off the map");
+        };
+        if share < self.settings.dominance {
+            return self.skip("mixed soils under the wheels");
+        }
+        let c = class as usize;
+        let ll = self.log_likelihoods(c, window);
+        let f = &mut self.classes[c];
+        for (w, l) in f.log_w.iter_mut().zip(&ll) {
+            *w += l;
+        }
+        lse_normalise(&mut f.log_w);
+        f.updates += 1;
+        let w = weights(&f.log_w);
+        let ess = 1.0 / w.iter().map(|x| x * x).sum::<f64>();
+        let resampled = ess < 0.5 * f.particles.len() as f64;
+        if resampled {
+            let u0: f64 = self.rng.random::<f64>();
+            let idx = systematic(&w, f.particles.len(), u0);
+            let old = std::mem::take(&mut f.particles);
+            f.particles = idx.into_iter().map(|i| old[i]).collect();
+            for h in f.particles.iter_mut() {
+                h.jitter(self.settings.jitter_width, &mut self.rng);
+            }
+            f.log_w.iter_mut().for_each(|w| *w = 0.0);
+        }
+        self.used += 1;
+        Update::Updated {
+            class: c,
+            ess,
+            resampled,
+        }
+    }
+
+    fn skip(&mut self, why: &'static str) -> Update {
+        self.skipped += 1;
+        Update::Skipped(why)
+    }
+
+    /// The log likelihood of `window` under each particle of class `c`, the other classes at
+    /// their posterior means: the particles as the soil samples of one plant, each replayed.
+    fn log_likelihoods(&self, c: usize, window: &[Sample]) -> Vec<f64> {
+        let n_cls = self.map_soils.len();
+        let means: Vec<SoilParams> = (0..n_cls).map(|k| self.mean_soil(k)).collect();
+        let f = &self.classes[c];
+        let mut rows = Vec::with_capacity(f.particles.len() * n_cls);
+        for h in &f.particles {
+            for (k, m) in means.iter().enumerate() {
+                rows.push(if k == c {
+                    h.soil(&self.library)
+                } else {
+                    m.clone()
+                });
+            }
+        }
+        let plant = self.plant.clone().with_soils(&rows);
+        let st = &self.settings;
+        let n = window.len();
+        let mut travel = vec![0.0; n];
+        for k in 1..n {
+            let (a, b) = (&window[k - 1].pose, &window[k].pose);
+            travel[k] = travel[k - 1] + (b.x_m - a.x_m).hypot(b.y_m - a.y_m);
+        }
+        let e_obs = match (window[0].energy_j, window[n - 1].energy_j) {
+            (Some(a), Some(b)) => Some(b - a),
+            _ => None,
+        };
+        (0..f.particles.len())
+            .map(|k| {
+                let r = replay(&plant, k as u32, window);
+                if r.stopped {
+                    return -1e3;
+                }
+                let mut chi2 = 0.0;
+                for j in 1..n {
+                    let sigma = st.pos_sigma_m + st.pos_sigma_rel * travel[j];
+                    let (o, p) = (&window[j].pose, &r.poses[j]);
+                    chi2 += ((o.x_m - p.x_m).powi(2) + (o.y_m - p.y_m).powi(2)) / sigma.powi(2);
+                }
+                let mut ll = -0.5 * chi2 * st.window_weight / (n - 1) as f64;
+                if let Some(e) = e_obs {
+                    let sigma = st.energy_sigma_rel * e.abs() + st.energy_sigma_j;
+                    ll -= 0.5 * ((r.energy_j - e) / sigma).powi(2);
+                }
+                ll
+            })
+            .collect()
+    }
+
+    /// The estimate now.
+    pub fn estimate(&self) -> SoilEstimate {
+        let classes = (0..self.classes.len())
+            .map(|c| {
+                let f = &self.classes[c];
+                let w = weights(&f.log_w);
+                let mut share = vec![0.0; self.library.len()];
+                for (h, w) in f.particles.iter().zip(&w) {
+                    share[h.base] += w;
+                }
+                let (best, likely_share) =
+                    share
+                        .iter()
+                        .enumerate()
+                        .fold(
+                            (f.map_base, -1.0),
+                            |a, (k, s)| if *s > a.1 { (k, *s) } else { a },
+                        );
+                let soils: Vec<SoilParams> =
+                    f.particles.iter().map(|h| h.soil(&self.library)).collect();
+                let stat = |g: &dyn Fn(&SoilParams) -> f64| {
+                    let m: f64 = soils.iter().zip(&w).map(|(s, w)| w * g(s)).sum();
+                    let v: f64 = soils
+                        .iter()
+                        .zip(&w)
+                        .map(|(s, w)| w * (g(s) - m).powi(2))
+                        .sum();
+                    (m, v.max(0.0).sqrt())
+                };
+                let (_, ln_k_phi_sd) = stat(&|s| (s.k_phi as f64).ln());
+                let (phi_deg, phi_sd_deg) = stat(&|s| (s.phi_rad as f64).to_degrees());
+                let (c_pa, _) = stat(&|s| s.c_pa as f64);
+                ClassEstimate {
+                    class: self.map_soils[c].name.clone(),
+                    likely: self.library[best].name.clone(),
+                    likely_share,
+                    mean: self.mean_soil(c),
+                    ln_k_phi_sd,
+                    phi_deg,
+                    phi_sd_deg,
+                    c_kpa: c_pa / 1000.0,
+                    updates: f.updates,
+                }
+            })
+            .collect();
+        SoilEstimate {
+            classes,
+            windows_used: self.used,
+            windows_skipped: self.skipped,
+        }
+    }
+
+    /// A soil table of `samples` samples drawn from the posterior for the rollouts
+    /// (`samples x map classes`, sample-major, as [`Plant::with_soils`] takes it): sample 0 is
+    /// every class's posterior mean, the others a particle of each class drawn by weight.
+    pub fn soil_table(&self, samples: usize, seed: u64) -> Vec<SoilParams> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let n_cls = self.classes.len();
+        let mut draws: Vec<Vec<usize>> = Vec::with_capacity(n_cls);
+        for f in &self.classes {
+            let w = weights(&f.log_w);
+            let u0: f64 = rng.random::<f64>();
+            let mut idx = systematic(&w, samples.max(1), u0);
+            // Shuffled, so sample k pairs independent draws of the classes.
+            for i in (1..idx.len()).rev() {
+                idx.swap(i, rng.random_range(0..=i));
+            }
+            draws.push(idx);
+        }
+        let mut rows = Vec::with_capacity(samples * n_cls);
+        for k in 0..samples {
+            for (c, f) in self.classes.iter().enumerate() {
+                rows.push(if k == 0 {
+                    self.mean_soil(c)
+                } else {
+                    f.particles[draws[c][k]].soil(&self.library)
+                });
+            }
+        }
+        rows
+    }
+}

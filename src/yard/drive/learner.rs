@@ -1,0 +1,303 @@
+//! The drive's learner: the soil filter ([`crate::learn`]) on a thread of its own beside the
+//! control loop, fed one [`Sample`] per cycle through a channel (never blocking the loop), its
+//! reports taken back without waiting. Once the rover has driven
+//! [`LearnSetup::predict_after_m`], it predicts the rest of the drive from where the rover
+//! stands, under the learned soil and under the map's, with the rollouts the plan ran (same
+//! plant, follower and step), so the run's metrics can say how far each was from what the rover
+//! then did.
+
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+use crate::learn::{FilterSettings, Sample, SoilEstimate, SoilFilter, Update};
+use crate::path::NamedPath;
+use crate::rollout::{BatchSpec, Outcome, Plant, RolloutError, Rover};
+use crate::terrain::{SoilParams, Terrain};
+
+/// What the learner needs: the map the plan was made on, the rover, the soil library the
+/// hypotheses span, the filter's settings and how often it updates.
+#[derive(Clone, Debug)]
+pub struct LearnSetup {
+    /// The map.
+    pub map: Arc<Terrain>,
+    /// The rover, as the drive's follower runs it.
+    pub rover: Rover,
+    /// The rollouts' settings (step and law) for the prediction of the rest.
+    pub spec: BatchSpec,
+    /// The soils the hypotheses span.
+    pub library: Vec<SoilParams>,
+    /// The filter's settings.
+    pub filter: FilterSettings,
+    /// Seconds between filter updates.
+    pub every_s: f64,
+    /// Predict the rest of the drive once the rover has driven this far, m.
+    pub predict_after_m: f64,
+    /// Soil samples drawn from the posterior for that prediction.
+    pub samples: usize,
+}
+
+impl LearnSetup {
+    /// The defaults for `rover` on `map` under the rollouts' `spec`: the shipped soil library,
+    /// the filter's default settings, an update a second, the rest predicted after 2 m under 4
+    /// posterior samples.
+    pub fn new(map: Arc<Terrain>, rover: Rover, spec: BatchSpec) -> Self {
+        Self {
+            map,
+            rover,
+            spec,
+            library: crate::terrain::SoilLibrary::builtin().classes().to_vec(),
+            filter: FilterSettings::default(),
+            every_s: 1.0,
+            predict_after_m: 2.0,
+            samples: 4,
+        }
+    }
+}
+
+/// A prediction of one rollout set: the mean over the soil samples that reached.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Predicted {
+    /// Most common outcome.
+    pub outcome: Outcome,
+    /// Time, s.
+    pub time_s: f64,
+    /// Wheel energy, J.
+    pub energy_j: f64,
+}
+
+/// The rest of the drive predicted from where the rover stood.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct RestPrediction {
+    /// Run time of the prediction, s.
+    pub at_t_s: f64,
+    /// Distance driven by then, m.
+    pub at_travel_m: f64,
+    /// Wheel energy the robot had reported by then, J (where it reports it).
+    pub at_energy_j: Option<f64>,
+    /// Under the learned soil (posterior samples).
+    pub learned: Predicted,
+    /// Under the map's soil.
+    pub on_map: Predicted,
+}
+
+/// One report of the learner.
+#[derive(Clone, Debug)]
+pub struct LearnReport {
+    /// Run time of the window's newest sample, s.
+    pub t_s: f64,
+    /// What the window did.
+    pub update: Update,
+    /// The estimate after it.
+    pub estimate: SoilEstimate,
+    /// The rest of the drive, predicted once.
+    pub rest: Option<RestPrediction>,
+    /// Wall time of the update (and prediction), s.
+    pub took_s: f64,
+}
+
+/// The learner of a drive.
+pub struct Learner {
+    tx: Option<Sender<Sample>>,
+    rx: Receiver<LearnReport>,
+    worker: Option<JoinHandle<()>>,
+}
+
+/// The worker's state.
+struct Worker {
+    setup: LearnSetup,
+    filter: SoilFilter,
+    plant: Arc<Plant>,
+    path: Vec<[f64; 2]>,
+    samples: Vec<Sample>,
+    travel_m: f64,
+    next_update_s: f64,
+    predicted: bool,
+    /// Index of the path point nearest the rover so far (it only moves ahead).
+    progress: usize,
+}
+
+impl Learner {
+    /// Start the learner for a drive of `path` (yard frame = the map's world frame).
+    pub fn start(setup: LearnSetup, path: &[[f64; 2]]) -> Result<Self, RolloutError> {
+        let filter = SoilFilter::new(
+            &setup.map,
+            &setup.rover,
+            &setup.library,
+            setup.filter.clone(),
+        )?;
+        let plant = Arc::new(Plant::new(&setup.map, &setup.rover, &setup.spec)?);
+        let (tx, rx_s) = channel::<Sample>();
+        let (tx_r, rx) = channel::<LearnReport>();
+        let mut w = Worker {
+            next_update_s: setup.every_s,
+            setup,
+            filter,
+            plant,
+            path: path.to_vec(),
+            samples: Vec::new(),
+            travel_m: 0.0,
+            predicted: false,
+            progress: 0,
+        };
+        let worker = std::thread::Builder::new()
+            .name("hfta-learner".into())
+            .spawn(move || {
+                while let Ok(s) = rx_s.recv() {
+                    if let Some(r) = w.observe(s) {
+                        if tx_r.send(r).is_err() {
+                            return;
+                        }
+                    }
+                }
+            })
+            .map_err(|e| RolloutError::Setting {
+                field: "learner",
+                expected: format!("a thread for the soil filter: {e}"),
+            })?;
+        Ok(Self {
+            tx: Some(tx),
+            rx,
+            worker: Some(worker),
+        })
+    }
+
+    /// Hand the learner this cycle's observation (never blocks).
+    pub fn observe(&self, s: Sample) {
+        if let Some(tx) = &self.tx {
+            let _ = tx.send(s);
+        }
+    }
+
+    /// The reports that arrived since the last call (never blocks).
+    pub fn reports(&self) -> Vec<LearnReport> {
+        let mut out = Vec::new();
+        loop {
+            match self.rx.try_recv() {
+                Ok(r) => out.push(r),
+                Err(TryRecvError::Empty | TryRecvError::Disconnected) => return out,
+            }
+        }
+    }
+
+    /// Stop the learner: it finishes the samples it has, and its last reports come back.
+    pub fn finish(mut self) -> Vec<LearnReport> {
+        self.tx = None;
+        if let Some(h) = self.worker.take() {
+            let _ = h.join();
+        }
+        self.reports()
+    }
+}
+
+impl Drop for Learner {
+    fn drop(&mut self) {
+        self.tx = None;
+        if let Some(h) = self.worker.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+impl Worker {
+    fn observe(&mut self, s: Sample) -> Option<LearnReport> {
+        if let Some(last) = self.samples.last() {
+            self.travel_m += (s.pose.x_m - last.pose.x_m).hypot(s.pose.y_m - last.pose.y_m);
+        }
+        self.samples.push(s);
+        // Keep what the next window can need.
+        let keep_s = self.setup.filter.window_s + self.setup.every_s + 1.0;
+        let cut = self
+            .samples
+            .iter()
+            .position(|x| x.t_s >= s.t_s - keep_s)
+            .unwrap_or(0);
+        self.samples.drain(..cut);
+        if s.t_s < self.next_update_s {
+            return None;
+        }
+        self.next_update_s = s.t_s + self.setup.every_s;
+        let t0 = Instant::now();
+        let update = self.filter.update(&self.samples);
+        let rest = if !self.predicted && self.travel_m >= self.setup.predict_after_m {
+            self.predicted = true;
+            self.predict_rest(&s)
+        } else {
+            None
+        };
+        Some(LearnReport {
+            t_s: s.t_s,
+            update,
+            estimate: self.filter.estimate(),
+            rest,
+            took_s: t0.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// The path from the rover at `s` to the goal: its position, then the path's points ahead
+    /// of the nearest one.
+    fn remainder(&mut self, s: &Sample) -> Vec<[f32; 2]> {
+        let d2 = |p: &[f64; 2]| (p[0] - s.pose.x_m).powi(2) + (p[1] - s.pose.y_m).powi(2);
+        let ahead = (self.progress + 200).min(self.path.len());
+        if let Some((k, _)) = self.path[self.progress..ahead]
+            .iter()
+            .enumerate()
+            .min_by(|a, b| d2(a.1).total_cmp(&d2(b.1)))
+        {
+            self.progress += k;
+        }
+        let mut pts = vec![[s.pose.x_m as f32, s.pose.y_m as f32]];
+        pts.extend(
+            self.path[(self.progress + 1).min(self.path.len())..]
+                .iter()
+                .map(|p| [p[0] as f32, p[1] as f32]),
+        );
+        pts
+    }
+
+    fn predict_rest(&mut self, s: &Sample) -> Option<RestPrediction> {
+        let pts = self.remainder(s);
+        if pts.len() < 2 {
+            return None;
+        }
+        let paths = [NamedPath {
+            name: "rest".into(),
+            points: pts,
+        }];
+        let table = self.filter.soil_table(self.setup.samples, 1);
+        let learned_plant = Arc::new((*self.plant).clone().with_soils(&table));
+        let learned = predicted(&learned_plant, &paths)?;
+        let on_map = predicted(&self.plant, &paths)?;
+        Some(RestPrediction {
+            at_t_s: s.t_s,
+            at_travel_m: self.travel_m,
+            at_energy_j: s.energy_j,
+            learned,
+            on_map,
+        })
+    }
+}
+
+/// The rollouts of `paths[0]` on `plant` under each of its soil samples, summarised.
+fn predicted(plant: &Arc<Plant>, paths: &[NamedPath]) -> Option<Predicted> {
+    let batch = crate::rollout::Batch::on(plant, paths).ok()?;
+    let rs = batch.run_cpu();
+    let ok: Vec<_> = rs.iter().filter(|r| !r.outcome.failed()).collect();
+    let outcome = if ok.len() * 2 >= rs.len() {
+        Outcome::Reached
+    } else {
+        rs.first()?.outcome
+    };
+    let pool: Vec<_> = if ok.is_empty() {
+        rs.iter().collect()
+    } else {
+        ok
+    };
+    let n = pool.len() as f64;
+    Some(Predicted {
+        outcome,
+        time_s: pool.iter().map(|r| r.time_s as f64).sum::<f64>() / n,
+        energy_j: pool.iter().map(|r| r.energy_j as f64).sum::<f64>() / n,
+    })
+}

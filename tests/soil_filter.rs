@@ -1,0 +1,227 @@
+//! The soil filter against synthetic drives whose truth is known: the rover driven on the
+//! rollouts' plant over a world whose soil is not the map's (at a finer step than the
+//! filter's, its poses observed with noise at the drive loop's rate), the filter fed the
+//! observations as the drive feeds it. It must converge to ground that explains the motion it
+//! has not seen yet, and stay put where the ground is the map's.
+
+use bytemuck::Zeroable;
+use hfta::learn::{FilterSettings, Sample, SoilFilter, Update};
+use hfta::pose::Pose2;
+use hfta::rollout::kernel::types::State;
+use hfta::rollout::{BatchSpec, Plant, Rover};
+use hfta::terrain::{SoilLibrary, SoilParams, Terrain};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+
+fn mars_yard() -> Terrain {
+    Terrain::load("terrains/mars-yard.toml").expect("mars-yard loads")
+}
+
+/// Every class of `t` driven as `soil`.
+fn all_as(t: &Terrain, soil: &SoilParams) -> Terrain {
+    let mut w = t.clone();
+    w.soils = vec![soil.clone(); t.soils.len()];
+    w
+}
+
+fn library() -> Vec<SoilParams> {
+    SoilLibrary::builtin().classes().to_vec()
+}
+
+fn soil(name: &str) -> SoilParams {
+    SoilLibrary::builtin()
+        .get(name)
+        .expect("a shipped soil")
+        .clone()
+}
+
+/// A drive on `world`: the side wheels commanded through a gentle S on beach sand's part of
+/// the yard (x 0.5..4, y 1..2), stepped at 0.01 s; observed every 0.11 s (the 9 Hz loop) with
+/// pose noise `noise_m`. Returns every observation and the truth's energy at each.
+fn drive(world: &Terrain, seconds: f64, noise_m: f64, seed: u64) -> Vec<Sample> {
+    let rover = Rover::p3at();
+    let spec = BatchSpec {
+        dt: 0.01,
+        ..Default::default()
+    };
+    let plant = Plant::new(world, &rover, &spec).expect("plant");
+    let mut s = State {
+        x: 0.6,
+        y: 1.5,
+        yaw: 0.0,
+        ..State::zeroed()
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let noise = Normal::new(0.0, noise_m.max(1e-12)).unwrap();
+    let (mut e, mut out, mut t) = (0.0, Vec::new(), 0.0);
+    let mut next_obs = 0.0;
+    while t < seconds {
+        let turn = 0.06 * (0.6 * t).cos();
+        let (l, r) = ((0.35 - turn) as f32, (0.35 + turn) as f32);
+        if t >= next_obs {
+            next_obs += 0.11;
+            out.push(Sample {
+                t_s: t,
+                pose: Pose2 {
+                    x_m: s.x as f64 + noise.sample(&mut rng),
+                    y_m: s.y as f64 + noise.sample(&mut rng),
+                    yaw_rad: s.yaw as f64,
+                },
+                wheels_mps: [s.u[0] as f64, s.u[2] as f64],
+                energy_j: Some(e),
+                stalled: false,
+            });
+        }
+        let Some(ph) = plant.step_sides(0, &mut s, l, r) else {
+            panic!("the drive stopped at {t:.2} s: {:?} {s:?}", s.status)
+        };
+        e += ph.power_w as f64 * 0.01;
+        t += 0.01;
+    }
+    out
+}
+
+/// Feed `obs` to the filter as the drive does: every second, the samples so far.
+fn feed(f: &mut SoilFilter, obs: &[Sample], until_s: f64) -> Vec<Update> {
+    let mut ups = Vec::new();
+    let mut next = 1.0;
+    for (k, o) in obs.iter().enumerate() {
+        if o.t_s > until_s {
+            break;
+        }
+        if o.t_s >= next {
+            next += 1.0;
+            ups.push(f.update(&obs[..=k]));
+        }
+    }
+    ups
+}
+
+/// Energy the plant under `soils` (one per class of `map`) predicts for the drive's wheels from
+/// its observation at `from_s` to its end, replayed as the filter replays (an independent
+/// number: the truth's energy over the same span is the observations' own).
+fn predicted_energy(map: &Terrain, soils: &[SoilParams], obs: &[Sample], from_s: f64) -> f64 {
+    let plant = Plant::new(
+        map,
+        &Rover::p3at(),
+        &BatchSpec {
+            dt: 0.02,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+    .with_soils(soils);
+    let k = obs.iter().position(|o| o.t_s >= from_s).unwrap();
+    hfta::learn::replay::replay(&plant, 0, &obs[k..]).energy_j
+}
+
+fn observed_energy(obs: &[Sample], from_s: f64) -> f64 {
+    let k = obs.iter().position(|o| o.t_s >= from_s).unwrap();
+    obs.last().unwrap().energy_j.unwrap() - obs[k].energy_j.unwrap()
+}
+
+#[test]
+fn on_dry_sand_where_the_map_says_beach_sand_it_learns_ground_that_predicts_the_rest() {
+    let map = mars_yard();
+    let world = all_as(&map, &soil("dry-sand"));
+    let obs = drive(&world, 16.0, 0.003, 1);
+    let mut f =
+        SoilFilter::new(&map, &Rover::p3at(), &library(), FilterSettings::default()).unwrap();
+    let ups = feed(&mut f, &obs, 8.0);
+    assert!(
+        ups.iter()
+            .filter(|u| matches!(u, Update::Updated { .. }))
+            .count()
+            >= 5,
+        "{ups:?}"
+    );
+    let est = f.estimate();
+    let table = f.soil_table(1, 0);
+    let truth = observed_energy(&obs, 8.0);
+    let learned = predicted_energy(&map, &table, &obs, 8.0);
+    let on_map = predicted_energy(&map, &map.soils, &obs, 8.0);
+    // The map's soil misses the rest of the drive by far more than the learned one.
+    let gap = |p: f64| (p - truth).abs() / truth;
+    eprintln!(
+        "dry sand: truth {truth:.1} J, map {on_map:.1} J, learned {learned:.1} J; {}",
+        est.classes[0].line()
+    );
+    assert!(gap(on_map) > 0.2, "map {on_map} truth {truth}");
+    assert!(
+        gap(learned) < 0.1,
+        "learned {learned} truth {truth}: {:?}",
+        est.classes[0]
+    );
+}
+
+#[test]
+fn on_ground_that_is_the_map_it_stays_put() {
+    let map = mars_yard();
+    let obs = drive(&map, 12.0, 0.003, 2);
+    let mut f =
+        SoilFilter::new(&map, &Rover::p3at(), &library(), FilterSettings::default()).unwrap();
+    feed(&mut f, &obs, 12.0);
+    let est = f.estimate();
+    let c = &est.classes[0];
+    assert_eq!(c.class, "beach-sand");
+    assert!(c.updates >= 5, "{c:?}");
+    let nominal = &map.soils[0];
+    // The learned soil predicts the map's motion as the map does.
+    let table = f.soil_table(1, 0);
+    let truth = observed_energy(&obs, 6.0);
+    let learned = predicted_energy(&map, &table, &obs, 6.0);
+    assert!(
+        (learned - truth).abs() / truth < 0.05,
+        "learned {learned} truth {truth} {c:?}"
+    );
+    assert!(
+        (c.mean.phi_rad - nominal.phi_rad).abs() < 4f32.to_radians(),
+        "{c:?} against {nominal:?}"
+    );
+}
+
+#[test]
+fn on_firm_ground_the_map_calls_sand_it_settles_on_firm_ground() {
+    let map = mars_yard();
+    let world = all_as(&map, &soil("wood-board"));
+    let obs = drive(&world, 12.0, 0.003, 3);
+    let mut f =
+        SoilFilter::new(&map, &Rover::p3at(), &library(), FilterSettings::default()).unwrap();
+    feed(&mut f, &obs, 8.0);
+    let table = f.soil_table(1, 0);
+    let truth = observed_energy(&obs, 8.0);
+    let learned = predicted_energy(&map, &table, &obs, 8.0);
+    let on_map = predicted_energy(&map, &map.soils, &obs, 8.0);
+    assert!(on_map > 1.2 * truth, "map {on_map} truth {truth}");
+    assert!(
+        (learned - truth).abs() / truth < 0.1,
+        "learned {learned} truth {truth}"
+    );
+}
+
+#[test]
+fn windows_without_travel_or_with_a_stall_are_skipped_and_say_why() {
+    let map = mars_yard();
+    let mut f =
+        SoilFilter::new(&map, &Rover::p3at(), &library(), FilterSettings::default()).unwrap();
+    let still: Vec<Sample> = (0..20)
+        .map(|k| Sample {
+            t_s: k as f64 * 0.1,
+            pose: Pose2 {
+                x_m: 1.0,
+                y_m: 1.5,
+                yaw_rad: 0.0,
+            },
+            wheels_mps: [0.0, 0.0],
+            energy_j: None,
+            stalled: false,
+        })
+        .collect();
+    assert_eq!(f.update(&still), Update::Skipped("too little travel"));
+    let mut stalled = still.clone();
+    stalled[15].stalled = true;
+    assert_eq!(f.update(&stalled), Update::Skipped("a motor stalled"));
+    assert_eq!(f.update(&[]), Update::Skipped("no samples"));
+    let e = f.estimate();
+    assert_eq!((e.windows_used, e.windows_skipped), (0, 3));
+}
