@@ -84,6 +84,13 @@ pub struct DriveArgs {
     /// Record the driver's view to this video file (.avi, MJPG; feature `vision`).
     #[arg(long)]
     view_record: Option<PathBuf>,
+    /// Learn the ground while driving: the soil under the wheels identified from the robot's
+    /// motion, logged (CSV, MCAP `/soil_estimate`, metrics), the rest predicted after 2 m.
+    #[arg(long)]
+    learn: bool,
+    /// The map the path was planned on, for `--learn` (default: the plan's terrain).
+    #[arg(long)]
+    map: Option<String>,
 }
 
 pub fn run(a: DriveArgs) -> anyhow::Result<()> {
@@ -163,6 +170,7 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         keys,
         camera: pose.camera.take(),
         trained_on,
+        learn: learn_setup(&a, plan.as_ref(), &rover, &cfg)?,
     };
     let m = drive::drive_with(
         &mut robot,
@@ -225,6 +233,39 @@ fn settings(a: &DriveArgs, plan: Option<&PlanFile>) -> anyhow::Result<(Rover, Dr
         );
     }
     Ok((rover, cfg))
+}
+
+/// The learner's setup for `--learn`: the map (`--map`, else the plan's terrain) with the
+/// rollouts' step and law.
+fn learn_setup(
+    a: &DriveArgs,
+    plan: Option<&PlanFile>,
+    rover: &Rover,
+    cfg: &DriveConfig,
+) -> anyhow::Result<Option<setup::LearnSetup>> {
+    if !a.learn {
+        return Ok(None);
+    }
+    anyhow::ensure!(
+        a.yard_offset.is_none(),
+        "--learn replays the drive on the map, so the yard frame must be the map's (no --yard-offset)"
+    );
+    let Some(map) = a.map.clone().or(plan.map(|p| p.terrain.clone())) else {
+        anyhow::bail!(
+            "--learn needs the map the path was planned on: --map TERRAIN or --plan FILE"
+        );
+    };
+    let map = hfta::terrain::Terrain::load(&map).with_context(|| format!("--map {map}"))?;
+    let spec = hfta::rollout::BatchSpec {
+        dt: plan.map_or(hfta::rollout::BatchSpec::default().dt, |p| p.dt_s),
+        law: cfg.controller.law().unwrap_or_default(),
+        ..Default::default()
+    };
+    Ok(Some(setup::LearnSetup::new(
+        Arc::new(map),
+        rover.clone(),
+        spec,
+    )))
 }
 
 /// The path to drive (yard frame): the plan's chosen path, or one of a paths file resampled

@@ -103,7 +103,7 @@ pub enum Update {
 }
 
 /// The estimate of one class of the map.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ClassEstimate {
     /// The map's name of the class.
     pub class: String,
@@ -144,7 +144,7 @@ impl ClassEstimate {
 }
 
 /// The estimate of every class of the map.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SoilEstimate {
     /// Per map class, in the map's order.
     pub classes: Vec<ClassEstimate>,

@@ -14,6 +14,7 @@ pub mod filter;
 pub mod hypothesis;
 pub mod observation;
 pub mod replay;
+pub mod rest;
 
 pub use filter::{ClassEstimate, FilterSettings, SoilEstimate, SoilFilter, Update};
 pub use observation::Sample;

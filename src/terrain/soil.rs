@@ -12,7 +12,7 @@ use serde::Deserialize;
 use crate::io::{self as error, InputError, read_text};
 
 /// One soil class in SI units, ready for the wheel-soil model.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, Deserialize)]
 pub struct SoilParams {
     /// Class name, for example `dry-sand`.
     pub name: String,

@@ -11,9 +11,10 @@ use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
+use crate::learn::rest::{RestPrediction, predicted};
 use crate::learn::{FilterSettings, Sample, SoilEstimate, SoilFilter, Update};
 use crate::path::NamedPath;
-use crate::rollout::{BatchSpec, Outcome, Plant, RolloutError, Rover};
+use crate::rollout::{BatchSpec, Plant, RolloutError, Rover};
 use crate::terrain::{SoilParams, Terrain};
 
 /// What the learner needs: the map the plan was made on, the rover, the soil library the
@@ -54,32 +55,6 @@ impl LearnSetup {
             samples: 4,
         }
     }
-}
-
-/// A prediction of one rollout set: the mean over the soil samples that reached.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
-pub struct Predicted {
-    /// Most common outcome.
-    pub outcome: Outcome,
-    /// Time, s.
-    pub time_s: f64,
-    /// Wheel energy, J.
-    pub energy_j: f64,
-}
-
-/// The rest of the drive predicted from where the rover stood.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct RestPrediction {
-    /// Run time of the prediction, s.
-    pub at_t_s: f64,
-    /// Distance driven by then, m.
-    pub at_travel_m: f64,
-    /// Wheel energy the robot had reported by then, J (where it reports it).
-    pub at_energy_j: Option<f64>,
-    /// Under the learned soil (posterior samples).
-    pub learned: Predicted,
-    /// Under the map's soil.
-    pub on_map: Predicted,
 }
 
 /// One report of the learner.
@@ -277,27 +252,4 @@ impl Worker {
             on_map,
         })
     }
-}
-
-/// The rollouts of `paths[0]` on `plant` under each of its soil samples, summarised.
-fn predicted(plant: &Arc<Plant>, paths: &[NamedPath]) -> Option<Predicted> {
-    let batch = crate::rollout::Batch::on(plant, paths).ok()?;
-    let rs = batch.run_cpu();
-    let ok: Vec<_> = rs.iter().filter(|r| !r.outcome.failed()).collect();
-    let outcome = if ok.len() * 2 >= rs.len() {
-        Outcome::Reached
-    } else {
-        rs.first()?.outcome
-    };
-    let pool: Vec<_> = if ok.is_empty() {
-        rs.iter().collect()
-    } else {
-        ok
-    };
-    let n = pool.len() as f64;
-    Some(Predicted {
-        outcome,
-        time_s: pool.iter().map(|r| r.time_s as f64).sum::<f64>() / n,
-        energy_j: pool.iter().map(|r| r.energy_j as f64).sum::<f64>() / n,
-    })
 }

@@ -9,15 +9,17 @@ use std::time::Duration;
 
 use crate::control::key::{Key, KeySink};
 use crate::control::{Controller, ControllerKind};
+use crate::learn::rest::RestOutcome;
 use crate::pose::Pose2;
 use crate::yard::drive::config::DriveConfig;
 use crate::yard::drive::cycle::{CycleState, Pacer};
 use crate::yard::drive::error::DriveError;
+use crate::yard::drive::learner::{LearnReport, LearnSetup, Learner};
 use crate::yard::drive::pose_source::{CameraReport, PoseSource};
 use crate::yard::drive::viewer::{ViewFrame, Viewer};
 use crate::yard::error::YardError;
 use crate::yard::record::log::{LOG_HEADER, LogRow};
-use crate::yard::record::metrics::{Ending, Metrics};
+use crate::yard::record::metrics::{Ending, Learning, Metrics};
 use crate::yard::robot::Robot;
 
 /// One run: the path (yard frame, evenly spaced at the follower's spacing, as the rollouts
@@ -57,6 +59,8 @@ pub struct Extras<'a> {
     /// The runs the neural controller's network learnt from (its model file's `trained_on`),
     /// for the metrics.
     pub trained_on: Vec<String>,
+    /// Learn the ground while driving (`drive --learn`): the soil filter's setup.
+    pub learn: Option<LearnSetup>,
 }
 
 /// What a cycle told the loop.
@@ -76,6 +80,17 @@ struct Loop<'a> {
     log: std::io::BufWriter<std::fs::File>,
     mcap: Option<crate::yard::record::mcap_log::McapLog>,
     enabled: bool,
+    /// The soil filter beside the loop, and what it reported.
+    learner: Option<Learner>,
+    learnt: Learnt,
+}
+
+/// What the learner reported during a run.
+#[derive(Default)]
+struct Learnt {
+    last: Option<LearnReport>,
+    rest: Option<crate::learn::rest::RestPrediction>,
+    took_s: Vec<f64>,
 }
 
 impl Loop<'_> {
@@ -130,6 +145,30 @@ impl Loop<'_> {
         quit
     }
 
+    /// Keep a report of the learner and log its estimate.
+    fn learnt_report(&mut self, r: LearnReport) -> Result<(), DriveError> {
+        if let Some(m) = &mut self.mcap {
+            let what = match &r.update {
+                crate::learn::Update::Updated { class, ess, .. } => {
+                    let name = r
+                        .estimate
+                        .classes
+                        .get(*class)
+                        .map_or("?", |c| c.class.as_str());
+                    format!("updated {name} (ess {ess:.1})")
+                }
+                crate::learn::Update::Skipped(why) => format!("skipped: {why}"),
+            };
+            m.soil_estimate(r.t_s, &r.estimate, &what)?;
+        }
+        if let Some(p) = &r.rest {
+            self.learnt.rest = Some(p.clone());
+        }
+        self.learnt.took_s.push(r.took_s);
+        self.learnt.last = Some(r);
+        Ok(())
+    }
+
     /// One cycle at run time `t`: status, pose, controller, command, log, view.
     fn cycle(&mut self, t: f64) -> Result<Flow, DriveError> {
         let rate_hz = self.run.cfg.rate_hz();
@@ -181,6 +220,23 @@ impl Loop<'_> {
             .map_err(|e| self.log_err(e))?;
         if let Some(m) = &mut self.mcap {
             m.cycle(&row)?;
+        }
+        if let Some(l) = &self.learner {
+            l.observe(crate::learn::Sample {
+                t_s: t,
+                pose,
+                wheels_mps: state.wheels_mps,
+                energy_j: state.energy_j,
+                stalled: state.stalled[0] || state.stalled[1],
+            });
+        }
+        let reports = self
+            .learner
+            .as_ref()
+            .map(|l| l.reports())
+            .unwrap_or_default();
+        for r in reports {
+            self.learnt_report(r)?;
         }
         self.st.logged(t, pose);
         let shown_rate = if s.dt_s > 0.0 { 1.0 / s.dt_s } else { rate_hz };
@@ -257,7 +313,16 @@ pub fn drive_with<'a>(
         )?),
         None => None,
     };
+    let learner = match &extras.learn {
+        Some(setup) => Some(
+            Learner::start(setup.clone(), run.path)
+                .map_err(|e| DriveError::Setup(format!("--learn: {e}")))?,
+        ),
+        None => None,
+    };
     let mut lp = Loop {
+        learner,
+        learnt: Learnt::default(),
         enabled: !human,
         mcap,
         robot,
@@ -291,7 +356,14 @@ pub fn drive_with<'a>(
         let _ = sim.true_pose(Duration::from_millis(200));
     }
     lp.robot.stop();
-    let result = result.and(lp.log.flush().map_err(log_err));
+    // The learner's last reports (it finishes the window it has).
+    let last = lp.learner.take().map(Learner::finish).unwrap_or_default();
+    let mut result = result.and(lp.log.flush().map_err(log_err));
+    for r in last {
+        if let Err(e) = lp.learnt_report(r) {
+            result = result.and(Err(e));
+        }
+    }
     let result = match lp.mcap.take() {
         Some(m) => result.and(m.finish().map_err(DriveError::from)),
         None => result,
@@ -348,6 +420,26 @@ impl Loop<'_> {
             predicted: run.predicted,
             ended: Some(ended),
             why: result.as_ref().err().map(|e| e.to_string()),
+            learning: self.learning(time, last.and_then(|s| s.energy_j)),
         }
+    }
+
+    /// What the learner found, with the rest of the drive set beside its prediction (the run
+    /// ended at `end_t_s` having spent `end_energy_j`).
+    fn learning(&self, end_t_s: f64, end_energy_j: Option<f64>) -> Option<Learning> {
+        let last = self.learnt.last.as_ref()?;
+        let mut took = self.learnt.took_s.clone();
+        took.sort_by(f64::total_cmp);
+        Some(Learning {
+            estimate: last.estimate.clone(),
+            rest: self
+                .learnt
+                .rest
+                .as_ref()
+                .map(|p| RestOutcome::new(p, end_t_s, end_energy_j)),
+            reports: took.len() as u32,
+            update_median_s: took.get(took.len() / 2).copied().unwrap_or(0.0),
+            update_max_s: took.last().copied().unwrap_or(0.0),
+        })
     }
 }

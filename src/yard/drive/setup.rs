@@ -6,6 +6,7 @@ use std::path::Path;
 
 use crate::pose::Pose2;
 use crate::yard::drive::error::DriveError;
+pub use crate::yard::drive::learner::LearnSetup;
 use crate::yard::drive::pose_source::{CameraReport, Odometry, PoseSource, SimTruth};
 use crate::yard::drive::viewer::Viewer;
 

@@ -87,6 +87,16 @@ fn topics() -> Vec<Topic> {
             }),
         },
         Topic {
+            name: "/soil_estimate",
+            schema: "hfta.SoilEstimate",
+            properties: json!({
+                "update": { "type": "string", "description": "what the window did: the class it updated, or why it was skipped" },
+                "classes": { "type": "array", "description": "per soil class of the map: its name, the library soil most likely under it and its share, the posterior mean soil (SI), the sd of ln k_phi, the friction angle's mean and sd (deg), cohesion (kPa), updates" },
+                "windows_used": number("windows that updated the estimate so far"),
+                "windows_skipped": number("windows skipped so far")
+            }),
+        },
+        Topic {
             name: "/fix",
             schema: "hfta.Fix",
             properties: json!({
@@ -106,6 +116,7 @@ enum Ch {
     Wheels,
     Slip,
     Carrot,
+    SoilEstimate,
     Fix,
 }
 
@@ -233,6 +244,19 @@ impl McapLog {
         self.flush()
     }
 
+    /// The soil filter's estimate after a window at `t_s`, with what the window did.
+    pub fn soil_estimate(
+        &mut self,
+        t_s: f64,
+        est: &crate::learn::SoilEstimate,
+        update: &str,
+    ) -> Result<(), McapError> {
+        let mut v = serde_json::to_value(est).map_err(|e| self.err(e))?;
+        v["update"] = json!(update);
+        self.write(Ch::SoilEstimate, t_s, &v)?;
+        self.flush()
+    }
+
     /// A cycle without a reliable pose (the loop held or slowed its command).
     pub fn no_fix(&mut self, t_s: f64) -> Result<(), McapError> {
         self.write(Ch::Fix, t_s, &json!({ "ok": false, "source": self.source }))?;
@@ -280,6 +304,12 @@ mod tests {
             log.cycle(&row(0.1 * k as f64)).unwrap();
         }
         log.no_fix(0.55).unwrap();
+        let est = crate::learn::SoilEstimate {
+            classes: Vec::new(),
+            windows_used: 4,
+            windows_skipped: 1,
+        };
+        log.soil_estimate(0.6, &est, "updated beach-sand").unwrap();
         log.finish().unwrap();
         let bytes = std::fs::read(&p).unwrap();
         let mut per_topic: BTreeMap<String, usize> = BTreeMap::new();
@@ -288,6 +318,12 @@ mod tests {
             let m = m.unwrap();
             *per_topic.entry(m.channel.topic.clone()).or_default() += 1;
             let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            if m.channel.topic == "/soil_estimate" {
+                assert_eq!(
+                    (v["windows_used"].as_u64(), v["update"].as_str()),
+                    (Some(4), Some("updated beach-sand"))
+                );
+            }
             if m.channel.topic == "/pose" {
                 assert_eq!(v["x_m"], 1.0);
                 last_pose_t = m.log_time;
@@ -298,6 +334,7 @@ mod tests {
         assert_eq!(per_topic["/pose"], 5);
         assert_eq!(per_topic["/fix"], 6);
         assert_eq!(per_topic["/path"], 1);
+        assert_eq!(per_topic["/soil_estimate"], 1);
         assert_eq!(last_pose_t, 400_000_000);
     }
 }

@@ -58,6 +58,25 @@ pub struct Metrics {
     /// Why, when it ended before the goal: the error as `hfta drive` printed it.
     #[serde(default)]
     pub why: Option<String>,
+    /// What the drive learnt of the ground (`drive --learn`).
+    #[serde(default)]
+    pub learning: Option<Learning>,
+}
+
+/// What a drive learnt of the ground: the soil filter's last estimate, its windows, its cost,
+/// and the rest of the drive predicted from where the rover stood beside what it then did.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Learning {
+    /// The last estimate.
+    pub estimate: crate::learn::SoilEstimate,
+    /// The rest of the drive, predicted and executed.
+    pub rest: Option<crate::learn::rest::RestOutcome>,
+    /// Filter updates reported.
+    pub reports: u32,
+    /// Median and largest wall time of an update (with its prediction), s.
+    pub update_median_s: f64,
+    /// Largest.
+    pub update_max_s: f64,
 }
 
 /// How a drive ended.
@@ -161,6 +180,42 @@ impl CameraStats {
 mod tests {
     use super::*;
 
+    fn learning() -> Learning {
+        use crate::learn::rest::{Predicted, RestOutcome, RestPrediction};
+        let p = |t, e| Predicted {
+            outcome: crate::rollout::Outcome::Reached,
+            time_s: t,
+            energy_j: e,
+        };
+        let rest = RestPrediction {
+            at_t_s: 7.0,
+            at_travel_m: 2.1,
+            at_energy_j: Some(30.0),
+            learned: p(20.0, 100.0),
+            on_map: p(18.0, 70.0),
+        };
+        Learning {
+            estimate: crate::learn::SoilEstimate {
+                classes: Vec::new(),
+                windows_used: 12,
+                windows_skipped: 3,
+            },
+            rest: Some(RestOutcome::new(&rest, 27.0, Some(130.0))),
+            reports: 15,
+            update_median_s: 0.004,
+            update_max_s: 0.02,
+        }
+    }
+
+    #[test]
+    fn a_rest_outcome_measures_each_prediction_against_what_followed() {
+        let r = learning().rest.unwrap();
+        // 20 s and 100 J after the prediction at 7 s and 30 J; learned 20 s / 100 J, map 18 / 70.
+        assert_eq!((r.time_s, r.energy_j), (20.0, Some(100.0)));
+        assert!(r.learned_time_gap.abs() < 1e-12 && (r.map_time_gap - 0.1).abs() < 1e-12);
+        assert!((r.map_energy_gap.unwrap() - 0.3).abs() < 1e-12);
+    }
+
     #[test]
     fn metrics_round_trip_through_their_json() {
         let m = Metrics {
@@ -192,6 +247,7 @@ mod tests {
             }),
             ended: Some(Ending::Interrupted),
             why: Some("interrupted; robot stopped".into()),
+            learning: Some(learning()),
         };
         let dir = std::env::temp_dir().join(format!("hfta-metrics-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

@@ -1,0 +1,99 @@
+//! The rest of a drive predicted from where the rover stands: the rollouts of the path that
+//! remains, under the learned soil and under the map's, and set beside what the rover then did.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::path::NamedPath;
+use crate::rollout::{Outcome, Plant};
+
+/// A prediction of one rollout set: the mean over the soil samples that reached.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Predicted {
+    /// Most common outcome.
+    pub outcome: Outcome,
+    /// Time, s.
+    pub time_s: f64,
+    /// Wheel energy, J.
+    pub energy_j: f64,
+}
+
+/// The rest of the drive predicted from where the rover stood.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RestPrediction {
+    /// Run time of the prediction, s.
+    pub at_t_s: f64,
+    /// Distance driven by then, m.
+    pub at_travel_m: f64,
+    /// Wheel energy the robot had reported by then, J (where it reports it).
+    pub at_energy_j: Option<f64>,
+    /// Under the learned soil (posterior samples).
+    pub learned: Predicted,
+    /// Under the map's soil.
+    pub on_map: Predicted,
+}
+
+/// What the rover did after a [`RestPrediction`], and how far each prediction was from it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RestOutcome {
+    /// The prediction.
+    pub predicted: RestPrediction,
+    /// Time the rover took from the prediction to the run's end, s.
+    pub time_s: f64,
+    /// Energy it spent, J (where the robot reports it).
+    pub energy_j: Option<f64>,
+    /// |learned - executed| / executed, time.
+    pub learned_time_gap: f64,
+    /// Same for the map's prediction.
+    pub map_time_gap: f64,
+    /// |learned - executed| / executed, energy.
+    pub learned_energy_gap: Option<f64>,
+    /// Same for the map's prediction.
+    pub map_energy_gap: Option<f64>,
+}
+
+impl RestOutcome {
+    /// `p` set beside a run that ended at `end_t_s` with `end_energy_j` spent.
+    pub fn new(p: &RestPrediction, end_t_s: f64, end_energy_j: Option<f64>) -> Self {
+        let time_s = end_t_s - p.at_t_s;
+        let energy_j = match (end_energy_j, p.at_energy_j) {
+            (Some(b), Some(a)) => Some(b - a),
+            _ => None,
+        };
+        let gap = |pred: f64, got: f64| (pred - got).abs() / got.abs().max(1e-9);
+        Self {
+            learned_time_gap: gap(p.learned.time_s, time_s),
+            map_time_gap: gap(p.on_map.time_s, time_s),
+            learned_energy_gap: energy_j.map(|e| gap(p.learned.energy_j, e)),
+            map_energy_gap: energy_j.map(|e| gap(p.on_map.energy_j, e)),
+            predicted: p.clone(),
+            time_s,
+            energy_j,
+        }
+    }
+}
+
+/// The rollouts of `paths[0]` on `plant` under each of its soil samples, summarised (`None`
+/// when the path cannot be rolled out).
+pub fn predicted(plant: &Arc<Plant>, paths: &[NamedPath]) -> Option<Predicted> {
+    let batch = crate::rollout::Batch::on(plant, paths).ok()?;
+    let rs = batch.run_cpu();
+    let ok: Vec<_> = rs.iter().filter(|r| !r.outcome.failed()).collect();
+    let outcome = if ok.len() * 2 >= rs.len() {
+        Outcome::Reached
+    } else {
+        rs.first()?.outcome
+    };
+    let pool: Vec<_> = if ok.is_empty() {
+        rs.iter().collect()
+    } else {
+        ok
+    };
+    let n = pool.len() as f64;
+    Some(Predicted {
+        outcome,
+        time_s: pool.iter().map(|r| r.time_s as f64).sum::<f64>() / n,
+        energy_j: pool.iter().map(|r| r.energy_j as f64).sum::<f64>() / n,
+    })
+}

@@ -1,0 +1,105 @@
+//! Learning the ground while driving, in process and in real time: the simulated Pioneer on
+//! a world whose soil is not the map's, the drive's learner replaying its windows on the map's
+//! plant. After 2 m it predicts the rest of the drive; the metrics set that beside what the
+//! rover then did. On ground that is the map's it must stay put.
+
+use std::path::Path;
+
+use hfta::control::ControllerKind;
+use hfta::rollout::{BatchSpec, Rover};
+use hfta::terrain::{SoilLibrary, Terrain};
+use hfta::yard::drive::config::DriveConfig;
+use hfta::yard::drive::learner::LearnSetup;
+use hfta::yard::drive::pose_source::SimTruth;
+use hfta::yard::drive::run::{Extras, Run, drive_with};
+use hfta::yard::record::metrics::Metrics;
+
+/// Drive mars-yard's `path` on the simulated Pioneer in `world`, learning against the map.
+fn learn_drive(world: &Terrain, path: &str, log: &Path) -> Metrics {
+    let map = Terrain::load("mars-yard").unwrap();
+    let rover = Rover::p3at();
+    let cfg = DriveConfig::for_rover(&rover, ControllerKind::Carrot, 0.05).unwrap();
+    let p = &map.path(path).unwrap().points;
+    let pts: Vec<[f64; 2]> = hfta::path::resample(p, rover.follower.spacing_m())
+        .iter()
+        .map(|q| [q[0] as f64, q[1] as f64])
+        .collect();
+    let sim = hfta::yard::sim::pioneer::SimConfig {
+        start: hfta::path::start_pose(p),
+        ..Default::default()
+    };
+    let mut robot = hfta::yard::sim::in_process::InProcessSim::start(world, sim).unwrap();
+    let mut ctl = cfg.make_controller(None, None).unwrap();
+    let run = Run {
+        path: &pts,
+        path_name: path,
+        terrain_label: &world.name,
+        cfg: &cfg,
+        log_path: log,
+        mcap_path: None,
+        predicted: None,
+    };
+    let setup = LearnSetup::new(std::sync::Arc::new(map), rover, BatchSpec::default());
+    let extras = Extras {
+        learn: Some(setup),
+        ..Default::default()
+    };
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    drive_with(
+        &mut robot,
+        &mut SimTruth::default(),
+        &mut *ctl,
+        &run,
+        &stop,
+        extras,
+    )
+    .unwrap()
+}
+
+#[test]
+fn on_dry_sand_under_a_beach_sand_map_the_rest_is_predicted_from_what_was_learnt() {
+    let dir = tempfile::tempdir().unwrap();
+    let dry = SoilLibrary::builtin().get("dry-sand").unwrap().clone();
+    let world = Terrain::load("mars-yard").unwrap().with_uniform_soil(dry);
+    let (l1, l2) = (dir.path().join("dry.csv"), dir.path().join("map.csv"));
+    let a = std::thread::spawn(move || learn_drive(&world, "curvy-cw", &l1));
+    let b = std::thread::spawn(move || {
+        learn_drive(&Terrain::load("mars-yard").unwrap(), "curvy-cw", &l2)
+    });
+    let (dry, same) = (a.join().unwrap(), b.join().unwrap());
+    for (m, what) in [(&dry, "dry sand"), (&same, "the map")] {
+        let l = m
+            .learning
+            .as_ref()
+            .expect("a learning drive reports what it learnt");
+        let rest = l.rest.as_ref().expect("the rest is predicted after 2 m");
+        eprintln!(
+            "{what}: rest {:.1} s {:.1} J executed; learned {:.1} s {:.1} J (gap {:.1}% / {:.1}%), \
+             map {:.1} s {:.1} J (gap {:.1}% / {:.1}%); {}; updates {} median {:.1} ms max {:.1} ms",
+            rest.time_s,
+            rest.energy_j.unwrap(),
+            rest.predicted.learned.time_s,
+            rest.predicted.learned.energy_j,
+            100.0 * rest.learned_time_gap,
+            100.0 * rest.learned_energy_gap.unwrap(),
+            rest.predicted.on_map.time_s,
+            rest.predicted.on_map.energy_j,
+            100.0 * rest.map_time_gap,
+            100.0 * rest.map_energy_gap.unwrap(),
+            l.estimate.classes[0].line(),
+            l.reports,
+            1e3 * l.update_median_s,
+            1e3 * l.update_max_s,
+        );
+        assert!(m.reached, "{what}: {:?}", m.why);
+        assert!(rest.predicted.at_travel_m >= 2.0);
+    }
+    let r = dry.learning.as_ref().unwrap().rest.as_ref().unwrap();
+    assert!(r.map_energy_gap.unwrap() > 0.2, "{r:?}");
+    assert!(r.learned_energy_gap.unwrap() < 0.1, "{r:?}");
+    assert!(r.learned_time_gap < 0.1, "{r:?}");
+    let s = same.learning.as_ref().unwrap();
+    assert_eq!(s.estimate.classes[0].class, "beach-sand");
+    let r = s.rest.as_ref().unwrap();
+    assert!(r.learned_energy_gap.unwrap() < 0.1, "{r:?}");
+}
