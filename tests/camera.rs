@@ -2,6 +2,7 @@
 //! Appendix A localizer against the renderer's true poses over a whole yard run.
 #![cfg(feature = "vision")]
 
+use hfta::pose::Pose2;
 use hfta::terrain::Terrain;
 use hfta::vision::calibrate;
 use hfta::vision::camera_model::CameraModel;
@@ -12,7 +13,7 @@ use hfta::vision::render::{Effects, YardScene};
 const YARD_M: [f64; 2] = [6.096, 3.048];
 
 /// Poses along a path at `v` m/s sampled at `hz`, heading along the path.
-fn trajectory(points: &[[f32; 2]], v: f64, hz: f64) -> Vec<[f64; 3]> {
+fn trajectory(points: &[[f32; 2]], v: f64, hz: f64) -> Vec<Pose2> {
     let mut out = Vec::new();
     let step = v / hz;
     let mut carry = 0.0;
@@ -26,7 +27,11 @@ fn trajectory(points: &[[f32; 2]], v: f64, hz: f64) -> Vec<[f64; 3]> {
         let mut s = carry;
         while s < len {
             let f = s / len;
-            out.push([a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, th]);
+            out.push(Pose2 {
+                x_m: a[0] + (b[0] - a[0]) * f,
+                y_m: a[1] + (b[1] - a[1]) * f,
+                yaw_rad: th,
+            });
             s += step;
         }
         carry = s - len;
@@ -100,8 +105,8 @@ fn run(width: u32, height: u32, path: &str, corrupt: f64) -> Run {
         }
         match fix.pose {
             Some(q) => {
-                let e = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt() * 100.0;
-                let dh = hfta::pose::wrap_angle(q[2] - p[2]).to_degrees();
+                let e = ((q.x_m - p.x_m).powi(2) + (q.y_m - p.y_m).powi(2)).sqrt() * 100.0;
+                let dh = hfta::pose::wrap_angle(q.yaw_rad - p.yaw_rad).to_degrees();
                 if hit && (e > 2.0 || dh.abs() > 3.0) {
                     r.bad_accepted += 1;
                     eprintln!(
@@ -253,7 +258,7 @@ fn frames_from_a_video_file_are_localized() {
         let fix = loc.locate(&c.image, c.t_s).unwrap();
         if let Some(q) = fix.pose {
             let p = traj[n];
-            worst = worst.max(((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt() * 100.0);
+            worst = worst.max(((q.x_m - p.x_m).powi(2) + (q.y_m - p.y_m).powi(2)).sqrt() * 100.0);
             ok += 1;
         }
         n += 1;

@@ -731,7 +731,7 @@ fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
         .pop()
         .unwrap()
         .pose;
-    let miss = (last[0] - end[0]).hypot(last[1] - end[1]);
+    let miss = (last.x_m - end[0]).hypot(last.y_m - end[1]);
     println!(
         "scripted human on the circle: delta_avg {:.4} m, ends {miss:.3} m from the path's end",
         m.delta_avg
@@ -1012,10 +1012,10 @@ fn terminal_teleoperation_shows_a_status_line_and_restores_the_terminal() {
     assert!(summary.contains("wrote"), "{summary:?}");
     // The robot moved while enabled.
     let rows = hfta::yard::record::log::read(&log).unwrap();
-    let moved = rows.iter().map(|r| r.pose[0]).fold(f64::NAN, f64::max)
-        - rows.iter().map(|r| r.pose[0]).fold(f64::NAN, f64::min);
-    let dy = rows.iter().map(|r| r.pose[1]).fold(f64::NAN, f64::max)
-        - rows.iter().map(|r| r.pose[1]).fold(f64::NAN, f64::min);
+    let moved = rows.iter().map(|r| r.pose.x_m).fold(f64::NAN, f64::max)
+        - rows.iter().map(|r| r.pose.x_m).fold(f64::NAN, f64::min);
+    let dy = rows.iter().map(|r| r.pose.y_m).fold(f64::NAN, f64::max)
+        - rows.iter().map(|r| r.pose.y_m).fold(f64::NAN, f64::min);
     assert!(
         moved.hypot(dy) > 0.05,
         "the rover did not move: {moved} {dy}"

@@ -34,7 +34,7 @@ pub fn run(a: ReportArgs) -> anyhow::Result<()> {
         let track: Vec<[f32; 2]> = match hfta::yard::record::log::read(&csv) {
             Ok(rows) => rows
                 .iter()
-                .map(|r| [r.pose[0] as f32, r.pose[1] as f32])
+                .map(|r| [r.pose.x_m as f32, r.pose.y_m as f32])
                 .collect(),
             Err(_) => Vec::new(),
         };

@@ -146,9 +146,7 @@ fn start_camera(
         ),
         None => None,
     };
-    camera_server::spawn(scene, server, a.camera_hz, recorder, move || {
-        robot.truth().to_array()
-    });
+    camera_server::spawn(scene, server, a.camera_hz, recorder, move || robot.truth());
     Ok(())
 }
 

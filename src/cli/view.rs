@@ -60,7 +60,7 @@ pub fn run(a: ViewArgs) -> anyhow::Result<()> {
     for c in &upto {
         if c.t_s - last_t >= DriveConfig::default().slip_dt_s {
             crumbs.t_s.push(c.t_s);
-            crumbs.points.push([c.pose[0], c.pose[1]]);
+            crumbs.points.push([c.pose.x_m, c.pose.y_m]);
             last_t = c.t_s;
         }
     }

@@ -35,7 +35,10 @@ pub fn workload(width: u32, height: u32) -> Result<Workload, VisionError> {
     let cal = calibrate::fit(&scene.calibration_pairs(yard, 9, 5))?;
     let frames = (0..16)
         .map(|k| {
-            let f = scene.render(Some([1.5, 1.5, 0.1]), k as f64 / 30.0);
+            let f = scene.render(
+                Some(crate::pose::Pose2::from_array([1.5, 1.5, 0.1])),
+                k as f64 / 30.0,
+            );
             bgr_mat(&f.bgr, f.width, f.height)
         })
         .collect::<Result<_, _>>()?;

@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 
 use super::render::YardScene;
 use super::stream::{FrameHeader, FrameServer};
+use crate::pose::Pose2;
 
 /// Frames to a folder: `frameNNNNNN.png` and a `truth.csv` line each.
 pub struct Recorder {
@@ -32,7 +33,7 @@ impl Recorder {
         &mut self,
         seq: u64,
         t_s: f64,
-        pose: [f64; 3],
+        pose: Pose2,
         flags: u8,
         f: &super::render::Frame,
     ) -> std::io::Result<()> {
@@ -47,7 +48,7 @@ impl Recorder {
         writeln!(
             self.truth_csv,
             "{name},{t_s:.4},{:.5},{:.5},{:.5},{flags}",
-            pose[0], pose[1], pose[2]
+            pose.x_m, pose.y_m, pose.yaw_rad
         )?;
         self.truth_csv.flush()
     }
@@ -61,7 +62,7 @@ pub fn spawn(
     server: FrameServer,
     hz: f64,
     mut recorder: Option<Recorder>,
-    truth: impl Fn() -> [f64; 3] + Send + 'static,
+    truth: impl Fn() -> Pose2 + Send + 'static,
 ) -> std::thread::JoinHandle<()> {
     let period = Duration::from_secs_f64(1.0 / hz);
     std::thread::spawn(move || {

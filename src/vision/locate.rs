@@ -12,6 +12,7 @@ use opencv::prelude::*;
 
 use super::VisionError;
 use super::config::{Flip, LocatorConfig, YCrCbRange, apply_homography, fit_rigid_2d};
+use crate::pose::Pose2;
 
 /// The names of the dots, in the order of [`super::config::DotLayout::points`].
 pub const DOT_NAMES: [&str; 3] = ["yellow", "blue", "purple"];
@@ -30,8 +31,8 @@ pub enum FixStatus {
 /// What one frame gave.
 #[derive(Clone, Debug)]
 pub struct Fix {
-    /// Pose (x m, y m, heading rad) when `status` is `Ok`.
-    pub pose: Option<[f64; 3]>,
+    /// Pose (yard frame) when `status` is `Ok`.
+    pub pose: Option<Pose2>,
     /// Outcome.
     pub status: FixStatus,
     /// Dot centroids in captured-frame pixels (yellow, blue, purple), where found.
@@ -50,7 +51,7 @@ pub struct Locator {
     h: [[f64; 3]; 3],
     last_px: Option<[[f64; 2]; 3]>,
     /// Last good pose and its capture time.
-    last_pose: Option<(f64, [f64; 3])>,
+    last_pose: Option<(f64, Pose2)>,
     kernel_dilate: Mat,
     kernel_erode: Mat,
     prepared: Mat,
@@ -309,7 +310,7 @@ impl Locator {
             && t_s > lt
             && t_s - lt < 1.0
         {
-            let jump = ((t[0] - lp[0]).powi(2) + (t[1] - lp[1]).powi(2)).sqrt();
+            let jump = ((t[0] - lp.x_m).powi(2) + (t[1] - lp.y_m).powi(2)).sqrt();
             let allowed = self.cfg.max_speed_mps * (t_s - lt) + 0.05;
             if jump > allowed {
                 self.last_px = None;
@@ -322,8 +323,13 @@ impl Locator {
             }
         }
         self.last_px = Some(found.map(|p| p.expect("found")));
-        self.last_pose = Some((t_s, [t[0], t[1], th]));
-        fix.pose = Some([t[0], t[1], th]);
+        let pose = Pose2 {
+            x_m: t[0],
+            y_m: t[1],
+            yaw_rad: th,
+        };
+        self.last_pose = Some((t_s, pose));
+        fix.pose = Some(pose);
         Ok(fix)
     }
 

@@ -13,6 +13,7 @@ use rand_distr::{Distribution, Normal};
 
 use super::camera_model::CameraModel;
 use super::config::DotLayout;
+use crate::pose::Pose2;
 use crate::terrain::Terrain;
 
 /// BGR colours of the scene.
@@ -157,8 +158,8 @@ impl YardScene {
         }
     }
 
-    /// Render the yard at time `t_s` with the rover at `pose` (x, y, heading; none: no rover).
-    pub fn render(&mut self, pose: Option<[f64; 3]>, t_s: f64) -> Frame {
+    /// Render the yard at time `t_s` with the rover at `pose` (none: no rover).
+    pub fn render(&mut self, pose: Option<Pose2>, t_s: f64) -> Frame {
         let (w, h) = (self.cam.width as usize, self.cam.height as usize);
         let mut img = self.background.clone();
         let bbox = pose.map(|p| self.draw_rover(&mut img, p));
@@ -213,11 +214,16 @@ impl YardScene {
 
     /// Draw the rover's top plate and dots, 3x3 supersampled; returns its pixel box
     /// `[u0, v0, u1, v1]`.
-    fn draw_rover(&self, img: &mut [u8], pose: [f64; 3]) -> [i64; 4] {
+    fn draw_rover(&self, img: &mut [u8], pose: Pose2) -> [i64; 4] {
         let (w, h) = (self.cam.width as i64, self.cam.height as i64);
         let z = self.dots.height_m;
-        let (c, s) = (pose[2].cos(), pose[2].sin());
-        let to_w = |p: [f64; 2]| [pose[0] + c * p[0] - s * p[1], pose[1] + s * p[0] + c * p[1]];
+        let (c, s) = (pose.yaw_rad.cos(), pose.yaw_rad.sin());
+        let to_w = |p: [f64; 2]| {
+            [
+                pose.x_m + c * p[0] - s * p[1],
+                pose.y_m + s * p[0] + c * p[1],
+            ]
+        };
         let (hl, hw) = (self.plate_m[0] / 2.0, self.plate_m[1] / 2.0);
         let (mut u0, mut v0, mut u1, mut v1) = (i64::MAX, i64::MAX, i64::MIN, i64::MIN);
         for corner in [[hl, hw], [hl, -hw], [-hl, hw], [-hl, -hw]] {
@@ -250,7 +256,7 @@ impl YardScene {
                         );
                         let col = match self.cam.unproject_to_plane(uf, vf, z) {
                             Some(p) => {
-                                let (dx, dy) = (p[0] - pose[0], p[1] - pose[1]);
+                                let (dx, dy) = (p[0] - pose.x_m, p[1] - pose.y_m);
                                 let (rx, ry) = (c * dx + s * dy, -s * dx + c * dy);
                                 if rx.abs() > hl || ry.abs() > hw {
                                     ground
@@ -323,7 +329,7 @@ mod tests {
                 ..Default::default()
             },
         );
-        let f = s.render(Some([3.0, 1.5, 0.3]), 0.0);
+        let f = s.render(Some(Pose2::from_array([3.0, 1.5, 0.3])), 0.0);
         let (c, sn) = (0.3f64.cos(), 0.3f64.sin());
         let d = DotLayout::default().yellow_m;
         let q = [3.0 + c * d[0] - sn * d[1], 1.5 + sn * d[0] + c * d[1], 0.28];
@@ -348,7 +354,7 @@ mod tests {
         );
         for k in 0..10 {
             assert!(
-                s.render(Some([3.0, 1.5, 0.0]), k as f64)
+                s.render(Some(Pose2::from_array([3.0, 1.5, 0.0])), k as f64)
                     .corruption
                     .is_some()
             );

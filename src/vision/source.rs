@@ -14,6 +14,7 @@ use opencv::{imgcodecs, videoio};
 use super::VisionError;
 use super::locate::bgr_mat;
 use super::stream;
+use crate::pose::Pose2;
 
 /// One captured frame.
 pub struct Captured {
@@ -26,7 +27,7 @@ pub struct Captured {
     /// When it arrived here.
     pub at: Instant,
     /// True pose, where the source knows it (the simulator, a folder with `truth.csv`).
-    pub truth: Option<[f64; 3]>,
+    pub truth: Option<Pose2>,
     /// Simulator flags (bit 0 corrupted, bit 1 the corruption crossed the rover).
     pub flags: u8,
 }
@@ -38,7 +39,7 @@ enum Kind {
     },
     Folder {
         files: Vec<PathBuf>,
-        truth: Vec<Option<([f64; 3], u8)>>,
+        truth: Truths,
         fps: f64,
     },
     Stream {
@@ -183,7 +184,9 @@ impl FrameSource {
             Kind::Stream { r } => match stream::read_frame(r) {
                 Ok((h, bgr)) => {
                     let image = bgr_mat(&bgr, h.width as u32, h.height as u32)?;
-                    let truth = h.truth.iter().all(|v| v.is_finite()).then_some(h.truth);
+                    let t = h.truth;
+                    let known = t.x_m.is_finite() && t.y_m.is_finite() && t.yaw_rad.is_finite();
+                    let truth = known.then_some(t);
                     Ok(Some(Captured {
                         image,
                         seq: h.seq,
@@ -201,7 +204,7 @@ impl FrameSource {
 }
 
 /// Per image: the true pose and simulator flags, where known.
-type Truths = Vec<Option<([f64; 3], u8)>>;
+type Truths = Vec<Option<(Pose2, u8)>>;
 
 /// `truth.csv` beside a folder's images: `file,t_s,x_m,y_m,th_rad,flags`; also gives the rate.
 fn read_truth(dir: &Path, files: &[PathBuf]) -> Result<(Truths, f64), VisionError> {
@@ -228,7 +231,14 @@ fn read_truth(dir: &Path, files: &[PathBuf]) -> Result<(Truths, f64), VisionErro
             .iter()
             .position(|q| q.file_name().is_some_and(|n| n == f[0].trim()))
         {
-            out[i] = Some(([x, y, th], fl));
+            out[i] = Some((
+                Pose2 {
+                    x_m: x,
+                    y_m: y,
+                    yaw_rad: th,
+                },
+                fl,
+            ));
         }
     }
     let fps = if times.len() > 1 {

@@ -13,6 +13,8 @@ use std::net::{TcpListener, TcpStream};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+use crate::pose::Pose2;
+
 const MAGIC: &[u8; 4] = b"HFCF";
 const VERSION: u32 = 1;
 const HEADER_LEN: usize = 4 + 4 + 8 + 8 + 2 + 2 + 1 + 24 + 4;
@@ -30,8 +32,9 @@ pub struct FrameHeader {
     pub height: u16,
     /// Bit 0: corrupted by the simulator; bit 1: the corruption crossed the rover.
     pub flags: u8,
-    /// The simulator's true pose at capture (NaN from a real camera).
-    pub truth: [f64; 3],
+    /// The simulator's true pose at capture (NaN from a real camera); on the wire as x, y,
+    /// heading.
+    pub truth: Pose2,
 }
 
 /// Write one frame.
@@ -44,7 +47,7 @@ pub fn write_frame<W: Write>(w: &mut W, h: &FrameHeader, bgr: &[u8]) -> io::Resu
     head.extend_from_slice(&h.width.to_le_bytes());
     head.extend_from_slice(&h.height.to_le_bytes());
     head.push(h.flags);
-    for v in h.truth {
+    for v in h.truth.to_array() {
         head.extend_from_slice(&v.to_le_bytes());
     }
     head.extend_from_slice(&(bgr.len() as u32).to_le_bytes());
@@ -77,7 +80,7 @@ pub fn read_frame<R: Read>(r: &mut R) -> io::Result<(FrameHeader, Vec<u8>)> {
     let width = u16::from_le_bytes([head[24], head[25]]);
     let height = u16::from_le_bytes([head[26], head[27]]);
     let flags = head[28];
-    let truth = [f64_at(29), f64_at(37), f64_at(45)];
+    let truth = Pose2::from_array([f64_at(29), f64_at(37), f64_at(45)]);
     let len = u32_at(53) as usize;
     if len != width as usize * height as usize * 3
         || width == 0
@@ -155,14 +158,19 @@ mod tests {
             width: 4,
             height: 2,
             flags: 1,
-            truth: [1.0, 2.0, f64::NAN],
+            truth: Pose2 {
+                x_m: 1.0,
+                y_m: 2.0,
+                yaw_rad: f64::NAN,
+            },
         };
         let px: Vec<u8> = (0..24).collect();
         let mut buf = Vec::new();
         write_frame(&mut buf, &h, &px).unwrap();
         let (h2, px2) = read_frame(&mut &buf[..]).unwrap();
         assert_eq!((h2.seq, h2.width, h2.height, h2.flags), (7, 4, 2, 1));
-        assert!(h2.truth[2].is_nan() && px2 == px);
+        assert!(h2.truth.yaw_rad.is_nan() && px2 == px);
+        assert_eq!((h2.truth.x_m, h2.truth.y_m), (1.0, 2.0));
         let mut bad = buf.clone();
         bad[0] = b'X';
         assert_eq!(

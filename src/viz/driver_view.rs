@@ -7,6 +7,7 @@
 use tiny_skia::{Color, Paint, PathBuilder, Pixmap, Stroke, Transform};
 
 use super::Rgb;
+use crate::pose::Pose2;
 
 /// Colours of the view, exact so tests can look for them.
 pub mod colour {
@@ -38,8 +39,8 @@ pub const ROVER_RADIUS_M: f64 = 0.06;
 pub struct ViewState<'a> {
     /// The path.
     pub path: &'a [[f64; 2]],
-    /// The rover (x, y, heading), if localized.
-    pub pose: Option<[f64; 3]>,
+    /// The rover, if localized.
+    pub pose: Option<Pose2>,
     /// Carrot radius, m.
     pub carrot_r_m: f64,
     /// Slip vector of the current window, m.
@@ -122,19 +123,20 @@ impl DriverView {
         for b in s.breadcrumbs {
             self.disc(&mut pm, *b, 2.5, colour::ROVER);
         }
-        if let Some(p) = s.pose {
+        if let Some(pose) = s.pose {
+            let p = [pose.x_m, pose.y_m];
             let r_px = (s.carrot_r_m * self.px_per_m) as f32;
-            self.ring(&mut pm, [p[0], p[1]], r_px, colour::ROVER);
-            let ahead = [p[0] + 0.2 * p[2].cos(), p[1] + 0.2 * p[2].sin()];
-            self.polyline(&mut pm, &[[p[0], p[1]], ahead], colour::HEADING, 2.0);
+            self.ring(&mut pm, p, r_px, colour::ROVER);
+            let ahead = pose.apply([0.2, 0.0]);
+            self.polyline(&mut pm, &[p, ahead], colour::HEADING, 2.0);
             let tip = [
                 p[0] + SLIP_SCALE * s.slip_m[0],
                 p[1] + SLIP_SCALE * s.slip_m[1],
             ];
-            self.polyline(&mut pm, &[[p[0], p[1]], tip], colour::SLIP, 3.0);
+            self.polyline(&mut pm, &[p, tip], colour::SLIP, 3.0);
             self.disc(
                 &mut pm,
-                [p[0], p[1]],
+                p,
                 (ROVER_RADIUS_M * self.px_per_m) as f32,
                 colour::ROVER,
             );
@@ -215,7 +217,7 @@ mod tests {
         let v = DriverView::around(&path, 0.5, 100.0);
         let pm = v.draw(&ViewState {
             path: &path,
-            pose: Some([1.0, 0.3, 0.0]),
+            pose: Some(Pose2::from_array([1.0, 0.3, 0.0])),
             carrot_r_m: 0.4,
             slip_m: [0.0, 0.04],
             breadcrumbs: &[[0.5, 0.1]],

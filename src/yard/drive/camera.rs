@@ -70,16 +70,25 @@ mod with_opencv {
             };
             let (mut ec, mut ed) = (f64::NAN, f64::NAN);
             if let (Some(p), Some(t)) = (fix.pose, cap.truth) {
-                ec = ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2)).sqrt() * 100.0;
-                ed = wrap_angle(p[2] - t[2]).to_degrees().abs();
+                ec = ((p.x_m - t.x_m).powi(2) + (p.y_m - t.y_m).powi(2)).sqrt() * 100.0;
+                ed = wrap_angle(p.yaw_rad - t.yaw_rad).to_degrees().abs();
                 self.pos_cm.push(ec);
                 self.head_deg.push(ed);
             }
-            let p = fix.pose.unwrap_or([f64::NAN; 3]);
-            let t = cap.truth.unwrap_or([f64::NAN; 3]);
+            let nan = Pose2::from_array([f64::NAN; 3]);
+            let (p, t) = (fix.pose.unwrap_or(nan), cap.truth.unwrap_or(nan));
             format!(
                 "{},{:.3},{status},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{ec:.2},{ed:.2},{:.3},{},{detail}",
-                cap.seq, cap.t_s, p[0], p[1], p[2], t[0], t[1], t[2], fix.ms, cap.flags
+                cap.seq,
+                cap.t_s,
+                p.x_m,
+                p.y_m,
+                p.yaw_rad,
+                t.x_m,
+                t.y_m,
+                t.yaw_rad,
+                fix.ms,
+                cap.flags
             )
         }
 
@@ -104,13 +113,13 @@ mod with_opencv {
     /// The newest fix and the running tallies.
     #[derive(Default)]
     struct Shared {
-        newest: Option<(Instant, Option<[f64; 3]>)>,
+        newest: Option<(Instant, Option<Pose2>)>,
         tally: CameraTally,
         error: Option<String>,
         ended: bool,
     }
 
-    /// Pose2 source `camera:SPEC`.
+    /// Pose source `camera:SPEC`.
     pub struct CameraPose {
         shared: Arc<Mutex<Shared>>,
         feed: CameraFeed,
@@ -233,7 +242,7 @@ mod with_opencv {
             let t0 = Instant::now();
             while t0.elapsed() < wait {
                 if let Some((_, Some(p))) = self.shared.lock().expect("camera lock").newest {
-                    return Some(Pose2::from_array(p));
+                    return Some(p);
                 }
                 std::thread::sleep(Duration::from_millis(20));
             }
@@ -268,7 +277,7 @@ mod with_opencv {
             if at.elapsed() > self.max_age {
                 return Ok(None);
             }
-            Ok(pose.map(Pose2::from_array))
+            Ok(pose)
         }
 
         fn name(&self) -> &'static str {

@@ -110,7 +110,7 @@ impl Loop<'_> {
         let frame = ViewFrame {
             state: crate::viz::driver_view::ViewState {
                 path: self.run.path,
-                pose: pose.map(|p| [p.x_m, p.y_m, p.yaw_rad]),
+                pose,
                 carrot_r_m,
                 slip_m: self.st.window.slip_m,
                 breadcrumbs: &self.st.window.breadcrumbs,
@@ -161,7 +161,7 @@ impl Loop<'_> {
         let tr = &s.tracked;
         let row = LogRow {
             t_s: t,
-            pose: [pose.x_m, pose.y_m, pose.yaw_rad],
+            pose,
             v_cmd_mps: tr.v_cmd_mps,
             w_cmd_rps: tr.w_cmd_rps,
             cmd_mps: d.wheels_mps,

@@ -81,9 +81,10 @@ impl<W: Write> Drop for StatusLine<W> {
 mod tests {
     use super::*;
     use crate::control::ControllerKind;
+    use crate::pose::Pose2;
     use crate::viz::driver_view::ViewState;
 
-    fn frame<'a>(path: &'a [[f64; 2]], pose: Option<[f64; 3]>, enabled: bool) -> ViewFrame<'a> {
+    fn frame<'a>(path: &'a [[f64; 2]], pose: Option<Pose2>, enabled: bool) -> ViewFrame<'a> {
         ViewFrame {
             state: ViewState {
                 path,
@@ -104,7 +105,11 @@ mod tests {
     #[test]
     fn the_line_shows_state_commands_speed_goal_and_slip() {
         let path = [[0.0, 0.0], [4.0, 3.0]];
-        let l = StatusLine::<Vec<u8>>::line(&frame(&path, Some([1.0, -1.0, 0.0]), true));
+        let l = StatusLine::<Vec<u8>>::line(&frame(
+            &path,
+            Some(Pose2::from_array([1.0, -1.0, 0.0])),
+            true,
+        ));
         // Goal 5 m away from (1, -1): (3, 4) -> 5.00; slip |(0.03, 0.04)| = 0.050.
         for part in [
             "t   12.3 s",
@@ -127,8 +132,16 @@ mod tests {
         {
             let mut s = StatusLine::new(&mut out, None);
             s.every = Duration::ZERO;
-            s.show(&frame(&path, Some([0.0, 0.0, 0.0]), true));
-            s.show(&frame(&path, Some([0.5, 0.0, 0.0]), true));
+            s.show(&frame(
+                &path,
+                Some(Pose2::from_array([0.0, 0.0, 0.0])),
+                true,
+            ));
+            s.show(&frame(
+                &path,
+                Some(Pose2::from_array([0.5, 0.0, 0.0])),
+                true,
+            ));
         }
         let text = String::from_utf8(out).unwrap();
         assert_eq!(text.matches('\r').count(), 3, "{text:?}");

@@ -79,9 +79,9 @@ impl ViewWindow {
             match f.state.pose {
                 Some(p) => format!(
                     "x {:.2} y {:.2} m  hdg {:.0} deg",
-                    p[0],
-                    p[1],
-                    p[2].to_degrees()
+                    p.x_m,
+                    p.y_m,
+                    p.yaw_rad.to_degrees()
                 ),
                 None => "no fix".into(),
             },

@@ -26,7 +26,7 @@ impl ViewFrame<'_> {
     /// Straight-line distance from the pose to the path's last point, m.
     pub fn to_goal_m(&self) -> Option<f64> {
         let (p, g) = (self.state.pose?, self.state.path.last()?);
-        Some((g[0] - p[0]).hypot(g[1] - p[1]))
+        Some((g[0] - p.x_m).hypot(g[1] - p.y_m))
     }
 }
 

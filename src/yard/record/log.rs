@@ -5,6 +5,7 @@ use std::path::Path;
 
 use crate::control::neural::Sample;
 use crate::io::{InputError, read_text};
+use crate::pose::Pose2;
 
 /// The CSV header of every run log (autonomous and teleoperated alike). Slip is the vector of
 /// eq. 4 over the last slip-dt window in the yard frame; `slip_yaw_rad` is its direction
@@ -16,8 +17,8 @@ pub const LOG_HEADER: &str = "t_s,x_m,y_m,th_rad,v_cmd_mps,w_cmd_rps,left_cmd_mp
 pub struct LogRow {
     /// Run time, s.
     pub t_s: f64,
-    /// Pose: x, y (m), heading (rad), yard frame.
-    pub pose: [f64; 3],
+    /// Pose, yard frame (columns `x_m`, `y_m`, `th_rad`).
+    pub pose: Pose2,
     /// The follower's body speed command, m/s.
     pub v_cmd_mps: f64,
     /// The follower's yaw-rate command, rad/s.
@@ -50,9 +51,9 @@ impl LogRow {
         format!(
             "{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.3},{}",
             self.t_s,
-            self.pose[0],
-            self.pose[1],
-            self.pose[2],
+            self.pose.x_m,
+            self.pose.y_m,
+            self.pose.yaw_rad,
             self.v_cmd_mps,
             self.w_cmd_rps,
             self.cmd_mps[0],
@@ -108,7 +109,11 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<LogRow>, InputError> {
         };
         out.push(LogRow {
             t_s: num(0)?,
-            pose: [num(1)?, num(2)?, num(3)?],
+            pose: Pose2 {
+                x_m: num(1)?,
+                y_m: num(2)?,
+                yaw_rad: num(3)?,
+            },
             v_cmd_mps: num(4)?,
             w_cmd_rps: num(5)?,
             cmd_mps: [num(6)?, num(7)?],
@@ -145,7 +150,7 @@ pub fn training_samples(rows: &[LogRow]) -> Vec<Sample> {
         return Vec::new();
     };
     let near_end = |r: &LogRow| {
-        (r.pose[0] - last.pose[0]).hypot(r.pose[1] - last.pose[1]) < TRAINING_APPROACH_M
+        (r.pose.x_m - last.pose.x_m).hypot(r.pose.y_m - last.pose.y_m) < TRAINING_APPROACH_M
     };
     let keep = rows.len() - rows.iter().rev().take_while(|r| near_end(r)).count();
     rows[..keep]
@@ -173,7 +178,7 @@ mod tests {
     fn row(t: f64) -> LogRow {
         LogRow {
             t_s: t,
-            pose: [1.25, -0.5, 0.125],
+            pose: Pose2::from_array([1.25, -0.5, 0.125]),
             v_cmd_mps: 0.25,
             w_cmd_rps: -0.5,
             cmd_mps: [0.2, 0.3],
@@ -225,7 +230,7 @@ mod tests {
         let rows: Vec<LogRow> = (0..=20)
             .map(|k| {
                 let mut r = row(k as f64 * 0.1);
-                r.pose = [k as f64 * 0.1, 0.0, 0.0];
+                r.pose = Pose2::from_array([k as f64 * 0.1, 0.0, 0.0]);
                 r.cmd_mps = [k as f64, -(k as f64)];
                 r.phi_err_rad = k as f64 * 0.01;
                 r

@@ -211,7 +211,7 @@ impl McapLog {
     pub fn cycle(&mut self, r: &LogRow) -> Result<(), McapError> {
         let t = r.t_s;
         self.write(Ch::Fix, t, &json!({ "ok": true, "source": self.source }))?;
-        let pose = json!({ "x_m": r.pose[0], "y_m": r.pose[1], "yaw_rad": r.pose[2] });
+        let pose = json!({ "x_m": r.pose.x_m, "y_m": r.pose.y_m, "yaw_rad": r.pose.yaw_rad });
         self.write(Ch::Pose, t, &pose)?;
         let cmd = json!({
             "v_cmd_mps": r.v_cmd_mps, "w_cmd_rps": r.w_cmd_rps,
@@ -253,7 +253,7 @@ mod tests {
     fn row(t_s: f64) -> LogRow {
         LogRow {
             t_s,
-            pose: [1.0, 2.0, 0.5],
+            pose: crate::pose::Pose2::from_array([1.0, 2.0, 0.5]),
             v_cmd_mps: 0.3,
             w_cmd_rps: 0.1,
             cmd_mps: [0.28, 0.32],

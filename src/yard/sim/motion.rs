@@ -95,20 +95,20 @@ impl Motion {
 mod tests {
     use super::*;
 
-    /// Integrate a motion on an ideal differential drive (no slip) until it stops; poses as
-    /// `[x, y, yaw]` for short test tables.
-    fn run(m: Motion, odom0: [f64; 3]) -> [f64; 3] {
+    /// Integrate a motion on an ideal differential drive (no slip) from `odom0` until it stops.
+    fn run(m: Motion, odom0: Pose2) -> Pose2 {
         let rover = Rover::p3at();
         let track = 2.0 * rover.half_track_m() as f64;
-        let (mut m, mut o, dt) = (m.started(Pose2::from_array(odom0)), odom0, 0.02);
+        let mut o = odom0;
+        let (mut m, dt) = (m.started(o), 0.02);
         for _ in 0..5000 {
-            let (next, (l, r)) = m.sides(Pose2::from_array(o), &rover, track);
+            let (next, (l, r)) = m.sides(o, &rover, track);
             let (v, w) = (0.5 * (l + r) as f64, (r - l) as f64 / track);
-            o = [
-                o[0] + v * o[2].cos() * dt,
-                o[1] + v * o[2].sin() * dt,
-                wrap_angle(o[2] + w * dt),
-            ];
+            o = Pose2 {
+                x_m: o.x_m + v * o.yaw_rad.cos() * dt,
+                y_m: o.y_m + v * o.yaw_rad.sin() * dt,
+                yaw_rad: wrap_angle(o.yaw_rad + w * dt),
+            };
             m = next;
             if m == Motion::Wheels(0.0, 0.0) {
                 return o;
@@ -124,10 +124,10 @@ mod tests {
                 dist_m: 1.0,
                 from: None,
             },
-            [2.0, 1.0, std::f64::consts::FRAC_PI_2],
+            Pose2::from_array([2.0, 1.0, std::f64::consts::FRAC_PI_2]),
         );
         assert!(
-            (o[0] - 2.0).abs() < 1e-6 && (o[1] - 2.0).abs() < 0.01,
+            (o.x_m - 2.0).abs() < 1e-6 && (o.y_m - 2.0).abs() < 0.01,
             "{o:?}"
         );
         let o = run(
@@ -135,15 +135,21 @@ mod tests {
                 dist_m: -0.5,
                 from: None,
             },
-            [0.0, 0.0, 0.0],
+            Pose2::from_array([0.0, 0.0, 0.0]),
         );
-        assert!((o[0] + 0.5).abs() < 0.01, "backwards: {o:?}");
-        let o = run(Motion::Heading { yaw_rad: -2.5 }, [0.0, 0.0, 2.5]);
+        assert!((o.x_m + 0.5).abs() < 0.01, "backwards: {o:?}");
+        let o = run(
+            Motion::Heading { yaw_rad: -2.5 },
+            Pose2::from_array([0.0, 0.0, 2.5]),
+        );
         assert!(
-            wrap_angle(o[2] + 2.5).abs() < 0.01,
+            wrap_angle(o.yaw_rad + 2.5).abs() < 0.01,
             "the short way round: {o:?}"
         );
-        let o = run(Motion::DeltaHeading { delta_rad: 1.0 }, [0.0, 0.0, 3.0]);
-        assert!(wrap_angle(o[2] - (3.0 + 1.0)).abs() < 0.01, "{o:?}");
+        let o = run(
+            Motion::DeltaHeading { delta_rad: 1.0 },
+            Pose2::from_array([0.0, 0.0, 3.0]),
+        );
+        assert!(wrap_angle(o.yaw_rad - (3.0 + 1.0)).abs() < 0.01, "{o:?}");
     }
 }
