@@ -248,24 +248,18 @@ fn learn_setup(
     }
     anyhow::ensure!(
         a.yard_offset.is_none(),
-        "--learn replays the drive on the map, so the yard frame must be the map's (no --yard-offset)"
+        "--learn: the yard frame must be the map's (no --yard-offset)"
     );
-    let Some(map) = a.map.clone().or(plan.map(|p| p.terrain.clone())) else {
-        anyhow::bail!(
-            "--learn needs the map the path was planned on: --map TERRAIN or --plan FILE"
-        );
-    };
-    let map = hfta::terrain::Terrain::load(&map).with_context(|| format!("--map {map}"))?;
-    let spec = hfta::rollout::BatchSpec {
-        dt: plan.map_or(hfta::rollout::BatchSpec::default().dt, |p| p.dt_s),
-        law: cfg.controller.law().unwrap_or_default(),
-        ..Default::default()
-    };
-    Ok(Some(setup::LearnSetup::new(
-        Arc::new(map),
-        rover.clone(),
-        spec,
-    )))
+    let map = a.map.clone().or(plan.map(|p| p.terrain.clone()));
+    let map =
+        map.context("--learn needs the map the path was planned on: --map TERRAIN or --plan FILE")?;
+    let dt = plan.map_or(hfta::rollout::BatchSpec::default().dt, |p| p.dt_s);
+    Ok(Some(setup::LearnSetup::load(
+        &map,
+        rover,
+        dt,
+        cfg.controller,
+    )?))
 }
 
 /// The path to drive (yard frame): the plan's chosen path, or one of a paths file resampled

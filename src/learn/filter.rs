@@ -143,6 +143,27 @@ impl ClassEstimate {
     }
 }
 
+impl SoilEstimate {
+    /// The estimate in a few words per class, for the drive log's `soil` column:
+    /// `beach-sand=dry-sand 93% k_phi 1.51e6 phi 28` per class, joined by `;`.
+    pub fn compact(&self) -> String {
+        self.classes
+            .iter()
+            .map(|c| {
+                format!(
+                    "{}={} {:.0}% k_phi {:.2e} phi {:.0}",
+                    c.class,
+                    c.likely,
+                    100.0 * c.likely_share,
+                    c.mean.k_phi,
+                    c.phi_deg
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(";")
+    }
+}
+
 /// The estimate of every class of the map.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SoilEstimate {

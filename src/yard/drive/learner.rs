@@ -57,6 +57,26 @@ impl LearnSetup {
     }
 }
 
+impl LearnSetup {
+    /// [`LearnSetup::new`] on the terrain `map` names (a shipped name or a manifest), for
+    /// `controller`'s law (carrot for the person and the network, whose rollouts are the
+    /// carrot's) at the rollouts' step `dt_s`.
+    pub fn load(
+        map: &str,
+        rover: &Rover,
+        dt_s: f32,
+        controller: crate::control::ControllerKind,
+    ) -> Result<Self, crate::io::InputError> {
+        let map = Terrain::load(map)?;
+        let spec = BatchSpec {
+            dt: dt_s,
+            law: controller.law().unwrap_or_default(),
+            ..Default::default()
+        };
+        Ok(Self::new(Arc::new(map), rover.clone(), spec))
+    }
+}
+
 /// One report of the learner.
 #[derive(Clone, Debug)]
 pub struct LearnReport {

@@ -213,6 +213,11 @@ impl Loop<'_> {
             phi_err_rad: tr.phi_rad,
             carrot_r_m: tr.carrot_r_m,
             controller: format!("{:?}", self.ctl.kind()),
+            soil: self
+                .learnt
+                .last
+                .as_ref()
+                .map_or(String::new(), |r| r.estimate.compact()),
         };
         // Flushed every cycle: a run killed in any way keeps every cycle it ran.
         writeln!(self.log, "{}", row.to_csv())

@@ -10,7 +10,7 @@ use crate::pose::Pose2;
 /// The CSV header of every run log (autonomous and teleoperated alike). Slip is the vector of
 /// eq. 4 over the last slip-dt window in the yard frame; `slip_yaw_rad` is its direction
 /// relative to the heading.
-pub const LOG_HEADER: &str = "t_s,x_m,y_m,th_rad,v_cmd_mps,w_cmd_rps,left_cmd_mps,right_cmd_mps,left_mps,right_mps,slip_x_m,slip_y_m,slip_mag_m,slip_yaw_rad,path_err_m,path_err_dir_rad,phi_err_rad,carrot_r_m,controller";
+pub const LOG_HEADER: &str = "t_s,x_m,y_m,th_rad,v_cmd_mps,w_cmd_rps,left_cmd_mps,right_cmd_mps,left_mps,right_mps,slip_x_m,slip_y_m,slip_mag_m,slip_yaw_rad,path_err_m,path_err_dir_rad,phi_err_rad,carrot_r_m,controller,soil";
 
 /// One control cycle.
 #[derive(Clone, Debug, PartialEq)]
@@ -43,13 +43,17 @@ pub struct LogRow {
     pub carrot_r_m: f64,
     /// Controller name.
     pub controller: String,
+    /// The soil filter's newest estimate (`drive --learn`), one `class=likely share, k_phi,
+    /// phi` per map class joined by `;` (no commas); empty without learning. Optional when
+    /// reading (logs from before it was recorded).
+    pub soil: String,
 }
 
 impl LogRow {
     /// The row as a CSV line (no newline), in [`LOG_HEADER`]'s order.
     pub fn to_csv(&self) -> String {
         format!(
-            "{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.3},{}",
+            "{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.3},{},{}",
             self.t_s,
             self.pose.x_m,
             self.pose.y_m,
@@ -68,7 +72,8 @@ impl LogRow {
             self.path_err_dir_rad,
             self.phi_err_rad,
             self.carrot_r_m,
-            self.controller
+            self.controller,
+            self.soil.replace(',', ";")
         )
     }
 }
@@ -79,7 +84,8 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<LogRow>, InputError> {
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
     let names: Vec<&str> = LOG_HEADER.split(',').collect();
-    let idx: Vec<usize> = names
+    let soil_col = header.iter().position(|h| *h == "soil");
+    let idx: Vec<usize> = names[..names.len() - 1]
         .iter()
         .map(|n| {
             header
@@ -126,6 +132,9 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<LogRow>, InputError> {
             phi_err_rad: num(16)?,
             carrot_r_m: num(17)?,
             controller: f.get(idx[18]).unwrap_or(&"").trim().to_string(),
+            soil: soil_col
+                .and_then(|c| f.get(c))
+                .map_or(String::new(), |s| s.trim().to_string()),
         });
     }
     Ok(out)
@@ -191,6 +200,7 @@ mod tests {
             phi_err_rad: 0.0625,
             carrot_r_m: 0.45,
             controller: "Adaptive".into(),
+            soil: "beach-sand=dry-sand 93% k_phi 1.51e6 phi 28".into(),
         }
     }
 
@@ -208,6 +218,13 @@ mod tests {
         let line: Vec<&str> = order.iter().map(|&i| vals[i].as_str()).collect();
         let text = format!("{}\n{}\n", hdr.join(","), line.join(","));
         assert_eq!(parse(Path::new("r.csv"), &text).unwrap()[0], rows[0]);
+        // A log from before the soil column reads with an empty estimate.
+        let old_hdr = LOG_HEADER.trim_end_matches(",soil");
+        let old_row = rows[0].to_csv();
+        let old_row = &old_row[..old_row.rfind(',').unwrap()];
+        let back = parse(Path::new("old.csv"), &format!("{old_hdr}\n{old_row}\n")).unwrap();
+        assert_eq!(back[0].soil, "");
+        assert_eq!(back[0].pose, rows[0].pose);
     }
 
     #[test]

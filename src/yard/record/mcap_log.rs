@@ -290,6 +290,7 @@ mod tests {
             phi_err_rad: 0.1,
             carrot_r_m: 0.4,
             controller: "Carrot".into(),
+            soil: String::new(),
         }
     }
 
