@@ -114,6 +114,46 @@ pub fn summary(m: &Metrics) -> String {
         out += "prediction (plan's rollouts) beside execution:\n";
         out += &table(p, m);
     }
+    if let Some(l) = &m.learning {
+        out += &learning(l);
+    }
+    out
+}
+
+/// What the drive learnt: the estimate per class, and the rest of the drive as predicted from
+/// where the rover stood (learned and map soil) beside what it then did.
+pub fn learning(l: &crate::yard::record::metrics::Learning) -> String {
+    let e = &l.estimate;
+    let mut out = format!(
+        "learnt the ground ({} windows used, {} skipped; update median {:.1} ms, max {:.1} ms):\n",
+        e.windows_used,
+        e.windows_skipped,
+        1e3 * l.update_median_s,
+        1e3 * l.update_max_s
+    );
+    for c in &e.classes {
+        out += &format!("  {}\n", c.line());
+    }
+    if let Some(r) = &l.rest {
+        let p = &r.predicted;
+        let pct = |g: Option<f64>| g.map_or("-".into(), |g| format!("{:.1}%", 100.0 * g));
+        out += &format!(
+            "the rest after {:.1} m ({:.1} s): executed {:.1} s {} J; learned soil {:.1} s {:.1} J \
+             (off {} / {}); map soil {:.1} s {:.1} J (off {} / {})\n",
+            p.at_travel_m,
+            p.at_t_s,
+            r.time_s,
+            r.energy_j.map_or("-".into(), |e| format!("{e:.1}")),
+            p.learned.time_s,
+            p.learned.energy_j,
+            pct(Some(r.learned_time_gap)),
+            pct(r.learned_energy_gap),
+            p.on_map.time_s,
+            p.on_map.energy_j,
+            pct(Some(r.map_time_gap)),
+            pct(r.map_energy_gap),
+        );
+    }
     out
 }
 
