@@ -4,8 +4,10 @@
 use std::path::PathBuf;
 
 use hfta::pipeline::PlanRequest;
-use hfta::yard::review::validate::{self, Progress, ValidateRequest};
+use hfta::terrain::Terrain;
+use hfta::yard::review::validate::{self, DrivenWorld, Progress, ValidateRequest};
 use hfta::yard::sim::pioneer::SimConfig;
+use hfta::yard::sim::truth::TruthWorld;
 
 use super::common::{MapsArgs, RolloutArgs, TerrainArgs, write_json};
 use super::points::Point;
@@ -13,8 +15,16 @@ use super::points::Point;
 /// Arguments of `hfta validate`.
 #[derive(clap::Args, Debug)]
 pub struct ValidateArgs {
-    #[command(flatten)]
-    terrain: TerrainArgs,
+    /// Terrain manifest path, or the name of a shipped terrain; with `--truth`, may be left
+    /// out (the truth file names it) or must be the one it names.
+    terrain: Option<String>,
+    /// Cut a DEM terrain to `X0,Y0,X1,Y1` (as every command's `--window`).
+    #[arg(long, value_parser = super::points::window, allow_hyphen_values = true)]
+    window: Option<[f64; 4]>,
+    /// Drive the candidates in this truth world (a world that differs from the map, see
+    /// `terrains/truth/`) instead of on the map planned on.
+    #[arg(long, conflicts_with = "window")]
+    truth: Option<PathBuf>,
     #[command(flatten)]
     maps: MapsArgs,
     /// Start `X,Y`, metres.
@@ -45,13 +55,47 @@ pub struct ValidateArgs {
     out_dir: PathBuf,
 }
 
+/// The map to plan on and, with `--truth`, the truth world to drive (and its file).
+fn open_worlds(a: &ValidateArgs) -> anyhow::Result<(Terrain, Option<(TruthWorld, Terrain)>)> {
+    let truth = a.truth.as_deref().map(TruthWorld::load).transpose()?;
+    if truth.is_some() {
+        anyhow::ensure!(
+            a.rollout.soil.is_none(),
+            "--soil and --truth: the truth file says what the ground is; give one of them"
+        );
+    }
+    let spec = match (&a.terrain, &truth) {
+        (Some(t), _) => t.clone(),
+        (None, Some(w)) => w.terrain.clone(),
+        (None, None) => anyhow::bail!("TERRAIN: give a terrain (or --truth FILE, which names one)"),
+    };
+    let args = TerrainArgs {
+        terrain: spec,
+        window: a.window,
+    };
+    let t = args.open(a.rollout.soil.as_deref(), Some(a.maps.footprint_m))?;
+    let Some(w) = truth else { return Ok((t, None)) };
+    let world = w.world(&t).map_err(|e| {
+        anyhow::anyhow!(
+            "TERRAIN `{}` is not the map the truth file names (`{}`): {e}",
+            args.terrain,
+            w.terrain
+        )
+    })?;
+    eprintln!("truth world {}: {}", w.path.display(), w.says);
+    Ok((t, Some((w, world))))
+}
+
 pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
-    let t = a
-        .terrain
-        .open(a.rollout.soil.as_deref(), Some(a.maps.footprint_m))?;
+    let (t, truth) = open_worlds(&a)?;
     let maps = a.maps.options();
     let req = ValidateRequest {
         terrain: &t,
+        world: truth.as_ref().map(|(w, world)| DrivenWorld {
+            terrain: world,
+            file: &w.path,
+            says: &w.says,
+        }),
         plan: PlanRequest::new(a.start.m(), a.goal.m())
             .candidates(a.candidates.max(2))
             .seed(a.seed)
@@ -97,9 +141,15 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         report.controller, report.rover
     );
     print!("{}", validate::table(&report.rows));
+    if let Some(w) = &report.truth {
+        println!("driven in the truth world {}: {}", w.file, w.says);
+    }
     match report.spearman_cost {
         Some(r) => println!("Spearman rank correlation of predicted vs executed HFTA cost: {r:.3}"),
         None => println!("Spearman rank correlation: undefined (a constant cost)"),
+    }
+    if let Some(r) = report.spearman_energy {
+        println!("Spearman rank correlation of predicted vs executed energy (reached): {r:.3}");
     }
     let json = a.out_dir.join("validate.json");
     write_json(&json, &report)?;

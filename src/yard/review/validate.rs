@@ -186,12 +186,35 @@ impl Validation<'_> {
     }
 }
 
+/// The world the simulated robot drives when it is not the map planned on (a truth world,
+/// `crate::yard::sim::truth`).
+#[derive(Clone, Copy, Debug)]
+pub struct DrivenWorld<'a> {
+    /// The simulator's terrain.
+    pub terrain: &'a Terrain,
+    /// The file it came from.
+    pub file: &'a Path,
+    /// One line: what differs from the map.
+    pub says: &'a str,
+}
+
+/// The truth world of a report.
+#[derive(Clone, Debug, Serialize)]
+pub struct TruthSummary {
+    /// The truth-world file.
+    pub file: String,
+    /// What differs from the map.
+    pub says: String,
+}
+
 /// What `hfta validate` asks: plan `plan` on `terrain`, then drive `drive` candidates that
 /// span its ranking on the simulated Pioneer (`sim`'s delays; its rover and step are the
-/// plan's), logging each drive into `log_dir`.
+/// plan's) in `world` (the map itself when `None`), logging each drive into `log_dir`.
 pub struct ValidateRequest<'a> {
-    /// The terrain planned on and driven.
+    /// The terrain planned on (and driven, unless `world` is given).
     pub terrain: &'a Terrain,
+    /// The world driven, when it differs from the map.
+    pub world: Option<DrivenWorld<'a>>,
     /// The plan (its rover must be skid-steered, one soil sample).
     pub plan: PlanRequest,
     /// Candidates to drive (2 or more).
@@ -245,8 +268,13 @@ pub struct Report {
     pub planned: usize,
     /// Backend that ran the rollouts.
     pub backend: String,
+    /// The world driven when it was not the map.
+    pub truth: Option<TruthSummary>,
     /// Spearman's rank correlation of predicted and executed cost.
     pub spearman_cost: Option<f64>,
+    /// Spearman's rank correlation of predicted and executed energy over the drives that
+    /// reached the goal.
+    pub spearman_energy: Option<f64>,
     /// A row per candidate driven, by rank.
     pub rows: Vec<Validated>,
 }
@@ -309,7 +337,7 @@ pub fn validate(
         ..req.sim.clone()
     };
     let validation = Validation {
-        terrain: req.terrain,
+        terrain: req.world.map_or(req.terrain, |w| w.terrain),
         sim: &sim,
         cfg: &cfg,
         weights: req.plan.weights,
@@ -326,7 +354,12 @@ pub fn validate(
         controller,
         planned: out.scores.len(),
         backend: out.backend.clone(),
+        truth: req.world.map(|w| TruthSummary {
+            file: w.file.display().to_string(),
+            says: w.says.to_string(),
+        }),
         spearman_cost: cost_correlation(&rows),
+        spearman_energy: energy_correlation(&rows),
         rows,
     })
 }
@@ -335,6 +368,19 @@ pub fn validate(
 pub fn cost_correlation(rows: &[Validated]) -> Option<f64> {
     let p: Vec<f64> = rows.iter().map(|r| r.predicted.cost as f64).collect();
     let e: Vec<f64> = rows.iter().map(|r| r.executed_cost as f64).collect();
+    crate::yard::review::compare::spearman(&p, &e)
+}
+
+/// Spearman's rank correlation of predicted and executed wheel energy over the `rows` whose
+/// drive reached the goal.
+pub fn energy_correlation(rows: &[Validated]) -> Option<f64> {
+    let (p, e): (Vec<f64>, Vec<f64>) = rows
+        .iter()
+        .filter_map(|r| {
+            let m = r.executed.as_ref().filter(|m| m.reached)?;
+            Some((r.predicted.energy_j as f64, m.energy_j?))
+        })
+        .unzip();
     crate::yard::review::compare::spearman(&p, &e)
 }
 
