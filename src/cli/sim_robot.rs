@@ -12,13 +12,14 @@ use hfta::plan_file::PlanFile;
 use hfta::rollout::Rover;
 use hfta::terrain::open::TerrainSource;
 use hfta::yard::sim::pioneer::{SimConfig, SimRobot, say};
+use hfta::yard::sim::truth::TruthWorld;
 
 /// Arguments of `hfta sim-robot`.
 #[derive(clap::Args, Debug)]
 pub struct SimArgs {
-    /// Yard terrain.
-    #[arg(long, default_value = "mars-yard")]
-    terrain: String,
+    /// Yard terrain (default mars-yard; with `--truth`, the one its file names).
+    #[arg(long)]
+    terrain: Option<String>,
     /// Cut a DEM terrain to `X0,Y0,X1,Y1` in its own coordinates (as every command's
     /// `--window`).
     #[arg(long, value_parser = super::points::window, allow_hyphen_values = true)]
@@ -26,6 +27,10 @@ pub struct SimArgs {
     /// Replace every cell's soil (e.g. wood-board for the thesis's wood runs).
     #[arg(long)]
     soil: Option<String>,
+    /// Drive a truth world, a world that differs from the map (see `terrains/truth/`): the
+    /// file names the map and what differs.
+    #[arg(long, conflicts_with_all = ["soil", "window"])]
+    truth: Option<PathBuf>,
     /// TCP address to listen on (loopback unless told otherwise; port 0 picks one).
     #[arg(long, default_value = "127.0.0.1:8101")]
     listen: String,
@@ -152,14 +157,41 @@ fn start_camera(
     Ok(())
 }
 
-pub fn run(a: SimArgs) -> anyhow::Result<()> {
+/// The terrain the robot drives: the map as asked, or the truth world built on the map its
+/// file names (a `--terrain` beside it must be that map); and what the banner says of it.
+fn world(a: &SimArgs) -> anyhow::Result<(hfta::terrain::Terrain, Option<String>)> {
+    let truth = a.truth.as_deref().map(TruthWorld::load).transpose()?;
+    let spec = match (&a.terrain, &truth) {
+        (Some(t), _) => t.clone(),
+        (None, Some(w)) => w.terrain.clone(),
+        (None, None) => "mars-yard".into(),
+    };
     let t = TerrainSource {
-        spec: a.terrain.clone(),
+        spec: spec.clone(),
         window: a.window,
         soil: a.soil.clone(),
     }
     .open(None)?
     .terrain;
+    match truth {
+        None => Ok((t, None)),
+        Some(w) => {
+            let world = w.world(&t).map_err(|e| {
+                anyhow::anyhow!(
+                    "--terrain `{spec}` is not the map the truth file names (`{}`): {e}",
+                    w.terrain
+                )
+            })?;
+            Ok((
+                world,
+                Some(format!("truth world {}: {}", w.path.display(), w.says)),
+            ))
+        }
+    }
+}
+
+pub fn run(a: SimArgs) -> anyhow::Result<()> {
+    let (t, truth) = world(&a)?;
     let plan = a.at_plan.as_deref().map(PlanFile::read).transpose()?;
     let face = hfta::path::start_pose;
     let start = match (&a.start, &a.at_path) {
@@ -199,12 +231,15 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     let robot = SimRobot::new(&t, cfg.clone())?;
     let phys = robot.clone();
     std::thread::spawn(move || phys.run_physics());
-    let name = t
-        .soils
-        .iter()
-        .map(|s| s.name.as_str())
-        .collect::<Vec<_>>()
-        .join("+");
+    let name = match &truth {
+        Some(line) => line.clone(),
+        None => t
+            .soils
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect::<Vec<_>>()
+            .join("+"),
+    };
     let banner = format!(
         "sim-robot: {} on {} ({name}) at ({:.2}, {:.2}, {:.0} deg)",
         cfg.rover.name,
