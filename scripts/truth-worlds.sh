@@ -1,0 +1,38 @@
+#!/bin/bash
+# `hfta validate --truth` over every shipped truth world (terrains/truth/), one after another
+# (the drives run in real time: about 3 minutes a mars-yard scenario, 4 a rough-field one),
+# then the README's table from their validate.json files.
+#   scripts/truth-worlds.sh [HFTA_BINARY] [OUT_DIR]
+set -u
+B=${1:-target/release/hfta}
+OUT=${2:-truth-runs}
+mkdir -p "$OUT"
+for f in terrains/truth/*.toml; do
+  s=$(basename "$f" .toml)
+  case $(grep -m1 '^terrain' "$f") in
+    *rough-field*) sg="--start 2,8 --goal 10,8" ;;
+    *) sg="--start 0.5,1.5 --goal 5.5,1.5" ;;
+  esac
+  echo "=== $s $(date +%T) load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+  "$B" validate --truth "$f" $sg --drive 8 --out-dir "$OUT/$s" > "$OUT/$s.out" 2> "$OUT/$s.err" \
+    || echo "$s: validate failed (see $OUT/$s.err)" >&2
+done
+python3 - "$OUT" <<'PY'
+import json, pathlib, sys
+out = pathlib.Path(sys.argv[1])
+print("| scenario | chosen path: time s | energy J | slip m | path error m s | outcome | energy driven/predicted, 8 drives | Spearman cost / energy |")
+print("|---|---|---|---|---|---|---|---|")
+for f in sorted(out.glob("*/validate.json")):
+    r = json.loads(f.read_text())
+    row = r["rows"][0]
+    p, m = row["predicted"], row["executed"] or {}
+    g = lambda k: m.get(k, float("nan"))
+    ratios = [x["executed"]["energy_j"] / x["predicted"]["energy_j"]
+              for x in r["rows"] if x["executed"] and x["executed"].get("energy_j")]
+    rho = lambda v: "-" if v is None else f"{v:.3f}"
+    ended = "reached" if m.get("reached") else (m.get("ended") or row.get("error") or "failed")
+    print(f"| {f.parent.name} ({r['terrain']}) | {p['time_s']:.1f} / {g('time_s'):.1f} "
+          f"| {p['energy_j']:.1f} / {g('energy_j'):.1f} | {p['slip_dist_m']:.2f} / {g('total_slip_m'):.2f} "
+          f"| {p['path_error_ms']:.3f} / {g('path_error_ms'):.3f} | {p['outcome']} / {ended} "
+          f"| {min(ratios):.2f}-{max(ratios):.2f} | {rho(r['spearman_cost'])} / {rho(r['spearman_energy'])} |")
+PY
