@@ -17,12 +17,20 @@ for f in terrains/truth/*.toml; do
   "$B" validate --truth "$f" $sg --drive 8 --out-dir "$OUT/$s" > "$OUT/$s.out" 2> "$OUT/$s.err" \
     || echo "$s: validate failed (see $OUT/$s.err)" >&2
 done
+# The map itself as the world, for the same pairs (the baseline rows).
+for m in "mars-yard --start 0.5,1.5 --goal 5.5,1.5" "rough-field --start 2,8 --goal 10,8"; do
+  name=map-${m%% *}
+  echo "=== $name $(date +%T) load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+  "$B" validate $m --drive 8 --out-dir "$OUT/$name" > "$OUT/$name.out" 2> "$OUT/$name.err" \
+    || echo "$name: validate failed (see $OUT/$name.err)" >&2
+done
 python3 - "$OUT" <<'PY'
 import json, pathlib, sys
 out = pathlib.Path(sys.argv[1])
-print("| scenario | chosen path: time s | energy J | slip m | path error m s | outcome | energy driven/predicted, 8 drives | Spearman cost / energy |")
+print("| world | chosen path: time s | energy J | slip m | path error m s | outcome | reached, energy driven/predicted (8 drives) | Spearman cost / energy |")
 print("|---|---|---|---|---|---|---|---|")
-for f in sorted(out.glob("*/validate.json")):
+files = sorted(out.glob("*/validate.json"), key=lambda f: (not f.parent.name.startswith("map-"), f.parent.name))
+for f in files:
     r = json.loads(f.read_text())
     row = r["rows"][0]
     p, m = row["predicted"], row["executed"] or {}
@@ -30,9 +38,11 @@ for f in sorted(out.glob("*/validate.json")):
     ratios = [x["executed"]["energy_j"] / x["predicted"]["energy_j"]
               for x in r["rows"] if x["executed"] and x["executed"].get("energy_j")]
     rho = lambda v: "-" if v is None else f"{v:.3f}"
-    ended = "reached" if m.get("reached") else (m.get("ended") or row.get("error") or "failed")
-    print(f"| {f.parent.name} ({r['terrain']}) | {p['time_s']:.1f} / {g('time_s'):.1f} "
+    ended = "reached" if m.get("reached") else "not reached"
+    reached = sum(1 for x in r["rows"] if x["executed"] and x["executed"]["reached"])
+    name = "the map itself" if r["truth"] is None else f.parent.name
+    print(f"| {name} ({r['terrain']}) | {p['time_s']:.1f} / {g('time_s'):.1f} "
           f"| {p['energy_j']:.1f} / {g('energy_j'):.1f} | {p['slip_dist_m']:.2f} / {g('total_slip_m'):.2f} "
           f"| {p['path_error_ms']:.3f} / {g('path_error_ms'):.3f} | {p['outcome']} / {ended} "
-          f"| {min(ratios):.2f}-{max(ratios):.2f} | {rho(r['spearman_cost'])} / {rho(r['spearman_energy'])} |")
+          f"| {reached}/{len(r['rows'])}, {min(ratios):.2f}-{max(ratios):.2f} | {rho(r['spearman_cost'])} / {rho(r['spearman_energy'])} |")
 PY
