@@ -3,6 +3,8 @@
 //! height error's bound, the shipped scenarios, and one closed-loop validation in a world that
 //! is firmer than the map.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use hfta::pipeline::PlanRequest;
@@ -380,4 +382,40 @@ fn firmer_ground_than_the_map_drives_on_less_energy_than_predicted() {
             r.predicted.energy_j
         );
     }
+}
+
+#[test]
+fn the_commands_take_the_map_from_the_truth_file_and_refuse_what_contradicts_it() {
+    let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("terrains/truth/firm-yard.toml");
+    let f = f.display().to_string();
+    let run = |a: &[&str]| {
+        let o = common::hfta().args(a).output().expect("hfta runs");
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let pair = ["--start", "0.5,1.5", "--goal", "5.5,1.5"];
+    let validate = |extra: &[&str]| {
+        let mut a = vec!["validate"];
+        a.extend(extra);
+        a.extend(pair);
+        run(&a)
+    };
+    // Another map than the file's.
+    let (ok, e) = validate(&["rough-field", "--truth", &f]);
+    assert!(
+        !ok && e.contains("not the map the truth file names") && e.contains("mars-yard"),
+        "{e}"
+    );
+    // A soil override beside a file that says what the ground is.
+    let (ok, e) = validate(&["--truth", &f, "--soil", "beach-sand"]);
+    assert!(!ok && e.contains("--soil") && e.contains("--truth"), "{e}");
+    // Neither a terrain nor a truth file.
+    let (ok, e) = validate(&[]);
+    assert!(!ok && e.contains("TERRAIN"), "{e}");
+    let (ok, e) = run(&["sim-robot", "--truth", &f, "--soil", "wood-board"]);
+    assert!(!ok && e.contains("--soil") && e.contains("--truth"), "{e}");
+    let (ok, e) = run(&["sim-robot", "--truth", "no-such-world.toml"]);
+    assert!(!ok && e.contains("no-such-world.toml"), "{e}");
 }
