@@ -20,6 +20,7 @@ use crate::rollout::cost::{self, CostWeights, FAIL_COST, Score, hfta_cost};
 use crate::terrain::Terrain;
 use crate::yard::arcos::client::Pioneer;
 use crate::yard::drive::config::DriveConfig;
+use crate::yard::drive::learner::LearnSetup;
 use crate::yard::drive::error::DriveError;
 use crate::yard::drive::pose_source::SimTruth;
 use crate::yard::drive::run::{self as drive, Run};
@@ -59,7 +60,8 @@ pub struct Validated {
     pub executed_cost: f32,
 }
 
-/// Drive `path` on a fresh simulated robot started at its first point, facing along it.
+/// Drive `path` on a fresh simulated robot started at its first point, facing along it,
+/// learning the ground as it goes when `learn` is given.
 pub fn drive_on_sim(
     terrain: &Terrain,
     sim: &SimConfig,
@@ -67,6 +69,7 @@ pub fn drive_on_sim(
     path: &[[f32; 2]],
     name: &str,
     log: &Path,
+    learn: Option<&LearnSetup>,
 ) -> Result<Metrics, DriveError> {
     let setup = |e: String| DriveError::Setup(e);
     if path.len() < 2 {
@@ -106,13 +109,17 @@ pub fn drive_on_sim(
             log_path: log,
             predicted: None,
         };
-        drive::drive(
+        let extras = drive::Extras {
+            learn: learn.cloned(),
+            ..Default::default()
+        };
+        drive::drive_with(
             &mut pioneer,
             &mut SimTruth::default(),
             &mut *ctl,
             &run,
             &stop,
-            None,
+            extras,
         )
     })();
     robot.shutdown();
@@ -139,6 +146,8 @@ pub struct Validation<'a> {
     pub refs: (f32, f32),
     /// Folder for the drive logs.
     pub log_dir: &'a Path,
+    /// Learn the ground on each drive (against the map planned on).
+    pub learn: Option<LearnSetup>,
 }
 
 impl Validation<'_> {
@@ -156,7 +165,15 @@ impl Validation<'_> {
             let s = &ranking[i];
             let log = self.log_dir.join(format!("drive-{}.csv", s.name));
             let path = path_of(s.candidate);
-            let r = drive_on_sim(self.terrain, self.sim, self.cfg, &path, &s.name, &log);
+            let r = drive_on_sim(
+                self.terrain,
+                self.sim,
+                self.cfg,
+                &path,
+                &s.name,
+                &log,
+                self.learn.as_ref(),
+            );
             let (executed, error) = match r {
                 Ok(m) => (Some(m), None),
                 Err(e) => (None, Some(e.to_string())),
@@ -223,6 +240,8 @@ pub struct ValidateRequest<'a> {
     pub sim: SimConfig,
     /// Folder for the drive logs.
     pub log_dir: &'a Path,
+    /// Learn the ground on each drive (`--learn`), against the map planned on.
+    pub learn: bool,
 }
 
 /// Why a validation could not run.
@@ -343,6 +362,10 @@ pub fn validate(
         weights: req.plan.weights,
         refs: cost::references(&out.results),
         log_dir: req.log_dir,
+        learn: req.learn.then(|| {
+            let map = std::sync::Arc::new(req.terrain.clone());
+            LearnSetup::new(map, rover.clone(), req.plan.batch)
+        }),
     };
     let path_of = |c: usize| out.batch.path_points(c).to_vec();
     let rows = validation.run(&out.scores, &picks, &path_of, &mut |done, total, row| {
@@ -382,6 +405,45 @@ pub fn energy_correlation(rows: &[Validated]) -> Option<f64> {
         })
         .unzip();
     crate::yard::review::compare::spearman(&p, &e)
+}
+
+/// What each drive learnt: the rest of it from where the rover stood after 2 m, executed
+/// beside its prediction under the learned soil and under the map's (time and energy), and
+/// the soil of the map class the learner used most.
+pub fn learning_table(rows: &[Validated]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:>4}  {:<12} {:>7} {:>17} {:>17} {:>17}  learnt",
+        "rank", "path", "after m", "executed s / J", "learned s / J", "map s / J"
+    );
+    let pct = |g: Option<f64>| g.map_or("-".to_string(), |g| format!("{:.0}%", 100.0 * g));
+    for r in rows {
+        let Some(l) = r.executed.as_ref().and_then(|m| m.learning.as_ref()) else {
+            continue;
+        };
+        let most = l.estimate.classes.iter().max_by_key(|c| c.updates);
+        let learnt = most.map_or("-".into(), |c| {
+            format!("{} as {} ({:.0}%)", c.class, c.likely, 100.0 * c.likely_share)
+        });
+        let Some(o) = &l.rest else {
+            let _ = writeln!(s, "{:>4}  {:<12} {:>7}  (no prediction)  {learnt}", r.rank, r.name, "-");
+            continue;
+        };
+        let p = &o.predicted;
+        let _ = writeln!(
+            s,
+            "{:>4}  {:<12} {:>7.1} {:>17} {:>17} {:>17}  {learnt}",
+            r.rank,
+            r.name,
+            p.at_travel_m,
+            format!("{:.1} / {}", o.time_s, o.energy_j.map_or("-".into(), |e| format!("{e:.1}"))),
+            format!("{:.1} / {:.1} ({}/{})", p.learned.time_s, p.learned.energy_j, pct(Some(o.learned_time_gap)), pct(o.learned_energy_gap)),
+            format!("{:.1} / {:.1} ({}/{})", p.on_map.time_s, p.on_map.energy_j, pct(Some(o.map_time_gap)), pct(o.map_energy_gap)),
+        );
+    }
+    s
 }
 
 /// The predicted-vs-executed table, one row per drive.
