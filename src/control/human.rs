@@ -220,6 +220,8 @@ impl Keyboard {
             Key::Right => self.x_until = Some((1.0, until)),
             Key::Enable => self.enabled = !self.enabled,
             Key::Quit => self.quit = true,
+            // A path switch is the re-planner's to take or refuse, not the teleoperation's.
+            Key::AcceptSwitch | Key::RefuseSwitch => {}
         }
     }
 

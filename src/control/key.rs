@@ -20,7 +20,16 @@ pub enum Key {
     Enable,
     /// Esc or Q.
     Quit,
+    /// Y ([`ACCEPT_SWITCH`]) in the driver's-view window: take the proposed path switch.
+    AcceptSwitch,
+    /// N ([`REFUSE_SWITCH`]) in the driver's-view window: keep the path being driven.
+    RefuseSwitch,
 }
+
+/// The window key that accepts a proposed path switch (the view's label names it).
+pub const ACCEPT_SWITCH: char = 'y';
+/// The window key that refuses a proposed path switch.
+pub const REFUSE_SWITCH: char = 'n';
 
 impl Key {
     /// The teleoperation key for an OpenCV `waitKey` code, if any.
@@ -38,6 +47,8 @@ impl Key {
                 b'd' | b'D' => Some(Self::Right),
                 b' ' => Some(Self::Enable),
                 27 | b'q' | b'Q' => Some(Self::Quit),
+                k if k.eq_ignore_ascii_case(&(ACCEPT_SWITCH as u8)) => Some(Self::AcceptSwitch),
+                k if k.eq_ignore_ascii_case(&(REFUSE_SWITCH as u8)) => Some(Self::RefuseSwitch),
                 _ => None,
             },
         }
@@ -59,5 +70,38 @@ impl KeySink {
     /// A key pressed now (dropped when its reader is gone).
     pub fn press(&self, key: Key) {
         let _ = self.0.send((key, Instant::now()));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn window_letters_map_to_their_keys_and_the_switch_keys_are_y_and_n() {
+        for (c, k) in [
+            ('w', Key::Forward),
+            ('S', Key::Back),
+            (' ', Key::Enable),
+            ('q', Key::Quit),
+            ('y', Key::AcceptSwitch),
+            ('Y', Key::AcceptSwitch),
+            ('n', Key::RefuseSwitch),
+            ('N', Key::RefuseSwitch),
+        ] {
+            assert_eq!(Key::from_window_code(c as i32), Some(k), "{c:?}");
+        }
+        assert_eq!(Key::from_window_code('x' as i32), None);
+        assert_eq!(Key::from_window_code(0xff52), Some(Key::Forward));
+    }
+
+    #[test]
+    fn switch_keys_reach_the_sink_like_quit() {
+        let (sink, rx) = KeySink::channel();
+        for k in [Key::AcceptSwitch, Key::RefuseSwitch, Key::Quit] {
+            sink.press(k);
+        }
+        let got: Vec<Key> = rx.try_iter().map(|(k, _)| k).collect();
+        assert_eq!(got, [Key::AcceptSwitch, Key::RefuseSwitch, Key::Quit]);
     }
 }
