@@ -247,6 +247,32 @@ pub fn length<T: Coord>(points: &[[T; 2]]) -> T {
         .sum()
 }
 
+/// What is left of a polyline from the point on it nearest `p` to its end, m (the nearest
+/// point over the whole line, so on a path that passes near itself it can be the other pass);
+/// 0 for fewer than two points.
+pub fn remaining_m(points: &[[f64; 2]], p: [f64; 2]) -> f64 {
+    let (mut best_d2, mut best_left) = (f64::INFINITY, 0.0);
+    let mut after = length(points);
+    for w in points.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let seg = dx.hypot(dy);
+        after -= seg;
+        let t = if seg > 0.0 {
+            (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (seg * seg)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (qx, qy) = (a[0] + t * dx, a[1] + t * dy);
+        let d2 = (p[0] - qx).powi(2) + (p[1] - qy).powi(2);
+        if d2 < best_d2 {
+            best_d2 = d2;
+            best_left = after.max(0.0) + (1.0 - t) * seg;
+        }
+    }
+    best_left
+}
+
 /// A polyline's coordinate: `f32` in the planner and the rollouts, `f64` in the yard.
 pub trait Coord:
     Copy
@@ -339,6 +365,17 @@ pub fn roughness(points: &[[f32; 2]]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn remaining_is_measured_from_the_nearest_point_along_the_rest() {
+        let l = [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]];
+        // Beside the first leg at x = 0.5: 1.5 m of it and the 2 m leg are left.
+        assert!((remaining_m(&l, [0.5, 0.3]) - 3.5).abs() < 1e-12);
+        // Beside the second leg at y = 1.5: 0.5 m left; past the end: nothing.
+        assert!((remaining_m(&l, [2.4, 1.5]) - 0.5).abs() < 1e-12);
+        assert_eq!(remaining_m(&l, [3.0, 5.0]), 0.0);
+        assert_eq!(remaining_m(&l[..1], [3.0, 5.0]), 0.0);
+    }
 
     #[test]
     fn both_paths_layouts_read_and_the_named_one_round_trips() {

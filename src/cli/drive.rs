@@ -81,6 +81,9 @@ pub struct DriveArgs {
     /// Show the driver's view in a window (feature `vision`).
     #[arg(long)]
     view: bool,
+    /// The yard's extent `X0,Y0,X1,Y1` (m, yard frame), outlined in the driver's view.
+    #[arg(long, value_parser = super::points::window, allow_hyphen_values = true)]
+    yard: Option<[f64; 4]>,
     /// Record the driver's view to this video file (.avi, MJPG; feature `vision`).
     #[arg(long)]
     view_record: Option<PathBuf>,
@@ -108,7 +111,14 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         }
         _ => None,
     };
-    let mut viewer = setup::view(&pts, cfg.rate_hz(), a.view, a.view_record.as_deref(), &pose)?;
+    let mut viewer = setup::view(
+        &pts,
+        a.yard,
+        cfg.rate_hz(),
+        a.view,
+        a.view_record.as_deref(),
+        &pose,
+    )?;
     // A person driving from a terminal sees a live status line (in front of the window).
     if controller == ControllerKind::Human && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         viewer = Some(Box::new(StatusLine::new(std::io::stderr(), viewer)));
@@ -163,6 +173,7 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         keys,
         camera: pose.camera.take(),
         trained_on,
+        yard_m: a.yard,
     };
     let m = drive::drive_with(
         &mut robot,

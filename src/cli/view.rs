@@ -29,6 +29,29 @@ pub struct ViewArgs {
     /// Record the replay to a video file (.avi, MJPG; feature `vision`).
     #[arg(long)]
     record: Option<PathBuf>,
+    /// The yard's extent `X0,Y0,X1,Y1` (m, yard frame): outlined, and the view made to hold it.
+    #[arg(long, value_parser = super::points::window, allow_hyphen_values = true)]
+    yard: Option<[f64; 4]>,
+}
+
+/// What the log gives for the readout at cycle `c`: speed from the wheel speeds, the slip,
+/// what is left of the path, the run time, and the plan's prediction from the metrics. The
+/// log keeps no energy per cycle: the run's energy (the metrics') shows at its last cycle (at
+/// `log_end_s`), a dash before.
+fn readout(m: &Metrics, c: &LogRow, log_end_s: f64) -> hfta::viz::driver_view::Readout {
+    hfta::viz::driver_view::Readout {
+        speed_mps: 0.5 * (c.wheels_mps[0] + c.wheels_mps[1]),
+        slip_m: c.slip_mag_m,
+        to_goal_m: Some(hfta::path::remaining_m(
+            &m.path_points,
+            [c.pose.x_m, c.pose.y_m],
+        )),
+        time_s: c.t_s,
+        energy_j: if c.t_s >= log_end_s { m.energy_j } else { None },
+        predicted_time_s: m.predicted.map(|p| p.time_s as f64),
+        predicted_energy_j: m.predicted.map(|p| p.energy_j as f64),
+        soil_lines: Vec::new(),
+    }
 }
 
 /// The cycles of a drive log (at least one).
@@ -47,13 +70,14 @@ pub fn run(a: ViewArgs) -> anyhow::Result<()> {
     let m = Metrics::read(&a.log)?;
     let cycles = read_cycles(&a.log)?;
     let end = a.at_s.unwrap_or(f64::INFINITY);
+    let log_end_s = cycles[cycles.len() - 1].t_s;
     let upto: Vec<&LogRow> = cycles.iter().take_while(|c| c.t_s <= end).collect();
     anyhow::ensure!(
         !upto.is_empty(),
         "--at-s {end}: the log starts at {:.2} s",
         cycles[0].t_s
     );
-    let view = DriverView::around(&m.path_points, 0.5, 120.0);
+    let view = DriverView::around_yard(&m.path_points, a.yard, 0.5, 120.0);
     // Breadcrumbs every slip-dt, as the live view drops them; frame k shows those up to its time.
     let mut crumbs = Crumbs::default();
     let mut last_t = f64::NEG_INFINITY;
@@ -66,12 +90,15 @@ pub fn run(a: ViewArgs) -> anyhow::Result<()> {
     }
     let last = upto[upto.len() - 1];
     if let Some(png) = &a.png {
+        let r = readout(&m, last, log_end_s);
         let pm = view.draw(&ViewState {
-            path: &m.path_points,
             pose: Some(last.pose),
             carrot_r_m: last.carrot_r_m,
             slip_m: last.slip_m,
             breadcrumbs: crumbs.until(last.t_s),
+            readout: Some(&r),
+            yard_m: a.yard,
+            ..ViewState::of_path(&m.path_points)
         });
         pm.save_png(png)
             .with_context(|| format!("{}: cannot write PNG", png.display()))?;
@@ -84,7 +111,7 @@ pub fn run(a: ViewArgs) -> anyhow::Result<()> {
         );
     }
     if a.hold_s.is_some() || a.record.is_some() {
-        replay_window(&a, &m, &upto, view, &crumbs)?;
+        replay_window(&a, &m, &upto, view, &crumbs, log_end_s)?;
     }
     Ok(())
 }
@@ -110,6 +137,7 @@ fn replay_window(
     upto: &[&LogRow],
     view: hfta::viz::driver_view::DriverView,
     crumbs: &Crumbs,
+    log_end_s: f64,
 ) -> anyhow::Result<()> {
     use hfta::viz::driver_view::ViewState;
     let show = a.hold_s.is_some();
@@ -124,13 +152,16 @@ fn replay_window(
         let dt = if k > 0 { c.t_s - upto[k - 1].t_s } else { 0.0 };
         let controller = <ControllerKind as clap::ValueEnum>::from_str(&c.controller, true)
             .unwrap_or(ControllerKind::Carrot);
+        let r = readout(m, c, log_end_s);
         let frame = ViewFrame {
             state: ViewState {
-                path: &m.path_points,
                 pose: Some(c.pose),
                 carrot_r_m: c.carrot_r_m,
                 slip_m: c.slip_m,
                 breadcrumbs: crumbs.until(c.t_s),
+                readout: Some(&r),
+                yard_m: a.yard,
+                ..ViewState::of_path(&m.path_points)
             },
             t_s: c.t_s,
             rate_hz: if dt > 0.0 { 1.0 / dt } else { 0.0 },
@@ -162,6 +193,7 @@ fn replay_window(
     _upto: &[&LogRow],
     _view: hfta::viz::driver_view::DriverView,
     _crumbs: &Crumbs,
+    _log_end_s: f64,
 ) -> anyhow::Result<()> {
     anyhow::bail!(
         "--hold-s and --record use an OpenCV window, built with the `vision` feature (--png works without it)"

@@ -43,7 +43,8 @@ pub const FONT: &str = "sans-serif";
 
 static FONT_ONCE: Once = Once::new();
 
-fn register_font() {
+/// Register [`FONT`] with plotters (once; every drawing that writes text calls this first).
+pub fn register_font() {
     FONT_ONCE.call_once(|| {
         let bytes: &'static [u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
         // The font is compiled in and known good; a failure here is a broken build.

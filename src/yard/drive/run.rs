@@ -57,6 +57,8 @@ pub struct Extras<'a> {
     /// The runs the neural controller's network learnt from (its model file's `trained_on`),
     /// for the metrics.
     pub trained_on: Vec<String>,
+    /// The yard's extent `[x0, y0, x1, y1]` (m, yard frame), outlined in the view.
+    pub yard_m: Option<[f64; 4]>,
 }
 
 /// What a cycle told the loop.
@@ -76,6 +78,9 @@ struct Loop<'a> {
     log: std::io::BufWriter<std::fs::File>,
     mcap: Option<crate::yard::record::mcap_log::McapLog>,
     enabled: bool,
+    /// The soil estimate as the view shows it (class, parameters with their uncertainty), one
+    /// line each; empty until an estimator fills it.
+    soil_lines: Vec<String>,
 }
 
 impl Loop<'_> {
@@ -95,7 +100,10 @@ impl Loop<'_> {
     }
 
     /// Show one cycle in the view, if there is one, handing its keys to the controller; true
-    /// when the Quit key (Esc/q) was pressed, which ends any run.
+    /// when the Quit key (Esc/q) was pressed, which ends any run. The view's readout: the speed
+    /// from the wheel speeds, the last window's slip, what is left of the path, the run time
+    /// and the robot's energy (where it reports it) against the plan's prediction, and the
+    /// soil estimate's lines.
     fn show(
         &mut self,
         t_s: f64,
@@ -107,20 +115,36 @@ impl Loop<'_> {
         let Some(v) = self.extras.viewer.as_deref_mut() else {
             return false;
         };
+        let speed_mps = 0.5 * (wheels_mps[0] + wheels_mps[1]);
+        let slip = self.st.window.slip_m;
+        let predicted = self.run.predicted;
+        let readout = crate::viz::driver_view::Readout {
+            speed_mps,
+            slip_m: slip[0].hypot(slip[1]),
+            to_goal_m: pose.map(|p| crate::path::remaining_m(self.run.path, [p.x_m, p.y_m])),
+            time_s: t_s,
+            energy_j: self.robot.last_state().and_then(|s| s.energy_j),
+            predicted_time_s: predicted.map(|p| p.time_s as f64),
+            predicted_energy_j: predicted.map(|p| p.energy_j as f64),
+            soil_lines: self.soil_lines.clone(),
+        };
         let frame = ViewFrame {
             state: crate::viz::driver_view::ViewState {
                 path: self.run.path,
                 pose,
                 carrot_r_m,
-                slip_m: self.st.window.slip_m,
+                slip_m: slip,
                 breadcrumbs: &self.st.window.breadcrumbs,
+                readout: Some(&readout),
+                proposal: None,
+                yard_m: self.extras.yard_m,
             },
             t_s,
             rate_hz,
             controller: self.ctl.kind(),
             enabled: self.enabled,
             wheels_cmd_mps: self.ctl.last_wheels_mps(),
-            speed_mps: 0.5 * (wheels_mps[0] + wheels_mps[1]),
+            speed_mps,
         };
         let keys = v.show(&frame);
         let quit = keys.contains(&Key::Quit);
@@ -267,6 +291,7 @@ pub fn drive_with<'a>(
         run,
         st: CycleState::new(cfg.gains(), run.path, cfg.slip_dt_s),
         log,
+        soil_lines: Vec::new(),
     };
     let mut pacer = Pacer::new(cfg.rate_hz());
     let result = loop {

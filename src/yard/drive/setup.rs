@@ -94,12 +94,13 @@ fn camera(_spec: &str, _config: Option<&Path>, _log: &Path) -> Result<BuiltPose,
     ))
 }
 
-/// The driver's view of `path` in a window (`show`), recorded to `record` if given (.avi,
-/// MJPG) at `rate_hz`, with the frames of `pose`'s camera beside it, if it is one; `None` when
-/// neither is asked for.
+/// The driver's view of `path` (and the yard `yard_m`, if given) in a window (`show`),
+/// recorded to `record` if given (.avi, MJPG) at `rate_hz`, with the frames of `pose`'s camera
+/// beside it, if it is one; `None` when neither is asked for.
 #[cfg(feature = "vision")]
 pub fn view(
     path: &[[f64; 2]],
+    yard_m: Option<[f64; 4]>,
     rate_hz: f64,
     show: bool,
     record: Option<&Path>,
@@ -108,7 +109,7 @@ pub fn view(
     if !show && record.is_none() {
         return Ok(None);
     }
-    let view = crate::viz::driver_view::DriverView::around(path, 0.5, 120.0);
+    let view = crate::viz::driver_view::DriverView::around_yard(path, yard_m, 0.5, 120.0);
     let camera = pose.feed.clone();
     let w = crate::yard::drive::view_window::ViewWindow::open(view, camera, record, rate_hz, show)
         .map_err(|e| DriveError::Setup(e.to_string()))?;
@@ -119,6 +120,7 @@ pub fn view(
 #[cfg(not(feature = "vision"))]
 pub fn view(
     _path: &[[f64; 2]],
+    _yard_m: Option<[f64; 4]>,
     _rate_hz: f64,
     show: bool,
     record: Option<&Path>,

@@ -87,11 +87,10 @@ mod tests {
     fn frame<'a>(path: &'a [[f64; 2]], pose: Option<Pose2>, enabled: bool) -> ViewFrame<'a> {
         ViewFrame {
             state: ViewState {
-                path,
                 pose,
                 carrot_r_m: 0.4,
                 slip_m: [0.03, 0.04],
-                breadcrumbs: &[],
+                ..ViewState::of_path(path)
             },
             t_s: 12.34,
             rate_hz: 10.0,
