@@ -348,6 +348,7 @@ fn firmer_ground_than_the_map_drives_on_less_energy_than_predicted() {
     let world = truth.world(&map).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let req = ValidateRequest {
+        learn: false,
         terrain: &map,
         world: Some(DrivenWorld {
             terrain: &world,

@@ -81,12 +81,16 @@ pub struct DriveArgs {
     /// Show the driver's view in a window (feature `vision`).
     #[arg(long)]
     view: bool,
+    /// The yard's extent `X0,Y0,X1,Y1` (m, yard frame), outlined in the driver's view.
+    #[arg(long, value_parser = super::points::window, allow_hyphen_values = true)]
+    yard: Option<[f64; 4]>,
     /// Record the driver's view to this video file (.avi, MJPG; feature `vision`).
     #[arg(long)]
     view_record: Option<PathBuf>,
     /// Learn the ground while driving: the soil under the wheels identified from the robot's
-    /// motion, logged (CSV, MCAP `/soil_estimate`, metrics), the rest predicted after 2 m.
-    #[arg(long)]
+    /// motion, logged (CSV, MCAP `/soil_estimate`, metrics), the rest predicted after 2 m (the
+    /// yard frame must be the map's: no `--yard-offset`).
+    #[arg(long, conflicts_with = "yard_offset")]
     learn: bool,
     /// The map the path was planned on, for `--learn` (default: the plan's terrain).
     #[arg(long)]
@@ -115,7 +119,14 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         }
         _ => None,
     };
-    let mut viewer = setup::view(&pts, cfg.rate_hz(), a.view, a.view_record.as_deref(), &pose)?;
+    let mut viewer = setup::view(
+        &pts,
+        a.yard,
+        cfg.rate_hz(),
+        a.view,
+        a.view_record.as_deref(),
+        &pose,
+    )?;
     // A person driving from a terminal sees a live status line (in front of the window).
     if controller == ControllerKind::Human && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         viewer = Some(Box::new(StatusLine::new(std::io::stderr(), viewer)));
@@ -170,7 +181,18 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         keys,
         camera: pose.camera.take(),
         trained_on,
-        learn: learn_setup(&a, plan.as_ref(), &rover, &cfg)?,
+        learn: a
+            .learn
+            .then(|| {
+                setup::LearnSetup::for_drive(
+                    a.map.as_deref(),
+                    plan.as_ref(),
+                    &rover,
+                    cfg.controller,
+                )
+            })
+            .transpose()?,
+        yard_m: a.yard,
     };
     let m = drive::drive_with(
         &mut robot,
@@ -233,33 +255,6 @@ fn settings(a: &DriveArgs, plan: Option<&PlanFile>) -> anyhow::Result<(Rover, Dr
         );
     }
     Ok((rover, cfg))
-}
-
-/// The learner's setup for `--learn`: the map (`--map`, else the plan's terrain) with the
-/// rollouts' step and law.
-fn learn_setup(
-    a: &DriveArgs,
-    plan: Option<&PlanFile>,
-    rover: &Rover,
-    cfg: &DriveConfig,
-) -> anyhow::Result<Option<setup::LearnSetup>> {
-    if !a.learn {
-        return Ok(None);
-    }
-    anyhow::ensure!(
-        a.yard_offset.is_none(),
-        "--learn: the yard frame must be the map's (no --yard-offset)"
-    );
-    let map = a.map.clone().or(plan.map(|p| p.terrain.clone()));
-    let map =
-        map.context("--learn needs the map the path was planned on: --map TERRAIN or --plan FILE")?;
-    let dt = plan.map_or(hfta::rollout::BatchSpec::default().dt, |p| p.dt_s);
-    Ok(Some(setup::LearnSetup::load(
-        &map,
-        rover,
-        dt,
-        cfg.controller,
-    )?))
 }
 
 /// The path to drive (yard frame): the plan's chosen path, or one of a paths file resampled

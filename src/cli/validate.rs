@@ -53,6 +53,10 @@ pub struct ValidateArgs {
     /// Folder for the drive logs and validate.json.
     #[arg(long, default_value = "validate")]
     out_dir: PathBuf,
+    /// Learn the ground on each drive (as `drive --learn`) and print the rest of each drive
+    /// predicted after 2 m, under the learned and the map's soil, beside what followed.
+    #[arg(long)]
+    learn: bool,
 }
 
 /// The map to plan on and, with `--truth`, the truth world to drive (and its file).
@@ -112,6 +116,7 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
             ..Default::default()
         },
         log_dir: &a.out_dir,
+        learn: a.learn,
     };
     let mut backend = a.rollout.backend()?;
     let report = validate::validate(&req, &mut backend, &mut |p| match p {
@@ -143,6 +148,12 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
     print!("{}", validate::table(&report.rows));
     if let Some(w) = &report.truth {
         println!("driven in the truth world {}: {}", w.file, w.says);
+    }
+    if a.learn {
+        println!(
+            "the rest of each drive after 2 m, executed beside predicted (learned soil, map soil; off by time/energy):"
+        );
+        print!("{}", validate::learning_table(&report.rows));
     }
     match report.spearman_cost {
         Some(r) => println!("Spearman rank correlation of predicted vs executed HFTA cost: {r:.3}"),

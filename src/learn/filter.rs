@@ -164,6 +164,27 @@ impl SoilEstimate {
     }
 }
 
+impl ClassEstimate {
+    /// Two short lines for the driver's view: the class and what it drives as, then its
+    /// friction angle and k_phi with their spreads.
+    pub fn view_lines(&self) -> [String; 2] {
+        [
+            format!(
+                "{}: {} {:.0}%",
+                self.class,
+                self.likely,
+                100.0 * self.likely_share
+            ),
+            format!(
+                "  phi {:.0}+-{:.0} deg, k_phi x/{:.2}",
+                self.phi_deg,
+                self.phi_sd_deg,
+                self.ln_k_phi_sd.exp()
+            ),
+        ]
+    }
+}
+
 /// The estimate of every class of the map.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SoilEstimate {

@@ -77,6 +77,27 @@ impl LearnSetup {
     }
 }
 
+impl LearnSetup {
+    /// The setup of `drive --learn`: on `map`, else the plan's terrain, at the plan's step
+    /// (else the rollouts' default); an error naming `--map` when neither names a map.
+    pub fn for_drive(
+        map: Option<&str>,
+        plan: Option<&crate::plan_file::PlanFile>,
+        rover: &Rover,
+        controller: crate::control::ControllerKind,
+    ) -> Result<Self, crate::yard::drive::error::DriveError> {
+        let setup = crate::yard::drive::error::DriveError::Setup;
+        let Some(map) = map.or(plan.map(|p| p.terrain.as_str())) else {
+            return Err(setup(
+                "--learn needs the map the path was planned on: --map TERRAIN or --plan FILE"
+                    .into(),
+            ));
+        };
+        let dt = plan.map_or(BatchSpec::default().dt, |p| p.dt_s);
+        Self::load(map, rover, dt, controller).map_err(|e| setup(format!("--map {map}: {e}")))
+    }
+}
+
 /// One report of the learner.
 #[derive(Clone, Debug)]
 pub struct LearnReport {

@@ -61,6 +61,8 @@ pub struct Extras<'a> {
     pub trained_on: Vec<String>,
     /// Learn the ground while driving (`drive --learn`): the soil filter's setup.
     pub learn: Option<LearnSetup>,
+    /// The yard's extent `[x0, y0, x1, y1]` (m, yard frame), outlined in the view.
+    pub yard_m: Option<[f64; 4]>,
 }
 
 /// What a cycle told the loop.
@@ -83,6 +85,9 @@ struct Loop<'a> {
     /// The soil filter beside the loop, and what it reported.
     learner: Option<Learner>,
     learnt: Learnt,
+    /// The soil estimate as the view shows it (class, parameters with their uncertainty), one
+    /// line each; empty until the learner reports.
+    soil_lines: Vec<String>,
 }
 
 /// What the learner reported during a run.
@@ -110,7 +115,10 @@ impl Loop<'_> {
     }
 
     /// Show one cycle in the view, if there is one, handing its keys to the controller; true
-    /// when the Quit key (Esc/q) was pressed, which ends any run.
+    /// when the Quit key (Esc/q) was pressed, which ends any run. The view's readout: the speed
+    /// from the wheel speeds, the last window's slip, what is left of the path, the run time
+    /// and the robot's energy (where it reports it) against the plan's prediction, and the
+    /// soil estimate's lines.
     fn show(
         &mut self,
         t_s: f64,
@@ -122,20 +130,36 @@ impl Loop<'_> {
         let Some(v) = self.extras.viewer.as_deref_mut() else {
             return false;
         };
+        let speed_mps = 0.5 * (wheels_mps[0] + wheels_mps[1]);
+        let slip = self.st.window.slip_m;
+        let predicted = self.run.predicted;
+        let readout = crate::viz::driver_view::Readout {
+            speed_mps,
+            slip_m: slip[0].hypot(slip[1]),
+            to_goal_m: pose.map(|p| crate::path::remaining_m(self.run.path, [p.x_m, p.y_m])),
+            time_s: t_s,
+            energy_j: self.robot.last_state().and_then(|s| s.energy_j),
+            predicted_time_s: predicted.map(|p| p.time_s as f64),
+            predicted_energy_j: predicted.map(|p| p.energy_j as f64),
+            soil_lines: self.soil_lines.clone(),
+        };
         let frame = ViewFrame {
             state: crate::viz::driver_view::ViewState {
                 path: self.run.path,
                 pose,
                 carrot_r_m,
-                slip_m: self.st.window.slip_m,
+                slip_m: slip,
                 breadcrumbs: &self.st.window.breadcrumbs,
+                readout: Some(&readout),
+                proposal: None,
+                yard_m: self.extras.yard_m,
             },
             t_s,
             rate_hz,
             controller: self.ctl.kind(),
             enabled: self.enabled,
             wheels_cmd_mps: self.ctl.last_wheels_mps(),
-            speed_mps: 0.5 * (wheels_mps[0] + wheels_mps[1]),
+            speed_mps,
         };
         let keys = v.show(&frame);
         let quit = keys.contains(&Key::Quit);
@@ -165,6 +189,12 @@ impl Loop<'_> {
             self.learnt.rest = Some(p.clone());
         }
         self.learnt.took_s.push(r.took_s);
+        self.soil_lines = r
+            .estimate
+            .classes
+            .iter()
+            .flat_map(|c| c.view_lines())
+            .collect();
         self.learnt.last = Some(r);
         Ok(())
     }
@@ -337,6 +367,7 @@ pub fn drive_with<'a>(
         run,
         st: CycleState::new(cfg.gains(), run.path, cfg.slip_dt_s),
         log,
+        soil_lines: Vec::new(),
     };
     let mut pacer = Pacer::new(cfg.rate_hz());
     let result = loop {

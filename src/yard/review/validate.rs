@@ -20,8 +20,8 @@ use crate::rollout::cost::{self, CostWeights, FAIL_COST, Score, hfta_cost};
 use crate::terrain::Terrain;
 use crate::yard::arcos::client::Pioneer;
 use crate::yard::drive::config::DriveConfig;
-use crate::yard::drive::learner::LearnSetup;
 use crate::yard::drive::error::DriveError;
+use crate::yard::drive::learner::LearnSetup;
 use crate::yard::drive::pose_source::SimTruth;
 use crate::yard::drive::run::{self as drive, Run};
 use crate::yard::record::metrics::Metrics;
@@ -425,10 +425,19 @@ pub fn learning_table(rows: &[Validated]) -> String {
         };
         let most = l.estimate.classes.iter().max_by_key(|c| c.updates);
         let learnt = most.map_or("-".into(), |c| {
-            format!("{} as {} ({:.0}%)", c.class, c.likely, 100.0 * c.likely_share)
+            format!(
+                "{} as {} ({:.0}%)",
+                c.class,
+                c.likely,
+                100.0 * c.likely_share
+            )
         });
         let Some(o) = &l.rest else {
-            let _ = writeln!(s, "{:>4}  {:<12} {:>7}  (no prediction)  {learnt}", r.rank, r.name, "-");
+            let _ = writeln!(
+                s,
+                "{:>4}  {:<12} {:>7}  (no prediction)  {learnt}",
+                r.rank, r.name, "-"
+            );
             continue;
         };
         let p = &o.predicted;
@@ -438,9 +447,25 @@ pub fn learning_table(rows: &[Validated]) -> String {
             r.rank,
             r.name,
             p.at_travel_m,
-            format!("{:.1} / {}", o.time_s, o.energy_j.map_or("-".into(), |e| format!("{e:.1}"))),
-            format!("{:.1} / {:.1} ({}/{})", p.learned.time_s, p.learned.energy_j, pct(Some(o.learned_time_gap)), pct(o.learned_energy_gap)),
-            format!("{:.1} / {:.1} ({}/{})", p.on_map.time_s, p.on_map.energy_j, pct(Some(o.map_time_gap)), pct(o.map_energy_gap)),
+            format!(
+                "{:.1} / {}",
+                o.time_s,
+                o.energy_j.map_or("-".into(), |e| format!("{e:.1}"))
+            ),
+            format!(
+                "{:.1} / {:.1} ({}/{})",
+                p.learned.time_s,
+                p.learned.energy_j,
+                pct(Some(o.learned_time_gap)),
+                pct(o.learned_energy_gap)
+            ),
+            format!(
+                "{:.1} / {:.1} ({}/{})",
+                p.on_map.time_s,
+                p.on_map.energy_j,
+                pct(Some(o.map_time_gap)),
+                pct(o.map_energy_gap)
+            ),
         );
     }
     s
