@@ -22,6 +22,7 @@ pub mod plan;
 pub mod plan_file;
 pub mod pose;
 pub mod refine;
+pub mod replan;
 pub mod rollout;
 pub mod terrain;
 pub mod vision;

@@ -103,3 +103,98 @@ fn on_dry_sand_under_a_beach_sand_map_the_rest_is_predicted_from_what_was_learnt
     let r = s.rest.as_ref().unwrap();
     assert!(r.learned_energy_gap.unwrap() < 0.1, "{r:?}");
 }
+
+/// Plan mars-yard from (0.5, 1.5) to (5.5, 1.5) with the P3-AT, then drive the chosen path in
+/// `world`, re-ranking as it goes (`--replan auto`).
+fn replan_drive(world: &Terrain, log: &Path) -> Metrics {
+    let map = Terrain::load("mars-yard").unwrap();
+    let rover = Rover::p3at();
+    let req = hfta::pipeline::PlanRequest::new([0.5, 1.5], [5.5, 1.5])
+        .candidates(32)
+        .rover(rover.clone());
+    let out = hfta::pipeline::plan(
+        &map,
+        &req,
+        &mut hfta::rollout::backend::Backend::Cpu,
+        &mut |_, _, _| {},
+    )
+    .unwrap();
+    let chosen = out.chosen().unwrap();
+    let p = out.batch.path_points(chosen.candidate).to_vec();
+    let path = chosen.name.clone();
+    let path = path.as_str();
+    let cfg = DriveConfig::for_rover(&rover, ControllerKind::Carrot, 0.05).unwrap();
+    let pts: Vec<[f64; 2]> = p.iter().map(|q| [q[0] as f64, q[1] as f64]).collect();
+    let sim = hfta::yard::sim::pioneer::SimConfig {
+        start: hfta::path::start_pose(&p),
+        ..Default::default()
+    };
+    let mut robot = hfta::yard::sim::in_process::InProcessSim::start(world, sim).unwrap();
+    let mut ctl = cfg.make_controller(None, None).unwrap();
+    let run = Run {
+        path: &pts,
+        path_name: path,
+        terrain_label: &world.name,
+        cfg: &cfg,
+        log_path: log,
+        mcap_path: None,
+        predicted: None,
+    };
+    let mut setup = LearnSetup::new(std::sync::Arc::new(map), rover, BatchSpec::default());
+    setup.replan.mode = hfta::replan::ReplanMode::Auto;
+    let extras = Extras {
+        learn: Some(setup),
+        ..Default::default()
+    };
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    drive_with(
+        &mut robot,
+        &mut SimTruth::default(),
+        &mut *ctl,
+        &run,
+        &stop,
+        extras,
+    )
+    .unwrap()
+}
+
+#[test]
+fn on_the_maps_own_ground_the_re_ranker_keeps_the_planned_path_and_logs_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = replan_drive(
+        &Terrain::load("mars-yard").unwrap(),
+        &dir.path().join("r.csv"),
+    );
+    assert!(m.reached, "{:?}", m.why);
+    let l = m.learning.as_ref().unwrap();
+    for d in &l.decisions {
+        eprintln!(
+            "{:.1} s {} {:?}: {} ({} candidates, {:.0} ms)",
+            d.t_s,
+            d.trigger,
+            d.action,
+            d.why,
+            d.candidates,
+            1e3 * d.took_s
+        );
+    }
+    // About one a second while more than a metre from the goal, each with its reason.
+    assert!(l.decisions.len() >= 8, "{}", l.decisions.len());
+    assert_eq!(l.decisions[0].trigger, "estimate moved");
+    assert!(l.decisions.iter().any(|d| d.trigger == "steady"));
+    assert!(l.decisions.iter().all(|d| !d.why.is_empty()));
+    let ranked: Vec<_> = l
+        .decisions
+        .iter()
+        .filter(|d| d.remainder.is_some())
+        .collect();
+    assert!(ranked.len() >= 5, "most re-rankings roll the remainder out");
+    assert!(ranked.iter().all(|d| d.best.is_some() && d.candidates > 0));
+    // The map is the truth: nothing beats the planned path by the margin.
+    assert_eq!(l.switches, 0, "{:?}", l.decisions);
+    assert!(
+        l.decisions
+            .iter()
+            .all(|d| d.action == hfta::replan::Action::Keep)
+    );
+}

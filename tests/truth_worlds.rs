@@ -349,6 +349,7 @@ fn firmer_ground_than_the_map_drives_on_less_energy_than_predicted() {
     let dir = tempfile::tempdir().unwrap();
     let req = ValidateRequest {
         learn: false,
+        replan: hfta::replan::ReplanMode::Off,
         terrain: &map,
         world: Some(DrivenWorld {
             terrain: &world,

@@ -14,6 +14,7 @@ fn drives_across_the_ranking_match_their_predictions() {
     let dir = tempfile::tempdir().unwrap();
     let req = ValidateRequest {
         learn: false,
+        replan: hfta::replan::ReplanMode::Off,
         terrain: &t,
         world: None,
         plan: PlanRequest::new([0.5, 1.5], [3.0, 1.2])

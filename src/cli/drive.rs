@@ -95,6 +95,10 @@ pub struct DriveArgs {
     /// The map the path was planned on, for `--learn` (default: the plan's terrain).
     #[arg(long)]
     map: Option<String>,
+    /// With `--learn`, re-rank from where the rover stands at 1 Hz: `auto` switches to a path
+    /// that beats the rest by 10%, `ask` proposes it in the view (y accepts, n refuses).
+    #[arg(long, value_enum, default_value = "off", requires = "learn")]
+    replan: hfta::replan::ReplanMode,
 }
 
 pub fn run(a: DriveArgs) -> anyhow::Result<()> {
@@ -189,6 +193,7 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
                     plan.as_ref(),
                     &rover,
                     cfg.controller,
+                    a.replan,
                 )
             })
             .transpose()?,

@@ -57,6 +57,10 @@ pub struct ValidateArgs {
     /// predicted after 2 m, under the learned and the map's soil, beside what followed.
     #[arg(long)]
     learn: bool,
+    /// Re-rank from where the rover stands on each drive (implies `--learn`): `auto` switches
+    /// to a path that beats the rest by 10% (`ask` needs a person at a view: not here).
+    #[arg(long, value_enum, default_value = "off")]
+    replan: hfta::replan::ReplanMode,
 }
 
 /// The map to plan on and, with `--truth`, the truth world to drive (and its file).
@@ -91,6 +95,10 @@ fn open_worlds(a: &ValidateArgs) -> anyhow::Result<(Terrain, Option<(TruthWorld,
 }
 
 pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        a.replan != hfta::replan::ReplanMode::Ask,
+        "--replan ask needs a person at the driver's view; validate drives unattended (use auto)"
+    );
     let (t, truth) = open_worlds(&a)?;
     let maps = a.maps.options();
     let req = ValidateRequest {
@@ -117,6 +125,7 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         },
         log_dir: &a.out_dir,
         learn: a.learn,
+        replan: a.replan,
     };
     let mut backend = a.rollout.backend()?;
     let report = validate::validate(&req, &mut backend, &mut |p| match p {
@@ -149,7 +158,7 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
     if let Some(w) = &report.truth {
         println!("driven in the truth world {}: {}", w.file, w.says);
     }
-    if a.learn {
+    if a.learn || a.replan != hfta::replan::ReplanMode::Off {
         println!(
             "the rest of each drive after 2 m, executed beside predicted (learned soil, map soil; off by time/energy):"
         );

@@ -111,6 +111,13 @@ impl CycleState {
         }
     }
 
+    /// Follow `path` from now on (a re-ranking's switch): a new tracker, the slip window and
+    /// the run's totals kept.
+    pub fn follow(&mut self, gains: Gains, path: &[[f64; 2]]) {
+        self.tracker = PathTracker::new(gains, path);
+        self.reached = false;
+    }
+
     /// A fix at `pose` at time `t_s`, the robot reporting `wheels_mps` (left, right): speed,
     /// dead reckoning and the slip window (eq. 4), then the follower.
     pub fn sense(&mut self, t_s: f64, wheels_mps: [f64; 2], pose: Pose2) -> Sensed {

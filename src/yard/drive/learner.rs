@@ -14,6 +14,7 @@ use std::time::Instant;
 use crate::learn::rest::{RestPrediction, predicted};
 use crate::learn::{FilterSettings, Sample, SoilEstimate, SoilFilter, Update};
 use crate::path::NamedPath;
+use crate::replan::{Decision, ReplanMode, ReplanSettings, Replanner};
 use crate::rollout::{BatchSpec, Plant, RolloutError, Rover};
 use crate::terrain::{SoilParams, Terrain};
 
@@ -37,6 +38,8 @@ pub struct LearnSetup {
     pub predict_after_m: f64,
     /// Soil samples drawn from the posterior for that prediction.
     pub samples: usize,
+    /// Re-ranking from where the rover stands (`--replan`).
+    pub replan: ReplanSettings,
 }
 
 impl LearnSetup {
@@ -53,6 +56,7 @@ impl LearnSetup {
             every_s: 1.0,
             predict_after_m: 2.0,
             samples: 4,
+            replan: ReplanSettings::default(),
         }
     }
 }
@@ -78,13 +82,15 @@ impl LearnSetup {
 }
 
 impl LearnSetup {
-    /// The setup of `drive --learn`: on `map`, else the plan's terrain, at the plan's step
-    /// (else the rollouts' default); an error naming `--map` when neither names a map.
+    /// The setup of `drive --learn [--replan MODE]`: on `map`, else the plan's terrain, at the
+    /// plan's step (else the rollouts' default); an error naming `--map` when neither names a
+    /// map.
     pub fn for_drive(
         map: Option<&str>,
         plan: Option<&crate::plan_file::PlanFile>,
         rover: &Rover,
         controller: crate::control::ControllerKind,
+        replan: ReplanMode,
     ) -> Result<Self, crate::yard::drive::error::DriveError> {
         let setup = crate::yard::drive::error::DriveError::Setup;
         let Some(map) = map.or(plan.map(|p| p.terrain.as_str())) else {
@@ -94,7 +100,10 @@ impl LearnSetup {
             ));
         };
         let dt = plan.map_or(BatchSpec::default().dt, |p| p.dt_s);
-        Self::load(map, rover, dt, controller).map_err(|e| setup(format!("--map {map}: {e}")))
+        let mut s = Self::load(map, rover, dt, controller)
+            .map_err(|e| setup(format!("--map {map}: {e}")))?;
+        s.replan.mode = replan;
+        Ok(s)
     }
 }
 
@@ -111,11 +120,23 @@ pub struct LearnReport {
     pub rest: Option<RestPrediction>,
     /// Wall time of the update (and prediction), s.
     pub took_s: f64,
+    /// A re-ranking's decision, when one ran.
+    pub decision: Option<Decision>,
+    /// The path it switches to or proposes (yard frame, resampled).
+    pub new_path: Option<Vec<[f64; 2]>>,
+}
+
+/// What the loop tells the learner.
+enum Msg {
+    /// This cycle's observation.
+    Sample(Sample),
+    /// The drive now follows this path (since run time `t_s`).
+    Switched { t_s: f64, path: Vec<[f64; 2]> },
 }
 
 /// The learner of a drive.
 pub struct Learner {
-    tx: Option<Sender<Sample>>,
+    tx: Option<Sender<Msg>>,
     rx: Receiver<LearnReport>,
     worker: Option<JoinHandle<()>>,
 }
@@ -132,6 +153,10 @@ struct Worker {
     predicted: bool,
     /// Index of the path point nearest the rover so far (it only moves ahead).
     progress: usize,
+    replanner: Option<Replanner>,
+    next_replan_s: f64,
+    /// (ln k_phi, phi deg, likely soil) per class at the last re-ranking.
+    replanned_on: Vec<(f64, f64, String)>,
 }
 
 impl Learner {
@@ -144,7 +169,17 @@ impl Learner {
             setup.filter.clone(),
         )?;
         let plant = Arc::new(Plant::new(&setup.map, &setup.rover, &setup.spec)?);
-        let (tx, rx_s) = channel::<Sample>();
+        let replanner = match (setup.replan.mode, path.last()) {
+            (ReplanMode::Off, _) | (_, None) => None,
+            (_, Some(g)) => Some(Replanner::new(
+                setup.map.clone(),
+                setup.rover.clone(),
+                setup.spec,
+                [g[0] as f32, g[1] as f32],
+                setup.replan.clone(),
+            )?),
+        };
+        let (tx, rx_s) = channel::<Msg>();
         let (tx_r, rx) = channel::<LearnReport>();
         let mut w = Worker {
             next_update_s: setup.every_s,
@@ -156,11 +191,25 @@ impl Learner {
             travel_m: 0.0,
             predicted: false,
             progress: 0,
+            replanner,
+            next_replan_s: 0.0,
+            replanned_on: Vec::new(),
         };
         let worker = std::thread::Builder::new()
             .name("hfta-learner".into())
             .spawn(move || {
-                while let Ok(s) = rx_s.recv() {
+                while let Ok(m) = rx_s.recv() {
+                    let s = match m {
+                        Msg::Sample(s) => s,
+                        Msg::Switched { t_s, path } => {
+                            w.path = path;
+                            w.progress = 0;
+                            if let Some(r) = &mut w.replanner {
+                                r.switched(t_s);
+                            }
+                            continue;
+                        }
+                    };
                     if let Some(r) = w.observe(s) {
                         if tx_r.send(r).is_err() {
                             return;
@@ -182,7 +231,14 @@ impl Learner {
     /// Hand the learner this cycle's observation (never blocks).
     pub fn observe(&self, s: Sample) {
         if let Some(tx) = &self.tx {
-            let _ = tx.send(s);
+            let _ = tx.send(Msg::Sample(s));
+        }
+    }
+
+    /// Tell the learner the drive follows `path` from run time `t_s` on (a switch).
+    pub fn switched(&self, t_s: f64, path: Vec<[f64; 2]>) {
+        if let Some(tx) = &self.tx {
+            let _ = tx.send(Msg::Switched { t_s, path });
         }
     }
 
@@ -242,13 +298,56 @@ impl Worker {
         } else {
             None
         };
+        let estimate = self.filter.estimate();
+        let (decision, new_path) = self.replan(&s, &estimate);
         Some(LearnReport {
             t_s: s.t_s,
             update,
-            estimate: self.filter.estimate(),
+            estimate,
             rest,
             took_s: t0.elapsed().as_secs_f64(),
+            decision,
+            new_path,
         })
+    }
+
+    /// Re-rank when the estimate moved since the last re-ranking, or at the steady rate.
+    fn replan(
+        &mut self,
+        s: &Sample,
+        est: &SoilEstimate,
+    ) -> (Option<Decision>, Option<Vec<[f64; 2]>>) {
+        if self.replanner.is_none() {
+            return (None, None);
+        }
+        let now: Vec<(f64, f64, String)> = est
+            .classes
+            .iter()
+            .map(|c| ((c.mean.k_phi as f64).ln(), c.phi_deg, c.likely.clone()))
+            .collect();
+        let moved = self.replanned_on.len() != now.len()
+            || now
+                .iter()
+                .zip(&self.replanned_on)
+                .any(|(a, b)| (a.0 - b.0).abs() > 0.3 || (a.1 - b.1).abs() > 2.0 || a.2 != b.2);
+        let trigger = if moved {
+            "estimate moved"
+        } else if s.t_s >= self.next_replan_s {
+            "steady"
+        } else {
+            return (None, None);
+        };
+        let rest = self.remainder(s);
+        if rest.len() < 2 {
+            return (None, None);
+        }
+        let samples = self.setup.replan.samples;
+        let table = self.filter.soil_table(samples, 2 + s.t_s as u64);
+        let r = self.replanner.as_mut().expect("checked above");
+        let out = r.decide(s.t_s, s.pose, &rest, &table, trigger);
+        self.next_replan_s = s.t_s + self.setup.replan.every_s;
+        self.replanned_on = now;
+        (Some(out.0), out.1)
     }
 
     /// The path from the rover at `s` to the goal: its position, then the path's points ahead

@@ -88,6 +88,11 @@ struct Loop<'a> {
     /// The soil estimate as the view shows it (class, parameters with their uncertainty), one
     /// line each; empty until the learner reports.
     soil_lines: Vec<String>,
+    /// The path being followed: the run's, until a re-ranking switches it.
+    path: Vec<[f64; 2]>,
+    /// A switch proposed to the person (`--replan ask`): the path and its predicted saving, J
+    /// and share.
+    proposal: Option<(Vec<[f64; 2]>, f64, f64)>,
 }
 
 /// What the learner reported during a run.
@@ -96,6 +101,8 @@ struct Learnt {
     last: Option<LearnReport>,
     rest: Option<crate::learn::rest::RestPrediction>,
     took_s: Vec<f64>,
+    decisions: Vec<crate::replan::Decision>,
+    switches: u32,
 }
 
 impl Loop<'_> {
@@ -136,7 +143,7 @@ impl Loop<'_> {
         let readout = crate::viz::driver_view::Readout {
             speed_mps,
             slip_m: slip[0].hypot(slip[1]),
-            to_goal_m: pose.map(|p| crate::path::remaining_m(self.run.path, [p.x_m, p.y_m])),
+            to_goal_m: pose.map(|p| crate::path::remaining_m(&self.path, [p.x_m, p.y_m])),
             time_s: t_s,
             energy_j: self.robot.last_state().and_then(|s| s.energy_j),
             predicted_time_s: predicted.map(|p| p.time_s as f64),
@@ -145,13 +152,19 @@ impl Loop<'_> {
         };
         let frame = ViewFrame {
             state: crate::viz::driver_view::ViewState {
-                path: self.run.path,
+                path: &self.path,
                 pose,
                 carrot_r_m,
                 slip_m: slip,
                 breadcrumbs: &self.st.window.breadcrumbs,
                 readout: Some(&readout),
-                proposal: None,
+                proposal: self.proposal.as_ref().map(|(path, saving_j, saving_pct)| {
+                    crate::viz::driver_view::Proposal {
+                        path,
+                        saving_j: *saving_j,
+                        saving_pct: *saving_pct,
+                    }
+                }),
                 yard_m: self.extras.yard_m,
             },
             t_s,
@@ -163,10 +176,38 @@ impl Loop<'_> {
         };
         let keys = v.show(&frame);
         let quit = keys.contains(&Key::Quit);
+        // The person's answer to a proposed switch.
+        if let Some(p) = self.proposal.take() {
+            if keys.contains(&Key::AcceptSwitch) {
+                self.switch_to(t_s, p.0, "accepted by the person");
+            } else if keys.contains(&Key::RefuseSwitch) {
+                self.decided(t_s, "refused by the person");
+            } else {
+                self.proposal = Some(p);
+            }
+        }
         if let Some(sink) = &self.extras.keys {
             keys.into_iter().for_each(|k| sink.press(k));
         }
         quit
+    }
+
+    /// Follow `path` from run time `t_s` on (a re-ranking's switch, `why`).
+    fn switch_to(&mut self, t_s: f64, path: Vec<[f64; 2]>, why: &str) {
+        self.st.follow(self.run.cfg.gains(), &path);
+        if let Some(l) = &self.learner {
+            l.switched(t_s, path.clone());
+        }
+        self.path = path;
+        self.learnt.switches += 1;
+        self.decided(t_s, why);
+    }
+
+    /// Note what became of the last decision (kept with it in the metrics).
+    fn decided(&mut self, t_s: f64, what: &str) {
+        if let Some(d) = self.learnt.decisions.last_mut() {
+            d.why = format!("{}; at {t_s:.1} s: {what}", d.why);
+        }
     }
 
     /// Keep a report of the learner and log its estimate.
@@ -189,6 +230,23 @@ impl Loop<'_> {
             self.learnt.rest = Some(p.clone());
         }
         self.learnt.took_s.push(r.took_s);
+        if let Some(d) = r.decision.clone() {
+            use crate::replan::Action;
+            let action = d.action;
+            let saving = match (&d.remainder, &d.best) {
+                (Some(a), Some(b)) => {
+                    let j = (a.energy_j - b.energy_j) as f64;
+                    (j, 100.0 * j / (a.energy_j as f64).max(1e-9))
+                }
+                _ => (0.0, 0.0),
+            };
+            self.learnt.decisions.push(d);
+            match (action, r.new_path.clone()) {
+                (Action::Switch, Some(p)) => self.switch_to(r.t_s, p, "switched"),
+                (Action::Propose, Some(p)) => self.proposal = Some((p, saving.0, saving.1)),
+                _ => {}
+            }
+        }
         self.soil_lines = r
             .estimate
             .classes
@@ -348,6 +406,14 @@ pub fn drive_with<'a>(
         )?),
         None => None,
     };
+    if let Some(l) = &extras.learn
+        && l.replan.mode == crate::replan::ReplanMode::Ask
+        && extras.viewer.is_none()
+    {
+        return Err(DriveError::Setup(
+            "--replan ask shows each proposed switch in the driver's view: give --view".into(),
+        ));
+    }
     let learner = match &extras.learn {
         Some(setup) => Some(
             Learner::start(setup.clone(), run.path)
@@ -356,6 +422,8 @@ pub fn drive_with<'a>(
         None => None,
     };
     let mut lp = Loop {
+        path: run.path.to_vec(),
+        proposal: None,
         learner,
         learnt: Learnt::default(),
         enabled: !human,
@@ -476,6 +544,8 @@ impl Loop<'_> {
             reports: took.len() as u32,
             update_median_s: took.get(took.len() / 2).copied().unwrap_or(0.0),
             update_max_s: took.last().copied().unwrap_or(0.0),
+            decisions: self.learnt.decisions.clone(),
+            switches: self.learnt.switches,
         })
     }
 }

@@ -77,6 +77,13 @@ pub struct Learning {
     pub update_median_s: f64,
     /// Largest.
     pub update_max_s: f64,
+    /// Every re-ranking (`--replan`): when, why, the remainder and the best fresh candidate,
+    /// what it decided and why.
+    #[serde(default)]
+    pub decisions: Vec<crate::replan::Decision>,
+    /// Paths switched to.
+    #[serde(default)]
+    pub switches: u32,
 }
 
 /// How a drive ended.
@@ -204,6 +211,8 @@ mod tests {
             reports: 15,
             update_median_s: 0.004,
             update_max_s: 0.02,
+            decisions: Vec::new(),
+            switches: 0,
         }
     }
 

@@ -242,6 +242,8 @@ pub struct ValidateRequest<'a> {
     pub log_dir: &'a Path,
     /// Learn the ground on each drive (`--learn`), against the map planned on.
     pub learn: bool,
+    /// Re-rank from where the rover stands on each drive (`--replan auto`; implies `learn`).
+    pub replan: crate::replan::ReplanMode,
 }
 
 /// Why a validation could not run.
@@ -362,9 +364,11 @@ pub fn validate(
         weights: req.plan.weights,
         refs: cost::references(&out.results),
         log_dir: req.log_dir,
-        learn: req.learn.then(|| {
+        learn: (req.learn || req.replan != crate::replan::ReplanMode::Off).then(|| {
             let map = std::sync::Arc::new(req.terrain.clone());
-            LearnSetup::new(map, rover.clone(), req.plan.batch)
+            let mut s = LearnSetup::new(map, rover.clone(), req.plan.batch);
+            s.replan.mode = req.replan;
+            s
         }),
     };
     let path_of = |c: usize| out.batch.path_points(c).to_vec();
