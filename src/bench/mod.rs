@@ -6,6 +6,7 @@ use serde::Serialize;
 
 pub mod dt_study;
 pub mod refine_study;
+pub mod replan;
 
 use crate::path::NamedPath;
 use crate::pipeline::{PlanRequest, StageTimes, Throughput};
