@@ -188,7 +188,7 @@ impl Replanner {
         &self.settings
     }
 
-    /// The drive switched paths at `t_s` (the hold starts).
+    /// The drive switched paths at `t_s`, or the person refused a proposal (the hold starts).
     pub fn switched(&mut self, t_s: f64) {
         self.last_switch_s = t_s;
     }

@@ -198,3 +198,116 @@ fn on_the_maps_own_ground_the_re_ranker_keeps_the_planned_path_and_logs_why() {
             .all(|d| d.action == hfta::replan::Action::Keep)
     );
 }
+
+/// A person at the driver's view who answers every proposed switch with `answer` (y or n),
+/// and counts the proposals seen drawn.
+struct Person {
+    answer: hfta::control::key::Key,
+    proposals_seen: usize,
+}
+
+impl hfta::yard::drive::viewer::Viewer for Person {
+    fn show(&mut self, f: &hfta::yard::drive::viewer::ViewFrame) -> Vec<hfta::control::key::Key> {
+        match f.state.proposal {
+            Some(p) if p.path.len() >= 2 => {
+                self.proposals_seen += 1;
+                vec![self.answer]
+            }
+            _ => Vec::new(),
+        }
+    }
+}
+
+/// mars-yard's hand-drawn `curvy-cw` driven on the map with `--replan ask`: the re-ranker finds
+/// straighter paths from the first second on, and the person answers each proposal.
+fn ask_drive(answer: hfta::control::key::Key, log: &Path) -> (Metrics, usize) {
+    let map = Terrain::load("mars-yard").unwrap();
+    let rover = Rover::p3at();
+    let cfg = DriveConfig::for_rover(&rover, ControllerKind::Carrot, 0.05).unwrap();
+    let p = &map.path("curvy-cw").unwrap().points;
+    let pts: Vec<[f64; 2]> = hfta::path::resample(p, rover.follower.spacing_m())
+        .iter()
+        .map(|q| [q[0] as f64, q[1] as f64])
+        .collect();
+    let sim = hfta::yard::sim::pioneer::SimConfig {
+        start: hfta::path::start_pose(p),
+        ..Default::default()
+    };
+    let mut robot = hfta::yard::sim::in_process::InProcessSim::start(&map, sim).unwrap();
+    let mut ctl = cfg.make_controller(None, None).unwrap();
+    let run = Run {
+        path: &pts,
+        path_name: "curvy-cw",
+        terrain_label: "mars-yard",
+        cfg: &cfg,
+        log_path: log,
+        mcap_path: None,
+        predicted: None,
+    };
+    let mut setup = LearnSetup::new(
+        std::sync::Arc::new(map.clone()),
+        rover,
+        BatchSpec::default(),
+    );
+    setup.replan.mode = hfta::replan::ReplanMode::Ask;
+    let mut person = Person {
+        answer,
+        proposals_seen: 0,
+    };
+    let extras = Extras {
+        learn: Some(setup),
+        viewer: Some(&mut person),
+        ..Default::default()
+    };
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let m = drive_with(
+        &mut robot,
+        &mut SimTruth::default(),
+        &mut *ctl,
+        &run,
+        &stop,
+        extras,
+    )
+    .unwrap();
+    (m, person.proposals_seen)
+}
+
+#[test]
+fn with_ask_the_person_accepts_or_refuses_each_proposed_switch() {
+    use hfta::control::key::Key;
+    let dir = tempfile::tempdir().unwrap();
+    let (la, lr) = (dir.path().join("yes.csv"), dir.path().join("no.csv"));
+    let yes = std::thread::spawn(move || ask_drive(Key::AcceptSwitch, &la));
+    let no = std::thread::spawn(move || ask_drive(Key::RefuseSwitch, &lr));
+    let ((yes, seen_yes), (no, seen_no)) = (yes.join().unwrap(), no.join().unwrap());
+    let (ly, ln) = (yes.learning.unwrap(), no.learning.unwrap());
+    let proposed = |l: &hfta::yard::record::metrics::Learning| {
+        l.decisions
+            .iter()
+            .filter(|d| d.action == hfta::replan::Action::Propose)
+            .count()
+    };
+    assert!(seen_yes >= 1 && proposed(&ly) >= 1, "{:?}", ly.decisions);
+    assert!(ly.switches >= 1);
+    assert!(
+        ly.decisions
+            .iter()
+            .any(|d| d.why.contains("accepted by the person"))
+    );
+    assert!(yes.reached && no.reached);
+    // Refused: the path is kept, and each refusal holds the next proposal off for 5 s.
+    assert!(seen_no >= 1 && proposed(&ln) >= 1, "{:?}", ln.decisions);
+    assert_eq!(ln.switches, 0);
+    assert!(
+        ln.decisions
+            .iter()
+            .any(|d| d.why.contains("refused by the person"))
+    );
+    let props: Vec<f64> = ln
+        .decisions
+        .iter()
+        .filter(|d| d.action == hfta::replan::Action::Propose)
+        .map(|d| d.t_s)
+        .collect();
+    assert!(props.windows(2).all(|w| w[1] - w[0] >= 5.0), "{props:?}");
+}

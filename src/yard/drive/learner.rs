@@ -132,6 +132,8 @@ enum Msg {
     Sample(Sample),
     /// The drive now follows this path (since run time `t_s`).
     Switched { t_s: f64, path: Vec<[f64; 2]> },
+    /// The person refused the proposal at run time `t_s` (the hold starts, as after a switch).
+    Refused { t_s: f64 },
 }
 
 /// The learner of a drive.
@@ -209,6 +211,12 @@ impl Learner {
                             }
                             continue;
                         }
+                        Msg::Refused { t_s } => {
+                            if let Some(r) = &mut w.replanner {
+                                r.switched(t_s);
+                            }
+                            continue;
+                        }
                     };
                     if let Some(r) = w.observe(s) {
                         if tx_r.send(r).is_err() {
@@ -232,6 +240,13 @@ impl Learner {
     pub fn observe(&self, s: Sample) {
         if let Some(tx) = &self.tx {
             let _ = tx.send(Msg::Sample(s));
+        }
+    }
+
+    /// Tell the learner the person refused the proposed switch at run time `t_s`.
+    pub fn refused(&self, t_s: f64) {
+        if let Some(tx) = &self.tx {
+            let _ = tx.send(Msg::Refused { t_s });
         }
     }
 

@@ -181,6 +181,9 @@ impl Loop<'_> {
             if keys.contains(&Key::AcceptSwitch) {
                 self.switch_to(t_s, p.0, "accepted by the person");
             } else if keys.contains(&Key::RefuseSwitch) {
+                if let Some(l) = &self.learner {
+                    l.refused(t_s);
+                }
                 self.decided(t_s, "refused by the person");
             } else {
                 self.proposal = Some(p);
