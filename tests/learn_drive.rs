@@ -14,34 +14,36 @@ use hfta::yard::drive::pose_source::SimTruth;
 use hfta::yard::drive::run::{Extras, Run, drive_with};
 use hfta::yard::record::metrics::Metrics;
 
-/// Drive mars-yard's `path` on the simulated Pioneer in `world`, learning against the map.
-fn learn_drive(world: &Terrain, path: &str, log: &Path) -> Metrics {
-    let map = Terrain::load("mars-yard").unwrap();
-    let rover = Rover::p3at();
-    let cfg = DriveConfig::for_rover(&rover, ControllerKind::Carrot, 0.05).unwrap();
-    let p = &map.path(path).unwrap().points;
-    let pts: Vec<[f64; 2]> = hfta::path::resample(p, rover.follower.spacing_m())
-        .iter()
-        .map(|q| [q[0] as f64, q[1] as f64])
-        .collect();
+/// Drive `pts` (yard frame) on the simulated Pioneer in `world`, learning against the
+/// mars-yard map with `setup`, the view (if any) `viewer`.
+fn drive_in(
+    world: &Terrain,
+    pts: &[[f64; 2]],
+    name: &str,
+    setup: LearnSetup,
+    viewer: Option<&mut dyn hfta::yard::drive::viewer::Viewer>,
+    log: &Path,
+) -> Metrics {
+    let cfg = DriveConfig::for_rover(&setup.rover, ControllerKind::Carrot, 0.05).unwrap();
+    let p32: Vec<[f32; 2]> = pts.iter().map(|q| [q[0] as f32, q[1] as f32]).collect();
     let sim = hfta::yard::sim::pioneer::SimConfig {
-        start: hfta::path::start_pose(p),
+        start: hfta::path::start_pose(&p32),
         ..Default::default()
     };
     let mut robot = hfta::yard::sim::in_process::InProcessSim::start(world, sim).unwrap();
     let mut ctl = cfg.make_controller(None, None).unwrap();
     let run = Run {
-        path: &pts,
-        path_name: path,
+        path: pts,
+        path_name: name,
         terrain_label: &world.name,
         cfg: &cfg,
         log_path: log,
         mcap_path: None,
         predicted: None,
     };
-    let setup = LearnSetup::new(std::sync::Arc::new(map), rover, BatchSpec::default());
     let extras = Extras {
         learn: Some(setup),
+        viewer,
         ..Default::default()
     };
     let stop = std::sync::atomic::AtomicBool::new(false);
@@ -54,6 +56,32 @@ fn learn_drive(world: &Terrain, path: &str, log: &Path) -> Metrics {
         extras,
     )
     .unwrap()
+}
+
+/// mars-yard's shipped path `name`, resampled as the rollouts resample it.
+fn yard_path(name: &str) -> Vec<[f64; 2]> {
+    let map = Terrain::load("mars-yard").unwrap();
+    hfta::path::resample(
+        &map.path(name).unwrap().points,
+        Rover::p3at().follower.spacing_m(),
+    )
+    .iter()
+    .map(|q| [q[0] as f64, q[1] as f64])
+    .collect()
+}
+
+/// The learner's setup against the mars-yard map, re-ranking by `mode`.
+fn setup(mode: hfta::replan::ReplanMode) -> LearnSetup {
+    let map = std::sync::Arc::new(Terrain::load("mars-yard").unwrap());
+    let mut s = LearnSetup::new(map, Rover::p3at(), BatchSpec::default());
+    s.replan.mode = mode;
+    s
+}
+
+/// Drive mars-yard's `path` on the simulated Pioneer in `world`, learning against the map.
+fn learn_drive(world: &Terrain, path: &str, log: &Path) -> Metrics {
+    let s = setup(hfta::replan::ReplanMode::Off);
+    drive_in(world, &yard_path(path), path, s, None, log)
 }
 
 #[test]
@@ -108,54 +136,20 @@ fn on_dry_sand_under_a_beach_sand_map_the_rest_is_predicted_from_what_was_learnt
 /// `world`, re-ranking as it goes (`--replan auto`).
 fn replan_drive(world: &Terrain, log: &Path) -> Metrics {
     let map = Terrain::load("mars-yard").unwrap();
-    let rover = Rover::p3at();
     let req = hfta::pipeline::PlanRequest::new([0.5, 1.5], [5.5, 1.5])
         .candidates(32)
-        .rover(rover.clone());
-    let out = hfta::pipeline::plan(
-        &map,
-        &req,
-        &mut hfta::rollout::backend::Backend::Cpu,
-        &mut |_, _, _| {},
-    )
-    .unwrap();
+        .rover(Rover::p3at());
+    let mut cpu = hfta::rollout::backend::Backend::Cpu;
+    let out = hfta::pipeline::plan(&map, &req, &mut cpu, &mut |_, _, _| {}).unwrap();
     let chosen = out.chosen().unwrap();
-    let p = out.batch.path_points(chosen.candidate).to_vec();
-    let path = chosen.name.clone();
-    let path = path.as_str();
-    let cfg = DriveConfig::for_rover(&rover, ControllerKind::Carrot, 0.05).unwrap();
-    let pts: Vec<[f64; 2]> = p.iter().map(|q| [q[0] as f64, q[1] as f64]).collect();
-    let sim = hfta::yard::sim::pioneer::SimConfig {
-        start: hfta::path::start_pose(&p),
-        ..Default::default()
-    };
-    let mut robot = hfta::yard::sim::in_process::InProcessSim::start(world, sim).unwrap();
-    let mut ctl = cfg.make_controller(None, None).unwrap();
-    let run = Run {
-        path: &pts,
-        path_name: path,
-        terrain_label: &world.name,
-        cfg: &cfg,
-        log_path: log,
-        mcap_path: None,
-        predicted: None,
-    };
-    let mut setup = LearnSetup::new(std::sync::Arc::new(map), rover, BatchSpec::default());
-    setup.replan.mode = hfta::replan::ReplanMode::Auto;
-    let extras = Extras {
-        learn: Some(setup),
-        ..Default::default()
-    };
-    let stop = std::sync::atomic::AtomicBool::new(false);
-    drive_with(
-        &mut robot,
-        &mut SimTruth::default(),
-        &mut *ctl,
-        &run,
-        &stop,
-        extras,
-    )
-    .unwrap()
+    let pts: Vec<[f64; 2]> = out
+        .batch
+        .path_points(chosen.candidate)
+        .iter()
+        .map(|q| [q[0] as f64, q[1] as f64])
+        .collect();
+    let s = setup(hfta::replan::ReplanMode::Auto);
+    drive_in(world, &pts, &chosen.name, s, None, log)
 }
 
 #[test]
@@ -221,54 +215,20 @@ impl hfta::yard::drive::viewer::Viewer for Person {
 /// mars-yard's hand-drawn `curvy-cw` driven on the map with `--replan ask`: the re-ranker finds
 /// straighter paths from the first second on, and the person answers each proposal.
 fn ask_drive(answer: hfta::control::key::Key, log: &Path) -> (Metrics, usize) {
-    let map = Terrain::load("mars-yard").unwrap();
-    let rover = Rover::p3at();
-    let cfg = DriveConfig::for_rover(&rover, ControllerKind::Carrot, 0.05).unwrap();
-    let p = &map.path("curvy-cw").unwrap().points;
-    let pts: Vec<[f64; 2]> = hfta::path::resample(p, rover.follower.spacing_m())
-        .iter()
-        .map(|q| [q[0] as f64, q[1] as f64])
-        .collect();
-    let sim = hfta::yard::sim::pioneer::SimConfig {
-        start: hfta::path::start_pose(p),
-        ..Default::default()
-    };
-    let mut robot = hfta::yard::sim::in_process::InProcessSim::start(&map, sim).unwrap();
-    let mut ctl = cfg.make_controller(None, None).unwrap();
-    let run = Run {
-        path: &pts,
-        path_name: "curvy-cw",
-        terrain_label: "mars-yard",
-        cfg: &cfg,
-        log_path: log,
-        mcap_path: None,
-        predicted: None,
-    };
-    let mut setup = LearnSetup::new(
-        std::sync::Arc::new(map.clone()),
-        rover,
-        BatchSpec::default(),
-    );
-    setup.replan.mode = hfta::replan::ReplanMode::Ask;
     let mut person = Person {
         answer,
         proposals_seen: 0,
     };
-    let extras = Extras {
-        learn: Some(setup),
-        viewer: Some(&mut person),
-        ..Default::default()
-    };
-    let stop = std::sync::atomic::AtomicBool::new(false);
-    let m = drive_with(
-        &mut robot,
-        &mut SimTruth::default(),
-        &mut *ctl,
-        &run,
-        &stop,
-        extras,
-    )
-    .unwrap();
+    let world = Terrain::load("mars-yard").unwrap();
+    let s = setup(hfta::replan::ReplanMode::Ask);
+    let m = drive_in(
+        &world,
+        &yard_path("curvy-cw"),
+        "curvy-cw",
+        s,
+        Some(&mut person),
+        log,
+    );
     (m, person.proposals_seen)
 }
 

@@ -724,7 +724,8 @@ fn scripted_teleoperation_drives_the_circle_and_the_view_shows_it() {
         human.lines().next(),
         "same log columns"
     );
-    assert!(human.lines().nth(5).unwrap().ends_with(",Human"));
+    let human_rows = hfta::yard::record::log::read(&human_log).unwrap();
+    assert_eq!(human_rows[4].controller, "Human");
     let end = m.path_points[m.path_points.len() - 1];
     let last = hfta::yard::record::log::read(&human_log)
         .unwrap()

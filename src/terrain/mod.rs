@@ -395,16 +395,7 @@ impl Terrain {
             if let Some(k) = soils.iter().position(|s| s.name == name) {
                 return Ok(k as u8);
             }
-            let s = lib.get(name).ok_or_else(|| {
-                InputError::field(
-                    path,
-                    field,
-                    format!(
-                        "a known soil class ({}), got `{name}`",
-                        lib.names().join(", ")
-                    ),
-                )
-            })?;
+            let s = lib.require(path, field, name)?;
             if soils.len() == 255 {
                 return Err(InputError::field(
                     path,

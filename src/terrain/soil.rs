@@ -136,6 +136,20 @@ impl SoilLibrary {
         .expect("the shipped soils.toml is valid (tested)")
     }
 
+    /// The class `name`, or an error naming `path`'s `field` that lists the known classes.
+    pub fn require(&self, path: &Path, field: &str, name: &str) -> Result<&SoilParams, InputError> {
+        self.get(name).ok_or_else(|| {
+            InputError::field(
+                path,
+                field,
+                format!(
+                    "a known soil class ({}), got `{name}`",
+                    self.names().join(", ")
+                ),
+            )
+        })
+    }
+
     /// Class by name.
     pub fn get(&self, name: &str) -> Option<&SoilParams> {
         self.classes.iter().find(|c| c.name == name)

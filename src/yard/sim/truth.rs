@@ -454,16 +454,7 @@ impl SoilTable {
             return Ok(k as u16);
         }
         let lib = SoilLibrary::builtin();
-        let s = lib.get(name).ok_or_else(|| {
-            InputError::field(
-                path,
-                field,
-                format!(
-                    "a known soil class ({}), got `{name}`",
-                    lib.names().join(", ")
-                ),
-            )
-        })?;
+        let s = lib.require(path, field, name)?;
         self.soils.push(s.clone());
         Ok((self.soils.len() - 1) as u16)
     }
