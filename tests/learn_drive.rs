@@ -15,13 +15,13 @@ use hfta::yard::drive::run::{Extras, Run, drive_with};
 use hfta::yard::record::metrics::Metrics;
 
 /// Drive `pts` (yard frame) on the simulated Pioneer in `world`, learning against the
-/// mars-yard map with `setup`, the view (if any) `viewer`.
+/// mars-yard map with `setup`, `person` (if any) at the driver's view.
 fn drive_in(
     world: &Terrain,
     pts: &[[f64; 2]],
     name: &str,
     setup: LearnSetup,
-    viewer: Option<&mut dyn hfta::yard::drive::viewer::Viewer>,
+    person: Option<&mut Person>,
     log: &Path,
 ) -> Metrics {
     let cfg = DriveConfig::for_rover(&setup.rover, ControllerKind::Carrot, 0.05).unwrap();
@@ -43,7 +43,7 @@ fn drive_in(
     };
     let extras = Extras {
         learn: Some(setup),
-        viewer,
+        viewer: person.map(|p| p as &mut dyn hfta::yard::drive::viewer::Viewer),
         ..Default::default()
     };
     let stop = std::sync::atomic::AtomicBool::new(false);
