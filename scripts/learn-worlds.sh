@@ -1,29 +1,14 @@
 #!/bin/bash
-# `hfta validate --truth --learn` over every shipped truth world (terrains/truth/) and the map
-# itself, one after another (real time), then the README's table "with learning": for the
-# chosen path (and the other driven candidates), the rest of the drive after 2 m, executed
-# beside its prediction under the learned soil and under the map's.
-#   scripts/learn-worlds.sh [HFTA_BINARY] [OUT_DIR] [DRIVES]
+# The runs of scripts/truth-worlds.sh (every shipped truth world and the map itself, real time)
+# with the drives learning the ground, then the README's table "with learning": for each driven
+# candidate, the rest of the drive after 2 m, executed beside its prediction under the learned
+# soil and under the map's. MODE is what the drives add (default --learn; --replan auto for the
+# re-ranking runs).
+#   scripts/learn-worlds.sh [HFTA_BINARY] [OUT_DIR] [DRIVES] [MODE]
 set -u
 B=${1:-target/release/hfta}
 OUT=${2:-learn-runs}
-N=${3:-2}
-mkdir -p "$OUT"
-run() { # name, args...
-  local name=$1; shift
-  echo "=== $name $(date +%T) load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
-  "$B" validate "$@" --learn --drive "$N" --out-dir "$OUT/$name" > "$OUT/$name.out" 2> "$OUT/$name.err" \
-    || echo "$name: validate failed (see $OUT/$name.err)" >&2
-}
-for f in terrains/truth/*.toml; do
-  case $(grep -m1 '^terrain' "$f") in
-    *rough-field*) sg="--start 2,8 --goal 10,8" ;;
-    *) sg="--start 0.5,1.5 --goal 5.5,1.5" ;;
-  esac
-  run "$(basename "$f" .toml)" --truth "$f" $sg
-done
-run map-mars-yard mars-yard --start 0.5,1.5 --goal 5.5,1.5
-run map-rough-field rough-field --start 2,8 --goal 10,8
+DRIVES=${3:-2} EXTRA=${4:---learn} bash "$(dirname "$0")/truth-worlds.sh" "$B" "$OUT" > /dev/null
 python3 - "$OUT" <<'PY'
 import json, pathlib, sys
 out = pathlib.Path(sys.argv[1])

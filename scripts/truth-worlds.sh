@@ -3,9 +3,13 @@
 # (the drives run in real time: about 3 minutes a mars-yard scenario, 4 a rough-field one),
 # then the README's table from their validate.json files.
 #   scripts/truth-worlds.sh [HFTA_BINARY] [OUT_DIR]
+# DRIVES (default 8) and EXTRA (more validate options, e.g. --learn) in the environment change
+# every run (scripts/learn-worlds.sh uses them).
 set -u
 B=${1:-target/release/hfta}
 OUT=${2:-truth-runs}
+DRIVES=${DRIVES:-8}
+EXTRA=${EXTRA:-}
 mkdir -p "$OUT"
 for f in terrains/truth/*.toml; do
   s=$(basename "$f" .toml)
@@ -14,14 +18,14 @@ for f in terrains/truth/*.toml; do
     *) sg="--start 0.5,1.5 --goal 5.5,1.5" ;;
   esac
   echo "=== $s $(date +%T) load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
-  "$B" validate --truth "$f" $sg --drive 8 --out-dir "$OUT/$s" > "$OUT/$s.out" 2> "$OUT/$s.err" \
+  "$B" validate --truth "$f" $sg $EXTRA --drive "$DRIVES" --out-dir "$OUT/$s" > "$OUT/$s.out" 2> "$OUT/$s.err" \
     || echo "$s: validate failed (see $OUT/$s.err)" >&2
 done
 # The map itself as the world, for the same pairs (the baseline rows).
 for m in "mars-yard --start 0.5,1.5 --goal 5.5,1.5" "rough-field --start 2,8 --goal 10,8"; do
   name=map-${m%% *}
   echo "=== $name $(date +%T) load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
-  "$B" validate $m --drive 8 --out-dir "$OUT/$name" > "$OUT/$name.out" 2> "$OUT/$name.err" \
+  "$B" validate $m $EXTRA --drive "$DRIVES" --out-dir "$OUT/$name" > "$OUT/$name.out" 2> "$OUT/$name.err" \
     || echo "$name: validate failed (see $OUT/$name.err)" >&2
 done
 python3 - "$OUT" <<'PY'

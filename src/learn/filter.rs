@@ -199,7 +199,7 @@ pub struct SoilEstimate {
 /// The online soil filter of a drive.
 #[derive(Clone, Debug)]
 pub struct SoilFilter {
-    /// The map's plant, its soil table replaced for each update.
+    /// The map's plant, its soil table replaced in place for each update.
     plant: Plant,
     /// The map's soils.
     map_soils: Vec<SoilParams>,
@@ -381,6 +381,8 @@ impl SoilFilter {
             return self.skip("mixed soils under the wheels");
         }
         let c = class as usize;
+        let rows = self.hypothesis_table(c);
+        self.plant.set_soils(&rows);
         let ll = self.log_likelihoods(c, window);
         let f = &mut self.classes[c];
         for (w, l) in f.log_w.iter_mut().zip(&ll) {
@@ -414,9 +416,9 @@ impl SoilFilter {
         Update::Skipped(why)
     }
 
-    /// The log likelihood of `window` under each particle of class `c`, the other classes at
-    /// their posterior means: the particles as the soil samples of one plant, each replayed.
-    fn log_likelihoods(&self, c: usize, window: &[Sample]) -> Vec<f64> {
+    /// The soil table of an update of class `c`: each of its particles as a soil sample, the
+    /// other classes at their posterior means.
+    fn hypothesis_table(&self, c: usize) -> Vec<SoilParams> {
         let n_cls = self.map_soils.len();
         let means: Vec<SoilParams> = (0..n_cls).map(|k| self.mean_soil(k)).collect();
         let f = &self.classes[c];
@@ -430,7 +432,13 @@ impl SoilFilter {
                 });
             }
         }
-        let plant = self.plant.clone().with_soils(&rows);
+        rows
+    }
+
+    /// The log likelihood of `window` under each particle of class `c`, replayed on the plant
+    /// whose soil table is [`Self::hypothesis_table`]'s.
+    fn log_likelihoods(&self, c: usize, window: &[Sample]) -> Vec<f64> {
+        let (plant, f) = (&self.plant, &self.classes[c]);
         let st = &self.settings;
         let n = window.len();
         let mut travel = vec![0.0; n];
@@ -444,7 +452,7 @@ impl SoilFilter {
         };
         (0..f.particles.len())
             .map(|k| {
-                let r = replay(&plant, k as u32, window);
+                let r = replay(plant, k as u32, window);
                 if r.stopped {
                     return -1e3;
                 }

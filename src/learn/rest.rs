@@ -6,6 +6,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::path::NamedPath;
+use crate::rollout::cost;
 use crate::rollout::{Outcome, Plant};
 
 /// A prediction of one rollout set: the mean over the soil samples that reached.
@@ -74,26 +75,20 @@ impl RestOutcome {
     }
 }
 
-/// The rollouts of `paths[0]` on `plant` under each of its soil samples, summarised (`None`
-/// when the path cannot be rolled out).
+/// The rollouts of `paths[0]` on `plant` under each of its soil samples, summarised as the
+/// ranking summarises a candidate ([`cost::rank`]: the most common outcome, the means over the
+/// samples that reached); `None` when the path cannot be rolled out.
 pub fn predicted(plant: &Arc<Plant>, paths: &[NamedPath]) -> Option<Predicted> {
     let batch = crate::rollout::Batch::on(plant, paths).ok()?;
     let rs = batch.run_cpu();
-    let ok: Vec<_> = rs.iter().filter(|r| !r.outcome.failed()).collect();
-    let outcome = if ok.len() * 2 >= rs.len() {
-        Outcome::Reached
-    } else {
-        rs.first()?.outcome
-    };
-    let pool: Vec<_> = if ok.is_empty() {
-        rs.iter().collect()
-    } else {
-        ok
-    };
-    let n = pool.len() as f64;
+    let names: Vec<String> = paths.iter().map(|p| p.name.clone()).collect();
+    let (w, by) = (cost::CostWeights::default(), cost::RankBy::Mean);
+    let s = cost::rank(&rs, &names, batch.n_samples, w, by)
+        .into_iter()
+        .next()?;
     Some(Predicted {
-        outcome,
-        time_s: pool.iter().map(|r| r.time_s as f64).sum::<f64>() / n,
-        energy_j: pool.iter().map(|r| r.energy_j as f64).sum::<f64>() / n,
+        outcome: s.outcome,
+        time_s: s.time_s as f64,
+        energy_j: s.energy_j as f64,
     })
 }

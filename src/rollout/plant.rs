@@ -111,6 +111,16 @@ impl Plant {
     /// When `rows` is empty or not a whole number of samples of the plant's classes (a
     /// caller's bug, not an input).
     pub fn with_soils(mut self, rows: &[crate::terrain::SoilParams]) -> Self {
+        self.set_soils(rows);
+        self
+    }
+
+    /// [`Self::with_soils`] in place (a plant kept across re-rankings and filter updates, its
+    /// terrain buffers neither rebuilt nor copied).
+    ///
+    /// # Panics
+    /// As [`Self::with_soils`].
+    pub fn set_soils(&mut self, rows: &[crate::terrain::SoilParams]) {
         let n_cls = self.params.n_classes as usize;
         assert!(
             !rows.is_empty() && rows.len() % n_cls == 0,
@@ -123,7 +133,6 @@ impl Plant {
             .map(|s| SoilGpu::from(s).with_wheel(r, w))
             .collect();
         self.spec.soil_samples = rows.len() / n_cls;
-        self
     }
 
     /// How many plants this process has built: a plan builds one, whatever its batches.

@@ -88,6 +88,8 @@ struct Loop<'a> {
     /// The soil estimate as the view shows it (class, parameters with their uncertainty), one
     /// line each; empty until the learner reports.
     soil_lines: Vec<String>,
+    /// The same for the drive log's `soil` column ([`crate::learn::SoilEstimate::compact`]).
+    soil_compact: String,
     /// The path being followed: the run's, until a re-ranking switches it.
     path: Vec<[f64; 2]>,
     /// A switch proposed to the person (`--replan ask`): the path and its predicted saving, J
@@ -256,6 +258,7 @@ impl Loop<'_> {
             .iter()
             .flat_map(|c| c.view_lines())
             .collect();
+        self.soil_compact = r.estimate.compact();
         self.learnt.last = Some(r);
         Ok(())
     }
@@ -304,11 +307,7 @@ impl Loop<'_> {
             phi_err_rad: tr.phi_rad,
             carrot_r_m: tr.carrot_r_m,
             controller: format!("{:?}", self.ctl.kind()),
-            soil: self
-                .learnt
-                .last
-                .as_ref()
-                .map_or(String::new(), |r| r.estimate.compact()),
+            soil: self.soil_compact.clone(),
         };
         // Flushed every cycle: a run killed in any way keeps every cycle it ran.
         writeln!(self.log, "{}", row.to_csv())
@@ -439,6 +438,7 @@ pub fn drive_with<'a>(
         st: CycleState::new(cfg.gains(), run.path, cfg.slip_dt_s),
         log,
         soil_lines: Vec::new(),
+        soil_compact: String::new(),
     };
     let mut pacer = Pacer::new(cfg.rate_hz());
     let result = loop {
