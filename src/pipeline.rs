@@ -133,6 +133,14 @@ impl PlanRequest {
         self.goodness = g;
         self
     }
+
+    /// The planning knobs as planned with: never less clearance than the rover's.
+    pub fn plan_params(&self) -> PlanParams {
+        PlanParams {
+            clearance_m: self.plan.clearance_m.max(self.rover.planning_clearance_m()),
+            ..self.plan
+        }
+    }
 }
 
 /// The name of candidate `k` of refinement iteration `iteration` (0: the one-shot plan, whose
@@ -286,13 +294,62 @@ pub fn plan_on(
     times.maps_s = t0.elapsed().as_secs_f64();
     progress("maps", 1, 1);
     let t0 = Instant::now();
-    let pp = PlanParams {
-        clearance_m: req.plan.clearance_m.max(req.rover.planning_clearance_m()),
-        ..req.plan
-    };
-    let planned = plan::plan(t, &m, req.start, req.goal, &pp)?;
+    let planned = plan::plan(t, &m, req.start, req.goal, &req.plan_params())?;
     times.planning_s = t0.elapsed().as_secs_f64();
     progress("planning", 1, 1);
+    let t0 = Instant::now();
+    let plant = match plant {
+        Some(p) => p,
+        None => Arc::new(Plant::new(t, &req.rover, &req.batch)?),
+    };
+    let plant_s = t0.elapsed().as_secs_f64();
+    let r = roll_out(&plant, &planned, req, backend, progress)?;
+    times.batch_s = plant_s + r.batch_s;
+    times.rollout_s = r.rollout_s;
+    times.rank_s = r.rank_s;
+    times.total_s = t_all.elapsed().as_secs_f64();
+    Ok(PlanOutcome {
+        maps: m,
+        planned,
+        batch: r.batch,
+        results: r.results,
+        scores: r.scores,
+        times,
+        throughput: r.throughput,
+        backend: r.backend,
+    })
+}
+
+/// The candidates of a plan rolled out and ranked ([`roll_out`]).
+pub struct RolledOut {
+    /// The rollout batch.
+    pub batch: Batch,
+    /// One result per job.
+    pub results: Vec<RolloutResult>,
+    /// Ranking, best first.
+    pub scores: Vec<Score>,
+    /// Rollout throughput.
+    pub throughput: Throughput,
+    /// Which backend ran the rollouts.
+    pub backend: String,
+    /// Building the batch, s.
+    pub batch_s: f64,
+    /// The rollouts, s.
+    pub rollout_s: f64,
+    /// The ranking, s.
+    pub rank_s: f64,
+}
+
+/// The rollout and ranking stages of a plan: `planned`'s candidates (named by
+/// [`candidate_name`]) rolled out on `plant` under `req`'s batch settings and ranked by its
+/// weights. [`plan_on`] and the drive's re-ranker (on an incrementally repaired route) share it.
+pub fn roll_out(
+    plant: &Arc<Plant>,
+    planned: &Planned,
+    req: &PlanRequest,
+    backend: &mut Backend,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<RolledOut, PipelineError> {
     let t0 = Instant::now();
     let named: Vec<NamedPath> = planned
         .candidates
@@ -303,35 +360,30 @@ pub fn plan_on(
             points: c.clone(),
         })
         .collect();
-    let plant = match plant {
-        Some(p) => p,
-        None => Arc::new(Plant::new(t, &req.rover, &req.batch)?),
-    };
-    let batch = Batch::on(&plant, &named)?;
-    times.batch_s = t0.elapsed().as_secs_f64();
+    let batch = Batch::on(plant, &named)?;
+    let batch_s = t0.elapsed().as_secs_f64();
     let t0 = Instant::now();
     let (results, backend) = backend.run(&batch, &mut |d, n| progress("rollouts", d, n))?;
-    times.rollout_s = t0.elapsed().as_secs_f64();
+    let rollout_s = t0.elapsed().as_secs_f64();
     let t0 = Instant::now();
     let names: Vec<String> = named.iter().map(|n| n.name.clone()).collect();
     let scores = cost::rank(
         &results,
         &names,
-        req.batch.soil_samples,
+        plant.spec.soil_samples,
         req.weights,
         req.rank_by,
     );
-    times.rank_s = t0.elapsed().as_secs_f64();
-    times.total_s = t_all.elapsed().as_secs_f64();
-    let throughput = Throughput::of(&batch, &results, times.rollout_s);
-    Ok(PlanOutcome {
-        maps: m,
-        planned,
+    let rank_s = t0.elapsed().as_secs_f64();
+    let throughput = Throughput::of(&batch, &results, rollout_s);
+    Ok(RolledOut {
         batch,
         results,
         scores,
-        times,
         throughput,
         backend,
+        batch_s,
+        rollout_s,
+        rank_s,
     })
 }

@@ -184,7 +184,19 @@ fn on_the_maps_own_ground_the_re_ranker_keeps_the_planned_path_and_logs_why() {
         .collect();
     assert!(ranked.len() >= 5, "most re-rankings roll the remainder out");
     assert!(ranked.iter().all(|d| d.best.is_some() && d.candidates > 0));
-    // The map is the truth: nothing beats the planned path by the margin.
+    // D* weighs the map's classes as the map does: the beach sand learnt as itself stays near
+    // factor 1, the boards never driven at 1 exactly (the prior's spread is no evidence).
+    for d in &ranked {
+        assert_eq!(d.class_factors.len(), 3, "{d:?}");
+        assert!(
+            d.class_factors.iter().all(|f| (0.8..=1.25).contains(f)),
+            "{:?}",
+            d.class_factors
+        );
+        let as_map = d.class_factors.iter().filter(|&&f| f == 1.0).count();
+        assert!(as_map >= 2, "{:?}", d.class_factors);
+        assert!(d.rollout_s > 0.0 && d.rollout_s <= d.took_s);
+    }
     assert_eq!(l.switches, 0, "{:?}", l.decisions);
     assert!(
         l.decisions

@@ -1,7 +1,8 @@
 //! The re-ranking's timing (`hfta bench --replan`): one decision at hfta-512's scale (512
 //! fresh candidates from the rover's position and the remainder of the chosen path, under soil
 //! samples of the soil filter's), and the drive loop's period at its 9 Hz while re-rankings run
-//! back to back beside it, as they do in a drive (the re-ranker's one-thread pool).
+//! back to back beside it, as they do in a drive, on the re-ranker's one thread (a drive's)
+//! and on two.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -22,8 +23,16 @@ pub struct ReplanTimes {
     pub candidates: usize,
     /// Posterior soil samples each is rolled out under.
     pub samples: usize,
+    /// Threads of the re-ranker's pool.
+    pub threads: usize,
     /// Wall time of each decision, s.
     pub decision_s: Vec<f64>,
+    /// Of each, the rollouts', s.
+    pub rollout_s: Vec<f64>,
+    /// Wall time of a one-shot plan of as many candidates from the same pose under the same
+    /// soil table on as many threads (maps, D* from scratch, candidates, rollouts, ranking):
+    /// what a decision costs without the kept search, s.
+    pub scratch_s: Vec<f64>,
     /// The loop's target period, s.
     pub period_target_s: f64,
     /// The loop's periods while re-ranking ran, s.
@@ -42,6 +51,11 @@ impl ReplanTimes {
         median(&self.decision_s)
     }
 
+    /// Median time of the one-shot plan of the same size, s.
+    pub fn scratch_median_s(&self) -> f64 {
+        median(&self.scratch_s)
+    }
+
     /// The period's median, 95th percentile and largest, s.
     pub fn period_stats_s(&self) -> [f64; 3] {
         let mut s = self.periods_s.clone();
@@ -51,13 +65,48 @@ impl ReplanTimes {
     }
 }
 
+impl std::fmt::Display for ReplanTimes {
+    /// The bench's two lines: the decision's median beside a one-shot plan's, and the loop's
+    /// period.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [p50, p95, max] = self.period_stats_s();
+        let ms = |s: f64| 1e3 * s;
+        writeln!(
+            f,
+            "re-ranking (hemisphere, {} candidates + the remainder, {} soil samples, {} thread(s)): \
+             median {:.0} ms of {}, {:.0} ms of it rollouts (a one-shot plan of that size from \
+             there: {:.0} ms)",
+            self.candidates,
+            self.samples,
+            self.threads,
+            ms(self.decision_median_s()),
+            self.decision_s.len(),
+            ms(median(&self.rollout_s)),
+            ms(self.scratch_median_s()),
+        )?;
+        write!(
+            f,
+            "  9 Hz loop beside back-to-back re-rankings: {} periods, median {:.1} ms, p95 {:.1} \
+             ms, max {:.1} ms (target {:.1} ms)",
+            self.periods_s.len(),
+            ms(p50),
+            ms(p95),
+            ms(max),
+            ms(self.period_target_s)
+        )
+    }
+}
+
 /// Plan hfta-512 on `t` (hemisphere), then time `repeat` re-rankings from 2 m along its chosen
-/// path with `candidates` fresh candidates under `samples` soil samples, and a 9 Hz loop of
+/// path with `candidates` fresh candidates under `samples` soil samples of the soil filter's
+/// prior (the widest posterior, a drive's first re-ranking's) on `threads` threads
+/// (and as many one-shot plans of that size from there on as many), and a 9 Hz loop of
 /// `loop_s` seconds beside back-to-back re-rankings.
 pub fn study(
     t: &Terrain,
     candidates: usize,
     samples: usize,
+    threads: usize,
     repeat: usize,
     loop_s: f64,
 ) -> Result<ReplanTimes, PipelineError> {
@@ -82,10 +131,15 @@ pub fn study(
     let lib = SoilLibrary::builtin().classes().to_vec();
     let filter = SoilFilter::new(t, &rover, &lib, FilterSettings::default())?;
     let table = filter.soil_table(samples, 1);
+    // D* weighs every class by the prior's mean (the table's first row), as after an estimate
+    // that moved every class.
+    let n_cls = t.soils.len();
+    let ground = &table[..n_cls];
     let settings = ReplanSettings {
         mode: ReplanMode::Auto,
         candidates,
         samples,
+        threads,
         ..Default::default()
     };
     let map = Arc::new(t.clone());
@@ -98,9 +152,32 @@ pub fn study(
         settings.clone(),
     )?;
     let mut decision_s = Vec::new();
+    let mut rollout_s = Vec::new();
+    let mut scratch_s = Vec::new();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+        .map_err(|e| crate::rollout::RolloutError::Setting {
+            field: "threads",
+            expected: format!("{threads} threads for the bench: {e}"),
+        })?;
+    // The one-shot plan rolls out under the same soil table.
+    let scratch =
+        crate::pipeline::PlanRequest::new([pose.x_m as f32, pose.y_m as f32], super::HFTA512_GOAL)
+            .candidates(candidates)
+            .soil_samples(samples);
+    let scratch_plant =
+        Arc::new(crate::rollout::Plant::new(t, &rover, &scratch.batch)?.with_soils(&table));
     for _ in 0..repeat.max(1) {
-        let (dec, _) = r.decide(0.0, pose, &remainder, &table, "bench");
+        let (dec, _) = r.decide(0.0, pose, &remainder, &table, ground, "bench");
         decision_s.push(dec.took_s);
+        rollout_s.push(dec.rollout_s);
+        let t0 = Instant::now();
+        let plant = Some(scratch_plant.clone());
+        one.install(|| {
+            pipeline::plan_on(t, plant, &scratch, &mut Backend::Cpu, &mut |_, _, _| {})
+        })?;
+        scratch_s.push(t0.elapsed().as_secs_f64());
     }
     // The loop beside back-to-back re-rankings.
     let stop = Arc::new(AtomicBool::new(false));
@@ -110,7 +187,7 @@ pub fn study(
         let mut t_s = 0.0;
         while !stop2.load(Ordering::Relaxed) {
             t_s += 10.0;
-            r2.decide(t_s, pose, &rem2, &table2, "bench");
+            r2.decide(t_s, pose, &rem2, &table2, &table2[..n_cls], "bench");
         }
     });
     let period = 1.0 / 9.0;
@@ -128,7 +205,10 @@ pub fn study(
     Ok(ReplanTimes {
         candidates,
         samples,
+        threads,
         decision_s,
+        rollout_s,
+        scratch_s,
         period_target_s: period,
         periods_s,
     })

@@ -37,7 +37,8 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 1, requires = "refine_study")]
     pairs_seed: u64,
     /// Instead: the re-ranking's timing, one decision of 512 fresh candidates and the hfta-512
-    /// remainder under 2 soil samples (`--repeat` times), and the 9 Hz loop's period beside it.
+    /// remainder under 2 soil samples (`--repeat` times) on the re-ranker's 1 thread and on 2,
+    /// and the 9 Hz loop's period beside it.
     #[arg(long)]
     replan: bool,
     /// Only the camera workload instead: time per frame of the overhead-camera localizer at
@@ -89,22 +90,11 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     if a.replan {
         let t = Terrain::load("hemisphere").context("the shipped hemisphere terrain")?;
-        let r = hfta::bench::replan::study(&t, a.candidates, 2, a.repeat.max(1), 10.0)?;
-        let [p50, p95, max] = r.period_stats_s();
-        let ms = |s: f64| 1e3 * s;
-        println!(
-            "re-ranking (hemisphere, {} candidates + the remainder, {} soil samples, one thread): median {:.0} ms of {}\n\
-             9 Hz loop beside back-to-back re-rankings: {} periods, median {:.1} ms, p95 {:.1} ms, max {:.1} ms (target {:.1} ms)",
-            r.candidates,
-            r.samples,
-            ms(r.decision_median_s()),
-            r.decision_s.len(),
-            r.periods_s.len(),
-            ms(p50),
-            ms(p95),
-            ms(max),
-            ms(r.period_target_s)
-        );
+        for threads in [1, 2] {
+            let r =
+                hfta::bench::replan::study(&t, a.candidates, 2, threads, a.repeat.max(1), 10.0)?;
+            println!("{r}");
+        }
         return Ok(());
     }
     let t = Terrain::load("hemisphere").context("the shipped hemisphere terrain")?;

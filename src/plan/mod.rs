@@ -4,6 +4,7 @@ pub mod box_qp;
 pub mod candidates;
 pub mod corridor;
 pub mod dstar;
+pub mod incremental;
 pub mod perturb;
 pub mod smooth;
 
@@ -190,6 +191,66 @@ pub fn blocked(maps: &Maps) -> Grid<bool> {
     b
 }
 
+/// What D* plans on, made from the maps once: the blocked cells inflated by the rover's
+/// clearance, the clearance to them (the smoother's corridor) and the cell weights.
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    /// Cells within the clearance of a blocked cell or the edge.
+    pub inflated: Grid<bool>,
+    /// Clearance to the nearest blocked cell or the map's edge, m.
+    pub clearance_m: Grid<f32>,
+    /// D* weights ([`cost_grid`]).
+    pub grid: CostGrid,
+}
+
+/// The configuration space of `pp.clearance_m` on `maps`.
+pub fn prepare(t: &Terrain, maps: &Maps, pp: &PlanParams) -> Prepared {
+    let blocked = blocked(maps);
+    let clearance_m = corridor::clearance_with_edge_m(&blocked);
+    let reach = pp.clearance_m + t.height.cell_m * std::f32::consts::FRAC_1_SQRT_2;
+    let mut inflated = Grid::like(&blocked, false);
+    for (o, c) in inflated.data.iter_mut().zip(&clearance_m.data) {
+        *o = *c < reach;
+    }
+    // Only the clearance and the inflated obstacles are needed from here.
+    drop(blocked);
+    let grid = cost_grid(maps, &inflated, pp);
+    Prepared {
+        inflated,
+        clearance_m,
+        grid,
+    }
+}
+
+/// The flat cell of world point `p` on `t`'s grid (`what`: `start` or `goal`, for the error).
+pub fn cell_of(t: &Terrain, what: &'static str, p: [f32; 2]) -> Result<usize, PlanError> {
+    let h = &t.height;
+    let (i, j) = h.cell_of(p).ok_or(PlanError::OffMap {
+        what,
+        point: p,
+        extent: h.extent_w(),
+    })?;
+    Ok(h.idx(i, j))
+}
+
+/// [`PlanError::Blocked`] when flat cell `c` is blocked in `grid`.
+pub fn check_free(
+    grid: &CostGrid,
+    c: usize,
+    what: &'static str,
+    p: [f32; 2],
+    pp: &PlanParams,
+) -> Result<(), PlanError> {
+    if grid.w[c] == 0 {
+        return Err(PlanError::Blocked {
+            what,
+            point: p,
+            clearance_m: pp.clearance_m,
+        });
+    }
+    Ok(())
+}
+
 /// Run D*, perturb and (optionally) smooth: `start` to `goal` in world metres.
 pub fn plan(
     t: &Terrain,
@@ -198,54 +259,63 @@ pub fn plan(
     goal: [f32; 2],
     pp: &PlanParams,
 ) -> Result<Planned, PlanError> {
-    let h = &t.height;
-    let cell = |what, p| {
-        h.cell_of(p).ok_or(PlanError::OffMap {
-            what,
-            point: p,
-            extent: h.extent_w(),
-        })
-    };
     pp.check()?;
-    let (si, sj) = cell("start", start)?;
-    let (gi, gj) = cell("goal", goal)?;
-    if (si, sj) == (gi, gj) {
+    let s = cell_of(t, "start", start)?;
+    let g = cell_of(t, "goal", goal)?;
+    if s == g {
         return Err(PlanError::SameCell { start, goal });
     }
-    let blocked = blocked(maps);
-    let clearance = corridor::clearance_with_edge_m(&blocked);
-    let reach = pp.clearance_m + h.cell_m * std::f32::consts::FRAC_1_SQRT_2;
-    let mut inflated = Grid::like(&blocked, false);
-    for (o, c) in inflated.data.iter_mut().zip(&clearance.data) {
-        *o = *c < reach;
-    }
-    // Only the clearance and the inflated obstacles are needed from here.
-    drop(blocked);
-    let grid = cost_grid(maps, &inflated, pp);
-    let cl = pp.clearance_m;
-    if grid.w[h.idx(si, sj)] == 0 {
-        return Err(PlanError::Blocked {
-            what: "start",
-            point: start,
-            clearance_m: cl,
-        });
-    }
-    if grid.w[h.idx(gi, gj)] == 0 {
-        return Err(PlanError::Blocked {
-            what: "goal",
-            point: goal,
-            clearance_m: cl,
-        });
-    }
-    let mut ds = DStarLite::new(grid, h.idx(si, sj), h.idx(gi, gj));
+    let Prepared {
+        inflated,
+        clearance_m,
+        grid,
+    } = prepare(t, maps, pp);
+    check_free(&grid, s, "start", start, pp)?;
+    check_free(&grid, g, "goal", goal, pp)?;
+    let mut ds = DStarLite::new(grid, s, g);
     let cost = ds.plan().ok_or(PlanError::NoRoute { start, goal })?;
     let cells = ds.path().ok_or(PlanError::NoRoute { start, goal })?;
-    let mut dstar: Vec<[f32; 2]> = cells
+    let route = Route {
+        start,
+        goal,
+        cells: &cells,
+        cost,
+        expanded: ds.expanded(),
+    };
+    Ok(candidates_along(maps, pp, route, inflated, clearance_m))
+}
+
+/// A D* route: its cells from start to goal, its cost and the search's expansions.
+pub struct Route<'a> {
+    /// Start, world m.
+    pub start: [f32; 2],
+    /// Goal, world m.
+    pub goal: [f32; 2],
+    /// Flat cells, start to goal.
+    pub cells: &'a [usize],
+    /// D* cost.
+    pub cost: u64,
+    /// Vertices expanded.
+    pub expanded: u64,
+}
+
+/// The candidates of `pp.perturb` around `route` (the D* path through cell centres, its ends
+/// exact), smoothed inside the corridor of `clearance_m`.
+pub fn candidates_along(
+    maps: &Maps,
+    pp: &PlanParams,
+    route: Route<'_>,
+    inflated: Grid<bool>,
+    clearance_m: Grid<f32>,
+) -> Planned {
+    let h = &maps.goodness;
+    let mut dstar: Vec<[f32; 2]> = route
+        .cells
         .iter()
         .map(|&c| h.center_w(c % h.nx, c / h.nx))
         .collect();
-    dstar[0] = start;
-    *dstar.last_mut().unwrap() = goal;
+    dstar[0] = route.start;
+    *dstar.last_mut().unwrap() = route.goal;
     if dstar.len() == 2 && dstar[0] == dstar[1] {
         dstar.pop();
     }
@@ -255,20 +325,20 @@ pub fn plan(
     let space = candidates::CandidateSpace {
         frame,
         inflated,
-        clearance_m: clearance,
+        clearance_m,
         smooth: pp.smooth.map(|sp| SmoothParams {
             margin_m: pp.clearance_m,
             ..sp
         }),
     };
     let made = space.paths(&shapes);
-    Ok(Planned {
+    Planned {
         dstar,
-        dstar_cost: cost,
-        expanded: ds.expanded(),
+        dstar_cost: route.cost,
+        expanded: route.expanded,
         candidates: made.paths,
         qp_status: made.qp_status,
         shapes: made.shapes,
         space,
-    })
+    }
 }

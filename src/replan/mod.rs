@@ -1,12 +1,21 @@
 //! Re-ranking from where the rover stands: with the soil the drive has learnt, plan again from
-//! the rover's position to the goal (fresh D* Lite candidates, smoothed as every plan's) and
-//! roll them out beside the remainder of the path being driven, under soil samples drawn from
-//! the posterior ([`crate::learn::SoilFilter::soil_table`]). A switch is proposed only when the
-//! new best beats the remainder by [`ReplanSettings::margin`] (hysteresis) and no sooner than
-//! [`ReplanSettings::hold_s`] after the last one; every decision is kept with its reason.
+//! the rover's position to the goal and roll the fresh candidates out beside the remainder of
+//! the path being driven, under soil samples drawn from the posterior
+//! ([`crate::learn::SoilFilter::soil_table`]). The D* Lite search is kept across re-rankings
+//! ([`IncrementalPlanner`]): each moves its start to the rover, re-weighs the cells of every
+//! class whose ground the posterior found costlier or cheaper than the map's
+//! ([`soil_cost::factors`]) and repairs the route, around which fresh candidates are drawn and
+//! smoothed as every plan's. Every path, fresh or the remainder, is rolled out from as the rover
+//! stands ([`LEAD_IN_M`]). A switch is proposed only when the new best beats the remainder by
+//! [`ReplanSettings::margin`] in every posterior sample ([`verdict::judge`], hysteresis) and
+//! no sooner than [`ReplanSettings::hold_s`] after the last one; every decision is kept with
+//! its reason.
 //!
-//! It runs on the learner's thread, in a rayon pool of one thread, so the control loop and the
-//! simulated robot keep their cores.
+//! It runs on the learner's thread, in a rayon pool of [`ReplanSettings::threads`] (one in a
+//! drive), so the control loop and the simulated robot keep their cores.
+
+pub mod soil_cost;
+pub mod verdict;
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -15,6 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::path::NamedPath;
 use crate::pipeline::{self, PlanRequest};
+use crate::plan::incremental::IncrementalPlanner;
 use crate::rollout::backend::Backend;
 use crate::rollout::cost::{self, Score};
 use crate::rollout::{BatchSpec, Plant, Rover};
@@ -44,8 +54,9 @@ pub struct ReplanSettings {
     pub candidates: usize,
     /// Posterior soil samples each is rolled out under.
     pub samples: usize,
-    /// The new best must spend less energy than the remainder by this share (and cost no
-    /// more), or fail less often.
+    /// The new best must spend less energy than the remainder by this share, on the mean and
+    /// in every posterior sample, and cost no more, or fail less often
+    /// ([`verdict::judge`]).
     pub margin: f32,
     /// Seconds after a switch before the next may be proposed.
     pub hold_s: f64,
@@ -53,6 +64,9 @@ pub struct ReplanSettings {
     pub near_goal_m: f64,
     /// Fresh candidates that start more than this off the rover's heading are dropped, rad.
     pub max_turn_rad: f64,
+    /// Threads of the re-ranker's pool (1 in a drive: the control loop, the learner and a
+    /// simulated robot share the 2-core box with it).
+    pub threads: usize,
 }
 
 impl Default for ReplanSettings {
@@ -66,6 +80,7 @@ impl Default for ReplanSettings {
             hold_s: 5.0,
             near_goal_m: 1.0,
             max_turn_rad: 1.0,
+            threads: 1,
         }
     }
 }
@@ -122,25 +137,53 @@ pub struct Decision {
     pub best: Option<PathCost>,
     /// Fresh candidates ranked.
     pub candidates: usize,
+    /// The D* weight factor of each map class under the posterior
+    /// ([`soil_cost::factors`]; 1: as the map).
+    #[serde(default)]
+    pub class_factors: Vec<f32>,
+    /// Cells whose D* weight this re-ranking changed.
+    #[serde(default)]
+    pub reweighed_cells: usize,
     /// What it decided.
     pub action: Action,
     /// Why.
     pub why: String,
     /// Wall time of the re-ranking, s.
     pub took_s: f64,
+    /// Of it, the rollouts' (fresh candidates and the remainder), s.
+    #[serde(default)]
+    pub rollout_s: f64,
 }
 
 /// The re-ranker of a drive.
 pub struct Replanner {
     map: Arc<Terrain>,
-    rover: Rover,
-    spec: BatchSpec,
-    goal: [f32; 2],
+    /// The map's plant, built once; its soil table replaced at each re-ranking.
+    plant: Arc<Plant>,
+    /// The D* Lite search toward the goal, kept and repaired.
+    planner: IncrementalPlanner,
+    /// The plan request of every re-ranking, its start replaced by the rover's position.
+    req: PlanRequest,
     settings: ReplanSettings,
     backend: Backend,
     pool: rayon::ThreadPool,
     last_switch_s: f64,
     seed: u64,
+}
+
+/// How far behind the rover a rolled-out path starts, along its heading, m: a path's rollout
+/// starts facing its first segment, so this makes every path of a re-ranking, fresh or the
+/// remainder, start as the rover stands and pay for turning onto it.
+pub const LEAD_IN_M: f64 = 0.15;
+
+/// `pts` (starting at the rover) led in from [`LEAD_IN_M`] behind `pose` along its heading.
+fn led_in(pose: crate::pose::Pose2, pts: &[[f32; 2]]) -> Vec<[f32; 2]> {
+    let (s, c) = pose.yaw_rad.sin_cos();
+    let behind = [
+        (pose.x_m - LEAD_IN_M * c) as f32,
+        (pose.y_m - LEAD_IN_M * s) as f32,
+    ];
+    std::iter::once(behind).chain(pts.iter().copied()).collect()
 }
 
 /// The heading of a path's first stretch (its first point to the first one 0.3 m away), rad.
@@ -161,20 +204,27 @@ impl Replanner {
         spec: BatchSpec,
         goal: [f32; 2],
         settings: ReplanSettings,
-    ) -> Result<Self, crate::rollout::RolloutError> {
+    ) -> Result<Self, pipeline::PipelineError> {
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
+            .num_threads(settings.threads.max(1))
             .thread_name(|_| "hfta-replan".into())
             .build()
             .map_err(|e| crate::rollout::RolloutError::Setting {
                 field: "replan",
                 expected: format!("a thread for the re-ranker: {e}"),
             })?;
+        let plant = Arc::new(Plant::new(&map, &rover, &spec)?);
+        let req = PlanRequest::new(goal, goal)
+            .candidates(settings.candidates)
+            .rover(rover)
+            .batch(spec);
+        let maps = crate::terrain::maps::compute(&map, &req.goodness, map.triage)?;
+        let planner = IncrementalPlanner::new(&map, maps, goal, &req.plan_params())?;
         Ok(Self {
             map,
-            rover,
-            spec,
-            goal,
+            plant,
+            planner,
+            req,
             settings,
             backend: Backend::Cpu,
             pool,
@@ -194,7 +244,9 @@ impl Replanner {
     }
 
     /// Re-rank at `t_s` with the rover at `pose` (x, y, heading), the path ahead `remainder`
-    /// (starting at the rover), under the posterior soil `table` (`samples x map classes`).
+    /// (starting at the rover), rolling out under the posterior soil `table` (`samples x map
+    /// classes`) and weighing D*'s cells by `ground` (one soil per map class: the posterior
+    /// mean of a class the filter has learnt, the map's soil of one it has not).
     /// Returns the decision and, for a switch or a proposal, the new path (resampled, yard
     /// frame).
     pub fn decide(
@@ -203,6 +255,7 @@ impl Replanner {
         pose: crate::pose::Pose2,
         remainder: &[[f32; 2]],
         table: &[SoilParams],
+        ground: &[SoilParams],
         trigger: &str,
     ) -> (Decision, Option<Vec<[f64; 2]>>) {
         let t0 = Instant::now();
@@ -212,61 +265,72 @@ impl Replanner {
             remainder: None,
             best: None,
             candidates: 0,
+            class_factors: Vec::new(),
+            reweighed_cells: 0,
             action: Action::Keep,
             why: String::new(),
             took_s: 0.0,
+            rollout_s: 0.0,
         };
         let done = |mut d: Decision, why: String, path| {
             d.why = why;
             d.took_s = t0.elapsed().as_secs_f64();
             (d, path)
         };
-        let to_goal = (pose.x_m - self.goal[0] as f64).hypot(pose.y_m - self.goal[1] as f64);
+        let goal = self.req.goal;
+        let to_goal = (pose.x_m - goal[0] as f64).hypot(pose.y_m - goal[1] as f64);
         if to_goal < self.settings.near_goal_m {
             return done(d, format!("{to_goal:.2} m from the goal"), None);
         }
-        let plant = match Plant::new(&self.map, &self.rover, &self.spec) {
-            Ok(p) => Arc::new(p.with_soils(table)),
-            Err(e) => return done(d, format!("plant: {e}"), None),
-        };
+        // The last re-ranking's batches are gone, so this replaces the table in place.
+        Arc::make_mut(&mut self.plant).set_soils(table);
+        let plant = self.plant.clone();
         self.seed += 1;
-        let req = PlanRequest::new([pose.x_m as f32, pose.y_m as f32], self.goal)
-            .candidates(self.settings.candidates)
-            .seed(self.seed)
-            .rover(self.rover.clone())
-            .batch(plant.spec);
-        let (map, backend) = (&self.map, &mut self.backend);
+        let start = [pose.x_m as f32, pose.y_m as f32];
+        let req = PlanRequest {
+            start,
+            batch: plant.spec,
+            ..self.req.clone()
+        }
+        .seed(self.seed);
+        let factors = soil_cost::factors(&self.map.soils, ground, &req.rover);
+        let reweighed = self.planner.reweigh(&factors);
+        let (planner, backend) = (&mut self.planner, &mut self.backend);
         let out = self.pool.install(|| {
-            pipeline::plan_on(map, Some(plant.clone()), &req, backend, &mut |_, _, _| {})
+            let mut planned = planner.plan_from(start, req.plan.perturb)?;
+            let fresh = std::mem::take(&mut planned.candidates);
+            planned.candidates = fresh.iter().map(|c| led_in(pose, c)).collect();
+            let rolled = pipeline::roll_out(&plant, &planned, &req, backend, &mut |_, _, _| {})?;
+            Ok::<_, pipeline::PipelineError>((fresh, rolled))
         });
-        let out = match out {
+        d.reweighed_cells = reweighed;
+        d.class_factors = self.planner.factors().to_vec();
+        let (fresh_paths, out) = match out {
             Ok(o) => o,
             Err(e) => return done(d, format!("no fresh plan: {e}"), None),
         };
         let refs = cost::references(&out.results);
         let rest = [NamedPath {
             name: "rest".into(),
-            points: remainder.to_vec(),
+            points: led_in(pose, remainder),
         }];
+        let n = plant.spec.soil_samples;
+        d.rollout_s = out.rollout_s;
         let rem = match crate::rollout::Batch::on(&plant, &rest) {
             Ok(b) => {
+                let t_rem = Instant::now();
                 let rs = self.pool.install(|| b.run_cpu());
-                let s = cost::rank_with_refs(
-                    &rs,
-                    &["rest".to_string()],
-                    plant.spec.soil_samples,
-                    req.weights,
-                    req.rank_by,
-                    refs,
-                );
-                s.into_iter().next()
+                d.rollout_s += t_rem.elapsed().as_secs_f64();
+                let names = ["rest".to_string()];
+                let s = cost::rank_with_refs(&rs, &names, n, req.weights, req.rank_by, refs);
+                s.into_iter().next().map(|s| (s, rs))
             }
             Err(_) => None,
         };
-        d.remainder = rem.as_ref().map(PathCost::from);
+        d.remainder = rem.as_ref().map(|(s, _)| PathCost::from(s));
         // The fresh candidates the rover can take from its heading.
         let ok_heading = |s: &Score| {
-            start_heading(out.batch.path_points(s.candidate)).is_some_and(|h| {
+            start_heading(&fresh_paths[s.candidate]).is_some_and(|h| {
                 crate::pose::wrap_angle(h - pose.yaw_rad).abs() <= self.settings.max_turn_rad
             })
         };
@@ -280,26 +344,15 @@ impl Replanner {
             );
         };
         d.best = Some(PathCost::from(*best));
-        let Some(rem) = rem else {
+        let Some((rem, rem_rs)) = rem else {
             return done(d, "the remainder could not be rolled out".into(), None);
         };
-        let by = req.rank_by;
-        let (cb, cr) = (best.cost(by), rem.cost(by));
-        let (eb, er) = (best.energy_j, rem.energy_j);
-        let safer = best.p_fail + 0.25 <= rem.p_fail;
-        let cheaper =
-            best.p_fail <= rem.p_fail && cb <= cr && eb <= er * (1.0 - self.settings.margin);
-        if !(safer || cheaper) {
-            let why = format!(
-                "the remainder holds: {er:.1} J, cost {cr:.3}, p_fail {:.2} against the best fresh \
-                 {eb:.1} J, {cb:.3}, {:.2} (a switch needs {:.0}% less energy at no more cost, or \
-                 a quarter less failure)",
-                rem.p_fail,
-                best.p_fail,
-                100.0 * self.settings.margin
-            );
-            return done(d, why, None);
-        }
+        let best_rs = &out.results[best.candidate * n..(best.candidate + 1) * n];
+        let margin = self.settings.margin;
+        let why = match verdict::judge(best, best_rs, &rem, &rem_rs, margin, req.rank_by) {
+            Ok(why) => why,
+            Err(why) => return done(d, why, None),
+        };
         if t_s - self.last_switch_s < self.settings.hold_s {
             let why = format!("{:.1} s since the last switch", t_s - self.last_switch_s);
             return done(d, why, None);
@@ -308,16 +361,7 @@ impl Replanner {
             ReplanMode::Ask => Action::Propose,
             _ => Action::Switch,
         };
-        let why = format!(
-            "{} costs {cb:.3} against the remainder's {cr:.3} (p_fail {:.2} / {:.2}), saving {:.1} J",
-            best.name,
-            best.p_fail,
-            rem.p_fail,
-            rem.energy_j - best.energy_j
-        );
-        let path = out
-            .batch
-            .path_points(best.candidate)
+        let path = crate::path::resample(&fresh_paths[best.candidate], plant.spacing_m())
             .iter()
             .map(|p| [p[0] as f64, p[1] as f64])
             .collect();
