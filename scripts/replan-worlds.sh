@@ -5,6 +5,7 @@
 # wheel energy, time and outcome of both, and the summary the README quotes. Real time: about
 # 15 minutes a seed with 2 drives per world.
 #   scripts/replan-worlds.sh [HFTA_BINARY] [OUT_DIR] [SEEDS] [DRIVES]
+# RESUME=1 keeps the worlds already driven in OUT_DIR (see scripts/truth-worlds.sh).
 set -u
 B=${1:-target/release/hfta}
 OUT=${2:-replan-runs}

@@ -4,15 +4,19 @@
 # then the README's table from their validate.json files.
 #   scripts/truth-worlds.sh [HFTA_BINARY] [OUT_DIR]
 # DRIVES (default 8) and EXTRA (more validate options, e.g. --learn) in the environment change
-# every run (scripts/learn-worlds.sh uses them).
+# every run (scripts/learn-worlds.sh uses them); RESUME=1 skips the worlds whose validate.json
+# is already in OUT_DIR (a run that was interrupted goes on where it stopped).
 set -u
 B=${1:-target/release/hfta}
 OUT=${2:-truth-runs}
 DRIVES=${DRIVES:-8}
 EXTRA=${EXTRA:-}
+RESUME=${RESUME:-0}
 mkdir -p "$OUT"
+done_already() { [[ $RESUME == 1 && -f "$OUT/$1/validate.json" ]]; }
 for f in terrains/truth/*.toml; do
   s=$(basename "$f" .toml)
+  done_already "$s" && continue
   case $(grep -m1 '^terrain' "$f") in
     *rough-field*) sg="--start 2,8 --goal 10,8" ;;
     *) sg="--start 0.5,1.5 --goal 5.5,1.5" ;;
@@ -24,6 +28,7 @@ done
 # The map itself as the world, for the same pairs (the baseline rows).
 for m in "mars-yard --start 0.5,1.5 --goal 5.5,1.5" "rough-field --start 2,8 --goal 10,8"; do
   name=map-${m%% *}
+  done_already "$name" && continue
   echo "=== $name $(date +%T) load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
   "$B" validate $m $EXTRA --drive "$DRIVES" --out-dir "$OUT/$name" > "$OUT/$name.out" 2> "$OUT/$name.err" \
     || echo "$name: validate failed (see $OUT/$name.err)" >&2

@@ -526,7 +526,11 @@ impl SoilFilter {
 
     /// A soil table of `samples` samples drawn from the posterior for the rollouts
     /// (`samples x map classes`, sample-major, as [`Plant::with_soils`] takes it): sample 0 is
-    /// every class's posterior mean, the others a particle of each class drawn by weight.
+    /// every class's posterior mean, the others a particle of each class drawn by weight. A
+    /// class no window has updated is sampled as a one-shot plan samples it: its map soil, then
+    /// the map soil scattered by the batch's soil-sample sigmas. (The prior's share on other
+    /// library soils is there for a window to find another soil; it is not a belief to plan
+    /// on, and its mean is looser than most map soils.)
     pub fn soil_table(&self, samples: usize, seed: u64) -> Vec<SoilParams> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let n_cls = self.classes.len();
@@ -544,10 +548,11 @@ impl SoilFilter {
         let mut rows = Vec::with_capacity(samples * n_cls);
         for k in 0..samples {
             for (c, f) in self.classes.iter().enumerate() {
-                rows.push(if k == 0 {
-                    self.mean_soil(c)
-                } else {
-                    f.particles[draws[c][k]].soil(&self.library)
+                rows.push(match (f.updates, k) {
+                    (0, 0) => self.map_soils[c].clone(),
+                    (0, _) => Hypothesis::draw(f.map_base, 1.0, &mut rng).soil(&self.library),
+                    (_, 0) => self.mean_soil(c),
+                    _ => f.particles[draws[c][k]].soil(&self.library),
                 });
             }
         }

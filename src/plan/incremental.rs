@@ -47,12 +47,12 @@ impl IncrementalPlanner {
         pp: &PlanParams,
     ) -> Result<Self, PlanError> {
         pp.check()?;
-        let goal_cell = super::cell_of(t, "goal", goal)?;
+        let goal_cell = super::cell_of(&maps.goodness, "goal", goal)?;
         let Prepared {
             inflated,
             clearance_m,
             grid,
-        } = super::prepare(t, &maps, pp);
+        } = super::prepare(&maps, pp);
         check_free(&grid, goal_cell, "goal", goal, pp)?;
         let base_w = grid.w.clone();
         let n_cls = t.soils.len().max(1);

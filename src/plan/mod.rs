@@ -204,10 +204,10 @@ pub struct Prepared {
 }
 
 /// The configuration space of `pp.clearance_m` on `maps`.
-pub fn prepare(t: &Terrain, maps: &Maps, pp: &PlanParams) -> Prepared {
+pub fn prepare(maps: &Maps, pp: &PlanParams) -> Prepared {
     let blocked = blocked(maps);
     let clearance_m = corridor::clearance_with_edge_m(&blocked);
-    let reach = pp.clearance_m + t.height.cell_m * std::f32::consts::FRAC_1_SQRT_2;
+    let reach = pp.clearance_m + maps.goodness.cell_m * std::f32::consts::FRAC_1_SQRT_2;
     let mut inflated = Grid::like(&blocked, false);
     for (o, c) in inflated.data.iter_mut().zip(&clearance_m.data) {
         *o = *c < reach;
@@ -222,9 +222,8 @@ pub fn prepare(t: &Terrain, maps: &Maps, pp: &PlanParams) -> Prepared {
     }
 }
 
-/// The flat cell of world point `p` on `t`'s grid (`what`: `start` or `goal`, for the error).
-pub fn cell_of(t: &Terrain, what: &'static str, p: [f32; 2]) -> Result<usize, PlanError> {
-    let h = &t.height;
+/// The flat cell of world point `p` on grid `h` (`what`: `start` or `goal`, for the error).
+pub fn cell_of<T>(h: &Grid<T>, what: &'static str, p: [f32; 2]) -> Result<usize, PlanError> {
     let (i, j) = h.cell_of(p).ok_or(PlanError::OffMap {
         what,
         point: p,
@@ -260,8 +259,8 @@ pub fn plan(
     pp: &PlanParams,
 ) -> Result<Planned, PlanError> {
     pp.check()?;
-    let s = cell_of(t, "start", start)?;
-    let g = cell_of(t, "goal", goal)?;
+    let s = cell_of(&t.height, "start", start)?;
+    let g = cell_of(&t.height, "goal", goal)?;
     if s == g {
         return Err(PlanError::SameCell { start, goal });
     }
@@ -269,7 +268,7 @@ pub fn plan(
         inflated,
         clearance_m,
         grid,
-    } = prepare(t, maps, pp);
+    } = prepare(maps, pp);
     check_free(&grid, s, "start", start, pp)?;
     check_free(&grid, g, "goal", goal, pp)?;
     let mut ds = DStarLite::new(grid, s, g);

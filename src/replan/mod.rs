@@ -211,7 +211,7 @@ impl Replanner {
             .build()
             .map_err(|e| crate::rollout::RolloutError::Setting {
                 field: "replan",
-                expected: format!("a thread for the re-ranker: {e}"),
+                expected: format!("{} thread(s) for the re-ranker: {e}", settings.threads),
             })?;
         let plant = Arc::new(Plant::new(&map, &rover, &spec)?);
         let req = PlanRequest::new(goal, goal)
