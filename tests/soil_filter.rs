@@ -225,3 +225,42 @@ fn windows_without_travel_or_with_a_stall_are_skipped_and_say_why() {
     let e = f.estimate();
     assert_eq!((e.windows_used, e.windows_skipped), (0, 3));
 }
+
+#[test]
+fn a_class_no_window_updated_is_sampled_around_its_map_soil() {
+    let map = mars_yard();
+    let obs = drive(&map, 8.0, 0.003, 3);
+    let mut f =
+        SoilFilter::new(&map, &Rover::p3at(), &library(), FilterSettings::default()).unwrap();
+    feed(&mut f, &obs, 8.0);
+    let est = f.estimate();
+    assert!(est.classes[0].updates > 0, "the drive is on beach sand");
+    let n = map.soils.len();
+    let table = f.soil_table(16, 5);
+    for (c, cls) in est.classes.iter().enumerate().skip(1) {
+        assert_eq!(cls.updates, 0, "{} is never driven", cls.class);
+        let m = &map.soils[c];
+        assert_eq!(table[c], *m, "sample 0 of {} is its map soil", cls.class);
+        for row in table.chunks(n).skip(1) {
+            // The batch's soil-sample spread (log-normal sigma 0.3 on the moduli, 8% on
+            // tan phi): within four sigmas, where the prior's other library soils are not.
+            let s = &row[c];
+            let r = (s.k_phi / m.k_phi).ln().abs();
+            assert!(
+                r < 1.2,
+                "{}: k_phi {} against {}",
+                cls.class,
+                s.k_phi,
+                m.k_phi
+            );
+            let t = (s.phi_rad.tan() / m.phi_rad.tan() - 1.0).abs();
+            assert!(
+                t <= 0.32,
+                "{}: phi {} against {}",
+                cls.class,
+                s.phi_rad,
+                m.phi_rad
+            );
+        }
+    }
+}

@@ -368,3 +368,28 @@ impl Replanner {
         done(d, why, Some(path))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pose::Pose2;
+
+    #[test]
+    fn a_led_in_path_starts_behind_the_rover_facing_its_heading() {
+        let pose = Pose2 {
+            x_m: 2.0,
+            y_m: 1.0,
+            yaw_rad: std::f64::consts::FRAC_PI_2,
+        };
+        // The path turns right away east; the rollout must start facing north.
+        let led = led_in(pose, &[[2.0, 1.0], [3.0, 1.0]]);
+        assert_eq!(led.len(), 3);
+        let [x, y, yaw] = crate::path::start_pose(&led);
+        assert!((x - 2.0).abs() < 1e-6 && (y - (1.0 - LEAD_IN_M as f32)).abs() < 1e-6);
+        assert!((yaw - std::f32::consts::FRAC_PI_2).abs() < 1e-5, "{yaw}");
+        assert!(
+            (start_heading(&led[1..]).unwrap()).abs() < 1e-9,
+            "the path itself heads east"
+        );
+    }
+}
