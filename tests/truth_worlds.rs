@@ -1,7 +1,8 @@
 //! Truth worlds (`hfta::yard::sim::truth`): the loader's errors, what each kind of difference
 //! changes and nothing else, the scatter's spread against `--soil-samples`' sigmas, seeds, the
-//! height error's bound, the shipped scenarios, and one closed-loop validation in a world that
-//! is firmer than the map.
+//! height error's bound, the shipped scenarios, one closed-loop validation in a world that is
+//! firmer than the map, and an in-process drive of every shipped scenario learning the ground
+//! and re-ranking.
 
 mod common;
 
@@ -420,4 +421,75 @@ fn the_commands_take_the_map_from_the_truth_file_and_refuse_what_contradicts_it(
     assert!(!ok && e.contains("--soil") && e.contains("--truth"), "{e}");
     let (ok, e) = run(&["sim-robot", "--truth", "no-such-world.toml"]);
     assert!(!ok && e.contains("no-such-world.toml"), "{e}");
+}
+
+/// The start and goal the README's tables drive each shipped scenario between.
+fn pair(t: &Terrain) -> ([f32; 2], [f32; 2]) {
+    match t.name.as_str() {
+        "rough-field" => ([2.0, 8.0], [10.0, 8.0]),
+        _ => ([0.5, 1.5], [5.5, 1.5]),
+    }
+}
+
+/// Every shipped scenario driven in process, as `hfta validate --truth W --learn --replan auto
+/// --drive 2 --candidates 8` does: every drive reaches (a drive that struck an obstacle or got
+/// stuck would not), each learns (filter reports, the rest predicted after 2 m of the chosen path) and keeps a
+/// decision log with a reason for every re-ranking; on the firm world the estimate settles on
+/// firm ground. The scenarios run side by side (real time, about a minute in all).
+#[test]
+fn every_shipped_scenario_is_driven_learning_the_ground_and_re_ranking() {
+    let runs: Vec<_> = shipped()
+        .into_iter()
+        .map(|f| {
+            std::thread::spawn(move || {
+                let truth = TruthWorld::load(&f).unwrap();
+                let map = truth.open_map().unwrap();
+                let world = truth.world(&map).unwrap();
+                let dir = tempfile::tempdir().unwrap();
+                let (start, goal) = pair(&map);
+                let req = ValidateRequest {
+                    learn: true,
+                    replan: hfta::replan::ReplanMode::Auto,
+                    terrain: &map,
+                    world: Some(DrivenWorld {
+                        terrain: &world,
+                        file: &f,
+                        says: &truth.says,
+                    }),
+                    plan: PlanRequest::new(start, goal)
+                        .candidates(8)
+                        .rover(Rover::p3at()),
+                    drive: 2,
+                    sim: Default::default(),
+                    log_dir: dir.path(),
+                };
+                let report = validate::validate(&req, &mut Backend::Cpu, &mut |_| {}).unwrap();
+                (f, report)
+            })
+        })
+        .collect();
+    for run in runs {
+        let (f, report) = run.join().unwrap();
+        let name = f.file_stem().unwrap().to_string_lossy().to_string();
+        print!("{name}\n{}", validate::table(&report.rows));
+        assert_eq!(report.rows.len(), 2, "{name}");
+        for r in &report.rows {
+            let m = r
+                .executed
+                .as_ref()
+                .unwrap_or_else(|| panic!("{name} {}: {:?}", r.name, r.error));
+            assert!(m.reached, "{name} {}: {:?}", r.name, m.why);
+            let l = m.learning.as_ref().expect("a learning drive reports");
+            assert!(l.reports > 0, "{name} {}", r.name);
+            assert!(!l.decisions.is_empty(), "{name} {}", r.name);
+            assert!(l.decisions.iter().all(|d| !d.why.is_empty()), "{name}");
+            if r.rank == 1 {
+                assert!(l.rest.is_some(), "{name}: the rest after 2 m");
+            }
+            if name == "firm-yard" {
+                let c = &l.estimate.classes[0];
+                assert_eq!(c.likely, "wood-board", "{name} {}: {c:?}", r.name);
+            }
+        }
+    }
 }
