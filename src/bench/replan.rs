@@ -99,7 +99,8 @@ impl std::fmt::Display for ReplanTimes {
 
 /// Plan hfta-512 on `t` (hemisphere), then time `repeat` re-rankings from 2 m along its chosen
 /// path with `candidates` fresh candidates under `samples` soil samples of the soil filter's
-/// prior (the widest posterior, a drive's first re-ranking's) on `threads` threads
+/// table before any window (a drive's first re-ranking's: the map's soils and the batch's
+/// scatter, [`SoilFilter::soil_table`]) on `threads` threads
 /// (and as many one-shot plans of that size from there on as many), and a 9 Hz loop of
 /// `loop_s` seconds beside back-to-back re-rankings.
 pub fn study(
@@ -131,8 +132,7 @@ pub fn study(
     let lib = SoilLibrary::builtin().classes().to_vec();
     let filter = SoilFilter::new(t, &rover, &lib, FilterSettings::default())?;
     let table = filter.soil_table(samples, 1);
-    // D* weighs every class by the prior's mean (the table's first row), as after an estimate
-    // that moved every class.
+    // D* weighs every class by the table's first row: before any window, the map's soils.
     let n_cls = t.soils.len();
     let ground = &table[..n_cls];
     let settings = ReplanSettings {
