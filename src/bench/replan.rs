@@ -132,9 +132,6 @@ pub fn study(
     let lib = SoilLibrary::builtin().classes().to_vec();
     let filter = SoilFilter::new(t, &rover, &lib, FilterSettings::default())?;
     let table = filter.soil_table(samples, 1);
-    // D* weighs every class by the table's first row: before any window, the map's soils.
-    let n_cls = t.soils.len();
-    let ground = &table[..n_cls];
     let settings = ReplanSettings {
         mode: ReplanMode::Auto,
         candidates,
@@ -154,7 +151,7 @@ pub fn study(
     let mut decision_s = Vec::new();
     let mut rollout_s = Vec::new();
     let mut scratch_s = Vec::new();
-    let one = rayon::ThreadPoolBuilder::new()
+    let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.max(1))
         .build()
         .map_err(|e| crate::rollout::RolloutError::Setting {
@@ -169,12 +166,12 @@ pub fn study(
     let scratch_plant =
         Arc::new(crate::rollout::Plant::new(t, &rover, &scratch.batch)?.with_soils(&table));
     for _ in 0..repeat.max(1) {
-        let (dec, _) = r.decide(0.0, pose, &remainder, &table, ground, "bench");
+        let (dec, _) = r.decide(0.0, pose, &remainder, &table, "bench");
         decision_s.push(dec.took_s);
         rollout_s.push(dec.rollout_s);
         let t0 = Instant::now();
         let plant = Some(scratch_plant.clone());
-        one.install(|| {
+        pool.install(|| {
             pipeline::plan_on(t, plant, &scratch, &mut Backend::Cpu, &mut |_, _, _| {})
         })?;
         scratch_s.push(t0.elapsed().as_secs_f64());
@@ -187,7 +184,7 @@ pub fn study(
         let mut t_s = 0.0;
         while !stop2.load(Ordering::Relaxed) {
             t_s += 10.0;
-            r2.decide(t_s, pose, &rem2, &table2, &table2[..n_cls], "bench");
+            r2.decide(t_s, pose, &rem2, &table2, "bench");
         }
     });
     let period = 1.0 / 9.0;

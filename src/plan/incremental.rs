@@ -55,7 +55,6 @@ impl IncrementalPlanner {
         } = super::prepare(&maps, pp);
         check_free(&grid, goal_cell, "goal", goal, pp)?;
         let base_w = grid.w.clone();
-        let n_cls = t.soils.len().max(1);
         Ok(Self {
             maps,
             pp: *pp,
@@ -63,7 +62,7 @@ impl IncrementalPlanner {
             clearance_m,
             base_w,
             class: t.soil.data.clone(),
-            factors: vec![1.0; n_cls],
+            factors: vec![1.0; t.soils.len()],
             // The start is set at each plan.
             dstar: DStarLite::new(grid, goal_cell, goal_cell),
             goal,
@@ -137,16 +136,7 @@ impl IncrementalPlanner {
     ) -> Result<Planned, PlanError> {
         let pp = PlanParams { perturb, ..self.pp };
         pp.check()?;
-        let s = self
-            .maps
-            .goodness
-            .cell_of(start)
-            .map(|(i, j)| self.maps.goodness.idx(i, j));
-        let s = s.ok_or(PlanError::OffMap {
-            what: "start",
-            point: start,
-            extent: self.maps.goodness.extent_w(),
-        })?;
+        let s = super::cell_of(&self.maps.goodness, "start", start)?;
         let goal = self.goal;
         if s == self.goal_cell {
             return Err(PlanError::SameCell { start, goal });
@@ -233,19 +223,14 @@ mod tests {
         // The rover advances while the class it starts on turns out four times costlier, then
         // half as costly.
         let starts = [[2.0, 8.0], [2.6, 7.7], [3.2, 7.4], [3.8, 7.1]];
-        let under = {
-            let (i, j) = t.height.cell_of(starts[0]).unwrap();
-            t.soil.data[t.height.idx(i, j)] as usize
-        };
+        let under =
+            t.soil.data[crate::plan::cell_of(&t.height, "start", starts[0]).unwrap()] as usize;
         for (k, (&st, fk)) in starts.iter().zip([1.0, 4.0, 4.0, 0.5]).enumerate() {
             let mut f = vec![1.0; p.factors().len()];
             f[under] = fk;
             p.reweigh(&f);
             let planned = p.plan_from(st, few).unwrap();
-            let s = {
-                let (i, j) = t.height.cell_of(st).unwrap();
-                t.height.idx(i, j)
-            };
+            let s = crate::plan::cell_of(&t.height, "start", st).unwrap();
             let fresh = dijkstra(p.grid(), s, g).unwrap();
             assert_eq!(planned.dstar_cost, fresh, "re-ranking {k}");
             let spent = p.expanded() - last_expanded;

@@ -157,7 +157,8 @@ pub struct Decision {
 
 /// The re-ranker of a drive.
 pub struct Replanner {
-    map: Arc<Terrain>,
+    /// The map's soils, the D* factors' reference.
+    map_soils: Vec<SoilParams>,
     /// The map's plant, built once; its soil table replaced at each re-ranking.
     plant: Arc<Plant>,
     /// The D* Lite search toward the goal, kept and repaired.
@@ -221,7 +222,7 @@ impl Replanner {
         let maps = crate::terrain::maps::compute(&map, &req.goodness, map.triage)?;
         let planner = IncrementalPlanner::new(&map, maps, goal, &req.plan_params())?;
         Ok(Self {
-            map,
+            map_soils: map.soils.clone(),
             plant,
             planner,
             req,
@@ -245,8 +246,9 @@ impl Replanner {
 
     /// Re-rank at `t_s` with the rover at `pose` (x, y, heading), the path ahead `remainder`
     /// (starting at the rover), rolling out under the posterior soil `table` (`samples x map
-    /// classes`) and weighing D*'s cells by `ground` (one soil per map class: the posterior
-    /// mean of a class the filter has learnt, the map's soil of one it has not).
+    /// classes`, as [`crate::learn::SoilFilter::soil_table`] gives it) and weighing D*'s cells
+    /// by its first row (the posterior mean of a class the filter has learnt, the map's soil of
+    /// one it has not).
     /// Returns the decision and, for a switch or a proposal, the new path (resampled, yard
     /// frame).
     pub fn decide(
@@ -255,7 +257,6 @@ impl Replanner {
         pose: crate::pose::Pose2,
         remainder: &[[f32; 2]],
         table: &[SoilParams],
-        ground: &[SoilParams],
         trigger: &str,
     ) -> (Decision, Option<Vec<[f64; 2]>>) {
         let t0 = Instant::now();
@@ -293,7 +294,8 @@ impl Replanner {
             ..self.req.clone()
         }
         .seed(self.seed);
-        let factors = soil_cost::factors(&self.map.soils, ground, &req.rover);
+        let ground = &table[..self.map_soils.len()];
+        let factors = soil_cost::factors(&self.map_soils, ground, &req.rover);
         let reweighed = self.planner.reweigh(&factors);
         let (planner, backend) = (&mut self.planner, &mut self.backend);
         let out = self.pool.install(|| {

@@ -4,6 +4,7 @@
 
 use crate::rollout::Rover;
 use crate::rollout::kernel::wheel::{SoilGpu, contact};
+use crate::rollout::plant::GRAVITY_MPS2;
 use crate::terrain::SoilParams;
 
 /// Resistance every ground costs beyond compaction (rolling on firm ground, skid-steer scrub),
@@ -25,7 +26,7 @@ pub const FACTOR_MIN: f32 = 0.5;
 /// capacity `S` at most `R_c`).
 pub fn resistance(soil: &SoilParams, rover: &Rover) -> Option<f32> {
     let wheels = rover.wheels_b.len().max(1) as f32;
-    let load_n = rover.mass_kg * 9.81 / wheels;
+    let load_n = rover.mass_kg * GRAVITY_MPS2 / wheels;
     let c = contact(
         &SoilGpu::from(soil),
         load_n,
@@ -71,9 +72,7 @@ mod tests {
 
     fn soil(name: &str) -> SoilParams {
         SoilLibrary::builtin()
-            .classes()
-            .iter()
-            .find(|s| s.name == name)
+            .get(name)
             .unwrap_or_else(|| panic!("{name} is built in"))
             .clone()
     }

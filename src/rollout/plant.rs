@@ -17,6 +17,9 @@ use super::rover::{Rover, Steering};
 use super::soil_sample;
 use super::spec::{BatchSpec, RolloutError};
 
+/// Standard gravity of the plant's physics and of the terramechanics around it, m/s^2.
+pub const GRAVITY_MPS2: f32 = 9.81;
+
 /// Plants built by this process (see [`Plant::built`]).
 static BUILT: AtomicU64 = AtomicU64::new(0);
 
@@ -198,7 +201,7 @@ fn sim_params(t: &Terrain, rover: &Rover, spec: &BatchSpec, f: &FollowerSetup) -
         cell_m: t.height.cell_m,
         dt: spec.dt,
         mass_kg: rover.mass_kg,
-        gravity: 9.81,
+        gravity: GRAVITY_MPS2,
         cg_height_m: rover.cg_height_m,
         yaw_inertia: rover.yaw_inertia_kgm2,
         wheel_radius_m: rover.wheel_radius_m,

@@ -361,21 +361,8 @@ impl Worker {
         }
         let samples = self.setup.replan.samples;
         let table = self.filter.soil_table(samples, 2 + s.t_s as u64);
-        // D* weighs a class by what was learnt of it, by the map where nothing was.
-        let ground: Vec<SoilParams> = est
-            .classes
-            .iter()
-            .zip(&self.setup.map.soils)
-            .map(|(c, m)| {
-                if c.updates > 0 {
-                    c.mean.clone()
-                } else {
-                    m.clone()
-                }
-            })
-            .collect();
         let r = self.replanner.as_mut().expect("checked above");
-        let out = r.decide(s.t_s, s.pose, &rest, &table, &ground, trigger);
+        let out = r.decide(s.t_s, s.pose, &rest, &table, trigger);
         self.next_replan_s = s.t_s + self.setup.replan.every_s;
         self.replanned_on = now;
         (Some(out.0), out.1)
