@@ -40,6 +40,36 @@ impl Pose2 {
         }
     }
 
+    /// Standing `along_m` along the polyline `points` (at least two points): at its first
+    /// vertex that far along or farther (at most the last but one), facing the next; with that
+    /// vertex's index, where the path ahead starts.
+    ///
+    /// ```
+    /// use hfta::pose::Pose2;
+    ///
+    /// let (p, k) = Pose2::along(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [1.0, 2.0]], 1.0);
+    /// assert_eq!((p.x_m, p.y_m, k), (1.0, 0.0, 1));
+    /// assert!((p.yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    /// // Past the end it stands on the last segment.
+    /// assert_eq!(Pose2::along(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]], 9.0).1, 1);
+    /// ```
+    pub fn along(points: &[[f32; 2]], along_m: f64) -> (Self, usize) {
+        let mut k = 0;
+        let mut d = 0.0;
+        while k + 2 < points.len() && d < along_m {
+            let (a, b) = (points[k], points[k + 1]);
+            d += ((b[0] - a[0]) as f64).hypot((b[1] - a[1]) as f64);
+            k += 1;
+        }
+        let (a, b) = (points[k], points[k + 1]);
+        let pose = Self {
+            x_m: a[0] as f64,
+            y_m: a[1] as f64,
+            yaw_rad: ((b[1] - a[1]) as f64).atan2((b[0] - a[0]) as f64),
+        };
+        (pose, k)
+    }
+
     /// Where the point `local_m` (in this pose's frame) is in the world frame, m.
     pub fn apply(self, local_m: [f64; 2]) -> [f64; 2] {
         let p = self.compose(Pose2 {

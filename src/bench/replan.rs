@@ -14,7 +14,7 @@ use crate::pose::Pose2;
 use crate::replan::{ReplanMode, ReplanSettings, Replanner};
 use crate::rollout::Rover;
 use crate::rollout::backend::Backend;
-use crate::terrain::{SoilLibrary, Terrain};
+use crate::terrain::{SoilLibrary, SoilParams, Terrain};
 
 /// What the re-ranking bench measured.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -37,6 +37,8 @@ pub struct ReplanTimes {
     pub period_target_s: f64,
     /// The loop's periods while re-ranking ran, s.
     pub periods_s: Vec<f64>,
+    /// The screen against every candidate at the plan's step.
+    pub screen: Vec<ScreenPair>,
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -93,6 +95,38 @@ impl std::fmt::Display for ReplanTimes {
             ms(p95),
             ms(max),
             ms(self.period_target_s)
+        )?;
+        let n = self.screen.len();
+        let same = self.screen.iter().filter(|p| p.same_action).count();
+        let rel = |i: usize| -> Vec<f64> {
+            let mut v: Vec<f64> = self
+                .screen
+                .iter()
+                .map(|p| 100.0 * (p.screened[i] / p.every[i] - 1.0) as f64)
+                .collect();
+            v.sort_by(f64::total_cmp);
+            v
+        };
+        let (e, c) = (rel(0), rel(2));
+        let same_best = self
+            .screen
+            .iter()
+            .filter(|p| p.screened[..2] == p.every[..2])
+            .count();
+        let last = |v: &[f64]| v.last().copied().unwrap_or(f64::NAN);
+        write!(
+            f,
+            "\n  screened vs every candidate at the plan's step ({n} decisions: 2, 6, 10 m along, \
+             the map's and a dry-sand table): same action {same}/{n}, same best path {same_best}/{n}; the best's energy {:+.1}% \
+             median, {:+.1}% max; its cost {:+.1}% median, {:+.1}% max; unscreened decision \
+             median {:.0} ms",
+            median(&e),
+            last(&e),
+            median(&c),
+            last(&c),
+            ms(median(
+                &self.screen.iter().map(|p| p.took_s[1]).collect::<Vec<_>>()
+            )),
         )
     }
 }
@@ -116,18 +150,7 @@ pub fn study(
     let chosen = out.chosen()?;
     let pts = out.batch.path_points(chosen.candidate).to_vec();
     // The rover 2 m along the chosen path, heading along it.
-    let mut k = 1;
-    let mut d = 0.0;
-    while k + 1 < pts.len() && d < 2.0 {
-        d += (pts[k][0] - pts[k - 1][0]).hypot(pts[k][1] - pts[k - 1][1]);
-        k += 1;
-    }
-    let pose = Pose2 {
-        x_m: pts[k][0] as f64,
-        y_m: pts[k][1] as f64,
-        yaw_rad: ((pts[k + 1][1] - pts[k][1]) as f64).atan2((pts[k + 1][0] - pts[k][0]) as f64),
-    };
-    let remainder = pts[k..].to_vec();
+    let (pose, remainder) = stand_at(&pts, 2.0);
     let rover: Rover = req.rover.clone();
     let lib = SoilLibrary::builtin().classes().to_vec();
     let filter = SoilFilter::new(t, &rover, &lib, FilterSettings::default())?;
@@ -199,6 +222,7 @@ pub fn study(
     }
     stop.store(true, Ordering::Relaxed);
     let _ = busy.join();
+    let screen = screen_check(t, &req, &pts, candidates, samples, threads)?;
     Ok(ReplanTimes {
         candidates,
         samples,
@@ -208,5 +232,105 @@ pub fn study(
         scratch_s,
         period_target_s: period,
         periods_s,
+        screen,
     })
+}
+
+/// One decision made twice, screened and with every candidate rolled out at the plan's step.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ScreenPair {
+    /// Metres along the chosen path the rover stands.
+    pub along_m: f64,
+    /// The soil table: `map` or `dry-sand` (every class found to be dry sand).
+    pub table: String,
+    /// The screened decision's best: energy J, time s and HFTA cost.
+    pub screened: [f32; 3],
+    /// The unscreened decision's best: energy J, time s and HFTA cost.
+    pub every: [f32; 3],
+    /// Whether both decided the same (keep or switch).
+    pub same_action: bool,
+    /// Wall time of the screened and the unscreened decision, s.
+    pub took_s: [f64; 2],
+}
+
+/// The pose `along_m` along `pts`, heading along it, and the path ahead of it.
+fn stand_at(pts: &[[f32; 2]], along_m: f64) -> (Pose2, Vec<[f32; 2]>) {
+    let (pose, k) = Pose2::along(pts, along_m);
+    (pose, pts[k..].to_vec())
+}
+
+/// The screen held against every candidate at the plan's step: decisions from 2, 6 and 10 m
+/// along the chosen path `pts`, under the map's table and one where every class was found to
+/// be dry sand (the D* weights move too), each made by a screened re-ranker and by one that
+/// screens nothing, on the same fresh candidates (same seeds).
+fn screen_check(
+    t: &Terrain,
+    req: &crate::pipeline::PlanRequest,
+    pts: &[[f32; 2]],
+    candidates: usize,
+    samples: usize,
+    threads: usize,
+) -> Result<Vec<ScreenPair>, PipelineError> {
+    let lib = SoilLibrary::builtin();
+    let rover = &req.rover;
+    let map_table =
+        SoilFilter::new(t, rover, lib.classes(), FilterSettings::default())?.soil_table(samples, 1);
+    let mut sand = t.clone();
+    let dry = lib
+        .get("dry-sand")
+        .expect("dry-sand is in the built-in library");
+    for s in sand.soils.iter_mut() {
+        *s = SoilParams {
+            name: s.name.clone(),
+            ..dry.clone()
+        };
+    }
+    let sand_table = SoilFilter::new(&sand, rover, lib.classes(), FilterSettings::default())?
+        .soil_table(samples, 2);
+    let settings = ReplanSettings {
+        mode: ReplanMode::Auto,
+        candidates,
+        samples,
+        threads,
+        ..Default::default()
+    };
+    let every = ReplanSettings {
+        screen: crate::rollout::screen::Screen {
+            keep: usize::MAX / 4,
+            ..settings.screen
+        },
+        ..settings.clone()
+    };
+    let map = Arc::new(t.clone());
+    let goal = super::HFTA512_GOAL;
+    let mut out = Vec::new();
+    for (name, table) in [("map", &map_table), ("dry-sand", &sand_table)] {
+        let mut a = Replanner::new(
+            map.clone(),
+            rover.clone(),
+            req.batch,
+            goal,
+            settings.clone(),
+        )?;
+        let mut b = Replanner::new(map.clone(), rover.clone(), req.batch, goal, every.clone())?;
+        for along_m in [2.0, 6.0, 10.0] {
+            let (pose, rest) = stand_at(pts, along_m);
+            let (x, _) = a.decide(0.0, pose, &rest, table, "bench");
+            let (y, _) = b.decide(0.0, pose, &rest, table, "bench");
+            let best = |d: &crate::replan::Decision| {
+                d.best
+                    .as_ref()
+                    .map_or([f32::NAN; 3], |b| [b.energy_j, b.time_s, b.cost])
+            };
+            out.push(ScreenPair {
+                along_m,
+                table: name.into(),
+                screened: best(&x),
+                every: best(&y),
+                same_action: x.action == y.action,
+                took_s: [x.took_s, y.took_s],
+            });
+        }
+    }
+    Ok(out)
 }

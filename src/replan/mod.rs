@@ -27,6 +27,7 @@ use crate::pipeline::{self, PlanRequest};
 use crate::plan::incremental::IncrementalPlanner;
 use crate::rollout::backend::Backend;
 use crate::rollout::cost::{self, Score};
+use crate::rollout::screen::{self, Screen};
 use crate::rollout::{BatchSpec, Plant, Rover};
 use crate::terrain::{SoilParams, Terrain};
 
@@ -67,6 +68,11 @@ pub struct ReplanSettings {
     /// Threads of the re-ranker's pool (1 in a drive: the control loop, the learner and a
     /// simulated robot share the 2-core box with it).
     pub threads: usize,
+    /// Screening of a broad set ([`screen`]): when more than twice `screen.keep` fresh
+    /// candidates start along the rover's heading, all are rolled out coarsely under the
+    /// table's first row and only the best `keep` at the plan's step under every sample. A
+    /// drive's 48 are never screened; hfta-512's scale is.
+    pub screen: Screen,
 }
 
 impl Default for ReplanSettings {
@@ -81,6 +87,7 @@ impl Default for ReplanSettings {
             near_goal_m: 1.0,
             max_turn_rad: 1.0,
             threads: 1,
+            screen: Screen::default(),
         }
     }
 }
@@ -150,9 +157,14 @@ pub struct Decision {
     pub why: String,
     /// Wall time of the re-ranking, s.
     pub took_s: f64,
-    /// Of it, the rollouts' (fresh candidates and the remainder), s.
+    /// Of it, the rollouts' (fresh candidates and the remainder, the coarse screen's
+    /// included), s.
     #[serde(default)]
     pub rollout_s: f64,
+    /// Fresh candidates screened coarsely before [`Self::candidates`] of them were rolled out
+    /// at the plan's step (0: none screened, every one rolled out at it).
+    #[serde(default)]
+    pub screened: usize,
 }
 
 /// The re-ranker of a drive.
@@ -161,6 +173,8 @@ pub struct Replanner {
     map_soils: Vec<SoilParams>,
     /// The map's plant, built once; its soil table replaced at each re-ranking.
     plant: Arc<Plant>,
+    /// The screen's coarse plant (its step, one soil row), built once beside it.
+    coarse: Arc<Plant>,
     /// The D* Lite search toward the goal, kept and repaired.
     planner: IncrementalPlanner,
     /// The plan request of every re-ranking, its start replaced by the rover's position.
@@ -197,6 +211,12 @@ fn start_heading(pts: &[[f32; 2]]) -> Option<f64> {
     Some(((b[1] - a[1]) as f64).atan2((b[0] - a[0]) as f64))
 }
 
+/// Whether `pts` starts within `max_turn_rad` of `pose`'s heading.
+fn along_heading(pts: &[[f32; 2]], pose: crate::pose::Pose2, max_turn_rad: f64) -> bool {
+    start_heading(pts)
+        .is_some_and(|h| crate::pose::wrap_angle(h - pose.yaw_rad).abs() <= max_turn_rad)
+}
+
 impl Replanner {
     /// A re-ranker toward `goal` on `map` for `rover` under the rollouts' `spec`.
     pub fn new(
@@ -215,6 +235,7 @@ impl Replanner {
                 expected: format!("{} thread(s) for the re-ranker: {e}", settings.threads),
             })?;
         let plant = Arc::new(Plant::new(&map, &rover, &spec)?);
+        let coarse = Arc::new(screen::coarse_plant(&map, &rover, &spec, &settings.screen)?);
         let req = PlanRequest::new(goal, goal)
             .candidates(settings.candidates)
             .rover(rover)
@@ -224,6 +245,7 @@ impl Replanner {
         Ok(Self {
             map_soils: map.soils.clone(),
             plant,
+            coarse,
             planner,
             req,
             settings,
@@ -272,6 +294,7 @@ impl Replanner {
             why: String::new(),
             took_s: 0.0,
             rollout_s: 0.0,
+            screened: 0,
         };
         let done = |mut d: Decision, why: String, path| {
             d.why = why;
@@ -297,27 +320,56 @@ impl Replanner {
         let ground = &table[..self.map_soils.len()];
         let factors = soil_cost::factors(&self.map_soils, ground, &req.rover);
         let reweighed = self.planner.reweigh(&factors);
-        let (planner, backend) = (&mut self.planner, &mut self.backend);
+        Arc::make_mut(&mut self.coarse).set_soils(ground);
+        let (planner, backend, coarse) = (&mut self.planner, &mut self.backend, &self.coarse);
+        let (keep, max_turn) = (self.settings.screen.keep, self.settings.max_turn_rad);
         let out = self.pool.install(|| {
             let mut planned = planner.plan_from(start, req.plan.perturb)?;
-            let fresh = std::mem::take(&mut planned.candidates);
+            let mut fresh = std::mem::take(&mut planned.candidates);
+            // A broad set: the candidates the rover can take from its heading, screened.
+            let along: Vec<usize> = (0..fresh.len())
+                .filter(|&k| along_heading(&fresh[k], pose, max_turn))
+                .collect();
+            let mut screened = None;
+            if along.len() > 2 * keep {
+                let led: Vec<Vec<[f32; 2]>> =
+                    along.iter().map(|&k| led_in(pose, &fresh[k])).collect();
+                let s = screen::screen(coarse, &led, keep, req.weights, req.rank_by)?;
+                fresh = s.kept.iter().map(|&i| fresh[along[i]].clone()).collect();
+                screened = Some((along.len(), s));
+            }
             planned.candidates = fresh.iter().map(|c| led_in(pose, c)).collect();
-            let rolled = pipeline::roll_out(&plant, &planned, &req, backend, &mut |_, _, _| {})?;
-            Ok::<_, pipeline::PipelineError>((fresh, rolled))
+            let mut rolled =
+                pipeline::roll_out(&plant, &planned, &req, backend, &mut |_, _, _| {})?;
+            let mut refs = cost::references(&rolled.results);
+            if let Some((_, s)) = &screened {
+                // Costed against the broad set's references, as they would be unscreened.
+                let names: Vec<String> = (0..fresh.len())
+                    .map(|k| pipeline::candidate_name(0, k))
+                    .collect();
+                let n = plant.spec.soil_samples;
+                refs = s.fine_refs(&rolled.results, n);
+                let (w, by) = (req.weights, req.rank_by);
+                rolled.scores = cost::rank_with_refs(&rolled.results, &names, n, w, by, refs);
+            }
+            Ok::<_, pipeline::PipelineError>((fresh, rolled, screened, refs))
         });
         d.reweighed_cells = reweighed;
         d.class_factors = self.planner.factors().to_vec();
-        let (fresh_paths, out) = match out {
+        let (fresh_paths, out, screened, refs) = match out {
             Ok(o) => o,
             Err(e) => return done(d, format!("no fresh plan: {e}"), None),
         };
-        let refs = cost::references(&out.results);
+        d.rollout_s = out.rollout_s;
+        if let Some((n, s)) = &screened {
+            d.screened = *n;
+            d.rollout_s += s.rollout_s;
+        }
         let rest = [NamedPath {
             name: "rest".into(),
             points: led_in(pose, remainder),
         }];
         let n = plant.spec.soil_samples;
-        d.rollout_s = out.rollout_s;
         let rem = match crate::rollout::Batch::on(&plant, &rest) {
             Ok(b) => {
                 let t_rem = Instant::now();
@@ -331,11 +383,7 @@ impl Replanner {
         };
         d.remainder = rem.as_ref().map(|(s, _)| PathCost::from(s));
         // The fresh candidates the rover can take from its heading.
-        let ok_heading = |s: &Score| {
-            start_heading(&fresh_paths[s.candidate]).is_some_and(|h| {
-                crate::pose::wrap_angle(h - pose.yaw_rad).abs() <= self.settings.max_turn_rad
-            })
-        };
+        let ok_heading = |s: &Score| along_heading(&fresh_paths[s.candidate], pose, max_turn);
         let fresh: Vec<&Score> = out.scores.iter().filter(|s| ok_heading(s)).collect();
         d.candidates = fresh.len();
         let Some(best) = fresh.first() else {
