@@ -144,11 +144,14 @@ fn resolve(spec_dir: &Path, s: &str) -> String {
     }
 }
 
-/// `n` pairs on traversable cells of `t`'s triage, inside a 10% margin, at least 40% of the
-/// map's smaller side apart; seeded, so the same spec draws the same pairs.
+/// `n` pairs on traversable cells of `maps`' triage that a plan with `pp` accepts as start
+/// and goal (clear of every not-traversable cell by its clearance: [`crate::plan::check_free`]
+/// on the plan's own cost grid), inside a 10% margin, at least 40% of the map's smaller side
+/// apart; seeded, so the same spec draws the same pairs.
 pub fn random_pairs(
     t: &Terrain,
-    triage: &crate::terrain::Grid<Triage>,
+    maps: &crate::terrain::maps::Maps,
+    pp: &crate::plan::PlanParams,
     n: usize,
     seed: u64,
 ) -> Vec<[f32; 4]> {
@@ -156,10 +159,13 @@ pub fn random_pairs(
     let [x0, y0, x1, y1] = t.height.extent_w();
     let (mx, my) = (0.1 * (x1 - x0), 0.1 * (y1 - y0));
     let min_d = 0.4 * (x1 - x0).min(y1 - y0);
+    let grid = crate::plan::prepare(maps, pp).grid;
+    let triage = &maps.triage;
     let ok = |p: [f32; 2]| {
-        triage
-            .cell_of(p)
-            .is_some_and(|(i, j)| *triage.at(i, j) == Triage::Traversable)
+        triage.cell_of(p).is_some_and(|(i, j)| {
+            *triage.at(i, j) == Triage::Traversable
+                && crate::plan::check_free(&grid, triage.idx(i, j), "start", p, pp).is_ok()
+        })
     };
     let mut out = Vec::new();
     for _ in 0..n.saturating_mul(10_000) {
@@ -190,7 +196,8 @@ struct Expansion {
 /// What an expansion depends on: the spec's text and, for each terrain that is a file, its
 /// size and modification time (random pairs are drawn on its maps).
 fn expansion_key(spec_dir: &Path, text: &str, spec: &Spec) -> String {
-    let mut key = text.to_string();
+    // The rule random pairs are drawn by (v2: clear of the widest rover's clearance).
+    let mut key = format!("random-pairs v2\n{text}");
     for (k, e) in spec.terrains.iter().enumerate() {
         let p = crate::terrain::resolve(&resolve(spec_dir, &e.terrain));
         if let Ok(m) = std::fs::metadata(&p) {
@@ -225,12 +232,19 @@ fn expand(spec_path: &Path, spec: &Spec) -> Result<Vec<Job>, InputError> {
         if e.random_pairs > 0 {
             let maps = crate::terrain::maps::compute(&t, &Default::default(), t.triage)
                 .map_err(|m| field(&format!("terrains[{k}]"), m.to_string()))?;
-            let drawn = random_pairs(
-                &t,
-                &maps.triage,
-                e.random_pairs,
-                spec.seed ^ (k as u64) << 32,
-            );
+            // Clear for the widest of the spec's rovers, as its plans will ask.
+            let pp = spec
+                .rovers
+                .iter()
+                .filter_map(|r| crate::rollout::Rover::load(&resolve(spec_dir, r)).ok())
+                .map(|r| {
+                    crate::pipeline::PlanRequest::new([0.0; 2], [0.0; 2])
+                        .rover(r)
+                        .plan_params()
+                })
+                .max_by(|a, b| a.clearance_m.total_cmp(&b.clearance_m))
+                .unwrap_or_default();
+            let drawn = random_pairs(&t, &maps, &pp, e.random_pairs, spec.seed ^ (k as u64) << 32);
             if drawn.len() < e.random_pairs {
                 return Err(field(
                     &format!("terrains[{k}].random_pairs"),
@@ -444,6 +458,49 @@ mod tests {
         }
         assert_eq!(a.chunk(2, 5).len(), 2);
         assert!(a.chunk(3, 5).is_empty());
+    }
+
+    /// Random pairs are starts and goals the rover's own plan accepts: planned with the
+    /// P3-AT (0.49 m clearance) on the Mars yard's boulders, none is refused as too close to
+    /// a not-traversable cell, where pairs drawn on traversable cells alone are.
+    #[test]
+    fn random_pairs_are_clear_of_obstacles_for_the_rover() {
+        use crate::pipeline::{self, PipelineError, PlanRequest};
+        use crate::plan::PlanError;
+        let t = Terrain::load("mars-yard").unwrap();
+        let maps = crate::terrain::maps::compute(&t, &Default::default(), t.triage).unwrap();
+        let rover = crate::rollout::Rover::p3at();
+        let pp = PlanRequest::new([0.0; 2], [0.0; 2])
+            .rover(rover.clone())
+            .plan_params();
+        let refused = |pairs: &[[f32; 4]]| {
+            pairs
+                .iter()
+                .filter(|p| {
+                    let req = PlanRequest::new([p[0], p[1]], [p[2], p[3]])
+                        .candidates(2)
+                        .rover(rover.clone());
+                    let mut cpu = crate::rollout::backend::Backend::Cpu;
+                    matches!(
+                        pipeline::plan(&t, &req, &mut cpu, &mut |_, _, _| {}),
+                        Err(PipelineError::Plan(PlanError::Blocked { .. }))
+                    )
+                })
+                .count()
+        };
+        let clear = random_pairs(&t, &maps, &pp, 40, 11);
+        assert_eq!(clear.len(), 40);
+        assert_eq!(refused(&clear), 0);
+        // Without the clearance (the rule before): the same draw lands some pairs too close.
+        let bare = crate::plan::PlanParams {
+            clearance_m: 0.0,
+            ..pp
+        };
+        let loose = random_pairs(&t, &maps, &bare, 40, 11);
+        assert!(
+            refused(&loose) > 0,
+            "the test's draw needs pairs near the boulders"
+        );
     }
 
     /// Jobs keep a terrain file's name as the spec gives it and resolve it against the spec's
