@@ -6,7 +6,12 @@
 //! plane's own span). Each is mapped linearly to [0, 1] against a limit and the goodness is the worst
 //! of the three, so one bad property is enough to mark a cell bad. Triage splits the goodness
 //! into not-traversable / unknown / traversable at the 20th and 80th percentiles (the
-//! thesis's split), or at absolute thresholds.
+//! thesis's split, the default of generated terrains), at absolute thresholds, or at
+//! thresholds from the goodness limits (the rover's: the default of a DEM).
+//!
+//! A DEM coarser than the footprint cannot see the rover's roughness or steps: there goodness
+//! is slope at the DEM's own scale, with roughness and steps unknown at a stated cost
+//! ([`GoodnessParams::unresolved_goodness`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -39,6 +44,15 @@ pub struct GoodnessParams {
     pub max_roughness_m: f32,
     /// Step height at which goodness reaches 0, metres (about a wheel radius).
     pub max_step_m: f32,
+    /// The goodness of roughness and steps a DEM's cells cannot resolve (cells coarser than
+    /// the footprint, [`Self::resolves_footprint`]): unknown, counted at this stated cost
+    /// rather than measured as hill curvature or taken as fatal.
+    #[serde(default = "default_unresolved")]
+    pub unresolved_goodness: f32,
+}
+
+fn default_unresolved() -> f32 {
+    0.8
 }
 
 /// The largest plane-fit window half-width, in cells. The map's cost per cell does not depend
@@ -65,6 +79,7 @@ impl GoodnessParams {
             ("max_slope_deg", self.max_slope_deg),
             ("max_roughness_m", self.max_roughness_m),
             ("max_step_m", self.max_step_m),
+            ("unresolved_goodness", self.unresolved_goodness),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(GoodnessError {
@@ -72,6 +87,12 @@ impl GoodnessParams {
                     expected: format!("a positive number, got {v}"),
                 });
             }
+        }
+        if !(self.unresolved_goodness <= 1.0) {
+            return Err(GoodnessError {
+                field: "unresolved_goodness",
+                expected: format!("at most 1, got {}", self.unresolved_goodness),
+            });
         }
         if !(self.max_slope_deg < 90.0) {
             return Err(GoodnessError {
@@ -93,6 +114,20 @@ impl GoodnessParams {
         Ok(())
     }
 
+    /// Whether cells of `cell_m` resolve the footprint: at most its half-width, so the plane
+    /// fit's window is the rover's size and its residual is ground a wheel meets. Coarser
+    /// cells measure slope at their own scale only; their 3 x 3 residual is terrain curvature.
+    pub fn resolves_footprint(&self, cell_m: f32) -> bool {
+        cell_m <= self.footprint_radius_m
+    }
+
+    /// The goodness at half the slope limit (`1 - tan(max / 2) / tan(max)`): the upper
+    /// threshold of [`TriageThresholds::Limits`].
+    pub fn half_slope_goodness(&self) -> f32 {
+        let m = self.max_slope_deg.to_radians();
+        1.0 - (0.5 * m).tan() / m.tan()
+    }
+
     /// The window's half-width in cells of `cell_m` (at least 1).
     pub fn half_width_cells(&self, cell_m: f32) -> usize {
         (self.footprint_radius_m / cell_m).round().max(1.0) as usize
@@ -106,6 +141,7 @@ impl Default for GoodnessParams {
             max_slope_deg: 30.0,
             max_roughness_m: 0.05,
             max_step_m: 0.15,
+            unresolved_goodness: default_unresolved(),
         }
     }
 }
@@ -135,10 +171,15 @@ pub fn compute(
     let tan_max = gp.max_slope_deg.to_radians().tan() as f64;
     let cell_m = h.cell_m as f64;
     let q = t.vertical_step_m.unwrap_or(0.0) as f64;
+    let resolves = gp.resolves_footprint(h.cell_m);
+    let unresolved = gp.unresolved_goodness as f64;
     let f = |k: usize, fit: Option<window::PlaneFit>| {
         let fit = fit.filter(|_| !t.obstacle.data[k])?;
         let grad = fit.dz_di.hypot(fit.dz_dj) / cell_m;
         let g_slope = 1.0 - grad / tan_max;
+        if !resolves {
+            return Some(g_slope.min(unresolved).clamp(0.0, 1.0) as f32);
+        }
         // Quantized heights: the residual holds the rounding's own noise, variance q^2 / 12
         // (uniform over a quantum; Widrow and Kollar, Quantization Noise, 2008), and any window
         // spans a quantum of range by rounding alone; neither is terrain.
@@ -152,7 +193,7 @@ pub fn compute(
     let mut goodness = Grid::like(h, 0.0f32);
     let s = gp.half_width_cells(h.cell_m);
     window::fill_fits(h, s, &mut goodness.data, |k, fit| f(k, fit).unwrap_or(0.0));
-    let (triage, thresholds) = triage(&goodness, &t.obstacle, tt);
+    let (triage, thresholds) = triage(&goodness, &t.obstacle, tt.resolve(gp));
     Ok(Maps {
         goodness,
         triage,
@@ -168,6 +209,11 @@ pub fn triage(
 ) -> (Grid<Triage>, (f32, f32)) {
     let (lo, hi) = match tt {
         TriageThresholds::Absolute { lo, hi } => (lo, hi),
+        // Without the goodness knobs: the default rover's limits.
+        TriageThresholds::Limits => match tt.resolve(&GoodnessParams::default()) {
+            TriageThresholds::Absolute { lo, hi } => (lo, hi),
+            _ => unreachable!("limits resolve to absolute thresholds"),
+        },
         TriageThresholds::Percentile { lo, hi } => {
             let mut v: Vec<f32> = goodness
                 .data
@@ -243,6 +289,57 @@ mod tests {
         .unwrap();
         let g = *m.goodness.at(20, 20);
         assert!((g - (1.0 - 15f32.to_radians().tan() / 30f32.to_radians().tan())).abs() < 1e-3);
+    }
+
+    /// A DEM of 50 m cells: hills a wheel never meets (5 m of curvature over 3 x 3 cells)
+    /// leave goodness to slope, with roughness and steps unknown at their stated cost; the
+    /// rover's limits split it by slope alone.
+    #[test]
+    fn coarse_cells_count_slope_at_their_scale_and_roughness_as_unknown() {
+        let mut h = generate::plane([2000.0, 2000.0], 50.0, 10.0, 0.0);
+        for (k, z) in h.data.iter_mut().enumerate() {
+            // A checkerboard of +-5 m: metres of residual over any 3 x 3 window.
+            *z += if (k + k / 40) % 2 == 0 { 5.0 } else { -5.0 };
+        }
+        let gp = GoodnessParams::default();
+        assert!(!gp.resolves_footprint(50.0) && gp.resolves_footprint(0.1));
+        let m = compute(&terrain(h.clone()), &gp, TriageThresholds::Limits).unwrap();
+        let g = *m.goodness.at(20, 20);
+        let g_slope = 1.0 - 10f32.to_radians().tan() / 30f32.to_radians().tan();
+        assert!((g - g_slope.min(0.8)).abs() < 0.02, "{g} against {g_slope}");
+        assert!((m.thresholds.1 - gp.half_slope_goodness()).abs() < 1e-6);
+        assert_eq!(
+            *m.triage.at(20, 20),
+            Triage::Traversable,
+            "10 deg is under half the limit"
+        );
+        // The same heights read as if their cells resolved the footprint: all rough, all bad.
+        let fine = GoodnessParams {
+            footprint_radius_m: 50.0,
+            ..gp
+        };
+        let m = compute(&terrain(h), &fine, TriageThresholds::Limits).unwrap();
+        assert_eq!(*m.goodness.at(20, 20), 0.0);
+        assert_eq!(*m.triage.at(20, 20), Triage::NotTraversable);
+    }
+
+    /// Under the rover's limits a slope past the limit is not traversable, one between half
+    /// the limit and the limit is unknown, whatever the rest of the map is.
+    #[test]
+    fn the_rovers_limits_split_slopes() {
+        let gp = GoodnessParams::default();
+        for (deg, want) in [
+            (5.0, Triage::Traversable),
+            (14.0, Triage::Traversable),
+            (16.0, Triage::Unknown),
+            (29.0, Triage::Unknown),
+            (31.0, Triage::NotTraversable),
+            (40.0, Triage::NotTraversable),
+        ] {
+            let h = generate::plane([1500.0, 1500.0], 30.0, deg, 0.0);
+            let m = compute(&terrain(h), &gp, TriageThresholds::Limits).unwrap();
+            assert_eq!(*m.triage.at(25, 25), want, "{deg} deg");
+        }
     }
 
     #[test]

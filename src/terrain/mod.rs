@@ -117,8 +117,9 @@ fn finite(path: &Path, field: &str, v: &[f32]) -> Result<(), InputError> {
 
 impl Terrain {
     /// What a user should know about how this terrain's goodness map reads it, once: quantized
-    /// heights, and cells coarser than the rover's footprint (the plane fit then spans 3 x 3
-    /// cells, the DEM's own scale).
+    /// heights, where each goodness term comes from (cells coarser than the rover's footprint
+    /// give slope at the DEM's own scale, roughness and steps unknown at a stated cost) and
+    /// triage from the rover's limits.
     pub fn notes(&self, footprint_radius_m: f32) -> Vec<String> {
         let mut v = Vec::new();
         if let Some(q) = self.vertical_step_m {
@@ -127,11 +128,32 @@ impl Terrain {
                  roughness (rms q/sqrt 12) or steps (q) of the rounding itself"
             ));
         }
-        if self.height.cell_m > footprint_radius_m {
+        let gp = maps::GoodnessParams {
+            footprint_radius_m,
+            ..Default::default()
+        };
+        if !gp.resolves_footprint(self.height.cell_m) {
             v.push(format!(
-                "cells of {} m are coarser than the footprint's {footprint_radius_m} m: slope, \
-                 roughness and steps come from 3 x 3 cells, the DEM's own scale",
-                self.height.cell_m
+                "cells of {} m are coarser than the footprint's {footprint_radius_m} m: slope \
+                 comes from 3 x 3 cells (the DEM's own scale); roughness and steps, which these \
+                 cells cannot resolve, are unknown and counted as goodness {} (not fatal)",
+                self.height.cell_m, gp.unresolved_goodness
+            ));
+        } else {
+            v.push(format!(
+                "slope, roughness and steps come from the heights over the footprint's {} x {} \
+                 cells",
+                2 * gp.half_width_cells(self.height.cell_m) + 1,
+                2 * gp.half_width_cells(self.height.cell_m) + 1
+            ));
+        }
+        if self.triage == TriageThresholds::Limits {
+            v.push(format!(
+                "triage from the rover's limits: not traversable at {} deg of slope (or at the \
+                 roughness or step limit), traversable under {} deg (goodness {:.3})",
+                gp.max_slope_deg,
+                0.5 * gp.max_slope_deg,
+                gp.half_slope_goodness()
             ));
         }
         v
@@ -144,7 +166,8 @@ impl Terrain {
     /// A name is looked up by [`resolve`]: `terrains/NAME.toml` under the current folder, then
     /// under the crate's own. What comes back has every grid (height, soil, obstacles) of the
     /// manifest's size at its cell, the manifest's named paths and its triage thresholds
-    /// (pct:20,80 when it names none). A file that is missing or does not parse is an
+    /// (when it names none: pct:20,80 for a generated terrain, `limits` for a
+    /// `[height.file]` DEM). A file that is missing or does not parse is an
     /// [`InputError`] naming the file.
     ///
     /// ```
@@ -220,6 +243,9 @@ impl Terrain {
             Some(s) => s
                 .parse()
                 .map_err(|e: String| InputError::field(path, "triage", e))?,
+            // Percentiles of goodness are the thesis's split for its yards; on a DEM of real
+            // ground they say nothing, the rover's limits do.
+            None if matches!(m.height, HeightSource::File(_)) => TriageThresholds::Limits,
             None => TriageThresholds::default(),
         };
         Ok(Self {

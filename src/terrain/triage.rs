@@ -22,6 +22,25 @@ pub enum TriageThresholds {
         /// At or above: traversable.
         hi: f32,
     },
+    /// From the goodness limits (the rover's): not traversable where any term reaches its
+    /// limit (goodness 0: steeper than the slope limit, rougher, a higher step), traversable
+    /// at or above the goodness of half the slope limit, unknown between. What holds on real
+    /// ground, where percentiles of goodness say nothing; the default of a DEM.
+    Limits,
+}
+
+impl TriageThresholds {
+    /// Absolute thresholds for [`Self::Limits`] under the goodness knobs `gp`; the others as
+    /// they are.
+    pub fn resolve(self, gp: &super::maps::GoodnessParams) -> Self {
+        match self {
+            Self::Limits => Self::Absolute {
+                lo: 0.0,
+                hi: gp.half_slope_goodness(),
+            },
+            t => t,
+        }
+    }
 }
 
 impl Default for TriageThresholds {
@@ -32,11 +51,14 @@ impl Default for TriageThresholds {
 
 impl std::str::FromStr for TriageThresholds {
     type Err = String;
-    /// `pct:20,80` or `abs:0.3,0.7`.
+    /// `pct:20,80`, `abs:0.3,0.7` or `limits`.
     fn from_str(s: &str) -> Result<Self, String> {
+        if s.trim() == "limits" {
+            return Ok(Self::Limits);
+        }
         let (kind, rest) = s
             .split_once(':')
-            .ok_or("expected `pct:LO,HI` or `abs:LO,HI`")?;
+            .ok_or("expected `pct:LO,HI`, `abs:LO,HI` or `limits`")?;
         let (lo, hi) = rest.split_once(',').ok_or("expected two numbers LO,HI")?;
         let lo: f32 = lo
             .trim()
@@ -68,5 +90,6 @@ mod tests {
         let pct: TriageThresholds = "pct:20,80".parse().unwrap();
         assert_eq!(pct, TriageThresholds::default());
         assert!("pct:90,10".parse::<TriageThresholds>().is_err());
+        assert_eq!("limits".parse(), Ok(TriageThresholds::Limits));
     }
 }
