@@ -440,6 +440,35 @@ fn a_model_transformation_reads_as_scale_and_tiepoint() {
         e.contains("ModelTransformationTag") && e.contains("gdalwarp"),
         "{e}"
     );
+    // The command the error gives makes a raster hfta reads, where GDAL is installed.
+    let cmd: Vec<&str> = e
+        .split("up first: ")
+        .nth(1)
+        .unwrap()
+        .split_whitespace()
+        .collect();
+    assert_eq!(cmd[0], "gdalwarp");
+    match Command::new(cmd[0]).args(&cmd[1..]).output() {
+        Ok(o) => {
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let out = Path::new(cmd[cmd.len() - 1]);
+            let r =
+                hfta::terrain::raster::parse_geotiff(out, &std::fs::read(out).unwrap(), 1.0, None)
+                    .unwrap();
+            assert!(
+                r.heights.data.iter().any(|z| (*z - 2.0).abs() < 1e-6),
+                "the heights came through"
+            );
+        }
+        Err(_) if std::env::var_os("HFTA_REQUIRE_GDAL").is_some() => {
+            panic!(
+                "HFTA_REQUIRE_GDAL is set but gdalwarp is missing (scripts/setup-system.sh --gdal)"
+            )
+        }
+        Err(_) => {
+            eprintln!("skipping the gdalwarp check: no GDAL (scripts/setup-system.sh --gdal)")
+        }
+    }
 }
 
 /// GeoTIFF layouts as GDAL writes them (`gdal_translate` from an ASCII grid the test writes):

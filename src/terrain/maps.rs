@@ -128,6 +128,19 @@ impl GoodnessParams {
         1.0 - (0.5 * m).tan() / m.tan()
     }
 
+    /// `tt` as absolute thresholds where it is [`TriageThresholds::Limits`] (lower 0: a cell
+    /// at any limit is not traversable; upper [`Self::half_slope_goodness`]); the others as
+    /// they are.
+    pub fn thresholds(&self, tt: TriageThresholds) -> TriageThresholds {
+        match tt {
+            TriageThresholds::Limits => TriageThresholds::Absolute {
+                lo: 0.0,
+                hi: self.half_slope_goodness(),
+            },
+            t => t,
+        }
+    }
+
     /// The window's half-width in cells of `cell_m` (at least 1).
     pub fn half_width_cells(&self, cell_m: f32) -> usize {
         (self.footprint_radius_m / cell_m).round().max(1.0) as usize
@@ -193,12 +206,55 @@ pub fn compute(
     let mut goodness = Grid::like(h, 0.0f32);
     let s = gp.half_width_cells(h.cell_m);
     window::fill_fits(h, s, &mut goodness.data, |k, fit| f(k, fit).unwrap_or(0.0));
-    let (triage, thresholds) = triage(&goodness, &t.obstacle, tt.resolve(gp));
+    let (triage, thresholds) = triage(&goodness, &t.obstacle, gp.thresholds(tt));
     Ok(Maps {
         goodness,
         triage,
         thresholds,
     })
+}
+
+/// What a user should know about how this terrain's goodness map reads it, once: quantized
+/// heights, where each goodness term comes from (cells coarser than the rover's footprint
+/// give slope at the DEM's own scale, roughness and steps unknown at a stated cost) and
+/// triage from the rover's limits.
+pub fn notes(t: &Terrain, footprint_radius_m: f32) -> Vec<String> {
+    let mut v = Vec::new();
+    if let Some(q) = t.vertical_step_m {
+        v.push(format!(
+            "heights are quantized in steps of {q} m: the goodness map does not count \
+             roughness (rms q/sqrt 12) or steps (q) of the rounding itself"
+        ));
+    }
+    let gp = GoodnessParams {
+        footprint_radius_m,
+        ..Default::default()
+    };
+    if !gp.resolves_footprint(t.height.cell_m) {
+        v.push(format!(
+            "cells of {} m are coarser than the footprint's {footprint_radius_m} m: slope \
+             comes from 3 x 3 cells (the DEM's own scale); roughness and steps, which these \
+             cells cannot resolve, are unknown and counted as goodness {} (not fatal)",
+            t.height.cell_m, gp.unresolved_goodness
+        ));
+    } else {
+        v.push(format!(
+            "slope, roughness and steps come from the heights over the footprint's {} x {} \
+             cells",
+            2 * gp.half_width_cells(t.height.cell_m) + 1,
+            2 * gp.half_width_cells(t.height.cell_m) + 1
+        ));
+    }
+    if t.triage == TriageThresholds::Limits {
+        v.push(format!(
+            "triage from the rover's limits: not traversable at {} deg of slope (or at the \
+             roughness or step limit), traversable under {} deg (goodness {:.3})",
+            gp.max_slope_deg,
+            0.5 * gp.max_slope_deg,
+            gp.half_slope_goodness()
+        ));
+    }
+    v
 }
 
 /// Split goodness into triage classes; obstacles are always not traversable.
@@ -210,10 +266,7 @@ pub fn triage(
     let (lo, hi) = match tt {
         TriageThresholds::Absolute { lo, hi } => (lo, hi),
         // Without the goodness knobs: the default rover's limits.
-        TriageThresholds::Limits => match tt.resolve(&GoodnessParams::default()) {
-            TriageThresholds::Absolute { lo, hi } => (lo, hi),
-            _ => unreachable!("limits resolve to absolute thresholds"),
-        },
+        TriageThresholds::Limits => (0.0, GoodnessParams::default().half_slope_goodness()),
         TriageThresholds::Percentile { lo, hi } => {
             let mut v: Vec<f32> = goodness
                 .data

@@ -116,49 +116,6 @@ fn finite(path: &Path, field: &str, v: &[f32]) -> Result<(), InputError> {
 }
 
 impl Terrain {
-    /// What a user should know about how this terrain's goodness map reads it, once: quantized
-    /// heights, where each goodness term comes from (cells coarser than the rover's footprint
-    /// give slope at the DEM's own scale, roughness and steps unknown at a stated cost) and
-    /// triage from the rover's limits.
-    pub fn notes(&self, footprint_radius_m: f32) -> Vec<String> {
-        let mut v = Vec::new();
-        if let Some(q) = self.vertical_step_m {
-            v.push(format!(
-                "heights are quantized in steps of {q} m: the goodness map does not count \
-                 roughness (rms q/sqrt 12) or steps (q) of the rounding itself"
-            ));
-        }
-        let gp = maps::GoodnessParams {
-            footprint_radius_m,
-            ..Default::default()
-        };
-        if !gp.resolves_footprint(self.height.cell_m) {
-            v.push(format!(
-                "cells of {} m are coarser than the footprint's {footprint_radius_m} m: slope \
-                 comes from 3 x 3 cells (the DEM's own scale); roughness and steps, which these \
-                 cells cannot resolve, are unknown and counted as goodness {} (not fatal)",
-                self.height.cell_m, gp.unresolved_goodness
-            ));
-        } else {
-            v.push(format!(
-                "slope, roughness and steps come from the heights over the footprint's {} x {} \
-                 cells",
-                2 * gp.half_width_cells(self.height.cell_m) + 1,
-                2 * gp.half_width_cells(self.height.cell_m) + 1
-            ));
-        }
-        if self.triage == TriageThresholds::Limits {
-            v.push(format!(
-                "triage from the rover's limits: not traversable at {} deg of slope (or at the \
-                 roughness or step limit), traversable under {} deg (goodness {:.3})",
-                gp.max_slope_deg,
-                0.5 * gp.max_slope_deg,
-                gp.half_slope_goodness()
-            ));
-        }
-        v
-    }
-
     /// Load a manifest. `spec` may be a path or the name of a shipped terrain (`hemisphere`
     /// finds `terrains/hemisphere.toml`), or a GeoTIFF / ESRI ASCII DEM (`.tif`, `.tiff`,
     /// `.asc`), which loads as a manifest of that file alone: its own cell, soil `roams-sand`.

@@ -107,7 +107,7 @@ impl TerrainSource {
             .iter()
             .map(|g| g.describe(t.height.extent_w()))
             .collect();
-        notes.extend(footprint_m.map_or_else(Vec::new, |f| t.notes(f)));
+        notes.extend(footprint_m.map_or_else(Vec::new, |f| maps::notes(&t, f)));
         Ok(Opened { terrain: t, notes })
     }
 }

@@ -308,10 +308,18 @@ fn transformation(path: &Path, m: &[f64]) -> Result<(Vec<f64>, Vec<f64>), InputE
         return Err(bad(format!("16 finite numbers, got {}", m.len())));
     }
     if m[1] != 0.0 || m[4] != 0.0 {
+        // gdalwarp with no target grid writes the source north up, in its own CRS.
+        let out = path.with_file_name(format!(
+            "{}-northup.tif",
+            path.file_stem().unwrap_or_default().to_string_lossy()
+        ));
         return Err(bad(format!(
-            "a north-up raster (no rotation or shear), got row terms {} and {}: warp it first \
-             (gdalwarp)",
-            m[1], m[4]
+            "a north-up raster (no rotation or shear), got row terms {} and {}: warp it north \
+             up first: gdalwarp -r bilinear {} {}",
+            m[1],
+            m[4],
+            path.display(),
+            out.display()
         )));
     }
     // X = a I + d, Y = f J + h, f < 0 for north-up rows.

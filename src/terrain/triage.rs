@@ -29,20 +29,6 @@ pub enum TriageThresholds {
     Limits,
 }
 
-impl TriageThresholds {
-    /// Absolute thresholds for [`Self::Limits`] under the goodness knobs `gp`; the others as
-    /// they are.
-    pub fn resolve(self, gp: &super::maps::GoodnessParams) -> Self {
-        match self {
-            Self::Limits => Self::Absolute {
-                lo: 0.0,
-                hi: gp.half_slope_goodness(),
-            },
-            t => t,
-        }
-    }
-}
-
 impl Default for TriageThresholds {
     fn default() -> Self {
         Self::Percentile { lo: 20.0, hi: 80.0 }
