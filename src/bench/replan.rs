@@ -131,6 +131,18 @@ impl std::fmt::Display for ReplanTimes {
     }
 }
 
+/// The bench's re-ranker: switching on its own, `candidates` fresh under `samples` samples on
+/// `threads`.
+fn settings(candidates: usize, samples: usize, threads: usize) -> ReplanSettings {
+    ReplanSettings {
+        mode: ReplanMode::Auto,
+        candidates,
+        samples,
+        threads,
+        ..Default::default()
+    }
+}
+
 /// Plan hfta-512 on `t` (hemisphere), then time `repeat` re-rankings from 2 m along its chosen
 /// path with `candidates` fresh candidates under `samples` soil samples of the soil filter's
 /// table before any window (a drive's first re-ranking's: the map's soils and the batch's
@@ -155,13 +167,7 @@ pub fn study(
     let lib = SoilLibrary::builtin().classes().to_vec();
     let filter = SoilFilter::new(t, &rover, &lib, FilterSettings::default())?;
     let table = filter.soil_table(samples, 1);
-    let settings = ReplanSettings {
-        mode: ReplanMode::Auto,
-        candidates,
-        samples,
-        threads,
-        ..Default::default()
-    };
+    let settings = settings(candidates, samples, threads);
     let map = Arc::new(t.clone());
     let goal = super::HFTA512_GOAL;
     let mut r = Replanner::new(
@@ -287,13 +293,7 @@ fn screen_check(
     }
     let sand_table = SoilFilter::new(&sand, rover, lib.classes(), FilterSettings::default())?
         .soil_table(samples, 2);
-    let settings = ReplanSettings {
-        mode: ReplanMode::Auto,
-        candidates,
-        samples,
-        threads,
-        ..Default::default()
-    };
+    let settings = settings(candidates, samples, threads);
     let every = ReplanSettings {
         screen: crate::rollout::screen::Screen {
             keep: usize::MAX / 4,
