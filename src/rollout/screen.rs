@@ -1,8 +1,10 @@
 //! Multi-fidelity screening: a broad set of paths rolled out at a coarse fidelity (a longer
 //! time step, one soil row) to keep the few worth rolling out at the plan's. The time-step
-//! study (`hfta bench --dt-study`, README "Time step") is what makes it sound: at twice the
-//! plan's step a rollout's energy is off by about a percent and its outcome agrees, so the
-//! coarse ranking's head holds the fine ranking's best.
+//! study (`hfta bench --dt-study`, README "Time step") is why it can work: at 0.08 s a
+//! rollout's energy is off by a median 1.2% against the fine step, so the coarse ranking's
+//! head should hold the fine ranking's best. That it does at the screen's 0.1 s is measured,
+//! not assumed: `tests/replan_screen.rs` and `hfta bench --replan` hold the screen against
+//! every candidate rolled out at the plan's step.
 
 use std::sync::Arc;
 
