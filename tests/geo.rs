@@ -155,6 +155,111 @@ fn a_geographic_dem_plans_from_lon_lat_and_its_geojson_round_trips() {
         assert!(info.contains("WGS 84"), "{info}");
         assert!(info.contains("Geometry: Line String"), "{info}");
     }
+    // The plan's GeoJSON ranked again as routes from GIS: the plan's ranking, and GeoJSON out.
+    let rank = |routes: &str| {
+        let out = hfta(
+            d,
+            &[
+                "rank",
+                "dem.toml",
+                "--paths",
+                routes,
+                "--rover",
+                "p3at",
+                "--out",
+                "rank.json",
+                "--geojson",
+                "ranked.geojson",
+            ],
+        );
+        assert!(
+            out.contains("wrote ranked.geojson (16 LineStrings"),
+            "{out}"
+        );
+        let r: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(d.join("rank.json")).unwrap()).unwrap();
+        r["ranking"].as_array().unwrap().clone()
+    };
+    // The same candidates and the same chosen one, each with its outcome, energy and time,
+    // but for at most one: the P3-AT on this 1.3 km path of 25 m cells crosses slopes at the
+    // edge of a stall, where the file's 0.1 mm of rounding turned one candidate of 16 from
+    // stuck to reached. The order of the rest may differ where their costs are within a few
+    // percent: the path error is about 2 mm on average, and 0.1 mm moves it by up to 4%.
+    let same_as_plan = |ranking: &[serde_json::Value]| {
+        let planned = plan["ranking"].as_array().unwrap();
+        assert_eq!(ranking.len(), planned.len());
+        assert_eq!(
+            ranking[0]["name"], planned[0]["name"],
+            "the same chosen path"
+        );
+        let mut flipped = 0;
+        for b in planned {
+            let a = ranking.iter().find(|a| a["name"] == b["name"]).unwrap();
+            if a["outcome"] != b["outcome"] {
+                flipped += 1;
+                continue;
+            }
+            if a["outcome"] != "reached" {
+                continue; // where a stuck rollout stops is as sensitive as whether it does
+            }
+            for f in ["energy_j", "time_s"] {
+                let (x, y) = (a[f].as_f64().unwrap(), b[f].as_f64().unwrap());
+                assert!(
+                    (x / y - 1.0).abs() < 1e-3,
+                    "{} {f}: {x} against {y}",
+                    a["name"]
+                );
+            }
+        }
+        assert!(flipped <= 1, "{flipped} outcomes differ");
+    };
+    same_as_plan(&rank("plan.geojson"));
+    // Routes as GDAL writes them (ogr2ogr, EPSG:4326), where GDAL is installed; one in
+    // another CRS is refused with the command that reprojects it.
+    if ogrinfo(&d.join("ranked.geojson")).is_some() {
+        let ogr = |args: &[&str]| {
+            let o = Command::new("ogr2ogr")
+                .args(args)
+                .current_dir(d)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        };
+        ogr(&[
+            "-f",
+            "GeoJSON",
+            "-t_srs",
+            "EPSG:4326",
+            "routes.geojson",
+            "plan.geojson",
+        ]);
+        same_as_plan(&rank("routes.geojson"));
+        ogr(&[
+            "-f",
+            "GeoJSON",
+            "-t_srs",
+            "EPSG:32611",
+            "utm.geojson",
+            "plan.geojson",
+        ]);
+        let o = Command::new(env!("CARGO_BIN_EXE_hfta"))
+            .args([
+                "rank",
+                "dem.toml",
+                "--paths",
+                "utm.geojson",
+                "--rover",
+                "p3at",
+            ])
+            .current_dir(d)
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && e.contains("ogr2ogr -t_srs EPSG:4326"),
+            "{e}"
+        );
+    }
 }
 
 /// A 100 x 80 DEM of 10 m pixels in UTM 11N (EPSG 32611), north-west corner at 392,000 E,

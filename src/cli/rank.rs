@@ -17,10 +17,17 @@ pub struct RankArgs {
     /// The terrain (rollouts need no maps).
     #[command(flatten)]
     terrain: TerrainArgs,
-    /// Paths JSON (`{"paths": [{"name", "points"}]}` or the output of `hfta path`); default:
-    /// the terrain's own paths.
+    /// Paths JSON (`{"paths": [{"name", "points"}]}` or the output of `hfta path`), or a
+    /// `.geojson` of LineStrings (routes drawn in QGIS, `hfta plan --geojson`) in lon/lat or
+    /// the DEM's CRS; default: the terrain's own paths.
     #[arg(long)]
     paths: Option<PathBuf>,
+    /// The GeoJSON property that names a route (`--paths *.geojson`).
+    #[arg(long, default_value = "name")]
+    name_field: String,
+    /// Write the ranking as GeoJSON LineStrings in WGS84 lon/lat (needs a DEM with a CRS).
+    #[arg(long)]
+    geojson: Option<PathBuf>,
     #[command(flatten)]
     rollout: RolloutArgs,
     /// Write the table as JSON (with --shard: the shard's raw results, for `hfta rank-merge`).
@@ -57,7 +64,23 @@ pub struct RankOut<'a> {
 
 pub fn run(a: RankArgs) -> anyhow::Result<()> {
     let t = a.terrain.open(a.rollout.soil.as_deref(), None)?;
+    anyhow::ensure!(
+        a.geojson.is_none() || t.georef.is_some(),
+        "--geojson: terrain `{}` has no coordinate system (GeoJSON needs a GeoTIFF with GeoKeys)",
+        t.name
+    );
     let paths = match &a.paths {
+        Some(p) if p.extension().is_some_and(|e| e == "geojson") => {
+            let r = hfta::geojson::read_routes(p, t.georef.as_ref(), &a.name_field)?;
+            if r.skipped > 0 {
+                eprintln!(
+                    "{}: {} features skipped (not LineStrings, or a plan's raw D* path)",
+                    p.display(),
+                    r.skipped
+                );
+            }
+            r.paths
+        }
         Some(p) => PathsFile::load(p)?.paths,
         None => t.paths.clone(),
     };
@@ -90,6 +113,19 @@ pub fn run(a: RankArgs) -> anyhow::Result<()> {
         backend
     );
     print!("{}", cost::table(&scores, spec.soil_samples));
+    if let Some(g) = &a.geojson {
+        let v = hfta::geojson::ranked(t.georef.as_ref(), &scores, &|k| {
+            batch.path_points(k).to_vec()
+        })
+        .with_context(|| format!("--geojson {}", g.display()))?;
+        hfta::io::write_json_atomic(g, &v)
+            .with_context(|| format!("{}: cannot write", g.display()))?;
+        println!(
+            "wrote {} ({} LineStrings in WGS84 lon/lat)",
+            g.display(),
+            scores.len()
+        );
+    }
     if let Some(out) = &a.out {
         let o = RankOut {
             terrain: &t.name,
