@@ -20,8 +20,10 @@ pub struct TerrainArgs {
 /// How the goodness and triage maps are made: every command that computes maps flattens these.
 #[derive(clap::Args, Debug, Clone)]
 pub struct MapsArgs {
-    /// Triage thresholds: `pct:LO,HI` (percentiles; the thesis's 20,80) or `abs:LO,HI`.
-    /// Default: the manifest's `triage`, else pct:20,80.
+    /// Triage thresholds: `pct:LO,HI` (percentiles; the thesis's 20,80), `abs:LO,HI`, or
+    /// `limits` (the rover's: not traversable at a limit, traversable under half the slope
+    /// limit). Default: the manifest's `triage`, else pct:20,80 on a generated terrain and
+    /// `limits` on a DEM.
     #[arg(long)]
     pub triage: Option<TriageThresholds>,
     /// Half-width of the square plane-fit window behind the goodness map, metres.
