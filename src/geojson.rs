@@ -2,8 +2,8 @@
 //! path) or a ranking as LineStrings in WGS84 longitude/latitude, with their ranking figures as
 //! properties, for QGIS, GDAL (`ogrinfo`) and web maps; needs a DEM whose coordinates convert
 //! to WGS84 ([`GeoRef::to_wgs84`]: geographic, or UTM). In: the routes a user drew
-//! ([`read_routes`]), LineStrings in lon/lat or in the DEM's own CRS, as paths in the
-//! terrain's local metres.
+//! ([`read_routes`]), LineStrings in lon/lat (on a geographic or UTM DEM) or in the DEM's own
+//! CRS, as paths in the terrain's local metres.
 
 use std::path::Path;
 
@@ -136,8 +136,8 @@ pub struct Routes {
 
 /// The LineStrings of the GeoJSON file `path` (a FeatureCollection, as QGIS or `ogr2ogr`
 /// writes it) as paths on a terrain of `georef`: coordinates in WGS84 lon/lat (RFC 7946, or
-/// a `crs` member naming EPSG:4326 or CRS84) on a geographic DEM, or in the DEM's own CRS
-/// (a `crs` member naming its EPSG code). Each is named by its property `name_field`, else
+/// a `crs` member naming EPSG:4326 or CRS84) on a geographic or UTM DEM
+/// ([`GeoRef::from_wgs84`]), or in the DEM's own CRS (a `crs` member naming its EPSG code). Each is named by its property `name_field`, else
 /// `route{k}`; a MultiLineString's parts are `NAME#1`, `NAME#2`, ...
 pub fn read_routes(
     path: &Path,
@@ -164,19 +164,27 @@ pub fn read_routes(
         )
     })?;
     let dem_code: Option<u32> = g.crs.strip_prefix("EPSG:").and_then(|c| c.parse().ok());
-    let same = Some(code) == dem_code || (code == 4326 && g.geographic);
-    if !same {
+    // In the DEM's own CRS, or in lon/lat where the DEM's CRS converts (geographic, UTM).
+    let own = Some(code) == dem_code;
+    if !own && !(code == 4326 && g.from_wgs84([0.0, 0.0]).is_some()) {
         return Err(field(
             "crs",
             format!(
-                "routes in the DEM's CRS {} or, on a geographic DEM, in lon/lat; these are in \
-                 EPSG:{code}: reproject them with `ogr2ogr -t_srs {} OUT.geojson {}`",
+                "routes in the DEM's CRS {} or in WGS84 lon/lat; these are in EPSG:{code}: \
+                 reproject them with `ogr2ogr -t_srs {} OUT.geojson {}`",
                 g.crs,
                 g.crs,
                 path.display()
             ),
         ));
     }
+    let local = |c: [f64; 2]| {
+        if own {
+            g.from_crs(c)
+        } else {
+            g.from_wgs84(c).expect("checked above: the CRS converts")
+        }
+    };
     let features = v
         .get("features")
         .and_then(Value::as_array)
@@ -218,9 +226,7 @@ pub fn read_routes(
                     let x = c.get(0).and_then(Value::as_f64);
                     let y = c.get(1).and_then(Value::as_f64);
                     match (x, y) {
-                        (Some(x), Some(y)) if x.is_finite() && y.is_finite() => {
-                            Ok(g.from_crs([x, y]))
-                        }
+                        (Some(x), Some(y)) if x.is_finite() && y.is_finite() => Ok(local([x, y])),
                         _ => Err(field(
                             &at(&format!("geometry.coordinates[{i}]")),
                             format!("a position [x, y] of finite numbers, got {c}"),

@@ -317,6 +317,27 @@ fn a_utm_dem_writes_geojson_at_its_longitude_and_latitude() {
     if let Some(info) = ogrinfo(&d.join("plan.geojson")) {
         assert!(info.contains("Feature Count: 9"), "{info}");
     }
+    // Its lon/lat GeoJSON ranked again on the UTM DEM (forward transverse Mercator): the
+    // plan's chosen path.
+    let out = hfta(
+        d,
+        &[
+            "rank",
+            "dem.toml",
+            "--paths",
+            "plan.geojson",
+            "--rover",
+            "p3at",
+            "--out",
+            "rank.json",
+        ],
+    );
+    assert!(out.contains("8 paths"), "{out}");
+    let plan: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("plan.json")).unwrap()).unwrap();
+    let rank: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("rank.json")).unwrap()).unwrap();
+    assert_eq!(rank["ranking"][0]["name"], plan["ranking"][0]["name"]);
 }
 
 /// An integer-metre DEM at 5 m cells (a gentle hill on a 2% plain): its rounding alone is

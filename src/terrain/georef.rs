@@ -142,6 +142,22 @@ impl GeoRef {
         Some(utm_inverse(c[0], c[1], zone, north))
     }
 
+    /// Local metres of WGS84 longitude and latitude `ll`: directly for a geographic DEM, by the
+    /// forward transverse Mercator for a UTM one; `None` for other CRSs.
+    pub fn from_wgs84(&self, ll: [f64; 2]) -> Option<[f32; 2]> {
+        if self.geographic {
+            return Some(self.from_crs(ll));
+        }
+        let code: u32 = self.crs.strip_prefix("EPSG:")?.parse().ok()?;
+        let (zone, false_northing) = match code {
+            32601..=32660 => (code - 32600, 0.0),
+            32701..=32760 => (code - 32700, 10_000_000.0),
+            _ => return None,
+        };
+        let [e, n] = utm_forward(ll[0], ll[1], zone);
+        Some(self.from_crs([e, n + false_northing]))
+    }
+
     /// One line on the frame, for a terrain spanning `extent_w` local metres: the CRS and, for
     /// a geographic DEM, the latitude of the frame and its worst scale error over the tile.
     pub fn describe(&self, extent_w: [f32; 4]) -> String {
@@ -214,6 +230,38 @@ pub fn utm_inverse(easting: f64, northing: f64, zone: u32, north: bool) -> [f64;
     [lon0 + lon.to_degrees(), lat.to_degrees()]
 }
 
+/// UTM easting and northing (metres; northing negative south of the equator, before the
+/// southern false northing) of WGS84 longitude and latitude (degrees) in `zone`, by
+/// Snyder's forward transverse Mercator series (1987, eq. 8-9 to 8-11).
+pub fn utm_forward(lon: f64, lat: f64, zone: u32) -> [f64; 2] {
+    let (k0, ep2) = (0.9996, E2 / (1.0 - E2));
+    let phi = lat.to_radians();
+    let lam = (lon - ((zone as f64 - 1.0) * 6.0 - 177.0)).to_radians();
+    let (s, c) = phi.sin_cos();
+    let n = A_M / (1.0 - E2 * s * s).sqrt();
+    let t = (s / c).powi(2);
+    let cc = ep2 * c * c;
+    let a = lam * c;
+    let e4 = E2 * E2;
+    let e6 = e4 * E2;
+    let m = A_M
+        * ((1.0 - E2 / 4.0 - 3.0 * e4 / 64.0 - 5.0 * e6 / 256.0) * phi
+            - (3.0 * E2 / 8.0 + 3.0 * e4 / 32.0 + 45.0 * e6 / 1024.0) * (2.0 * phi).sin()
+            + (15.0 * e4 / 256.0 + 45.0 * e6 / 1024.0) * (4.0 * phi).sin()
+            - (35.0 * e6 / 3072.0) * (6.0 * phi).sin());
+    let x = k0
+        * n
+        * (a + (1.0 - t + cc) * a.powi(3) / 6.0
+            + (5.0 - 18.0 * t + t * t + 72.0 * cc - 58.0 * ep2) * a.powi(5) / 120.0);
+    let y = k0
+        * (m + n
+            * (s / c)
+            * (a * a / 2.0
+                + (5.0 - t + 9.0 * cc + 4.0 * cc * cc) * a.powi(4) / 24.0
+                + (61.0 - 58.0 * t + t * t + 600.0 * cc - 330.0 * ep2) * a.powi(6) / 720.0));
+    [500_000.0 + x, y]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -234,35 +282,32 @@ mod tests {
         );
     }
 
-    /// Snyder's forward transverse Mercator (eq. 8-9, 8-10), written out here to check the
-    /// inverse series against.
-    fn utm_forward(lon: f64, lat: f64, zone: u32) -> [f64; 2] {
-        let (k0, ep2) = (0.9996, E2 / (1.0 - E2));
-        let phi = lat.to_radians();
-        let lam = (lon - ((zone as f64 - 1.0) * 6.0 - 177.0)).to_radians();
-        let (s, c) = phi.sin_cos();
-        let n = A_M / (1.0 - E2 * s * s).sqrt();
-        let t = (s / c).powi(2);
-        let cc = ep2 * c * c;
-        let a = lam * c;
-        let e4 = E2 * E2;
-        let e6 = e4 * E2;
-        let m = A_M
-            * ((1.0 - E2 / 4.0 - 3.0 * e4 / 64.0 - 5.0 * e6 / 256.0) * phi
-                - (3.0 * E2 / 8.0 + 3.0 * e4 / 32.0 + 45.0 * e6 / 1024.0) * (2.0 * phi).sin()
-                + (15.0 * e4 / 256.0 + 45.0 * e6 / 1024.0) * (4.0 * phi).sin()
-                - (35.0 * e6 / 3072.0) * (6.0 * phi).sin());
-        let x = k0
-            * n
-            * (a + (1.0 - t + cc) * a.powi(3) / 6.0
-                + (5.0 - 18.0 * t + t * t + 72.0 * cc - 58.0 * ep2) * a.powi(5) / 120.0);
-        let y = k0
-            * (m + n
-                * (s / c)
-                * (a * a / 2.0
-                    + (5.0 - t + 9.0 * cc + 4.0 * cc * cc) * a.powi(4) / 24.0
-                    + (61.0 - 58.0 * t + t * t + 600.0 * cc - 330.0 * ep2) * a.powi(6) / 720.0));
-        [500_000.0 + x, y]
+    /// GDAL's `gdaltransform -s_srs EPSG:4326 -t_srs EPSG:32611` takes -118.171186101,
+    /// 34.204041055 to 392,100 E 3,785,400 N (the point the GeoJSON test reads back).
+    #[test]
+    fn lon_lat_become_local_metres_of_a_utm_dem() {
+        let g = GeoRef {
+            crs: "EPSG:32611".into(),
+            geographic: false,
+            origin: [392_000.0, 3_785_200.0],
+            m_per_unit: [1.0, 1.0],
+        };
+        let [x, y] = g.from_wgs84([-118.171186101, 34.204041055]).unwrap();
+        assert!(
+            (x - 100.0).abs() < 0.02 && (y - 200.0).abs() < 0.02,
+            "{x} {y}"
+        );
+        let back = g.to_wgs84([x, y]).unwrap();
+        assert!((back[0] + 118.171186101).abs() < 1e-8 && (back[1] - 34.204041055).abs() < 1e-8);
+        let other = GeoRef {
+            crs: "EPSG:2193".into(),
+            ..g
+        };
+        assert_eq!(
+            other.from_wgs84([174.0, -41.0]),
+            None,
+            "no conversion for other CRSs"
+        );
     }
 
     #[test]
