@@ -22,17 +22,13 @@ fn write_geojson(
 ) -> anyhow::Result<()> {
     let v = hfta::geojson::plan(t.georef.as_ref(), &out.planned.dstar, &out.scores, &|k| {
         out.batch.path_points(k).to_vec()
-    })
-    .with_context(|| format!("--geojson {}", path.display()))?;
-    hfta::io::write_json_atomic(path, &v)
-        .with_context(|| format!("{}: cannot write", path.display()))?;
-    println!(
-        "wrote {} ({} LineStrings in WGS84 lon/lat from {})",
-        path.display(),
+    });
+    let what = format!(
+        "{} LineStrings in WGS84 lon/lat from {}",
         out.scores.len() + 1,
         t.georef.as_ref().map_or("?", |g| g.crs.as_str())
     );
-    Ok(())
+    super::common::write_geojson(path, v, &what)
 }
 
 /// Arguments of `hfta plan`.

@@ -116,15 +116,9 @@ pub fn run(a: RankArgs) -> anyhow::Result<()> {
     if let Some(g) = &a.geojson {
         let v = hfta::geojson::ranked(t.georef.as_ref(), &scores, &|k| {
             batch.path_points(k).to_vec()
-        })
-        .with_context(|| format!("--geojson {}", g.display()))?;
-        hfta::io::write_json_atomic(g, &v)
-            .with_context(|| format!("{}: cannot write", g.display()))?;
-        println!(
-            "wrote {} ({} LineStrings in WGS84 lon/lat)",
-            g.display(),
-            scores.len()
-        );
+        });
+        let what = format!("{} LineStrings in WGS84 lon/lat", scores.len());
+        super::common::write_geojson(g, v, &what)?;
     }
     if let Some(out) = &a.out {
         let o = RankOut {

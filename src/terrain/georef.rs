@@ -133,13 +133,25 @@ impl GeoRef {
         if self.geographic {
             return Some(c);
         }
-        let code: u32 = self.crs.strip_prefix("EPSG:")?.parse().ok()?;
-        let (zone, north) = match code {
-            32601..=32660 => (code - 32600, true),
-            32701..=32760 => (code - 32700, false),
-            _ => return None,
-        };
+        let (zone, north) = self.utm_zone()?;
         Some(utm_inverse(c[0], c[1], zone, north))
+    }
+
+    /// The UTM zone and hemisphere (north: true) of a UTM CRS (EPSG 32601-32660 north,
+    /// 32701-32760 south); `None` for any other.
+    fn utm_zone(&self) -> Option<(u32, bool)> {
+        let code: u32 = self.crs.strip_prefix("EPSG:")?.parse().ok()?;
+        match code {
+            32601..=32660 => Some((code - 32600, true)),
+            32701..=32760 => Some((code - 32700, false)),
+            _ => None,
+        }
+    }
+
+    /// Whether WGS84 lon/lat convert to and from this CRS ([`Self::to_wgs84`],
+    /// [`Self::from_wgs84`]): geographic, or UTM.
+    pub fn converts_wgs84(&self) -> bool {
+        self.geographic || self.utm_zone().is_some()
     }
 
     /// Local metres of WGS84 longitude and latitude `ll`: directly for a geographic DEM, by the
@@ -148,12 +160,8 @@ impl GeoRef {
         if self.geographic {
             return Some(self.from_crs(ll));
         }
-        let code: u32 = self.crs.strip_prefix("EPSG:")?.parse().ok()?;
-        let (zone, false_northing) = match code {
-            32601..=32660 => (code - 32600, 0.0),
-            32701..=32760 => (code - 32700, 10_000_000.0),
-            _ => return None,
-        };
+        let (zone, north) = self.utm_zone()?;
+        let false_northing = if north { 0.0 } else { 10_000_000.0 };
         let [e, n] = utm_forward(ll[0], ll[1], zone);
         Some(self.from_crs([e, n + false_northing]))
     }
