@@ -236,3 +236,59 @@ pub fn write_geojson(
     println!("wrote {} ({what})", path.display());
     Ok(())
 }
+
+/// A map and, with a truth file, the truth world built on it (`hfta validate`, `sim-robot`,
+/// `rank --truth`): the map is `terrain` when given (it must then be the one the file names),
+/// else the file's, else `default`; with a truth file a soil override is refused (the file
+/// says what the ground is). The truth file's one line is printed on stderr.
+pub struct Worlds {
+    pub map: Terrain,
+    pub truth: Option<(hfta::yard::sim::truth::TruthWorld, Terrain)>,
+}
+
+impl Worlds {
+    pub fn open(
+        terrain: Option<&str>,
+        default: Option<&str>,
+        window: Option<[f64; 4]>,
+        truth: Option<&std::path::Path>,
+        soil: Option<&str>,
+        footprint_m: Option<f32>,
+    ) -> anyhow::Result<Self> {
+        let truth = truth
+            .map(hfta::yard::sim::truth::TruthWorld::load)
+            .transpose()?;
+        anyhow::ensure!(
+            truth.is_none() || soil.is_none(),
+            "--soil and --truth: the truth file says what the ground is; give one of them"
+        );
+        let spec = match (terrain, &truth, default) {
+            (Some(t), _, _) => t.to_string(),
+            (None, Some(w), _) => w.terrain.clone(),
+            (None, None, Some(d)) => d.to_string(),
+            (None, None, None) => {
+                anyhow::bail!("TERRAIN: give a terrain (or --truth FILE, which names one)")
+            }
+        };
+        let args = TerrainArgs {
+            terrain: spec,
+            window,
+        };
+        let map = args.open(soil, footprint_m)?;
+        let Some(w) = truth else {
+            return Ok(Self { map, truth: None });
+        };
+        let world = w.world(&map).map_err(|e| {
+            anyhow::anyhow!(
+                "terrain `{}` is not the map the truth file names (`{}`): {e}",
+                args.terrain,
+                w.terrain
+            )
+        })?;
+        eprintln!("truth world {}: {}", w.path.display(), w.says);
+        Ok(Self {
+            map,
+            truth: Some((w, world)),
+        })
+    }
+}

@@ -9,7 +9,7 @@ use hfta::path::PathsFile;
 use hfta::rollout::cost::{self, CostWeights, RankBy, Score};
 use hfta::rollout::{Batch, BatchSpec, RolloutResult};
 
-use super::common::{RolloutArgs, TerrainArgs, write_json};
+use super::common::{RolloutArgs, TerrainArgs, Worlds, write_json};
 
 /// Arguments of `hfta rank`.
 #[derive(clap::Args, Debug)]
@@ -28,6 +28,11 @@ pub struct RankArgs {
     /// Write the ranking as GeoJSON LineStrings in WGS84 lon/lat (needs a DEM with a CRS).
     #[arg(long)]
     geojson: Option<PathBuf>,
+    /// Roll the paths out on this truth world's ground (`terrains/truth/`) instead of the
+    /// map's: what they would cost on the ground as it is, which no plan can know (the
+    /// re-ranking study's bound). TERRAIN must be the map the file names.
+    #[arg(long, conflicts_with_all = ["window", "shard"])]
+    truth: Option<PathBuf>,
     #[command(flatten)]
     rollout: RolloutArgs,
     /// Write the table as JSON (with --shard: the shard's raw results, for `hfta rank-merge`).
@@ -63,7 +68,18 @@ pub struct RankOut<'a> {
 }
 
 pub fn run(a: RankArgs) -> anyhow::Result<()> {
-    let t = a.terrain.open(a.rollout.soil.as_deref(), None)?;
+    let w = Worlds::open(
+        Some(&a.terrain.terrain),
+        None,
+        a.terrain.window,
+        a.truth.as_deref(),
+        a.rollout.soil.as_deref(),
+        None,
+    )?;
+    let t = match w.truth {
+        Some((_, world)) => world,
+        None => w.map,
+    };
     anyhow::ensure!(
         a.geojson.is_none() || t.georef.is_some(),
         "--geojson: terrain `{}` has no coordinate system (GeoJSON needs a GeoTIFF with GeoKeys)",

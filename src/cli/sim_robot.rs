@@ -10,9 +10,7 @@ use anyhow::Context;
 
 use hfta::plan_file::PlanFile;
 use hfta::rollout::Rover;
-use hfta::terrain::open::TerrainSource;
 use hfta::yard::sim::pioneer::{SimConfig, SimRobot, say};
-use hfta::yard::sim::truth::TruthWorld;
 
 /// Arguments of `hfta sim-robot`.
 #[derive(clap::Args, Debug)]
@@ -158,34 +156,21 @@ fn start_camera(
 /// The terrain the robot drives: the map as asked, or the truth world built on the map its
 /// file names (a `--terrain` beside it must be that map); and what the banner says of it.
 fn world(a: &SimArgs) -> anyhow::Result<(hfta::terrain::Terrain, Option<String>)> {
-    let truth = a.truth.as_deref().map(TruthWorld::load).transpose()?;
-    let spec = match (&a.terrain, &truth) {
-        (Some(t), _) => t.clone(),
-        (None, Some(w)) => w.terrain.clone(),
-        (None, None) => "mars-yard".into(),
-    };
-    let t = TerrainSource {
-        spec: spec.clone(),
-        window: a.window,
-        soil: a.soil.clone(),
-    }
-    .open(None)?
-    .terrain;
-    match truth {
-        None => Ok((t, None)),
-        Some(w) => {
-            let world = w.world(&t).map_err(|e| {
-                anyhow::anyhow!(
-                    "--terrain `{spec}` is not the map the truth file names (`{}`): {e}",
-                    w.terrain
-                )
-            })?;
-            Ok((
-                world,
-                Some(format!("truth world {}: {}", w.path.display(), w.says)),
-            ))
-        }
-    }
+    let w = super::common::Worlds::open(
+        a.terrain.as_deref(),
+        Some("mars-yard"),
+        a.window,
+        a.truth.as_deref(),
+        a.soil.as_deref(),
+        None,
+    )?;
+    Ok(match w.truth {
+        None => (w.map, None),
+        Some((f, world)) => (
+            world,
+            Some(format!("truth world {}: {}", f.path.display(), f.says)),
+        ),
+    })
 }
 
 pub fn run(a: SimArgs) -> anyhow::Result<()> {

@@ -4,12 +4,10 @@
 use std::path::PathBuf;
 
 use hfta::pipeline::PlanRequest;
-use hfta::terrain::Terrain;
 use hfta::yard::review::validate::{self, DrivenWorld, Progress, ValidateRequest};
 use hfta::yard::sim::pioneer::SimConfig;
-use hfta::yard::sim::truth::TruthWorld;
 
-use super::common::{MapsArgs, RolloutArgs, TerrainArgs, write_json};
+use super::common::{MapsArgs, RolloutArgs, Worlds, write_json};
 use super::points::Point;
 
 /// Arguments of `hfta validate`.
@@ -63,43 +61,20 @@ pub struct ValidateArgs {
     replan: hfta::replan::ReplanMode,
 }
 
-/// The map to plan on and, with `--truth`, the truth world to drive (and its file).
-fn open_worlds(a: &ValidateArgs) -> anyhow::Result<(Terrain, Option<(TruthWorld, Terrain)>)> {
-    let truth = a.truth.as_deref().map(TruthWorld::load).transpose()?;
-    if truth.is_some() {
-        anyhow::ensure!(
-            a.rollout.soil.is_none(),
-            "--soil and --truth: the truth file says what the ground is; give one of them"
-        );
-    }
-    let spec = match (&a.terrain, &truth) {
-        (Some(t), _) => t.clone(),
-        (None, Some(w)) => w.terrain.clone(),
-        (None, None) => anyhow::bail!("TERRAIN: give a terrain (or --truth FILE, which names one)"),
-    };
-    let args = TerrainArgs {
-        terrain: spec,
-        window: a.window,
-    };
-    let t = args.open(a.rollout.soil.as_deref(), Some(a.maps.footprint_m))?;
-    let Some(w) = truth else { return Ok((t, None)) };
-    let world = w.world(&t).map_err(|e| {
-        anyhow::anyhow!(
-            "TERRAIN `{}` is not the map the truth file names (`{}`): {e}",
-            args.terrain,
-            w.terrain
-        )
-    })?;
-    eprintln!("truth world {}: {}", w.path.display(), w.says);
-    Ok((t, Some((w, world))))
-}
-
 pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
     anyhow::ensure!(
         a.replan != hfta::replan::ReplanMode::Ask,
         "--replan ask needs a person at the driver's view; validate drives unattended (use auto)"
     );
-    let (t, truth) = open_worlds(&a)?;
+    let w = Worlds::open(
+        a.terrain.as_deref(),
+        None,
+        a.window,
+        a.truth.as_deref(),
+        a.rollout.soil.as_deref(),
+        Some(a.maps.footprint_m),
+    )?;
+    let (t, truth) = (w.map, w.truth);
     let maps = a.maps.options();
     let req = ValidateRequest {
         terrain: &t,
