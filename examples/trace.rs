@@ -1,11 +1,15 @@
-//! Print a rollout's trace: `cargo run --release --example trace -- TERRAIN PATH [ROVER] [every]`.
+//! Print a rollout's trace: `cargo run --release --example trace -- TERRAIN PATH [ROVER] [every]`
+//! (PATH: one of the terrain's paths, or `paths.json:NAME` as `hfta drive --path` takes it).
 use hfta::rollout::{Batch, BatchSpec, Rover};
 use hfta::terrain::Terrain;
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let t = Terrain::load(&a[1]).unwrap();
-    let p = t.path(&a[2]).unwrap().clone();
+    let p = match a[2].contains(".json") {
+        true => hfta::path::PathsFile::load_one(&a[2]).unwrap(),
+        false => t.path(&a[2]).unwrap().clone(),
+    };
     let rover = Rover::load(a.get(3).map(|s| s.as_str()).unwrap_or("rocky8")).unwrap();
     let every: usize = a.get(4).and_then(|s| s.parse().ok()).unwrap_or(10);
     let b = Batch::new(&t, &rover, &[p], &BatchSpec::default()).unwrap();

@@ -25,28 +25,56 @@ pub enum GeoJsonError {
     Unsupported(String),
 }
 
-/// One LineString feature.
-fn line(g: &GeoRef, pts: &[[f32; 2]], props: Value) -> Result<Value, GeoJsonError> {
-    let coords = pts
+/// A LineString feature, typed so that a plan of km-long candidates (tens of thousands of
+/// points each) serialises straight to the file without a `Value` per coordinate.
+#[derive(serde::Serialize)]
+pub struct Feature {
+    #[serde(rename = "type")]
+    kind: &'static str,
+    geometry: LineString,
+    properties: Value,
+}
+
+#[derive(serde::Serialize)]
+struct LineString {
+    #[serde(rename = "type")]
+    kind: &'static str,
+    coordinates: Vec<[f64; 2]>,
+}
+
+/// A FeatureCollection of LineStrings ([`plan`], [`ranked`]), to write with
+/// [`crate::io::write_json_compact_atomic`].
+#[derive(serde::Serialize)]
+pub struct FeatureCollection {
+    #[serde(rename = "type")]
+    kind: &'static str,
+    name: &'static str,
+    /// The features, in order.
+    pub features: Vec<Feature>,
+}
+
+/// One LineString feature. Coordinates go out at full double precision: read back, each
+/// comes to the very f32 it was rolled out from (at 9 decimals, 0.1 mm, that held at 10 km from
+/// the frame's origin but not at 2 km, where an f32 is finer), so a plan's GeoJSON ranked again
+/// repeats the plan bit for bit; at 7 decimals, a centimetre of rounding on 7 cm segments moved
+/// a candidate's energy by half a percent.
+fn line(g: &GeoRef, pts: &[[f32; 2]], props: Value) -> Result<Feature, GeoJsonError> {
+    let coordinates = pts
         .iter()
         .map(|&p| {
             g.to_wgs84(p)
-                .map(|[lon, lat]| json!([round9(lon), round9(lat)]))
+                .map(|[lon, lat]| [lon, lat])
                 .ok_or_else(|| GeoJsonError::Unsupported(g.crs.clone()))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(json!({
-        "type": "Feature",
-        "geometry": { "type": "LineString", "coordinates": coords },
-        "properties": props,
-    }))
-}
-
-/// Degrees to 9 decimals (about 0.1 mm): a path resampled every few centimetres comes back
-/// from the file as it was rolled out (at 7 decimals, a centimetre of rounding on 7 cm
-/// segments turned its heading by degrees and its energy by half a percent).
-fn round9(v: f64) -> f64 {
-    (v * 1e9).round() / 1e9
+    Ok(Feature {
+        kind: "Feature",
+        geometry: LineString {
+            kind: "LineString",
+            coordinates,
+        },
+        properties: props,
+    })
 }
 
 /// The LineStrings of a ranking (`paths[k]` the points of candidate `k`), in rank order, the
@@ -55,7 +83,7 @@ fn ranking(
     g: &GeoRef,
     scores: &[Score],
     paths: &dyn Fn(usize) -> Vec<[f32; 2]>,
-) -> Result<Vec<Value>, GeoJsonError> {
+) -> Result<Vec<Feature>, GeoJsonError> {
     scores
         .iter()
         .map(|s| {
@@ -85,15 +113,15 @@ pub fn plan(
     dstar: &[[f32; 2]],
     scores: &[Score],
     paths: &dyn Fn(usize) -> Vec<[f32; 2]>,
-) -> Result<Value, GeoJsonError> {
+) -> Result<FeatureCollection, GeoJsonError> {
     let g = georef.ok_or(GeoJsonError::NoCrs)?;
     let mut features = vec![line(g, dstar, json!({ "role": "dstar", "name": "D*" }))?];
     features.extend(ranking(g, scores, paths)?);
-    Ok(json!({
-        "type": "FeatureCollection",
-        "name": "hfta plan",
-        "features": features,
-    }))
+    Ok(FeatureCollection {
+        kind: "FeatureCollection",
+        name: "hfta plan",
+        features,
+    })
 }
 
 /// The FeatureCollection of `hfta rank`: each ranked path, the best marked `chosen`.
@@ -101,13 +129,13 @@ pub fn ranked(
     georef: Option<&GeoRef>,
     scores: &[Score],
     paths: &dyn Fn(usize) -> Vec<[f32; 2]>,
-) -> Result<Value, GeoJsonError> {
+) -> Result<FeatureCollection, GeoJsonError> {
     let g = georef.ok_or(GeoJsonError::NoCrs)?;
-    Ok(json!({
-        "type": "FeatureCollection",
-        "name": "hfta ranking",
-        "features": ranking(g, scores, paths)?,
-    }))
+    Ok(FeatureCollection {
+        kind: "FeatureCollection",
+        name: "hfta ranking",
+        features: ranking(g, scores, paths)?,
+    })
 }
 
 /// The EPSG code a GeoJSON `crs` member names (`EPSG:32611`, `urn:ogc:def:crs:EPSG::32611`),

@@ -151,6 +151,19 @@ pub fn write_json_atomic<T: serde::Serialize>(path: &Path, v: &T) -> std::io::Re
     write_atomic(path, text.as_bytes())
 }
 
+/// Write `v` as compact JSON, streamed through a buffer to a temporary file beside `path` and
+/// renamed over it (a GeoJSON of km-long candidates is hundreds of MB as pretty text).
+pub fn write_json_compact_atomic<T: serde::Serialize>(path: &Path, v: &T) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+    serde_json::to_writer(&mut w, v).map_err(std::io::Error::other)?;
+    w.write_all(b"\n")?;
+    w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
+    std::fs::rename(&tmp, path)
+}
+
 /// Write `bytes` atomically: a temporary file beside `path` (same folder, so the rename cannot
 /// cross file systems), then a rename over `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {

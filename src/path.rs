@@ -306,6 +306,13 @@ impl Coord for f64 {
 /// becomes its two endpoints; fewer than two points, or a path of zero length, come back
 /// unchanged. `ds_m` must be positive.
 ///
+/// A path already resampled at `ds_m` comes back as it is (its mean gap within one step's
+/// share under `ds_m`, as `L / n` is, and every gap within 10% of the mean): resampling is
+/// idempotent, so a path read back from a file (a plan's
+/// GeoJSON, a plan file's chosen path) rolls out on exactly the points it was written from,
+/// where a second pass would move each by the rounding of its arc length (at a 9 km path's
+/// 1 mm of f32, enough to reorder near-tied candidates by their path error).
+///
 /// ```
 /// use hfta::path::{length, resample};
 ///
@@ -324,10 +331,25 @@ impl Coord for f64 {
 /// assert_eq!(resample(&[[0.0, 0.0], [0.5, 0.0]], 1.0), [[0.0, 0.0], [0.5, 0.0]]);
 /// assert_eq!(resample(&[[1.0, 2.0]], 0.1), [[1.0, 2.0]]);
 /// assert_eq!(resample(&[[1.0, 2.0], [1.0, 2.0]], 0.1), [[1.0, 2.0], [1.0, 2.0]]);
+///
+/// // Resampled once, it stays.
+/// let wavy: Vec<[f32; 2]> = (0..40).map(|k| [k as f32 * 0.3, (k as f32 * 0.2).sin()]).collect();
+/// let once = resample(&wavy, 0.1);
+/// assert_eq!(resample(&once, 0.1), once);
 /// ```
 pub fn resample(points: &[[f32; 2]], ds_m: f32) -> Vec<[f32; 2]> {
     let total = length(points);
     if points.len() < 2 || total <= 0.0 {
+        return points.to_vec();
+    }
+    // Already resampled at ds_m: a mean gap in (ds (1 - 1/gaps), ds] (within the 1e-3 an f32
+    // sum over a km path's 10^5 gaps drifts by) and every gap within 10% of it (f32's 1 mm at
+    // 10 km moves a 9 cm gap by 2%).
+    let gaps = points.len() - 1;
+    let mean = total / gaps as f32;
+    let even = |w: &[[f32; 2]]| (dist(w[0], w[1]) - mean).abs() <= 0.1 * mean;
+    let (lo, hi) = (ds_m * (1.0 - 1.0 / gaps as f32), ds_m);
+    if mean <= hi * 1.001 && mean >= lo * 0.999 && points.windows(2).all(even) {
         return points.to_vec();
     }
     let n = ((total / ds_m).ceil() as usize).max(1);

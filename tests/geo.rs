@@ -180,38 +180,24 @@ fn a_geographic_dem_plans_from_lon_lat_and_its_geojson_round_trips() {
             serde_json::from_slice(&std::fs::read(d.join("rank.json")).unwrap()).unwrap();
         r["ranking"].as_array().unwrap().clone()
     };
-    // The same candidates and the same chosen one, each with its outcome, energy and time,
-    // but for at most one: the P3-AT on this 1.3 km path of 25 m cells crosses slopes at the
-    // edge of a stall, where the file's 0.1 mm of rounding turned one candidate of 16 from
-    // stuck to reached. The order of the rest may differ where their costs are within a few
-    // percent: the path error is about 2 mm on average, and 0.1 mm moves it by up to 4%.
+    // The plan's ranking, bit for bit: the file's 9 decimals bring every point back to the
+    // f32 it was rolled out from, and a path already resampled at the rollouts' spacing is
+    // rolled out as it is (`path::resample`), so every rollout repeats the plan's.
     let same_as_plan = |ranking: &[serde_json::Value]| {
         let planned = plan["ranking"].as_array().unwrap();
         assert_eq!(ranking.len(), planned.len());
-        assert_eq!(
-            ranking[0]["name"], planned[0]["name"],
-            "the same chosen path"
-        );
-        let mut flipped = 0;
-        for b in planned {
-            let a = ranking.iter().find(|a| a["name"] == b["name"]).unwrap();
-            if a["outcome"] != b["outcome"] {
-                flipped += 1;
-                continue;
-            }
-            if a["outcome"] != "reached" {
-                continue; // where a stuck rollout stops is as sensitive as whether it does
-            }
-            for f in ["energy_j", "time_s"] {
-                let (x, y) = (a[f].as_f64().unwrap(), b[f].as_f64().unwrap());
-                assert!(
-                    (x / y - 1.0).abs() < 1e-3,
-                    "{} {f}: {x} against {y}",
-                    a["name"]
-                );
+        for (a, b) in ranking.iter().zip(planned) {
+            for f in [
+                "name",
+                "outcome",
+                "energy_j",
+                "time_s",
+                "path_error_ms",
+                "cost_mean",
+            ] {
+                assert_eq!(a[f], b[f], "rank {}: {f}", b["rank"]);
             }
         }
-        assert!(flipped <= 1, "{flipped} outcomes differ");
     };
     same_as_plan(&rank("plan.geojson"));
     // Routes as GDAL writes them (ogr2ogr, EPSG:4326), where GDAL is installed; one in

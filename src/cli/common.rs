@@ -227,11 +227,11 @@ impl RolloutArgs {
 /// `--geojson` of `plan` and `rank`) and say what went there.
 pub fn write_geojson(
     path: &std::path::Path,
-    v: Result<serde_json::Value, hfta::geojson::GeoJsonError>,
+    v: Result<hfta::geojson::FeatureCollection, hfta::geojson::GeoJsonError>,
     what: &str,
 ) -> anyhow::Result<()> {
     let v = v.with_context(|| format!("--geojson {}", path.display()))?;
-    hfta::io::write_json_atomic(path, &v)
+    hfta::io::write_json_compact_atomic(path, &v)
         .with_context(|| format!("{}: cannot write", path.display()))?;
     println!("wrote {} ({what})", path.display());
     Ok(())

@@ -325,8 +325,11 @@ pub fn candidates_along(
         frame,
         inflated,
         clearance_m,
+        // On cells coarser than the shift, a D* route's stair steps are a cell high: the QP
+        // may move points by a cell to smooth them (yards' cells keep the setting as it is).
         smooth: pp.smooth.map(|sp| SmoothParams {
             margin_m: pp.clearance_m,
+            max_shift_m: sp.max_shift_m.max(maps.goodness.cell_m),
             ..sp
         }),
     };

@@ -20,7 +20,8 @@ pub struct PerturbParams {
     pub count: usize,
     /// Seed; the same seed gives the same candidates.
     pub seed: u64,
-    /// Largest lateral amplitude, metres; 0 means 15% of the path length, capped at 4 m.
+    /// Largest lateral amplitude, metres; 0 means 15% of the path length, capped at
+    /// [`auto_amplitude_cap_m`] (4 m on a yard, three cells on a coarse DEM).
     pub amplitude_m: f32,
     /// Share of candidates that take a detour around the worst stretch.
     pub detour_share: f32,
@@ -71,6 +72,17 @@ impl Shape {
     }
 }
 
+/// The automatic amplitude's cap on a yard, m.
+const YARD_CAP_M: f32 = 4.0;
+
+/// The cap of the automatic amplitude on cells of `cell_m`: 4 m, or three cells where that is
+/// more. A yard's 4 m spans its whole width; on a DEM of 74-233 m cells a 4 m detour of a 5 km
+/// path never leaves the D* route's cells, so the candidates would all be one route, and three
+/// cells let them take the neighbouring cells on either side.
+pub fn auto_amplitude_cap_m(cell_m: f32) -> f32 {
+    YARD_CAP_M.max(3.0 * cell_m)
+}
+
 /// The base path's frame for displacing it: arc length, normals, the amplitude scale and the
 /// worst stretch (the lowest mean goodness over ~15% of the path) the detours bulge around.
 #[derive(Clone, Debug)]
@@ -94,9 +106,20 @@ impl Frame {
             s[k] = s[k - 1] + crate::path::dist(base[k - 1], base[k]);
         }
         let total = s.last().copied().unwrap_or(0.0).max(1e-6);
+        // Where the cells set the cap, a D* route's corners are a cell's 45 deg turns, and a
+        // detour of cells displaced along the normals at the corner folds over itself (the
+        // offset of a corner by more than its radius): there the tangent is taken over the
+        // cap's length either side, which rounds each corner to a radius above the cap. On a
+        // yard, over the neighbouring points, as it always was.
+        let cap = auto_amplitude_cap_m(goodness.cell_m);
+        let step = total / (n.max(2) - 1) as f32;
+        let h = match cap > YARD_CAP_M {
+            true => ((cap / step).round() as usize).max(1),
+            false => 1,
+        };
         let normals: Vec<[f32; 2]> = (0..n)
             .map(|k| {
-                let (a, b) = (base[k.saturating_sub(1)], base[(k + 1).min(n - 1)]);
+                let (a, b) = (base[k.saturating_sub(h)], base[(k + h).min(n - 1)]);
                 let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
                 let l = (tx * tx + ty * ty).sqrt().max(1e-9);
                 [-ty / l, tx / l]
@@ -105,7 +128,7 @@ impl Frame {
         let amplitude_m = if pp.amplitude_m > 0.0 {
             pp.amplitude_m
         } else {
-            (0.15 * total).min(4.0)
+            (0.15 * total).min(auto_amplitude_cap_m(goodness.cell_m))
         };
         let g_at = |p: [f32; 2]| {
             goodness
@@ -287,5 +310,61 @@ mod tests {
         assert!(pulled_back > 0, "the disc pulls some candidates back");
         let distinct = a.iter().filter(|c| *c != &base).count();
         assert!(distinct > 30, "{distinct}");
+    }
+
+    /// Whether the candidate ever runs backwards along the route it was drawn around: a
+    /// segment whose direction is more than 120 deg from the base's at that point (a fold
+    /// of the offset curve is a stretch run the wrong way).
+    fn doubles_back(c: &[[f32; 2]], base: &[[f32; 2]]) -> bool {
+        (1..c.len() - 1).any(|i| {
+            let (a, b) = (c[i - 1], c[i + 1]);
+            let (p, q) = (base[i - 1], base[i + 1]);
+            let (u, v) = ([b[0] - a[0], b[1] - a[1]], [q[0] - p[0], q[1] - p[1]]);
+            let cos = (u[0] * v[0] + u[1] * v[1]) / (u[0].hypot(u[1]) * v[0].hypot(v[1]));
+            cos < -0.5
+        })
+    }
+
+    #[test]
+    fn detours_on_coarse_cells_round_the_route_s_corners_instead_of_folding() {
+        // A D* route on 200 m cells: east, a 45 deg step, north-east, east again; 6.4 km.
+        let g = Grid::filled(40, 40, 200.0, [0.0, 0.0], 1.0f32);
+        let route = [
+            [300.0, 300.0],
+            [2300.0, 300.0],
+            [4300.0, 2300.0],
+            [6300.0, 2300.0],
+        ];
+        let base = resample(&route, 0.25);
+        let pp = PerturbParams {
+            count: 32,
+            seed: 7,
+            ..Default::default()
+        };
+        let frame = Frame::new(&base, &g, &pp);
+        // 15% of 6.4 km capped at three cells.
+        assert_eq!(frame.amplitude_m, auto_amplitude_cap_m(200.0));
+        assert_eq!(frame.amplitude_m, 600.0);
+        let free = |_: [f32; 2]| true;
+        for (k, sh) in shapes(&frame, &pp).iter().enumerate() {
+            let (c, _) = frame.candidate(sh, &free);
+            assert!(!doubles_back(&c, &base), "candidate {k} folds at a corner");
+        }
+        // The yard's rule at the same corners (normals over the neighbouring points) folds:
+        // what the coarse cells' tangent window is for.
+        let yard = Grid::filled(40, 40, 1.0, [0.0, 0.0], 1.0f32);
+        let wide = PerturbParams {
+            amplitude_m: 600.0,
+            ..pp
+        };
+        let f = Frame::new(&base, &yard, &wide);
+        let folded = shapes(&f, &wide)
+            .iter()
+            .filter(|sh| doubles_back(&f.candidate(sh, &free).0, &base))
+            .count();
+        assert!(folded > 0, "no fold to guard against");
+        // Yard cells keep the 4 m cap.
+        assert_eq!(auto_amplitude_cap_m(0.1), 4.0);
+        assert_eq!(auto_amplitude_cap_m(1.0), 4.0);
     }
 }

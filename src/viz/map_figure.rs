@@ -153,6 +153,10 @@ impl Figure for MapFigure<'_> {
     }
 }
 
+/// A map this wide or tall (m) is drawn with its axes in km (a DEM's tens of kilometres read
+/// as `40`, not `40000.0`).
+pub const KM_AXES_FROM_M: f64 = 5000.0;
+
 fn draw_panel<DB: DrawingBackend>(
     p: &MapPanel,
     area: &DrawingArea<DB, Shift>,
@@ -164,14 +168,21 @@ fn draw_panel<DB: DrawingBackend>(
         .x_label_area_size(X_LABELS_PX)
         .y_label_area_size(Y_LABELS_PX)
         .build_cartesian_2d(x0..x1, y0..y1)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("x east (m)")
-        .y_desc("y north (m)")
+    let km = (x1 - x0).max(y1 - y0) >= KM_AXES_FROM_M;
+    let in_km = |v: &f64| format!("{}", v / 1000.0);
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_mesh()
         .label_style((FONT, 13))
-        .axis_desc_style((FONT, 14))
-        .draw()?;
+        .axis_desc_style((FONT, 14));
+    if km {
+        mesh.x_desc("x east (km)")
+            .y_desc("y north (km)")
+            .x_label_formatter(&in_km)
+            .y_label_formatter(&in_km);
+    } else {
+        mesh.x_desc("x east (m)").y_desc("y north (m)");
+    }
+    mesh.draw()?;
     let (pw, ph) = chart.plotting_area().dim_in_pixel();
     if let Some(pixel) = &p.pixel {
         let mut buf = Vec::with_capacity((pw * ph * 3) as usize);
