@@ -120,3 +120,34 @@ fn held_out_dems_of_72_and_156_m_cells_read_alike() {
     check("turkey-srtm.tif", 71.6);
     check("grenoble-cop-156m.tif", 156.4);
 }
+
+/// A km plan along a valley of a real DEM: the Kawuneeche valley in Rocky Mountain NP (the
+/// 233 m tile), 8.6 km between two points given in lon/lat, with the field-scale rover the
+/// repository ships (`rovers/husky.toml`): every candidate, the perturbed ones around D*'s cell
+/// corners included, rolls out to the goal.
+#[test]
+fn a_valley_of_kilometres_plans_and_every_candidate_reaches() {
+    let Some(p) = dem("rmnp-233m.tif") else {
+        return;
+    };
+    let t = Terrain::load(p.to_str().unwrap()).unwrap();
+    let g = t.georef.as_ref().expect("a lon/lat GeoTIFF");
+    let start = g.from_wgs84([-105.8713, 40.2312]).unwrap();
+    let goal = g.from_wgs84([-105.8536, 40.3032]).unwrap();
+    let husky = [env!("CARGO_MANIFEST_DIR"), "rovers", "husky.toml"].join("/");
+    let rover = hfta::rollout::Rover::load(&husky).unwrap();
+    assert_eq!(rover.name, "husky");
+    let req = hfta::pipeline::PlanRequest::new(start, goal)
+        .candidates(16)
+        .rover(rover);
+    let mut cpu = hfta::rollout::backend::Backend::Cpu;
+    let out = hfta::pipeline::plan(&t, &req, &mut cpu, &mut |_, _, _| {}).unwrap();
+    let reached = out
+        .scores
+        .iter()
+        .filter(|s| s.outcome == hfta::rollout::Outcome::Reached)
+        .count();
+    assert_eq!(reached, 16, "{:?}", out.scores);
+    let len = hfta::path::length(out.batch.path_points(out.scores[0].candidate));
+    assert!(len > 5000.0, "{len} m");
+}
