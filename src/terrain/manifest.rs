@@ -351,6 +351,9 @@ pub struct Manifest {
     pub soils: Option<PathBuf>,
     /// Named paths (JSON), relative to the manifest.
     pub paths: Option<PathBuf>,
+    /// A roughness layer at the rover's scale, for a DEM too coarse to resolve it
+    /// ([`super::roughness_layer`]).
+    pub roughness: Option<super::roughness_layer::RoughnessFile>,
     /// Triage thresholds for this terrain (`pct:20,80` or `abs:0.3,0.7`); the thesis's
     /// percentiles by default. Near-flat terrains want absolute ones: percentiles would mark
     /// a fifth of a sand ripple not traversable.
@@ -399,7 +402,7 @@ pub(super) fn paint<T: Copy>(g: &mut Grid<T>, r: &Region, v: T) {
 /// Load any supported heightmap by extension (`.asc`, `.tif`/`.tiff`, `.png`, `.pgm`).
 /// `range` maps integer image samples to metres (required for PNG/PGM, optional for integer
 /// GeoTIFFs, which otherwise read samples as metres).
-fn read_heightmap(
+pub(super) fn read_heightmap(
     path: &Path,
     cell_m: f32,
     range: Option<HeightRange>,

@@ -186,12 +186,19 @@ pub fn compute(
     let q = t.vertical_step_m.unwrap_or(0.0) as f64;
     let resolves = gp.resolves_footprint(h.cell_m);
     let unresolved = gp.unresolved_goodness as f64;
+    let layer = t.roughness.as_ref().map(|r| &r.rms_m.data);
     let f = |k: usize, fit: Option<window::PlaneFit>| {
         let fit = fit.filter(|_| !t.obstacle.data[k])?;
         let grad = fit.dz_di.hypot(fit.dz_dj) / cell_m;
         let g_slope = 1.0 - grad / tan_max;
         if !resolves {
-            return Some(g_slope.min(unresolved).clamp(0.0, 1.0) as f32);
+            // What the cells cannot resolve: the layer's roughness (standing for the steps
+            // too, as a rock or roughness product does), else unknown at the stated cost.
+            let g_rest = match layer.map(|l| l[k]) {
+                Some(r) if r.is_finite() => 1.0 - r as f64 / gp.max_roughness_m as f64,
+                _ => unresolved,
+            };
+            return Some(g_slope.min(g_rest).clamp(0.0, 1.0) as f32);
         }
         // Quantized heights: the residual holds the rounding's own noise, variance q^2 / 12
         // (uniform over a quantum; Widrow and Kollar, Quantization Noise, 2008), and any window
@@ -230,14 +237,36 @@ pub fn notes(t: &Terrain, footprint_radius_m: f32) -> Vec<String> {
         footprint_radius_m,
         ..Default::default()
     };
-    if !gp.resolves_footprint(t.height.cell_m) {
-        v.push(format!(
+    let resolves = gp.resolves_footprint(t.height.cell_m);
+    match (&t.roughness, resolves) {
+        (Some(r), false) => {
+            let known = r.rms_m.data.iter().filter(|v| v.is_finite()).count();
+            v.push(format!(
+                "cells of {} m are coarser than the footprint's {footprint_radius_m} m: slope \
+                 comes from 3 x 3 cells (the DEM's own scale); roughness and steps from the \
+                 roughness layer {} against {} m RMS on {:.1}% of the cells, unknown and \
+                 counted as goodness {} where it has no value",
+                t.height.cell_m,
+                r.source.display(),
+                gp.max_roughness_m,
+                100.0 * known as f64 / r.rms_m.data.len().max(1) as f64,
+                gp.unresolved_goodness
+            ));
+        }
+        (None, false) => v.push(format!(
             "cells of {} m are coarser than the footprint's {footprint_radius_m} m: slope \
              comes from 3 x 3 cells (the DEM's own scale); roughness and steps, which these \
              cells cannot resolve, are unknown and counted as goodness {} (not fatal)",
             t.height.cell_m, gp.unresolved_goodness
-        ));
-    } else {
+        )),
+        (Some(r), true) => v.push(format!(
+            "the roughness layer {} is not used: these cells resolve the footprint, and \
+             roughness and steps come from the heights",
+            r.source.display()
+        )),
+        (None, true) => {}
+    }
+    if resolves {
         v.push(format!(
             "slope, roughness and steps come from the heights over the footprint's {} x {} \
              cells",
@@ -317,6 +346,7 @@ mod tests {
             triage: TriageThresholds::default(),
             georef: None,
             vertical_step_m: None,
+            roughness: None,
         }
     }
 

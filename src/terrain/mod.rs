@@ -25,6 +25,7 @@ pub mod maps;
 pub mod open;
 pub mod pgm;
 pub mod raster;
+pub mod roughness_layer;
 pub mod soil;
 mod tiff_chunks;
 mod triage;
@@ -65,6 +66,8 @@ pub struct Terrain {
     /// The quantum of the DEM's heights when they are quantized (integer metres...), m: the
     /// goodness map does not count roughness and steps within it.
     pub vertical_step_m: Option<f32>,
+    /// The manifest's `[roughness]` layer on this grid, if it gives one.
+    pub roughness: Option<roughness_layer::RoughnessLayer>,
 }
 
 /// A boulder of the generated Mars yard: centre (m) and radius (m); an obstacle.
@@ -205,8 +208,24 @@ impl Terrain {
             None if matches!(m.height, HeightSource::File(_)) => TriageThresholds::Limits,
             None => TriageThresholds::default(),
         };
+        if let (Some(_), HeightSource::File(f)) = (&m.roughness, &m.height)
+            && f.window.is_some()
+        {
+            return Err(InputError::field(
+                path,
+                "roughness",
+                "a layer stretched over the whole map, which a window would cut from the \
+                 heights alone: cut the layer to the same window, or leave the window out",
+            ));
+        }
+        let roughness = m
+            .roughness
+            .as_ref()
+            .map(|f| f.load(path, dir, &height))
+            .transpose()?;
         Ok(Self {
             name: m.name.clone(),
+            roughness,
             height,
             soil,
             soils,
