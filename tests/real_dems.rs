@@ -151,3 +151,115 @@ fn a_valley_of_kilometres_plans_and_every_candidate_reaches() {
     let len = hfta::path::length(out.batch.path_points(out.scores[0].candidate));
     assert!(len > 5000.0, "{len} m");
 }
+
+/// `hfta` with `args` in `dir`, its stdout; panics with stderr on failure.
+fn hfta(dir: &std::path::Path, args: &[&str]) -> String {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{args:?}: {err}");
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// The valley plan from the CLI in lon/lat, its GeoJSON read by GDAL and rewritten by
+/// `ogr2ogr` (EPSG:4326), then ranked again as routes from GIS: the plan's ranking, bit for bit.
+#[test]
+fn the_valley_plans_geojson_through_ogr2ogr_ranks_as_the_plan() {
+    let Some(p) = dem("rmnp-233m.tif") else {
+        return;
+    };
+    let has_gdal = std::process::Command::new("ogr2ogr")
+        .arg("--version")
+        .output()
+        .is_ok();
+    if !has_gdal {
+        assert!(
+            std::env::var_os("HFTA_REQUIRE_GDAL").is_none(),
+            "HFTA_REQUIRE_GDAL is set but ogr2ogr is missing (scripts/setup-system.sh --gdal)"
+        );
+        eprintln!("skipping: no GDAL (scripts/setup-system.sh --gdal)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (dem, husky) = (
+        p.display().to_string(),
+        [env!("CARGO_MANIFEST_DIR"), "rovers", "husky.toml"].join("/"),
+    );
+    let rover = ["--rover", husky.as_str()];
+    let plan = [
+        &["plan", dem.as_str()][..],
+        &rover[..],
+        &[
+            "--coords",
+            "crs",
+            "--start=-105.8713,40.2312",
+            "--goal=-105.8536,40.3032",
+        ],
+        &[
+            "--candidates",
+            "8",
+            "--out",
+            "plan.json",
+            "--geojson",
+            "plan.geojson",
+        ],
+    ]
+    .concat();
+    let out = hfta(d, &plan);
+    assert!(
+        out.contains("9 LineStrings in WGS84 lon/lat from EPSG:4326"),
+        "{out}"
+    );
+    let o = std::process::Command::new("ogr2ogr")
+        .args([
+            "-f",
+            "GeoJSON",
+            "-t_srs",
+            "EPSG:4326",
+            "routes.geojson",
+            "plan.geojson",
+        ])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rank = [
+        &[
+            "rank",
+            dem.as_str(),
+            "--paths",
+            "routes.geojson",
+            "--out",
+            "rank.json",
+        ][..],
+        &rover[..],
+    ]
+    .concat();
+    hfta(d, &rank);
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(d.join(f)).unwrap()).unwrap()
+    };
+    let (planned, ranked) = (read("plan.json"), read("rank.json"));
+    let (a, b) = (
+        planned["ranking"].as_array().unwrap(),
+        ranked["ranking"].as_array().unwrap(),
+    );
+    assert_eq!(a.len(), 8);
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(b) {
+        for f in [
+            "name",
+            "outcome",
+            "energy_j",
+            "time_s",
+            "path_error_ms",
+            "cost_mean",
+        ] {
+            assert_eq!(x[f], y[f], "rank {}: {f}", x["rank"]);
+        }
+    }
+}

@@ -3,7 +3,7 @@
 //! network's error curve (thesis Fig. 13) and the yard report's tracks.
 
 use super::chart::{LineChart, Series};
-use super::map_figure::{ColourBar, Line, MapFigure, MapPanel, Marker, Shape};
+use super::map_figure::{ColourBar, KM_AXES_FROM_M, Line, MapFigure, MapPanel, Marker, Shape};
 use super::{Rgb, ShadedHeights, blend, cost_color, height_ramp, ramp, sample, triage_color};
 use crate::terrain::Grid;
 use crate::terrain::maps::{Maps, Triage};
@@ -88,6 +88,49 @@ pub struct PlanLayers<'a> {
     pub goal: [f32; 2],
 }
 
+/// The frame of a plan on a map of kilometres ([`KM_AXES_FROM_M`] or more across) where
+/// its paths cover under a quarter of the map: their bounding box, a fifth wider on every
+/// side, grown to the map's aspect and kept on the map. `None` on a yard, or where the plan
+/// spans the map: the whole map is drawn.
+fn plan_frame(map: [f64; 4], layers: &PlanLayers) -> Option<[f64; 4]> {
+    let [x0, y0, x1, y1] = map;
+    let (w, h) = (x1 - x0, y1 - y0);
+    if w.max(h) < KM_AXES_FROM_M {
+        return None;
+    }
+    let pts = layers
+        .candidates
+        .iter()
+        .flat_map(|c| c.pts.iter())
+        .chain(layers.dstar)
+        .chain([&layers.start, &layers.goal]);
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for p in pts {
+        let (x, y) = (p[0] as f64, p[1] as f64);
+        b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
+    }
+    let pad = 0.2 * (b[2] - b[0]).max(b[3] - b[1]);
+    let (mut fw, mut fh) = (b[2] - b[0] + 2.0 * pad, b[3] - b[1] + 2.0 * pad);
+    if !(fw * fh < 0.25 * w * h) {
+        return None;
+    }
+    // The map's aspect, so the figure keeps its shape.
+    if fw / fh < w / h {
+        fw = fh * w / h;
+    } else {
+        fh = fw * h / w;
+    }
+    let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
+    let fx0 = (cx - 0.5 * fw).clamp(x0, x1 - fw);
+    let fy0 = (cy - 0.5 * fh).clamp(y0, y1 - fh);
+    Some([fx0, fy0, fx0 + fw, fy0 + fh])
+}
+
 /// plan.png: shaded terrain with a height bar, the not-traversable overlay, candidates
 /// coloured by cost with a cost bar, failed ones dark, D* and the chosen path, start and goal.
 pub fn plan_map<'a>(
@@ -150,6 +193,10 @@ pub fn plan_map<'a>(
         });
     }
     start_goal(&mut p, layers.start, layers.goal);
+    if let Some(e) = plan_frame(p.extent_w, layers) {
+        p.extent_w = e;
+        p.title = "candidates and chosen path (framed on the plan)".into();
+    }
     if ranked {
         p.bars.push(ColourBar {
             label: "HFTA cost (-)".into(),

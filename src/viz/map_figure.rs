@@ -153,8 +153,8 @@ impl Figure for MapFigure<'_> {
     }
 }
 
-/// A map this wide or tall (m) is drawn with its axes in km (a DEM's tens of kilometres read
-/// as `40`, not `40000.0`).
+/// A map this wide or tall (m), or a frame this far from the origin, is drawn with its axes
+/// in km (a DEM's tens of kilometres read as `40`, not `40000.0`).
 pub const KM_AXES_FROM_M: f64 = 5000.0;
 
 fn draw_panel<DB: DrawingBackend>(
@@ -168,8 +168,14 @@ fn draw_panel<DB: DrawingBackend>(
         .x_label_area_size(X_LABELS_PX)
         .y_label_area_size(Y_LABELS_PX)
         .build_cartesian_2d(x0..x1, y0..y1)?;
-    let km = (x1 - x0).max(y1 - y0) >= KM_AXES_FROM_M;
-    let in_km = |v: &f64| format!("{}", v / 1000.0);
+    let km = [x1 - x0, y1 - y0, x1.abs(), y1.abs()]
+        .into_iter()
+        .fold(0.0, f64::max)
+        >= KM_AXES_FROM_M;
+    let in_km = |v: &f64| {
+        let t = format!("{:.3}", v / 1000.0);
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    };
     let mut mesh = chart.configure_mesh();
     mesh.disable_mesh()
         .label_style((FONT, 13))
