@@ -327,6 +327,18 @@ pub struct SoilSection {
     pub classes: BTreeMap<String, String>,
 }
 
+/// `[roughness]`: a layer of RMS roughness at the rover's scale (read by
+/// [`super::roughness_layer`]).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoughnessFile {
+    /// The raster (`.asc`, `.tif`, `.png`, `.pgm`), relative to the manifest; values are RMS
+    /// roughness in metres, nodata where unknown.
+    pub path: PathBuf,
+    /// Maps integer image samples to metres (required for PNG and PGM).
+    pub range: Option<HeightRange>,
+}
+
 /// A parsed manifest.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -353,7 +365,7 @@ pub struct Manifest {
     pub paths: Option<PathBuf>,
     /// A roughness layer at the rover's scale, for a DEM too coarse to resolve it
     /// ([`super::roughness_layer`]).
-    pub roughness: Option<super::roughness_layer::RoughnessFile>,
+    pub roughness: Option<RoughnessFile>,
     /// Triage thresholds for this terrain (`pct:20,80` or `abs:0.3,0.7`); the thesis's
     /// percentiles by default. Near-flat terrains want absolute ones: percentiles would mark
     /// a fifth of a sand ripple not traversable.

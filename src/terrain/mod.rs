@@ -221,7 +221,7 @@ impl Terrain {
         let roughness = m
             .roughness
             .as_ref()
-            .map(|f| f.load(path, dir, &height))
+            .map(|f| roughness_layer::load(f, path, dir, &height))
             .transpose()?;
         Ok(Self {
             name: m.name.clone(),

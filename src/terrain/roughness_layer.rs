@@ -8,22 +8,9 @@
 
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
-
 use super::grid::Grid;
-use super::raster::HeightRange;
+use super::manifest::RoughnessFile;
 use crate::io::InputError;
-
-/// `[roughness]` in a manifest.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RoughnessFile {
-    /// The raster (`.asc`, `.tif`, `.png`, `.pgm`), relative to the manifest; values are RMS
-    /// roughness in metres, nodata where unknown.
-    pub path: PathBuf,
-    /// Maps integer image samples to metres (required for PNG and PGM).
-    pub range: Option<HeightRange>,
-}
 
 /// A roughness layer on the terrain's grid.
 #[derive(Clone, Debug)]
@@ -34,52 +21,50 @@ pub struct RoughnessLayer {
     pub source: PathBuf,
 }
 
-impl RoughnessFile {
-    /// Read the layer and stretch it over `like`'s grid (nearest sample, north up, as the soil
-    /// image); an error names the file and the first value that is not a roughness.
-    pub(super) fn load(
-        &self,
-        manifest: &Path,
-        dir: &Path,
-        like: &Grid<f32>,
-    ) -> Result<RoughnessLayer, InputError> {
-        let file = dir.join(&self.path);
-        let r = super::manifest::read_heightmap(&file, like.cell_m, self.range).map_err(|e| {
-            InputError::field(
-                manifest,
-                "roughness.path",
-                format!("a readable raster: {e}"),
-            )
-        })?;
-        let g = &r.heights;
-        if let Some((k, v)) = g
-            .data
-            .iter()
-            .enumerate()
-            .find(|(_, v)| v.is_finite() && **v < 0.0 || v.is_infinite())
-        {
-            return Err(InputError::field(
-                &file,
-                "roughness",
-                format!(
-                    "RMS roughness in metres, 0 or more (nodata where unknown), got {v} at \
+/// Read the layer `f` names and stretch it over `like`'s grid (nearest sample, north up, as
+/// the soil image); an error names the file and the first value that is not a roughness.
+pub(super) fn load(
+    f: &RoughnessFile,
+    manifest: &Path,
+    dir: &Path,
+    like: &Grid<f32>,
+) -> Result<RoughnessLayer, InputError> {
+    let file = dir.join(&f.path);
+    let r = super::manifest::read_heightmap(&file, like.cell_m, f.range).map_err(|e| {
+        InputError::field(
+            manifest,
+            "roughness.path",
+            format!("a readable raster: {e}"),
+        )
+    })?;
+    let g = &r.heights;
+    if let Some((k, v)) = g
+        .data
+        .iter()
+        .enumerate()
+        .find(|(_, v)| v.is_finite() && **v < 0.0 || v.is_infinite())
+    {
+        return Err(InputError::field(
+            &file,
+            "roughness",
+            format!(
+                "RMS roughness in metres, 0 or more (nodata where unknown), got {v} at \
                      column {}, row {} from the south",
-                    k % g.nx,
-                    k / g.nx
-                ),
-            ));
-        }
-        let mut rms_m = Grid::like(like, f32::NAN);
-        for j in 0..rms_m.ny {
-            for i in 0..rms_m.nx {
-                let si = (i * g.nx / rms_m.nx).min(g.nx - 1);
-                let sj = (j * g.ny / rms_m.ny).min(g.ny - 1);
-                *rms_m.at_mut(i, j) = *g.at(si, sj);
-            }
-        }
-        Ok(RoughnessLayer {
-            rms_m,
-            source: file,
-        })
+                k % g.nx,
+                k / g.nx
+            ),
+        ));
     }
+    let mut rms_m = Grid::like(like, f32::NAN);
+    for j in 0..rms_m.ny {
+        for i in 0..rms_m.nx {
+            let si = (i * g.nx / rms_m.nx).min(g.nx - 1);
+            let sj = (j * g.ny / rms_m.ny).min(g.ny - 1);
+            *rms_m.at_mut(i, j) = *g.at(si, sj);
+        }
+    }
+    Ok(RoughnessLayer {
+        rms_m,
+        source: file,
+    })
 }
