@@ -63,7 +63,6 @@ fn line(g: &GeoRef, pts: &[[f32; 2]], props: Value) -> Result<Feature, GeoJsonEr
         .iter()
         .map(|&p| {
             g.to_wgs84(p)
-                .map(|[lon, lat]| [lon, lat])
                 .ok_or_else(|| GeoJsonError::Unsupported(g.crs.clone()))
         })
         .collect::<Result<Vec<_>, _>>()?;

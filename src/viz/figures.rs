@@ -114,16 +114,21 @@ fn plan_frame(map: [f64; 4], layers: &PlanLayers) -> Option<[f64; 4]> {
         let (x, y) = (p[0] as f64, p[1] as f64);
         b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
     }
-    let pad = 0.2 * (b[2] - b[0]).max(b[3] - b[1]);
+    // At least a fiftieth of the map, so a plan of one point still has a frame.
+    let pad = (0.2 * (b[2] - b[0]).max(b[3] - b[1])).max(0.02 * w.max(h));
     let (mut fw, mut fh) = (b[2] - b[0] + 2.0 * pad, b[3] - b[1] + 2.0 * pad);
     if !(fw * fh < 0.25 * w * h) {
         return None;
     }
-    // The map's aspect, so the figure keeps its shape.
+    // The map's aspect, so the figure keeps its shape; a frame that then outgrows the map
+    // (a long thin plan along one side) is the map.
     if fw / fh < w / h {
         fw = fh * w / h;
     } else {
         fh = fw * h / w;
+    }
+    if !(fw < w && fh < h) {
+        return None;
     }
     let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
     let fx0 = (cx - 0.5 * fw).clamp(x0, x1 - fw);
@@ -448,5 +453,47 @@ pub fn report_tracks(title: &str, runs: &[RunTrack]) -> MapFigure<'static> {
         title: title.into(),
         panels: vec![p],
         plot_px: 720,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn layers<'a>(pts: &'a [[f32; 2]]) -> PlanLayers<'a> {
+        PlanLayers {
+            dstar: pts,
+            candidates: vec![CandidateLine {
+                pts,
+                cost: Some(1.0),
+            }],
+            chosen: Some(pts),
+            start: pts[0],
+            goal: *pts.last().unwrap(),
+        }
+    }
+
+    #[test]
+    fn a_plan_is_framed_on_a_km_map_only_where_it_is_small_and_the_frame_fits() {
+        let map = [0.0, 0.0, 36_000.0, 44_000.0];
+        // A valley plan in one corner: framed, inside the map, at its aspect, holding the plan.
+        let valley = [[3500.0, 8000.0], [5000.0, 16_000.0]];
+        let f = plan_frame(map, &layers(&valley)).unwrap();
+        assert!(f[0] >= 0.0 && f[1] >= 0.0 && f[2] <= 36_000.0 && f[3] <= 44_000.0);
+        assert!(f[0] <= 3500.0 && f[2] >= 5000.0 && f[1] <= 8000.0 && f[3] >= 16_000.0);
+        let aspect = (f[2] - f[0]) / (f[3] - f[1]);
+        assert!((aspect - 36.0 / 44.0).abs() < 1e-9, "{aspect}");
+        // One point: a small frame, not an empty one.
+        let f = plan_frame(map, &layers(&[[10_000.0, 10_000.0]])).unwrap();
+        assert!(f[2] - f[0] > 100.0 && f[3] - f[1] > 100.0, "{f:?}");
+        // A long thin plan along the whole map, the yard, a plan across the map: the map.
+        let thin = [[100.0, 20_000.0], [35_900.0, 20_100.0]];
+        assert_eq!(plan_frame(map, &layers(&thin)), None);
+        assert_eq!(
+            plan_frame([0.0, 0.0, 44.0, 36.0], &layers(&[[12.0, 6.0], [32.0, 6.0]])),
+            None
+        );
+        let across = [[1000.0, 1000.0], [30_000.0, 40_000.0]];
+        assert_eq!(plan_frame(map, &layers(&across)), None);
     }
 }
