@@ -4,6 +4,8 @@
 //! right CRS, feature count and the start and goal within half a pixel. A UTM DEM's GeoJSON
 //! lands at the right longitude and latitude.
 
+mod common;
+
 use std::io::Cursor;
 use std::path::Path;
 use std::process::Command;
@@ -184,41 +186,14 @@ fn a_geographic_dem_plans_from_lon_lat_and_its_geojson_round_trips() {
     // f32 it was rolled out from, and a path already resampled at the rollouts' spacing is
     // rolled out as it is (`path::resample`), so every rollout repeats the plan's.
     let same_as_plan = |ranking: &[serde_json::Value]| {
-        let planned = plan["ranking"].as_array().unwrap();
-        assert_eq!(ranking.len(), planned.len());
-        for (a, b) in ranking.iter().zip(planned) {
-            for f in [
-                "name",
-                "outcome",
-                "energy_j",
-                "time_s",
-                "path_error_ms",
-                "cost_mean",
-            ] {
-                assert_eq!(a[f], b[f], "rank {}: {f}", b["rank"]);
-            }
-        }
+        common::geo::assert_same_ranking(ranking, plan["ranking"].as_array().unwrap())
     };
     same_as_plan(&rank("plan.geojson"));
     // Routes as GDAL writes them (ogr2ogr, EPSG:4326), where GDAL is installed; one in
     // another CRS is refused with the command that reprojects it.
     if ogrinfo(&d.join("ranked.geojson")).is_some() {
-        let ogr = |args: &[&str]| {
-            let o = Command::new("ogr2ogr")
-                .args(args)
-                .current_dir(d)
-                .output()
-                .unwrap();
-            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        };
-        ogr(&[
-            "-f",
-            "GeoJSON",
-            "-t_srs",
-            "EPSG:4326",
-            "routes.geojson",
-            "plan.geojson",
-        ]);
+        let ogr = |args: &[&str]| common::geo::ogr2ogr(d, args);
+        common::geo::ogr2ogr_wgs84(d, "routes.geojson", "plan.geojson");
         same_as_plan(&rank("routes.geojson"));
         ogr(&[
             "-f",

@@ -4,6 +4,8 @@
 //! limits, held against slope computed here by Horn's method (a 3 x 3 Sobel gradient, not the
 //! maps' plane fit) on the same heights.
 
+mod common;
+
 use std::path::PathBuf;
 
 use hfta::terrain::maps::{self, GoodnessParams, Triage};
@@ -214,19 +216,7 @@ fn the_valley_plans_geojson_through_ogr2ogr_ranks_as_the_plan() {
         out.contains("9 LineStrings in WGS84 lon/lat from EPSG:4326"),
         "{out}"
     );
-    let o = std::process::Command::new("ogr2ogr")
-        .args([
-            "-f",
-            "GeoJSON",
-            "-t_srs",
-            "EPSG:4326",
-            "routes.geojson",
-            "plan.geojson",
-        ])
-        .current_dir(d)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    common::geo::ogr2ogr_wgs84(d, "routes.geojson", "plan.geojson");
     let rank = [
         &[
             "rank",
@@ -244,22 +234,7 @@ fn the_valley_plans_geojson_through_ogr2ogr_ranks_as_the_plan() {
         serde_json::from_slice(&std::fs::read(d.join(f)).unwrap()).unwrap()
     };
     let (planned, ranked) = (read("plan.json"), read("rank.json"));
-    let (a, b) = (
-        planned["ranking"].as_array().unwrap(),
-        ranked["ranking"].as_array().unwrap(),
-    );
+    let a = planned["ranking"].as_array().unwrap();
     assert_eq!(a.len(), 8);
-    assert_eq!(a.len(), b.len());
-    for (x, y) in a.iter().zip(b) {
-        for f in [
-            "name",
-            "outcome",
-            "energy_j",
-            "time_s",
-            "path_error_ms",
-            "cost_mean",
-        ] {
-            assert_eq!(x[f], y[f], "rank {}: {f}", x["rank"]);
-        }
-    }
+    common::geo::assert_same_ranking(ranked["ranking"].as_array().unwrap(), a);
 }

@@ -10,6 +10,7 @@ use hfta::yard::drive::config::DriveConfig;
 use hfta::yard::record::metrics::Metrics;
 
 pub mod figure;
+pub mod geo;
 
 /// The `hfta` binary of this build.
 pub fn hfta() -> Command {
