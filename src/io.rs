@@ -155,8 +155,7 @@ pub fn write_json_atomic<T: serde::Serialize>(path: &Path, v: &T) -> std::io::Re
 /// renamed over it (a GeoJSON of km-long candidates is hundreds of MB as pretty text).
 pub fn write_json_compact_atomic<T: serde::Serialize>(path: &Path, v: &T) -> std::io::Result<()> {
     use std::io::Write;
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
+    let tmp = tmp_beside(path);
     let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
     serde_json::to_writer(&mut w, v).map_err(std::io::Error::other)?;
     w.write_all(b"\n")?;
@@ -164,11 +163,18 @@ pub fn write_json_compact_atomic<T: serde::Serialize>(path: &Path, v: &T) -> std
     std::fs::rename(&tmp, path)
 }
 
+/// The temporary file an atomic write goes through: `path` with `.tmp` appended, in the same
+/// folder so the rename cannot cross file systems.
+fn tmp_beside(path: &Path) -> std::ffi::OsString {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    tmp
+}
+
 /// Write `bytes` atomically: a temporary file beside `path` (same folder, so the rename cannot
 /// cross file systems), then a rename over `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
+    let tmp = tmp_beside(path);
     std::fs::write(&tmp, bytes)?;
     std::fs::rename(&tmp, path)
 }

@@ -128,7 +128,7 @@ impl Frame {
         let amplitude_m = if pp.amplitude_m > 0.0 {
             pp.amplitude_m
         } else {
-            (0.15 * total).min(auto_amplitude_cap_m(goodness.cell_m))
+            (0.15 * total).min(cap)
         };
         let g_at = |p: [f32; 2]| {
             goodness
