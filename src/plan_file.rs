@@ -90,6 +90,10 @@ pub struct PlanFile {
     /// and spread (one entry without refinement; none in files of older builds).
     #[serde(default)]
     pub refinement: Vec<crate::refine::IterationStats>,
+    /// What an anytime plan screened and at what fidelity (none for a one-shot or
+    /// cross-entropy plan, and in files of older builds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub screening: Option<crate::refine::anytime::Screening>,
     /// The DEM's coordinate system and the chosen path in it, when the terrain has one.
     #[serde(default)]
     pub crs: Option<ChosenInCrs>,
@@ -155,6 +159,7 @@ impl PlanFile {
             dstar: out.planned.dstar.clone(),
             ranking: out.scores.clone(),
             refinement,
+            screening: None,
         })
     }
 
@@ -218,6 +223,7 @@ mod tests {
             dstar: vec![[0.5, 1.5], [5.5, 1.5]],
             ranking: vec![score],
             refinement: vec![],
+            screening: None,
             crs: None,
         };
         let dir = std::env::temp_dir().join(format!("hfta-planfile-{}", std::process::id()));

@@ -31,8 +31,12 @@ fn on_cpu(t: &Terrain, req: &PlanRequest, rp: &RefineParams) -> (PlanOutcome, Ve
 /// 480 pairs, it was higher on 20, so this holds for these pairs, not for every draw).
 #[test]
 fn at_equal_budget_the_refined_plan_beats_the_one_shot_plan() {
+    let cem = refine_study::Contender::Cem {
+        iterations: 4,
+        per_iteration: 128,
+    };
     let rows =
-        refine_study::study(20, 1, 4, 128, &mut Backend::Cpu, &mut |r| println!("{r:?}")).unwrap();
+        refine_study::study(20, 1, cem, 1, &mut Backend::Cpu, &mut |r| println!("{r:?}")).unwrap();
     let lower = rows.iter().filter(|r| r.refined < r.one_shot).count();
     assert!(lower >= 16, "lower on {lower} of 20: {rows:?}");
     for r in &rows {

@@ -28,14 +28,13 @@ pub struct BenchArgs {
     /// 0.0025 s (energy and path error per rollout, median and p95, and outcome agreement).
     #[arg(long)]
     dt_study: bool,
-    /// Instead of the plan workload: the refinement study, 20 seeded random start/goal pairs
-    /// over hemisphere, bump-turns, rough-field and mars-yard (both rovers), 4 x 128 refined
-    /// against 512 one-shot candidates.
+    /// Instead of the plan workload: the refinement study, --pairs seeded random start/goal
+    /// pairs per seed over hemisphere, bump-turns, rough-field and mars-yard (both rovers),
+    /// the refined plan against a one-shot plan of --candidates.
     #[arg(long)]
     refine_study: bool,
-    /// Seed of the refinement study's start/goal pairs.
-    #[arg(long, default_value_t = 1, requires = "refine_study")]
-    pairs_seed: u64,
+    #[command(flatten)]
+    study: super::bench_refine::RefineStudyArgs,
     /// Instead: the re-ranking's timing, one decision of 512 fresh candidates and the hfta-512
     /// remainder under 2 soil samples (`--repeat` times) on the re-ranker's 1 thread and on 2,
     /// and the 9 Hz loop's period beside it.
@@ -86,7 +85,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         return camera();
     }
     if a.refine_study {
-        return refine_study(&a);
+        return super::bench_refine::refine_study(&a.study, &a.backend, a.candidates, &a.json);
     }
     if a.replan {
         let t = Terrain::load("hemisphere").context("the shipped hemisphere terrain")?;
@@ -242,47 +241,4 @@ fn run_dt_study(
         None => println!("  no dt passes"),
     }
     Ok(s)
-}
-
-/// The refinement study, printed as a table (and written with --json).
-fn refine_study(a: &BenchArgs) -> anyhow::Result<()> {
-    use hfta::bench::refine_study;
-    let mut backend = a.backend.select()?;
-    println!(
-        "refinement study: best cost (one-shot plan's references) of 4 x 128 refined against 512 one-shot candidates"
-    );
-    println!(
-        "  {:>3} {:<12} {:<7} {:>15} {:>15} {:>9} {:>9} {:>8}",
-        "#", "terrain", "rover", "start", "goal", "one-shot", "refined", "better"
-    );
-    let mut k = 0;
-    let rows = refine_study::study(20, a.pairs_seed, 4, 128, &mut backend, &mut |r| {
-        k += 1;
-        println!(
-            "  {:>3} {:<12} {:<7} {:>15} {:>15} {:>9.4} {:>9.4} {:>7.1}%",
-            k,
-            r.terrain,
-            r.rover,
-            format!("{:.1},{:.1}", r.start[0], r.start[1]),
-            format!("{:.1},{:.1}", r.goal[0], r.goal[1]),
-            r.one_shot,
-            r.refined,
-            100.0 * r.improvement()
-        );
-    })?;
-    let lower = rows.iter().filter(|r| r.refined < r.one_shot).count();
-    let higher = rows.iter().filter(|r| r.refined > r.one_shot).count();
-    let mut imp: Vec<f32> = rows.iter().map(|r| r.improvement()).collect();
-    imp.sort_by(f32::total_cmp);
-    println!(
-        "  refined lower on {lower} of {} pairs, higher on {higher}; median improvement {:.1}%",
-        rows.len(),
-        100.0 * imp[imp.len() / 2]
-    );
-    if let Some(path) = &a.json {
-        hfta::io::write_json_atomic(path, &rows)
-            .with_context(|| format!("{}: cannot write", path.display()))?;
-        println!("wrote {}", path.display());
-    }
-    Ok(())
 }

@@ -1,6 +1,7 @@
 //! The `hfta` command line. `main.rs` only calls [`run`].
 
 mod bench;
+mod bench_refine;
 mod camera;
 mod campaign;
 mod common;
@@ -12,6 +13,7 @@ mod plan;
 mod points;
 mod progress;
 mod rank;
+mod refine_args;
 mod report;
 mod sim_robot;
 mod train;

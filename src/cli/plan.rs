@@ -6,7 +6,10 @@ use anyhow::Context;
 
 use hfta::pipeline::{PlanOutcome, PlanRequest};
 use hfta::plan_file::PlanFile;
-use hfta::refine::{self, IterationStats, RefineBudget};
+use hfta::refine::IterationStats;
+use hfta::refine::anytime::Screening;
+
+use super::refine_args::Refine;
 use hfta::rollout::cost::{self, Score};
 use hfta::terrain::open::Coords;
 use hfta::viz::figures;
@@ -69,22 +72,8 @@ pub struct PlanArgs {
     /// Rows of the ranking to print.
     #[arg(long, default_value_t = 12)]
     pub top: usize,
-    /// Iterations of the refinement, the one-shot candidates included (1: none): each next
-    /// one draws --population candidates from a kernel density estimate over the shapes of
-    /// the best so far that beat the D* path (cross-entropy method), smooths and rolls them
-    /// out.
-    #[arg(long, value_parser = super::numbers::count(1, 64), default_value_t = 1)]
-    pub iterations: usize,
-    /// Candidates per refining iteration (default: --candidates).
-    #[arg(long, value_parser = super::numbers::candidates())]
-    pub population: Option<usize>,
-    /// Best candidates the distribution is fitted to (default: a sixteenth of the population).
-    #[arg(long, value_parser = super::numbers::count(1, hfta::plan::MAX_CANDIDATES as u64))]
-    pub elites: Option<usize>,
-    /// Rollouts in all, split evenly over the iterations (sets --candidates and
-    /// --population to budget / (iterations x soil samples)).
-    #[arg(long, value_parser = super::numbers::count(2, hfta::rollout::MAX_ROLLOUTS as u64))]
-    pub budget: Option<usize>,
+    #[command(flatten)]
+    pub refine: super::refine_args::RefineArgs,
     /// What --start and --goal are: `local` metres of the terrain (default) or `crs`, the
     /// DEM's own coordinates (easting,northing, or lon,lat for a geographic DEM).
     #[arg(long, value_enum, default_value_t = Coords::Local)]
@@ -93,10 +82,6 @@ pub struct PlanArgs {
     /// RFC 7946) for GIS tools; needs a GeoTIFF terrain with GeoKeys (geographic or UTM).
     #[arg(long)]
     pub geojson: Option<PathBuf>,
-    /// Best cost against rollouts spent, when refining (default: `STEM-refine.png` beside
-    /// --out).
-    #[arg(long)]
-    pub refine_png: Option<PathBuf>,
     #[command(flatten)]
     pub figures: super::common::FigureArgs,
 }
@@ -135,17 +120,13 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
         "--geojson: terrain `{}` has no coordinate system (GeoJSON needs a GeoTIFF with GeoKeys)",
         t.name
     );
-    let budget = RefineBudget {
-        candidates: a.candidates,
-        iterations: a.iterations,
-        population: a.population,
-        elites: a.elites,
-        budget: a.budget,
-        seed: a.seed,
+    let refine = a
+        .refine
+        .resolve(a.candidates, a.seed, a.rollout.soil_samples)?;
+    let first = match &refine {
+        Refine::Cem { first, .. } => *first,
+        Refine::Anytime(_) => a.candidates,
     };
-    let (first, rp) = budget
-        .resolve(a.rollout.soil_samples)
-        .with_context(|| format!("--budget {}", a.budget.unwrap_or_default()))?;
     let point = |p: &Point, what: &str| {
         t.local_point(p.0, a.coords)
             .with_context(|| format!("--{what} with --coords crs"))
@@ -161,44 +142,39 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
         .rank_by(a.rollout.rank_by)
         .triage(maps.triage)
         .goodness(maps.goodness);
+    let what = match &refine {
+        Refine::Anytime(ap) => format!("an anytime plan within {:?}", ap.budget),
+        Refine::Cem { .. } => format!("{} candidates", req.plan.perturb.count),
+    };
     eprintln!(
-        "planning on {} ({} x {} cells), {} candidates x {} soil samples, rover {}",
-        t.name,
-        t.height.nx,
-        t.height.ny,
-        req.plan.perturb.count,
-        req.batch.soil_samples,
-        req.rover.name
+        "planning on {} ({} x {} cells), {what} x {} soil samples, rover {}",
+        t.name, t.height.nx, t.height.ny, req.batch.soil_samples, req.rover.name
     );
     let mut stages = super::progress::Stages::default();
     let mut progress = |stage: &str, done: usize, total: usize| stages.update(stage, done, total);
     let mut backend = a.rollout.backend()?;
-    let (out, iterations) =
-        refine::plan(&t, &req, &rp, &mut backend, &mut progress).context("planning")?;
-    report(&a, &t, &req, &out, iterations)
-}
-
-/// The refinement's progress: a line per iteration, and best cost against rollouts spent.
-fn report_refinement(a: &PlanArgs, its: &[IterationStats]) -> anyhow::Result<()> {
-    println!("refinement (best and elite-mean cost, iteration 0's references):");
-    println!(
-        "  {:>4} {:>9} {:>10} {:>9} {:>11} {:>10}",
-        "it", "rollouts", "candidates", "best", "elite mean", "from prior"
-    );
-    for s in its {
-        println!(
-            "  {:>4} {:>9} {:>10} {:>9.4} {:>11.4} {:>10}",
-            s.iteration, s.rollouts, s.candidates, s.best, s.elite_mean, s.from_prior
-        );
+    let (out, iterations, screening) = match refine {
+        Refine::Cem { rp, .. } => {
+            let (o, s) = hfta::refine::plan(&t, &req, &rp, &mut backend, &mut progress)
+                .context("planning")?;
+            (o, s, None)
+        }
+        Refine::Anytime(ap) => {
+            let (o, s, sc) =
+                hfta::refine::anytime::plan(&t, &req, &ap, &mut backend, &mut progress)
+                    .context("planning")?;
+            (o, s, Some(sc))
+        }
+    };
+    if iterations.len() > 1 || screening.is_some() {
+        super::refine_args::report(
+            &iterations,
+            screening.as_ref(),
+            &a.figures,
+            &picture(&a, &a.refine.refine_png, "-refine.png"),
+        )?;
     }
-    let rollouts: Vec<usize> = its.iter().map(|s| s.rollouts).collect();
-    let best: Vec<f32> = its.iter().map(|s| s.best).collect();
-    let elite: Vec<f32> = its.iter().map(|s| s.elite_mean).collect();
-    a.figures.save(
-        &figures::refine_chart(&rollouts, &best, &elite),
-        &picture(a, &a.refine_png, "-refine.png"),
-        "best and elite-mean cost against rollouts spent",
-    )
+    report(&a, &t, &req, &out, iterations, screening)
 }
 
 fn report(
@@ -207,10 +183,8 @@ fn report(
     req: &PlanRequest,
     out: &PlanOutcome,
     iterations: Vec<IterationStats>,
+    screening: Option<Screening>,
 ) -> anyhow::Result<()> {
-    if iterations.len() > 1 {
-        report_refinement(a, &iterations)?;
-    }
     let tm = &out.times;
     let th = &out.throughput;
     println!(
@@ -231,7 +205,8 @@ fn report(
             failed
         );
     }
-    let file = PlanFile::from_outcome(t, req, out, iterations)?;
+    let mut file = PlanFile::from_outcome(t, req, out, iterations)?;
+    file.screening = screening;
     let best = &file.chosen;
     println!(
         "chosen: {} ({}, {:.1} J, {:.2} m*s)",

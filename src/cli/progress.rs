@@ -13,10 +13,13 @@ impl Stages {
     /// Hear about `stage`: `done` of `total`.
     pub fn update(&mut self, stage: &str, done: usize, total: usize) {
         match stage {
-            "rollouts" => {
-                let bar = self
-                    .bar
-                    .get_or_insert_with(|| bar(total as u64, "rollouts"));
+            "rollouts" | "budget" => {
+                let what = if stage == "budget" {
+                    "budget spent (per mille)"
+                } else {
+                    "rollouts"
+                };
+                let bar = self.bar.get_or_insert_with(|| bar(total as u64, what));
                 bar.set_length(total as u64);
                 bar.set_position(done as u64);
                 if done >= total {

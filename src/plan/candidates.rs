@@ -60,7 +60,7 @@ impl CandidateSpace {
 }
 
 /// Candidate paths made from shapes.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct Candidates {
     /// The smoothed paths.
     pub paths: Vec<Vec<[f32; 2]>>,

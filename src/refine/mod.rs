@@ -16,6 +16,7 @@
 //! iterations asked for, or once the best has improved by less than the tolerance in two
 //! iterations in a row.
 
+pub mod anytime;
 mod shape_kde;
 
 pub use shape_kde::ShapeKde;
@@ -82,6 +83,12 @@ pub struct IterationStats {
     /// Candidates of this iteration drawn from the prior rather than the distribution.
     #[serde(default)]
     pub from_prior: usize,
+    /// Wall time from the start of the plan at the end of this iteration, s (anytime plans).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_s: Option<f64>,
+    /// Wheel-steps spent so far, coarse and fine (anytime plans).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel_steps: Option<u64>,
 }
 
 /// The one-shot plan of `req`, refined by `rp` (with `rp.iterations == 1`, the one-shot plan
@@ -317,6 +324,8 @@ fn iteration_stats(
         mean_m: kde.map(|k| k.mean_m()),
         spread_m: kde.map(|k| k.bandwidth_m),
         from_prior,
+        wall_s: None,
+        wheel_steps: None,
     }
 }
 

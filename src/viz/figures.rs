@@ -379,6 +379,35 @@ pub fn refine_chart(rollouts: &[usize], best: &[f32], elite_mean: &[f32]) -> Lin
     .chart()
 }
 
+/// plan-refine.png of an anytime plan: best and elite-mean cost against wall time, with the
+/// budget's end when it is one of time.
+pub fn anytime_chart(wall_s: &[f64], best: &[f32], elite_mean: &[f32]) -> LineChart {
+    let series = [
+        ("elite mean", [150, 150, 220], elite_mean),
+        ("best so far", [30, 30, 200], best),
+    ]
+    .into_iter()
+    .map(|(name, color, v)| Series {
+        name: name.into(),
+        color,
+        xy: wall_s
+            .iter()
+            .zip(v)
+            .map(|(&x, &y)| (1e3 * x, y as f64))
+            .collect(),
+        markers: true,
+    })
+    .collect();
+    LineChart {
+        title: "anytime plan: cost against wall time (screened prior's references)".into(),
+        x_label: "wall time since the plan started (ms)".into(),
+        y_label: "HFTA cost (-)".into(),
+        series,
+        size_px: (760, 380),
+        y_from_zero: false,
+    }
+}
+
 /// net-error.png: training and test RMS error against epoch (thesis Fig. 13).
 pub fn net_error_chart(epochs: &[usize], train: &[f32], test: &[f32]) -> LineChart {
     TwoCurves {
