@@ -49,6 +49,11 @@ struct Gains {
     _pad1: u32,
 }
 
+// The rover's wheel count, set per pipeline (`GpuContext::pipeline_for`): every per-wheel
+// loop is bounded by it, so a compiler sees a constant trip count and can unroll the loops and
+// keep the per-wheel arrays in registers. It equals `p.n_wheels`, which the shader never reads.
+override N_WHEELS: u32 = 4u;
+
 // types.rs `SimParams`.
 struct SimParams {
     nx: u32,
@@ -583,7 +588,7 @@ fn newton_update(x: f32, g: f32, dg: f32, lo_in: f32, hi_in: f32) -> vec3<f32> {
 // reference.rs `attitude`, model step 1: wheel positions, heights, soils and attitude into `cls`,
 // `att` and `heading`; false on a stop.
 fn attitude() -> bool {
-    let n = p.n_wheels;
+    let n = N_WHEELS;
     let sc = sin_cos_approx(s.yaw);
     let cy = sc.y;
     let sy = sc.x;
@@ -653,7 +658,7 @@ fn physics(omega_cmd: f32) -> bool {
 // clamped to the rim-speed limit.
 fn step_3_motors() {
     let lag = 1.0 - exp_approx(-p.dt / p.motor_tau_s);
-    for (var i = 0u; i < p.n_wheels; i++) {
+    for (var i = 0u; i < N_WHEELS; i++) {
         s.u[i] += (clamp(uc[i], -p.max_speed_mps, p.max_speed_mps) - s.u[i]) * lag;
     }
 }
@@ -662,7 +667,7 @@ fn step_3_motors() {
 // transfer of pitch and acceleration (over sum x_i^2) and of roll and centripetal acceleration
 // (over sum y_i^2), into `ww`; false (tip-over) when a side, the front or the rear has no load.
 fn step_4_loads() -> bool {
-    let n = p.n_wheels;
+    let n = N_WHEELS;
     let cp = att.x;
     let sp = att.y;
     let cr = att.z;
@@ -704,7 +709,7 @@ fn step_4_loads() -> bool {
 fn step_5_contact() {
     let d = 2.0 * p.wheel_radius_m;
     let ln_r = log(p.wheel_radius_m);
-    for (var i = 0u; i < p.n_wheels; i++) {
+    for (var i = 0u; i < N_WHEELS; i++) {
         let soil = soils[job.soil_sample * p.n_classes + cls[i]];
         let wi = max(ww[i], 0.0);
         let ln_z = min(soil.sink_e * (soil.ln_sink_c + ln_approx(max(wi, 1e-30))), ln_r);
@@ -721,7 +726,7 @@ fn step_5_contact() {
 // the capacity at beta = 1; the capacity left for thrust into `capx`. Sets s.beta; returns
 // (beta, sign of the demand), s.status SLIDE on a stop.
 fn step_6_lateral() -> vec2<f32> {
-    let n = p.n_wheels;
+    let n = N_WHEELS;
     let f_req = p.mass_kg * (p.gravity * att.w + s.v * s.omega);
     var beta = 0.0;
     if abs(f_req) > LATERAL_MIN_N {
@@ -770,7 +775,7 @@ fn step_6_lateral() -> vec2<f32> {
 // in omega and the thrusts at the new yaw rate. Returns (v, omega); thrust and slip in `hh`,
 // `sl`.
 fn step_7_longitudinal(omega_cmd: f32) -> vec2<f32> {
-    let n = p.n_wheels;
+    let n = N_WHEELS;
     let m = p.mass_kg;
     var omega = s.omega;
     if p.steer_mode == 1u {
@@ -825,7 +830,7 @@ fn step_7_longitudinal(omega_cmd: f32) -> vec2<f32> {
 // step (its cosine and sine by Taylor series), the drift, the acceleration's 0.2 s low-pass,
 // and into `ph` the power (eq. 3), mean |slip| and mean rim speed.
 fn step_8_integrate(v: f32, omega: f32, beta: f32, sgn_req: f32, v_n: f32) {
-    let n = p.n_wheels;
+    let n = N_WHEELS;
     let g = p.gravity;
     let sy = heading.x;
     let cy = heading.y;
@@ -911,7 +916,7 @@ fn command() -> bool {
 // reference.rs `wheel_commands`, model step 3: rim-speed commands into `uc`, rolling directions
 // into `ex`, `ey` (skid-steer sides, or each wheel along its own velocity).
 fn wheel_commands(v_cmd: f32, omega_cmd: f32) {
-    for (var i = 0u; i < p.n_wheels; i++) {
+    for (var i = 0u; i < N_WHEELS; i++) {
         let xb = p.wheels[i].x;
         let yb = p.wheels[i].y;
         ex[i] = 1.0;

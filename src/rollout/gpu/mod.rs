@@ -77,7 +77,10 @@ pub struct GpuContext {
     device: wgpu::Device,
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
-    pipeline: wgpu::ComputePipeline,
+    /// The compiled kernel per wheel count (`N_WHEELS`), built on first use.
+    pipelines: std::collections::HashMap<u32, wgpu::ComputePipeline>,
+    module: wgpu::ShaderModule,
+    pipeline_layout: wgpu::PipelineLayout,
     layout: wgpu::BindGroupLayout,
     terrain: Option<TerrainBuffers>,
     buffers: Option<BatchBuffers>,
@@ -185,23 +188,39 @@ impl GpuContext {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("rollout"),
-            layout: Some(&pl),
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        Ok(Self {
+        let mut ctx = Self {
             device,
             queue,
             info,
-            pipeline,
+            pipelines: Default::default(),
+            module,
+            pipeline_layout: pl,
             layout,
             terrain: None,
             buffers: None,
             lost,
+        };
+        // The common four-wheeled rover's pipeline, built while the caller plans.
+        ctx.pipeline_for(4);
+        Ok(ctx)
+    }
+
+    /// The kernel for rovers of `n_wheels` wheels (the `N_WHEELS` override constant), compiled
+    /// once per wheel count.
+    fn pipeline_for(&mut self, n_wheels: u32) -> &wgpu::ComputePipeline {
+        let (device, module, layout) = (&self.device, &self.module, &self.pipeline_layout);
+        self.pipelines.entry(n_wheels).or_insert_with(|| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("rollout"),
+                layout: Some(layout),
+                module,
+                entry_point: Some("main"),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &[("N_WHEELS", n_wheels as f64)],
+                    ..Default::default()
+                },
+                cache: None,
+            })
         })
     }
 
@@ -414,6 +433,7 @@ impl GpuContext {
         }
         self.ensure_terrain(b)?;
         self.ensure_buffers(b);
+        let pipeline = self.pipeline_for(b.plant.params.n_wheels).clone();
         let bb = self.buffers.as_ref().expect("buffers were just made");
         let q = &self.queue;
         q.write_buffer(&bb.params, 0, bytemuck::bytes_of(&b.plant.params));
@@ -450,7 +470,7 @@ impl GpuContext {
                     label: Some("rollout"),
                     timestamp_writes: None,
                 });
-                pass.set_pipeline(&self.pipeline);
+                pass.set_pipeline(&pipeline);
                 pass.set_bind_group(0, &bind, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
             }

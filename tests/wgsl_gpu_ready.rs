@@ -1,0 +1,175 @@
+//! The rollout kernel as a GPU driver receives it: `shaders/rollout.wgsl` specialised by naga
+//! the way wgpu specialises it for a pipeline (the `N_WHEELS` override set, then SPIR-V out).
+//! The per-wheel loops are bounded by the pipeline's constant, not by the runtime uniform, so
+//! a driver sees fixed trip counts over the per-wheel arrays.
+
+use naga::back::PipelineConstants;
+use naga::back::pipeline_constants::process_overrides;
+use naga::{Expression, Module, Statement};
+
+const SRC: &str = include_str!("../shaders/rollout.wgsl");
+
+fn parsed() -> (Module, naga::valid::ModuleInfo) {
+    let m = naga::front::wgsl::parse_str(SRC).unwrap();
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    )
+    .validate(&m)
+    .unwrap();
+    (m, info)
+}
+
+/// The module specialised for `n_wheels` wheels, as wgpu does before handing it to a backend.
+fn specialised(n_wheels: u32) -> (Module, naga::valid::ModuleInfo) {
+    let (m, info) = parsed();
+    let mut c = PipelineConstants::default();
+    c.insert("N_WHEELS".into(), n_wheels as f64);
+    let (m2, i2) =
+        process_overrides(&m, &info, Some((naga::ShaderStage::Compute, "main")), &c).unwrap();
+    (m2.into_owned(), i2.into_owned())
+}
+
+/// Every function's expressions that read member `member` of global `global` (a struct).
+fn reads_of(m: &Module, global: &str, member: &str) -> Vec<String> {
+    let (gh, gv) = m
+        .global_variables
+        .iter()
+        .find(|(_, g)| g.name.as_deref() == Some(global))
+        .unwrap_or_else(|| panic!("no global `{global}`"));
+    let naga::TypeInner::Struct { members, .. } = &m.types[gv.ty].inner else {
+        panic!("`{global}` is not a struct");
+    };
+    let idx = members
+        .iter()
+        .position(|x| x.name.as_deref() == Some(member))
+        .unwrap_or_else(|| panic!("no member `{member}`")) as u32;
+    let mut found = Vec::new();
+    let fns = m
+        .functions
+        .iter()
+        .map(|(_, f)| f)
+        .chain(m.entry_points.iter().map(|e| &e.function));
+    for f in fns {
+        for (_, e) in f.expressions.iter() {
+            if let Expression::AccessIndex { base, index } = *e {
+                if index == idx
+                    && matches!(f.expressions[base], Expression::GlobalVariable(h) if h == gh)
+                {
+                    found.push(f.name.clone().unwrap_or_default());
+                }
+            }
+        }
+    }
+    found
+}
+
+#[test]
+fn the_wheel_count_is_an_override_the_runtime_count_is_never_read() {
+    let (m, _) = parsed();
+    let o = m
+        .overrides
+        .iter()
+        .find(|(_, o)| o.name.as_deref() == Some("N_WHEELS"))
+        .expect("an `override N_WHEELS`");
+    assert!(o.1.init.is_some(), "N_WHEELS has a default");
+    // `p.n_wheels` stays in the uniform (the layout is shared with the CPU) but no code reads
+    // it: every per-wheel loop is bounded by the pipeline's constant.
+    assert_eq!(reads_of(&m, "p", "n_wheels"), Vec::<String>::new());
+    // The check can fail: the uniform's other members are read.
+    assert!(!reads_of(&m, "p", "dt").is_empty());
+}
+
+/// After specialisation no function reads an override (the wheel count is a constant in the
+/// code the driver compiles), and the module writes out as SPIR-V for each wheel count hfta's
+/// rovers use.
+#[test]
+fn the_specialised_kernel_validates_and_writes_spirv_for_each_wheel_count() {
+    for n in [4u32, 6, 8] {
+        let (m, info) = specialised(n);
+        let fns = m
+            .functions
+            .iter()
+            .map(|(_, f)| f)
+            .chain(m.entry_points.iter().map(|e| &e.function));
+        for f in fns {
+            assert!(
+                !f.expressions
+                    .iter()
+                    .any(|(_, e)| matches!(e, Expression::Override(_))),
+                "{:?} still reads an override after specialisation",
+                f.name
+            );
+        }
+        let words = naga::back::spv::write_vec(
+            &m,
+            &info,
+            &naga::back::spv::Options::default(),
+            Some(&naga::back::spv::PipelineOptions {
+                shader_stage: naga::ShaderStage::Compute,
+                entry_point: "main".into(),
+            }),
+        )
+        .unwrap();
+        assert_eq!(words[0], 0x0723_0203, "SPIR-V magic");
+        assert!(words.len() > 1000);
+    }
+}
+
+/// The kernel's per-wheel arrays are private or function arrays of fixed length; with the
+/// override their loops have a constant trip count. Count the loops of the specialised module
+/// whose exit compares against a literal: more than the unspecialised module's, by the per-wheel
+/// loops the override turned constant.
+#[test]
+fn specialising_turns_the_wheel_loops_constant() {
+    fn const_bounded_loops(m: &Module) -> usize {
+        fn walk(block: &naga::Block, f: &naga::Function, m: &Module, n: &mut usize) {
+            for st in block.iter() {
+                match st {
+                    Statement::Loop {
+                        body, continuing, ..
+                    } => {
+                        // naga lowers `for (..; i < B; ..)` to a loop whose body starts with
+                        // `if (i < B) {} else { break; }`.
+                        if let Some(Statement::If { condition, .. }) =
+                            body.iter().find(|s| matches!(s, Statement::If { .. }))
+                        {
+                            if let Expression::Binary { right, .. } = f.expressions[*condition] {
+                                if is_constant(&f.expressions[right], m) {
+                                    *n += 1;
+                                }
+                            }
+                        }
+                        walk(body, f, m, n);
+                        walk(continuing, f, m, n);
+                    }
+                    Statement::Block(b) => walk(b, f, m, n),
+                    Statement::If { accept, reject, .. } => {
+                        walk(accept, f, m, n);
+                        walk(reject, f, m, n);
+                    }
+                    _ => {}
+                }
+            }
+        }
+        fn is_constant(e: &Expression, _m: &Module) -> bool {
+            matches!(e, Expression::Literal(_) | Expression::Constant(_))
+        }
+        let mut n = 0;
+        for (_, f) in m.functions.iter() {
+            walk(&f.body, f, m, &mut n);
+        }
+        for ep in &m.entry_points {
+            walk(&ep.function.body, &ep.function, m, &mut n);
+        }
+        n
+    }
+    let (generic, _) = parsed();
+    let (four, _) = specialised(4);
+    let (a, b) = (const_bounded_loops(&generic), const_bounded_loops(&four));
+    println!("{a} constant-bounded loops before specialisation, {b} after");
+    assert!(
+        b >= a + 3,
+        "{a} constant-bounded loops before specialisation, {b} after"
+    );
+}
