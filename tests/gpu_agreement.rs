@@ -170,6 +170,25 @@ proptest! {
     }
 }
 
+/// hfta-512's whole batch of rollouts is one submission and one read-back (counted), and
+/// what comes back agrees with the CPU's lanes.
+#[test]
+fn the_hfta512_batch_costs_one_host_sync() {
+    let Some(mut g) = gpu() else { return };
+    let t = Terrain::load("hemisphere").unwrap();
+    let out = hfta::pipeline::plan(
+        &t,
+        &hfta::bench::hfta512_request(512),
+        &mut hfta::rollout::backend::Backend::Cpu,
+        &mut |_, _, _| {},
+    )
+    .unwrap();
+    let before = g.host_syncs();
+    let (reached, _) = agree(&mut g, &out.batch, "hfta-512");
+    assert!(reached > 0);
+    assert_eq!(g.host_syncs() - before, 1, "host syncs for one batch");
+}
+
 #[test]
 fn buffers_are_reused_across_batches() {
     let Some(mut g) = gpu() else { return };

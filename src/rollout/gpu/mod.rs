@@ -2,8 +2,10 @@
 //!
 //! [`GpuContext::acquire`] finds an adapter (or says there is none) and builds the pipeline
 //! once; [`GpuContext::run`] uploads a batch and runs every rollout for all its steps on the
-//! device, in chunks of [`STEPS_PER_CHUNK`] steps submitted [`CHUNKS_PER_SYNC`] at a time;
-//! the only read-backs between chunks are one counter of rollouts still running. Terrain
+//! device, in chunks of [`STEPS_PER_CHUNK`] steps. A batch whose longest rollout fits in
+//! [`CHUNKS_PER_SYNC`] chunks (hfta-512's, and every yard plan's) is one submission with its
+//! read-back of the states: one host sync. Longer batches look at one counter of rollouts still
+//! running after every [`CHUNKS_PER_SYNC`] chunks, to stop early and report progress. Terrain
 //! buffers are kept and reused while the same terrain is planned on, and the per-batch
 //! buffers grow but are not reallocated when a batch fits.
 
@@ -18,8 +20,10 @@ use super::kernel::types::{Job, State};
 /// Steps one dispatch advances every rollout (10 s of simulated time at dt 0.02 s): long
 /// enough that dispatch overhead vanishes, short enough for GPU watchdogs.
 pub const STEPS_PER_CHUNK: u32 = 500;
-/// Dispatches submitted between two looks at the running counter.
-pub const CHUNKS_PER_SYNC: u32 = 4;
+/// Dispatches submitted between two looks at the running counter (8,000 steps: 400 s of
+/// simulated time at the default 0.05 s step); finished rollouts return at once from the
+/// chunks after their end.
+pub const CHUNKS_PER_SYNC: u32 = 16;
 /// Invocations per workgroup (keep in sync with `@workgroup_size` in the shader).
 pub const WORKGROUP: u32 = 64;
 
@@ -85,6 +89,8 @@ pub struct GpuContext {
     terrain: Option<TerrainBuffers>,
     buffers: Option<BatchBuffers>,
     lost: Arc<AtomicBool>,
+    /// Host waits on the device so far ([`Self::host_syncs`]).
+    syncs: u64,
 }
 
 /// Whether tests must treat "no adapter" as a failure.
@@ -199,6 +205,7 @@ impl GpuContext {
             terrain: None,
             buffers: None,
             lost,
+            syncs: 0,
         };
         // The common four-wheeled rover's pipeline, built while the caller plans.
         ctx.pipeline_for(4);
@@ -349,6 +356,12 @@ impl GpuContext {
         Ok(())
     }
 
+    /// Times the host has waited on the device since the context was made (each read-back is
+    /// one): a batch of hfta-512's size costs one.
+    pub fn host_syncs(&self) -> u64 {
+        self.syncs
+    }
+
     fn wait(&self) -> Result<(), GpuError> {
         self.device
             .poll(wgpu::PollType::Wait {
@@ -457,14 +470,18 @@ impl GpuContext {
         );
         let bind = self.bind_group();
         let max_steps = b.jobs.iter().map(|j| j.max_steps).max().unwrap_or(0);
-        let mut steps_done = 0u32;
+        // The longest budget and a chunk more (finished rollouts return at once), as before.
+        let chunks = max_steps / STEPS_PER_CHUNK + 2;
+        let states_bytes = (n * size_of::<State>()) as u64;
+        let mut done_chunks = 0u32;
         loop {
+            let this = (chunks - done_chunks).min(CHUNKS_PER_SYNC);
             let mut enc = self
                 .device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                     label: Some("chunks"),
                 });
-            for _ in 0..CHUNKS_PER_SYNC {
+            for _ in 0..this {
                 enc.clear_buffer(&bb.running, 0, None);
                 let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some("rollout"),
@@ -474,12 +491,23 @@ impl GpuContext {
                 pass.set_bind_group(0, &bind, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
             }
-            enc.copy_buffer_to_buffer(&bb.running, 0, &bb.running_read, 0, 16);
+            done_chunks += this;
+            let last = done_chunks >= chunks;
+            if last {
+                enc.copy_buffer_to_buffer(&bb.states, 0, &bb.readback, 0, states_bytes);
+            } else {
+                enc.copy_buffer_to_buffer(&bb.running, 0, &bb.running_read, 0, 16);
+            }
             q.submit([enc.finish()]);
-            steps_done += STEPS_PER_CHUNK * CHUNKS_PER_SYNC;
+            self.syncs += 1;
+            if last {
+                let out = self.read(&bb.readback, n)?;
+                progress(n, n);
+                return Ok(out);
+            }
             let running: Vec<u32> = self.read(&bb.running_read, 4)?;
             progress(n - running[0] as usize, n);
-            if running[0] == 0 || steps_done > max_steps + STEPS_PER_CHUNK {
+            if running[0] == 0 {
                 break;
             }
         }
@@ -488,14 +516,9 @@ impl GpuContext {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("readback"),
             });
-        enc.copy_buffer_to_buffer(
-            &bb.states,
-            0,
-            &bb.readback,
-            0,
-            (n * size_of::<State>()) as u64,
-        );
+        enc.copy_buffer_to_buffer(&bb.states, 0, &bb.readback, 0, states_bytes);
         q.submit([enc.finish()]);
+        self.syncs += 1;
         self.read(&bb.readback, n)
     }
 }
