@@ -296,3 +296,74 @@ proptest! {
         }
     }
 }
+
+/// A 30 x 30 ESRI grid of 1 m cells (gentle ripples) with header `key` set to `val`.
+fn asc_with(dir: &Path, key: &str, val: &str) -> std::path::PathBuf {
+    let mut h = vec![
+        ("ncols", "30".to_string()),
+        ("nrows", "30".into()),
+        ("xllcorner", "0".into()),
+        ("yllcorner", "0".into()),
+        ("cellsize", "1".into()),
+    ];
+    for kv in h.iter_mut() {
+        if kv.0 == key {
+            kv.1 = val.into();
+        }
+    }
+    let mut text: String = h.iter().map(|(k, v)| format!("{k} {v}\n")).collect();
+    for j in 0..30 {
+        let row: Vec<String> = (0..30)
+            .map(|i| format!("{:.2}", 0.01 * ((i * 7 + j * 3) % 5) as f32))
+            .collect();
+        text += &(row.join(" ") + "\n");
+    }
+    let p = dir.join(format!("{key}-{}.asc", val.replace(['.', '-'], "_")));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// ESRI grid header values are checked in the f32 the grid keeps them in (NaN and infinite
+/// corners, a cell size that overflows or is a denormal were accepted, then hung or panicked
+/// the figures or blamed the footprint); a grid at UTM magnitude is made local, and plans.
+#[test]
+fn dem_header_values_are_checked_after_their_cast_and_far_grids_are_made_local() {
+    let dir = tempfile::tempdir().unwrap();
+    for (key, val) in [
+        ("xllcorner", "nan"),
+        ("xllcorner", "inf"),
+        ("yllcorner", "-1e300"),
+        ("cellsize", "1e39"),
+        ("cellsize", "1e-40"),
+        ("cellsize", "1e-6"),
+    ] {
+        let p = asc_with(dir.path(), key, val);
+        let e = Terrain::load(p.to_str().unwrap()).unwrap_err().to_string();
+        assert!(e.contains(&format!("field `{key}`")), "{key} {val}: {e}");
+    }
+    // xllcorner 500000, yllcorner 4500000: f32 world coordinates there resolve a quarter metre
+    // and every candidate ended stuck; local now, with the grid's own coordinates kept.
+    let mut text = std::fs::read_to_string(asc_with(dir.path(), "ncols", "30")).unwrap();
+    text = text
+        .replace("xllcorner 0", "xllcorner 500000")
+        .replace("yllcorner 0", "yllcorner 4500000");
+    let p = dir.path().join("utm.asc");
+    std::fs::write(&p, text).unwrap();
+    let t = Terrain::load(p.to_str().unwrap()).unwrap();
+    assert_eq!(t.height.origin_w, [0.0, 0.0]);
+    let g = t.georef.as_ref().expect("the grid's own coordinates");
+    assert_eq!(g.origin, [500_000.0, 4_500_000.0]);
+    assert_eq!(g.to_crs([3.0, 4.0]), [500_003.0, 4_500_004.0]);
+    let req = hfta::pipeline::PlanRequest::new([3.0, 3.0], [25.0, 25.0]).candidates(16);
+    let out = hfta::pipeline::plan(
+        &t,
+        &req,
+        &mut hfta::rollout::backend::Backend::Cpu,
+        &mut |_, _, _| {},
+    )
+    .unwrap();
+    assert_eq!(
+        out.chosen().unwrap().outcome,
+        hfta::rollout::Outcome::Reached
+    );
+}

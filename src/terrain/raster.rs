@@ -132,25 +132,77 @@ pub fn parse_esri_ascii(path: &Path, text: &str) -> Result<Raster, InputError> {
             "positive whole numbers",
         ));
     }
-    if !(cell > 0.0 && cell.is_finite()) {
-        return Err(InputError::field(
-            path,
-            "cellsize",
-            format!("a positive number, got {cell}"),
-        ));
-    }
     let (nx, ny) = (ncols_f as usize, nrows_f as usize);
     check_size(path, nx, ny)?;
+    let cell_m = cell_f32(path, "cellsize", cell, nx.max(ny))?;
+    for (name, v) in [("xllcorner", x0), ("yllcorner", y0)] {
+        if !(v.is_finite() && v.abs() <= MAX_COORD) {
+            return Err(InputError::field(
+                path,
+                name,
+                format!("a finite coordinate within +-{MAX_COORD:e}, got {v}"),
+            ));
+        }
+    }
     if centre {
         x0 -= cell / 2.0;
         y0 -= cell / 2.0;
     }
     let vals = asc_values(path, lines, [nx, ny], nodata)?;
+    // Far from the origin (a UTM easting and northing), f32 world coordinates resolve only
+    // centimetres to a quarter metre: made local from the south-west corner as a GeoTIFF's
+    // are, with the grid's own coordinates kept in the GeoRef (the file names no CRS).
+    let far = [x0, y0, x0 + nx as f64 * cell, y0 + ny as f64 * cell]
+        .iter()
+        .any(|v| v.abs() > LOCAL_FROM_M);
+    let (origin_w, georef) = if far {
+        let g = GeoRef {
+            crs: "unknown (ESRI ASCII grid)".into(),
+            geographic: false,
+            origin: [x0, y0],
+            m_per_unit: [1.0, 1.0],
+        };
+        ([0.0, 0.0], Some(g))
+    } else {
+        ([x0 as f32, y0 as f32], None)
+    };
     Ok(Raster {
-        heights: from_north_up(nx, ny, cell as f32, [x0 as f32, y0 as f32], vals),
+        heights: from_north_up(nx, ny, cell_m, origin_w, vals),
         georeferenced: true,
-        georef: None,
+        georef,
     })
+}
+
+/// Coordinates of an ESRI grid's corner beyond this many metres from the origin are made
+/// local (f32 resolves a millimetre up to about 8 km, a centimetre to 130 km).
+pub const LOCAL_FROM_M: f64 = 10_000.0;
+
+/// The largest coordinate a DEM header may give, in its units (a projected CRS's metres reach
+/// about 2e7; beyond 1e9 nothing on Earth or Mars is meant).
+const MAX_COORD: f64 = 1e9;
+
+/// The largest side of a map, m (the Earth's circumference is 4e7).
+const MAX_EXTENT_M: f64 = 1e8;
+
+/// The smallest cell a DEM may have, m (a millimetre; below it a cell size is a unit mistake).
+const MIN_CELL_M: f64 = 1e-3;
+
+/// A cell size read as f64 (`field` of the file) as the f32 the grid keeps: at least
+/// [`MIN_CELL_M`] and finite after the cast (1e-40 is a denormal and 1e39 infinite in f32),
+/// with `n` cells of it within [`MAX_EXTENT_M`].
+pub(super) fn cell_f32(path: &Path, field: &str, cell: f64, n: usize) -> Result<f32, InputError> {
+    let c = cell as f32;
+    if !(c.is_finite() && c as f64 >= MIN_CELL_M && c as f64 * n as f64 <= MAX_EXTENT_M) {
+        return Err(InputError::field(
+            path,
+            field,
+            format!(
+                "a cell size of at least {MIN_CELL_M} m that is finite in 32-bit floats, \
+                 with {n} cells of it within {MAX_EXTENT_M:e} m, got {cell} m"
+            ),
+        ));
+    }
+    Ok(c)
 }
 
 /// The `nx` x `ny` values of an ESRI ASCII grid after its header (`NODATA_value` cells NaN).
@@ -392,6 +444,16 @@ fn georeferenced(
         };
         ([sx * unit, sy * unit], [0.0, 0.0], Some(g))
     };
+    let n = nx.max(ny);
+    cell_f32(path, "ModelPixelScaleTag", cell_xy[0], n)?;
+    cell_f32(path, "ModelPixelScaleTag", cell_xy[1], n)?;
+    if !tie.iter().all(|v| v.is_finite() && v.abs() <= MAX_COORD) {
+        return Err(InputError::field(
+            path,
+            "ModelTiepointTag",
+            format!("finite coordinates within +-{MAX_COORD:e}, got {tie:?}"),
+        ));
+    }
     let heights = if (cell_xy[0] - cell_xy[1]).abs() <= 1e-9 * cell_xy[0] {
         from_north_up(nx, ny, cell_xy[0] as f32, origin, vals)
     } else {

@@ -76,6 +76,8 @@ impl Figure for LineChart {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), FigureError> {
         let (x0, x1, y0, y1) = self.ranges();
+        super::figure::check_axis("x", x0, x1)?;
+        super::figure::check_axis("y", y0, y1)?;
         let mut chart = ChartBuilder::on(root)
             .caption(&self.title, (FONT, 20))
             .margin(12)

@@ -14,6 +14,19 @@ pub enum FigureError {
     /// Drawing failed inside plotters.
     #[error("drawing failed: {0}")]
     Draw(String),
+    /// An axis would span a range that is not finite or is empty: the data holds infinities
+    /// or NaN, or values too far apart to draw (plotters would loop or panic on it).
+    #[error(
+        "{axis} axis: cannot draw the range {lo} .. {hi} (expected finite numbers, the second larger)"
+    )]
+    Range {
+        /// Which axis.
+        axis: &'static str,
+        /// Its low end.
+        lo: f64,
+        /// Its high end.
+        hi: f64,
+    },
     /// Encoding or writing the file failed.
     #[error("{path}: cannot write: {msg}")]
     Write {
@@ -27,6 +40,22 @@ pub enum FigureError {
 impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for FigureError {
     fn from(e: DrawingAreaErrorKind<E>) -> Self {
         Self::Draw(e.to_string())
+    }
+}
+
+/// `lo..hi` as an axis plotters can draw: both finite, `hi > lo`, the span finite and not
+/// lost in `lo`'s precision.
+pub fn check_axis(axis: &'static str, lo: f64, hi: f64) -> Result<(), FigureError> {
+    let span = hi - lo;
+    let ok = lo.is_finite()
+        && hi.is_finite()
+        && span.is_finite()
+        && span > 1e-9 * lo.abs().max(hi.abs())
+        && span > 0.0;
+    if ok {
+        Ok(())
+    } else {
+        Err(FigureError::Range { axis, lo, hi })
     }
 }
 
@@ -142,5 +171,22 @@ mod tests {
         assert!((nice_round(0.031) - 0.02).abs() < 1e-12);
         assert_eq!(nice_round(430.0), 500.0);
         assert_eq!(nice_round(f64::NAN), 1.0);
+    }
+
+    #[test]
+    fn axes_must_be_finite_and_non_empty() {
+        assert!(check_axis("x", 0.0, 1.0).is_ok());
+        assert!(check_axis("x", 5e5, 5e5 + 20.0).is_ok());
+        for (lo, hi) in [
+            (0.0, f64::INFINITY),
+            (f64::NAN, 1.0),
+            (1.0, 1.0),
+            (2.0, 1.0),
+            (-1e308, 1e308),
+            (1e20, 1e20 + 1.0),
+        ] {
+            let e = check_axis("y", lo, hi).unwrap_err().to_string();
+            assert!(e.starts_with("y axis: cannot draw"), "{e}");
+        }
     }
 }

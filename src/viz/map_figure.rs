@@ -162,6 +162,8 @@ fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
 ) -> Result<(), FigureError> {
     let [x0, y0, x1, y1] = p.extent_w;
+    super::figure::check_axis("x", x0, x1)?;
+    super::figure::check_axis("y", y0, y1)?;
     let mut chart = ChartBuilder::on(area)
         .caption(&p.title, (FONT, CAPTION_PT))
         .margin(MARGIN_PX)
@@ -349,9 +351,10 @@ fn draw_bar<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
 ) -> Result<(), FigureError> {
     let (lo, mut hi) = b.range;
-    if !(hi > lo) {
+    if lo.is_finite() && !(hi > lo) {
         hi = lo + 1.0;
     }
+    super::figure::check_axis("colour bar", lo, hi)?;
     let mut chart = ChartBuilder::on(area)
         .caption(" ", (FONT, CAPTION_PT))
         .margin(MARGIN_PX)
