@@ -67,6 +67,20 @@ pub enum PathError {
         /// The point.
         point: [f32; 2],
     },
+    /// Resampled at the follower's spacing, the path would have more points than a path may.
+    #[error(
+        "path `{name}`: {length_m} m at the follower's {spacing_m} m spacing (a fifth of the carrot radius) is {points} points, more than the {MAX_POINTS} a path may have: use a larger carrot radius or a shorter path"
+    )]
+    TooManyPoints {
+        /// Path name.
+        name: String,
+        /// Its length, m.
+        length_m: f32,
+        /// The spacing asked for, m.
+        spacing_m: f32,
+        /// The points it would take.
+        points: f64,
+    },
     /// A waypoint lies off the terrain.
     #[error("path `{name}`: waypoint {index} {point:?} is off the map {extent:?}")]
     OffMap {
@@ -297,6 +311,30 @@ impl Coord for f64 {
     }
 }
 
+/// The most points a resampled path may have (2^22: a 42 km route at 1 cm, 64 MiB of f32
+/// pairs in a batch's point buffer per path).
+pub const MAX_POINTS: usize = 1 << 22;
+
+/// [`resample`], refused with [`PathError::TooManyPoints`] (or a spacing that is not a
+/// positive number) before anything is allocated.
+pub fn resample_checked(
+    name: &str,
+    points: &[[f32; 2]],
+    ds_m: f32,
+) -> Result<Vec<[f32; 2]>, PathError> {
+    let total = length(points);
+    let n = total as f64 / ds_m as f64;
+    if !(ds_m > 0.0 && n.is_finite() && n <= MAX_POINTS as f64) {
+        return Err(PathError::TooManyPoints {
+            name: name.into(),
+            length_m: total,
+            spacing_m: ds_m,
+            points: n,
+        });
+    }
+    Ok(resample(points, ds_m))
+}
+
 /// Resample a polyline to (nearly) uniform spacing `ds_m`, keeping both endpoints.
 ///
 /// The polyline's [`length`] `L` is cut into `n = ceil(L / ds_m)` equal steps of `L / n <=
@@ -386,6 +424,19 @@ pub fn roughness(points: &[[f32; 2]]) -> f64 {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn resampling_past_the_point_bound_is_refused_before_allocating() {
+        let long = [[0.0f32, 0.0], [1e6, 0.0]];
+        let e = resample_checked("far", &long, 0.004).unwrap_err();
+        assert!(matches!(e, PathError::TooManyPoints { .. }), "{e}");
+        assert!(e.to_string().contains("carrot radius"), "{e}");
+        assert!(resample_checked("zero", &long, 0.0).is_err());
+        assert!(resample_checked("nan", &[[0.0, 0.0], [f32::NAN, 0.0]], 0.1).is_err());
+        // Within the bound: what resample gives.
+        let ok = resample_checked("near", &long, 1e3).unwrap();
+        assert_eq!(ok, resample(&long, 1e3));
+    }
     use super::*;
 
     #[test]

@@ -174,6 +174,8 @@ impl PlanFile {
                 "two points or more",
             ));
         }
+        // Its own file, read as input: the rover is checked as a rover TOML is.
+        f.rover.validate(path)?;
         Ok(f)
     }
 

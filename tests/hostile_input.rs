@@ -367,3 +367,55 @@ fn dem_header_values_are_checked_after_their_cast_and_far_grids_are_made_local()
         hfta::rollout::Outcome::Reached
     );
 }
+
+/// Work bounded by what is physical, and hfta's own plan.json read as input: a carrot radius
+/// of a nanometre (a 240 GB and an 876 GB path once) is refused naming the field, from a rover
+/// TOML and from `drive --carrot-m`; a plan whose rover has a negative top speed (a panic in
+/// `f32::clamp` once) is refused when read.
+#[test]
+fn carrot_radii_are_bounded_and_a_plans_rover_is_checked_on_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let rover = d.join("r.toml");
+    std::fs::write(
+        &rover,
+        "base = \"p3at\"\n[follower]\ncarrot_radius_m = 1e-9\n",
+    )
+    .unwrap();
+    let e = hfta::rollout::Rover::load(rover.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("follower.carrot_radius_m") && e.contains("0.02 to 100 m"),
+        "{e}"
+    );
+    let t0 = Instant::now();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+        .args(["drive", "--path"])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("terrains/mars-yard.paths.json"))
+        .args(["--carrot-m", "1e-9"])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("follower.carrot_radius_m"), "{err}");
+    assert!(t0.elapsed() < Duration::from_secs(10));
+    // A plan written by hfta, its rover then made nonsense.
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+        .args(["plan", "mars-yard", "--rover", "p3at", "--start", "0.5,1.5"])
+        .args(["--goal", "5.5,1.5", "--candidates", "8"])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let plan = d.join("plan.json");
+    hfta::plan_file::PlanFile::read(&plan).unwrap();
+    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+    v["rover"]["max_speed_mps"] = serde_json::json!(-0.5);
+    std::fs::write(&plan, serde_json::to_vec(&v).unwrap()).unwrap();
+    let e = hfta::plan_file::PlanFile::read(&plan)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("max_speed_mps"), "{e}");
+}

@@ -7,7 +7,6 @@ use std::sync::atomic::AtomicBool;
 use anyhow::Context;
 
 use hfta::control::ControllerKind;
-use hfta::path::resample;
 use hfta::plan_file::PlanFile;
 use hfta::pose::Pose2;
 use hfta::rollout::Rover;
@@ -273,7 +272,10 @@ fn chosen_path(
         (Some(p), _) => (p.chosen.name.clone(), p.chosen.points.clone()),
         (None, Some(spec)) => {
             let p = hfta::path::PathsFile::load_one(spec)?;
-            (p.name, resample(&p.points, cfg.rover.follower.spacing_m()))
+            let r =
+                hfta::path::resample_checked(&p.name, &p.points, cfg.rover.follower.spacing_m())
+                    .with_context(|| format!("--path {spec}"))?;
+            (p.name, r)
         }
         (None, None) => anyhow::bail!("give --plan FILE or --path FILE[:NAME]"),
     };

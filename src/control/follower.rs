@@ -57,6 +57,11 @@ impl SettingError {
 /// holds for seconds; above 100 Hz no pose source of the yard keeps up.
 pub const RATE_RANGE_HZ: (f32, f32) = (0.5, 100.0);
 
+/// The smallest and largest carrot radii the follower accepts, m: the path is resampled at a
+/// fifth of the radius, so 2 cm puts waypoints 4 mm apart (a 10 km route would be 2.5 million
+/// of them); beyond 100 m a carrot cuts every corner of a field route.
+pub const CARROT_RANGE_M: (f32, f32) = (0.02, 100.0);
+
 /// The follower's settings (a rover file's `[follower]` table).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -115,9 +120,19 @@ impl FollowerConfig {
                 Err(SettingError::new(f, format!("a number >= 0, got {v}")))
             }
         };
-        pos(self.carrot_radius_m, "follower.carrot_radius_m")?;
-        pos(self.carrot_min_m, "follower.carrot_min_m")?;
-        pos(self.carrot_max_m, "follower.carrot_max_m")?;
+        let (c_lo, c_hi) = CARROT_RANGE_M;
+        for (v, f) in [
+            (self.carrot_radius_m, "follower.carrot_radius_m"),
+            (self.carrot_min_m, "follower.carrot_min_m"),
+            (self.carrot_max_m, "follower.carrot_max_m"),
+        ] {
+            if !(v >= c_lo && v <= c_hi) {
+                return Err(SettingError::new(
+                    f,
+                    format!("a carrot radius of {c_lo} to {c_hi} m, got {v}"),
+                ));
+            }
+        }
         pos(self.heading_gain, "follower.heading_gain")?;
         pos(self.slow_angle_deg, "follower.slow_angle_deg")?;
         pos(self.cruise_speed_mps, "follower.cruise_speed_mps")?;

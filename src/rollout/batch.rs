@@ -63,7 +63,7 @@ impl Batch {
         let mut points = Vec::new();
         let mut jobs = Vec::with_capacity(n_jobs);
         for p in paths {
-            let r = path::resample(&p.points, spacing);
+            let r = path::resample_checked(&p.name, &p.points, spacing)?;
             let len = path::length(&r);
             let ds = len / (r.len() - 1) as f32;
             let budget_s = plant.rover.time_budget_s(len);

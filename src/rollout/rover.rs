@@ -244,7 +244,9 @@ impl Rover {
         4.0 * length_m / self.follower.cruise_speed_mps + 30.0
     }
 
-    fn validate(&self, path: &Path) -> Result<(), InputError> {
+    /// Check every field as a rover TOML's are (errors name the field and `path`): the one
+    /// check of a rover read from a file, a rover TOML or a plan's.
+    pub fn validate(&self, path: &Path) -> Result<(), InputError> {
         let pos = |v: f32, f: &str| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
