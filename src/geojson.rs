@@ -193,7 +193,7 @@ pub fn read_routes(
     let dem_code: Option<u32> = g.crs.strip_prefix("EPSG:").and_then(|c| c.parse().ok());
     // In the DEM's own CRS, or in lon/lat where the DEM's CRS converts (geographic, UTM).
     let own = Some(code) == dem_code;
-    if !own && !(code == 4326 && g.converts_wgs84()) {
+    if !(own || code == 4326 && g.converts_wgs84()) {
         return Err(field(
             "crs",
             format!(

@@ -299,7 +299,7 @@ proptest! {
 
 /// A 30 x 30 ESRI grid of 1 m cells (gentle ripples) with header `key` set to `val`.
 fn asc_with(dir: &Path, key: &str, val: &str) -> std::path::PathBuf {
-    let mut h = vec![
+    let mut h = [
         ("ncols", "30".to_string()),
         ("nrows", "30".into()),
         ("xllcorner", "0".into()),

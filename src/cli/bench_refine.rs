@@ -52,7 +52,7 @@ pub(super) fn refine_study(
             per_iteration: (candidates / 4).max(2),
         },
         StudyContender::Anytime | StudyContender::AnytimeSteps => Contender::Anytime {
-            candidates: candidates,
+            candidates,
             wall: matches!(a.contender, StudyContender::Anytime),
         },
     };

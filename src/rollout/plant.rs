@@ -126,7 +126,7 @@ impl Plant {
     pub fn set_soils(&mut self, rows: &[crate::terrain::SoilParams]) {
         let n_cls = self.params.n_classes as usize;
         assert!(
-            !rows.is_empty() && rows.len() % n_cls == 0,
+            !rows.is_empty() && rows.len().is_multiple_of(n_cls),
             "a soil table of {} rows for {n_cls} classes",
             rows.len()
         );

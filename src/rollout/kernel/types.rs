@@ -91,7 +91,8 @@ pub struct SimParams {
 
 // WGSL's uniform layout for a struct member: its offset and its span multiples of 16.
 const _: () = assert!(
-    std::mem::offset_of!(SimParams, gains) % 16 == 0 && std::mem::size_of::<Gains>() % 16 == 0
+    std::mem::offset_of!(SimParams, gains) % 16 == 0
+        && std::mem::size_of::<Gains>().is_multiple_of(16)
 );
 
 /// One rollout: a path slice of the batch's point buffer and a soil sample.

@@ -41,7 +41,7 @@ pub fn pose_source(
     };
     match spec {
         "robot" => Ok(plain(Box::new(Odometry { start }))),
-        "sim" => Ok(plain(Box::new(SimTruth::default()))),
+        "sim" => Ok(plain(Box::<SimTruth>::default())),
         other => match other.strip_prefix("camera:") {
             Some(cam) => camera(cam, camera_config, log),
             None => Err(DriveError::Setup(format!(
