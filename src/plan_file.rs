@@ -95,7 +95,7 @@ pub struct PlanFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub screening: Option<crate::refine::anytime::Screening>,
     /// The DEM's coordinate system and the chosen path in it, when the terrain has one.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub crs: Option<ChosenInCrs>,
 }
 
@@ -201,7 +201,7 @@ mod tests {
             time_s: 30.0,
             mean_slip: 0.1,
             slip_dist_m: 0.4,
-            energy_per_m: 2.0,
+            energy_per_m: Some(2.0),
             cost_mean: 0.9,
             cost_cvar90: 0.9,
             p_fail: 0.0,

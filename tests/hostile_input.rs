@@ -418,4 +418,25 @@ fn carrot_radii_are_bounded_and_a_plans_rover_is_checked_on_read() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("max_speed_mps"), "{e}");
+    // A short hop (0.4 m) travels under the half metre energy per metre needs: the field is
+    // absent, never `null` (which `drive --plan` then refused, citing only a line); nor is
+    // any other field of the plan written as null.
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+        .args(["plan", "mars-yard", "--rover", "p3at", "--start", "0.5,1.5"])
+        .args([
+            "--goal",
+            "0.9,1.5",
+            "--candidates",
+            "8",
+            "--out",
+            "hop.json",
+        ])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(d.join("hop.json")).unwrap();
+    assert!(!text.contains("null"), "a null in the plan");
+    let hop = hfta::plan_file::PlanFile::read(&d.join("hop.json")).unwrap();
+    assert!(hop.ranking.iter().all(|s| s.energy_per_m.is_none()));
 }

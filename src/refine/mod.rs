@@ -77,8 +77,10 @@ pub struct IterationStats {
     pub elite_mean: f32,
     /// Mean of the elites this iteration's distribution was fitted to (none for iteration 0
     /// and where none beat the base path; modes, then detour), m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mean_m: Option<[f32; 4]>,
     /// Its spread: the kernels' bandwidth, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spread_m: Option<[f32; 4]>,
     /// Candidates of this iteration drawn from the prior rather than the distribution.
     #[serde(default)]

@@ -134,8 +134,10 @@ pub struct Score {
     pub mean_slip: f32,
     /// Mean distance lost to slip, m.
     pub slip_dist_m: f32,
-    /// Energy per metre travelled, J/m (NaN when it travelled under half a metre).
-    pub energy_per_m: f32,
+    /// Energy per metre travelled, J/m; absent (not NaN, which JSON would write as null)
+    /// when it travelled under half a metre.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub energy_per_m: Option<f32>,
     /// Mean HFTA cost over samples (failures count [`FAIL_COST`]).
     pub cost_mean: f32,
     /// CVaR 0.9 of the sample costs.
@@ -251,11 +253,7 @@ pub fn rank_with_refs(
                 time_s: avg(&|r| r.time_s),
                 mean_slip: avg(&|r| r.mean_slip),
                 slip_dist_m: avg(&|r| r.slip_dist_m),
-                energy_per_m: if dist >= 0.5 {
-                    avg(&|r| r.energy_j) / dist
-                } else {
-                    f32::NAN
-                },
+                energy_per_m: (dist >= 0.5).then(|| avg(&|r| r.energy_j) / dist),
                 cost_mean: mean,
                 cost_cvar90: cvar,
                 p_fail: rs.iter().filter(|r| r.outcome.failed()).count() as f32 / samples as f32,
@@ -298,11 +296,7 @@ pub fn table(scores: &[Score], samples: usize) -> String {
             r.path_error_ms,
             r.time_s,
             r.mean_slip,
-            if r.energy_per_m.is_finite() {
-                format!("{:.1}", r.energy_per_m)
-            } else {
-                "-".into()
-            },
+            r.energy_per_m.map_or("-".into(), |e| format!("{e:.1}")),
             r.cost_mean
         );
         if risk {

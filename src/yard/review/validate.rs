@@ -525,7 +525,7 @@ mod tests {
             time_s: 1.0,
             mean_slip: 0.0,
             slip_dist_m: 0.0,
-            energy_per_m: 0.0,
+            energy_per_m: None,
             cost_mean: rank as f32,
             cost_cvar90: rank as f32,
             p_fail: 0.0,
