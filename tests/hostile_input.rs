@@ -216,6 +216,16 @@ fn cli_numbers_out_of_range_are_errors_naming_the_option() {
     assert!(hfta(&with(&["--footprint-m", "inf"])).contains("footprint"));
     assert!(hfta(&with(&["--dt", "1e-7"])).contains("dt"));
     assert!(hfta(&with(&["--candidates", "1000000"])).contains("candidates"));
+    // Poses beyond any yard (the robot froze, or a drive's time budget ran to 1e10 s).
+    for (cmd, opt, v) in [
+        ("sim-robot", "--start", "nan,nan,0"),
+        ("sim-robot", "--start", "1e30,0,0"),
+        ("sim-robot", "--start", "1,1,1e9"),
+        ("drive", "--yard-offset", "1e30,0,0"),
+    ] {
+        let e = hfta(&[cmd, opt, v]);
+        assert!(e.contains(opt) && e.contains("X,Y,DEG"), "{cmd} {opt} {v}: {e}");
+    }
 }
 
 /// Manifests with every numeric field a generated terrain has, each a `@N` placeholder,

@@ -39,7 +39,12 @@ impl FromStr for Point {
     }
 }
 
-/// A pose given as `X,Y,DEG`: metres and a heading in degrees (`--start`, `--yard-offset`).
+/// The farthest a pose may be from the yard's origin, m (a yard, or a DEM's local frame, is
+/// at most a few hundred kilometres across).
+pub const MAX_POSE_M: f64 = 1e6;
+
+/// A pose given as `X,Y,DEG`: metres and a heading in degrees (`--start`, `--yard-offset`),
+/// within [`MAX_POSE_M`] and one turn either way.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PoseArg(pub hfta::pose::Pose2);
 
@@ -52,13 +57,19 @@ impl FromStr for PoseArg {
             .collect::<Result<_, _>>()
             .map_err(|_| format!("expected X,Y,DEG (three numbers), got `{s}`"))?;
         match v[..] {
-            [x, y, deg] if v.iter().all(|x| x.is_finite()) => Ok(Self(hfta::pose::Pose2 {
-                x_m: x,
-                y_m: y,
-                yaw_rad: deg.to_radians(),
-            })),
+            [x, y, deg]
+                if v.iter().all(|x| x.is_finite())
+                    && x.abs().max(y.abs()) <= MAX_POSE_M
+                    && deg.abs() <= 360.0 =>
+            {
+                Ok(Self(hfta::pose::Pose2 {
+                    x_m: x,
+                    y_m: y,
+                    yaw_rad: deg.to_radians(),
+                }))
+            }
             _ => Err(format!(
-                "expected X,Y,DEG (three finite numbers), got `{s}`"
+                "expected X,Y,DEG: metres within +-{MAX_POSE_M:e} and degrees within +-360, got `{s}`"
             )),
         }
     }
