@@ -224,7 +224,10 @@ fn cli_numbers_out_of_range_are_errors_naming_the_option() {
         ("drive", "--yard-offset", "1e30,0,0"),
     ] {
         let e = hfta(&[cmd, opt, v]);
-        assert!(e.contains(opt) && e.contains("X,Y,DEG"), "{cmd} {opt} {v}: {e}");
+        assert!(
+            e.contains(opt) && e.contains("X,Y,DEG"),
+            "{cmd} {opt} {v}: {e}"
+        );
     }
 }
 

@@ -30,6 +30,14 @@ fn specialised(n_wheels: u32) -> (Module, naga::valid::ModuleInfo) {
     (m2.into_owned(), i2.into_owned())
 }
 
+/// Every function of `m`, the entry points' included.
+fn functions(m: &Module) -> impl Iterator<Item = &naga::Function> {
+    m.functions
+        .iter()
+        .map(|(_, f)| f)
+        .chain(m.entry_points.iter().map(|e| &e.function))
+}
+
 /// Every function's expressions that read member `member` of global `global` (a struct).
 fn reads_of(m: &Module, global: &str, member: &str) -> Vec<String> {
     let (gh, gv) = m
@@ -45,12 +53,7 @@ fn reads_of(m: &Module, global: &str, member: &str) -> Vec<String> {
         .position(|x| x.name.as_deref() == Some(member))
         .unwrap_or_else(|| panic!("no member `{member}`")) as u32;
     let mut found = Vec::new();
-    let fns = m
-        .functions
-        .iter()
-        .map(|(_, f)| f)
-        .chain(m.entry_points.iter().map(|e| &e.function));
-    for f in fns {
+    for f in functions(m) {
         for (_, e) in f.expressions.iter() {
             if let Expression::AccessIndex { base, index } = *e {
                 if index == idx
@@ -87,12 +90,7 @@ fn the_wheel_count_is_an_override_the_runtime_count_is_never_read() {
 fn the_specialised_kernel_validates_and_writes_spirv_for_each_wheel_count() {
     for n in [4u32, 6, 8] {
         let (m, info) = specialised(n);
-        let fns = m
-            .functions
-            .iter()
-            .map(|(_, f)| f)
-            .chain(m.entry_points.iter().map(|e| &e.function));
-        for f in fns {
+        for f in functions(&m) {
             assert!(
                 !f.expressions
                     .iter()

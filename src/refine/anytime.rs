@@ -243,14 +243,7 @@ impl Roller<'_> {
         let t0 = Instant::now();
         let made = self.space.paths(shapes);
         self.times.planning_s += t0.elapsed().as_secs_f64();
-        let named: Vec<NamedPath> = names
-            .into_iter()
-            .zip(&made.paths)
-            .map(|(name, p)| NamedPath {
-                name,
-                points: p.clone(),
-            })
-            .collect();
+        let named = named(names, &made.paths);
         let t0 = Instant::now();
         let batch = Batch::on(&self.coarse, &named)?;
         let (results, _) = self.backend.run(&batch, &mut |_, _| {})?;
@@ -276,14 +269,7 @@ impl Roller<'_> {
         names: Vec<String>,
     ) -> Result<(), PipelineError> {
         let t0 = Instant::now();
-        let named: Vec<NamedPath> = names
-            .into_iter()
-            .zip(&made.paths)
-            .map(|(name, p)| NamedPath {
-                name,
-                points: p.clone(),
-            })
-            .collect();
+        let named = named(names, &made.paths);
         let batch = Batch::on(&self.fine, &named)?;
         self.times.batch_s += t0.elapsed().as_secs_f64();
         let t0 = Instant::now();
@@ -516,6 +502,18 @@ pub fn plan(
         stats,
         screening,
     ))
+}
+
+/// `paths` under `names`.
+fn named(names: Vec<String>, paths: &[Vec<[f32; 2]>]) -> Vec<NamedPath> {
+    names
+        .into_iter()
+        .zip(paths)
+        .map(|(name, p)| NamedPath {
+            name,
+            points: p.clone(),
+        })
+        .collect()
 }
 
 /// One iteration's figures.
