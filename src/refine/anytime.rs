@@ -42,6 +42,9 @@ use crate::rollout::{Batch, Plant, RolloutResult};
 use crate::terrain::Terrain;
 use crate::terrain::maps;
 
+/// The most candidates one anytime plan screens (16 one-shot plans' worth of the largest).
+pub const MAX_SCREENED: usize = 16 * crate::plan::MAX_CANDIDATES;
+
 /// What the anytime plan may spend.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -402,7 +405,15 @@ pub fn plan(
     let mut last_cost = 0.0;
     loop {
         let before = roller.spend.fraction(ap.budget);
-        if before + last_cost > 1.0 || fine.named.len() + ap.promote > crate::plan::MAX_CANDIDATES {
+        // Stop when the next iteration would not fit, when the last spent nothing (every
+        // rollout ended at its first step: a budget of wheel-steps would never run out), or
+        // at the candidate bounds.
+        let spent_nothing = it > 0 && last_cost <= 0.0;
+        if before + last_cost > 1.0
+            || spent_nothing
+            || fine.named.len() + ap.promote > crate::plan::MAX_CANDIDATES
+            || roller.screening.screened + ap.population > MAX_SCREENED
+        {
             break;
         }
         it += 1;
