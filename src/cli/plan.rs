@@ -143,7 +143,7 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
         .triage(maps.triage)
         .goodness(maps.goodness);
     let what = match &refine {
-        Refine::Anytime(ap) => format!("an anytime plan within {:?}", ap.budget),
+        Refine::Anytime(ap) => format!("an anytime plan within {}", ap.budget),
         Refine::Cem { .. } => format!("{} candidates", req.plan.perturb.count),
     };
     eprintln!(
@@ -166,15 +166,22 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
             (o, s, Some(sc))
         }
     };
-    if iterations.len() > 1 || screening.is_some() {
-        super::refine_args::report(
-            &iterations,
-            screening.as_ref(),
+    let refined = iterations.len() > 1 || screening.is_some();
+    if refined {
+        super::refine_args::report(&iterations, screening.as_ref());
+    }
+    // The plan file first: a figure that cannot be drawn loses nothing.
+    let (its, sc) = (iterations.clone(), screening.clone());
+    report(&a, &t, &req, &out, iterations, screening)?;
+    if refined {
+        super::refine_args::figure(
+            &its,
+            sc.as_ref(),
             &a.figures,
             &picture(&a, &a.refine.refine_png, "-refine.png"),
         )?;
     }
-    report(&a, &t, &req, &out, iterations, screening)
+    Ok(())
 }
 
 fn report(

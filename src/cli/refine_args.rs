@@ -88,14 +88,8 @@ impl RefineArgs {
     }
 }
 
-/// The refinement's progress: a line per iteration, and best cost against rollouts spent (or
-/// wall time) in `png`.
-pub fn report(
-    its: &[IterationStats],
-    screening: Option<&Screening>,
-    figures_args: &super::common::FigureArgs,
-    png: &Path,
-) -> anyhow::Result<()> {
+/// The refinement's progress: what was screened, and a line per iteration.
+pub fn report(its: &[IterationStats], screening: Option<&Screening>) {
     if let Some(s) = screening {
         println!(
             "screened {} candidates ({} prior draws) at dt {} s under {} soil row ({:.3} s, {:.2e} wheel-steps); {} rolled out at the plan's step ({:.2e} wheel-steps); {:.3} s in all",
@@ -132,6 +126,15 @@ pub fn report(
             s.wall_s.map_or("-".into(), |w| format!("{:.1}", 1e3 * w))
         );
     }
+}
+
+/// Best and elite cost against rollouts spent (or wall time, for an anytime plan) in `png`.
+pub fn figure(
+    its: &[IterationStats],
+    screening: Option<&Screening>,
+    figures_args: &super::common::FigureArgs,
+    png: &Path,
+) -> anyhow::Result<()> {
     let best: Vec<f32> = its.iter().map(|s| s.best).collect();
     let elite: Vec<f32> = its.iter().map(|s| s.elite_mean).collect();
     let chart = match its.iter().map(|s| s.wall_s).collect::<Option<Vec<f64>>>() {

@@ -56,6 +56,15 @@ pub enum Budget {
     WheelSteps(u64),
 }
 
+impl std::fmt::Display for Budget {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::WallS(s) => write!(f, "{s} s of wall time"),
+            Self::WheelSteps(n) => write!(f, "{n} wheel-steps"),
+        }
+    }
+}
+
 /// Knobs of the anytime plan.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct AnytimeParams {
