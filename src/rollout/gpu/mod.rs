@@ -194,7 +194,7 @@ impl GpuContext {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let mut ctx = Self {
+        Ok(Self {
             device,
             queue,
             info,
@@ -206,14 +206,11 @@ impl GpuContext {
             buffers: None,
             lost,
             syncs: 0,
-        };
-        // The common four-wheeled rover's pipeline, built while the caller plans.
-        ctx.pipeline_for(4);
-        Ok(ctx)
+        })
     }
 
     /// The kernel for rovers of `n_wheels` wheels (the `N_WHEELS` override constant), compiled
-    /// once per wheel count.
+    /// at the first batch of that wheel count and kept.
     fn pipeline_for(&mut self, n_wheels: u32) -> &wgpu::ComputePipeline {
         let (device, module, layout) = (&self.device, &self.module, &self.pipeline_layout);
         self.pipelines.entry(n_wheels).or_insert_with(|| {
