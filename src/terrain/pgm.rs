@@ -2,7 +2,8 @@
 
 use std::path::Path;
 
-use super::raster::{HeightRange, Raster, check_size, from_north_up, scale};
+use super::dem_limits::check_size;
+use super::raster::{HeightRange, Raster, from_north_up, scale};
 use crate::io::InputError;
 
 /// A header token for an error: as it is, or, when it is the pixel bytes a header missing a
