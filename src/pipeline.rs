@@ -269,6 +269,27 @@ pub fn plan(
     plan_on(t, None, req, backend, progress)
 }
 
+/// The maps and planning stages of a plan: goodness and triage, then D*, `pp.perturb.count`
+/// candidates and their QP, timed into `times`. [`plan_on`] and the anytime plan (which asks
+/// for the D* path alone and draws its candidates itself) share it.
+pub fn maps_and_route(
+    t: &Terrain,
+    req: &PlanRequest,
+    pp: &PlanParams,
+    times: &mut StageTimes,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<(Maps, Planned), PipelineError> {
+    let t0 = Instant::now();
+    let m = maps::compute(t, &req.goodness, req.triage.unwrap_or(t.triage))?;
+    times.maps_s = t0.elapsed().as_secs_f64();
+    progress("maps", 1, 1);
+    let t0 = Instant::now();
+    let planned = plan::plan(t, &m, req.start, req.goal, pp)?;
+    times.planning_s = t0.elapsed().as_secs_f64();
+    progress("planning", 1, 1);
+    Ok((m, planned))
+}
+
 /// [`plan`] on a plant already built for `t`, `req.rover` and `req.batch` (a campaign worker's
 /// plans on one terrain share one), or on a new one when `plant` is `None`.
 pub fn plan_on(
@@ -289,14 +310,7 @@ pub fn plan_on(
     }
     let t_all = Instant::now();
     let mut times = StageTimes::default();
-    let t0 = Instant::now();
-    let m = maps::compute(t, &req.goodness, req.triage.unwrap_or(t.triage))?;
-    times.maps_s = t0.elapsed().as_secs_f64();
-    progress("maps", 1, 1);
-    let t0 = Instant::now();
-    let planned = plan::plan(t, &m, req.start, req.goal, &req.plan_params())?;
-    times.planning_s = t0.elapsed().as_secs_f64();
-    progress("planning", 1, 1);
+    let (m, planned) = maps_and_route(t, req, &req.plan_params(), &mut times, progress)?;
     let t0 = Instant::now();
     let plant = match plant {
         Some(p) => p,

@@ -257,7 +257,7 @@ fn compare(
     backend: &mut Backend,
 ) -> Result<PairResult, PipelineError> {
     let refs = cost::references(&one.results);
-    let one_best = best(&one, req, refs);
+    let one_best = best_of(&one.results, req, refs);
     let (refined, stats) = match contender {
         Contender::Cem {
             iterations,
@@ -293,7 +293,7 @@ fn compare(
         start: req.start,
         goal: req.goal,
         one_shot: one_best,
-        refined: best(&refined, req, refs),
+        refined: best_of(&refined.results, req, refs),
         one_shot_s: one.times.total_s,
         refined_s: refined.times.total_s,
         matched_at_s: matched_at(&refined, &stats, req, refs, one_best),
@@ -315,11 +315,6 @@ fn matched_at(
             .then_some(s.wall_s)
             .flatten()
     })
-}
-
-/// The best cost (the statistic ranked on) of a plan's rollouts against `refs`.
-fn best(out: &PlanOutcome, req: &PlanRequest, refs: (f32, f32)) -> f32 {
-    best_of(&out.results, req, refs)
 }
 
 /// The best cost of `results` (candidate-major) against `refs`.

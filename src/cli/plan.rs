@@ -166,22 +166,10 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
             (o, s, Some(sc))
         }
     };
-    let refined = iterations.len() > 1 || screening.is_some();
-    if refined {
+    if iterations.len() > 1 || screening.is_some() {
         super::refine_args::report(&iterations, screening.as_ref());
     }
-    // The plan file first: a figure that cannot be drawn loses nothing.
-    let (its, sc) = (iterations.clone(), screening.clone());
-    report(&a, &t, &req, &out, iterations, screening)?;
-    if refined {
-        super::refine_args::figure(
-            &its,
-            sc.as_ref(),
-            &a.figures,
-            &picture(&a, &a.refine.refine_png, "-refine.png"),
-        )?;
-    }
-    Ok(())
+    report(&a, &t, &req, &out, iterations, screening)
 }
 
 fn report(
@@ -229,6 +217,15 @@ fn report(
         write_geojson(g, t, out)?;
     }
     plan_picture(a, t, req, out, &file.chosen.points)?;
+    // The figures after the plan file: one that cannot be drawn loses nothing.
+    if file.refinement.len() > 1 || file.screening.is_some() {
+        super::refine_args::figure(
+            &file.refinement,
+            file.screening.as_ref(),
+            &a.figures,
+            &picture(a, &a.refine.refine_png, "-refine.png"),
+        )?;
+    }
     // Power against time of the chosen path, nominal soil.
     let (_, trace) = out.batch.trace(best.candidate * out.batch.n_samples);
     let t_s: Vec<f32> = trace.iter().map(|p| p.t).collect();

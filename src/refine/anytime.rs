@@ -32,15 +32,14 @@ use crate::path::NamedPath;
 use crate::pipeline::{
     PipelineError, PlanOutcome, PlanRequest, StageTimes, Throughput, candidate_name,
 };
+use crate::plan::PlanError;
 use crate::plan::candidates::{CandidateSpace, Candidates};
 use crate::plan::perturb::{self, Shape};
-use crate::plan::{self, PlanError};
 use crate::rollout::backend::Backend;
 use crate::rollout::cost::{self, Score};
 use crate::rollout::screen::{self, Screen, Screened};
 use crate::rollout::{Batch, Plant, RolloutResult};
 use crate::terrain::Terrain;
-use crate::terrain::maps;
 
 /// The most candidates one anytime plan screens (16 one-shot plans' worth of the largest).
 pub const MAX_SCREENED: usize = 16 * crate::plan::MAX_CANDIDATES;
@@ -250,8 +249,14 @@ struct Roller<'a> {
 }
 
 impl Roller<'_> {
-    /// `shapes` made into candidates named `names` and rolled out at the coarse step.
-    fn coarse(&mut self, shapes: &[Shape], names: Vec<String>) -> Result<Rolled, PipelineError> {
+    /// `shapes` made into candidates named `names`, rolled out at the coarse step and appended
+    /// to `into`.
+    fn coarse(
+        &mut self,
+        into: &mut Rolled,
+        shapes: &[Shape],
+        names: Vec<String>,
+    ) -> Result<(), PipelineError> {
         let t0 = Instant::now();
         let made = self.space.paths(shapes);
         self.times.planning_s += t0.elapsed().as_secs_f64();
@@ -267,9 +272,8 @@ impl Roller<'_> {
         self.screening.coarse_wheel_steps += steps;
         self.screening.screened += shapes.len();
         self.report();
-        let mut r = Rolled::default();
-        r.push(named, batch, results, made);
-        Ok(r)
+        into.push(named, batch, results, made);
+        Ok(())
     }
 
     /// `made` (named `names`) rolled out at the plan's step under every soil row, appended to
@@ -317,16 +321,9 @@ pub fn plan(
         steps: 0,
     };
     let mut times = StageTimes::default();
-    let t0 = Instant::now();
-    let m = maps::compute(t, &req.goodness, req.triage.unwrap_or(t.triage))?;
-    times.maps_s = t0.elapsed().as_secs_f64();
-    progress("maps", 1, 1);
-    let t0 = Instant::now();
     let mut pp = req.plan_params();
     pp.perturb.count = 1;
-    let mut planned = plan::plan(t, &m, req.start, req.goal, &pp)?;
-    times.planning_s = t0.elapsed().as_secs_f64();
-    progress("planning", 1, 1);
+    let (m, mut planned) = crate::pipeline::maps_and_route(t, req, &pp, &mut times, progress)?;
     let t0 = Instant::now();
     let fine_plant = Arc::new(Plant::new(t, &req.rover, &req.batch)?);
     let screen = Screen {
@@ -379,9 +376,8 @@ pub fn plan(
         let names = (next_prior..next_prior + n)
             .map(|k| candidate_name(0, k))
             .collect();
-        let r = roller.coarse(&shapes, names)?;
+        roller.coarse(&mut screened, &shapes, names)?;
         next_prior += n;
-        screened.push(r.named, r.batch.expect("a batch"), r.results, r.made);
         per_candidate = Some((roller.spend.fraction(ap.budget) - before).max(1e-9) / n as f64);
     }
     let refs_coarse = cost::references(&screened.results);
@@ -408,7 +404,6 @@ pub fn plan(
 
     // 3. Refine while the last iteration's cost still fits.
     let floor = 0.02 * roller.space.frame.amplitude_m;
-    let mut screened_count = next_prior;
     let mut stalled = 0u32;
     let mut it = 0;
     let mut last_cost = 0.0;
@@ -441,10 +436,9 @@ pub fn plan(
             None => ap.population,
         };
         let mut names: Vec<String> = (0..ap.population - n_prior)
-            .map(|j| candidate_name(it, screened_count + j))
+            .map(|j| candidate_name(it, roller.screening.screened + j))
             .collect();
         names.extend((next_prior..next_prior + n_prior).map(|k| candidate_name(0, k)));
-        screened_count += ap.population - n_prior;
         let mut shapes = kde.as_ref().map_or_else(Vec::new, |k| {
             k.sample(
                 ap.population - n_prior,
@@ -453,7 +447,8 @@ pub fn plan(
         });
         shapes.extend((next_prior..next_prior + n_prior).map(|k| prior(k, &roller.space)));
         next_prior += n_prior;
-        let pop = roller.coarse(&shapes, names)?;
+        let mut pop = Rolled::default();
+        roller.coarse(&mut pop, &shapes, names)?;
         let up: Vec<usize> = pop
             .rank(1, req, refs_coarse)
             .iter()
@@ -536,7 +531,7 @@ fn named(names: Vec<String>, paths: &[Vec<[f32; 2]>]) -> Vec<NamedPath> {
         .collect()
 }
 
-/// One iteration's figures.
+/// One iteration's figures ([`super::iteration_stats`]) with what was spent by then.
 #[allow(clippy::too_many_arguments)]
 fn stats_of(
     iteration: usize,
@@ -548,17 +543,17 @@ fn stats_of(
     from_prior: usize,
     spend: &Spend,
 ) -> IterationStats {
-    let elite: Vec<f32> = scores.iter().take(ap.elites).map(|s| s.cost(by)).collect();
     IterationStats {
-        iteration,
-        rollouts: fine.results.len(),
-        candidates: fine.named.len(),
-        best: scores.first().map_or(f32::NAN, |s| s.cost(by)),
-        elite_mean: elite.iter().sum::<f32>() / elite.len().max(1) as f32,
-        mean_m: kde.map(|k| k.mean_m()),
-        spread_m: kde.map(|k| k.bandwidth_m),
-        from_prior,
         wall_s: Some(spend.t0.elapsed().as_secs_f64()),
         wheel_steps: Some(spend.steps),
+        ..super::iteration_stats(
+            iteration,
+            scores,
+            fine.results.len(),
+            ap.elites,
+            by,
+            kde,
+            from_prior,
+        )
     }
 }

@@ -31,7 +31,7 @@ use crate::path::NamedPath;
 use crate::pipeline::{PipelineError, PlanOutcome, PlanRequest, Throughput, candidate_name};
 use crate::plan::perturb::{self, Shape};
 use crate::rollout::backend::Backend;
-use crate::rollout::cost::{self, RankBy};
+use crate::rollout::cost::{self, RankBy, Score};
 use crate::rollout::{Batch, Plant, RolloutResult};
 use crate::terrain::Terrain;
 
@@ -240,7 +240,15 @@ pub fn refine(
         cost::rank_with_refs(results, names, samples, req.weights, req.rank_by, refs)
     };
     let floor = 0.02 * out.planned.space.frame.amplitude_m;
-    let mut stats = vec![iteration_stats(0, &out, rp.elites, req.rank_by, None, 0)];
+    let mut stats = vec![iteration_stats(
+        0,
+        &out.scores,
+        out.results.len(),
+        rp.elites,
+        req.rank_by,
+        None,
+        0,
+    )];
     let mut stall = 0;
     let pp = req.plan.perturb;
     let mut next_prior = pp.count;
@@ -286,7 +294,8 @@ pub fn refine(
         let after = out.scores[0].key(req.rank_by);
         stats.push(iteration_stats(
             it,
-            &out,
+            &out.scores,
+            out.results.len(),
             rp.elites,
             req.rank_by,
             kde.as_ref(),
@@ -307,21 +316,24 @@ pub fn refine(
     Ok((out, stats))
 }
 
-/// The figures of `out` after `iteration` (every candidate so far ranked in `out.scores`).
-fn iteration_stats(
+/// The figures after `iteration` from the ranking so far (`scores`, best first, over
+/// `rollouts` rollouts): best, the mean of the best `elites`, the distribution drawn from.
+/// The cross-entropy loop and the anytime plan share it (the latter adds its wall time).
+pub(crate) fn iteration_stats(
     iteration: usize,
-    out: &PlanOutcome,
+    scores: &[Score],
+    rollouts: usize,
     elites: usize,
     by: RankBy,
     kde: Option<&ShapeKde>,
     from_prior: usize,
 ) -> IterationStats {
-    let elite: Vec<f32> = out.scores.iter().take(elites).map(|s| s.cost(by)).collect();
+    let elite: Vec<f32> = scores.iter().take(elites).map(|s| s.cost(by)).collect();
     IterationStats {
         iteration,
-        rollouts: out.results.len(),
-        candidates: out.scores.len(),
-        best: out.scores.first().map_or(f32::NAN, |s| s.cost(by)),
+        rollouts,
+        candidates: scores.len(),
+        best: scores.first().map_or(f32::NAN, |s| s.cost(by)),
         elite_mean: elite.iter().sum::<f32>() / elite.len().max(1) as f32,
         mean_m: kde.map(|k| k.mean_m()),
         spread_m: kde.map(|k| k.bandwidth_m),
