@@ -178,3 +178,40 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     std::fs::write(&tmp, bytes)?;
     std::fs::rename(&tmp, path)
 }
+
+/// An error and its causes joined by ": ", leaving out a cause whose text the message already
+/// holds (typed errors often print their source themselves): what the `hfta` binary prints
+/// after `hfta: error: `, and the message of the Python module's exceptions, so both say the
+/// same thing.
+pub fn error_message(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = String::new();
+    let mut cause = Some(e);
+    while let Some(c) = cause {
+        let text = c.to_string();
+        if !out.contains(&text) {
+            if !out.is_empty() {
+                out.push_str(": ");
+            }
+            out.push_str(&text);
+        }
+        cause = c.source();
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_cause_is_said_once_in_order() {
+        let e = anyhow::Error::new(std::io::Error::other("disk full")).context("plan.json");
+        assert_eq!(error_message(e.as_ref()), "plan.json: disk full");
+        // A typed error that prints its source itself: the source is not said twice.
+        let e = InputError::Io {
+            path: "a.toml".into(),
+            source: std::io::Error::other("gone"),
+        };
+        assert_eq!(error_message(&e), "a.toml: cannot read: gone");
+    }
+}

@@ -364,7 +364,6 @@ pub fn roll_out(
     backend: &mut Backend,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<RolledOut, PipelineError> {
-    let t0 = Instant::now();
     let named: Vec<NamedPath> = planned
         .candidates
         .iter()
@@ -374,20 +373,28 @@ pub fn roll_out(
             points: c.clone(),
         })
         .collect();
-    let batch = Batch::on(plant, &named)?;
+    rank_paths(plant, &named, req.weights, req.rank_by, backend, progress)
+}
+
+/// Given paths rolled out on `plant` (every soil sample of its batch settings) and ranked by
+/// `weights` and `rank_by`, as `hfta rank` does and a plan's candidates are.
+pub fn rank_paths(
+    plant: &Arc<Plant>,
+    named: &[NamedPath],
+    weights: CostWeights,
+    rank_by: RankBy,
+    backend: &mut Backend,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<RolledOut, PipelineError> {
+    let t0 = Instant::now();
+    let batch = Batch::on(plant, named)?;
     let batch_s = t0.elapsed().as_secs_f64();
     let t0 = Instant::now();
     let (results, backend) = backend.run(&batch, &mut |d, n| progress("rollouts", d, n))?;
     let rollout_s = t0.elapsed().as_secs_f64();
     let t0 = Instant::now();
     let names: Vec<String> = named.iter().map(|n| n.name.clone()).collect();
-    let scores = cost::rank(
-        &results,
-        &names,
-        plant.spec.soil_samples,
-        req.weights,
-        req.rank_by,
-    );
+    let scores = cost::rank(&results, &names, plant.spec.soil_samples, weights, rank_by);
     let rank_s = t0.elapsed().as_secs_f64();
     let throughput = Throughput::of(&batch, &results, rollout_s);
     Ok(RolledOut {

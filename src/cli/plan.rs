@@ -9,7 +9,7 @@ use hfta::plan_file::PlanFile;
 use hfta::refine::IterationStats;
 use hfta::refine::anytime::Screening;
 
-use super::refine_args::Refine;
+use hfta::refine::choice::RefinedPlan;
 use hfta::rollout::cost::{self, Score};
 use hfta::terrain::open::Coords;
 use hfta::viz::figures;
@@ -123,10 +123,7 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
     let refine = a
         .refine
         .resolve(a.candidates, a.seed, a.rollout.soil_samples)?;
-    let first = match &refine {
-        Refine::Cem { first, .. } => *first,
-        Refine::Anytime(_) => a.candidates,
-    };
+    let first = refine.first_candidates(a.candidates);
     let point = |p: &Point, what: &str| {
         t.local_point(p.0, a.coords)
             .with_context(|| format!("--{what} with --coords crs"))
@@ -142,10 +139,7 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
         .rank_by(a.rollout.rank_by)
         .triage(maps.triage)
         .goodness(maps.goodness);
-    let what = match &refine {
-        Refine::Anytime(ap) => format!("an anytime plan within {}", ap.budget),
-        Refine::Cem { .. } => format!("{} candidates", req.plan.perturb.count),
-    };
+    let what = refine.describe(&req);
     eprintln!(
         "planning on {} ({} x {} cells), {what} x {} soil samples, rover {}",
         t.name, t.height.nx, t.height.ny, req.batch.soil_samples, req.rover.name
@@ -153,19 +147,13 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
     let mut stages = super::progress::Stages::default();
     let mut progress = |stage: &str, done: usize, total: usize| stages.update(stage, done, total);
     let mut backend = a.rollout.backend()?;
-    let (out, iterations, screening) = match refine {
-        Refine::Cem { rp, .. } => {
-            let (o, s) = hfta::refine::plan(&t, &req, &rp, &mut backend, &mut progress)
-                .context("planning")?;
-            (o, s, None)
-        }
-        Refine::Anytime(ap) => {
-            let (o, s, sc) =
-                hfta::refine::anytime::plan(&t, &req, &ap, &mut backend, &mut progress)
-                    .context("planning")?;
-            (o, s, Some(sc))
-        }
-    };
+    let RefinedPlan {
+        outcome: out,
+        iterations,
+        screening,
+    } = refine
+        .plan(&t, &req, &mut backend, &mut progress)
+        .context("planning")?;
     if iterations.len() > 1 || screening.is_some() {
         super::refine_args::report(&iterations, screening.as_ref());
     }

@@ -110,16 +110,20 @@ pub fn run(a: RankArgs) -> anyhow::Result<()> {
     if let Some(shard) = a.shard {
         return run_shard(&a, &t, &rover, &paths, shard);
     }
-    let batch = Batch::new(&t, &rover, &paths, &spec).context("building the rollout batch")?;
-    let (results, backend) = a.rollout.run(&batch)?;
-    let names: Vec<String> = paths.iter().map(|p| p.name.clone()).collect();
-    let scores = cost::rank(
-        &results,
-        &names,
-        spec.soil_samples,
+    let plant = std::sync::Arc::new(
+        hfta::rollout::Plant::new(&t, &rover, &spec).context("building the rollout batch")?,
+    );
+    let ranked = hfta::pipeline::rank_paths(
+        &plant,
+        &paths,
         a.rollout.weights(),
         a.rollout.rank_by,
-    );
+        &mut a.rollout.backend()?,
+        &mut |_, _, _| {},
+    )
+    .context("rolling out the paths")?;
+    let (batch, results, scores, backend) =
+        (ranked.batch, ranked.results, ranked.scores, ranked.backend);
     println!(
         "terrain {}, rover {}, {} paths x {} soil samples ({})",
         t.name,

@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use hfta::refine::anytime::{AnytimeParams, Budget, Screening};
-use hfta::refine::{IterationStats, RefineBudget, RefineParams};
+use hfta::refine::IterationStats;
+use hfta::refine::anytime::Screening;
+use hfta::refine::choice::{RefineAsk, Refinement};
 use hfta::viz::figures;
 
 /// How `hfta plan` refines its candidates.
@@ -43,48 +44,29 @@ pub struct RefineArgs {
     pub refine_png: Option<PathBuf>,
 }
 
-/// How a plan is refined, resolved from the flags.
-pub enum Refine {
-    /// The one-shot candidates, then the cross-entropy iterations.
-    Cem {
-        /// One-shot candidates.
-        first: usize,
-        /// The iterations' knobs.
-        rp: RefineParams,
-    },
-    /// The anytime plan.
-    Anytime(AnytimeParams),
-}
-
 impl RefineArgs {
     /// The refinement of a plan of `candidates` one-shot candidates (seed `seed`) under
     /// `samples` soil samples.
-    pub fn resolve(&self, candidates: usize, seed: u64, samples: usize) -> anyhow::Result<Refine> {
-        let budget = match (self.time_budget, self.step_budget) {
-            (Some(s), _) => Some(Budget::WallS(s)),
-            (None, Some(n)) => Some(Budget::WheelSteps(n)),
-            (None, None) => None,
-        };
-        if let Some(b) = budget {
-            let mut ap = AnytimeParams::new(b);
-            ap.seed = seed;
-            ap.population = self.population.unwrap_or(ap.population);
-            ap.elites = self.elites.unwrap_or(ap.elites);
-            ap.promote = ap.promote.min(ap.population);
-            ap.check().context("the anytime plan")?;
-            return Ok(Refine::Anytime(ap));
-        }
-        let (first, rp) = RefineBudget {
-            candidates,
+    pub fn resolve(
+        &self,
+        candidates: usize,
+        seed: u64,
+        samples: usize,
+    ) -> anyhow::Result<Refinement> {
+        let ask = RefineAsk {
             iterations: self.iterations,
             population: self.population,
             elites: self.elites,
             budget: self.budget,
-            seed,
-        }
-        .resolve(samples)
-        .with_context(|| format!("--budget {}", self.budget.unwrap_or_default()))?;
-        Ok(Refine::Cem { first, rp })
+            time_budget_s: self.time_budget,
+            step_budget: self.step_budget,
+            ..RefineAsk::one_shot(candidates, seed, samples)
+        };
+        let what = match (self.time_budget, self.step_budget) {
+            (None, None) => format!("--budget {}", self.budget.unwrap_or_default()),
+            _ => "the anytime plan".into(),
+        };
+        ask.resolve().context(what)
     }
 }
 

@@ -3,7 +3,7 @@
 use anyhow::Context;
 
 use hfta::rollout::Rover;
-use hfta::rollout::kernel::wheel::{SoilGpu, contact, thrust};
+use hfta::rollout::kernel::wheel::{SoilGpu, operating_point};
 use hfta::terrain::SoilLibrary;
 
 /// Arguments of `hfta wheel`.
@@ -34,9 +34,14 @@ pub fn run(a: WheelArgs) -> anyhow::Result<()> {
     })?;
     let rover = Rover::load(&a.rover)?;
     let sg = SoilGpu::from(soil);
-    let c = contact(&sg, a.load, rover.wheel_radius_m, rover.wheel_width_m);
-    let (h, _) = thrust(a.slip, c.capacity_n, c.a);
-    let net = h - c.resistance_n * a.slip.signum();
+    let op = operating_point(
+        &sg,
+        a.load,
+        a.slip,
+        rover.wheel_radius_m,
+        rover.wheel_width_m,
+    );
+    let (c, h, net) = (op.contact, op.thrust_n, op.net_thrust_n);
     println!(
         "wheel        {} x {} m ({}), load {:.1} N, slip {:.3}",
         2.0 * rover.wheel_radius_m,
@@ -64,13 +69,10 @@ pub fn run(a: WheelArgs) -> anyhow::Result<()> {
         h / a.load.max(1e-6),
         net
     );
-    println!(
-        "torque       tau = r H = {:.3} N m",
-        rover.wheel_radius_m * h
-    );
+    println!("torque       tau = r H = {:.3} N m", op.torque_nm);
     println!(
         "climb limit  {:.1} deg (net thrust at this slip / load)",
-        (net / a.load.max(1e-6)).atan().to_degrees()
+        op.climb_limit_deg
     );
     Ok(())
 }

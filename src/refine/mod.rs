@@ -17,6 +17,7 @@
 //! iterations in a row.
 
 pub mod anytime;
+pub mod choice;
 mod shape_kde;
 
 pub use shape_kde::ShapeKde;

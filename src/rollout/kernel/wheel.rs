@@ -185,6 +185,44 @@ pub fn thrust(s: f32, capacity_n: f32, a: f32) -> (f32, f32) {
     (if s < 0.0 { -h } else { h }, capacity_n * janosi_d(x, a))
 }
 
+/// One wheel at one load and slip: its [`Contact`] and the Janosi thrust ([`thrust`]), net of
+/// the compaction resistance, with the torque and the slope it could climb. What `hfta wheel`
+/// prints and the Python module's `hfta.wheel` returns, from one computation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OperatingPoint {
+    /// The contact patch and its resistances.
+    pub contact: Contact,
+    /// Thrust H at this slip, N (negative when skidding).
+    pub thrust_n: f32,
+    /// H less the compaction resistance against the direction of travel, N.
+    pub net_thrust_n: f32,
+    /// Wheel torque r H, N m.
+    pub torque_nm: f32,
+    /// The slope whose downhill weight the net thrust balances, deg: atan(net / load).
+    pub climb_limit_deg: f32,
+}
+
+/// The [`OperatingPoint`] of a wheel of radius `radius_m` and width `width_m` under `load_n`
+/// at slip ratio `slip` (in \[-1, 1\]; negative skids) on `soil`.
+pub fn operating_point(
+    soil: &SoilGpu,
+    load_n: f32,
+    slip: f32,
+    radius_m: f32,
+    width_m: f32,
+) -> OperatingPoint {
+    let c = contact(soil, load_n, radius_m, width_m);
+    let (h, _) = thrust(slip, c.capacity_n, c.a);
+    let net = h - c.resistance_n * slip.signum();
+    OperatingPoint {
+        contact: c,
+        thrust_n: h,
+        net_thrust_n: net,
+        torque_nm: radius_m * h,
+        climb_limit_deg: (net / load_n.max(1e-6)).atan().to_degrees(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
