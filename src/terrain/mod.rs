@@ -16,6 +16,7 @@
 //! regions = [{ class = "wood-board", rect_m = [1.0, 1.0, 3.0, 2.0] }]
 //! ```
 
+pub mod arrays;
 mod dem_limits;
 pub mod generate;
 pub mod georef;
