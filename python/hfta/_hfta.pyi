@@ -64,6 +64,12 @@ class Terrain:
     @property
     def paths(self) -> Dict[str, Points]:
         """The named paths the terrain ships."""
+    @property
+    def crs(self) -> Optional[str]:
+        """The DEM's coordinate system (``EPSG:4326``...), None without GeoKeys."""
+    def to_local(self, x: float, y: float) -> Tuple[float, float]:
+        """A point in the DEM's own coordinates (easting, northing, or lon, lat for a
+        geographic DEM) in local metres, as the CLI's ``--coords crs``."""
     def heights(self) -> npt.NDArray[np.float32]:
         """``(ny, nx)`` heights, m (NaN: nodata)."""
     def soil_index(self) -> npt.NDArray[np.uint8]:

@@ -204,6 +204,21 @@ impl PyTerrain {
         Ok(d)
     }
 
+    /// The DEM's coordinate system (`EPSG:4326`, `EPSG:32613`...), None without GeoKeys.
+    #[getter]
+    fn crs(&self) -> Option<String> {
+        self.inner.georef.as_ref().map(|g| g.crs.clone())
+    }
+
+    /// A point in the DEM's own coordinates (easting, northing; or lon, lat for a geographic
+    /// DEM) in the terrain's local metres, as the CLI's `--coords crs` reads `--start`.
+    fn to_local(&self, x: f64, y: f64) -> PyResult<(f32, f32)> {
+        let p = py(self
+            .inner
+            .local_point([x, y], hfta::terrain::open::Coords::Crs))?;
+        Ok((p[0], p[1]))
+    }
+
     /// Heights, m, `(ny, nx)` float32 (NaN: nodata).
     fn heights<'py>(&self, py_: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         grid_array(py_, &self.inner.height)
