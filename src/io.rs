@@ -95,6 +95,17 @@ impl InputError {
     }
 }
 
+/// A number as an error shows it: `1e300` and `1e-30`, not hundreds of digits; plain
+/// between 0.001 and a million.
+pub fn shown<T: std::fmt::Display + std::fmt::LowerExp + Into<f64> + Copy>(v: T) -> String {
+    let x: f64 = v.into();
+    if x.is_finite() && x != 0.0 && !(1e-3..1e6).contains(&x.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// Deserialise TOML text, reporting the file, the line and the dotted path of the field
 /// (`height.size_m[1]`) that was wrong.
 pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(

@@ -453,3 +453,173 @@ fn carrot_radii_are_bounded_and_a_plans_rover_is_checked_on_read() {
     let hop = hfta::plan_file::PlanFile::read(&d.join("hop.json")).unwrap();
     assert!(hop.ranking.iter().all(|s| s.energy_per_m.is_none()));
 }
+
+/// Run `hfta` with `args` in `dir`, killed after 10 s: its exit status and stderr.
+fn hfta_within_10s(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed() > Duration::from_secs(10) {
+            child.kill().unwrap();
+            panic!("hfta {args:?} ran past 10 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let o = child.wait_with_output().unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).to_string(),
+    )
+}
+
+/// A drive's metrics JSON of `cycles` cycles along a 2 m path, with `v_avg` as given.
+fn metrics_json(cycles: usize, v_avg: &str) -> String {
+    format!(
+        r#"{{"controller": "Carrot", "terrain": "sand", "path": "line", "pose": "sim",
+  "length_m": 2.0, "time_s": 10.0, "v_avg": {v_avg}, "path_error_ms": 0.1, "delta_avg": 0.01,
+  "total_slip_m": 0.2, "sigma_avg": 0.02, "cycles": {cycles}, "reached": true,
+  "link_errors": 0, "path_points": [[0.0, 0.0], [2.0, 0.0]]}}"#
+    )
+}
+
+/// `hfta report` of an empty, truncated, random, NaN, infinite or 1e300 drive log (or
+/// metrics) exits non-zero with an error naming the file, the line or field and what was
+/// expected, within 10 s (it exited 0 on all of them, and hung drawing a log of inf).
+#[test]
+fn report_refuses_empty_truncated_random_and_out_of_range_logs() {
+    use hfta::yard::record::log::{LOG_HEADER, LogRow};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let row = |k: usize| LogRow {
+        t_s: k as f64 * 0.1,
+        pose: hfta::pose::Pose2::from_array([k as f64 * 0.5, 0.0, 0.0]),
+        v_cmd_mps: 0.3,
+        w_cmd_rps: 0.0,
+        cmd_mps: [0.3, 0.3],
+        wheels_mps: [0.3, 0.3],
+        slip_m: [0.0, 0.0],
+        slip_mag_m: 0.0,
+        slip_yaw_rad: 0.0,
+        path_err_m: 0.01,
+        path_err_dir_rad: 1.5,
+        phi_err_rad: 0.0,
+        carrot_r_m: 0.45,
+        controller: "Carrot".into(),
+        soil: String::new(),
+    };
+    let good: String = std::iter::once(LOG_HEADER.to_string())
+        .chain((0..5).map(|k| row(k).to_csv()))
+        .map(|l| l + "\n")
+        .collect();
+    let report = |name: &str, csv: &[u8], json: &str| {
+        std::fs::write(d.join(format!("{name}.csv")), csv).unwrap();
+        std::fs::write(d.join(format!("{name}.json")), json).unwrap();
+        hfta_within_10s(d, &["report", &format!("{name}.csv")])
+    };
+    // A sane run reports, and draws its track.
+    let (code, err) = report("good", good.as_bytes(), &metrics_json(5, "0.2"));
+    assert_eq!(code, Some(0), "{err}");
+    let every_number = |v: &str| {
+        let r: Vec<String> = row(1)
+            .to_csv()
+            .split(',')
+            .map(|x| {
+                if x.parse::<f64>().is_ok() {
+                    v.into()
+                } else {
+                    x.into()
+                }
+            })
+            .collect();
+        let r = r.join(",");
+        format!("{LOG_HEADER}\n{}\n{r}\n", row(0).to_csv())
+    };
+    let cut = &good[..good.len() - 20];
+    let whole_lines = &good[..good.rfind(&row(4).to_csv()).unwrap()];
+    let mut random = vec![0u8; 4096];
+    for (k, b) in random.iter_mut().enumerate() {
+        *b = (k as u32).wrapping_mul(2_654_435_761).rotate_right(13) as u8;
+    }
+    for (name, csv, cycles, want) in [
+        (
+            "empty",
+            String::new(),
+            0,
+            vec!["empty.csv", "line 1", "header"],
+        ),
+        ("cut", cut.to_string(), 5, vec!["cut.csv", "line 6"]),
+        (
+            "lines",
+            whole_lines.to_string(),
+            5,
+            vec!["lines.csv", "4 rows", "5 cycles"],
+        ),
+        (
+            "nan",
+            every_number("NaN"),
+            2,
+            vec!["nan.csv", "line 3", "t_s", "got NaN"],
+        ),
+        (
+            "inf",
+            every_number("inf"),
+            2,
+            vec!["inf.csv", "line 3", "t_s", "got inf"],
+        ),
+        (
+            "huge",
+            every_number("1e300"),
+            2,
+            vec!["huge.csv", "line 3", "t_s", "604800"],
+        ),
+        (
+            "ascii",
+            "oops\nwhat,is,this\n".into(),
+            1,
+            vec!["ascii.csv", "line 1", "t_s"],
+        ),
+    ] {
+        let (code, err) = report(name, csv.as_bytes(), &metrics_json(cycles, "0.2"));
+        assert_eq!(code, Some(1), "{name}: {err}");
+        for w in want {
+            assert!(err.contains(w), "{name}: `{w}` not in {err}");
+        }
+    }
+    let (code, err) = report("random", &random, &metrics_json(5, "0.2"));
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("random.csv") && err.contains("UTF-8"), "{err}");
+    // The metrics JSON: empty, cut short, random, and numbers beyond any drive.
+    for (name, json, want) in [
+        ("j-empty", String::new(), vec!["j-empty.json", "line 1"]),
+        (
+            "j-cut",
+            metrics_json(5, "0.2")[..120].to_string(),
+            vec!["j-cut.json", "line"],
+        ),
+        (
+            "j-huge",
+            metrics_json(5, "1e300"),
+            vec!["j-huge.json", "v_avg", "got 1e300"],
+        ),
+        (
+            "j-points",
+            metrics_json(5, "0.2").replace("[2.0, 0.0]", "[1e300, 0.0]"),
+            vec!["path_points[1][0]", "got 1e300"],
+        ),
+    ] {
+        let (code, err) = report(name, good.as_bytes(), &json);
+        assert_eq!(code, Some(1), "{name}: {err}");
+        for w in want {
+            assert!(err.contains(w), "{name}: `{w}` not in {err}");
+        }
+    }
+    let (code, err) = hfta_within_10s(d, &["report", "nothing-here.csv"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("nothing-here.json"), "{err}");
+}

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 use hfta::viz::figures::{self, RunTrack};
-use hfta::yard::record::metrics::Metrics;
+use hfta::yard::record::recorded::RecordedRun;
 
 /// Arguments of `hfta report`.
 #[derive(clap::Args, Debug)]
@@ -24,29 +24,18 @@ pub fn run(a: ReportArgs) -> anyhow::Result<()> {
     let mut runs = Vec::new();
     let mut tracks = Vec::new();
     for p in &a.logs {
-        let m = Metrics::read(p)?;
-        let csv = if p.extension().is_some_and(|e| e == "csv") {
-            p.clone()
-        } else {
-            p.with_extension("csv")
-        };
-        // A run whose CSV is gone still has its metrics: it shows in the tables, not the picture.
-        let track: Vec<[f32; 2]> = match hfta::yard::record::log::read(&csv) {
-            Ok(rows) => rows
-                .iter()
-                .map(|r| [r.pose.x_m as f32, r.pose.y_m as f32])
-                .collect(),
-            Err(_) => Vec::new(),
-        };
+        // Each run's metrics and, where it is still there, its log, checked as input.
+        let run = RecordedRun::read(p)?;
         tracks.push((
-            m.controller,
-            track,
-            m.path_points
+            run.metrics.controller,
+            run.track(),
+            run.metrics
+                .path_points
                 .iter()
                 .map(|q| [q[0] as f32, q[1] as f32])
                 .collect::<Vec<_>>(),
         ));
-        runs.push(m);
+        runs.push(run.metrics);
     }
     print!("{}", hfta::yard::review::report::tables(&runs));
     // One colour per run (the Tableau 10 palette), so runs of one controller stay apart.

@@ -3,9 +3,13 @@
 
 use std::path::Path;
 
+use clap::ValueEnum;
+
+use crate::control::ControllerKind;
 use crate::control::neural::Sample;
 use crate::io::{InputError, read_text};
 use crate::pose::Pose2;
+use crate::yard::record::limits::Quantity;
 
 /// The CSV header of every run log (autonomous and teleoperated alike). Slip is the vector of
 /// eq. 4 over the last slip-dt window in the yard frame; `slip_yaw_rad` is its direction
@@ -78,8 +82,32 @@ impl LogRow {
     }
 }
 
+/// What each numeric column of [`LOG_HEADER`] holds, in its order: the range a drive can
+/// write there.
+const COLUMN_QUANTITIES: [Quantity; 18] = [
+    Quantity::Time,
+    Quantity::Position,
+    Quantity::Position,
+    Quantity::Heading,
+    Quantity::Speed,
+    Quantity::YawRate,
+    Quantity::Speed,
+    Quantity::Speed,
+    Quantity::Speed,
+    Quantity::Speed,
+    Quantity::Displacement,
+    Quantity::Displacement,
+    Quantity::Distance,
+    Quantity::Wrapped,
+    Quantity::Distance,
+    Quantity::Wrapped,
+    Quantity::Wrapped,
+    Quantity::Distance,
+];
+
 /// Parse a drive log's text by its header's column names; errors name the file, the line and
-/// the column.
+/// the column, and what the column holds: every number finite and in its range
+/// ([`crate::yard::record::limits`]), the controller one hfta names.
 pub fn parse(path: &Path, text: &str) -> Result<Vec<LogRow>, InputError> {
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
@@ -104,15 +132,34 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<LogRow>, InputError> {
             continue;
         }
         let f: Vec<&str> = line.split(',').collect();
-        let num = |c: usize| -> Result<f64, InputError> {
-            f.get(idx[c])
-                .and_then(|s| s.trim().parse::<f64>().ok())
-                .ok_or_else(|| InputError::Line {
-                    path: path.into(),
-                    line: k + 2,
-                    expected: format!("a number in column `{}`", names[c]),
-                })
+        let at_line = |expected: String| InputError::Line {
+            path: path.into(),
+            line: k + 2,
+            expected,
         };
+        let num = |c: usize| -> Result<f64, InputError> {
+            let v = f
+                .get(idx[c])
+                .and_then(|s| s.trim().parse::<f64>().ok())
+                .ok_or_else(|| at_line(format!("a number in column `{}`", names[c])))?;
+            COLUMN_QUANTITIES[c]
+                .check(v)
+                .map_err(|e| at_line(format!("column `{}`: {e}", names[c])))
+        };
+        let controller = f.get(idx[18]).unwrap_or(&"").trim();
+        if !ControllerKind::value_variants()
+            .iter()
+            .any(|v| format!("{v:?}") == controller)
+        {
+            return Err(at_line(format!(
+                "column `controller`: one of {}, got `{controller}`",
+                ControllerKind::value_variants()
+                    .iter()
+                    .map(|v| format!("{v:?}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
         out.push(LogRow {
             t_s: num(0)?,
             pose: Pose2 {
@@ -131,7 +178,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<LogRow>, InputError> {
             path_err_dir_rad: num(15)?,
             phi_err_rad: num(16)?,
             carrot_r_m: num(17)?,
-            controller: f.get(idx[18]).unwrap_or(&"").trim().to_string(),
+            controller: controller.to_string(),
             soil: soil_col
                 .and_then(|c| f.get(c))
                 .map_or(String::new(), |s| s.trim().to_string()),

@@ -116,7 +116,54 @@ impl Metrics {
             path.with_extension("json")
         };
         let text = crate::io::read_text(&json)?;
-        crate::io::parse_json(&json, &text)
+        let m: Self = crate::io::parse_json(&json, &text)?;
+        m.check(&json)?;
+        Ok(m)
+    }
+
+    /// Check every number a report draws on against the range a drive can record
+    /// ([`crate::yard::record::limits`]): errors name `path` and the field.
+    pub fn check(&self, path: &Path) -> Result<(), crate::io::InputError> {
+        use crate::yard::record::limits::Quantity as Q;
+        let field = |name: String, q: Q, v: f64| {
+            q.check(v)
+                .map(|_| ())
+                .map_err(|e| crate::io::InputError::field(path, name, e))
+        };
+        for (name, q, v) in [
+            ("length_m", Q::Distance, self.length_m),
+            ("time_s", Q::Time, self.time_s),
+            ("v_avg", Q::Speed, self.v_avg),
+            ("path_error_ms", Q::ErrorTime, self.path_error_ms),
+            ("delta_avg", Q::Distance, self.delta_avg),
+            ("total_slip_m", Q::Distance, self.total_slip_m),
+            ("sigma_avg", Q::Speed, self.sigma_avg),
+        ] {
+            field(name.into(), q, v)?;
+        }
+        if let Some(e) = self.energy_j {
+            field("energy_j".into(), Q::Energy, e)?;
+        }
+        for (k, p) in self.path_points.iter().enumerate() {
+            for (c, v) in p.iter().enumerate() {
+                field(format!("path_points[{k}][{c}]"), Q::Position, *v)?;
+            }
+        }
+        if let Some(p) = &self.predicted {
+            for (name, q, v) in [
+                ("predicted.time_s", Q::Time, p.time_s),
+                ("predicted.energy_j", Q::Energy, p.energy_j),
+                ("predicted.path_error_ms", Q::ErrorTime, p.path_error_ms),
+                ("predicted.slip_dist_m", Q::Distance, p.slip_dist_m),
+            ] {
+                field(name.into(), q, v as f64)?;
+            }
+            if !p.cost.is_finite() {
+                let e = format!("a finite cost, got {}", p.cost);
+                return Err(crate::io::InputError::field(path, "predicted.cost", e));
+            }
+        }
+        Ok(())
     }
 
     /// Write them as pretty JSON, atomically (a temporary file, then a rename).
