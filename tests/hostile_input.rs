@@ -623,3 +623,70 @@ fn report_refuses_empty_truncated_random_and_out_of_range_logs() {
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("nothing-here.json"), "{err}");
 }
+
+/// Campaign files read as input: a pair with NaN is refused naming it (it was written as
+/// `null`, never read back and stayed pending forever); a kept `expansion.json` whose job id
+/// is `../../escaped` is refused, and nothing is written outside the campaign folder.
+#[test]
+fn campaign_pairs_and_kept_job_ids_are_checked() {
+    use hfta::campaign::Campaign;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let spec = d.join("c.toml");
+    std::fs::write(
+        &spec,
+        "[[terrains]]\nterrain = 'hemisphere'\npairs = [[12, 6, 32, 6], [nan, 6, 32, 6]]\n",
+    )
+    .unwrap();
+    let e = Campaign::load(&spec, None).unwrap_err().to_string();
+    assert!(
+        e.contains("c.toml") && e.contains("terrains[0].pairs[1]") && e.contains("finite"),
+        "{e}"
+    );
+    std::fs::write(
+        &spec,
+        "[[terrains]]\nterrain = 'hemisphere'\npairs = [[12, 6, 32, 6]]\n",
+    )
+    .unwrap();
+    let c = Campaign::load(&spec, None).unwrap();
+    let cache = c.dir.join("expansion.json");
+    let text = std::fs::read_to_string(&cache).unwrap();
+    let id = c.jobs[0].id.to_string();
+    std::fs::write(&cache, text.replace(&id, "../../escaped")).unwrap();
+    let e = Campaign::load(&spec, None).unwrap_err().to_string();
+    assert!(
+        e.contains("expansion.json") && e.contains("../../escaped") && e.contains("job id"),
+        "{e}"
+    );
+    // Refused, not overwritten, and no job ran outside the folder.
+    assert!(
+        std::fs::read_to_string(&cache)
+            .unwrap()
+            .contains("../../escaped")
+    );
+    assert!(!d.join("escaped.json").exists() && !c.dir.join("escaped.json").exists());
+}
+
+/// A plan whose figures are not finite is recorded as a failed job with the reason, never
+/// as a result that cannot be read back.
+#[test]
+fn a_job_with_non_finite_figures_is_recorded_as_failed() {
+    let f = hfta::campaign::job::Found {
+        chosen: "c0".into(),
+        outcome: "reached".into(),
+        cost: f32::NAN,
+        cost_mean: 0.5,
+        cost_cvar90: 0.6,
+        p_fail: 0.0,
+        energy_j: 10.0,
+        path_error_ms: 0.1,
+        time_s: 20.0,
+        ranked: 4,
+        failed_candidates: 0,
+        top: vec!["c0".into()],
+    };
+    let e = f.clone().finite().unwrap_err();
+    assert!(e.contains("cost is NaN"), "{e}");
+    let ok = hfta::campaign::job::Found { cost: 0.5, ..f };
+    assert_eq!(ok.clone().finite(), Ok(ok));
+}

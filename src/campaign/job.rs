@@ -70,6 +70,30 @@ pub struct JobResult {
     pub wall_s: f64,
 }
 
+impl Found {
+    /// `self` if every figure is finite, else the error a failed job records: a result file
+    /// holds finite numbers only (JSON has no NaN: it was written as `null`, the result then
+    /// did not read back, and the job stayed pending forever).
+    pub fn finite(self) -> Result<Self, String> {
+        for (name, v) in [
+            ("cost", self.cost),
+            ("cost_mean", self.cost_mean),
+            ("cost_cvar90", self.cost_cvar90),
+            ("p_fail", self.p_fail),
+            ("energy_j", self.energy_j),
+            ("path_error_ms", self.path_error_ms),
+            ("time_s", self.time_s),
+        ] {
+            if !v.is_finite() {
+                return Err(format!(
+                    "the chosen candidate's {name} is {v}: no figure to record"
+                ));
+            }
+        }
+        Ok(self)
+    }
+}
+
 impl JobResult {
     /// Read a result file; `None` if it is missing, unreadable or half-written.
     pub fn read(path: &Path) -> Option<Self> {
@@ -192,7 +216,7 @@ fn plan(c: &Campaign, job: &Job, terrains: &Terrains) -> Result<Found, String> {
 /// jobs loaded.
 pub fn run(c: &Campaign, job: &Job, terrains: &Terrains) -> std::io::Result<JobResult> {
     let t0 = Instant::now();
-    let (status, error, found) = match plan(c, job, terrains) {
+    let (status, error, found) = match plan(c, job, terrains).and_then(Found::finite) {
         Ok(f) => (Status::Done, None, Some(f)),
         Err(e) => (Status::Failed, Some(e), None),
     };

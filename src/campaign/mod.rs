@@ -3,7 +3,9 @@
 //! and iterations; it expands, the same way every time, into jobs with stable ids. Each job is
 //! one `hfta plan` whose result is written atomically into the campaign folder ([`job`]), so
 //! the jobs can run in any order, on any machine, any number of times: locally with a pool,
-//! or as a SLURM job array ([`slurm`]); [`table`] counts and merges what is there.
+//! or as a SLURM job array ([`slurm`]); [`table`] counts and merges what is there. The
+//! expansion is kept in the folder ([`expansion`]) and read back as input; a job's id, the
+//! name of its result file, cannot leave the folder ([`job_id`]).
 
 use std::path::{Path, PathBuf};
 
@@ -16,8 +18,12 @@ use crate::rollout::cost::RankBy;
 use crate::terrain::Terrain;
 use crate::terrain::maps::Triage;
 
+pub mod expansion;
 pub mod job;
+pub mod job_id;
 pub mod pool;
+
+pub use job_id::JobId;
 pub mod slurm;
 pub mod table;
 
@@ -84,7 +90,7 @@ fn default_candidates() -> Vec<usize> {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Job {
     /// Stable id: terrain, pair, rover and settings (the result file's name).
-    pub id: String,
+    pub id: JobId,
     /// Terrain as the spec gives it.
     pub terrain: String,
     /// Pair number on that terrain (explicit pairs first).
@@ -186,34 +192,6 @@ pub fn random_pairs(
     out
 }
 
-/// A spec's expansion as kept in the campaign folder, with what it was expanded from.
-#[derive(Serialize, Deserialize)]
-struct Expansion {
-    key: String,
-    jobs: Vec<Job>,
-}
-
-/// What an expansion depends on: the spec's text and, for each terrain that is a file, its
-/// size and modification time (random pairs are drawn on its maps).
-fn expansion_key(spec_dir: &Path, text: &str, spec: &Spec) -> String {
-    // The rule random pairs are drawn by (v2: clear of the widest rover's clearance).
-    let mut key = format!("random-pairs v2\n{text}");
-    for (k, e) in spec.terrains.iter().enumerate() {
-        let p = crate::terrain::resolve(&resolve(spec_dir, &e.terrain));
-        if let Ok(m) = std::fs::metadata(&p) {
-            let t = m
-                .modified()
-                .ok()
-                .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok());
-            key.push_str(&format!(
-                "\n# terrains[{k}]: {} bytes, modified {t:?}",
-                m.len()
-            ));
-        }
-    }
-    key
-}
-
 /// Expand the spec into its jobs: terrain by terrain (loaded to draw its random pairs on its
 /// triage), pair by pair, then rovers, soil samples, candidates and iterations.
 fn expand(spec_path: &Path, spec: &Spec) -> Result<Vec<Job>, InputError> {
@@ -221,6 +199,21 @@ fn expand(spec_path: &Path, spec: &Spec) -> Result<Vec<Job>, InputError> {
     let spec_dir = spec_path.parent().unwrap_or(Path::new("."));
     let mut jobs = Vec::new();
     for (k, e) in spec.terrains.iter().enumerate() {
+        // A pair with NaN or inf could not be written into its result file (JSON has no NaN)
+        // and stayed pending forever.
+        if let Some((pi, p)) = e
+            .pairs
+            .iter()
+            .enumerate()
+            .find(|(_, p)| !p.iter().all(|v| v.is_finite()))
+        {
+            return Err(field(
+                &format!("terrains[{k}].pairs[{pi}]"),
+                format!(
+                    "four finite numbers [start_x, start_y, goal_x, goal_y] in local metres, got {p:?}"
+                ),
+            ));
+        }
         let t = Terrain::load(&resolve(spec_dir, &e.terrain))?;
         let mut pairs = e.pairs.clone();
         if e.random_pairs > MAX_RANDOM_PAIRS {
@@ -268,12 +261,14 @@ fn expand(spec_path: &Path, spec: &Spec) -> Result<Vec<Job>, InputError> {
                 for &s in &spec.soil_samples {
                     for &c in &spec.candidates {
                         for &it in &spec.iterations {
+                            let id = JobId::new(format!(
+                                "{}-p{pi:02}-{}-s{s}-c{c}-i{it}",
+                                slug(&e.terrain),
+                                slug(r)
+                            ))
+                            .map_err(|b| field(&format!("terrains[{k}].terrain"), b.to_string()))?;
                             jobs.push(Job {
-                                id: format!(
-                                    "{}-p{pi:02}-{}-s{s}-c{c}-i{it}",
-                                    slug(&e.terrain),
-                                    slug(r)
-                                ),
+                                id,
                                 terrain: e.terrain.clone(),
                                 pair: pi,
                                 start: [p[0], p[1]],
@@ -297,7 +292,7 @@ fn expand(spec_path: &Path, spec: &Spec) -> Result<Vec<Job>, InputError> {
             }
         }
     }
-    let mut ids: Vec<&str> = jobs.iter().map(|j| j.id.as_str()).collect();
+    let mut ids: Vec<&JobId> = jobs.iter().map(|j| &j.id).collect();
     ids.sort_unstable();
     if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
         return Err(field(
@@ -347,22 +342,19 @@ impl Campaign {
                 .map_err(|e| field(&format!("rovers[{k}]"), e.to_string()))?;
         }
         let dir = dir.map_or_else(|| spec_path.with_extension(""), Path::to_path_buf);
-        let key = expansion_key(spec_dir, &text, &spec);
+        let files: Vec<(usize, PathBuf)> = (spec.terrains.iter().enumerate())
+            .map(|(k, e)| (k, crate::terrain::resolve(&resolve(spec_dir, &e.terrain))))
+            .collect();
+        let key = expansion::key(&text, files.iter().map(|(k, p)| (*k, p.as_path())));
         let cache = dir.join("expansion.json");
-        let jobs = match crate::io::read_text(&cache)
-            .ok()
-            .and_then(|t| serde_json::from_str::<Expansion>(&t).ok())
-        {
+        let jobs = match expansion::read::<Job>(&cache)? {
             Some(e) if e.key == key => e.jobs,
             _ => {
-                let e = Expansion {
+                let e = expansion::Kept {
                     key,
                     jobs: expand(spec_path, &spec)?,
                 };
-                // Kept for the next load (every SLURM task loads the spec); a folder that
-                // cannot be written is reported by whatever writes results into it.
-                let _ = std::fs::create_dir_all(&dir)
-                    .and_then(|_| crate::io::write_json_atomic(&cache, &e));
+                expansion::keep(&cache, &e);
                 e.jobs
             }
         };
@@ -385,7 +377,8 @@ impl Campaign {
         resolve(self.spec_path.parent().unwrap_or(Path::new(".")), name)
     }
 
-    /// Where job `j`'s result goes.
+    /// Where job `j`'s result goes: inside the folder's `jobs/`, since a [`JobId`] holds no
+    /// path separator or dot.
     pub fn result_path(&self, j: &Job) -> PathBuf {
         self.dir.join("jobs").join(format!("{}.json", j.id))
     }
@@ -418,7 +411,7 @@ mod tests {
         );
         let a = Campaign::load(&p, None).unwrap();
         assert_eq!(a.jobs.len(), 3 * 2 * 2);
-        assert_eq!(a.jobs[0].id, "hemisphere-p00-rocky8-s1-c64-i1");
+        assert_eq!(a.jobs[0].id.as_str(), "hemisphere-p00-rocky8-s1-c64-i1");
         assert_eq!(a.dir, d.path().join("c"));
         // The second load reads the expansion the first kept; a changed spec expands anew.
         assert!(a.dir.join("expansion.json").exists());

@@ -47,7 +47,9 @@ pub fn counts(c: &Campaign) -> Counts {
                 n.wall_s += r.wall_s;
                 match r.status {
                     Status::Done => n.done += 1,
-                    Status::Failed => n.failed.push((r.job.id, r.error.unwrap_or_default())),
+                    Status::Failed => n
+                        .failed
+                        .push((r.job.id.into(), r.error.unwrap_or_default())),
                 }
             }
         }
@@ -199,7 +201,7 @@ pub fn csv(m: &Merged) -> String {
         );
         out.push_str(&format!(
             "{},{},{},{},{},{},{},{},{},{},{},{status},{found},{}\n",
-            q(&j.id),
+            q(j.id.as_str()),
             q(&j.terrain),
             j.pair,
             j.start[0],
