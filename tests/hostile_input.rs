@@ -690,3 +690,53 @@ fn a_job_with_non_finite_figures_is_recorded_as_failed() {
     let ok = hfta::campaign::job::Found { cost: 0.5, ..f };
     assert_eq!(ok.clone().finite(), Ok(ok));
 }
+
+/// `rank-merge` refuses a shard whose results were replaced by another shard's of the same
+/// count (it merged them into a ranking of the wrong rollouts): each shard's file carries a
+/// digest of its place and its rollouts.
+#[test]
+fn rank_merge_refuses_a_shard_holding_another_shards_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let rank = |i: usize| {
+        let out = d.join(format!("s{i}.json"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+            .args([
+                "rank",
+                "hemisphere",
+                "--backend",
+                "cpu",
+                "--soil-samples",
+                "2",
+            ])
+            .args(["--shard", &format!("{i}/2"), "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let (s0, s1) = (rank(0), rank(1));
+    let merge = || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+            .args(["rank-merge"])
+            .args([&s0, &s1])
+            .output()
+            .unwrap()
+    };
+    assert!(merge().status.success());
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+    };
+    let mut v1 = read(&s1);
+    assert_ne!(v1["results"], read(&s0)["results"], "the shards differ");
+    v1["results"] = read(&s0)["results"].clone();
+    std::fs::write(&s1, serde_json::to_vec_pretty(&v1).unwrap()).unwrap();
+    let o = merge();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("s1.json") && e.contains("shard 1/2") && e.contains("digest"),
+        "{e}"
+    );
+}

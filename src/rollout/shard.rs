@@ -45,8 +45,11 @@ impl ShardId {
     }
 }
 
-/// One shard's results.
+/// One shard's results. Its file carries a digest of everything in it, the shard's place
+/// and its block of rollouts together, checked when read: a shard whose results were
+/// replaced by another shard's of the same count no longer reads as that shard.
 #[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(into = "ShardFile", try_from = "ShardFile")]
 pub struct RankShard {
     /// Which shard.
     pub shard: ShardId,
@@ -68,6 +71,93 @@ pub struct RankShard {
     pub first_path: usize,
     /// Its rollouts: `soil_samples` per path, path-major.
     pub results: Vec<RolloutResult>,
+}
+
+/// A shard as its file holds it: [`RankShard`]'s fields and their digest.
+#[derive(Serialize, Deserialize)]
+struct ShardFile {
+    shard: ShardId,
+    terrain: String,
+    rover: String,
+    spec: BatchSpec,
+    weights: CostWeights,
+    rank_by: RankBy,
+    backend: String,
+    names: Vec<String>,
+    first_path: usize,
+    results: Vec<RolloutResult>,
+    /// [`digest`] of the fields above.
+    digest: String,
+}
+
+impl RankShard {
+    /// The digest of the shard: 64-bit FNV-1a of its fields' JSON, in hex. Not a defence
+    /// against forgery; it catches a file whose parts come from different shards.
+    pub fn digest(&self) -> String {
+        let fields = (
+            self.shard,
+            &self.terrain,
+            &self.rover,
+            self.spec,
+            self.weights,
+            self.rank_by,
+            &self.backend,
+            &self.names,
+            self.first_path,
+            &self.results,
+        );
+        let bytes = serde_json::to_vec(&fields).expect("a shard serialises to JSON");
+        let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+            (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+        });
+        format!("{h:016x}")
+    }
+}
+
+impl From<RankShard> for ShardFile {
+    fn from(s: RankShard) -> Self {
+        let digest = s.digest();
+        Self {
+            shard: s.shard,
+            terrain: s.terrain,
+            rover: s.rover,
+            spec: s.spec,
+            weights: s.weights,
+            rank_by: s.rank_by,
+            backend: s.backend,
+            names: s.names,
+            first_path: s.first_path,
+            results: s.results,
+            digest,
+        }
+    }
+}
+
+impl TryFrom<ShardFile> for RankShard {
+    type Error = String;
+    fn try_from(f: ShardFile) -> Result<Self, String> {
+        let s = Self {
+            shard: f.shard,
+            terrain: f.terrain,
+            rover: f.rover,
+            spec: f.spec,
+            weights: f.weights,
+            rank_by: f.rank_by,
+            backend: f.backend,
+            names: f.names,
+            first_path: f.first_path,
+            results: f.results,
+        };
+        let want = s.digest();
+        if f.digest != want {
+            return Err(format!(
+                "shard {}/{}: its digest is {}, its contents give {want}: results from another \
+                 shard, or an edited file (run `hfta rank --shard {}/{}` again)",
+                s.shard.index, s.shard.count, f.digest, s.shard.index, s.shard.count
+            ));
+        }
+        Ok(s)
+    }
 }
 
 /// Shards that do not make one batch.
