@@ -740,3 +740,35 @@ fn rank_merge_refuses_a_shard_holding_another_shards_results() {
         "{e}"
     );
 }
+
+/// `--cruise-mps 1e-9` (a time budget of 3.6e10 s) is refused naming the option and the
+/// follower's range, as a rover file's `follower.cruise_speed_mps` is.
+#[test]
+fn a_cruise_speed_below_a_centimetre_a_second_is_refused() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+        .args(["drive", "--path"])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("terrains/mars-yard.paths.json"))
+        .args(["--cruise-mps", "1e-9"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--cruise-mps") && err.contains("1e-9") && err.contains("0.01 to 10"),
+        "{err}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let rover = dir.path().join("slow.toml");
+    std::fs::write(
+        &rover,
+        "base = \"p3at\"\n[follower]\ncruise_speed_mps = 1e-9\n",
+    )
+    .unwrap();
+    let e = hfta::rollout::Rover::load(rover.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("follower.cruise_speed_mps") && e.contains("0.01 to 10 m/s"),
+        "{e}"
+    );
+}

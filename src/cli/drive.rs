@@ -7,6 +7,7 @@ use std::sync::atomic::AtomicBool;
 use anyhow::Context;
 
 use hfta::control::ControllerKind;
+use hfta::control::follower::{CRUISE_RANGE_MPS, RATE_RANGE_HZ};
 use hfta::plan_file::PlanFile;
 use hfta::pose::Pose2;
 use hfta::rollout::Rover;
@@ -58,7 +59,7 @@ pub struct DriveArgs {
     #[arg(long, allow_hyphen_values = true)]
     yard_offset: Option<super::points::PoseArg>,
     /// Loop rate, Hz (default: the rover follower's `rate_hz`).
-    #[arg(long, value_parser = super::numbers::within::<f32>(0.5, 100.0))]
+    #[arg(long, value_parser = super::numbers::within::<f32>(RATE_RANGE_HZ.0 as f64, RATE_RANGE_HZ.1 as f64))]
     rate_hz: Option<f32>,
     /// Fixed carrot radius, m (default: the rover follower's).
     #[arg(long, value_parser = super::numbers::positive::<f32>(100.0))]
@@ -67,7 +68,7 @@ pub struct DriveArgs {
     #[arg(long, value_parser = super::numbers::positive::<f32>(100.0))]
     alpha_s: Option<f32>,
     /// Top speed of either carrot law, m/s (default: the rover follower's).
-    #[arg(long, value_parser = super::numbers::positive::<f32>(10.0))]
+    #[arg(long, value_parser = super::numbers::within::<f32>(CRUISE_RANGE_MPS.0, CRUISE_RANGE_MPS.1))]
     cruise_mps: Option<f32>,
     /// The network for `--controller neural` (from `hfta train`).
     #[arg(long)]

@@ -187,7 +187,7 @@ mod tests {
         f(DRIVE, "--rate-hz", 0.5, 100.0),
         pos(DRIVE, "--carrot-m", 100.0),
         pos(DRIVE, "--alpha-s", 100.0),
-        pos(DRIVE, "--cruise-mps", 10.0),
+        f(DRIVE, "--cruise-mps", 0.01, 10.0),
     ];
 
     /// Parse the command line with `opt=value` and check it against the spec: accepted exactly

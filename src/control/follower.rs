@@ -62,6 +62,11 @@ pub const RATE_RANGE_HZ: (f32, f32) = (0.5, 100.0);
 /// of them); beyond 100 m a carrot cuts every corner of a field route.
 pub const CARROT_RANGE_M: (f32, f32) = (0.02, 100.0);
 
+/// The slowest and fastest cruise speeds the follower accepts, m/s (f64, the command line's
+/// precision; compared at f32): below 1 cm/s the time budget of a 10 m path (4 L / v + 30 s)
+/// passes an hour, and 1e-9 m/s gave 3.6e10 s; above 10 m/s no yard rover drives.
+pub const CRUISE_RANGE_MPS: (f64, f64) = (0.01, 10.0);
+
 /// The follower's settings (a rover file's `[follower]` table).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -135,7 +140,16 @@ impl FollowerConfig {
         }
         pos(self.heading_gain, "follower.heading_gain")?;
         pos(self.slow_angle_deg, "follower.slow_angle_deg")?;
-        pos(self.cruise_speed_mps, "follower.cruise_speed_mps")?;
+        let (v_lo, v_hi) = (CRUISE_RANGE_MPS.0 as f32, CRUISE_RANGE_MPS.1 as f32);
+        if !(self.cruise_speed_mps >= v_lo && self.cruise_speed_mps <= v_hi) {
+            return Err(SettingError::new(
+                "follower.cruise_speed_mps",
+                format!(
+                    "a cruise speed of {v_lo} to {v_hi} m/s, got {}",
+                    self.cruise_speed_mps
+                ),
+            ));
+        }
         pos(self.goal_tol_m, "follower.goal_tol_m")?;
         pos(self.rate_hz, "follower.rate_hz")?;
         non_neg(self.adaptive_alpha_s, "follower.adaptive_alpha_s")?;
