@@ -772,3 +772,71 @@ fn a_cruise_speed_below_a_centimetre_a_second_is_refused() {
         "{e}"
     );
 }
+
+/// Rovers and soils beyond what the terramechanics literature covers are refused naming the
+/// field, the value and the range (a 1e-30 kg rover "reached"; a soil of k_c 1e-30 and k_phi 0
+/// ranked cheaper than a board; collinear or coincident wheels failed every candidate
+/// unexplained); every shipped rover and soil still loads.
+#[test]
+fn rovers_and_soils_outside_the_literatures_ranges_name_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let rover = |extra: &str| {
+        let p = dir.path().join("r.toml");
+        std::fs::write(&p, format!("base = \"p3at\"\n{extra}\n")).unwrap();
+        hfta::rollout::Rover::load(p.to_str().unwrap()).map_err(|e| e.to_string())
+    };
+    for (extra, want) in [
+        (
+            "mass_kg = 1e-30",
+            ["field `mass_kg`", "0.1 to 100000 kg", "got 1e-30"],
+        ),
+        (
+            "wheel_radius_m = 1e-6",
+            ["field `wheel_radius_m`", "0.01 to 2 m", "got 1e-6"],
+        ),
+        (
+            "max_speed_mps = 1e9",
+            ["field `max_speed_mps`", "0.01 to 50 m/s", "got 1e9"],
+        ),
+        (
+            "wheels_b = [[0.3, 0.2], [0.0, 0.2], [-0.3, 0.2]]",
+            ["field `wheels_b`", "one line", "collinear"],
+        ),
+        (
+            "wheels_b = [[0.1, 0.2], [0.1, 0.2], [-0.1, -0.2], [0.1, -0.2]]",
+            [
+                "field `wheels_b[1]`",
+                "wheels 0 and 1 are coincident",
+                "wheel width",
+            ],
+        ),
+    ] {
+        let e = rover(extra).unwrap_err();
+        for w in want {
+            assert!(e.contains(w), "{extra}: `{w}` not in {e}");
+        }
+    }
+    for r in [hfta::rollout::Rover::p3at(), hfta::rollout::Rover::rocky8()] {
+        r.validate(Path::new(&r.name)).unwrap();
+    }
+    let husky = Path::new(env!("CARGO_MANIFEST_DIR")).join("rovers/husky.toml");
+    hfta::rollout::Rover::load(husky.to_str().unwrap()).unwrap();
+    let soil = |k_c: &str, k_phi: &str, c: &str, phi: &str| {
+        let text = format!(
+            "[[soil]]\nname = 'x'\nn = 1.0\nk_c_kn = {k_c}\nk_phi_kn = {k_phi}\nc_kpa = {c}\n\
+             phi_deg = {phi}\nk_m = 0.01\ndensity_kg_m3 = 1500\nsource = 's'\n"
+        );
+        hfta::terrain::SoilLibrary::parse(Path::new("s.toml"), &text).map_err(|e| e.to_string())
+    };
+    let e = soil("1e-30", "0", "1.0", "30").unwrap_err();
+    assert!(
+        e.contains("k_phi_kn") && e.contains("pressure-sinkage") && e.contains("at least 10"),
+        "{e}"
+    );
+    let e = soil("5", "1500", "0", "0").unwrap_err();
+    assert!(e.contains("phi_deg") && e.contains("shear strength"), "{e}");
+    // Wong's softest ground (snow, Sweden) passes.
+    soil("10.55", "66.08", "6", "20.7").unwrap();
+    let lib = hfta::terrain::SoilLibrary::builtin();
+    assert!(lib.names().len() >= 9);
+}

@@ -15,6 +15,7 @@ pub mod kernel;
 pub mod plant;
 pub mod result;
 pub mod rover;
+pub mod rover_limits;
 pub mod screen;
 pub mod shard;
 pub mod soil_sample;

@@ -245,30 +245,9 @@ impl Rover {
     }
 
     /// Check every field as a rover TOML's are (errors name the field and `path`): the one
-    /// check of a rover read from a file, a rover TOML or a plan's.
+    /// check of a rover read from a file, a rover TOML or a plan's. The ranges and the wheel
+    /// layout are [`super::rover_limits`]'s.
     pub fn validate(&self, path: &Path) -> Result<(), InputError> {
-        let pos = |v: f32, f: &str| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(InputError::field(
-                    path,
-                    f,
-                    format!("a positive number, got {v}"),
-                ))
-            }
-        };
-        pos(self.mass_kg, "mass_kg")?;
-        pos(self.cg_height_m, "cg_height_m")?;
-        pos(self.yaw_inertia_kgm2, "yaw_inertia_kgm2")?;
-        pos(self.wheel_radius_m, "wheel_radius_m")?;
-        pos(self.wheel_width_m, "wheel_width_m")?;
-        pos(self.max_speed_mps, "max_speed_mps")?;
-        pos(self.max_yaw_rate_dps, "max_yaw_rate_dps")?;
-        pos(self.motor_tau_s, "motor_tau_s")?;
-        self.follower
-            .check()
-            .map_err(|e| InputError::field(path, e.field, e.expected))?;
         if !(2..=MAX_WHEELS).contains(&self.wheels_b.len()) {
             return Err(InputError::field(
                 path,
@@ -276,7 +255,20 @@ impl Rover {
                 format!("2 to {MAX_WHEELS} wheels"),
             ));
         }
-        Ok(())
+        let values = [
+            self.mass_kg,
+            self.cg_height_m,
+            self.yaw_inertia_kgm2,
+            self.wheel_radius_m,
+            self.wheel_width_m,
+            self.max_speed_mps,
+            self.max_yaw_rate_dps,
+            self.motor_tau_s,
+        ];
+        super::rover_limits::check(values, &self.wheels_b, self.wheel_width_m, path)?;
+        self.follower
+            .check()
+            .map_err(|e| InputError::field(path, e.field, e.expected))
     }
 
     /// Half the rover's width over its wheels' outer edges, m.

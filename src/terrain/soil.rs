@@ -11,6 +11,17 @@ use serde::Deserialize;
 
 use crate::io::{self as error, InputError, read_text};
 
+/// The wheel width the pressure-sinkage modulus k_c / b + k_phi is checked at, m.
+pub const MODULUS_WIDTH_M: f64 = 0.1;
+/// The least modulus at [`MODULUS_WIDTH_M`], kN/m^(n+2): a tenth of Wong's softest ground
+/// (Table 2.3: snow, Sweden, k_c 10.55 and k_phi 66.08, 171 at 0.1 m; heavy clay 122).
+pub const MIN_MODULUS_KN: f64 = 10.0;
+/// The normal stress the shear strength is checked at, kPa (a small rover's wheel).
+pub const SHEAR_NORMAL_KPA: f64 = 10.0;
+/// The least shear strength there, kPa (Wong Table 2.3's weakest, snow: c 1.03 kPa and phi
+/// 19.7 deg, 4.6 kPa).
+pub const MIN_SHEAR_KPA: f64 = 0.5;
+
 /// One soil class in SI units, ready for the wheel-soil model.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, Deserialize)]
 pub struct SoilParams {
@@ -91,11 +102,32 @@ impl SoilLibrary {
             let phi_rad = check(row.phi_deg, "phi_deg", 0.0, 80.0)?.to_radians();
             let k_shear_m = check(row.k_m, "k_m", 1e-5, 1.0)?;
             let density_kg_m3 = check(row.density_kg_m3, "density_kg_m3", 1.0, 2e4)?;
-            if k_c + k_phi <= 0.0 {
+            // Ground softer than any of Wong's Table 2.3 let a wheel sink for free: a soil of
+            // k_c 1e-30 and k_phi 0 ranked cheaper than a board.
+            let modulus = row.k_c_kn / MODULUS_WIDTH_M + row.k_phi_kn;
+            if !(modulus >= MIN_MODULUS_KN) {
                 return Err(InputError::field(
                     path,
-                    field("k_c_kn"),
-                    "k_c or k_phi must be positive",
+                    field("k_phi_kn"),
+                    format!(
+                        "a pressure-sinkage modulus k_c / b + k_phi of at least {MIN_MODULUS_KN} \
+                         kN/m^(n+2) at b = {MODULUS_WIDTH_M} m (Wong's softest ground, snow, \
+                         has 171), got {modulus:e} (k_c_kn {}, k_phi_kn {})",
+                        row.k_c_kn, row.k_phi_kn
+                    ),
+                ));
+            }
+            let strength = row.c_kpa + SHEAR_NORMAL_KPA * row.phi_deg.to_radians().tan();
+            if !(strength >= MIN_SHEAR_KPA) {
+                return Err(InputError::field(
+                    path,
+                    field("phi_deg"),
+                    format!(
+                        "a shear strength c + sigma tan(phi) of at least {MIN_SHEAR_KPA} kPa at \
+                         sigma = {SHEAR_NORMAL_KPA} kPa (no wheel drives on ground without it), \
+                         got {strength} (c_kpa {}, phi_deg {})",
+                        row.c_kpa, row.phi_deg
+                    ),
                 ));
             }
             if row.name.trim().is_empty() {
