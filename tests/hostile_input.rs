@@ -741,6 +741,80 @@ fn rank_merge_refuses_a_shard_holding_another_shards_results() {
     );
 }
 
+/// Drive the P3-AT in process along a straight 1.5 m line of the Mars yard, the simulated
+/// robot starting at `start` (x, y, heading), logging to `log`.
+fn drive_line_from(
+    start: [f32; 3],
+    log: &Path,
+) -> Result<hfta::yard::record::metrics::Metrics, hfta::yard::drive::error::DriveError> {
+    use hfta::yard::drive::config::DriveConfig;
+    use hfta::yard::drive::pose_source::SimTruth;
+    use hfta::yard::drive::run::{Extras, Run, drive_with};
+    let t = Terrain::load("mars-yard").unwrap();
+    let rover = hfta::rollout::Rover::p3at();
+    let cfg = DriveConfig::for_rover(&rover, hfta::control::ControllerKind::Carrot, 0.05).unwrap();
+    let line = [[1.0f32, 1.5], [2.5, 1.5]];
+    let pts: Vec<[f64; 2]> = hfta::path::resample(&line, cfg.rover.follower.spacing_m())
+        .iter()
+        .map(|q| [q[0] as f64, q[1] as f64])
+        .collect();
+    let sim = hfta::yard::sim::pioneer::SimConfig {
+        start,
+        ..Default::default()
+    };
+    let mut robot = hfta::yard::sim::in_process::InProcessSim::start(&t, sim).unwrap();
+    let mut ctl = cfg.make_controller(None, None).unwrap();
+    let run = Run {
+        path: &pts,
+        path_name: "line",
+        terrain_label: "yard",
+        cfg: &cfg,
+        log_path: log,
+        mcap_path: None,
+        predicted: None,
+    };
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    drive_with(
+        &mut robot,
+        &mut SimTruth::default(),
+        &mut *ctl,
+        &run,
+        &stop,
+        Extras::default(),
+    )
+}
+
+/// A drive whose robot starts at the goal is refused, naming the distance and the
+/// tolerance (it "reached" at once, v_avg 3.38 m/s on a rover that tops out at 0.7); and
+/// v_avg is the distance the poses drove over the time, not the path's length over it.
+#[test]
+fn a_drive_far_from_its_start_is_refused_and_v_avg_is_what_was_driven() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("goal.csv");
+    let e = drive_line_from([2.5, 1.5, 0.0], &log)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("1.50 m from the path's start (1.00, 1.50)") && e.contains("within 1 m"),
+        "{e}"
+    );
+    let m = hfta::yard::record::metrics::Metrics::read(&log).unwrap();
+    assert_eq!(m.ended, Some(hfta::yard::record::metrics::Ending::Failed));
+    assert!(!m.reached && m.v_avg == 0.0, "{m:?}");
+    // Starting 0.6 m along the line: it drives what is left, and v_avg says so.
+    let log = dir.path().join("along.csv");
+    let m = drive_line_from([1.6, 1.5, 0.0], &log).unwrap();
+    assert!(m.reached, "{m:?}");
+    assert!(
+        m.driven_m > 0.6 && m.driven_m < m.length_m - 0.4,
+        "driven {} m of {}",
+        m.driven_m,
+        m.length_m
+    );
+    assert!((m.v_avg - m.driven_m / m.time_s).abs() < 1e-9, "{m:?}");
+    assert!(m.v_avg <= hfta::rollout::Rover::p3at().max_speed_mps as f64);
+}
+
 /// `--cruise-mps 1e-9` (a time budget of 3.6e10 s) is refused naming the option and the
 /// follower's range, as a rover file's `follower.cruise_speed_mps` is.
 #[test]

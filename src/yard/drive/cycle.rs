@@ -90,6 +90,8 @@ pub struct CycleState {
     pub total_err_ms: f64,
     /// Cycles logged.
     pub cycles: u64,
+    /// Distance driven, summed over the logged poses, m.
+    pub driven_m: f64,
     misses: u32,
     /// The stop rule fired at the last fix.
     pub reached: bool,
@@ -106,6 +108,7 @@ impl CycleState {
             last: None,
             total_err_ms: 0.0,
             cycles: 0,
+            driven_m: 0.0,
             misses: 0,
             reached: false,
         }
@@ -157,6 +160,9 @@ impl CycleState {
     /// The cycle at `t_s` was logged with `pose`.
     pub fn logged(&mut self, t_s: f64, pose: Pose2) {
         self.cycles += 1;
+        if let Some((_, lp)) = self.last {
+            self.driven_m += (pose.x_m - lp.x_m).hypot(pose.y_m - lp.y_m);
+        }
         self.last = Some((t_s, pose));
     }
 

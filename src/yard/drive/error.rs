@@ -15,6 +15,23 @@ pub enum DriveError {
     /// Too slow.
     #[error("did not reach the last waypoint within {0:.0} s; robot stopped")]
     Timeout(f64),
+    /// The robot's first pose is too far from the path's start to follow the path from it.
+    #[error(
+        "the robot is at ({:.2}, {:.2}), {distance_m:.2} m from the path's start ({:.2}, {:.2}); \
+         a drive starts within {tolerance_m} m of it (place the robot there, or check \
+         --yard-offset and the pose source); robot stopped",
+        .at_m[0], .at_m[1], .start_m[0], .start_m[1]
+    )]
+    OffStart {
+        /// Where the robot was, m (yard frame).
+        at_m: [f64; 2],
+        /// The path's first point, m.
+        start_m: [f64; 2],
+        /// Their distance, m.
+        distance_m: f64,
+        /// The most it may be, m.
+        tolerance_m: f64,
+    },
     /// The run was asked for something it cannot do.
     #[error("{0}")]
     Setup(String),

@@ -285,6 +285,9 @@ impl Loop<'_> {
                 Flow::Next
             });
         };
+        if self.st.cycles == 0 {
+            check_start(pose, self.run.path)?;
+        }
         // The follower, as the rollouts ran it: carrot (eq. 5) or adaptive carrot (eq. 6)
         // with the measured speed, the speed schedule and the stop rule; then the controller.
         let s = self.st.sense(t, state.wheels_mps, pose);
@@ -484,7 +487,26 @@ pub fn drive_with<'a>(
     result.map(|_| m)
 }
 
-/// Length of a polyline, m.
+/// How far from the path's first point the robot's first pose may be, m: the follower picks
+/// a path up from within a carrot radius or two; a robot farther away (at the goal, or placed
+/// by a wrong `--yard-offset`) would be scored on a path it never drove.
+pub const START_TOLERANCE_M: f64 = 1.0;
+
+/// The robot's first pose `at` against `path`'s start.
+fn check_start(at: Pose2, path: &[[f64; 2]]) -> Result<(), DriveError> {
+    let start = path[0];
+    let d = (at.x_m - start[0]).hypot(at.y_m - start[1]);
+    if d <= START_TOLERANCE_M {
+        return Ok(());
+    }
+    Err(DriveError::OffStart {
+        at_m: [at.x_m, at.y_m],
+        start_m: start,
+        distance_m: d,
+        tolerance_m: START_TOLERANCE_M,
+    })
+}
+
 impl Loop<'_> {
     /// The run's metrics (thesis 6.2), with how it ended.
     fn metrics(&self, result: &Result<(), DriveError>) -> Metrics {
@@ -501,9 +523,12 @@ impl Loop<'_> {
                 Ending::NoPose
             }
             Err(DriveError::Yard(_)) => Ending::LinkLost,
-            Err(DriveError::Setup(_) | DriveError::Log { .. } | DriveError::Mcap(_)) => {
-                Ending::Failed
-            }
+            Err(
+                DriveError::Setup(_)
+                | DriveError::OffStart { .. }
+                | DriveError::Log { .. }
+                | DriveError::Mcap(_),
+            ) => Ending::Failed,
         };
         Metrics {
             controller: self.ctl.kind(),
@@ -512,7 +537,8 @@ impl Loop<'_> {
             pose: self.pose_src.name().to_string(),
             length_m: length,
             time_s: time,
-            v_avg: length / time.max(1e-6),
+            v_avg: self.st.driven_m / time.max(1e-6),
+            driven_m: self.st.driven_m,
             path_error_ms: self.st.total_err_ms,
             delta_avg: self.st.total_err_ms / time.max(1e-6),
             total_slip_m: self.st.window.total_m,

@@ -22,8 +22,13 @@ pub struct Metrics {
     pub length_m: f64,
     /// Run time tau, s.
     pub time_s: f64,
-    /// v_avg = length / time, m/s.
+    /// v_avg = distance driven / time, m/s (the poses' distance, not the path's length: a
+    /// robot that started at the goal did not drive the path).
     pub v_avg: f64,
+    /// Distance driven, summed over the logged poses, m (absent in files from before it was
+    /// recorded).
+    #[serde(default)]
+    pub driven_m: f64,
     /// Total path error delta (eq. 2), m s.
     pub path_error_ms: f64,
     /// delta_avg = delta / tau, m.
@@ -134,6 +139,7 @@ impl Metrics {
             ("length_m", Q::Distance, self.length_m),
             ("time_s", Q::Time, self.time_s),
             ("v_avg", Q::Speed, self.v_avg),
+            ("driven_m", Q::Distance, self.driven_m),
             ("path_error_ms", Q::ErrorTime, self.path_error_ms),
             ("delta_avg", Q::Distance, self.delta_avg),
             ("total_slip_m", Q::Distance, self.total_slip_m),
@@ -281,7 +287,8 @@ mod tests {
             pose: "sim".into(),
             length_m: 6.0,
             time_s: 27.8,
-            v_avg: 6.0 / 27.8,
+            v_avg: 5.9 / 27.8,
+            driven_m: 5.9,
             path_error_ms: 0.17,
             delta_avg: 0.17 / 27.8,
             total_slip_m: 1.35,
