@@ -914,3 +914,23 @@ fn rovers_and_soils_outside_the_literatures_ranges_name_the_field() {
     let lib = hfta::terrain::SoilLibrary::builtin();
     assert!(lib.names().len() >= 9);
 }
+
+/// `--yard X0,Y0,X1,Y1` is a yard's extent in metres: 1e30, or a yard turned inside out, is
+/// refused naming the option (the view was made to hold a yard of 1e30 m).
+#[test]
+fn a_yard_extent_beyond_any_yard_is_refused() {
+    for v in ["0,0,1e30,5", "5,0,1,5", "0,nan,5,5"] {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+            .args(["drive", "--path"])
+            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("terrains/mars-yard.paths.json"))
+            .args(["--yard", v])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{v}: {err}");
+        assert!(
+            err.contains("--yard") && err.contains("X0,Y0,X1,Y1"),
+            "{v}: {err}"
+        );
+    }
+}

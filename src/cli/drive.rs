@@ -82,7 +82,7 @@ pub struct DriveArgs {
     #[arg(long)]
     view: bool,
     /// The yard's extent `X0,Y0,X1,Y1` (m, yard frame), outlined in the driver's view.
-    #[arg(long, value_parser = super::points::window, allow_hyphen_values = true)]
+    #[arg(long, value_parser = super::points::yard_extent, allow_hyphen_values = true)]
     yard: Option<[f64; 4]>,
     /// Record the driver's view to this video file (.avi, MJPG; feature `vision`).
     #[arg(long)]

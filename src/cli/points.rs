@@ -92,3 +92,17 @@ pub fn window(s: &str) -> Result<[f64; 4], String> {
         )),
     }
 }
+
+/// `X0,Y0,X1,Y1` of a yard (`--yard`, metres in the yard frame): a [`window`] within
+/// [`MAX_POSE_M`] of the origin, X0 < X1 and Y0 < Y1 (a yard of 1e30 m was accepted, and the
+/// view was made to hold it).
+pub fn yard_extent(s: &str) -> Result<[f64; 4], String> {
+    let [x0, y0, x1, y1] = window(s)?;
+    if [x0, y0, x1, y1].iter().all(|v| v.abs() <= MAX_POSE_M) && x0 < x1 && y0 < y1 {
+        Ok([x0, y0, x1, y1])
+    } else {
+        Err(format!(
+            "expected X0,Y0,X1,Y1: metres within +-{MAX_POSE_M:e}, X0 < X1 and Y0 < Y1, got `{s}`"
+        ))
+    }
+}

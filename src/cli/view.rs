@@ -30,7 +30,7 @@ pub struct ViewArgs {
     #[arg(long)]
     record: Option<PathBuf>,
     /// The yard's extent `X0,Y0,X1,Y1` (m, yard frame): outlined, and the view made to hold it.
-    #[arg(long, value_parser = super::points::window, allow_hyphen_values = true)]
+    #[arg(long, value_parser = super::points::yard_extent, allow_hyphen_values = true)]
     yard: Option<[f64; 4]>,
 }
 
