@@ -934,3 +934,82 @@ fn a_yard_extent_beyond_any_yard_is_refused() {
         );
     }
 }
+
+/// A drive log of three good rows with one token of row `row`, column `col` replaced.
+fn log_with(row: usize, col: usize, token: &str) -> String {
+    use hfta::yard::record::log::{LOG_HEADER, LogRow};
+    let rows: Vec<String> = (0..3)
+        .map(|k| {
+            let r = LogRow {
+                t_s: k as f64 * 0.1,
+                pose: hfta::pose::Pose2::from_array([1.0 + k as f64 * 0.03, 1.5, 0.1]),
+                v_cmd_mps: 0.3,
+                w_cmd_rps: 0.1,
+                cmd_mps: [0.28, 0.32],
+                wheels_mps: [0.27, 0.31],
+                slip_m: [0.01, -0.01],
+                slip_mag_m: 0.014,
+                slip_yaw_rad: -0.7,
+                path_err_m: 0.02,
+                path_err_dir_rad: 1.2,
+                phi_err_rad: 0.05,
+                carrot_r_m: 0.45,
+                controller: "Adaptive".into(),
+                soil: String::new(),
+            };
+            let mut f: Vec<String> = r.to_csv().split(',').map(String::from).collect();
+            if k == row {
+                f[col] = token.into();
+            }
+            f.join(",")
+        })
+        .collect();
+    format!("{LOG_HEADER}\n{}\n", rows.join("\n"))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 400, failure_persistence: None, .. ProptestConfig::default() })]
+
+    /// Any extreme token in any column of any row of a drive log: rows whose every number is
+    /// finite and in its range, or an error naming the file, the row's line and the column;
+    /// and any cut or flipped byte gives rows or an error, never a panic.
+    #[test]
+    fn drive_logs_with_extreme_tokens_read_or_name_the_line(
+        row in 0..3usize,
+        col in 0..20usize,
+        token in prop::sample::select(vec![
+            "nan", "NaN", "inf", "-inf", "1e300", "-1e300", "1e-300", "", "x", "1e6", "-7",
+            "0", "3.2", "Carrot", "Bogus",
+        ]),
+        cut in 0..2000usize,
+        flip in 0..2000usize,
+        byte in any::<u8>(),
+    ) {
+        use hfta::yard::record::log;
+        let text = log_with(row, col, token);
+        match log::parse(Path::new("m.csv"), &text) {
+            Ok(rows) => {
+                prop_assert_eq!(rows.len(), 3);
+                for r in &rows {
+                    prop_assert!(r.t_s.is_finite() && r.t_s >= 0.0);
+                    prop_assert!(r.pose.x_m.abs() <= 1e6 && r.pose.y_m.abs() <= 1e6);
+                    prop_assert!(r.wheels_mps.iter().all(|v| v.abs() <= 100.0));
+                    prop_assert!(r.carrot_r_m.is_finite() && r.carrot_r_m >= 0.0);
+                }
+            }
+            Err(e) => {
+                let e = e.to_string();
+                prop_assert!(e.contains("m.csv") && e.contains(&format!("line {}", row + 2)), "{}", e);
+            }
+        }
+        let mut bytes = text.into_bytes();
+        bytes.truncate(cut.min(bytes.len()));
+        if !bytes.is_empty() {
+            let k = flip % bytes.len();
+            bytes[k] = byte;
+        }
+        if let Ok(t) = String::from_utf8(bytes) {
+            let _ = log::parse(Path::new("m.csv"), &t);
+        }
+    }
+}
