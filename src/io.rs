@@ -143,15 +143,20 @@ pub(crate) fn read_text(path: &std::path::Path) -> Result<String, InputError> {
     String::from_utf8(bytes).map_err(|e| InputError::format(path, format!("not UTF-8 text: {e}")))
 }
 
-/// Parse JSON, reporting the file, line and column of a syntax or type error.
+/// Parse JSON, reporting the file, line and column of a syntax or type error (the file alone
+/// for an error of the whole value).
 pub fn parse_json<T: serde::de::DeserializeOwned>(
     path: &Path,
     text: &str,
 ) -> Result<T, InputError> {
-    serde_json::from_str(text).map_err(|e| InputError::Line {
-        path: PathBuf::from(path),
-        line: e.line(),
-        expected: format!("{e}"),
+    serde_json::from_str(text).map_err(|e| match e.line() {
+        // An error of no position (a check of the whole value, as a shard's digest): no line.
+        0 => InputError::format(path, format!("{e}")),
+        line => InputError::Line {
+            path: PathBuf::from(path),
+            line,
+            expected: format!("{e}"),
+        },
     })
 }
 

@@ -736,7 +736,7 @@ fn rank_merge_refuses_a_shard_holding_another_shards_results() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{e}");
     assert!(
-        e.contains("s1.json") && e.contains("shard 1/2") && e.contains("digest"),
+        e.contains("s1.json: shard 1/2") && e.contains("digest") && !e.contains("line 0"),
         "{e}"
     );
 }
