@@ -1013,3 +1013,44 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, .. ProptestConfig::default() })]
+
+    /// Any extreme number in any numeric field of a run's metrics JSON: metrics whose numbers
+    /// are all in range, or an error naming the file (and the field, where the JSON parses).
+    #[test]
+    fn metrics_with_extreme_numbers_read_or_name_the_field(
+        field in prop::sample::select(vec![
+            "length_m", "time_s", "v_avg", "path_error_ms", "delta_avg", "total_slip_m",
+            "sigma_avg", "cycles", "link_errors",
+        ]),
+        v in prop::sample::select(vec![
+            "1e300", "-1e300", "1e-300", "-1", "0", "1e6", "1e15", "NaN", "Infinity", "2e308",
+            "18446744073709551616", "0.5",
+        ]),
+    ) {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("m.json");
+        let text = metrics_json(5, "0.2");
+        let at = text.find(&format!("\"{field}\": ")).unwrap() + field.len() + 4;
+        let end = at + text[at..].find([',', '}']).unwrap();
+        std::fs::write(&p, format!("{}{v}{}", &text[..at], &text[end..])).unwrap();
+        match hfta::yard::record::metrics::Metrics::read(&p) {
+            Ok(m) => {
+                for x in [m.length_m, m.time_s, m.delta_avg, m.total_slip_m] {
+                    prop_assert!(x.is_finite() && (0.0..=2e6).contains(&x), "{field} = {v}: {x}");
+                }
+                prop_assert!(m.v_avg.abs() <= 100.0 && m.sigma_avg.abs() <= 100.0);
+            }
+            Err(e) => {
+                let e = e.to_string();
+                prop_assert!(e.contains("m.json"), "{}", e);
+                let parses = serde_json::from_str::<serde_json::Value>(
+                    &std::fs::read_to_string(&p).unwrap(),
+                ).is_ok();
+                prop_assert!(!parses || e.contains(field) || e.contains("line"), "{}", e);
+            }
+        }
+    }
+}
