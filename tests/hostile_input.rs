@@ -453,3 +453,604 @@ fn carrot_radii_are_bounded_and_a_plans_rover_is_checked_on_read() {
     let hop = hfta::plan_file::PlanFile::read(&d.join("hop.json")).unwrap();
     assert!(hop.ranking.iter().all(|s| s.energy_per_m.is_none()));
 }
+
+/// Run `hfta` with `args` in `dir`, killed after 10 s: its exit status and stderr.
+fn hfta_within_10s(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed() > Duration::from_secs(10) {
+            child.kill().unwrap();
+            panic!("hfta {args:?} ran past 10 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let o = child.wait_with_output().unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).to_string(),
+    )
+}
+
+/// A drive's metrics JSON of `cycles` cycles along a 2 m path, with `v_avg` as given.
+fn metrics_json(cycles: usize, v_avg: &str) -> String {
+    format!(
+        r#"{{"controller": "Carrot", "terrain": "sand", "path": "line", "pose": "sim",
+  "length_m": 2.0, "time_s": 10.0, "v_avg": {v_avg}, "path_error_ms": 0.1, "delta_avg": 0.01,
+  "total_slip_m": 0.2, "sigma_avg": 0.02, "cycles": {cycles}, "reached": true,
+  "link_errors": 0, "path_points": [[0.0, 0.0], [2.0, 0.0]]}}"#
+    )
+}
+
+/// `hfta report` of an empty, truncated, random, NaN, infinite or 1e300 drive log (or
+/// metrics) exits non-zero with an error naming the file, the line or field and what was
+/// expected, within 10 s (it exited 0 on all of them, and hung drawing a log of inf).
+#[test]
+fn report_refuses_empty_truncated_random_and_out_of_range_logs() {
+    use hfta::yard::record::log::{LOG_HEADER, LogRow};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let row = |k: usize| LogRow {
+        t_s: k as f64 * 0.1,
+        pose: hfta::pose::Pose2::from_array([k as f64 * 0.5, 0.0, 0.0]),
+        v_cmd_mps: 0.3,
+        w_cmd_rps: 0.0,
+        cmd_mps: [0.3, 0.3],
+        wheels_mps: [0.3, 0.3],
+        slip_m: [0.0, 0.0],
+        slip_mag_m: 0.0,
+        slip_yaw_rad: 0.0,
+        path_err_m: 0.01,
+        path_err_dir_rad: 1.5,
+        phi_err_rad: 0.0,
+        carrot_r_m: 0.45,
+        controller: "Carrot".into(),
+        soil: String::new(),
+    };
+    let good: String = std::iter::once(LOG_HEADER.to_string())
+        .chain((0..5).map(|k| row(k).to_csv()))
+        .map(|l| l + "\n")
+        .collect();
+    let report = |name: &str, csv: &[u8], json: &str| {
+        std::fs::write(d.join(format!("{name}.csv")), csv).unwrap();
+        std::fs::write(d.join(format!("{name}.json")), json).unwrap();
+        hfta_within_10s(d, &["report", &format!("{name}.csv")])
+    };
+    // A sane run reports, and draws its track.
+    let (code, err) = report("good", good.as_bytes(), &metrics_json(5, "0.2"));
+    assert_eq!(code, Some(0), "{err}");
+    let every_number = |v: &str| {
+        let r: Vec<String> = row(1)
+            .to_csv()
+            .split(',')
+            .map(|x| {
+                if x.parse::<f64>().is_ok() {
+                    v.into()
+                } else {
+                    x.into()
+                }
+            })
+            .collect();
+        let r = r.join(",");
+        format!("{LOG_HEADER}\n{}\n{r}\n", row(0).to_csv())
+    };
+    let cut = &good[..good.len() - 20];
+    let whole_lines = &good[..good.rfind(&row(4).to_csv()).unwrap()];
+    let mut random = vec![0u8; 4096];
+    for (k, b) in random.iter_mut().enumerate() {
+        *b = (k as u32).wrapping_mul(2_654_435_761).rotate_right(13) as u8;
+    }
+    for (name, csv, cycles, want) in [
+        (
+            "empty",
+            String::new(),
+            0,
+            vec!["empty.csv", "line 1", "header"],
+        ),
+        ("cut", cut.to_string(), 5, vec!["cut.csv", "line 6"]),
+        (
+            "lines",
+            whole_lines.to_string(),
+            5,
+            vec!["lines.csv", "4 rows", "5 cycles"],
+        ),
+        (
+            "nan",
+            every_number("NaN"),
+            2,
+            vec!["nan.csv", "line 3", "t_s", "got NaN"],
+        ),
+        (
+            "inf",
+            every_number("inf"),
+            2,
+            vec!["inf.csv", "line 3", "t_s", "got inf"],
+        ),
+        (
+            "huge",
+            every_number("1e300"),
+            2,
+            vec!["huge.csv", "line 3", "t_s", "604800"],
+        ),
+        (
+            "ascii",
+            "oops\nwhat,is,this\n".into(),
+            1,
+            vec!["ascii.csv", "line 1", "t_s"],
+        ),
+    ] {
+        let (code, err) = report(name, csv.as_bytes(), &metrics_json(cycles, "0.2"));
+        assert_eq!(code, Some(1), "{name}: {err}");
+        for w in want {
+            assert!(err.contains(w), "{name}: `{w}` not in {err}");
+        }
+    }
+    let (code, err) = report("random", &random, &metrics_json(5, "0.2"));
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("random.csv") && err.contains("UTF-8"), "{err}");
+    // The metrics JSON: empty, cut short, random, and numbers beyond any drive.
+    for (name, json, want) in [
+        ("j-empty", String::new(), vec!["j-empty.json", "line 1"]),
+        (
+            "j-cut",
+            metrics_json(5, "0.2")[..120].to_string(),
+            vec!["j-cut.json", "line"],
+        ),
+        (
+            "j-huge",
+            metrics_json(5, "1e300"),
+            vec!["j-huge.json", "v_avg", "got 1e300"],
+        ),
+        (
+            "j-points",
+            metrics_json(5, "0.2").replace("[2.0, 0.0]", "[1e300, 0.0]"),
+            vec!["path_points[1][0]", "got 1e300"],
+        ),
+    ] {
+        let (code, err) = report(name, good.as_bytes(), &json);
+        assert_eq!(code, Some(1), "{name}: {err}");
+        for w in want {
+            assert!(err.contains(w), "{name}: `{w}` not in {err}");
+        }
+    }
+    let (code, err) = hfta_within_10s(d, &["report", "nothing-here.csv"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("nothing-here.json"), "{err}");
+}
+
+/// Campaign files read as input: a pair with NaN is refused naming it (it was written as
+/// `null`, never read back and stayed pending forever); a kept `expansion.json` whose job id
+/// is `../../escaped` is refused, and nothing is written outside the campaign folder.
+#[test]
+fn campaign_pairs_and_kept_job_ids_are_checked() {
+    use hfta::campaign::Campaign;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let spec = d.join("c.toml");
+    std::fs::write(
+        &spec,
+        "[[terrains]]\nterrain = 'hemisphere'\npairs = [[12, 6, 32, 6], [nan, 6, 32, 6]]\n",
+    )
+    .unwrap();
+    let e = Campaign::load(&spec, None).unwrap_err().to_string();
+    assert!(
+        e.contains("c.toml") && e.contains("terrains[0].pairs[1]") && e.contains("finite"),
+        "{e}"
+    );
+    std::fs::write(
+        &spec,
+        "[[terrains]]\nterrain = 'hemisphere'\npairs = [[12, 6, 32, 6]]\n",
+    )
+    .unwrap();
+    let c = Campaign::load(&spec, None).unwrap();
+    let cache = c.dir.join("expansion.json");
+    let text = std::fs::read_to_string(&cache).unwrap();
+    let id = c.jobs[0].id.to_string();
+    std::fs::write(&cache, text.replace(&id, "../../escaped")).unwrap();
+    let e = Campaign::load(&spec, None).unwrap_err().to_string();
+    assert!(
+        e.contains("expansion.json") && e.contains("../../escaped") && e.contains("job id"),
+        "{e}"
+    );
+    // Refused, not overwritten, and no job ran outside the folder.
+    assert!(
+        std::fs::read_to_string(&cache)
+            .unwrap()
+            .contains("../../escaped")
+    );
+    assert!(!d.join("escaped.json").exists() && !c.dir.join("escaped.json").exists());
+}
+
+/// A plan whose figures are not finite is recorded as a failed job with the reason, never
+/// as a result that cannot be read back.
+#[test]
+fn a_job_with_non_finite_figures_is_recorded_as_failed() {
+    let f = hfta::campaign::job::Found {
+        chosen: "c0".into(),
+        outcome: "reached".into(),
+        cost: f32::NAN,
+        cost_mean: 0.5,
+        cost_cvar90: 0.6,
+        p_fail: 0.0,
+        energy_j: 10.0,
+        path_error_ms: 0.1,
+        time_s: 20.0,
+        ranked: 4,
+        failed_candidates: 0,
+        top: vec!["c0".into()],
+    };
+    let e = f.clone().finite().unwrap_err();
+    assert!(e.contains("cost is NaN"), "{e}");
+    let ok = hfta::campaign::job::Found { cost: 0.5, ..f };
+    assert_eq!(ok.clone().finite(), Ok(ok));
+}
+
+/// `rank-merge` refuses a shard whose results were replaced by another shard's of the same
+/// count (it merged them into a ranking of the wrong rollouts): each shard's file carries a
+/// digest of its place and its rollouts.
+#[test]
+fn rank_merge_refuses_a_shard_holding_another_shards_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let rank = |i: usize| {
+        let out = d.join(format!("s{i}.json"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+            .args([
+                "rank",
+                "hemisphere",
+                "--backend",
+                "cpu",
+                "--soil-samples",
+                "2",
+            ])
+            .args(["--shard", &format!("{i}/2"), "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let (s0, s1) = (rank(0), rank(1));
+    let merge = || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+            .args(["rank-merge"])
+            .args([&s0, &s1])
+            .output()
+            .unwrap()
+    };
+    assert!(merge().status.success());
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+    };
+    let mut v1 = read(&s1);
+    assert_ne!(v1["results"], read(&s0)["results"], "the shards differ");
+    v1["results"] = read(&s0)["results"].clone();
+    std::fs::write(&s1, serde_json::to_vec_pretty(&v1).unwrap()).unwrap();
+    let o = merge();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("s1.json: shard 1/2") && e.contains("digest") && !e.contains("line 0"),
+        "{e}"
+    );
+}
+
+/// Drive the P3-AT in process along a straight 1.5 m line of the Mars yard, the simulated
+/// robot starting at `start` (x, y, heading), logging to `log`.
+fn drive_line_from(
+    start: [f32; 3],
+    log: &Path,
+) -> Result<hfta::yard::record::metrics::Metrics, hfta::yard::drive::error::DriveError> {
+    use hfta::yard::drive::config::DriveConfig;
+    use hfta::yard::drive::pose_source::SimTruth;
+    use hfta::yard::drive::run::{Extras, Run, drive_with};
+    let t = Terrain::load("mars-yard").unwrap();
+    let rover = hfta::rollout::Rover::p3at();
+    let cfg = DriveConfig::for_rover(&rover, hfta::control::ControllerKind::Carrot, 0.05).unwrap();
+    let line = [[1.0f32, 1.5], [2.5, 1.5]];
+    let pts: Vec<[f64; 2]> = hfta::path::resample(&line, cfg.rover.follower.spacing_m())
+        .iter()
+        .map(|q| [q[0] as f64, q[1] as f64])
+        .collect();
+    let sim = hfta::yard::sim::pioneer::SimConfig {
+        start,
+        ..Default::default()
+    };
+    let mut robot = hfta::yard::sim::in_process::InProcessSim::start(&t, sim).unwrap();
+    let mut ctl = cfg.make_controller(None, None).unwrap();
+    let run = Run {
+        path: &pts,
+        path_name: "line",
+        terrain_label: "yard",
+        cfg: &cfg,
+        log_path: log,
+        mcap_path: None,
+        predicted: None,
+    };
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    drive_with(
+        &mut robot,
+        &mut SimTruth::default(),
+        &mut *ctl,
+        &run,
+        &stop,
+        Extras::default(),
+    )
+}
+
+/// A drive whose robot starts at the goal is refused, naming the distance and the
+/// tolerance (it "reached" at once, v_avg 3.38 m/s on a rover that tops out at 0.7); and
+/// v_avg is the distance the poses drove over the time, not the path's length over it.
+#[test]
+fn a_drive_far_from_its_start_is_refused_and_v_avg_is_what_was_driven() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("goal.csv");
+    let e = drive_line_from([2.5, 1.5, 0.0], &log)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("1.50 m from the path's start (1.00, 1.50)") && e.contains("within 1 m"),
+        "{e}"
+    );
+    let m = hfta::yard::record::metrics::Metrics::read(&log).unwrap();
+    assert_eq!(m.ended, Some(hfta::yard::record::metrics::Ending::Failed));
+    assert!(!m.reached && m.v_avg == 0.0, "{m:?}");
+    // Starting 0.6 m along the line: it drives what is left, and v_avg says so.
+    let log = dir.path().join("along.csv");
+    let m = drive_line_from([1.6, 1.5, 0.0], &log).unwrap();
+    assert!(m.reached, "{m:?}");
+    assert!(
+        m.driven_m > 0.6 && m.driven_m < m.length_m - 0.4,
+        "driven {} m of {}",
+        m.driven_m,
+        m.length_m
+    );
+    assert!((m.v_avg - m.driven_m / m.time_s).abs() < 1e-9, "{m:?}");
+    assert!(m.v_avg <= hfta::rollout::Rover::p3at().max_speed_mps as f64);
+}
+
+/// `--cruise-mps 1e-9` (a time budget of 3.6e10 s) is refused naming the option and the
+/// follower's range, as a rover file's `follower.cruise_speed_mps` is.
+#[test]
+fn a_cruise_speed_below_a_centimetre_a_second_is_refused() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+        .args(["drive", "--path"])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("terrains/mars-yard.paths.json"))
+        .args(["--cruise-mps", "1e-9"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--cruise-mps") && err.contains("1e-9") && err.contains("0.01 to 10"),
+        "{err}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let rover = dir.path().join("slow.toml");
+    std::fs::write(
+        &rover,
+        "base = \"p3at\"\n[follower]\ncruise_speed_mps = 1e-9\n",
+    )
+    .unwrap();
+    let e = hfta::rollout::Rover::load(rover.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("follower.cruise_speed_mps") && e.contains("0.01 to 10 m/s"),
+        "{e}"
+    );
+}
+
+/// Rovers and soils beyond what the terramechanics literature covers are refused naming the
+/// field, the value and the range (a 1e-30 kg rover "reached"; a soil of k_c 1e-30 and k_phi 0
+/// ranked cheaper than a board; collinear or coincident wheels failed every candidate
+/// unexplained); every shipped rover and soil still loads.
+#[test]
+fn rovers_and_soils_outside_the_literatures_ranges_name_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let rover = |extra: &str| {
+        let p = dir.path().join("r.toml");
+        std::fs::write(&p, format!("base = \"p3at\"\n{extra}\n")).unwrap();
+        hfta::rollout::Rover::load(p.to_str().unwrap()).map_err(|e| e.to_string())
+    };
+    for (extra, want) in [
+        (
+            "mass_kg = 1e-30",
+            ["field `mass_kg`", "0.1 to 100000 kg", "got 1e-30"],
+        ),
+        (
+            "wheel_radius_m = 1e-6",
+            ["field `wheel_radius_m`", "0.01 to 2 m", "got 1e-6"],
+        ),
+        (
+            "max_speed_mps = 1e9",
+            ["field `max_speed_mps`", "0.01 to 50 m/s", "got 1e9"],
+        ),
+        (
+            "wheels_b = [[0.3, 0.2], [0.0, 0.2], [-0.3, 0.2]]",
+            ["field `wheels_b`", "one line", "collinear"],
+        ),
+        (
+            "wheels_b = [[0.1, 0.2], [0.1, 0.2], [-0.1, -0.2], [0.1, -0.2]]",
+            [
+                "field `wheels_b[1]`",
+                "wheels 0 and 1 are coincident",
+                "wheel width",
+            ],
+        ),
+    ] {
+        let e = rover(extra).unwrap_err();
+        for w in want {
+            assert!(e.contains(w), "{extra}: `{w}` not in {e}");
+        }
+    }
+    for r in [hfta::rollout::Rover::p3at(), hfta::rollout::Rover::rocky8()] {
+        r.validate(Path::new(&r.name)).unwrap();
+    }
+    let husky = Path::new(env!("CARGO_MANIFEST_DIR")).join("rovers/husky.toml");
+    hfta::rollout::Rover::load(husky.to_str().unwrap()).unwrap();
+    let soil = |k_c: &str, k_phi: &str, c: &str, phi: &str| {
+        let text = format!(
+            "[[soil]]\nname = 'x'\nn = 1.0\nk_c_kn = {k_c}\nk_phi_kn = {k_phi}\nc_kpa = {c}\n\
+             phi_deg = {phi}\nk_m = 0.01\ndensity_kg_m3 = 1500\nsource = 's'\n"
+        );
+        hfta::terrain::SoilLibrary::parse(Path::new("s.toml"), &text).map_err(|e| e.to_string())
+    };
+    let e = soil("1e-30", "0", "1.0", "30").unwrap_err();
+    assert!(
+        e.contains("k_phi_kn") && e.contains("pressure-sinkage") && e.contains("at least 10"),
+        "{e}"
+    );
+    let e = soil("5", "1500", "0", "0").unwrap_err();
+    assert!(e.contains("phi_deg") && e.contains("shear strength"), "{e}");
+    // Wong's softest ground (snow, Sweden) passes.
+    soil("10.55", "66.08", "6", "20.7").unwrap();
+    let lib = hfta::terrain::SoilLibrary::builtin();
+    assert!(lib.names().len() >= 9);
+}
+
+/// `--yard X0,Y0,X1,Y1` is a yard's extent in metres: 1e30, or a yard turned inside out, is
+/// refused naming the option (the view was made to hold a yard of 1e30 m).
+#[test]
+fn a_yard_extent_beyond_any_yard_is_refused() {
+    for v in ["0,0,1e30,5", "5,0,1,5", "0,nan,5,5"] {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_hfta"))
+            .args(["drive", "--path"])
+            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("terrains/mars-yard.paths.json"))
+            .args(["--yard", v])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{v}: {err}");
+        assert!(
+            err.contains("--yard") && err.contains("X0,Y0,X1,Y1"),
+            "{v}: {err}"
+        );
+    }
+}
+
+/// A drive log of three good rows with one token of row `row`, column `col` replaced.
+fn log_with(row: usize, col: usize, token: &str) -> String {
+    use hfta::yard::record::log::{LOG_HEADER, LogRow};
+    let rows: Vec<String> = (0..3)
+        .map(|k| {
+            let r = LogRow {
+                t_s: k as f64 * 0.1,
+                pose: hfta::pose::Pose2::from_array([1.0 + k as f64 * 0.03, 1.5, 0.1]),
+                v_cmd_mps: 0.3,
+                w_cmd_rps: 0.1,
+                cmd_mps: [0.28, 0.32],
+                wheels_mps: [0.27, 0.31],
+                slip_m: [0.01, -0.01],
+                slip_mag_m: 0.014,
+                slip_yaw_rad: -0.7,
+                path_err_m: 0.02,
+                path_err_dir_rad: 1.2,
+                phi_err_rad: 0.05,
+                carrot_r_m: 0.45,
+                controller: "Adaptive".into(),
+                soil: String::new(),
+            };
+            let mut f: Vec<String> = r.to_csv().split(',').map(String::from).collect();
+            if k == row {
+                f[col] = token.into();
+            }
+            f.join(",")
+        })
+        .collect();
+    format!("{LOG_HEADER}\n{}\n", rows.join("\n"))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 400, failure_persistence: None, .. ProptestConfig::default() })]
+
+    /// Any extreme token in any column of any row of a drive log: rows whose every number is
+    /// finite and in its range, or an error naming the file, the row's line and the column;
+    /// and any cut or flipped byte gives rows or an error, never a panic.
+    #[test]
+    fn drive_logs_with_extreme_tokens_read_or_name_the_line(
+        row in 0..3usize,
+        col in 0..20usize,
+        token in prop::sample::select(vec![
+            "nan", "NaN", "inf", "-inf", "1e300", "-1e300", "1e-300", "", "x", "1e6", "-7",
+            "0", "3.2", "Carrot", "Bogus",
+        ]),
+        cut in 0..2000usize,
+        flip in 0..2000usize,
+        byte in any::<u8>(),
+    ) {
+        use hfta::yard::record::log;
+        let text = log_with(row, col, token);
+        match log::parse(Path::new("m.csv"), &text) {
+            Ok(rows) => {
+                prop_assert_eq!(rows.len(), 3);
+                for r in &rows {
+                    prop_assert!(r.t_s.is_finite() && r.t_s >= 0.0);
+                    prop_assert!(r.pose.x_m.abs() <= 1e6 && r.pose.y_m.abs() <= 1e6);
+                    prop_assert!(r.wheels_mps.iter().all(|v| v.abs() <= 100.0));
+                    prop_assert!(r.carrot_r_m.is_finite() && r.carrot_r_m >= 0.0);
+                }
+            }
+            Err(e) => {
+                let e = e.to_string();
+                prop_assert!(e.contains("m.csv") && e.contains(&format!("line {}", row + 2)), "{}", e);
+            }
+        }
+        let mut bytes = text.into_bytes();
+        bytes.truncate(cut.min(bytes.len()));
+        if !bytes.is_empty() {
+            let k = flip % bytes.len();
+            bytes[k] = byte;
+        }
+        if let Ok(t) = String::from_utf8(bytes) {
+            let _ = log::parse(Path::new("m.csv"), &t);
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, .. ProptestConfig::default() })]
+
+    /// Any extreme number in any numeric field of a run's metrics JSON: metrics whose numbers
+    /// are all in range, or an error naming the file (and the field, where the JSON parses).
+    #[test]
+    fn metrics_with_extreme_numbers_read_or_name_the_field(
+        field in prop::sample::select(vec![
+            "length_m", "time_s", "v_avg", "path_error_ms", "delta_avg", "total_slip_m",
+            "sigma_avg", "cycles", "link_errors",
+        ]),
+        v in prop::sample::select(vec![
+            "1e300", "-1e300", "1e-300", "-1", "0", "1e6", "1e15", "NaN", "Infinity", "2e308",
+            "18446744073709551616", "0.5",
+        ]),
+    ) {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("m.json");
+        let text = metrics_json(5, "0.2");
+        let at = text.find(&format!("\"{field}\": ")).unwrap() + field.len() + 4;
+        let end = at + text[at..].find([',', '}']).unwrap();
+        std::fs::write(&p, format!("{}{v}{}", &text[..at], &text[end..])).unwrap();
+        match hfta::yard::record::metrics::Metrics::read(&p) {
+            Ok(m) => {
+                for x in [m.length_m, m.time_s, m.delta_avg, m.total_slip_m] {
+                    prop_assert!(x.is_finite() && (0.0..=2e6).contains(&x), "{field} = {v}: {x}");
+                }
+                prop_assert!(m.v_avg.abs() <= 100.0 && m.sigma_avg.abs() <= 100.0);
+            }
+            Err(e) => {
+                let e = e.to_string();
+                prop_assert!(e.contains("m.json"), "{}", e);
+                let parses = serde_json::from_str::<serde_json::Value>(
+                    &std::fs::read_to_string(&p).unwrap(),
+                ).is_ok();
+                prop_assert!(!parses || e.contains(field) || e.contains("line"), "{}", e);
+            }
+        }
+    }
+}
