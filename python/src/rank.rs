@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use hfta::path::NamedPath;
-use hfta::rollout::{Batch, Plant};
+use hfta::rollout::Batch;
 
 use crate::convert::{self, RolloutKw, py};
 use crate::terrain::PyTerrain;
@@ -37,13 +37,11 @@ pub fn rank<'py>(
     let named = convert::paths(paths, offsets, names)?;
     let rover = convert::rover(rover, "rocky8")?;
     let choice = convert::backend_choice(backend)?;
-    let t = Arc::clone(&terrain.inner);
     let (weights, by, spec) = (kw.weights(), kw.rank_by, kw.spec());
     let ranked = py_.detach(|| -> anyhow::Result<_> {
-        let plant = Arc::new(
-            Plant::new(&t, &rover, &spec)
-                .map_err(|e| anyhow::Error::new(e).context("building the rollout batch"))?,
-        );
+        let plant = terrain
+            .plant(&rover, &spec)
+            .map_err(|e| anyhow::Error::new(e).context("building the rollout batch"))?;
         convert::with_backend(choice, |be| {
             hfta::pipeline::rank_paths(&plant, &named, weights, by, be, &mut |_, _, _| {})
                 .map_err(|e| anyhow::Error::new(e).context("rolling out the paths"))

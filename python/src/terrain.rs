@@ -1,13 +1,14 @@
 //! `hfta.Terrain`: a loaded terrain, kept in memory between calls.
 
 use std::path::Path;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use hfta::rollout::{BatchSpec, Plant, RolloutError, Rover};
 use hfta::terrain::arrays::{SoilLayout, TerrainArrays};
 use hfta::terrain::maps::{self, GoodnessParams};
 use hfta::terrain::open::TerrainSource;
@@ -19,6 +20,41 @@ use crate::convert::py;
 #[pyclass(name = "Terrain", module = "hfta", frozen)]
 pub struct PyTerrain {
     pub inner: Arc<Terrain>,
+    /// The plants rankings on it were rolled out on, most recent last.
+    plants: Mutex<Vec<Arc<Plant>>>,
+}
+
+/// Plants a terrain keeps: one per rover and batch settings a session alternates between.
+const PLANTS_KEPT: usize = 4;
+
+impl PyTerrain {
+    fn new(t: Terrain) -> Self {
+        Self {
+            inner: Arc::new(t),
+            plants: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// The plant of `rover` and `spec` on this terrain (its buffers, soil table and follower),
+    /// built on its first use and kept, as a campaign worker keeps one per terrain: repeated
+    /// rankings on one loaded terrain pay for the rollouts alone.
+    pub fn plant(&self, rover: &Rover, spec: &BatchSpec) -> Result<Arc<Plant>, RolloutError> {
+        let mut kept = self.plants.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(k) = kept
+            .iter()
+            .position(|p| p.rover == *rover && p.spec == *spec)
+        {
+            let p = kept.remove(k);
+            kept.push(Arc::clone(&p));
+            return Ok(p);
+        }
+        let p = Arc::new(Plant::new(&self.inner, rover, spec)?);
+        if kept.len() == PLANTS_KEPT {
+            kept.remove(0);
+        }
+        kept.push(Arc::clone(&p));
+        Ok(p)
+    }
 }
 
 /// A `(ny, nx)` array of a grid, row 0 the southern.
@@ -91,9 +127,7 @@ impl PyTerrain {
     ) -> PyResult<Self> {
         let src = TerrainSource { spec, window, soil };
         let opened = py_.detach(|| src.open(None));
-        Ok(Self {
-            inner: Arc::new(py(opened)?.terrain),
-        })
+        Ok(Self::new(py(opened)?.terrain))
     }
 
     /// A terrain from NumPy arrays (see the stub for the keywords).
@@ -154,9 +188,11 @@ impl PyTerrain {
             obstacles,
             triage: self::triage(triage)?,
         };
-        Ok(Self {
-            inner: Arc::new(py(Terrain::from_arrays(a, &lib, "Terrain.from_arrays"))?),
-        })
+        Ok(Self::new(py(Terrain::from_arrays(
+            a,
+            &lib,
+            "Terrain.from_arrays",
+        ))?))
     }
 
     /// The terrain's name.
