@@ -1,6 +1,7 @@
 """hfta.wheel against the Bekker-Wong equations written out here in NumPy (Wong, Theory of
-Ground Vehicles, 3rd ed.: sinkage and compaction resistance of a rigid wheel, eq. 2.x; shear
-capacity and the Janosi-Hanamoto shear curve), and against what `hfta wheel` prints."""
+Ground Vehicles, 3rd ed.: the sinkage and compaction resistance of a rigid wheel, eq. 2.47 and
+2.48; the shear capacity A c + W tan(phi) and the Janosi-Hanamoto shear curve, with NumPy's exact
+exponential where the kernel uses its own), and against what `hfta wheel` prints."""
 
 import re
 
