@@ -214,7 +214,9 @@ fn expand(spec_path: &Path, spec: &Spec) -> Result<Vec<Job>, InputError> {
                 ),
             ));
         }
-        let t = Terrain::load(&resolve(spec_dir, &e.terrain))?;
+        // The terrain's own error (its file, its field) said as the spec's entry that names it.
+        let t = Terrain::load(&resolve(spec_dir, &e.terrain))
+            .map_err(|err| field(&format!("terrains[{k}].terrain"), err.to_string()))?;
         let mut pairs = e.pairs.clone();
         if e.random_pairs > MAX_RANDOM_PAIRS {
             return Err(field(
