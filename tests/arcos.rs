@@ -359,13 +359,14 @@ fn a_hung_client_is_stopped_by_the_watchdog_and_a_second_client_is_refused() {
         .spawn()
         .unwrap();
     assert!(wait_line(&lines, "client connected", Duration::from_secs(10)).is_some());
-    // A second client while the first drives: refused, its connection closed.
+    // A second client while the first drives: refused once the handover grace is over, its
+    // connection closed.
     let mut other = TcpStream::connect(&addr).unwrap();
     other
-        .set_read_timeout(Some(Duration::from_secs(3)))
+        .set_read_timeout(Some(Duration::from_secs(10)))
         .unwrap();
-    assert_eq!(other.read(&mut [0u8; 16]).unwrap_or(0), 0, "closed at once");
-    assert!(wait_line(&lines, "refused", Duration::from_secs(3)).is_some());
+    assert_eq!(other.read(&mut [0u8; 16]).unwrap_or(0), 0, "closed");
+    assert!(wait_line(&lines, "refused", Duration::from_secs(10)).is_some());
     std::thread::sleep(Duration::from_secs(2));
     // The driver hangs (SIGSTOP): its link stays open, its commands stop.
     kill("-STOP", d.id());
@@ -438,4 +439,122 @@ fn a_wrong_sync_reply_and_short_sips_are_named() {
         .unwrap()
         .to_string();
     assert!(e.contains("no SIP") && e.contains("too short"), "{e}");
+}
+
+/// How the one session of `sim` ended, waiting for it while `between` runs between looks (it
+/// may write to the client); a 60 s cap only keeps a failing test from hanging.
+fn session_end(sim: &ServedSim, mut between: impl FnMut()) -> SessionEnd {
+    let t0 = Instant::now();
+    loop {
+        if let Some(end) = *sim.ended.lock().unwrap() {
+            return end;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "the session never ended"
+        );
+        between();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The simulator's settings for the handshake tests: a short handshake, an idle timeout
+/// that would take ten minutes (it reset on any byte, so a silent client held the simulator
+/// 65 s and one junk byte a second held it forever).
+fn short_handshake() -> hfta::yard::sim::pioneer::SimConfig {
+    hfta::yard::sim::pioneer::SimConfig {
+        handshake_timeout_ms: 300,
+        idle_timeout_ms: 600_000,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn a_client_that_says_nothing_is_dropped_for_opening_no_session() {
+    let sim = ServedSim::start("circle", short_handshake());
+    let _silent = TcpStream::connect(&sim.addr).unwrap();
+    assert_eq!(session_end(&sim, || {}), SessionEnd::NoSession);
+}
+
+#[test]
+fn a_client_that_sends_only_junk_is_dropped_for_opening_no_session() {
+    let sim = ServedSim::start("circle", short_handshake());
+    let mut junk = TcpStream::connect(&sim.addr).unwrap();
+    // Bytes with no packet header among them, as often as the server looks.
+    let end = session_end(&sim, || {
+        let _ = junk.write_all(&[0x55; 7]);
+    });
+    assert_eq!(end, SessionEnd::NoSession);
+}
+
+/// A client that closes and reconnects at once is served every time (a busy flag cleared
+/// only once the old session had wound down refused 2 reconnects in 5); the server in
+/// process, as `hfta sim-robot` runs it.
+#[test]
+fn a_reconnect_right_after_a_clean_close_is_served() {
+    use hfta::yard::sim::{physics_thread, pioneer::SimRobot, server::serve_tcp};
+    let t = hfta::terrain::Terrain::load("mars-yard").unwrap();
+    let robot = SimRobot::new(&t, Default::default()).unwrap();
+    let phys = physics_thread::spawn(&robot);
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = l.local_addr().unwrap().to_string();
+    let served = robot.clone();
+    // What the simulator says takes a while, as a slow terminal or pipe would (the old flag
+    // was cleared only after the session's last line).
+    fn slow_say(_: &str) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let server = std::thread::spawn(move || serve_tcp(&served, &l, slow_say));
+    let spec: hfta::yard::arcos::link::LinkSpec = format!("tcp:{addr}").parse().unwrap();
+    for k in 0..4 {
+        let mut p = hfta::yard::arcos::client::Pioneer::connect(&spec)
+            .unwrap_or_else(|e| panic!("connection {k} refused: {e}"));
+        p.close();
+    }
+    // As fast as a client can: the handshake, OPEN, CLOSE and at once the next connection,
+    // whose SYNC0 must come back (a refused one is closed instead).
+    let sync0 = [0xFA, 0xFB, 0x03, 0x00, 0x00, 0x00];
+    for k in 0..20 {
+        let mut s = TcpStream::connect(&addr).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+        s.write_all(&sync0).unwrap();
+        let mut b = [0u8; 6];
+        s.read_exact(&mut b)
+            .unwrap_or_else(|e| panic!("connection {k} refused: {e}"));
+        assert_eq!(b, sync0, "connection {k}");
+        for c in [cmd::SYNC1, cmd::SYNC2] {
+            send(&mut s, &Packet::bare(c));
+        }
+        send(&mut s, &Packet::int(cmd::OPEN, 0));
+        send(&mut s, &Packet::bare(cmd::CLOSE));
+    }
+    robot.shutdown();
+    // The accepting loop looks at the shutdown with its next connection.
+    let _ = TcpStream::connect(&addr);
+    server.join().unwrap();
+    phys.join().unwrap();
+}
+
+/// A physics thread that dies (a panic, as a negative speed in a plan's rover once made
+/// `f32::clamp` do) shuts the robot down, so every session ends, and says why: what
+/// `hfta sim-robot` exits with instead of listening on as a zombie.
+#[test]
+fn a_physics_thread_that_dies_shuts_the_robot_down_and_says_why() {
+    use hfta::yard::sim::physics_thread::{self, PhysicsDied};
+    let t = hfta::terrain::Terrain::load("mars-yard").unwrap();
+    let robot = hfta::yard::sim::pioneer::SimRobot::new(&t, Default::default()).unwrap();
+    let dies = physics_thread::spawn_running(&robot, || panic!("min > max in clamp"));
+    match dies.join() {
+        Err(PhysicsDied::Panicked(why)) => assert!(why.contains("clamp"), "{why}"),
+        other => panic!("{other:?}"),
+    }
+    assert!(
+        robot.stopping(),
+        "the robot was shut down: its sessions end"
+    );
+    // A thread that returns before any shutdown is a death too.
+    let robot = hfta::yard::sim::pioneer::SimRobot::new(&t, Default::default()).unwrap();
+    let ends = physics_thread::spawn_running(&robot, || {});
+    assert!(matches!(ends.join(), Err(PhysicsDied::Ended)));
+    assert!(robot.stopping());
 }

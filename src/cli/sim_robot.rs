@@ -10,7 +10,9 @@ use anyhow::Context;
 
 use hfta::plan_file::PlanFile;
 use hfta::rollout::Rover;
+use hfta::yard::sim::physics_thread;
 use hfta::yard::sim::pioneer::{SimConfig, SimRobot, say};
+use hfta::yard::sim::server::SessionEnd;
 
 /// Arguments of `hfta sim-robot`.
 #[derive(clap::Args, Debug)]
@@ -212,8 +214,14 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         ..Default::default()
     };
     let robot = SimRobot::new(&t, cfg.clone())?;
-    let phys = robot.clone();
-    std::thread::spawn(move || phys.run_physics());
+    // A physics thread that dies ends the process with its error: no zombie listener.
+    let phys = physics_thread::spawn(&robot);
+    std::thread::spawn(move || {
+        if let Err(e) = phys.join() {
+            eprintln!("hfta: error: {e}");
+            std::process::exit(1);
+        }
+    });
     let name = match &truth {
         Some(line) => line.clone(),
         None => t
@@ -240,6 +248,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         let _keep = slave;
         loop {
             match robot.serve(&mut master) {
+                // A pty has no connection to drop: nobody opened a session yet, serve again.
+                Ok(SessionEnd::NoSession) => {}
                 Ok(end) => say(&format!("session ended: {}", end.describe())),
                 Err(e) => {
                     eprintln!("sim-robot: link error: {e}");

@@ -35,8 +35,12 @@ pub struct SimConfig {
     pub watchdog_ms: u64,
     /// Insert a burst of random bytes into the stream this often, ms (0: never).
     pub garbage_every_ms: u64,
-    /// Close a connection that has sent nothing for this long, ms (AMRISim: 60 s).
+    /// Close a connection that has sent no valid packet for this long, ms (AMRISim: 60 s).
     pub idle_timeout_ms: u64,
+    /// Drop a client that has opened no session (SYNC0, SYNC1, SYNC2, then OPEN) this long
+    /// after it connected, ms: hfta's and ARIA's clients open within a second, and retry the
+    /// handshake for about five when replies go missing.
+    pub handshake_timeout_ms: u64,
     /// Physics step, s.
     pub dt: f32,
     /// The robot (skid-steered; a Pioneer 3-AT unless told otherwise).
@@ -53,6 +57,7 @@ impl Default for SimConfig {
             watchdog_ms: 2000,
             garbage_every_ms: 0,
             idle_timeout_ms: 60_000,
+            handshake_timeout_ms: 5_000,
             dt: 0.02,
             rover: Rover::p3at(),
         }

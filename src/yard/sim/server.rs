@@ -6,13 +6,13 @@
 use std::io::{Read, Write};
 use std::net::TcpListener;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::yard::arcos::protocol::{self, Decoder, Packet, cmd, id};
 use crate::yard::arcos::simstat;
 use crate::yard::sim::motion::Motion;
 use crate::yard::sim::pioneer::SimRobot;
+use crate::yard::sim::session_slot::{HANDOVER_GRACE, SessionSlot};
 
 /// A server-side link: a byte stream whose read timeout can be set (the SIP schedule is kept
 /// by waiting for input only until the next SIP is due).
@@ -46,8 +46,12 @@ pub enum SessionEnd {
     },
     /// The link closed (EOF) without CLOSE.
     LinkClosed,
-    /// Nothing came for the idle timeout.
+    /// No valid packet came for the idle timeout.
     Idle,
+    /// No session was opened (SYNC0, SYNC1, SYNC2, then OPEN, as ARIA's clients do and
+    /// AMRISim expects) within the handshake timeout: a client that says nothing, or only
+    /// bytes that are no ARCOS packet.
+    NoSession,
     /// The simulator is shutting down.
     Shutdown,
 }
@@ -60,6 +64,7 @@ impl SessionEnd {
             SessionEnd::Closed { at_rest: false } => "CLOSE while the robot was moving",
             SessionEnd::LinkClosed => "link closed without CLOSE; robot stopped",
             SessionEnd::Idle => "idle; robot stopped",
+            SessionEnd::NoSession => "no session opened (SYNC, then OPEN) in time; dropped",
             SessionEnd::Shutdown => "simulator shutting down",
         }
     }
@@ -111,10 +116,11 @@ pub fn config_reply(name: &str, sip_period_ms: u64, watchdog_ms: u64) -> Packet 
 }
 
 /// Serve TCP clients from `l` until the simulator shuts down: one drives the robot at a time;
-/// another is refused (closed at once) while it does. Each connection's start and end go to
-/// `say`.
+/// another waits for the seat up to [`HANDOVER_GRACE`] (a client reconnecting right after its
+/// CLOSE) and is then refused (closed) while the first still drives. Each connection's start
+/// and end go to `say`.
 pub fn serve_tcp(robot: &Arc<SimRobot>, l: &TcpListener, say: fn(&str)) {
-    let busy = Arc::new(AtomicBool::new(false));
+    let slot = SessionSlot::default();
     for conn in l.incoming() {
         if robot.stopping() {
             return;
@@ -126,18 +132,20 @@ pub fn serve_tcp(robot: &Arc<SimRobot>, l: &TcpListener, say: fn(&str)) {
                 continue;
             }
         };
-        let peer = s.peer_addr().map(|p| p.to_string()).unwrap_or_default();
-        if busy.swap(true, Ordering::SeqCst) {
-            say(&format!(
-                "client {peer} refused: another client is connected"
-            ));
-            continue;
-        }
-        say(&format!("client connected: {peer}"));
-        let (robot, busy) = (robot.clone(), busy.clone());
+        let (robot, slot) = (robot.clone(), slot.clone());
         std::thread::spawn(move || {
+            let peer = s.peer_addr().map(|p| p.to_string()).unwrap_or_default();
+            let Some(seat) = slot.take(HANDOVER_GRACE) else {
+                say(&format!(
+                    "client {peer} refused: another client is connected"
+                ));
+                return;
+            };
+            say(&format!("client connected: {peer}"));
             let mut s = s;
             let end = s.set_nodelay(true).and_then(|_| robot.serve(&mut s));
+            // The seat is free once the session is over, before anything is said of it.
+            drop(seat);
             let p = robot.truth();
             say(&format!(
                 "client gone ({}); robot at ({:.3}, {:.3})",
@@ -148,7 +156,6 @@ pub fn serve_tcp(robot: &Arc<SimRobot>, l: &TcpListener, say: fn(&str)) {
                 p.x_m,
                 p.y_m
             ));
-            busy.store(false, Ordering::SeqCst);
         });
     }
 }
@@ -156,8 +163,11 @@ pub fn serve_tcp(robot: &Arc<SimRobot>, l: &TcpListener, say: fn(&str)) {
 /// One connection's state.
 struct Session {
     open: bool,
+    /// When the client connected: it has the handshake timeout from then to open a session.
+    connected: Instant,
     simstat_each_sip: bool,
     next_sip: Instant,
+    /// When the last valid packet came (bytes that are no packet do not count).
     last_input: Instant,
     last_garbage: Instant,
     rng_state: u32,
@@ -181,6 +191,7 @@ impl SimRobot {
         let now = Instant::now();
         let mut sess = Session {
             open: false,
+            connected: now,
             simstat_each_sip: false,
             next_sip: now,
             last_input: now,
@@ -232,8 +243,8 @@ impl SimRobot {
             match io.read(&mut buf) {
                 Ok(0) => return Ok(SessionEnd::LinkClosed),
                 Ok(n) => {
-                    sess.last_input = Instant::now();
                     for p in dec.push(&buf[..n]) {
+                        sess.last_input = Instant::now();
                         if let Some(end) = self.handle(io, sess, &p)? {
                             return Ok(end);
                         }
@@ -241,6 +252,11 @@ impl SimRobot {
                 }
                 Err(e) if crate::yard::arcos::link::is_quiet(&e) => {}
                 Err(e) => return Err(e),
+            }
+            if !sess.open
+                && sess.connected.elapsed() > Duration::from_millis(cfg.handshake_timeout_ms)
+            {
+                return Ok(SessionEnd::NoSession);
             }
             if sess.last_input.elapsed() > Duration::from_millis(cfg.idle_timeout_ms) {
                 return Ok(SessionEnd::Idle);
