@@ -24,6 +24,7 @@ pub mod pose;
 pub mod refine;
 pub mod replan;
 pub mod rollout;
+pub mod stop_signals;
 pub mod terrain;
 pub mod vision;
 pub mod viz;

@@ -747,17 +747,46 @@ fn drive_line_from(
     start: [f32; 3],
     log: &Path,
 ) -> Result<hfta::yard::record::metrics::Metrics, hfta::yard::drive::error::DriveError> {
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    drive_line(start, log, None, &stop, None)
+}
+
+/// The line of [`drive_line_from`] resampled at `spacing_m` (the follower's, else).
+fn line_points(spacing_m: f32) -> Vec<[f64; 2]> {
+    let line = [[1.0f32, 1.5], [2.5, 1.5]];
+    hfta::path::resample(&line, spacing_m)
+        .iter()
+        .map(|q| [q[0] as f64, q[1] as f64])
+        .collect()
+}
+
+/// [`drive_line_from`] with an MCAP log, the stop flag and a view.
+fn drive_line(
+    start: [f32; 3],
+    log: &Path,
+    mcap: Option<&Path>,
+    stop: &std::sync::atomic::AtomicBool,
+    viewer: Option<&mut dyn hfta::yard::drive::viewer::Viewer>,
+) -> Result<hfta::yard::record::metrics::Metrics, hfta::yard::drive::error::DriveError> {
+    drive_points(start, None, log, mcap, stop, viewer)
+}
+
+/// [`drive_line`] along `points` (the line at the follower's spacing, else).
+fn drive_points(
+    start: [f32; 3],
+    points: Option<Vec<[f64; 2]>>,
+    log: &Path,
+    mcap: Option<&Path>,
+    stop: &std::sync::atomic::AtomicBool,
+    viewer: Option<&mut dyn hfta::yard::drive::viewer::Viewer>,
+) -> Result<hfta::yard::record::metrics::Metrics, hfta::yard::drive::error::DriveError> {
     use hfta::yard::drive::config::DriveConfig;
     use hfta::yard::drive::pose_source::SimTruth;
     use hfta::yard::drive::run::{Extras, Run, drive_with};
     let t = Terrain::load("mars-yard").unwrap();
     let rover = hfta::rollout::Rover::p3at();
     let cfg = DriveConfig::for_rover(&rover, hfta::control::ControllerKind::Carrot, 0.05).unwrap();
-    let line = [[1.0f32, 1.5], [2.5, 1.5]];
-    let pts: Vec<[f64; 2]> = hfta::path::resample(&line, cfg.rover.follower.spacing_m())
-        .iter()
-        .map(|q| [q[0] as f64, q[1] as f64])
-        .collect();
+    let pts = points.unwrap_or_else(|| line_points(cfg.rover.follower.spacing_m()));
     let sim = hfta::yard::sim::pioneer::SimConfig {
         start,
         ..Default::default()
@@ -770,18 +799,71 @@ fn drive_line_from(
         terrain_label: "yard",
         cfg: &cfg,
         log_path: log,
-        mcap_path: None,
+        mcap_path: mcap,
         predicted: None,
     };
-    let stop = std::sync::atomic::AtomicBool::new(false);
+    let extras = Extras {
+        viewer: viewer.map(|v| &mut *v as &mut dyn hfta::yard::drive::viewer::Viewer),
+        ..Extras::default()
+    };
     drive_with(
         &mut robot,
         &mut SimTruth::default(),
         &mut *ctl,
         &run,
-        &stop,
-        Extras::default(),
+        stop,
+        extras,
     )
+}
+
+/// SIGQUIT, SIGUSR1 and every other ending signal a user can send end a drive as SIGTERM
+/// does (they killed it at once: no metrics, an MCAP without its footer): the signal, raised
+/// in the loop's own thread at its first cycle, leaves the process running, and the drive
+/// stops the robot, writes its metrics as interrupted and finishes the MCAP.
+#[cfg(unix)]
+#[test]
+fn every_ending_signal_ends_a_drive_as_sigterm_does() {
+    use hfta::yard::drive::viewer::{ViewFrame, Viewer};
+    use hfta::yard::record::metrics::{Ending, Metrics};
+    use std::sync::atomic::Ordering;
+    /// A view that raises its signal once, at the first cycle it shows.
+    struct RaiseAtFirstCycle(i32, bool);
+    impl Viewer for RaiseAtFirstCycle {
+        fn show(&mut self, _: &ViewFrame) -> Vec<hfta::control::key::Key> {
+            if !std::mem::replace(&mut self.1, true) {
+                signal_hook::low_level::raise(self.0).unwrap();
+            }
+            Vec::new()
+        }
+    }
+    // `hfta drive`'s flag (`stop_flag`) is set on these signals and ctrlc's; ctrlc's own (SIGINT
+    // among them) are left to the test harness, so Ctrl-C still ends a test run.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let ending = hfta::stop_signals::OTHER_ENDING_SIGNALS;
+    hfta::stop_signals::set_on(&stop, ending).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    assert!(ending.iter().any(|s| s.1 == "SIGQUIT") && ending.iter().any(|s| s.1 == "SIGUSR1"));
+    for &(sig, name) in ending {
+        stop.store(false, Ordering::SeqCst);
+        let log = dir.path().join(format!("{name}.csv"));
+        let mcap = log.with_extension("mcap");
+        let mut view = RaiseAtFirstCycle(sig, false);
+        let e =
+            drive_line([1.0, 1.5, 0.0], &log, Some(&mcap), &stop, Some(&mut view)).expect_err(name);
+        assert!(
+            matches!(e, hfta::yard::drive::error::DriveError::Interrupted),
+            "{name}: {e}"
+        );
+        let m = Metrics::read(&log).unwrap();
+        assert_eq!(m.ended, Some(Ending::Interrupted), "{name}");
+        assert!(m.cycles >= 1, "{name}: {m:?}");
+        // The MCAP ends with its footer's magic: it was finished.
+        let bytes = std::fs::read(&mcap).unwrap();
+        assert!(
+            bytes.ends_with(b"\x89MCAP0\r\n"),
+            "{name}: MCAP not finished"
+        );
+    }
 }
 
 /// A drive whose robot starts at the goal is refused, naming the distance and the

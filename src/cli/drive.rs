@@ -1,8 +1,6 @@
 //! `hfta drive`: drive a path (or a plan's chosen path) on a Pioneer with a controller.
 
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 
 use anyhow::Context;
 
@@ -149,12 +147,10 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         .unwrap_or_default();
     let (human, keys) = human.map_or((None, None), |h| (Some(h.input), h.keys));
     let mut ctl = cfg.make_controller(net, human)?;
-    // Ctrl-C, SIGTERM and SIGHUP end the run through the loop, which stops the robot and keeps
-    // the log; installed before the robot is touched.
-    let stop = Arc::new(AtomicBool::new(false));
-    let s2 = stop.clone();
-    ctrlc::set_handler(move || s2.store(true, std::sync::atomic::Ordering::SeqCst))
-        .context("installing the Ctrl-C/SIGTERM/SIGHUP handler")?;
+    // Ctrl-C, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1 and every other ending signal end the run
+    // through the loop, which stops the robot, keeps the log and writes the metrics; installed
+    // before the robot is touched.
+    let stop = hfta::stop_signals::stop_flag().context("installing the signal handlers")?;
     // Every setting is checked before the robot is touched.
     let spec: LinkSpec = a.robot.parse().map_err(anyhow::Error::msg)?;
     let mut robot = Pioneer::connect(&spec)?;

@@ -9,7 +9,7 @@ pub enum DriveError {
     /// The link failed.
     #[error(transparent)]
     Yard(#[from] YardError),
-    /// Ctrl-C.
+    /// Ctrl-C, SIGTERM or another ending signal ([`crate::stop_signals`]).
     #[error("interrupted; robot stopped")]
     Interrupted,
     /// Too slow.

@@ -350,8 +350,8 @@ impl Loop<'_> {
 
 /// Drive `run.path` to its end with `ctl`, at the follower's loop rate, paced on measured time.
 /// Writes one CSV row per cycle to the log (flushed each cycle), and however the run ends
-/// (arrival, the controller or the view quitting, Ctrl-C/SIGTERM/SIGHUP through
-/// `interrupted`, the time budget, a link or pose error) stops the robot and writes the
+/// (arrival, the controller or the view quitting, an ending signal through `interrupted`
+/// ([`crate::stop_signals`]), the time budget, a link or pose error) stops the robot and writes the
 /// metrics JSON beside the log with how it ended and why. Returns the metrics of a run that
 /// ended well (reached, or quit), else the error.
 pub fn drive<'a>(

@@ -99,7 +99,8 @@ pub enum Ending {
     Reached,
     /// The controller or the view's Quit key ended it.
     Quit,
-    /// Ctrl-C, SIGTERM or SIGHUP.
+    /// Ctrl-C, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1 or another ending signal
+    /// ([`crate::stop_signals`]).
     Interrupted,
     /// The time budget ran out.
     Timeout,
