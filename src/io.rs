@@ -171,28 +171,42 @@ pub fn write_json_atomic<T: serde::Serialize>(path: &Path, v: &T) -> std::io::Re
 /// renamed over it (a GeoJSON of km-long candidates is hundreds of MB as pretty text).
 pub fn write_json_compact_atomic<T: serde::Serialize>(path: &Path, v: &T) -> std::io::Result<()> {
     use std::io::Write;
-    let tmp = tmp_beside(path);
-    let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-    serde_json::to_writer(&mut w, v).map_err(std::io::Error::other)?;
-    w.write_all(b"\n")?;
-    w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-    std::fs::rename(&tmp, path)
+    through_tmp(path, |tmp| {
+        let mut w = std::io::BufWriter::new(std::fs::File::create(tmp)?);
+        serde_json::to_writer(&mut w, v).map_err(std::io::Error::other)?;
+        w.write_all(b"\n")?;
+        w.into_inner().map_err(|e| e.into_error())?.sync_all()
+    })
 }
 
 /// The temporary file an atomic write goes through: `path` with `.tmp` appended, in the same
 /// folder so the rename cannot cross file systems.
-fn tmp_beside(path: &Path) -> std::ffi::OsString {
+fn tmp_beside(path: &Path) -> PathBuf {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
-    tmp
+    tmp.into()
+}
+
+/// Write `path` through its temporary file: `write` fills the temporary, which is then renamed
+/// over `path`. Should either fail (a full disk, a write error, a rename refused), the
+/// temporary is removed, so nothing half-written stays behind and `path` keeps what it had.
+fn through_tmp(
+    path: &Path,
+    write: impl FnOnce(&Path) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    let tmp = tmp_beside(path);
+    let done = write(&tmp).and_then(|_| std::fs::rename(&tmp, path));
+    if done.is_err() {
+        // The write's error is the one to report; a temporary never created is no second one.
+        let _ = std::fs::remove_file(&tmp);
+    }
+    done
 }
 
 /// Write `bytes` atomically: a temporary file beside `path` (same folder, so the rename cannot
-/// cross file systems), then a rename over `path`.
+/// cross file systems), then a rename over `path`; on failure the temporary is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = tmp_beside(path);
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path)
+    through_tmp(path, |tmp| std::fs::write(tmp, bytes))
 }
 
 /// An error and its causes joined by ": ", leaving out a cause whose text the message already
@@ -218,6 +232,77 @@ pub fn error_message(e: &(dyn std::error::Error + 'static)) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A folder of its own for one test.
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("hfta-io-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    /// The files in `dir`, by name.
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    /// A full disk: the temporary is a link to `/dev/full`, so every write to it fails with
+    /// ENOSPC as on a full file system. The error comes back, the old file stays, and no
+    /// temporary is left behind (a 0-byte `run.json.tmp` was).
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_write_that_fails_on_a_full_disk_leaves_no_temporary() {
+        let dir = scratch("full");
+        let path = dir.join("run.json");
+        std::fs::write(&path, "old").unwrap();
+        for (k, write) in [
+            (|p: &Path| write_json_atomic(p, &[1.0, 2.0])) as fn(&Path) -> std::io::Result<()>,
+            |p| write_json_compact_atomic(p, &[1.0, 2.0]),
+            |p| write_atomic(p, b"new"),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            std::os::unix::fs::symlink("/dev/full", dir.join("run.json.tmp")).unwrap();
+            let e = write(&path).expect_err("a write to /dev/full fails");
+            assert_eq!(e.raw_os_error(), Some(28), "writer {k}: ENOSPC, got {e}");
+            assert_eq!(names(&dir), ["run.json"], "writer {k}");
+            assert_eq!(std::fs::read_to_string(&path).unwrap(), "old");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A rename refused (the target is a folder that holds a file) and a value that fails to
+    /// serialise part way: the temporary goes too.
+    #[test]
+    fn a_refused_rename_or_a_failed_serialisation_leaves_no_temporary() {
+        let dir = scratch("rename");
+        let path = dir.join("run.json");
+        std::fs::create_dir(&path).unwrap();
+        std::fs::write(path.join("inside"), "x").unwrap();
+        assert!(write_atomic(&path, b"new").is_err());
+        assert!(write_json_atomic(&path, &1.0).is_err());
+        assert_eq!(names(&dir), ["run.json"]);
+        /// Serialises one element, then fails.
+        struct FailsPartWay;
+        impl serde::Serialize for FailsPartWay {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                use serde::ser::{Error, SerializeSeq};
+                let mut seq = s.serialize_seq(None)?;
+                seq.serialize_element(&"x".repeat(64))?;
+                Err(S::Error::custom("no more"))
+            }
+        }
+        let other = dir.join("other.json");
+        assert!(write_json_compact_atomic(&other, &FailsPartWay).is_err());
+        assert_eq!(names(&dir), ["run.json"]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn each_cause_is_said_once_in_order() {

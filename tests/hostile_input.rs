@@ -897,6 +897,36 @@ fn a_drive_far_from_its_start_is_refused_and_v_avg_is_what_was_driven() {
     assert!(m.v_avg <= hfta::rollout::Rover::p3at().max_speed_mps as f64);
 }
 
+/// A full disk where the metrics go (their temporary file a link to `/dev/full`, so the
+/// write fails with ENOSPC): the drive says the metrics could not be written and how the
+/// drive itself ended, keeps its CSV, finishes its MCAP, and leaves no `*.tmp` behind (a
+/// 0-byte `run.json.tmp` was left).
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_disk_under_the_metrics_leaves_no_temporary_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("run.csv");
+    let mcap = dir.path().join("run.mcap");
+    std::os::unix::fs::symlink("/dev/full", dir.path().join("run.json.tmp")).unwrap();
+    // Interrupted before its first cycle: the ending is known, the write is what is tried.
+    let stop = std::sync::atomic::AtomicBool::new(true);
+    let e = drive_line([1.0, 1.5, 0.0], &log, Some(&mcap), &stop, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("run.json") && e.contains("No space left") && e.contains("interrupted"),
+        "{e}"
+    );
+    let mut left: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|f| f.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["run.csv", "run.mcap"]);
+    let bytes = std::fs::read(&mcap).unwrap();
+    assert!(bytes.ends_with(b"\x89MCAP0\r\n"), "MCAP not finished");
+}
+
 /// `--cruise-mps 1e-9` (a time budget of 3.6e10 s) is refused naming the option and the
 /// follower's range, as a rover file's `follower.cruise_speed_mps` is.
 #[test]

@@ -2,6 +2,7 @@
 
 use crate::yard::error::YardError;
 use crate::yard::record::mcap_log::McapError;
+use crate::yard::record::metrics::Ending;
 
 /// Why a drive ended early.
 #[derive(Debug, thiserror::Error)]
@@ -46,4 +47,22 @@ pub enum DriveError {
     /// The MCAP copy of the log failed.
     #[error(transparent)]
     Mcap(#[from] McapError),
+}
+
+impl DriveError {
+    /// How a drive that ended on this error ended, for its metrics.
+    pub fn ending(&self) -> Ending {
+        match self {
+            DriveError::Interrupted => Ending::Interrupted,
+            DriveError::Timeout(_) => Ending::Timeout,
+            DriveError::Yard(YardError::NoSimulatorPose { .. } | YardError::Camera(_)) => {
+                Ending::NoPose
+            }
+            DriveError::Yard(_) => Ending::LinkLost,
+            DriveError::Setup(_)
+            | DriveError::OffStart { .. }
+            | DriveError::Log { .. }
+            | DriveError::Mcap(_) => Ending::Failed,
+        }
+    }
 }

@@ -474,17 +474,33 @@ pub fn drive_with<'a>(
             result = result.and(Err(e));
         }
     }
-    let result = match lp.mcap.take() {
-        Some(m) => result.and(m.finish().map_err(DriveError::from)),
-        None => result,
-    };
-    let m = lp.metrics(&result);
+    // The metrics first, then the MCAP (an optional copy of the log): on a full disk its
+    // index must not take the room the metrics need.
     let json = run.log_path.with_extension("json");
-    m.write(&json).map_err(|e| DriveError::Log {
-        path: json.display().to_string(),
-        source: e,
-    })?;
-    result.map(|_| m)
+    let m = lp.metrics(&result);
+    let written = m.write(&json);
+    let mcap_end = lp.mcap.take().map_or(Ok(()), |m| m.finish());
+    match (written, mcap_end) {
+        (Err(e), _) => Err(DriveError::Log {
+            path: json.display().to_string(),
+            source: std::io::Error::new(
+                e.kind(),
+                format!(
+                    "{e}; the drive itself: {}",
+                    m.why.as_deref().unwrap_or("ended well")
+                ),
+            ),
+        }),
+        (Ok(()), Ok(())) => result.map(|_| m),
+        (Ok(()), Err(e)) => {
+            // The metrics again with the MCAP's failure; should that write fail, the first
+            // ones stay (the write is atomic).
+            let result = result.and(Err(DriveError::from(e)));
+            let m = lp.metrics(&result);
+            let _ = m.write(&json);
+            result.map(|_| m)
+        }
+    }
 }
 
 /// How far from the path's first point the robot's first pose may be, m: the follower picks
@@ -517,18 +533,7 @@ impl Loop<'_> {
         let ended = match result {
             Ok(()) if self.st.reached => Ending::Reached,
             Ok(()) => Ending::Quit,
-            Err(DriveError::Interrupted) => Ending::Interrupted,
-            Err(DriveError::Timeout(_)) => Ending::Timeout,
-            Err(DriveError::Yard(YardError::NoSimulatorPose { .. } | YardError::Camera(_))) => {
-                Ending::NoPose
-            }
-            Err(DriveError::Yard(_)) => Ending::LinkLost,
-            Err(
-                DriveError::Setup(_)
-                | DriveError::OffStart { .. }
-                | DriveError::Log { .. }
-                | DriveError::Mcap(_),
-            ) => Ending::Failed,
+            Err(e) => e.ending(),
         };
         Metrics {
             controller: self.ctl.kind(),
