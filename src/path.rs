@@ -188,12 +188,23 @@ impl PathsFile {
         Ok(f)
     }
 
-    /// One path of a paths file, named by `FILE:NAME` (or `FILE`: its first path).
-    pub fn load_one(spec: &str) -> Result<NamedPath, InputError> {
-        let (file, pick) = match spec.rsplit_once(':') {
+    /// `FILE[:NAME]` as the file and the name, if one is given (a `:` followed by a folder or
+    /// a `.json` name is part of the file).
+    pub fn split_spec(spec: &str) -> (&str, Option<&str>) {
+        match spec.rsplit_once(':') {
             Some((f, n)) if !n.contains('/') && !n.ends_with(".json") => (f, Some(n)),
             _ => (spec, None),
-        };
+        }
+    }
+
+    /// The file of a `FILE[:NAME]` spec.
+    pub fn file_of(spec: &str) -> &Path {
+        Path::new(Self::split_spec(spec).0)
+    }
+
+    /// One path of a paths file, named by `FILE:NAME` (or `FILE`: its first path).
+    pub fn load_one(spec: &str) -> Result<NamedPath, InputError> {
+        let (file, pick) = Self::split_spec(spec);
         let file = Path::new(file);
         let mut paths = Self::load(file)?.paths;
         let found = match pick {

@@ -927,6 +927,29 @@ fn a_full_disk_under_the_metrics_leaves_no_temporary_and_says_so() {
     assert!(bytes.ends_with(b"\x89MCAP0\r\n"), "MCAP not finished");
 }
 
+/// The metrics refer to the path (its point count and length, the file it came from when
+/// there is one) and keep an outline of it, not every point: `--carrot-m 1e-6` wrote a
+/// 1.9 GB `run.json`. A path of 150,001 points, the drive interrupted before its first cycle.
+#[test]
+fn the_metrics_of_a_finely_spaced_path_stay_small() {
+    use hfta::yard::record::metrics::{Metrics, OUTLINE_POINTS};
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("fine.csv");
+    let pts = line_points(1e-5);
+    assert!(pts.len() > 100 * OUTLINE_POINTS, "{}", pts.len());
+    let stop = std::sync::atomic::AtomicBool::new(true);
+    let _ = drive_points([1.0, 1.5, 0.0], Some(pts.clone()), &log, None, &stop, None);
+    let json = log.with_extension("json");
+    let bytes = std::fs::metadata(&json).unwrap().len();
+    assert!(bytes < 100_000, "{bytes} bytes of metrics");
+    let m = Metrics::read(&log).unwrap();
+    assert_eq!(m.path_point_count, pts.len() as u64);
+    assert_eq!(m.path_points.len(), OUTLINE_POINTS);
+    assert_eq!(m.path_points[0], pts[0]);
+    assert_eq!(m.path_points[OUTLINE_POINTS - 1], pts[pts.len() - 1]);
+    assert!((m.length_m - 1.5).abs() < 1e-3, "{}", m.length_m);
+}
+
 /// `--cruise-mps 1e-9` (a time budget of 3.6e10 s) is refused naming the option and the
 /// follower's range, as a rover file's `follower.cruise_speed_mps` is.
 #[test]

@@ -194,6 +194,10 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
             })
             .transpose()?,
         yard_m: a.yard,
+        // The file the path came from, for the metrics (the name in it is the path's).
+        path_file: (a.plan.as_deref())
+            .or(a.path.as_deref().map(hfta::path::PathsFile::file_of))
+            .map(|p| p.display().to_string()),
     };
     let m = drive::drive_with(
         &mut robot,

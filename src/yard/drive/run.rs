@@ -63,6 +63,8 @@ pub struct Extras<'a> {
     pub learn: Option<LearnSetup>,
     /// The yard's extent `[x0, y0, x1, y1]` (m, yard frame), outlined in the view.
     pub yard_m: Option<[f64; 4]>,
+    /// The file the path came from (`drive --plan` or `--path`), which the metrics refer to.
+    pub path_file: Option<String>,
 }
 
 /// What a cycle told the loop.
@@ -551,7 +553,9 @@ impl Loop<'_> {
             cycles: self.st.cycles,
             reached: self.st.reached,
             link_errors: last.map_or(0, |s| s.link_errors),
-            path_points: run.path.to_vec(),
+            path_points: crate::yard::record::metrics::outline(run.path),
+            path_file: self.extras.path_file.clone(),
+            path_point_count: run.path.len() as u64,
             trained_on: self.extras.trained_on.clone(),
             camera: self.extras.camera.as_ref().map(|c| c.camera_stats()),
             energy_j: last.and_then(|s| s.energy_j),

@@ -43,8 +43,19 @@ pub struct Metrics {
     pub reached: bool,
     /// Checksum errors and skipped bytes seen on the link.
     pub link_errors: u64,
-    /// The path driven (yard frame), for reports.
+    /// The path driven (yard frame), as an outline for reports and the view: every point up
+    /// to [`OUTLINE_POINTS`], else that many picked evenly along it, both ends kept
+    /// ([`outline`]). The path itself is referred to by `path_file`, `path` and
+    /// `path_point_count`: the metrics never embed every point (a 1 um carrot made them 1.9 GB).
     pub path_points: Vec<[f64; 2]>,
+    /// The file the path came from (the plan or paths JSON given to `hfta drive`), its name
+    /// in it being `path`; absent for a path built in code and in older files.
+    #[serde(default)]
+    pub path_file: Option<String>,
+    /// Points of the path the drive followed (evenly spaced at the follower's spacing); 0 in
+    /// older files, whose `path_points` hold them all.
+    #[serde(default)]
+    pub path_point_count: u64,
     /// For a neural run: the runs its network was trained on (`controller,terrain,path`).
     #[serde(default)]
     pub trained_on: Vec<String>,
@@ -89,6 +100,23 @@ pub struct Learning {
     /// Paths switched to.
     #[serde(default)]
     pub switches: u32,
+}
+
+/// The most points of a path the metrics keep as its outline ([`Metrics::path_points`]): a
+/// 10 m path at 1 cm, some 32 KB of JSON.
+pub const OUTLINE_POINTS: usize = 1000;
+
+/// `points` as an outline of at most [`OUTLINE_POINTS`]: all of them when they are that few,
+/// else that many at evenly spaced indices, the first and the last always among them.
+pub fn outline(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let n = points.len();
+    if n <= OUTLINE_POINTS {
+        return points.to_vec();
+    }
+    let last = (OUTLINE_POINTS - 1) as f64;
+    (0..OUTLINE_POINTS)
+        .map(|k| points[((k as f64 / last) * (n - 1) as f64).round() as usize])
+        .collect()
 }
 
 /// How a drive ended.
@@ -280,6 +308,22 @@ mod tests {
     }
 
     #[test]
+    fn an_outline_is_bounded_and_keeps_both_ends() {
+        let few: Vec<[f64; 2]> = (0..10).map(|k| [k as f64, 0.0]).collect();
+        assert_eq!(outline(&few), few);
+        let many: Vec<[f64; 2]> = (0..1_000_003).map(|k| [k as f64 * 1e-6, 0.0]).collect();
+        let o = outline(&many);
+        assert_eq!(o.len(), OUTLINE_POINTS);
+        assert_eq!((o[0], o[o.len() - 1]), (many[0], many[many.len() - 1]));
+        // Evenly spread: no gap more than one step over the mean.
+        let step = (many.len() - 1) as f64 * 1e-6 / (OUTLINE_POINTS - 1) as f64;
+        assert!(
+            o.windows(2)
+                .all(|w| (w[1][0] - w[0][0] - step).abs() <= 1e-6 + 1e-12)
+        );
+    }
+
+    #[test]
     fn metrics_round_trip_through_their_json() {
         let m = Metrics {
             controller: ControllerKind::Adaptive,
@@ -298,6 +342,8 @@ mod tests {
             reached: true,
             link_errors: 2,
             path_points: vec![[0.5, 1.5], [1.0, 1.6]],
+            path_file: Some("plan.json".into()),
+            path_point_count: 2,
             trained_on: vec!["Adaptive,sand,curvy-cw".into()],
             camera: None,
             energy_j: Some(148.2),
