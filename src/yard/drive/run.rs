@@ -63,6 +63,8 @@ pub struct Extras<'a> {
     pub learn: Option<LearnSetup>,
     /// The yard's extent `[x0, y0, x1, y1]` (m, yard frame), outlined in the view.
     pub yard_m: Option<[f64; 4]>,
+    /// The file the path came from (`drive --plan` or `--path`), which the metrics refer to.
+    pub path_file: Option<String>,
 }
 
 /// What a cycle told the loop.
@@ -350,8 +352,8 @@ impl Loop<'_> {
 
 /// Drive `run.path` to its end with `ctl`, at the follower's loop rate, paced on measured time.
 /// Writes one CSV row per cycle to the log (flushed each cycle), and however the run ends
-/// (arrival, the controller or the view quitting, Ctrl-C/SIGTERM/SIGHUP through
-/// `interrupted`, the time budget, a link or pose error) stops the robot and writes the
+/// (arrival, the controller or the view quitting, an ending signal through `interrupted`
+/// ([`crate::stop_signals`]), the time budget, a link or pose error) stops the robot and writes the
 /// metrics JSON beside the log with how it ended and why. Returns the metrics of a run that
 /// ended well (reached, or quit), else the error.
 pub fn drive<'a>(
@@ -474,17 +476,33 @@ pub fn drive_with<'a>(
             result = result.and(Err(e));
         }
     }
-    let result = match lp.mcap.take() {
-        Some(m) => result.and(m.finish().map_err(DriveError::from)),
-        None => result,
-    };
-    let m = lp.metrics(&result);
+    // The metrics first, then the MCAP (an optional copy of the log): on a full disk its
+    // index must not take the room the metrics need.
     let json = run.log_path.with_extension("json");
-    m.write(&json).map_err(|e| DriveError::Log {
-        path: json.display().to_string(),
-        source: e,
-    })?;
-    result.map(|_| m)
+    let m = lp.metrics(&result);
+    let written = m.write(&json);
+    let mcap_end = lp.mcap.take().map_or(Ok(()), |m| m.finish());
+    match (written, mcap_end) {
+        (Err(e), _) => Err(DriveError::Log {
+            path: json.display().to_string(),
+            source: std::io::Error::new(
+                e.kind(),
+                format!(
+                    "{e}; the drive itself: {}",
+                    m.why.as_deref().unwrap_or("ended well")
+                ),
+            ),
+        }),
+        (Ok(()), Ok(())) => result.map(|_| m),
+        (Ok(()), Err(e)) => {
+            // The metrics again with the MCAP's failure; should that write fail, the first
+            // ones stay (the write is atomic).
+            let result = result.and(Err(DriveError::from(e)));
+            let m = lp.metrics(&result);
+            let _ = m.write(&json);
+            result.map(|_| m)
+        }
+    }
 }
 
 /// How far from the path's first point the robot's first pose may be, m: the follower picks
@@ -517,18 +535,7 @@ impl Loop<'_> {
         let ended = match result {
             Ok(()) if self.st.reached => Ending::Reached,
             Ok(()) => Ending::Quit,
-            Err(DriveError::Interrupted) => Ending::Interrupted,
-            Err(DriveError::Timeout(_)) => Ending::Timeout,
-            Err(DriveError::Yard(YardError::NoSimulatorPose { .. } | YardError::Camera(_))) => {
-                Ending::NoPose
-            }
-            Err(DriveError::Yard(_)) => Ending::LinkLost,
-            Err(
-                DriveError::Setup(_)
-                | DriveError::OffStart { .. }
-                | DriveError::Log { .. }
-                | DriveError::Mcap(_),
-            ) => Ending::Failed,
+            Err(e) => e.ending(),
         };
         Metrics {
             controller: self.ctl.kind(),
@@ -546,7 +553,9 @@ impl Loop<'_> {
             cycles: self.st.cycles,
             reached: self.st.reached,
             link_errors: last.map_or(0, |s| s.link_errors),
-            path_points: run.path.to_vec(),
+            path_points: crate::yard::record::metrics::outline(run.path),
+            path_file: self.extras.path_file.clone(),
+            path_point_count: run.path.len() as u64,
             trained_on: self.extras.trained_on.clone(),
             camera: self.extras.camera.as_ref().map(|c| c.camera_stats()),
             energy_j: last.and_then(|s| s.energy_j),
