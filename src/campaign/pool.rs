@@ -3,7 +3,6 @@
 //! their results, so the same command resumes). SLURM's array (`slurm.rs`) is the pool of a
 //! cluster; this is the pool of one machine.
 
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
@@ -20,15 +19,6 @@ pub struct PoolRun {
     pub write_errors: Vec<String>,
     /// Ctrl-C stopped it before every pending job had started.
     pub interrupted: bool,
-}
-
-/// A flag set by Ctrl-C (or SIGTERM) from now on.
-pub fn stop_on_ctrl_c() -> Arc<AtomicBool> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = stop.clone();
-    // A second handler (a test's, a library user's) keeps theirs: the flag then stays unset.
-    let _ = ctrlc::set_handler(move || s.store(true, Ordering::SeqCst));
-    stop
 }
 
 /// The jobs of `c` still to run (`retry_failed`: failed ones too).

@@ -136,9 +136,8 @@ fn run_local(r: &RunArgs) -> anyhow::Result<()> {
         pending.len(),
         c.dir.display()
     );
-    // Ctrl-C, SIGTERM and SIGHUP through the pool's handler; SIGQUIT, SIGUSR1 and the rest too.
-    let stop = pool::stop_on_ctrl_c();
-    hfta::stop_signals::set_on(&stop, hfta::stop_signals::OTHER_ENDING_SIGNALS)?;
+    // Ctrl-C, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1 and the rest: no new job starts.
+    let stop = hfta::stop_signals::stop_flag()?;
     let bar = super::progress::bar(pending.len() as u64, "jobs");
     let run = pool::run(&c, &pending, workers, &stop, &|res| {
         if bar.is_hidden() {
