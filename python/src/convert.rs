@@ -122,10 +122,7 @@ impl RolloutKw {
 
     /// The HFTA weights.
     pub fn weights(&self) -> CostWeights {
-        CostWeights {
-            energy: self.energy_weight,
-            path_error: 1.0 - self.energy_weight,
-        }
+        CostWeights::energy_share(self.energy_weight)
     }
 }
 

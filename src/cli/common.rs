@@ -207,10 +207,7 @@ impl RolloutArgs {
     }
     /// The HFTA weights (`--energy-weight` is in 0..1 by its parser).
     pub fn weights(&self) -> CostWeights {
-        CostWeights {
-            energy: self.energy_weight,
-            path_error: 1.0 - self.energy_weight,
-        }
+        CostWeights::energy_share(self.energy_weight)
     }
     /// Run a batch on the chosen backend; returns the results and the backend's description.
     pub fn run(&self, batch: &Batch) -> anyhow::Result<(Vec<RolloutResult>, String)> {

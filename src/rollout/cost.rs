@@ -23,9 +23,17 @@ pub struct CostWeights {
 
 impl Default for CostWeights {
     fn default() -> Self {
+        Self::energy_share(0.5)
+    }
+}
+
+impl CostWeights {
+    /// Energy weighted `energy`, path error `1 - energy` (the CLI's `--energy-weight`, the
+    /// Python module's `energy_weight`).
+    pub fn energy_share(energy: f32) -> Self {
         Self {
-            energy: 0.5,
-            path_error: 0.5,
+            energy,
+            path_error: 1.0 - energy,
         }
     }
 }
