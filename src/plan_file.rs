@@ -58,6 +58,20 @@ pub struct Chosen {
     pub predicted: Prediction,
 }
 
+impl Chosen {
+    /// The candidate `out` would drive ([`PlanOutcome::chosen`]) as the rollouts drove it:
+    /// plan.json's `chosen`, and the Python module's `Plan.chosen`.
+    pub fn of(out: &PlanOutcome) -> Result<Self, PipelineError> {
+        let best = out.chosen()?;
+        Ok(Self {
+            candidate: best.candidate,
+            name: best.name.clone(),
+            points: out.batch.path_points(best.candidate).to_vec(),
+            predicted: Prediction::from(best),
+        })
+    }
+}
+
 /// The whole plan file.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PlanFile {
@@ -134,8 +148,8 @@ impl PlanFile {
         out: &PlanOutcome,
         refinement: Vec<IterationStats>,
     ) -> Result<Self, PipelineError> {
-        let best = out.chosen()?;
-        let points = out.batch.path_points(best.candidate).to_vec();
+        let chosen = Chosen::of(out)?;
+        let points = &chosen.points;
         Ok(Self {
             terrain: t.name.clone(),
             rover: req.rover.clone(),
@@ -148,12 +162,7 @@ impl PlanFile {
                 georef: g.clone(),
                 points: points.iter().map(|&p| g.to_crs(p)).collect(),
             }),
-            chosen: Chosen {
-                candidate: best.candidate,
-                name: best.name.clone(),
-                points,
-                predicted: Prediction::from(best),
-            },
+            chosen,
             times: out.times,
             throughput: out.throughput,
             dstar: out.planned.dstar.clone(),

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use hfta::pipeline::PlanRequest;
-use hfta::plan_file::PlanFile;
+use hfta::plan_file::{Chosen, PlanFile};
 use hfta::refine::choice::{RefineAsk, RefinedPlan};
 use hfta::terrain::Terrain;
 use hfta::terrain::maps::GoodnessParams;
@@ -128,14 +128,9 @@ impl PyPlan {
     /// failed in every soil sample, as `hfta plan` fails).
     #[getter]
     fn chosen<'py>(&self, py_: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let f = py(PlanFile::from_outcome(
-            &self.terrain,
-            &self.req,
-            &self.plan.outcome,
-            Vec::new(),
-        ))?;
-        let d = convert::to_python(py_, &f.chosen)?;
-        d.set_item("points", points_array(py_, &f.chosen.points)?)?;
+        let c = py(Chosen::of(&self.plan.outcome))?;
+        let d = convert::to_python(py_, &c)?;
+        d.set_item("points", points_array(py_, &c.points)?)?;
         Ok(d)
     }
 

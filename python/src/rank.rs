@@ -1,8 +1,6 @@
 //! `hfta.rank` (given paths rolled out and ranked, as `hfta rank`) and `hfta.rollout_trace`
 //! (one rollout's per-step trace).
 
-use std::sync::Arc;
-
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -76,10 +74,11 @@ pub fn rollout_trace<'py>(
         points: convert::points("path", path)?,
     }];
     let rover = convert::rover(rover, "rocky8")?;
-    let t = Arc::clone(&terrain.inner);
     let spec = kw.spec();
     let traced = py_.detach(|| -> anyhow::Result<_> {
-        let batch = Batch::new(&t, &rover, &named, &spec)
+        let batch = terrain
+            .plant(&rover, &spec)
+            .and_then(|plant| Batch::on(&plant, &named))
             .map_err(|e| anyhow::Error::new(e).context("building the rollout batch"))?;
         let (result, trace) = batch.trace(soil_sample);
         Ok((result, trace, batch.path_points(0).to_vec()))
