@@ -29,6 +29,7 @@ const SLIDE: u32 = 4u;
 const OBSTACLE: u32 = 5u;
 const OFF_MAP: u32 = 6u;
 const TIMEOUT: u32 = 7u;
+const RUNAWAY: u32 = 8u;
 // types.rs `OBSTACLE_CELL`.
 const OBSTACLE_CELL: u32 = 0xFFFFFFFFu;
 
@@ -139,9 +140,9 @@ struct State {
     progress_m: f32,
     v_cmd: f32,
     omega_cmd: f32,
+    overspeed_steps: u32,
     _pad0: u32,
     _pad1: u32,
-    _pad2: u32,
     queue_v: array<f32, 8>,
     queue_omega: array<f32, 8>,
 }
@@ -354,7 +355,6 @@ struct Follow {
 // waypoint in s.wp: advance it, the path error (eq. 1), the carrot (eq. 5).
 fn follow(g: Gains, q: vec2<f32>, radius: f32) -> Follow {
     let nseg = job.path_len - 1u;
-    let last = min(s.wp + g.search_window, nseg - 1u);
     let near = min(s.wp + NEAR_WINDOW, nseg - 1u);
     var best = 3.4e38;
     var best_k = s.wp;
@@ -366,6 +366,7 @@ fn follow(g: Gains, q: vec2<f32>, radius: f32) -> Follow {
         }
     }
     s.wp = best_k;
+    let last = min(s.wp + g.search_window, nseg - 1u);
     var k0 = 0u;
     if s.wp > 0u {
         k0 = s.wp - 1u;
@@ -421,10 +422,24 @@ fn body_command(g: Gains, pose: vec3<f32>, carrot: vec2<f32>, goal: vec2<f32>) -
     return vec3<f32>(v_cmd, omega_cmd, dgoal);
 }
 
-// follower.rs `arrived`: the last achieved waypoint on the last segment and the goal within
-// goal_tol_m.
-fn arrived(g: Gains, wp: u32, path_len: u32, dgoal_m: f32) -> bool {
-    return wp + 2u >= path_len && dgoal_m < g.goal_tol_m;
+// follower.rs `arrived`: the last achieved waypoint on the last segment, and the goal within
+// goal_tol_m or passed (beyond it along the last segment, within the carrot radius of its
+// line). The job's path is `pt`'s.
+fn arrived(g: Gains, wp: u32, q: vec2<f32>, radius_m: f32, dgoal_m: f32) -> bool {
+    let n = job.path_len;
+    if wp + 2u < n {
+        return false;
+    }
+    let a = pt(n - 2u);
+    let b = pt(n - 1u);
+    let dx = b.x - a.x;
+    let dy = b.y - a.y;
+    let px = q.x - b.x;
+    let py = q.y - b.y;
+    let along = px * dx + py * dy;
+    let across = px * dy - py * dx;
+    let passed = along >= 0.0 && across * across <= radius_m * radius_m * (dx * dx + dy * dy);
+    return dgoal_m < g.goal_tol_m || passed;
 }
 
 // follower.rs `Timing::sense_step`: step of the n-th sensing.
@@ -630,8 +645,8 @@ fn attitude() -> bool {
         slope_y += p.wheels[i].w * z[i];
     }
     let cp = 1.0 / sqrt(1.0 + slope_x * slope_x);
-    let cr = 1.0 / sqrt(1.0 + slope_y * slope_y);
-    att = vec4<f32>(cp, slope_x * cp, cr, slope_y * cr);
+    let cn = 1.0 / sqrt(1.0 + slope_x * slope_x + slope_y * slope_y);
+    att = vec4<f32>(cp, slope_x * cp, cn / cp, slope_y * cn);
     heading = sc;
     return true;
 }
@@ -676,7 +691,7 @@ fn step_4_loads() -> bool {
     let g = p.gravity;
     let w0 = m * g * cp * cr / f32(n);
     let ax_eff = g * sp + s.accel;
-    let ay_eff = g * sr + s.v * s.omega;
+    let ay_eff = g * cp * sr + s.v * s.omega;
     var left = 0.0;
     var right = 0.0;
     var front = 0.0;
@@ -708,7 +723,7 @@ fn step_4_loads() -> bool {
 // capacity, into `rc`, `cap`, `aa` (L/K).
 fn step_5_contact() {
     let d = 2.0 * p.wheel_radius_m;
-    let ln_r = log(p.wheel_radius_m);
+    let ln_r = ln_approx(p.wheel_radius_m);
     for (var i = 0u; i < N_WHEELS; i++) {
         let soil = soils[job.soil_sample * p.n_classes + cls[i]];
         let wi = max(ww[i], 0.0);
@@ -721,13 +736,13 @@ fn step_5_contact() {
     }
 }
 
-// reference.rs `step_6_lateral`, model step 6: the lateral demand m (g sin(roll) + v omega)
+// reference.rs `step_6_lateral`, model step 6: the lateral demand m (g cp sin(roll) + v omega)
 // against the wheels' Janosi lateral shear at slip beta (safeguarded Newton), a slide beyond
 // the capacity at beta = 1; the capacity left for thrust into `capx`. Sets s.beta; returns
 // (beta, sign of the demand), s.status SLIDE on a stop.
 fn step_6_lateral() -> vec2<f32> {
     let n = N_WHEELS;
-    let f_req = p.mass_kg * (p.gravity * att.w + s.v * s.omega);
+    let f_req = p.mass_kg * (p.gravity * att.x * att.w + s.v * s.omega);
     var beta = 0.0;
     if abs(f_req) > LATERAL_MIN_N {
         var f_lb = 0.0;
@@ -876,7 +891,8 @@ fn issue(v_cmd: f32, omega_cmd: f32, dgoal_m: f32) {
     s.queue_v[k] = v_cmd;
     s.queue_omega[k] = omega_cmd;
     s.n_sensed += 1u;
-    if arrived(p.gains, s.wp, job.path_len, dgoal_m) {
+    let r = radius(p.gains, s.v);
+    if arrived(p.gains, s.wp, vec2<f32>(s.x, s.y), r, dgoal_m) {
         s.status = REACHED;
     }
 }
@@ -948,13 +964,19 @@ fn account() {
     s.dist_m += sqrt(v * v + v_y * v_y) * p.dt;
     s.t += p.dt;
     s.step += 1u;
+    if v - s.v_cmd > 0.5 * p.gains.cruise_speed_mps {
+        s.overspeed_steps += 1u;
+    }
     if v < -0.5 * p.gains.cruise_speed_mps {
         s.status = SLIDE;
     } else if s.step % p.stuck_window_steps == 0u {
-        if s.progress_m - s.checkpoint_m < p.stuck_min_progress_m {
+        if s.overspeed_steps >= p.stuck_window_steps {
+            s.status = RUNAWAY;
+        } else if s.progress_m - s.checkpoint_m < p.stuck_min_progress_m {
             s.status = STUCK;
         }
         s.checkpoint_m = s.progress_m;
+        s.overspeed_steps = 0u;
     }
     if s.status == RUNNING && s.step >= job.max_steps {
         s.status = TIMEOUT;

@@ -47,7 +47,7 @@ fn no_latency_at_the_step_rate_is_control_every_step() {
             let fol = follower::follow(&g, path, job.ds_m, &mut s.wp, [s.x, s.y], r);
             let goal = *path.last().unwrap();
             let (v, w, dgoal) = follower::body_command(&g, [s.x, s.y, s.yaw], fol.carrot, goal);
-            if follower::arrived(&g, s.wp, path.len() as u32, dgoal) {
+            if follower::arrived(&g, path, s.wp, [s.x, s.y], r, dgoal) {
                 break;
             }
             let (u, ex, ey) = wheel_commands(&b.plant.params, v, w);

@@ -1103,7 +1103,7 @@ fn log_with(row: usize, col: usize, token: &str) -> String {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 400, failure_persistence: None, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 1_000, failure_persistence: None, .. ProptestConfig::default() })]
 
     /// Any extreme token in any column of any row of a drive log: rows whose every number is
     /// finite and in its range, or an error naming the file, the row's line and the column;
@@ -1150,7 +1150,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 1_000, failure_persistence: None, .. ProptestConfig::default() })]
 
     /// Any extreme number in any numeric field of a run's metrics JSON: metrics whose numbers
     /// are all in range, or an error naming the file (and the field, where the JSON parses).

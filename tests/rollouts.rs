@@ -367,3 +367,58 @@ fn the_footprint_changes_the_maps_hfta_plan_uses() {
     }
     assert_ne!(dstar[0], dstar[1]);
 }
+
+/// The model's edges on the steepest shipped descent: a P3-AT that cannot stop in time passes
+/// the goal and arrives there (it used to turn back at speed to a carrot behind it and run off
+/// the map: 38 of 128 on the calibrated sand, 74 of 128 on wood), and one the wheels no longer
+/// hold is a `runaway`. The runaways are checked on their traces, step by step, against the
+/// rule as written (faster than the command by half the cruise speed for a whole 5 s window),
+/// not against the kernel's own counter.
+#[test]
+fn slope_down20_p3at_arrives_past_the_goal_or_runs_away_never_off_the_map() {
+    let lib = hfta::terrain::soil::SoilLibrary::builtin();
+    for soil in ["roams-sand", "wood-board"] {
+        let t = Terrain::load("slope-down20")
+            .unwrap()
+            .with_uniform_soil(lib.get(soil).unwrap().clone());
+        let mut req = hfta::bench::hfta512_request(128);
+        (req.start, req.goal, req.rover) = ([2.0, 3.0], [12.0, 3.0], Rover::p3at());
+        let out = pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
+        let count = |o: Outcome| out.results.iter().filter(|r| r.outcome == o).count();
+        assert_eq!(count(Outcome::OffMap), 0, "{soil}: off the map");
+        assert!(count(Outcome::Reached) > 0, "{soil}: none reached");
+        let batch = &out.batch;
+        let cruise = req.rover.follower.cruise_speed_mps;
+        let window = (5.0 / batch.plant.params.dt).round() as usize;
+        let mut runaways = 0;
+        for (k, r) in out.results.iter().enumerate() {
+            let (res, trace) = batch.trace(k);
+            assert_eq!(
+                res.outcome, r.outcome,
+                "{soil} cand{k}: trace and batch agree"
+            );
+            // Whole windows (steps 1..=w, w+1..=2w, ...) in which every step ran over.
+            let over: Vec<bool> = trace.iter().map(|p| p.v - p.v_cmd > 0.5 * cruise).collect();
+            let full = over
+                .chunks(window)
+                .any(|c| c.len() == window && c.iter().all(|&o| o));
+            if r.outcome == Outcome::Runaway {
+                runaways += 1;
+                assert!(
+                    full,
+                    "{soil} cand{k}: a runaway with no window wholly over speed"
+                );
+            } else {
+                assert!(
+                    !full,
+                    "{soil} cand{k}: {:?} after a whole window over speed",
+                    r.outcome
+                );
+            }
+        }
+        assert!(
+            runaways > 0,
+            "{soil}: the descent has runaways (the model slides on it)"
+        );
+    }
+}

@@ -194,6 +194,7 @@ fn shared_structs_match_the_wgsl_layout() {
             progress_m,
             v_cmd,
             omega_cmd,
+            overspeed_steps,
             queue_v,
             queue_omega
         ]

@@ -299,7 +299,6 @@ pub fn follow(
     let pt = |k: u32| path[k as usize];
     // Last achieved waypoint: the nearest of the next few segments, never backwards (a rover
     // covers far less than a segment between two sensings).
-    let last = (*wp + g.search_window).min(nseg - 1);
     let near = (*wp + NEAR_WINDOW).min(nseg - 1);
     let mut best = f32::INFINITY;
     let mut best_k = *wp;
@@ -315,6 +314,8 @@ pub fn follow(
         }
     }
     *wp = best_k;
+    // The carrot's search window, from the waypoint just achieved (as the goal test below).
+    let last = (*wp + g.search_window).min(nseg - 1);
     // Path error (eq. 1) against the segments around the achieved waypoint.
     let k0 = if *wp > 0 { *wp - 1 } else { 0 };
     let k1 = (*wp + 1).min(nseg - 1);
@@ -385,11 +386,33 @@ pub fn body_command(
     (v_cmd, omega_cmd, dgoal)
 }
 
-/// The stop rule: arrived when the last achieved waypoint is on the last segment (so a loop
-/// that ends where it starts is driven round) and the goal is within `goal_tol_m`.
+/// The stop rule: arrived when the last achieved waypoint `wp` is on the last segment of
+/// `path` (so a loop that ends where it starts is driven round) and either the goal is within
+/// `goal_tol_m` (`dgoal_m` from `q`) or the rover at `q` has passed it: beyond the goal along
+/// the last segment, within the carrot radius `radius_m` of that segment's line. Without the
+/// second, a rover that runs past the goal outside the tolerance (downhill, sliding) turns
+/// back to a carrot behind it and can run off the map.
 #[inline(always)]
-pub fn arrived(g: &Gains, wp: u32, path_len: u32, dgoal_m: f32) -> bool {
-    wp + 2 >= path_len && dgoal_m < g.goal_tol_m
+pub fn arrived(
+    g: &Gains,
+    path: &[[f32; 2]],
+    wp: u32,
+    q: [f32; 2],
+    radius_m: f32,
+    dgoal_m: f32,
+) -> bool {
+    let n = path.len() as u32;
+    if wp + 2 < n {
+        return false;
+    }
+    let (a, b) = (path[n as usize - 2], path[n as usize - 1]);
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let (px, py) = (q[0] - b[0], q[1] - b[1]);
+    // Along and across the last segment from the goal, both times the segment's length.
+    let along = px * dx + py * dy;
+    let across = px * dy - py * dx;
+    let passed = along >= 0.0 && across * across <= radius_m * radius_m * (dx * dx + dy * dy);
+    dgoal_m < g.goal_tol_m || passed
 }
 
 /// Side wheel speeds (left, right) of a skid-steered rover with half-track `half_track_m` for
@@ -434,8 +457,7 @@ impl Timing {
             period_steps
         };
         let latency_steps = (cfg.latency_s() as f64 / dt as f64).round() as u32;
-        let in_flight = latency_steps.div_ceil(period_steps.floor() as u32) + 1;
-        if in_flight as usize > COMMAND_QUEUE {
+        if Self::max_in_flight(period_steps, latency_steps) as usize > COMMAND_QUEUE {
             return Err(SettingError::new(
                 "follower.command_latency_s",
                 format!(
@@ -450,6 +472,16 @@ impl Timing {
             period_steps,
             latency_steps,
         })
+    }
+
+    /// The most commands the queue holds at once: when the n-th is written (at step
+    /// `t = round(n P)`, before the step's due commands are applied), those sensed at steps
+    /// `t - L` to `t` are all waiting, and `round` moves a gap of `k P` steps by less than one,
+    /// so at most `k` with `(k - 1) P < L + 1` fit: `ceil((L + 1) / P)` (tight: it is reached
+    /// whenever the sensings' phase comes round, and exactly for whole periods).
+    pub fn max_in_flight(period_steps: f32, latency_steps: u32) -> u32 {
+        let k = ((latency_steps as f64 + 1.0) / period_steps as f64).ceil();
+        k as u32
     }
 
     /// Step of the n-th sensing.
@@ -539,12 +571,31 @@ mod tests {
     }
 
     #[test]
-    fn arrival_needs_the_last_segment_and_the_tolerance() {
+    fn arrival_needs_the_last_segment_and_the_tolerance_or_the_goal_passed() {
         let g = Gains::new(&cfg(), Law::Carrot, 1.0, 0.1);
-        assert!(arrived(&g, 9, 11, 0.05));
-        assert!(!arrived(&g, 9, 11, 0.15));
-        // A loop back to the start: near the goal but not yet on the last segment.
-        assert!(!arrived(&g, 2, 11, 0.0));
+        let path = line(11, 0.1);
+        let d = |q: [f32; 2]| ((q[0] - 1.0).powi(2) + q[1].powi(2)).sqrt();
+        let at = |wp: u32, q: [f32; 2]| arrived(&g, &path, wp, q, 0.5, d(q));
+        assert!(at(9, [0.96, 0.0]));
+        // Short of the goal beyond the tolerance: not yet.
+        assert!(!at(9, [0.85, 0.0]));
+        assert!(!at(9, [0.95, 0.3]));
+        // Past the goal, 0.3 m to the side (beyond the tolerance, within the 0.5 m carrot).
+        assert!(at(9, [1.05, 0.3]));
+        assert!(at(9, [1.6, -0.45]));
+        // Past it but wide of the carrot radius: the follower still steers back.
+        assert!(!at(9, [1.05, 0.6]));
+        // A loop back to the start: at the goal but not yet on the last segment.
+        assert!(!at(2, [1.0, 0.0]));
+        let lap: Vec<[f32; 2]> = (0..=20)
+            .map(|k| {
+                let a = k as f32 * std::f32::consts::TAU / 20.0;
+                [a.cos(), a.sin()]
+            })
+            .collect();
+        let goal = lap[20];
+        assert!(!arrived(&g, &lap, 0, lap[0], 0.5, 0.0));
+        assert!(arrived(&g, &lap, 19, goal, 0.5, 0.0));
     }
 
     #[test]
@@ -577,6 +628,51 @@ mod tests {
             Timing::new(&too_late, 0.02).unwrap_err().field,
             "follower.command_latency_s"
         );
+    }
+
+    /// The queue's bound against the queue itself: sensings replayed as the kernel schedules
+    /// them (f32 `sense_step`), counting those still waiting when each is written.
+    #[test]
+    fn the_queue_bound_is_what_the_schedule_keeps_in_flight() {
+        let counted = |period: f32, latency: u32| {
+            let steps: Vec<u32> = (0..20_000).map(|n| Timing::sense_step(period, n)).collect();
+            let (mut oldest, mut most) = (0, 0);
+            for (n, &t) in steps.iter().enumerate() {
+                // Applied before this step: sensed at a step s with s + L < t.
+                while steps[oldest] + latency < t {
+                    oldest += 1;
+                }
+                most = most.max((n + 1 - oldest) as u32);
+            }
+            most
+        };
+        for (period, latency) in [(1.0, 0), (1.0, 7), (5.0, 10), (5.0, 9), (1.8518518, 8)] {
+            let bound = Timing::max_in_flight(period, latency);
+            assert_eq!(counted(period, latency), bound, "P {period}, L {latency}");
+        }
+        for k in 0..200 {
+            let period = 1.0 + k as f32 * 0.037;
+            for latency in [0, 3, 5, 11] {
+                let (c, b) = (
+                    counted(period, latency),
+                    Timing::max_in_flight(period, latency),
+                );
+                assert!(
+                    c <= b && b <= c + 1,
+                    "P {period}, L {latency}: {c} counted, bound {b}"
+                );
+            }
+        }
+        // The README's case: 9 Hz at dt 0.06 with 0.5 s of latency keeps 5 of the 8 slots
+        // (the old bound, latency over the whole period steps, said 9 and refused it).
+        let slow = FollowerConfig {
+            rate_hz: 9.0,
+            command_latency_s: 0.3,
+            sensing_latency_s: 0.2,
+            ..cfg()
+        };
+        let t = Timing::new(&slow, 0.06).unwrap();
+        assert_eq!(Timing::max_in_flight(t.period_steps, t.latency_steps), 5);
     }
 
     #[test]

@@ -22,6 +22,8 @@ pub enum Outcome {
     OffMap,
     /// Ran out of time.
     Timeout,
+    /// Ran faster than commanded for a whole stuck window: the wheels no longer hold it.
+    Runaway,
 }
 
 impl Outcome {
@@ -34,6 +36,7 @@ impl Outcome {
             status::SLIDE => Self::Slide,
             status::OBSTACLE => Self::Obstacle,
             status::OFF_MAP => Self::OffMap,
+            status::RUNAWAY => Self::Runaway,
             _ => Self::Timeout,
         }
     }
@@ -51,6 +54,7 @@ impl Outcome {
             Self::Obstacle => "obstacle",
             Self::OffMap => "off-map",
             Self::Timeout => "timeout",
+            Self::Runaway => "runaway",
         }
     }
 }

@@ -392,13 +392,13 @@ fn attitude_lanes<const L: usize>(
             continue;
         }
         let cp = 1.0 / (1.0 + slope_x[l] * slope_x[l]).sqrt();
-        let cr = 1.0 / (1.0 + slope_y[l] * slope_y[l]).sqrt();
+        let cn = 1.0 / (1.0 + slope_x[l] * slope_x[l] + slope_y[l] * slope_y[l]).sqrt();
         out[l] = Some(Attitude {
             cls: cls[l],
             cp,
             sp: slope_x[l] * cp,
-            cr,
-            sr: slope_y[l] * cr,
+            cr: cn / cp,
+            sr: slope_y[l] * cn,
             cy: cy[l],
             sy: sy[l],
         });
@@ -594,7 +594,7 @@ fn step_4_loads_lanes<const L: usize>(
     for l in 0..L {
         w0[l] = m * g * gr.cp[l] * gr.cr[l] / n as f32;
         ax_eff[l] = g * gr.sp[l] + st[l].accel;
-        ay_eff[l] = g * gr.sr[l] + st[l].v * st[l].omega;
+        ay_eff[l] = g * gr.cp[l] * gr.sr[l] + st[l].v * st[l].omega;
     }
     for i in 0..n {
         let xb = p.wheels[i][0];
@@ -638,7 +638,7 @@ fn step_5_contact_lanes<const L: usize>(
     let p = inp.params;
     let n = p.n_wheels as usize;
     let d = 2.0 * p.wheel_radius_m;
-    let ln_r = p.wheel_radius_m.ln();
+    let ln_r = ln_approx(p.wheel_radius_m);
     let mut ln_w: W<L> = [[0.0; L]; 8];
     for i in 0..n {
         for l in 0..L {
@@ -690,7 +690,7 @@ fn step_6_lateral_lanes<const L: usize>(
     let mut need = [false; L];
     let mut f_lb = [0.0; L];
     for l in 0..L {
-        f_req[l] = m * (g * gr.sr[l] + st[l].v * st[l].omega);
+        f_req[l] = m * (g * gr.cp[l] * gr.sr[l] + st[l].v * st[l].omega);
         need[l] = ok[l] && f_req[l].abs() > LATERAL_MIN_N;
     }
     for i in 0..n {
@@ -933,7 +933,7 @@ fn run_lanes<const L: usize>(
             let (s, job) = (&mut st[l], &jobs[idx[l]]);
             if sensing[l] {
                 let (v, w, dgoal) = body[l];
-                issue(inp.params, job, s, v, w, dgoal);
+                issue(inp, job, s, v, w, dgoal);
                 if s.status != status::RUNNING {
                     continue;
                 }

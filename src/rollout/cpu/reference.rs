@@ -222,9 +222,10 @@ pub struct Attitude {
     pub cp: f32,
     /// sin(pitch), positive nose up.
     pub sp: f32,
-    /// cos(roll).
+    /// cos(roll), the roll about the pitched body x axis (`cp cr` is the plane normal's
+    /// vertical part).
     pub cr: f32,
-    /// sin(roll), positive left side up.
+    /// sin(roll), positive left side up (gravity along body y is `g cp sr`).
     pub sr: f32,
     /// cos(yaw), for the pose update.
     pub cy: f32,
@@ -280,15 +281,18 @@ pub fn attitude(inp: &Inputs, s: &mut State) -> Option<Attitude> {
         slope_x += p.wheels[i][2] * z[i];
         slope_y += p.wheels[i][3] * z[i];
     }
-    // cos/sin of pitch and roll straight from the slopes (no trigonometry).
+    // cos/sin of pitch and roll straight from the slopes (no trigonometry): the plane
+    // z = slope_x x + slope_y y has the unit normal (-slope_x, -slope_y, 1) cn, so gravity in
+    // the body frame is g (-sp, cp sr, cp cr) with cp cr = cn (ZYX Euler, roll about the
+    // pitched x axis); its three parts square to exactly one.
     let cp = 1.0 / (1.0 + slope_x * slope_x).sqrt();
-    let cr = 1.0 / (1.0 + slope_y * slope_y).sqrt();
+    let cn = 1.0 / (1.0 + slope_x * slope_x + slope_y * slope_y).sqrt();
     Some(Attitude {
         cls,
         cp,
         sp: slope_x * cp,
-        cr,
-        sr: slope_y * cr,
+        cr: cn / cp,
+        sr: slope_y * cn,
         cy,
         sy,
     })
@@ -361,9 +365,10 @@ pub(crate) fn step_3_motors(p: &SimParams, s: &mut State, ucmd: &[f32; 8]) {
 }
 
 /// Step 4, the normal loads (`docs/model.md` step 4): `W_i = m g cos(pitch) cos(roll) / N`
-/// minus the load transfer of the centre of mass height `h`, `m h a_x x_i / sum x_i^2` for
-/// pitch and the (low-passed) longitudinal acceleration, `m h a_y y_i / sum y_i^2` for roll and
-/// the centripetal acceleration. `None` (and `tip-over`) when the left or right side, the front
+/// (the plane normal's share of gravity, [`attitude`]) minus the load transfer of the centre
+/// of mass height `h`, `m h a_x x_i / sum x_i^2` for pitch and the (low-passed) longitudinal
+/// acceleration, `m h a_y y_i / sum y_i^2` for roll (`g cos(pitch) sin(roll)`) and the
+/// centripetal acceleration. `None` (and `tip-over`) when the left or right side, the front
 /// or the rear carries no load.
 #[inline(always)]
 pub(crate) fn step_4_loads(p: &SimParams, s: &mut State, att: &Attitude) -> Option<[f32; 8]> {
@@ -372,7 +377,7 @@ pub(crate) fn step_4_loads(p: &SimParams, s: &mut State, att: &Attitude) -> Opti
     let g = p.gravity;
     let w0 = m * g * att.cp * att.cr / n as f32;
     let ax_eff = g * att.sp + s.accel;
-    let ay_eff = g * att.sr + s.v * s.omega;
+    let ay_eff = g * att.cp * att.sr + s.v * s.omega;
     let mut w = [0.0f32; 8];
     let mut left = 0.0;
     let mut right = 0.0;
@@ -432,7 +437,7 @@ pub(crate) fn step_5_contact(
         a: [1.0; 8],
     };
     let d = 2.0 * p.wheel_radius_m;
-    let ln_r = p.wheel_radius_m.ln();
+    let ln_r = ln_approx(p.wheel_radius_m);
     for i in 0..p.n_wheels as usize {
         let soil = inp.soils[(soil_sample * p.n_classes + att.cls[i]) as usize];
         let wi = w[i].max(0.0);
@@ -470,7 +475,7 @@ pub(crate) fn step_6_lateral(
 ) -> Option<Lateral> {
     let n = p.n_wheels as usize;
     let (cap, a) = (&c.cap, &c.a);
-    let f_req = p.mass_kg * (p.gravity * att.sr + s.v * s.omega);
+    let f_req = p.mass_kg * (p.gravity * att.cp * att.sr + s.v * s.omega);
     let mut beta = 0.0;
     if f_req.abs() > LATERAL_MIN_N {
         // J(1) >= 1 - 1/a: the exact capacity is only needed when demand passes that bound.
@@ -707,14 +712,17 @@ pub fn sense_follow(inp: &Inputs, job: &Job, s: &mut State) -> [f32; 2] {
 }
 
 /// Sensing, the command's half: queue the body command `(v_cmd, omega_cmd)` for the motors
-/// (it takes effect after the loop's latency) and stop when arrived (`dgoal_m` from the goal).
+/// (it takes effect after the loop's latency) and stop when arrived (`dgoal_m` from the goal,
+/// or the goal passed within the carrot radius: [`arrived`]).
 #[inline(always)]
-pub fn issue(p: &SimParams, job: &Job, s: &mut State, v_cmd: f32, omega_cmd: f32, dgoal_m: f32) {
+pub fn issue(inp: &Inputs, job: &Job, s: &mut State, v_cmd: f32, omega_cmd: f32, dgoal_m: f32) {
+    let g = &inp.params.gains;
     let k = s.n_sensed as usize % COMMAND_QUEUE;
     s.queue_v[k] = v_cmd;
     s.queue_omega[k] = omega_cmd;
     s.n_sensed += 1;
-    if arrived(&p.gains, s.wp, job.path_len, dgoal_m) {
+    let r = radius(g, s.v);
+    if arrived(g, path_of(inp, job), s.wp, [s.x, s.y], r, dgoal_m) {
         s.status = status::REACHED;
     }
 }
@@ -742,7 +750,7 @@ pub fn command(inp: &Inputs, job: &Job, s: &mut State) -> Option<Command> {
     if senses_now(p, s) {
         let carrot = sense_follow(inp, job, s);
         let (v, w, dgoal) = body_command(&p.gains, [s.x, s.y, s.yaw], carrot, goal_of(inp, job));
-        issue(p, job, s, v, w, dgoal);
+        issue(inp, job, s, v, w, dgoal);
         if s.status != status::RUNNING {
             return None;
         }
@@ -812,14 +820,22 @@ pub fn account(
             omega_cmd: s.omega_cmd,
         });
     }
+    if v - s.v_cmd > 0.5 * p.gains.cruise_speed_mps {
+        s.overspeed_steps += 1;
+    }
     if v < -0.5 * p.gains.cruise_speed_mps {
         // Sliding backwards against a forward command: traction lost on the slope.
         s.status = status::SLIDE;
     } else if s.step % p.stuck_window_steps == 0 {
-        if s.progress_m - s.checkpoint_m < p.stuck_min_progress_m {
+        if s.overspeed_steps >= p.stuck_window_steps {
+            // Faster than commanded by half the cruise speed for a whole window: the wheels
+            // no longer hold the rover (downhill on a low-friction soil).
+            s.status = status::RUNAWAY;
+        } else if s.progress_m - s.checkpoint_m < p.stuck_min_progress_m {
             s.status = status::STUCK;
         }
         s.checkpoint_m = s.progress_m;
+        s.overspeed_steps = 0;
     }
     if s.status == status::RUNNING && s.step >= job.max_steps {
         s.status = status::TIMEOUT;

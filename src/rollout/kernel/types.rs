@@ -24,6 +24,9 @@ pub mod status {
     pub const OFF_MAP: u32 = 6;
     /// Ran out of time.
     pub const TIMEOUT: u32 = 7;
+    /// Faster than commanded by half the cruise speed for a whole stuck window (the wheels no
+    /// longer hold the rover).
+    pub const RUNAWAY: u32 = 8;
 }
 
 /// Per-cell soil index that marks an obstacle.
@@ -169,8 +172,11 @@ pub struct State {
     pub v_cmd: f32,
     /// Yaw-rate command in effect, rad/s.
     pub omega_cmd: f32,
+    /// Steps since the last stuck check that ran faster than commanded by half the cruise
+    /// speed (a runaway when it is every one of them).
+    pub overspeed_steps: u32,
     /// Padding.
-    pub _pad: [u32; 3],
+    pub _pad: [u32; 2],
     /// Speed commands issued but not yet in effect, ring of [`COMMAND_QUEUE`] by `n % 8`.
     pub queue_v: [f32; COMMAND_QUEUE],
     /// Their yaw-rate commands.
@@ -217,7 +223,7 @@ mod tests {
                 .unwrap_or_else(|| panic!("shaders/rollout.wgsl has no const {name}"))
                 .as_str()
         };
-        let ints: [(&str, u32); 13] = [
+        let ints: [(&str, u32); 14] = [
             ("RUNNING", status::RUNNING),
             ("REACHED", status::REACHED),
             ("STUCK", status::STUCK),
@@ -226,6 +232,7 @@ mod tests {
             ("OBSTACLE", status::OBSTACLE),
             ("OFF_MAP", status::OFF_MAP),
             ("TIMEOUT", status::TIMEOUT),
+            ("RUNAWAY", status::RUNAWAY),
             ("OBSTACLE_CELL", OBSTACLE_CELL),
             ("OFF_MAP_CELL", twin::OFF_MAP_CELL),
             ("NEWTON_ITERS", twin::NEWTON_ITERS as u32),

@@ -62,7 +62,7 @@ impl PathTracker {
             follower::body_command(g, [q[0], q[1], pose.yaw_rad as f32], fol.carrot, goal);
         let c = fol.carrot;
         let phi = wrap_angle((c[1] as f64 - pose.y_m).atan2(c[0] as f64 - pose.x_m) - pose.yaw_rad);
-        let arrived = follower::arrived(g, self.wp, self.path.len() as u32, dgoal);
+        let arrived = follower::arrived(g, &self.path, self.wp, q, r, dgoal);
         let (v, w) = if arrived {
             (0.0, 0.0)
         } else {
