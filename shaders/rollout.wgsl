@@ -8,7 +8,8 @@
 //   approx     src/kernel_math/approx.rs       exp_approx, ln_approx, sin_cos_approx, atan2_approx
 //   wheel      src/rollout/kernel/wheel.rs     janosi, janosi_d, janosi_both, slip
 //   follower   src/control/follower.rs         wrap_angle, seg_dist, radius, follow, body_command,
-//                                              arrived, Timing::sense_step
+//                                              arrived; src/control/timing.rs's Timing::cycle_at,
+//                                              sensed_at, lands_at
 //   reference  src/rollout/cpu/reference.rs    height_at ... newton_update, attitude, physics
 //                                              (step_3_motors .. step_8_integrate), the command,
 //                                              wheel_commands, account, step
@@ -80,7 +81,11 @@ struct SimParams {
     stuck_min_progress_m: f32,
     inv_cell: f32,
     period_steps: f32,
-    latency_steps: u32,
+    sense_latency_steps: f32,
+    command_latency_steps: f32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
     gains: Gains,
     wheels: array<vec4<f32>, 8>,
 }
@@ -141,8 +146,8 @@ struct State {
     v_cmd: f32,
     omega_cmd: f32,
     overspeed_steps: u32,
+    arriving: u32,
     _pad0: u32,
-    _pad1: u32,
     queue_v: array<f32, 8>,
     queue_omega: array<f32, 8>,
 }
@@ -442,9 +447,18 @@ fn arrived(g: Gains, wp: u32, q: vec2<f32>, radius_m: f32, dgoal_m: f32) -> bool
     return dgoal_m < g.goal_tol_m || passed;
 }
 
-// follower.rs `Timing::sense_step`: step of the n-th sensing.
-fn sense_step(period_steps: f32, n: u32) -> u32 {
-    return u32(floor(f32(n) * period_steps + 0.5));
+// timing.rs `Timing::cycle_at`, `sensed_at`, `lands_at`: the instants, in steps, cycle n runs,
+// of the pose it sees, and its command reaching the motors.
+fn cycle_at(period_steps: f32, n: u32) -> f32 {
+    return f32(n) * period_steps;
+}
+
+fn sensed_at(period_steps: f32, sense_latency_steps: f32, n: u32) -> f32 {
+    return f32(n) * period_steps - sense_latency_steps;
+}
+
+fn lands_at(period_steps: f32, command_latency_steps: f32, n: u32) -> f32 {
+    return f32(n) * period_steps + command_latency_steps;
 }
 
 // ==== reference: src/rollout/cpu/reference.rs =================================================
@@ -478,6 +492,8 @@ var<private> att: vec4<f32>;
 var<private> heading: vec2<f32>;
 // The twin's `Physics`: power, mean |slip|, mean rim speed.
 var<private> ph: vec3<f32>;
+// The step's body commands (v, omega), `apply_due`'s.
+var<private> cmd: vec2<f32>;
 
 // reference.rs `height_at`.
 fn height_at(x: f32, y: f32) -> f32 {
@@ -875,55 +891,118 @@ fn step_8_integrate(v: f32, omega: f32, beta: f32, sgn_req: f32, v_n: f32) {
     ph = vec3<f32>(power, slip_abs / f32(n), u_mean / f32(n));
 }
 
-// reference.rs `sense_follow`: the follower (eq. 5, or eq. 6 with the radius from the body
-// speed) on the pose now; records the path error and progress, returns the carrot.
-fn sense_follow() -> vec2<f32> {
-    let r = radius(p.gains, s.v);
-    let fol = follow(p.gains, vec2<f32>(s.x, s.y), r);
+// reference.rs `sensed_pose`: the pose a cycle sees at the share f of the step just taken,
+// interpolated back from its end (`before` its start), (x, y, yaw, v).
+fn sensed_pose(before: vec4<f32>, f: f32) -> vec4<f32> {
+    let b = 1.0 - f;
+    return vec4<f32>(
+        s.x - b * (s.x - before.x),
+        s.y - b * (s.y - before.y),
+        wrap_angle(s.yaw - b * wrap_angle(s.yaw - before.z)),
+        s.v - b * (s.v - before.w),
+    );
+}
+
+// reference.rs `sense_follow`: the follower (eq. 5, or eq. 6 with the radius from the sensed
+// speed) on the sensed pose; records the path error and progress, returns the carrot.
+fn sense_follow(pose: vec4<f32>) -> vec2<f32> {
+    let r = radius(p.gains, pose.w);
+    let fol = follow(p.gains, pose.xy, r);
     s.err_m = fol.path_err_m;
     s.progress_m = fol.progress_m;
     return fol.carrot;
 }
 
-// reference.rs `issue`: queue the body command for the motors; REACHED when arrived.
-fn issue(v_cmd: f32, omega_cmd: f32, dgoal_m: f32) {
+// reference.rs `issue`: queue the cycle's body command for the motors; arriving when arrived.
+fn issue(pose: vec4<f32>, v_cmd: f32, omega_cmd: f32, dgoal_m: f32) {
     let k = s.n_sensed % COMMAND_QUEUE;
     s.queue_v[k] = v_cmd;
     s.queue_omega[k] = omega_cmd;
     s.n_sensed += 1u;
-    let r = radius(p.gains, s.v);
-    if arrived(p.gains, s.wp, vec2<f32>(s.x, s.y), r, dgoal_m) {
+    let r = radius(p.gains, pose.w);
+    if arrived(p.gains, s.wp, pose.xy, r, dgoal_m) {
+        s.arriving = 1u;
+    }
+}
+
+// reference.rs `arrive_due`: REACHED once the arriving cycle's instant is within half a step.
+fn arrive_due() {
+    if s.arriving != 0u && cycle_at(p.period_steps, s.n_sensed - 1u) <= f32(s.step) + 0.5 {
         s.status = REACHED;
     }
 }
 
-// reference.rs `apply_due`: commands whose latency has passed take effect (the twin's `while`,
-// bounded by the queue's length).
-fn apply_due() {
+// reference.rs `sense`: one cycle on the sensed pose.
+fn sense(pose: vec4<f32>) {
+    let carrot = sense_follow(pose);
+    let goal = points[job.path_start + job.path_len - 1u];
+    let b = body_command(p.gains, pose.xyz, carrot, goal);
+    issue(pose, b.x, b.y, b.z);
+}
+
+// reference.rs `sense_start`: before the first step, the cycles that see the start.
+fn sense_start() {
     for (var q = 0u; q < COMMAND_QUEUE; q++) {
-        if s.n_applied < s.n_sensed && sense_step(p.period_steps, s.n_applied) + p.latency_steps <= s.step {
+        if s.arriving == 0u && sensed_at(p.period_steps, p.sense_latency_steps, s.n_sensed) <= 0.0 {
+            sense(vec4<f32>(s.x, s.y, s.yaw, s.v));
+        }
+    }
+    arrive_due();
+}
+
+// reference.rs `sense_after` (with `senses_in_step`): the cycle whose pose the step just taken
+// passed, then `arrive_due`.
+fn sense_after(before: vec4<f32>) {
+    if s.status != RUNNING {
+        return;
+    }
+    let at = sensed_at(p.period_steps, p.sense_latency_steps, s.n_sensed);
+    let end = f32(s.step);
+    if s.arriving == 0u && at <= end {
+        let f = clamp(at - (end - 1.0), 0.0, 1.0);
+        sense(sensed_pose(before, f));
+    }
+    arrive_due();
+}
+
+// reference.rs `apply_due`: commands landed by the step's start take effect (the twin's
+// `while`, bounded by the queue's length); one landing inside the step drives the share after
+// it. The step's body commands into `cmd`.
+fn apply_due() {
+    let now = f32(s.step);
+    for (var q = 0u; q < COMMAND_QUEUE; q++) {
+        if s.n_applied < s.n_sensed && lands_at(p.period_steps, p.command_latency_steps, s.n_applied) <= now {
             let ka = s.n_applied % COMMAND_QUEUE;
             s.v_cmd = s.queue_v[ka];
             s.omega_cmd = s.queue_omega[ka];
             s.n_applied += 1u;
         }
     }
+    var v = s.v_cmd;
+    var w = s.omega_cmd;
+    if s.n_applied < s.n_sensed {
+        let lands = lands_at(p.period_steps, p.command_latency_steps, s.n_applied);
+        let after = now + 1.0 - lands;
+        if after > 0.0 {
+            let k = s.n_applied % COMMAND_QUEUE;
+            v += (s.queue_v[k] - v) * after;
+            w += (s.queue_omega[k] - w) * after;
+        }
+    }
+    cmd = vec2<f32>(v, w);
 }
 
-// reference.rs `command`, model steps 1-2: `attitude`; at a sensing (the loop's rate) the
-// follower, its body command and `issue`; then the commands due. False when the rover stopped.
+// reference.rs `command`, model steps 1-2: before the first step `sense_start`; `attitude`; the
+// commands in effect. False when the rover stopped.
 fn command() -> bool {
-    if !attitude() {
-        return false;
-    }
-    if s.step == sense_step(p.period_steps, s.n_sensed) {
-        let carrot = sense_follow();
-        let goal = points[job.path_start + job.path_len - 1u];
-        let b = body_command(p.gains, vec3<f32>(s.x, s.y, s.yaw), carrot, goal);
-        issue(b.x, b.y, b.z);
+    if s.step == 0u {
+        sense_start();
         if s.status != RUNNING {
             return false;
         }
+    }
+    if !attitude() {
+        return false;
     }
     apply_due();
     return true;
@@ -983,7 +1062,7 @@ fn account() {
     }
 }
 
-// reference.rs `step`: `command`, `wheel_commands`, `physics`, `account`.
+// reference.rs `step`: `command`, `wheel_commands`, `physics`, `account`, `sense_after`.
 fn step() {
     if s.status != RUNNING {
         return;
@@ -991,12 +1070,14 @@ fn step() {
     if !command() {
         return;
     }
-    let omega_cmd = s.omega_cmd;
-    wheel_commands(s.v_cmd, omega_cmd);
+    let before = vec4<f32>(s.x, s.y, s.yaw, s.v);
+    let omega_cmd = cmd.y;
+    wheel_commands(cmd.x, omega_cmd);
     if !physics(omega_cmd) {
         return;
     }
     account();
+    sense_after(before);
 }
 
 // ==== entry: src/rollout/gpu/mod.rs (reference.rs `run_job`, a chunk of steps) ================

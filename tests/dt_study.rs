@@ -47,8 +47,9 @@ fn the_default_dt_passes_the_study_on_rough_ground_and_in_the_yard() {
     }
 }
 
-/// Over the bumps the energy carries a first-order bias in dt (1.6% at 0.025 s, 2.7% at 0.05 s;
-/// the wheels' slip on the climbs): the same for every candidate (the 95th percentile stays
+/// Over the bumps the energy carries a first-order bias in dt (1.8% at 0.025 s, 3.2% at 0.05 s
+/// on the controller's own timing; 1.6% and 2.7% when the timing was rounded to the step, which
+/// offset part of it; the wheels' slip on the climbs): the same for every candidate (the 95th percentile stays
 /// within half a point of the median), so the ranking does not see it; path error and
 /// outcomes pass.
 #[test]
@@ -70,7 +71,7 @@ fn over_the_bumps_the_energy_bias_is_uniform_and_shrinks_with_dt() {
         );
         assert!(r.energy_rel.p95 - r.energy_rel.median < 0.005, "{r:?}");
     }
-    assert!(full.energy_rel.median < 0.03, "{full:?}");
+    assert!(full.energy_rel.median < 0.035, "{full:?}");
     assert!(
         half.energy_rel.median < 0.7 * full.energy_rel.median,
         "{half:?} vs {full:?}"

@@ -43,9 +43,18 @@ fn the_rollouts_and_the_drive_build_one_follower_from_one_rover_file() {
         assert_eq!(g.max_yaw_rate_rps, 180f32.to_radians());
         // 2.5 x the reach max(0.5, 0.6) over the 0.1 m spacing, plus 2.
         assert_eq!(g.search_window, 17);
-        // 8 Hz at dt 0.05 s: a command every 2.5 steps; 0.23 s of latency: 5 steps.
-        assert_eq!(drive.follower.timing.period_steps, 2.5);
-        assert_eq!(drive.follower.timing.latency_steps, 5);
+        // 8 Hz at dt 0.05 s: a command every 2.5 steps; 0.13 s of sensing and 0.1 s of
+        // command latency, 2.6 and 2 steps (not rounded).
+        let timing = drive.follower.timing;
+        assert_eq!(timing.period_steps, 2.5);
+        assert!(
+            (timing.sense_latency_steps - 2.6).abs() < 1e-5,
+            "{timing:?}"
+        );
+        assert!(
+            (timing.command_latency_steps - 2.0).abs() < 1e-5,
+            "{timing:?}"
+        );
         // One time budget: four times the cruise time over the path plus 30 s.
         let b = Batch::on(&plant, &[path.clone()]).unwrap();
         let len_m = 3.0;

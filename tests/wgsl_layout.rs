@@ -125,7 +125,8 @@ fn shared_structs_match_the_wgsl_layout() {
             stuck_min_progress_m,
             inv_cell,
             period_steps,
-            latency_steps,
+            sense_latency_steps,
+            command_latency_steps,
             gains,
             wheels
         ]
@@ -195,6 +196,7 @@ fn shared_structs_match_the_wgsl_layout() {
             v_cmd,
             omega_cmd,
             overspeed_steps,
+            arriving,
             queue_v,
             queue_omega
         ]

@@ -1,16 +1,18 @@
 //! The path follower: one law for the rollouts (scalar twin, SIMD lanes, and the WGSL kernel
 //! that mirrors it) and for the yard's drive loop. Carrot following (thesis eq. 5) and adaptive
 //! carrot following (eq. 6, radius `alpha |v|`), the speed schedule (slow for heading error and
-//! near the goal), the stop rule at the goal and the controller's timing (loop rate, command and
-//! sensing latency) all live here, with one parameter struct that a rover file sets once.
+//! near the goal) and the stop rule at the goal live here, with one parameter struct that a
+//! rover file sets once; the controller's timing (loop rate, command and sensing latency) is
+//! [`crate::control::timing`]'s.
 //!
 //! Everything is `f32` so that the yard computes exactly what the rollouts computed.
 
 use bytemuck::{Pod, Zeroable};
 use serde::{Deserialize, Serialize};
 
+use crate::control::timing::Timing;
+use crate::kernel_math::NEAR_WINDOW;
 use crate::kernel_math::approx::atan2_approx;
-use crate::kernel_math::{COMMAND_QUEUE, NEAR_WINDOW};
 
 /// The follower's law: how the carrot radius is chosen. One type for the rollouts' batch, the
 /// plan file and the drive.
@@ -425,72 +427,6 @@ pub fn side_speeds(v: f32, omega: f32, half_track_m: f32, max_mps: f32) -> (f32,
     )
 }
 
-/// When the controller runs and when its commands reach the motors, in rollout steps of `dt`:
-/// the n-th sensing happens at step `round(n * period_steps)` and its command takes effect
-/// `latency_steps` later (held until the next one does).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Timing {
-    /// Control period in steps (>= 1).
-    pub period_steps: f32,
-    /// Sensing plus command latency in whole steps.
-    pub latency_steps: u32,
-}
-
-impl Timing {
-    /// The timing of `cfg` at step `dt`; an error names the setting when the rate is faster
-    /// than the step or the latency would need more than [`COMMAND_QUEUE`] commands in flight.
-    pub fn new(cfg: &FollowerConfig, dt: f32) -> Result<Self, SettingError> {
-        let period_steps = (1.0 / (cfg.rate_hz as f64 * dt as f64)) as f32;
-        if !(period_steps >= 0.999) {
-            return Err(SettingError::new(
-                "follower.rate_hz",
-                format!(
-                    "at most 1/dt = {:.0} Hz (one command per step), got {}",
-                    1.0 / dt,
-                    cfg.rate_hz
-                ),
-            ));
-        }
-        let period_steps = if period_steps < 1.0 {
-            1.0
-        } else {
-            period_steps
-        };
-        let latency_steps = (cfg.latency_s() as f64 / dt as f64).round() as u32;
-        if Self::max_in_flight(period_steps, latency_steps) as usize > COMMAND_QUEUE {
-            return Err(SettingError::new(
-                "follower.command_latency_s",
-                format!(
-                    "command plus sensing latency of at most {} control periods, got {:.3} s at {} Hz",
-                    COMMAND_QUEUE - 1,
-                    cfg.latency_s(),
-                    cfg.rate_hz
-                ),
-            ));
-        }
-        Ok(Self {
-            period_steps,
-            latency_steps,
-        })
-    }
-
-    /// The most commands the queue holds at once: when the n-th is written (at step
-    /// `t = round(n P)`, before the step's due commands are applied), those sensed at steps
-    /// `t - L` to `t` are all waiting, and `round` moves a gap of `k P` steps by less than one,
-    /// so at most `k` with `(k - 1) P < L + 1` fit: `ceil((L + 1) / P)` (tight: it is reached
-    /// whenever the sensings' phase comes round, and exactly for whole periods).
-    pub fn max_in_flight(period_steps: f32, latency_steps: u32) -> u32 {
-        let k = ((latency_steps as f64 + 1.0) / period_steps as f64).ceil();
-        k as u32
-    }
-
-    /// Step of the n-th sensing.
-    #[inline(always)]
-    pub fn sense_step(period_steps: f32, n: u32) -> u32 {
-        (n as f32 * period_steps + 0.5).floor() as u32
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -596,83 +532,6 @@ mod tests {
         let goal = lap[20];
         assert!(!arrived(&g, &lap, 0, lap[0], 0.5, 0.0));
         assert!(arrived(&g, &lap, 19, goal, 0.5, 0.0));
-    }
-
-    #[test]
-    fn timing_counts_steps_and_refuses_what_the_queue_cannot_hold() {
-        let t = Timing::new(&cfg(), 0.02).unwrap();
-        assert_eq!((t.period_steps, t.latency_steps), (5.0, 10));
-        let sensed: Vec<u32> = (0..4).map(|n| Timing::sense_step(1.8, n)).collect();
-        assert_eq!(sensed, [0, 2, 4, 5]);
-        let every = FollowerConfig {
-            rate_hz: 50.0,
-            command_latency_s: 0.0,
-            sensing_latency_s: 0.0,
-            ..cfg()
-        };
-        let t = Timing::new(&every, 0.02).unwrap();
-        assert_eq!((t.period_steps, t.latency_steps), (1.0, 0));
-        let too_fast = FollowerConfig {
-            rate_hz: 100.0,
-            ..cfg()
-        };
-        assert_eq!(
-            Timing::new(&too_fast, 0.02).unwrap_err().field,
-            "follower.rate_hz"
-        );
-        let too_late = FollowerConfig {
-            command_latency_s: 1.0,
-            ..cfg()
-        };
-        assert_eq!(
-            Timing::new(&too_late, 0.02).unwrap_err().field,
-            "follower.command_latency_s"
-        );
-    }
-
-    /// The queue's bound against the queue itself: sensings replayed as the kernel schedules
-    /// them (f32 `sense_step`), counting those still waiting when each is written.
-    #[test]
-    fn the_queue_bound_is_what_the_schedule_keeps_in_flight() {
-        let counted = |period: f32, latency: u32| {
-            let steps: Vec<u32> = (0..20_000).map(|n| Timing::sense_step(period, n)).collect();
-            let (mut oldest, mut most) = (0, 0);
-            for (n, &t) in steps.iter().enumerate() {
-                // Applied before this step: sensed at a step s with s + L < t.
-                while steps[oldest] + latency < t {
-                    oldest += 1;
-                }
-                most = most.max((n + 1 - oldest) as u32);
-            }
-            most
-        };
-        for (period, latency) in [(1.0, 0), (1.0, 7), (5.0, 10), (5.0, 9), (1.8518518, 8)] {
-            let bound = Timing::max_in_flight(period, latency);
-            assert_eq!(counted(period, latency), bound, "P {period}, L {latency}");
-        }
-        for k in 0..200 {
-            let period = 1.0 + k as f32 * 0.037;
-            for latency in [0, 3, 5, 11] {
-                let (c, b) = (
-                    counted(period, latency),
-                    Timing::max_in_flight(period, latency),
-                );
-                assert!(
-                    c <= b && b <= c + 1,
-                    "P {period}, L {latency}: {c} counted, bound {b}"
-                );
-            }
-        }
-        // The README's case: 9 Hz at dt 0.06 with 0.5 s of latency keeps 5 of the 8 slots
-        // (the old bound, latency over the whole period steps, said 9 and refused it).
-        let slow = FollowerConfig {
-            rate_hz: 9.0,
-            command_latency_s: 0.3,
-            sensing_latency_s: 0.2,
-            ..cfg()
-        };
-        let t = Timing::new(&slow, 0.06).unwrap();
-        assert_eq!(Timing::max_in_flight(t.period_steps, t.latency_steps), 5);
     }
 
     #[test]

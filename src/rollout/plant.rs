@@ -229,7 +229,9 @@ fn sim_params(t: &Terrain, rover: &Rover, spec: &BatchSpec, f: &FollowerSetup) -
         stuck_min_progress_m: 0.05,
         inv_cell: 1.0 / t.height.cell_m,
         period_steps: timing.period_steps,
-        latency_steps: timing.latency_steps,
+        sense_latency_steps: timing.sense_latency_steps,
+        command_latency_steps: timing.command_latency_steps,
+        _pad: [0; 3],
         wheels,
     }
 }

@@ -4,7 +4,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::follower::{FollowerConfig, FollowerSetup, Gains, Law, SettingError, Timing};
+use crate::control::follower::{FollowerConfig, FollowerSetup, Gains, Law, SettingError};
+use crate::control::timing::Timing;
 use crate::io::{InputError, read_text};
 
 /// How the rover turns.

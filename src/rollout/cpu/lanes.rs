@@ -38,8 +38,9 @@ use bytemuck::Zeroable;
 
 use super::reference::{
     Attitude, BETA_TOL, Command, Inputs, LATERAL_MIN_N, NEWTON_ITERS, OFF_MAP_CELL, Physics,
-    SPEED_TOL_MPS, Solved, V_EPS, YAW_TOL_RPS, accel_lag, account, apply_due, cell_at, goal_of,
-    initial_state, issue, newton_update, sense_follow, senses_now, step_8_integrate,
+    SPEED_TOL_MPS, Solved, V_EPS, YAW_TOL_RPS, accel_lag, account, apply_due, arrive_due, cell_at,
+    goal_of, initial_state, issue, newton_update, pose_of, sense_follow, sense_start, sensed_pose,
+    senses_in_step, step_8_integrate,
 };
 use crate::control::follower::body_command;
 use crate::kernel_math::approx::{exp_approx, ln_approx, sin_cos_approx};
@@ -907,50 +908,70 @@ fn run_lanes<const L: usize>(
         if idx.iter().all(|&k| k == usize::MAX) {
             return;
         }
-        let live = mask(|l| idx[l] != usize::MAX);
+        // Before a rollout's first step, the cycles that see its start (per lane).
+        for l in 0..L {
+            if idx[l] != usize::MAX && st[l].step == 0 {
+                sense_start(inp, &jobs[idx[l]], &mut st[l]);
+            }
+        }
+        let live = mask(|l| idx[l] != usize::MAX && st[l].status == status::RUNNING);
         let atts = attitude_lanes(inp, &mut st, &live);
-        // Sensing (the loop's rate): the follower per lane, its body commands across lanes.
-        let sensing = mask::<L>(|l| atts[l].is_some() && senses_now(inp.params, &st[l]));
-        let mut pose = [[0.0; 3]; L];
+        let mut cmds: [Option<Command>; L] = [None; L];
+        let mut soil = [0u32; L];
+        let mut before = [[0.0; 4]; L];
+        for l in 0..L {
+            let Some(att) = atts[l] else { continue };
+            let (s, job) = (&mut st[l], &jobs[idx[l]]);
+            let (v_cmd, omega_cmd) = apply_due(inp.params, s);
+            cmds[l] = Some(Command {
+                att,
+                v_cmd,
+                omega_cmd,
+            });
+            soil[l] = job.soil_sample;
+            before[l] = pose_of(s);
+        }
+        let phs = physics_lanes(inp, &soil, &mut st, &cmds);
+        let mut stepped = [false; L];
+        for l in 0..L {
+            if let (Some(_), Some(ph)) = (&cmds[l], &phs[l]) {
+                account(inp.params, &jobs[idx[l]], &mut st[l], ph, None);
+                stepped[l] = st[l].status == status::RUNNING;
+            }
+        }
+        // The cycle whose pose the step passed: the follower per lane, its body commands
+        // across lanes.
+        let mut sensed: [Option<[f32; 4]>; L] = [None; L];
         let mut carrot = [[0.0; 2]; L];
         let mut goal = [[0.0; 2]; L];
         for l in 0..L {
-            if sensing[l] {
-                let (s, job) = (&mut st[l], &jobs[idx[l]]);
-                carrot[l] = sense_follow(inp, job, s);
-                (pose[l], goal[l]) = ([s.x, s.y, s.yaw], goal_of(inp, job));
+            if !stepped[l] {
+                continue;
+            }
+            let (s, job) = (&mut st[l], &jobs[idx[l]]);
+            if let Some(f) = senses_in_step(inp.params, s) {
+                let pose = sensed_pose(s, &before[l], f);
+                carrot[l] = sense_follow(inp, job, s, &pose);
+                goal[l] = goal_of(inp, job);
+                sensed[l] = Some(pose);
             }
         }
         let gains = &inp.params.gains;
         let mut body = [(0.0, 0.0, 0.0); L];
         for l in 0..L {
-            body[l] = body_command(gains, pose[l], carrot[l], goal[l]);
+            let q = sensed[l].unwrap_or_default();
+            body[l] = body_command(gains, [q[0], q[1], q[2]], carrot[l], goal[l]);
         }
-        let mut cmds: [Option<Command>; L] = [None; L];
-        let mut soil = [0u32; L];
         for l in 0..L {
-            let Some(att) = atts[l] else { continue };
+            if !stepped[l] {
+                continue;
+            }
             let (s, job) = (&mut st[l], &jobs[idx[l]]);
-            if sensing[l] {
+            if let Some(pose) = &sensed[l] {
                 let (v, w, dgoal) = body[l];
-                issue(inp, job, s, v, w, dgoal);
-                if s.status != status::RUNNING {
-                    continue;
-                }
+                issue(inp, job, s, pose, v, w, dgoal);
             }
-            apply_due(inp.params, s);
-            cmds[l] = Some(Command {
-                att,
-                v_cmd: s.v_cmd,
-                omega_cmd: s.omega_cmd,
-            });
-            soil[l] = job.soil_sample;
-        }
-        let phs = physics_lanes(inp, &soil, &mut st, &cmds);
-        for l in 0..L {
-            if let (Some(_), Some(ph)) = (&cmds[l], &phs[l]) {
-                account(inp.params, &jobs[idx[l]], &mut st[l], ph, None);
-            }
+            arrive_due(inp.params, s);
         }
     }
 }

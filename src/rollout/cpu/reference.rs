@@ -1,8 +1,10 @@
 //! The reference CPU twin of `shaders/rollout.wgsl` (its "reference.rs" section): the SWS-1
 //! rollout step, one function per WGSL function, same names, same order of operations, so the
-//! two read side by side. A step is [`command`] ([`attitude`], then at a sensing
-//! [`sense_follow`], the follower's body command and [`issue`], then [`apply_due`]),
-//! [`wheel_commands`], [`physics`] and [`account`], so the lane engine (`super::lanes`) can run
+//! two read side by side. A step is [`command`] (before the first step [`sense_start`]; then
+//! [`attitude`] and the commands in effect, [`apply_due`]), [`wheel_commands`], [`physics`],
+//! [`account`] and the controller cycle whose pose the step passed ([`sense_after`]:
+//! [`sensed_pose`], [`sense_follow`], the follower's body command, [`issue`], [`arrive_due`];
+//! the schedule is `crate::control::timing`'s), so the lane engine (`super::lanes`) can run
 //! each part either per rollout or across rollouts; [`physics`] is cut into the numbered steps of
 //! `docs/model.md`, [`step_3_motors`] to [`step_8_integrate`], in all three copies.
 #![allow(
@@ -12,7 +14,8 @@
     reason = "mirrors the WGSL"
 )]
 
-use crate::control::follower::{Timing, arrived, body_command, follow, radius, wrap_angle};
+use crate::control::follower::{arrived, body_command, follow, radius, wrap_angle};
+use crate::control::timing::Timing;
 use crate::kernel_math::COMMAND_QUEUE;
 use crate::kernel_math::approx::{exp_approx, ln_approx, sin_cos_approx};
 use crate::rollout::kernel::types::{Job, OBSTACLE_CELL, SimParams, State, status};
@@ -206,9 +209,9 @@ pub struct TracePoint {
     pub slip: f32,
     /// Body speed, m/s.
     pub v: f32,
-    /// Body speed command in effect, m/s.
+    /// Body speed command last landed, m/s (one landing inside the step blends in).
     pub v_cmd: f32,
-    /// Yaw-rate command in effect, rad/s.
+    /// Yaw-rate command last landed, rad/s.
     pub omega_cmd: f32,
 }
 
@@ -669,7 +672,7 @@ pub(crate) fn step_8_integrate(
 }
 
 /// What the wheels are asked for in one step: the ground under the rover and the body
-/// commands in effect.
+/// commands in effect (a command landing inside the step blended in by its share).
 #[derive(Clone, Copy, Debug)]
 pub struct Command {
     /// Wheel soils and body attitude.
@@ -692,74 +695,180 @@ pub fn goal_of(inp: &Inputs, job: &Job) -> [f32; 2] {
     inp.points[(job.path_start + job.path_len - 1) as usize]
 }
 
-/// Whether the controller senses the pose at this step (the loop's rate, [`Timing`]).
+/// The pose and speed of a state, `[x, y, yaw, v]` (what [`sensed_pose`] interpolates).
 #[inline(always)]
-pub fn senses_now(p: &SimParams, s: &State) -> bool {
-    s.step == Timing::sense_step(p.period_steps, s.n_sensed)
+pub fn pose_of(s: &State) -> [f32; 4] {
+    [s.x, s.y, s.yaw, s.v]
+}
+
+/// The pose a cycle sees at the share `f` of the step just taken, from `before` (its start) to
+/// `s` (its end), `[x, y, yaw, v]`: interpolated back from the end, so that `f = 1` is the end
+/// state exactly (`crate::control::timing`).
+#[inline(always)]
+pub fn sensed_pose(s: &State, before: &[f32; 4], f: f32) -> [f32; 4] {
+    let b = 1.0 - f;
+    [
+        s.x - b * (s.x - before[0]),
+        s.y - b * (s.y - before[1]),
+        wrap_angle(s.yaw - b * wrap_angle(s.yaw - before[2])),
+        s.v - b * (s.v - before[3]),
+    ]
+}
+
+/// Whether the next cycle's pose falls in the step just taken (`s.step - 1`, the instants
+/// `(k, k + 1]`), and where, as a share of the step. None once a cycle found the rover arrived.
+#[inline(always)]
+pub fn senses_in_step(p: &SimParams, s: &State) -> Option<f32> {
+    let at = Timing::sensed_at(p.period_steps, p.sense_latency_steps, s.n_sensed);
+    let end = s.step as f32;
+    if s.arriving == 0 && at <= end {
+        Some((at - (end - 1.0)).clamp(0.0, 1.0))
+    } else {
+        None
+    }
 }
 
 /// Sensing, the follower's half (per rollout): carrot following (eq. 5, or eq. 6 with the
-/// radius from the body speed) on the pose now; records the path error and progress. Returns
-/// the carrot.
+/// radius from the sensed speed) on the sensed `pose` ([`sensed_pose`]); records the path
+/// error and progress. Returns the carrot.
 #[inline]
-pub fn sense_follow(inp: &Inputs, job: &Job, s: &mut State) -> [f32; 2] {
+pub fn sense_follow(inp: &Inputs, job: &Job, s: &mut State, pose: &[f32; 4]) -> [f32; 2] {
     let g = &inp.params.gains;
-    let r = radius(g, s.v);
-    let fol = follow(g, path_of(inp, job), job.ds_m, &mut s.wp, [s.x, s.y], r);
+    let r = radius(g, pose[3]);
+    let fol = follow(
+        g,
+        path_of(inp, job),
+        job.ds_m,
+        &mut s.wp,
+        [pose[0], pose[1]],
+        r,
+    );
     s.err_m = fol.path_err_m;
     s.progress_m = fol.progress_m;
     fol.carrot
 }
 
-/// Sensing, the command's half: queue the body command `(v_cmd, omega_cmd)` for the motors
-/// (it takes effect after the loop's latency) and stop when arrived (`dgoal_m` from the goal,
-/// or the goal passed within the carrot radius: [`arrived`]).
+/// Sensing, the command's half: queue the cycle's body command `(v_cmd, omega_cmd)` for the
+/// motors (it lands `command_latency_steps` after the cycle) and mark the rover arriving when
+/// the sensed `pose` is (`dgoal_m` from the goal, or the goal passed within the carrot radius:
+/// [`arrived`]).
 #[inline(always)]
-pub fn issue(inp: &Inputs, job: &Job, s: &mut State, v_cmd: f32, omega_cmd: f32, dgoal_m: f32) {
+pub fn issue(
+    inp: &Inputs,
+    job: &Job,
+    s: &mut State,
+    pose: &[f32; 4],
+    v_cmd: f32,
+    omega_cmd: f32,
+    dgoal_m: f32,
+) {
     let g = &inp.params.gains;
     let k = s.n_sensed as usize % COMMAND_QUEUE;
     s.queue_v[k] = v_cmd;
     s.queue_omega[k] = omega_cmd;
     s.n_sensed += 1;
-    let r = radius(g, s.v);
-    if arrived(g, path_of(inp, job), s.wp, [s.x, s.y], r, dgoal_m) {
+    let r = radius(g, pose[3]);
+    if arrived(g, path_of(inp, job), s.wp, [pose[0], pose[1]], r, dgoal_m) {
+        s.arriving = 1;
+    }
+}
+
+/// A rollout whose arriving cycle has come (within half a step of the step just ended) has
+/// reached: it ends at that cycle's instant, as the drive does.
+#[inline(always)]
+pub fn arrive_due(p: &SimParams, s: &mut State) {
+    if s.arriving != 0 && Timing::cycle_at(p.period_steps, s.n_sensed - 1) <= s.step as f32 + 0.5 {
         s.status = status::REACHED;
     }
 }
 
-/// Commands whose latency has passed take effect (the newest of them holds until the next).
+/// One cycle on the sensed `pose`: [`sense_follow`], [`body_command`], [`issue`].
+#[inline]
+pub fn sense(inp: &Inputs, job: &Job, s: &mut State, pose: &[f32; 4]) {
+    let carrot = sense_follow(inp, job, s, pose);
+    let (v, w, dgoal) = body_command(
+        &inp.params.gains,
+        [pose[0], pose[1], pose[2]],
+        carrot,
+        goal_of(inp, job),
+    );
+    issue(inp, job, s, pose, v, w, dgoal);
+}
+
+/// Before the first step: the cycles whose poses are older than the start (the rover stands
+/// there), at most [`COMMAND_QUEUE`] of them, then [`arrive_due`].
+#[inline]
+pub fn sense_start(inp: &Inputs, job: &Job, s: &mut State) {
+    let p = inp.params;
+    for _ in 0..COMMAND_QUEUE {
+        if s.arriving == 0
+            && Timing::sensed_at(p.period_steps, p.sense_latency_steps, s.n_sensed) <= 0.0
+        {
+            let pose = pose_of(s);
+            sense(inp, job, s, &pose);
+        }
+    }
+    arrive_due(p, s);
+}
+
+/// After a step (`before` the pose and speed at its start): the cycle whose pose fell in it,
+/// if one did ([`senses_in_step`], [`sensed_pose`], [`sense`]), then [`arrive_due`].
+#[inline]
+pub fn sense_after(inp: &Inputs, job: &Job, s: &mut State, before: &[f32; 4]) {
+    if s.status != status::RUNNING {
+        return;
+    }
+    if let Some(f) = senses_in_step(inp.params, s) {
+        let pose = sensed_pose(s, before, f);
+        sense(inp, job, s, &pose);
+    }
+    arrive_due(inp.params, s);
+}
+
+/// The commands in effect for this step: every command landed by its start takes effect (the
+/// newest holds), and one landing inside the step drives the share of it after it lands.
+/// Returns the body commands (v m/s, omega rad/s) the wheels get for the step.
 #[inline(always)]
-pub fn apply_due(p: &SimParams, s: &mut State) {
+pub fn apply_due(p: &SimParams, s: &mut State) -> (f32, f32) {
+    let now = s.step as f32;
     while s.n_applied < s.n_sensed
-        && Timing::sense_step(p.period_steps, s.n_applied) + p.latency_steps <= s.step
+        && Timing::lands_at(p.period_steps, p.command_latency_steps, s.n_applied) <= now
     {
         let k = s.n_applied as usize % COMMAND_QUEUE;
         s.v_cmd = s.queue_v[k];
         s.omega_cmd = s.queue_omega[k];
         s.n_applied += 1;
     }
+    let (mut v, mut w) = (s.v_cmd, s.omega_cmd);
+    if s.n_applied < s.n_sensed {
+        let lands = Timing::lands_at(p.period_steps, p.command_latency_steps, s.n_applied);
+        let after = now + 1.0 - lands;
+        if after > 0.0 {
+            let k = s.n_applied as usize % COMMAND_QUEUE;
+            v += (s.queue_v[k] - v) * after;
+            w += (s.queue_omega[k] - w) * after;
+        }
+    }
+    (v, w)
 }
 
-/// Steps 1-2 of a step: [`attitude`]; at a sensing, the follower and its command
-/// ([`sense_follow`], [`body_command`], [`issue`]); then the commands due ([`apply_due`]).
-/// `None` when the rover stopped (on the map's edge, an obstacle, or arrived: `s.status`).
+/// Steps 1-2 of a step: before the first step the cycles that see the start
+/// ([`sense_start`]); [`attitude`]; the commands in effect ([`apply_due`]). `None` when the
+/// rover stopped (on the map's edge, an obstacle, or arrived: `s.status`).
 #[inline]
 pub fn command(inp: &Inputs, job: &Job, s: &mut State) -> Option<Command> {
-    let p = inp.params;
-    let att = attitude(inp, s)?;
-    if senses_now(p, s) {
-        let carrot = sense_follow(inp, job, s);
-        let (v, w, dgoal) = body_command(&p.gains, [s.x, s.y, s.yaw], carrot, goal_of(inp, job));
-        issue(inp, job, s, v, w, dgoal);
+    if s.step == 0 {
+        sense_start(inp, job, s);
         if s.status != status::RUNNING {
             return None;
         }
     }
-    apply_due(p, s);
+    let att = attitude(inp, s)?;
+    let (v_cmd, omega_cmd) = apply_due(inp.params, s);
     Some(Command {
         att,
-        v_cmd: s.v_cmd,
-        omega_cmd: s.omega_cmd,
+        v_cmd,
+        omega_cmd,
     })
 }
 
@@ -843,7 +952,7 @@ pub fn account(
 }
 
 /// Advance one rollout by one step (the WGSL `step`): [`command`], [`wheel_commands`],
-/// [`physics`], [`account`].
+/// [`physics`], [`account`], then the cycle whose pose the step passed ([`sense_after`]).
 pub fn step(inp: &Inputs, job: &Job, s: &mut State, trace: Option<&mut Vec<TracePoint>>) {
     if s.status != status::RUNNING {
         return;
@@ -851,6 +960,7 @@ pub fn step(inp: &Inputs, job: &Job, s: &mut State, trace: Option<&mut Vec<Trace
     let Some(c) = command(inp, job, s) else {
         return;
     };
+    let before = pose_of(s);
     let (ucmd, ex, ey) = wheel_commands(inp.params, c.v_cmd, c.omega_cmd);
     let Some(ph) = physics(
         inp,
@@ -865,6 +975,7 @@ pub fn step(inp: &Inputs, job: &Job, s: &mut State, trace: Option<&mut Vec<Trace
         return;
     };
     account(inp.params, job, s, &ph, trace);
+    sense_after(inp, job, s, &before);
 }
 
 /// The start state of a job: at the first waypoint, facing the first segment, at rest.

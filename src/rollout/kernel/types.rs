@@ -80,12 +80,17 @@ pub struct SimParams {
     pub stuck_min_progress_m: f32,
     /// 1 / cell size, 1/m.
     pub inv_cell: f32,
-    /// Control period in steps (>= 1): the n-th sensing is at step round(n * period_steps).
+    /// Control period in steps (>= 1): cycle n runs at `n * period_steps`
+    /// (`crate::control::timing`).
     pub period_steps: f32,
-    /// Sensing plus command latency, steps.
-    pub latency_steps: u32,
+    /// Age of the pose a cycle sees, steps.
+    pub sense_latency_steps: f32,
+    /// From a cycle to its command reaching the motors, steps.
+    pub command_latency_steps: f32,
+    /// Padding to the follower's constants' 16-byte boundary.
+    pub _pad: [u32; 3],
     /// The follower's constants (the yaw-rate command limit, the rover's, among them; the
-    /// physics has no yaw-rate limit of its own). At offset 96, a multiple of 16 as a struct
+    /// physics has no yaw-rate limit of its own). At offset 112, a multiple of 16 as a struct
     /// member of a uniform needs; its 48 bytes end on the wheels' 16-byte boundary.
     pub gains: Gains,
     /// Per wheel: body x, body y, pitch-fit weight, roll-fit weight.
@@ -162,7 +167,7 @@ pub struct State {
     pub n_sensed: u32,
     /// Wheel rim speeds (motor states), m/s.
     pub u: [f32; 8],
-    /// Commands that reached the motors.
+    /// Commands that reached the motors (their cycles, counted).
     pub n_applied: u32,
     /// Path error at the last sensing (eq. 1), m.
     pub err_m: f32,
@@ -175,8 +180,11 @@ pub struct State {
     /// Steps since the last stuck check that ran faster than commanded by half the cruise
     /// speed (a runaway when it is every one of them).
     pub overspeed_steps: u32,
+    /// 1 once a cycle found the rover arrived (the cycle `n_sensed - 1`; the rollout ends at
+    /// its instant).
+    pub arriving: u32,
     /// Padding.
-    pub _pad: [u32; 2],
+    pub _pad: u32,
     /// Speed commands issued but not yet in effect, ring of [`COMMAND_QUEUE`] by `n % 8`.
     pub queue_v: [f32; COMMAND_QUEUE],
     /// Their yaw-rate commands.
