@@ -152,6 +152,19 @@ struct State {
     queue_omega: array<f32, 8>,
 }
 
+// types.rs `Totals`: what the host reads back of a finished rollout.
+struct Totals {
+    status: u32,
+    t: f32,
+    energy_j: f32,
+    path_error_ms: f32,
+    slip_time: f32,
+    slip_dist_m: f32,
+    dist_m: f32,
+    step: u32,
+    peak_power_w: f32,
+}
+
 struct Chunk {
     n_jobs: u32,
     steps: u32,
@@ -169,6 +182,7 @@ struct Chunk {
 @group(0) @binding(6) var<storage, read_write> states: array<State>;
 @group(0) @binding(7) var<uniform> chunk: Chunk;
 @group(0) @binding(8) var<storage, read_write> running: atomic<u32>;
+@group(0) @binding(9) var<storage, read_write> totals: array<Totals>;
 
 // ==== approx: src/kernel_math/approx.rs ======================================================
 
@@ -1099,5 +1113,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     states[idx] = s;
     if s.status == RUNNING {
         atomicAdd(&running, 1u);
+    } else {
+        totals[idx] = totals_of();
     }
+}
+
+// types.rs `Totals::from(&State)`.
+fn totals_of() -> Totals {
+    return Totals(s.status, s.t, s.energy_j, s.path_error_ms, s.slip_time, s.slip_dist_m, s.dist_m, s.step, s.peak_power_w);
 }

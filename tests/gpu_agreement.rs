@@ -187,6 +187,11 @@ fn the_hfta512_batch_costs_one_host_sync() {
     let (reached, _) = agree(&mut g, &out.batch, "hfta-512");
     assert!(reached > 0);
     assert_eq!(g.host_syncs() - before, 1, "host syncs for one batch");
+    // Only the totals come back, not the states.
+    let n = out.batch.jobs.len() as u64;
+    let totals = size_of::<hfta::rollout::kernel::types::Totals>() as u64;
+    assert_eq!(g.last_readback_bytes(), n * totals);
+    assert!(5 * totals < size_of::<hfta::rollout::kernel::types::State>() as u64);
 }
 
 #[test]

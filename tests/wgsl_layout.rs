@@ -4,7 +4,7 @@
 use std::mem::{offset_of, size_of};
 
 use hfta::control::follower::Gains;
-use hfta::rollout::kernel::types::{Job, SimParams, State};
+use hfta::rollout::kernel::types::{Job, SimParams, State, Totals};
 use hfta::rollout::kernel::wheel::SoilGpu;
 
 fn module(path: &std::path::Path) -> (naga::Module, naga::valid::ModuleInfo) {
@@ -199,6 +199,22 @@ fn shared_structs_match_the_wgsl_layout() {
             arriving,
             queue_v,
             queue_omega
+        ]
+    );
+    check!(
+        &m,
+        "Totals",
+        Totals,
+        [
+            status,
+            t,
+            energy_j,
+            path_error_ms,
+            slip_time,
+            slip_dist_m,
+            dist_m,
+            step,
+            peak_power_w
         ]
     );
 }

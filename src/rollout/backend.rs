@@ -84,8 +84,8 @@ impl Backend {
         match self {
             Self::Cpu => Ok((b.run_cpu_with_progress(progress), self.describe())),
             Self::Gpu(g) => match g.run(b, progress) {
-                Ok(states) => Ok((
-                    states.iter().map(RolloutResult::from).collect(),
+                Ok(totals) => Ok((
+                    totals.iter().map(RolloutResult::from).collect(),
                     g.describe(),
                 )),
                 Err(e @ (GpuError::Lost(_) | GpuError::TooLarge(_))) => {

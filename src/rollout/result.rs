@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::kernel::types::{State, status};
+use super::kernel::types::{State, Totals, status};
 
 /// How a rollout ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -84,6 +84,12 @@ pub struct RolloutResult {
 
 impl From<&State> for RolloutResult {
     fn from(s: &State) -> Self {
+        Self::from(&Totals::from(s))
+    }
+}
+
+impl From<&Totals> for RolloutResult {
+    fn from(s: &Totals) -> Self {
         Self {
             outcome: Outcome::from_code(s.status),
             time_s: s.t,

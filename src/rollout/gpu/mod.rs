@@ -4,10 +4,12 @@
 //! once; [`GpuContext::run`] uploads a batch and runs every rollout for all its steps on the
 //! device, in chunks of [`STEPS_PER_CHUNK`] steps. A batch whose longest rollout fits in
 //! [`CHUNKS_PER_SYNC`] chunks (hfta-512's, and every yard plan's) is one submission with its
-//! read-back of the states: one host sync. Longer batches look at one counter of rollouts still
-//! running after every [`CHUNKS_PER_SYNC`] chunks, to stop early and report progress. Terrain
-//! buffers are kept and reused while the same terrain is planned on, and the per-batch
-//! buffers grow but are not reallocated when a batch fits.
+//! read-back: one host sync. Only the finished rollouts' [`Totals`] come back (each invocation
+//! writes its rollout's when it ends), not their whole states: 36 bytes a rollout instead of
+//! 208. Longer batches look at one counter of rollouts still running after every
+//! [`CHUNKS_PER_SYNC`] chunks, to stop early and report progress. Terrain buffers are kept and
+//! reused while the same terrain is planned on, and the per-batch buffers grow but are not
+//! reallocated when a batch fits.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -15,7 +17,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use wgpu::util::DeviceExt;
 
 use super::Batch;
-use super::kernel::types::{Job, State};
+use super::kernel::types::{Job, State, Totals};
 
 /// Steps one dispatch advances every rollout (10 s of simulated time at dt 0.02 s): long
 /// enough that dispatch overhead vanishes, short enough for GPU watchdogs.
@@ -69,11 +71,12 @@ struct BatchBuffers {
     points: wgpu::Buffer,
     jobs: wgpu::Buffer,
     states: wgpu::Buffer,
+    totals: wgpu::Buffer,
     readback: wgpu::Buffer,
     chunk: wgpu::Buffer,
     running: wgpu::Buffer,
     running_read: wgpu::Buffer,
-    cap: [u64; 4],
+    cap: [u64; 5],
 }
 
 /// An adapter, its device and the rollout pipeline, reusable across batches.
@@ -91,6 +94,8 @@ pub struct GpuContext {
     lost: Arc<AtomicBool>,
     /// Host waits on the device so far ([`Self::host_syncs`]).
     syncs: u64,
+    /// Bytes of results the last batch read back ([`Self::last_readback_bytes`]).
+    read_bytes: u64,
 }
 
 /// Whether tests must treat "no adapter" as a failure.
@@ -132,7 +137,7 @@ impl GpuContext {
                 max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size,
                 max_buffer_size: limits.max_buffer_size,
                 max_storage_buffers_per_shader_stage:
-                    limits.max_storage_buffers_per_shader_stage.max(7),
+                    limits.max_storage_buffers_per_shader_stage.max(8),
                 ..wgpu::Limits::downlevel_defaults()
             },
             ..Default::default()
@@ -187,6 +192,7 @@ impl GpuContext {
                 entry(6, storage(false)),
                 entry(7, uniform),
                 entry(8, storage(false)),
+                entry(9, storage(false)),
             ],
         });
         let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -206,6 +212,7 @@ impl GpuContext {
             buffers: None,
             lost,
             syncs: 0,
+            read_bytes: 0,
         })
     }
 
@@ -266,6 +273,7 @@ impl GpuContext {
             (b.points.len() * 8) as u64,
             (b.jobs.len() * size_of::<Job>()) as u64,
             (b.jobs.len() * size_of::<State>()) as u64,
+            (b.jobs.len() * size_of::<Totals>()) as u64,
         ];
         let fits = self
             .buffers
@@ -276,10 +284,11 @@ impl GpuContext {
         }
         let cap = need.map(|n| n.next_power_of_two().max(256));
         let d = &self.device;
-        let states = self.storage("states", cap[3], wgpu::BufferUsages::COPY_SRC);
+        let states = self.storage("states", cap[3], wgpu::BufferUsages::empty());
+        let totals = self.storage("totals", cap[4], wgpu::BufferUsages::COPY_SRC);
         let readback = d.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
-            size: cap[3],
+            size: cap[4],
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -300,6 +309,7 @@ impl GpuContext {
             points: self.storage("points", cap[1], wgpu::BufferUsages::empty()),
             jobs: self.storage("jobs", cap[2], wgpu::BufferUsages::empty()),
             states,
+            totals,
             readback,
             chunk: uniform("chunk", size_of::<Chunk>() as u64),
             running: self.storage("running", 16, wgpu::BufferUsages::COPY_SRC),
@@ -359,6 +369,11 @@ impl GpuContext {
         self.syncs
     }
 
+    /// Bytes of results the last batch read back from the device: its rollouts' [`Totals`].
+    pub fn last_readback_bytes(&self) -> u64 {
+        self.read_bytes
+    }
+
     fn wait(&self) -> Result<(), GpuError> {
         self.device
             .poll(wgpu::PollType::Wait {
@@ -409,6 +424,7 @@ impl GpuContext {
             &bb.states,
             &bb.chunk,
             &bb.running,
+            &bb.totals,
         ];
         let entries: Vec<wgpu::BindGroupEntry> = bufs
             .iter()
@@ -425,13 +441,13 @@ impl GpuContext {
         })
     }
 
-    /// Run every rollout of `b` to its end on the device; `progress(done, total)` hears how
-    /// many have finished after each sync.
+    /// Run every rollout of `b` to its end on the device and read back how each ended and its
+    /// totals; `progress(done, total)` hears how many have finished after each sync.
     pub fn run(
         &mut self,
         b: &Batch,
         progress: &mut dyn FnMut(usize, usize),
-    ) -> Result<Vec<State>, GpuError> {
+    ) -> Result<Vec<Totals>, GpuError> {
         self.check_lost()?;
         let n = b.jobs.len();
         if n == 0 {
@@ -469,7 +485,8 @@ impl GpuContext {
         let max_steps = b.jobs.iter().map(|j| j.max_steps).max().unwrap_or(0);
         // The longest budget and a chunk more (finished rollouts return at once), as before.
         let chunks = max_steps / STEPS_PER_CHUNK + 2;
-        let states_bytes = (n * size_of::<State>()) as u64;
+        let totals_bytes = (n * size_of::<Totals>()) as u64;
+        self.read_bytes = totals_bytes;
         let mut done_chunks = 0u32;
         loop {
             let this = (chunks - done_chunks).min(CHUNKS_PER_SYNC);
@@ -478,6 +495,10 @@ impl GpuContext {
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                     label: Some("chunks"),
                 });
+            if done_chunks == 0 {
+                // No rollout of an earlier batch leaves its totals where this one reads.
+                enc.clear_buffer(&bb.totals, 0, Some(totals_bytes));
+            }
             for _ in 0..this {
                 enc.clear_buffer(&bb.running, 0, None);
                 let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
@@ -491,7 +512,7 @@ impl GpuContext {
             done_chunks += this;
             let last = done_chunks >= chunks;
             if last {
-                enc.copy_buffer_to_buffer(&bb.states, 0, &bb.readback, 0, states_bytes);
+                enc.copy_buffer_to_buffer(&bb.totals, 0, &bb.readback, 0, totals_bytes);
             } else {
                 enc.copy_buffer_to_buffer(&bb.running, 0, &bb.running_read, 0, 16);
             }
@@ -513,7 +534,7 @@ impl GpuContext {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("readback"),
             });
-        enc.copy_buffer_to_buffer(&bb.states, 0, &bb.readback, 0, states_bytes);
+        enc.copy_buffer_to_buffer(&bb.totals, 0, &bb.readback, 0, totals_bytes);
         q.submit([enc.finish()]);
         self.syncs += 1;
         self.read(&bb.readback, n)

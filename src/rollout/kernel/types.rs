@@ -191,6 +191,51 @@ pub struct State {
     pub queue_omega: [f32; COMMAND_QUEUE],
 }
 
+/// What the kernel leaves of a finished rollout, the only part of its [`State`] the host reads
+/// back from the device (36 bytes against the state's 208): how it ended and its totals.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct Totals {
+    /// Status code (see [`status`]).
+    pub status: u32,
+    /// Simulated time, s.
+    pub t: f32,
+    /// Wheel energy, J (eq. 3).
+    pub energy_j: f32,
+    /// Path error integral, m s (eq. 1-2).
+    pub path_error_ms: f32,
+    /// Integral of the mean wheel slip ratio, s.
+    pub slip_time: f32,
+    /// Distance lost to slip, m.
+    pub slip_dist_m: f32,
+    /// Distance travelled, m.
+    pub dist_m: f32,
+    /// Steps taken.
+    pub step: u32,
+    /// Largest wheel power seen, W.
+    pub peak_power_w: f32,
+}
+
+// The sizes the GPU module's read-back figures quote.
+const _: () = assert!(size_of::<State>() == 208 && size_of::<Totals>() == 36);
+
+impl From<&State> for Totals {
+    /// The twin of the WGSL `totals_of`.
+    fn from(s: &State) -> Self {
+        Self {
+            status: s.status,
+            t: s.t,
+            energy_j: s.energy_j,
+            path_error_ms: s.path_error_ms,
+            slip_time: s.slip_time,
+            slip_dist_m: s.slip_dist_m,
+            dist_m: s.dist_m,
+            step: s.step,
+            peak_power_w: s.peak_power_w,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use std::collections::HashMap;
