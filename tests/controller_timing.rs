@@ -78,7 +78,7 @@ fn commands_land_after_the_command_latency_and_hold_until_the_next() {
         dt: 0.02,
         ..Default::default()
     };
-    let timing = Timing::new(&rover.follower, spec.dt).unwrap();
+    let timing = rover.follower.timing(spec.dt).unwrap();
     assert!(timing.period_steps > 5.0 && timing.command_latency_steps >= 4.9);
     let b = Batch::new(&t, &rover, &[yard_path(&t, "curvy-ccw")], &spec).unwrap();
     let (res, trace) = b.trace(0);
@@ -124,7 +124,7 @@ fn the_yard_latency_is_kept_at_any_step() {
     let rover = Rover::p3at();
     let mut runs = Vec::new();
     for dt in [0.05, 0.01] {
-        let timing = Timing::new(&rover.follower, dt).unwrap();
+        let timing = rover.follower.timing(dt).unwrap();
         let latency_s = timing.latency_steps() * dt;
         assert!(
             (latency_s - rover.follower.latency_s()).abs() < 1e-6,

@@ -38,22 +38,7 @@ impl Law {
     }
 }
 
-/// A follower setting out of range: the setting (as a rover file names it) and what was
-/// expected.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{field}: expected {expected}")]
-pub struct SettingError {
-    /// The setting, e.g. `follower.rate_hz`.
-    pub field: &'static str,
-    /// What was expected, with the value given.
-    pub expected: String,
-}
-
-impl SettingError {
-    fn new(field: &'static str, expected: String) -> Self {
-        Self { field, expected }
-    }
-}
+pub use crate::control::setting::SettingError;
 
 /// The slowest and fastest control loops the follower accepts, Hz: below 0.5 Hz a command
 /// holds for seconds; above 100 Hz no pose source of the yard keeps up.
@@ -104,10 +89,20 @@ impl FollowerConfig {
         self.carrot_radius_m / 5.0
     }
 
-    /// Total loop latency (sensing plus command), s. For a controller that is a function of
-    /// the pose it senses, only the sum matters.
+    /// Total loop latency (sensing plus command), s: from the pose a cycle sees to its command
+    /// reaching the motors.
     pub fn latency_s(&self) -> f32 {
         self.command_latency_s + self.sensing_latency_s
+    }
+
+    /// The controller's timing at rollout step `dt` ([`Timing::new`]).
+    pub fn timing(&self, dt: f32) -> Result<Timing, SettingError> {
+        Timing::new(
+            self.rate_hz,
+            self.sensing_latency_s,
+            self.command_latency_s,
+            dt,
+        )
     }
 
     /// Check ranges (the control rate within [`RATE_RANGE_HZ`] among them); errors name the

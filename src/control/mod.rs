@@ -7,6 +7,7 @@ pub mod follower;
 pub mod human;
 pub mod key;
 pub mod neural;
+pub mod setting;
 pub mod timing;
 
 use serde::{Deserialize, Serialize};

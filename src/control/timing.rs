@@ -17,7 +17,7 @@
 //! 0.15 s apart, and a rollout ended at the arriving pose's time, 0.13 s before the cycle that
 //! saw it.
 
-use crate::control::follower::{FollowerConfig, SettingError};
+use crate::control::setting::SettingError;
 use crate::kernel_math::COMMAND_QUEUE;
 
 /// The controller's timing in rollout steps of `dt` (all fractional).
@@ -32,35 +32,41 @@ pub struct Timing {
 }
 
 impl Timing {
-    /// The timing of `cfg` at step `dt`; an error names the setting when the rate is faster
-    /// than the step or the latency would need more than [`COMMAND_QUEUE`] commands in flight.
-    pub fn new(cfg: &FollowerConfig, dt: f32) -> Result<Self, SettingError> {
-        let period_steps = (1.0 / (cfg.rate_hz as f64 * dt as f64)) as f32;
+    /// The timing at rollout step `dt` of a loop at `rate_hz` seeing poses `sensing_latency_s`
+    /// old and landing its commands `command_latency_s` after each cycle (a rover file's
+    /// `[follower]` settings: `FollowerConfig::timing`); an error names the setting when the
+    /// rate is faster than the step or the latency would need more than [`COMMAND_QUEUE`]
+    /// commands in flight.
+    pub fn new(
+        rate_hz: f32,
+        sensing_latency_s: f32,
+        command_latency_s: f32,
+        dt: f32,
+    ) -> Result<Self, SettingError> {
+        let period_steps = (1.0 / (rate_hz as f64 * dt as f64)) as f32;
         if !(period_steps >= 0.999) {
-            return Err(SettingError {
-                field: "follower.rate_hz",
-                expected: format!(
-                    "at most 1/dt = {:.0} Hz (one command per step), got {}",
-                    1.0 / dt,
-                    cfg.rate_hz
+            return Err(SettingError::new(
+                "follower.rate_hz",
+                format!(
+                    "at most 1/dt = {:.0} Hz (one command per step), got {rate_hz}",
+                    1.0 / dt
                 ),
-            });
+            ));
         }
         let t = Self {
             period_steps: period_steps.max(1.0),
-            sense_latency_steps: (cfg.sensing_latency_s as f64 / dt as f64) as f32,
-            command_latency_steps: (cfg.command_latency_s as f64 / dt as f64) as f32,
+            sense_latency_steps: (sensing_latency_s as f64 / dt as f64) as f32,
+            command_latency_steps: (command_latency_s as f64 / dt as f64) as f32,
         };
         if Self::max_in_flight(t.period_steps, t.latency_steps()) as usize > COMMAND_QUEUE {
-            return Err(SettingError {
-                field: "follower.command_latency_s",
-                expected: format!(
-                    "command plus sensing latency of at most {} control periods, got {:.3} s at {} Hz",
+            return Err(SettingError::new(
+                "follower.command_latency_s",
+                format!(
+                    "command plus sensing latency of at most {} control periods, got {:.3} s at {rate_hz} Hz",
                     COMMAND_QUEUE - 1,
-                    cfg.latency_s(),
-                    cfg.rate_hz
+                    sensing_latency_s + command_latency_s,
                 ),
-            });
+            ));
         }
         Ok(t)
     }
@@ -103,61 +109,67 @@ impl Timing {
 mod tests {
     use super::*;
 
-    fn cfg() -> FollowerConfig {
-        FollowerConfig {
-            carrot_radius_m: 0.5,
-            adaptive_alpha_s: 2.0,
-            carrot_min_m: 0.2,
-            carrot_max_m: 0.8,
-            heading_gain: 2.0,
-            slow_angle_deg: 90.0,
-            cruise_speed_mps: 0.3,
-            goal_tol_m: 0.1,
+    /// A loop's rate and latencies (a rover file's `[follower]` settings).
+    #[derive(Clone, Copy)]
+    struct Cfg {
+        rate_hz: f32,
+        command_latency_s: f32,
+        sensing_latency_s: f32,
+    }
+
+    fn cfg() -> Cfg {
+        Cfg {
             rate_hz: 10.0,
             command_latency_s: 0.1,
             sensing_latency_s: 0.1,
         }
     }
 
+    impl Timing {
+        fn of(c: &Cfg, dt: f32) -> Result<Self, SettingError> {
+            Timing::new(c.rate_hz, c.sensing_latency_s, c.command_latency_s, dt)
+        }
+    }
+
     #[test]
     fn timing_keeps_the_latencies_and_refuses_what_the_queue_cannot_hold() {
-        let t = Timing::new(&cfg(), 0.02).unwrap();
+        let t = Timing::of(&cfg(), 0.02).unwrap();
         assert_eq!(t.period_steps, 5.0);
         assert!((t.sense_latency_steps - 5.0).abs() < 1e-5);
         assert!((t.command_latency_steps - 5.0).abs() < 1e-5);
         // The yard's P3-AT at dt 0.05 s: 0.13 s and 0.10 s kept (2.6 and 2 steps), not 5.
-        let yard = FollowerConfig {
+        let yard = Cfg {
             rate_hz: 9.0,
             command_latency_s: 0.1,
             sensing_latency_s: 0.13,
             ..cfg()
         };
-        let t = Timing::new(&yard, 0.05).unwrap();
+        let t = Timing::of(&yard, 0.05).unwrap();
         assert!((t.sense_latency_steps - 2.6).abs() < 1e-5, "{t:?}");
         assert!((t.command_latency_steps - 2.0).abs() < 1e-5, "{t:?}");
         assert!((Timing::cycle_at(t.period_steps, 9) * 0.05 - 1.0).abs() < 1e-5);
-        let every = FollowerConfig {
+        let every = Cfg {
             rate_hz: 50.0,
             command_latency_s: 0.0,
             sensing_latency_s: 0.0,
             ..cfg()
         };
-        let t = Timing::new(&every, 0.02).unwrap();
+        let t = Timing::of(&every, 0.02).unwrap();
         assert_eq!((t.period_steps, t.latency_steps()), (1.0, 0.0));
-        let too_fast = FollowerConfig {
+        let too_fast = Cfg {
             rate_hz: 100.0,
             ..cfg()
         };
         assert_eq!(
-            Timing::new(&too_fast, 0.02).unwrap_err().field,
+            Timing::of(&too_fast, 0.02).unwrap_err().field,
             "follower.rate_hz"
         );
-        let too_late = FollowerConfig {
+        let too_late = Cfg {
             command_latency_s: 1.0,
             ..cfg()
         };
         assert_eq!(
-            Timing::new(&too_late, 0.02).unwrap_err().field,
+            Timing::of(&too_late, 0.02).unwrap_err().field,
             "follower.command_latency_s"
         );
     }
@@ -215,13 +227,13 @@ mod tests {
         }
         // 9 Hz at dt 0.06 with 0.5 s of latency keeps at most 6 of the 8 slots (the old bound,
         // latency over the whole period steps, said 9 and refused it).
-        let slow = FollowerConfig {
+        let slow = Cfg {
             rate_hz: 9.0,
             command_latency_s: 0.3,
             sensing_latency_s: 0.2,
             ..cfg()
         };
-        let t = Timing::new(&slow, 0.06).unwrap();
+        let t = Timing::of(&slow, 0.06).unwrap();
         assert!(Timing::max_in_flight(t.period_steps, t.latency_steps()) <= 6);
     }
 }

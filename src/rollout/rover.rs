@@ -5,7 +5,6 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::control::follower::{FollowerConfig, FollowerSetup, Gains, Law, SettingError};
-use crate::control::timing::Timing;
 use crate::io::{InputError, read_text};
 
 /// How the rover turns.
@@ -228,7 +227,7 @@ impl Rover {
                 ),
             });
         }
-        let timing = Timing::new(&self.follower, dt_s)?;
+        let timing = self.follower.timing(dt_s)?;
         let gains = Gains::new(
             &self.follower,
             law,
