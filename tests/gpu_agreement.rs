@@ -234,3 +234,38 @@ fn a_device_lost_mid_batch_falls_back_to_the_cpu_losing_nothing() {
         "later batches go to the CPU"
     );
 }
+
+/// The compiled kernel is kept between processes where the adapter offers pipeline caches: a
+/// context writes the cache file after compiling, a second one made on it loads it and gives
+/// the same results; a file of junk (truncated, another driver's) is no error either.
+#[test]
+fn the_pipeline_cache_is_kept_and_reused() {
+    if gpu().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let t = Terrain::load("slope-roll10").unwrap();
+    let p = t.path("straight").unwrap().clone();
+    let b = Batch::new(&t, &Rover::rocky8(), &vec![p; 4], &BatchSpec::default()).unwrap();
+    let mut first = GpuContext::acquire_caching(true, Some(dir.path()))
+        .unwrap()
+        .unwrap();
+    let Some(file) = first.pipeline_cache_file().map(|f| f.to_path_buf()) else {
+        eprintln!("skipping: {} offers no pipeline cache", first.describe());
+        return;
+    };
+    let a = first.run(&b, &mut |_, _| {}).unwrap();
+    let kept = std::fs::read(&file).unwrap();
+    assert!(!kept.is_empty(), "{}", file.display());
+    drop(first);
+    let mut second = GpuContext::acquire_caching(true, Some(dir.path()))
+        .unwrap()
+        .unwrap();
+    assert_eq!(second.run(&b, &mut |_, _| {}).unwrap(), a);
+    drop(second);
+    std::fs::write(&file, b"not a pipeline cache").unwrap();
+    let mut third = GpuContext::acquire_caching(true, Some(dir.path()))
+        .unwrap()
+        .unwrap();
+    assert_eq!(third.run(&b, &mut |_, _| {}).unwrap(), a);
+}

@@ -32,6 +32,32 @@ pub const WORKGROUP: u32 = 64;
 /// Environment variable that makes "no adapter" an error in tests (set by `.ci/run`).
 pub const REQUIRE_ENV: &str = "HFTA_REQUIRE_GPU";
 
+/// Environment variable naming the folder of the kept pipeline caches (default
+/// `$XDG_CACHE_HOME/hfta`, else `~/.cache/hfta`; empty: no cache kept).
+pub const CACHE_DIR_ENV: &str = "HFTA_CACHE_DIR";
+
+/// Where the pipeline caches are kept: [`CACHE_DIR_ENV`], else the user's cache folder.
+pub fn default_cache_dir() -> Option<std::path::PathBuf> {
+    match std::env::var_os(CACHE_DIR_ENV) {
+        Some(d) if d.is_empty() => None,
+        Some(d) => Some(d.into()),
+        None => std::env::var_os("XDG_CACHE_HOME")
+            .filter(|d| !d.is_empty())
+            .map(std::path::PathBuf::from)
+            .or_else(|| std::env::var_os("HOME").map(|h| std::path::Path::new(&h).join(".cache")))
+            .map(|d| d.join("hfta")),
+    }
+}
+
+/// The driver's compiled kernels, kept between processes (wgpu's `PipelineCache`, where the
+/// adapter offers one): loaded when the context is made, written back (atomically, beside
+/// nothing else) after each pipeline is compiled. A missing, stale or foreign file only costs
+/// the compile it would have saved.
+struct KeptCache {
+    cache: wgpu::PipelineCache,
+    path: std::path::PathBuf,
+}
+
 /// What went wrong on the GPU.
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum GpuError {
@@ -92,6 +118,8 @@ pub struct GpuContext {
     terrain: Option<TerrainBuffers>,
     buffers: Option<BatchBuffers>,
     lost: Arc<AtomicBool>,
+    /// The pipeline cache, where the adapter has them and a folder is given.
+    kept: Option<KeptCache>,
     /// Host waits on the device so far ([`Self::host_syncs`]).
     syncs: u64,
     /// Bytes of results the last batch read back ([`Self::last_readback_bytes`]).
@@ -107,6 +135,14 @@ impl GpuContext {
     /// The first adapter wgpu offers (high-performance preference), or `Ok(None)` when
     /// there is none. `allow_cpu`: accept a CPU (software) adapter such as lavapipe.
     pub fn acquire(allow_cpu: bool) -> Result<Option<Self>, GpuError> {
+        Self::acquire_caching(allow_cpu, default_cache_dir().as_deref())
+    }
+
+    /// [`Self::acquire`] with the pipeline cache kept in `cache_dir` (`None`: none kept).
+    pub fn acquire_caching(
+        allow_cpu: bool,
+        cache_dir: Option<&std::path::Path>,
+    ) -> Result<Option<Self>, GpuError> {
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
@@ -123,16 +159,33 @@ impl GpuContext {
         if info.device_type == wgpu::DeviceType::Cpu && !allow_cpu {
             return Ok(None);
         }
-        Self::from_adapter(adapter).map(Some)
+        Self::from_adapter_caching(adapter, cache_dir).map(Some)
     }
 
-    /// Build the device and pipeline on a given adapter.
+    /// Build the device and pipeline on a given adapter, the pipeline cache kept in
+    /// [`default_cache_dir`].
     pub fn from_adapter(adapter: wgpu::Adapter) -> Result<Self, GpuError> {
+        Self::from_adapter_caching(adapter, default_cache_dir().as_deref())
+    }
+
+    /// [`Self::from_adapter`] with the pipeline cache kept in `cache_dir` (`None`: none kept).
+    pub fn from_adapter_caching(
+        adapter: wgpu::Adapter,
+        cache_dir: Option<&std::path::Path>,
+    ) -> Result<Self, GpuError> {
         let info = adapter.get_info();
         let limits = adapter.limits();
+        let cache_file = cache_dir
+            .filter(|_| adapter.features().contains(wgpu::Features::PIPELINE_CACHE))
+            .and_then(|d| Some(d.join(wgpu::util::pipeline_cache_key(&info)?)));
+        let features = if cache_file.is_some() {
+            wgpu::Features::PIPELINE_CACHE
+        } else {
+            wgpu::Features::empty()
+        };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("hfta"),
-            required_features: wgpu::Features::empty(),
+            required_features: features,
             required_limits: wgpu::Limits {
                 max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size,
                 max_buffer_size: limits.max_buffer_size,
@@ -200,6 +253,20 @@ impl GpuContext {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
+        let kept = cache_file.map(|path| {
+            let data = std::fs::read(&path).ok();
+            // SAFETY: the data is what `PipelineCache::get_data` wrote for an adapter of this
+            // key (the file is named by `pipeline_cache_key`); with `fallback` a file that is
+            // not (truncated, another driver's) gives an empty cache instead.
+            let cache = unsafe {
+                device.create_pipeline_cache(&wgpu::PipelineCacheDescriptor {
+                    label: Some("rollout"),
+                    data: data.as_deref(),
+                    fallback: true,
+                })
+            };
+            KeptCache { cache, path }
+        });
         Ok(Self {
             device,
             queue,
@@ -211,6 +278,7 @@ impl GpuContext {
             terrain: None,
             buffers: None,
             lost,
+            kept,
             syncs: 0,
             read_bytes: 0,
         })
@@ -220,8 +288,9 @@ impl GpuContext {
     /// at the first batch of that wheel count and kept.
     fn pipeline_for(&mut self, n_wheels: u32) -> &wgpu::ComputePipeline {
         let (device, module, layout) = (&self.device, &self.module, &self.pipeline_layout);
+        let kept = self.kept.as_ref();
         self.pipelines.entry(n_wheels).or_insert_with(|| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            let p = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some("rollout"),
                 layout: Some(layout),
                 module,
@@ -230,9 +299,28 @@ impl GpuContext {
                     constants: &[("N_WHEELS", n_wheels as f64)],
                     ..Default::default()
                 },
-                cache: None,
-            })
+                cache: kept.map(|k| &k.cache),
+            });
+            if let Some(k) = kept
+                && let Some(data) = k.cache.get_data()
+            {
+                // A cache that cannot be written costs the next process a compile, nothing
+                // else: no error for it.
+                let _ = k
+                    .path
+                    .parent()
+                    .map(std::fs::create_dir_all)
+                    .transpose()
+                    .and_then(|_| crate::io::write_atomic(&k.path, &data));
+            }
+            p
         })
+    }
+
+    /// The file the pipeline cache is kept in, where the adapter has pipeline caches and a
+    /// folder was given.
+    pub fn pipeline_cache_file(&self) -> Option<&std::path::Path> {
+        self.kept.as_ref().map(|k| k.path.as_path())
     }
 
     /// The adapter's name, backend and kind; software adapters are labelled as CPU emulation.
