@@ -218,6 +218,13 @@ impl RolloutArgs {
     pub fn backend(&self) -> anyhow::Result<Backend> {
         self.backend.select()
     }
+
+    /// The chosen backend, acquired on a thread of its own while the caller goes on (the kernel
+    /// for `rover`'s wheels compiled there); what `auto` picked lands in the note once the
+    /// first batch has waited for it.
+    pub fn backend_spawned(&self, rover: &Rover) -> (Backend, hfta::rollout::backend::Note) {
+        Backend::spawn(self.backend.backend, Some(rover.wheels_b.len() as u32))
+    }
 }
 
 /// Write a GeoJSON value (`hfta::geojson`'s, or its error) atomically to `path` (the

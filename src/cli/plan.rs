@@ -112,6 +112,8 @@ impl PlanArgs {
 }
 
 pub fn run(a: PlanArgs) -> anyhow::Result<()> {
+    // The GPU (where asked for) is made ready while the terrain loads and the maps and D* run.
+    let (mut backend, note) = a.rollout.backend_spawned(&a.rollout.rover()?);
     let t = a
         .terrain
         .open(a.rollout.soil.as_deref(), Some(a.maps.footprint_m))?;
@@ -146,7 +148,6 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
     );
     let mut stages = super::progress::Stages::default();
     let mut progress = |stage: &str, done: usize, total: usize| stages.update(stage, done, total);
-    let mut backend = a.rollout.backend()?;
     let RefinedPlan {
         outcome: out,
         iterations,
@@ -154,6 +155,9 @@ pub fn run(a: PlanArgs) -> anyhow::Result<()> {
     } = refine
         .plan(&t, &req, &mut backend, &mut progress)
         .context("planning")?;
+    if let Some(n) = note.get() {
+        eprintln!("hfta: {n}");
+    }
     if iterations.len() > 1 || screening.is_some() {
         super::refine_args::report(&iterations, screening.as_ref());
     }

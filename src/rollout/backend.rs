@@ -8,6 +8,11 @@
 //! The library prints nothing: what `auto` picked comes back from [`Backend::select`] as a note,
 //! and a fallback is told by the description [`Backend::run`] returns (it starts
 //! `cpu fallback after GPU failure` and names the failure); the caller says them.
+//!
+//! [`Backend::spawn`] acquires the backend on a thread of its own (the GPU's instance, device
+//! and the kernel for the rover's wheel count, 0.1-0.5 s on a card by the estimate, more
+//! on lavapipe), so that a plan's terrain, maps and D* search run meanwhile; the first
+//! [`Backend::run`] waits for it, and `auto`'s note lands in the [`Note`] `spawn` returned.
 
 use super::gpu::{GpuContext, GpuError};
 use super::{Batch, RolloutError, RolloutResult};
@@ -29,6 +34,39 @@ pub enum Backend {
     Cpu,
     /// A wgpu device with the rollout pipeline.
     Gpu(Box<GpuContext>),
+    /// Being acquired on a thread of its own ([`Backend::spawn`]).
+    Pending(Pending),
+}
+
+/// A backend being acquired: the thread doing it, and where its note goes. Dropped unresolved
+/// (a plan refused before its first batch), it still waits for the thread: a process must not
+/// exit while a driver is half way through making a device.
+pub struct Pending {
+    handle: Option<std::thread::JoinHandle<Result<(Backend, Option<String>), RolloutError>>>,
+    note: Note,
+}
+
+impl Drop for Pending {
+    fn drop(&mut self) {
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+/// Where a spawned backend leaves its note for the user (what `auto` picked) once acquired.
+pub type Note = std::sync::Arc<std::sync::OnceLock<String>>;
+
+/// A selection, with the kernel for `n_wheels`-wheel rovers compiled when it is a GPU.
+fn select_prepared(
+    choice: BackendChoice,
+    n_wheels: Option<u32>,
+) -> Result<(Backend, Option<String>), RolloutError> {
+    let (mut b, note) = Backend::select(choice)?;
+    if let (Backend::Gpu(g), Some(n)) = (&mut b, n_wheels) {
+        g.prepare(n);
+    }
+    Ok((b, note))
 }
 
 impl Backend {
@@ -60,6 +98,46 @@ impl Backend {
         }
     }
 
+    /// [`Self::select`] on a thread of its own, the GPU kernel for rovers of `n_wheels` wheels
+    /// compiled there too; the first [`Self::run`] (or [`Self::resolve`]) waits for it and
+    /// leaves `auto`'s note in the [`Note`] returned beside it.
+    pub fn spawn(choice: BackendChoice, n_wheels: Option<u32>) -> (Self, Note) {
+        let note = Note::default();
+        if choice == BackendChoice::Cpu {
+            return (Self::Cpu, note);
+        }
+        let handle = std::thread::spawn(move || select_prepared(choice, n_wheels));
+        (
+            Self::Pending(Pending {
+                handle: Some(handle),
+                note: note.clone(),
+            }),
+            note,
+        )
+    }
+
+    /// Wait for a backend being acquired ([`Self::spawn`]), its note left in its [`Note`]; an
+    /// acquired backend returns at once.
+    pub fn resolve(&mut self) -> Result<(), RolloutError> {
+        if !matches!(self, Self::Pending(_)) {
+            return Ok(());
+        }
+        let Self::Pending(mut p) = std::mem::replace(self, Self::Cpu) else {
+            unreachable!("matched above")
+        };
+        let Some(handle) = p.handle.take() else {
+            return Ok(());
+        };
+        let (b, note) = handle
+            .join()
+            .map_err(|_| RolloutError::Gpu("the thread acquiring the GPU panicked".into()))??;
+        if let Some(n) = note {
+            let _ = p.note.set(n);
+        }
+        *self = b;
+        Ok(())
+    }
+
     /// What runs the rollouts, for reports.
     pub fn describe(&self) -> String {
         match self {
@@ -69,6 +147,7 @@ impl Backend {
                 super::cpu::lanes::simd_name()
             ),
             Self::Gpu(g) => g.describe(),
+            Self::Pending(_) => "a backend being acquired".into(),
         }
     }
 
@@ -81,7 +160,9 @@ impl Backend {
         b: &Batch,
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<(Vec<RolloutResult>, String), RolloutError> {
+        self.resolve()?;
         match self {
+            Self::Pending(_) => unreachable!("resolved above"),
             Self::Cpu => Ok((b.run_cpu_with_progress(progress), self.describe())),
             Self::Gpu(g) => match g.run(b, progress) {
                 Ok(totals) => Ok((

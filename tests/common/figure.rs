@@ -88,10 +88,18 @@ pub fn assert_readable_figure(path: &Path) {
         y_axis > 20 && x_axis + 20 < img.h,
         "{name}: axes at the picture's edge ({y_axis}, {x_axis}) leave no room for labels"
     );
-    // The plot area's top: the vertical axis runs up from the horizontal one.
+    // The plot area's top: the vertical axis runs up from the horizontal one (across a few
+    // pixels a data line drawn over it may cover, as a power trace starting at zero does at
+    // the corner).
     let mut top = x_axis;
-    while top > 0 && (img.black(y_axis, top - 1) || img.black(y_axis + 1, top - 1)) {
-        top -= 1;
+    let (mut y, mut gap) = (x_axis, 0);
+    while y > 0 && gap <= 4 {
+        y -= 1;
+        if img.black(y_axis, y) || img.black(y_axis + 1, y) {
+            (top, gap) = (y, 0);
+        } else {
+            gap += 1;
+        }
     }
     let left_text = img.black_in(0, top, y_axis.saturating_sub(3), x_axis);
     let below_text = img.black_in(y_axis, x_axis + 3, img.w, img.h);

@@ -19,6 +19,10 @@ use wgpu::util::DeviceExt;
 use super::Batch;
 use super::kernel::types::{Job, State, Totals};
 
+mod cache;
+use cache::KeptCache;
+pub use cache::{CACHE_DIR_ENV, default_cache_dir};
+
 /// Steps one dispatch advances every rollout (10 s of simulated time at dt 0.02 s): long
 /// enough that dispatch overhead vanishes, short enough for GPU watchdogs.
 pub const STEPS_PER_CHUNK: u32 = 500;
@@ -31,32 +35,6 @@ pub const WORKGROUP: u32 = 64;
 
 /// Environment variable that makes "no adapter" an error in tests (set by `.ci/run`).
 pub const REQUIRE_ENV: &str = "HFTA_REQUIRE_GPU";
-
-/// Environment variable naming the folder of the kept pipeline caches (default
-/// `$XDG_CACHE_HOME/hfta`, else `~/.cache/hfta`; empty: no cache kept).
-pub const CACHE_DIR_ENV: &str = "HFTA_CACHE_DIR";
-
-/// Where the pipeline caches are kept: [`CACHE_DIR_ENV`], else the user's cache folder.
-pub fn default_cache_dir() -> Option<std::path::PathBuf> {
-    match std::env::var_os(CACHE_DIR_ENV) {
-        Some(d) if d.is_empty() => None,
-        Some(d) => Some(d.into()),
-        None => std::env::var_os("XDG_CACHE_HOME")
-            .filter(|d| !d.is_empty())
-            .map(std::path::PathBuf::from)
-            .or_else(|| std::env::var_os("HOME").map(|h| std::path::Path::new(&h).join(".cache")))
-            .map(|d| d.join("hfta")),
-    }
-}
-
-/// The driver's compiled kernels, kept between processes (wgpu's `PipelineCache`, where the
-/// adapter offers one): loaded when the context is made, written back (atomically, beside
-/// nothing else) after each pipeline is compiled. A missing, stale or foreign file only costs
-/// the compile it would have saved.
-struct KeptCache {
-    cache: wgpu::PipelineCache,
-    path: std::path::PathBuf,
-}
 
 /// What went wrong on the GPU.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -253,20 +231,7 @@ impl GpuContext {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let kept = cache_file.map(|path| {
-            let data = std::fs::read(&path).ok();
-            // SAFETY: the data is what `PipelineCache::get_data` wrote for an adapter of this
-            // key (the file is named by `pipeline_cache_key`); with `fallback` a file that is
-            // not (truncated, another driver's) gives an empty cache instead.
-            let cache = unsafe {
-                device.create_pipeline_cache(&wgpu::PipelineCacheDescriptor {
-                    label: Some("rollout"),
-                    data: data.as_deref(),
-                    fallback: true,
-                })
-            };
-            KeptCache { cache, path }
-        });
+        let kept = cache_file.map(|path| KeptCache::open(&device, path));
         Ok(Self {
             device,
             queue,
@@ -299,28 +264,25 @@ impl GpuContext {
                     constants: &[("N_WHEELS", n_wheels as f64)],
                     ..Default::default()
                 },
-                cache: kept.map(|k| &k.cache),
+                cache: kept.map(KeptCache::cache),
             });
-            if let Some(k) = kept
-                && let Some(data) = k.cache.get_data()
-            {
-                // A cache that cannot be written costs the next process a compile, nothing
-                // else: no error for it.
-                let _ = k
-                    .path
-                    .parent()
-                    .map(std::fs::create_dir_all)
-                    .transpose()
-                    .and_then(|_| crate::io::write_atomic(&k.path, &data));
+            if let Some(k) = kept {
+                k.save();
             }
             p
         })
     }
 
+    /// Compile the kernel for rovers of `n_wheels` wheels now rather than at the first batch
+    /// (what [`crate::rollout::backend::Backend::spawn`] does while a plan's maps run).
+    pub fn prepare(&mut self, n_wheels: u32) {
+        self.pipeline_for(n_wheels);
+    }
+
     /// The file the pipeline cache is kept in, where the adapter has pipeline caches and a
     /// folder was given.
     pub fn pipeline_cache_file(&self) -> Option<&std::path::Path> {
-        self.kept.as_ref().map(|k| k.path.as_path())
+        self.kept.as_ref().map(KeptCache::path)
     }
 
     /// The adapter's name, backend and kind; software adapters are labelled as CPU emulation.
