@@ -324,6 +324,9 @@ pub fn plan(
     let mut pp = req.plan_params();
     pp.perturb.count = 1;
     let (m, mut planned) = crate::pipeline::maps_and_route(t, req, &pp, &mut times, progress)?;
+    // A backend still being acquired (beside the maps and D*) is waited for here, not inside
+    // the first chunk whose time sets how many the screen draws.
+    backend.resolve()?;
     let t0 = Instant::now();
     let fine_plant = Arc::new(Plant::new(t, &req.rover, &req.batch)?);
     let screen = Screen {
