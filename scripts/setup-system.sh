@@ -2,6 +2,8 @@
 # Installs the system packages hfta needs (Debian 12). Idempotent; run as root or with sudo.
 #   mesa-vulkan-drivers : lavapipe, a CPU Vulkan driver, so wgpu finds an adapter without a GPU
 #   libvulkan1          : the Vulkan loader wgpu opens
+#   spirv-tools         : spirv-val and spirv-dis, which read back the SPIR-V hfta builds its GPU
+#                         pipeline from (tests/wgsl_gpu_ready.rs)
 # With --vision (the `vision` cargo feature: overhead camera, driver's view window):
 #   libopencv-dev clang libclang-dev : OpenCV 4 and the libclang the opencv crate's bindings need
 #   xvfb x11-apps imagemagick        : a virtual display for the window tests and a screenshot tool
@@ -20,7 +22,7 @@
 #   python3-venv                     : a virtual environment at /opt/hfta-py (Debian's Python
 #                                      is externally managed) with PyPI's `mcap` package
 set -euo pipefail
-pkgs=(mesa-vulkan-drivers libvulkan1)
+pkgs=(mesa-vulkan-drivers libvulkan1 spirv-tools)
 want_mcap=0
 want_python=0
 want_dems=0

@@ -2,10 +2,13 @@
 //! three terrains x 256 rollouts and seeded random cases. Same outcome per rollout; energy,
 //! path error and time within 1e-3 relative.
 //!
-//! The bound: both sides run the same f32 operations in the same order (exp through the
-//! shared `exp_approx`), so they differ only by the rounding of `sqrt`, `log`, `atan2`,
-//! `sin`/`cos` and of fused multiply-adds the shader compiler may form; over a few thousand
-//! stable steps that stays near 1e-6 relative. An absolute floor of 1e-3 (J, m s, s) covers
+//! The bound: both sides run the same f32 operations in the same order (exp and log through
+//! the shared `approx` functions), so they differ only by the rounding of division, `sqrt`,
+//! `atan2` and `sin`/`cos`, which Vulkan leaves to the driver within a few ULP. On Vulkan the
+//! kernel is hfta's own SPIR-V with every float operation decorated `NoContraction`
+//! (`rollout::gpu::shader`), so no driver fuses a multiply-add the CPU rounds twice; elsewhere
+//! (Metal, DX12, GL) the driver may. Over a few thousand stable steps that stays near 1e-6
+//! relative. An absolute floor of 1e-3 (J, m s, s) covers
 //! quantities that are themselves near zero, such as the path error of a straight path.
 //!
 //! Skid steering gets a looser bound, 2e-2 on energy and path error (outcome and time still
@@ -22,6 +25,7 @@ use hfta::bench;
 use hfta::path::NamedPath;
 use hfta::pipeline;
 use hfta::rollout::backend::Backend;
+use hfta::rollout::gpu::shader::Contraction;
 use hfta::rollout::gpu::{GpuContext, adapter_required};
 use hfta::rollout::{Batch, BatchSpec, RolloutResult, Rover};
 use hfta::terrain::Terrain;
@@ -172,6 +176,24 @@ proptest! {
 
 /// hfta-512's whole batch of rollouts is one submission and one read-back (counted), and
 /// what comes back agrees with the CPU's lanes.
+/// On Vulkan the pipeline is built from hfta's SPIR-V, contraction forbidden (what
+/// `tests/wgsl_gpu_ready.rs` reads back), not from the WGSL module, and says so.
+#[test]
+fn the_vulkan_kernel_forbids_contraction() {
+    let Some(mut g) = gpu() else { return };
+    if g.api() != hfta::rollout::gpu::wgpu::Backend::Vulkan {
+        eprintln!("skipping: {} is not Vulkan", g.describe());
+        return;
+    }
+    assert_eq!(g.contraction(), Contraction::Forbidden);
+    assert!(
+        g.describe().contains("no FMA contraction"),
+        "{}",
+        g.describe()
+    );
+    g.prepare(6).unwrap();
+}
+
 #[test]
 fn the_hfta512_batch_costs_one_host_sync() {
     let Some(mut g) = gpu() else { return };

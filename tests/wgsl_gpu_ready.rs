@@ -171,3 +171,89 @@ fn specialising_turns_the_wheel_loops_constant() {
         "{a} constant-bounded loops before specialisation, {b} after"
     );
 }
+
+/// The SPIR-V the GPU pipeline is built from ([`hfta::rollout::gpu::shader::spirv_for`]) read
+/// back by Khronos' own tools, not by the code that wrote it: `spirv-val` accepts it for Vulkan,
+/// and in `spirv-dis`'s listing every floating-point arithmetic result is decorated
+/// `NoContraction`, so no driver may fuse a multiply and an add the CPU twins round apart.
+/// naga's output as wgpu would pass it on carries no such decoration (the check can fail).
+#[test]
+fn the_pipelines_spirv_forbids_contraction_on_every_float_operation() {
+    use hfta::rollout::gpu::shader::{plain_spirv_for, spirv_for};
+    let tools = ["spirv-val", "spirv-dis"].map(|t| {
+        std::process::Command::new(t)
+            .arg("--version")
+            .output()
+            .is_ok()
+    });
+    if tools.contains(&false) {
+        assert!(
+            !hfta::rollout::gpu::adapter_required(),
+            "spirv-val/spirv-dis not found (scripts/setup-system.sh installs spirv-tools)"
+        );
+        eprintln!("skipping: spirv-tools not installed (scripts/setup-system.sh)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let listing = |words: &[u32], name: &str| -> String {
+        let f = dir.path().join(name);
+        std::fs::write(&f, bytemuck::cast_slice::<u32, u8>(words)).unwrap();
+        let val = std::process::Command::new("spirv-val")
+            .args(["--target-env", "vulkan1.0"])
+            .arg(&f)
+            .output()
+            .unwrap();
+        assert!(
+            val.status.success(),
+            "spirv-val refused {name}: {}",
+            String::from_utf8_lossy(&val.stderr)
+        );
+        let dis = std::process::Command::new("spirv-dis")
+            .args(["--raw-id", "--no-color"])
+            .arg(&f)
+            .output()
+            .unwrap();
+        assert!(dis.status.success());
+        String::from_utf8(dis.stdout).unwrap()
+    };
+    // (float arithmetic results, results decorated NoContraction) in a listing.
+    let count = |text: &str| -> (Vec<String>, std::collections::HashSet<String>) {
+        const OPS: [&str; 8] = [
+            "OpFAdd",
+            "OpFSub",
+            "OpFMul",
+            "OpFDiv",
+            "OpFNegate",
+            "OpFMod",
+            "OpFRem",
+            "OpVectorTimesScalar",
+        ];
+        let mut results = Vec::new();
+        let mut decorated = std::collections::HashSet::new();
+        for line in text.lines() {
+            let t: Vec<&str> = line.split_whitespace().collect();
+            if t.len() >= 3 && t[1] == "=" && OPS.contains(&t[2]) {
+                results.push(t[0].to_string());
+            }
+            if t.len() == 3 && t[0] == "OpDecorate" && t[2] == "NoContraction" {
+                decorated.insert(t[1].to_string());
+            }
+        }
+        (results, decorated)
+    };
+    for n in [4u32, 6, 8] {
+        let (words, added) = spirv_for(n).unwrap();
+        let (results, decorated) = count(&listing(&words, &format!("k{n}.spv")));
+        assert!(results.len() > 500, "{} float operations", results.len());
+        let bare: Vec<&String> = results.iter().filter(|r| !decorated.contains(*r)).collect();
+        assert!(
+            bare.is_empty(),
+            "{n} wheels: undecorated {:?}",
+            &bare[..bare.len().min(5)]
+        );
+        assert_eq!(added, results.len(), "one decoration per float operation");
+        let (plain, none) = count(&listing(&plain_spirv_for(n).unwrap(), &format!("p{n}.spv")));
+        assert_eq!(plain.len(), results.len(), "the same code, decorated");
+        assert!(none.is_empty(), "naga alone decorates nothing");
+    }
+}

@@ -64,7 +64,7 @@ fn select_prepared(
 ) -> Result<(Backend, Option<String>), RolloutError> {
     let (mut b, note) = Backend::select(choice)?;
     if let (Backend::Gpu(g), Some(n)) = (&mut b, n_wheels) {
-        g.prepare(n);
+        g.prepare(n).map_err(|e| RolloutError::Gpu(e.to_string()))?;
     }
     Ok((b, note))
 }

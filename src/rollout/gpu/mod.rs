@@ -22,6 +22,15 @@ use super::kernel::types::{Job, State, Totals};
 mod cache;
 use cache::KeptCache;
 pub use cache::{CACHE_DIR_ENV, default_cache_dir};
+mod pipeline;
+use pipeline::Kernel;
+pub mod shader;
+pub use shader::WORKGROUP;
+mod error;
+pub use error::GpuError;
+use shader::Contraction;
+/// The wgpu this backend is built on (for [`GpuContext::api`]).
+pub use wgpu;
 
 /// Steps one dispatch advances every rollout (10 s of simulated time at dt 0.02 s): long
 /// enough that dispatch overhead vanishes, short enough for GPU watchdogs.
@@ -30,30 +39,13 @@ pub const STEPS_PER_CHUNK: u32 = 500;
 /// simulated time at the default 0.05 s step); finished rollouts return at once from the
 /// chunks after their end.
 pub const CHUNKS_PER_SYNC: u32 = 16;
-/// Invocations per workgroup (keep in sync with `@workgroup_size` in the shader).
-pub const WORKGROUP: u32 = 64;
+
+/// `HFTA_GPU_KERNEL=wgsl` hands the WGSL module to the driver even where hfta's SPIR-V, with
+/// contraction forbidden, would be taken ([`shader`]): for comparing the two.
+pub const KERNEL_ENV: &str = "HFTA_GPU_KERNEL";
 
 /// Environment variable that makes "no adapter" an error in tests (set by `.ci/run`).
 pub const REQUIRE_ENV: &str = "HFTA_REQUIRE_GPU";
-
-/// What went wrong on the GPU.
-#[derive(Debug, Clone, thiserror::Error)]
-pub enum GpuError {
-    /// No wgpu adapter.
-    #[error(
-        "no GPU adapter found (on a machine without a GPU install Mesa's lavapipe: scripts/setup-system.sh)"
-    )]
-    NoAdapter,
-    /// Device creation failed.
-    #[error("could not open the GPU device: {0}")]
-    Device(String),
-    /// The device was lost or a command failed mid-batch.
-    #[error("GPU device lost or failed mid-batch: {0}")]
-    Lost(String),
-    /// The batch does not fit the device's limits.
-    #[error("batch too large for this GPU: {0}")]
-    TooLarge(String),
-}
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -88,11 +80,8 @@ pub struct GpuContext {
     device: wgpu::Device,
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
-    /// The compiled kernel per wheel count (`N_WHEELS`), built on first use.
-    pipelines: std::collections::HashMap<u32, wgpu::ComputePipeline>,
-    module: wgpu::ShaderModule,
-    pipeline_layout: wgpu::PipelineLayout,
-    layout: wgpu::BindGroupLayout,
+    /// The kernel's layout and its pipeline per wheel count.
+    kernel: Kernel,
     terrain: Option<TerrainBuffers>,
     buffers: Option<BatchBuffers>,
     lost: Arc<AtomicBool>,
@@ -156,11 +145,19 @@ impl GpuContext {
         let cache_file = cache_dir
             .filter(|_| adapter.features().contains(wgpu::Features::PIPELINE_CACHE))
             .and_then(|d| Some(d.join(wgpu::util::pipeline_cache_key(&info)?)));
-        let features = if cache_file.is_some() {
-            wgpu::Features::PIPELINE_CACHE
-        } else {
-            wgpu::Features::empty()
-        };
+        let mut features = wgpu::Features::empty();
+        if cache_file.is_some() {
+            features |= wgpu::Features::PIPELINE_CACHE;
+        }
+        // hfta's SPIR-V, contraction forbidden, goes to Vulkan drivers as it is.
+        let passthrough = info.backend == wgpu::Backend::Vulkan
+            && adapter
+                .features()
+                .contains(wgpu::Features::PASSTHROUGH_SHADERS)
+            && std::env::var(KERNEL_ENV).map_or(true, |v| v != "wgsl");
+        if passthrough {
+            features |= wgpu::Features::PASSTHROUGH_SHADERS;
+        }
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("hfta"),
             required_features: features,
@@ -177,69 +174,13 @@ impl GpuContext {
         let lost = Arc::new(AtomicBool::new(false));
         let flag = lost.clone();
         device.set_device_lost_callback(move |_reason, _msg| flag.store(true, Ordering::SeqCst));
-        let desc = wgpu::ShaderModuleDescriptor {
-            label: Some("rollout.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("../../../shaders/rollout.wgsl").into()),
-        };
-        // Bounds checks stay on; naga's forced loop bounding is turned off. Every loop in the
-        // kernel is bounded by construction (wheel count <= 8, fixed Newton counts, search
-        // windows, chunk.steps), and with the bounding counters lavapipe (Mesa 22/LLVM 15) cut
-        // inner loops short after ~900 steps in one dispatch, which tipped every rover over.
-        // SAFETY: the shader's loops all terminate (see above); memory accesses stay checked.
-        let module = unsafe {
-            device.create_shader_module_trusted(
-                desc,
-                wgpu::ShaderRuntimeChecks {
-                    force_loop_bounding: false,
-                    ..wgpu::ShaderRuntimeChecks::checked()
-                },
-            )
-        };
-        let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty,
-            count: None,
-        };
-        let storage = |read_only| wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        };
-        let uniform = wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        };
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("rollout"),
-            entries: &[
-                entry(0, uniform),
-                entry(1, storage(true)),
-                entry(2, storage(true)),
-                entry(3, storage(true)),
-                entry(4, storage(true)),
-                entry(5, storage(true)),
-                entry(6, storage(false)),
-                entry(7, uniform),
-                entry(8, storage(false)),
-                entry(9, storage(false)),
-            ],
-        });
-        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("rollout"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
+        let kernel = Kernel::new(&device, passthrough);
         let kept = cache_file.map(|path| KeptCache::open(&device, path));
         Ok(Self {
             device,
             queue,
             info,
-            pipelines: Default::default(),
-            module,
-            pipeline_layout: pl,
-            layout,
+            kernel,
             terrain: None,
             buffers: None,
             lost,
@@ -249,34 +190,26 @@ impl GpuContext {
         })
     }
 
-    /// The kernel for rovers of `n_wheels` wheels (the `N_WHEELS` override constant), compiled
-    /// at the first batch of that wheel count and kept.
-    fn pipeline_for(&mut self, n_wheels: u32) -> &wgpu::ComputePipeline {
-        let (device, module, layout) = (&self.device, &self.module, &self.pipeline_layout);
-        let kept = self.kept.as_ref();
-        self.pipelines.entry(n_wheels).or_insert_with(|| {
-            let p = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("rollout"),
-                layout: Some(layout),
-                module,
-                entry_point: Some("main"),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &[("N_WHEELS", n_wheels as f64)],
-                    ..Default::default()
-                },
-                cache: kept.map(KeptCache::cache),
-            });
-            if let Some(k) = kept {
-                k.save();
-            }
-            p
-        })
+    /// The kernel for rovers of `n_wheels` wheels, compiled at its first batch and kept.
+    fn pipeline_for(&mut self, n_wheels: u32) -> Result<&wgpu::ComputePipeline, GpuError> {
+        self.kernel
+            .pipeline_for(&self.device, n_wheels, self.kept.as_ref())
+    }
+
+    /// The graphics API the adapter is driven through.
+    pub fn api(&self) -> wgpu::Backend {
+        self.info.backend
+    }
+
+    /// Whether the driver may fuse the kernel's multiply-adds ([`shader`]).
+    pub fn contraction(&self) -> Contraction {
+        self.kernel.contraction()
     }
 
     /// Compile the kernel for rovers of `n_wheels` wheels now rather than at the first batch
     /// (what [`crate::rollout::backend::Backend::spawn`] does while a plan's maps run).
-    pub fn prepare(&mut self, n_wheels: u32) {
-        self.pipeline_for(n_wheels);
+    pub fn prepare(&mut self, n_wheels: u32) -> Result<(), GpuError> {
+        self.pipeline_for(n_wheels).map(|_| ())
     }
 
     /// The file the pipeline cache is kept in, where the adapter has pipeline caches and a
@@ -294,7 +227,14 @@ impl GpuContext {
             wgpu::DeviceType::VirtualGpu => "virtual GPU",
             wgpu::DeviceType::Other => "other",
         };
-        format!("gpu: {} ({:?}, {kind})", self.info.name, self.info.backend)
+        let fused = match self.contraction() {
+            Contraction::Forbidden => "no FMA contraction",
+            Contraction::DriverChoice => "driver may fuse",
+        };
+        format!(
+            "gpu: {} ({:?}, {kind}, {fused})",
+            self.info.name, self.info.backend
+        )
     }
 
     /// Mark the device lost, as the device-lost callback would (for testing the fallback).
@@ -486,7 +426,7 @@ impl GpuContext {
             .collect();
         self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("rollout"),
-            layout: &self.layout,
+            layout: &self.kernel.layout,
             entries: &entries,
         })
     }
@@ -509,7 +449,7 @@ impl GpuContext {
         }
         self.ensure_terrain(b)?;
         self.ensure_buffers(b);
-        let pipeline = self.pipeline_for(b.plant.params.n_wheels).clone();
+        let pipeline = self.pipeline_for(b.plant.params.n_wheels)?.clone();
         let bb = self.buffers.as_ref().expect("buffers were just made");
         let q = &self.queue;
         q.write_buffer(&bb.params, 0, bytemuck::bytes_of(&b.plant.params));
