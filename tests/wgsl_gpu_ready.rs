@@ -252,6 +252,7 @@ fn the_pipelines_spirv_forbids_contraction_on_every_float_operation() {
             &bare[..bare.len().min(5)]
         );
         assert_eq!(added, results.len(), "one decoration per float operation");
+        println!("{n} wheels: {added} float operations, each NoContraction");
         let (plain, none) = count(&listing(&plain_spirv_for(n).unwrap(), &format!("p{n}.spv")));
         assert_eq!(plain.len(), results.len(), "the same code, decorated");
         assert!(none.is_empty(), "naga alone decorates nothing");
