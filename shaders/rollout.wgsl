@@ -172,6 +172,18 @@ struct Chunk {
     _pad1: u32,
 }
 
+// The rollouts still running, compacted on the device between chunks (src/rollout/gpu/mod.rs):
+// `main` reads list `parity` (its first `count[parity]` entries, one invocation each) and
+// appends the rollouts still running after its chunk to the other list; `next` sizes the
+// following indirect dispatch from that count, empties the list just read and flips `parity`.
+// Each list holds `chunk.n_jobs` entries.
+struct Live {
+    count: array<atomic<u32>, 2>,
+    parity: u32,
+    _pad: u32,
+    list: array<u32>,
+}
+
 // The bindings, in the order of src/rollout/gpu/mod.rs's bind group (the twin's `Inputs`).
 @group(0) @binding(0) var<uniform> p: SimParams;
 @group(0) @binding(1) var<storage, read> heights: array<f32>;
@@ -181,8 +193,10 @@ struct Chunk {
 @group(0) @binding(5) var<storage, read> jobs: array<Job>;
 @group(0) @binding(6) var<storage, read_write> states: array<State>;
 @group(0) @binding(7) var<uniform> chunk: Chunk;
-@group(0) @binding(8) var<storage, read_write> running: atomic<u32>;
+@group(0) @binding(8) var<storage, read_write> live: Live;
 @group(0) @binding(9) var<storage, read_write> totals: array<Totals>;
+// `next` only (its own bind group): the workgroup count of the following dispatch.
+@group(0) @binding(10) var<storage, read_write> next_args: array<u32, 3>;
 
 // ==== approx: src/kernel_math/approx.rs ======================================================
 
@@ -1098,10 +1112,11 @@ fn step() {
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let idx = gid.x;
-    if idx >= chunk.n_jobs {
+    let par = live.parity;
+    if gid.x >= atomicLoad(&live.count[par]) {
         return;
     }
+    let idx = live.list[par * chunk.n_jobs + gid.x];
     s = states[idx];
     if s.status != RUNNING {
         return;
@@ -1112,10 +1127,23 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     states[idx] = s;
     if s.status == RUNNING {
-        atomicAdd(&running, 1u);
+        let slot = atomicAdd(&live.count[1u - par], 1u);
+        live.list[(1u - par) * chunk.n_jobs + slot] = idx;
     } else {
         totals[idx] = totals_of();
     }
+}
+
+// Between two chunks: the next dispatch covers exactly the rollouts still running.
+@compute @workgroup_size(1)
+fn next() {
+    let par = live.parity;
+    let left = atomicLoad(&live.count[1u - par]);
+    next_args[0] = (left + 63u) / 64u;
+    next_args[1] = 1u;
+    next_args[2] = 1u;
+    atomicStore(&live.count[par], 0u);
+    live.parity = 1u - par;
 }
 
 // types.rs `Totals::from(&State)`.

@@ -194,6 +194,39 @@ fn the_vulkan_kernel_forbids_contraction() {
     g.prepare(6).unwrap();
 }
 
+/// The rollouts still running are compacted on the device between chunks: each dispatch of
+/// hfta-512's batch covers exactly the workgroups its rollouts still running need, counted
+/// from the CPU twin's own step counts (a rollout that ended after `s` steps runs in the chunks
+/// before step `s`), so the finished ones take no lanes from a later chunk.
+#[test]
+fn each_chunk_dispatches_only_the_rollouts_still_running() {
+    use hfta::rollout::gpu::{CHUNKS_PER_SYNC, STEPS_PER_CHUNK, WORKGROUP};
+    let Some(mut g) = gpu() else { return };
+    let t = Terrain::load("hemisphere").unwrap();
+    let out = hfta::pipeline::plan(
+        &t,
+        &hfta::bench::hfta512_request(512),
+        &mut Backend::Cpu,
+        &mut |_, _, _| {},
+    )
+    .unwrap();
+    let cpu = out.batch.run_cpu();
+    g.trace_dispatches();
+    g.run(&out.batch, &mut |_, _| {}).unwrap();
+    let expected: Vec<u32> = (0..CHUNKS_PER_SYNC)
+        .map(|c| {
+            let left = cpu.iter().filter(|r| r.steps > c * STEPS_PER_CHUNK).count() as u32;
+            left.div_ceil(WORKGROUP)
+        })
+        .collect();
+    assert_eq!(g.traced_workgroups(), &expected[..]);
+    // The check can fail: the batch's rollouts end in different chunks.
+    let shrinking = expected.windows(2).filter(|w| w[1] < w[0]).count();
+    assert!(shrinking >= 2, "workgroups per chunk {expected:?}");
+    let used: Vec<u32> = expected.into_iter().take_while(|&w| w > 0).collect();
+    println!("workgroups per chunk: {used:?}");
+}
+
 #[test]
 fn the_hfta512_batch_costs_one_host_sync() {
     let Some(mut g) = gpu() else { return };

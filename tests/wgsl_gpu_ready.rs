@@ -179,7 +179,7 @@ fn specialising_turns_the_wheel_loops_constant() {
 /// naga's output as wgpu would pass it on carries no such decoration (the check can fail).
 #[test]
 fn the_pipelines_spirv_forbids_contraction_on_every_float_operation() {
-    use hfta::rollout::gpu::shader::{plain_spirv_for, spirv_for};
+    use hfta::rollout::gpu::shader::{ENTRY, NEXT, plain_spirv_for, spirv_for};
     let tools = ["spirv-val", "spirv-dis"].map(|t| {
         std::process::Command::new(t)
             .arg("--version")
@@ -242,7 +242,7 @@ fn the_pipelines_spirv_forbids_contraction_on_every_float_operation() {
         (results, decorated)
     };
     for n in [4u32, 6, 8] {
-        let (words, added) = spirv_for(n).unwrap();
+        let (words, added) = spirv_for(ENTRY, n).unwrap();
         let (results, decorated) = count(&listing(&words, &format!("k{n}.spv")));
         assert!(results.len() > 500, "{} float operations", results.len());
         let bare: Vec<&String> = results.iter().filter(|r| !decorated.contains(*r)).collect();
@@ -253,8 +253,34 @@ fn the_pipelines_spirv_forbids_contraction_on_every_float_operation() {
         );
         assert_eq!(added, results.len(), "one decoration per float operation");
         println!("{n} wheels: {added} float operations, each NoContraction");
-        let (plain, none) = count(&listing(&plain_spirv_for(n).unwrap(), &format!("p{n}.spv")));
+        let (plain, none) = count(&listing(
+            &plain_spirv_for(ENTRY, n).unwrap(),
+            &format!("p{n}.spv"),
+        ));
         assert_eq!(plain.len(), results.len(), "the same code, decorated");
         assert!(none.is_empty(), "naga alone decorates nothing");
     }
+    // The compaction step between chunks is valid SPIR-V too.
+    let (next, added) = spirv_for(NEXT, 6).unwrap();
+    let next_text = listing(&next, "next.spv");
+    assert_eq!(count(&next_text).0.len(), added);
+    // SPIR-V handed to the driver as it is carries the binding numbers wgpu's Vulkan backend
+    // gives a layout's entries, 0, 1, 2... in order (`next` binds the shader's 8 and 10), not
+    // the shader's own: written with the shader's, `next` wrote its arguments over the list.
+    let decorated = |text: &str| -> Vec<u32> {
+        let mut b: Vec<u32> = text
+            .lines()
+            .filter_map(|l| {
+                let t: Vec<&str> = l.split_whitespace().collect();
+                (t.len() == 4 && t[0] == "OpDecorate" && t[2] == "Binding")
+                    .then(|| t[3].parse().unwrap())
+            })
+            .collect();
+        b.sort();
+        b
+    };
+    assert_eq!(decorated(&next_text), vec![0, 1]);
+    let main_text = listing(&spirv_for(ENTRY, 6).unwrap().0, "main.spv");
+    assert_eq!(decorated(&main_text), (0..10).collect::<Vec<u32>>());
+    assert_eq!(hfta::rollout::gpu::shader::bindings(NEXT), &[8, 10]);
 }

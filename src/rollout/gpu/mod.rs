@@ -2,11 +2,14 @@
 //!
 //! [`GpuContext::acquire`] finds an adapter (or says there is none) and builds the pipeline
 //! once; [`GpuContext::run`] uploads a batch and runs every rollout for all its steps on the
-//! device, in chunks of [`STEPS_PER_CHUNK`] steps. A batch whose longest rollout fits in
+//! device, in chunks of [`STEPS_PER_CHUNK`] steps. After each chunk the rollouts still running
+//! are compacted on the device into a list (the shader's `Live`, ping-ponged between two) and
+//! the next chunk is an indirect dispatch over that list alone, so finished rollouts give their
+//! lanes back without a host round trip. A batch whose longest rollout fits in
 //! [`CHUNKS_PER_SYNC`] chunks (hfta-512's, and every yard plan's) is one submission with its
 //! read-back: one host sync. Only the finished rollouts' [`Totals`] come back (each invocation
 //! writes its rollout's when it ends), not their whole states: 36 bytes a rollout instead of
-//! 208. Longer batches look at one counter of rollouts still running after every
+//! 208. Longer batches look at the count of rollouts still running after every
 //! [`CHUNKS_PER_SYNC`] chunks, to stop early and report progress. Terrain buffers are kept and
 //! reused while the same terrain is planned on, and the per-batch buffers grow but are not
 //! reallocated when a batch fits.
@@ -23,22 +26,25 @@ mod cache;
 use cache::KeptCache;
 pub use cache::{CACHE_DIR_ENV, default_cache_dir};
 mod pipeline;
-use pipeline::Kernel;
+use pipeline::{Kernel, Pipelines};
 pub mod shader;
 pub use shader::WORKGROUP;
 mod error;
+mod readback;
 pub use error::GpuError;
 use shader::Contraction;
 /// The wgpu this backend is built on (for [`GpuContext::api`]).
 pub use wgpu;
 
-/// Steps one dispatch advances every rollout (10 s of simulated time at dt 0.02 s): long
-/// enough that dispatch overhead vanishes, short enough for GPU watchdogs.
-pub const STEPS_PER_CHUNK: u32 = 500;
-/// Dispatches submitted between two looks at the running counter (8,000 steps: 400 s of
-/// simulated time at the default 0.05 s step); finished rollouts return at once from the
-/// chunks after their end.
-pub const CHUNKS_PER_SYNC: u32 = 16;
+/// Steps one dispatch advances every rollout still running (5 s of simulated time at the
+/// default 0.05 s step). Between two dispatches the device compacts the rollouts still running
+/// into a list and sizes the next dispatch to them (indirect), so short chunks cost no host
+/// round trip and the lanes of finished rollouts are given back after at most this many steps.
+pub const STEPS_PER_CHUNK: u32 = 100;
+/// Dispatches submitted between two looks at the count of rollouts still running (8,000 steps:
+/// 400 s of simulated time at the default 0.05 s step); a dispatch after every rollout ended
+/// has no workgroups.
+pub const CHUNKS_PER_SYNC: u32 = 80;
 
 /// `HFTA_GPU_KERNEL=wgsl` hands the WGSL module to the driver even where hfta's SPIR-V, with
 /// contraction forbidden, would be taken ([`shader`]): for comparing the two.
@@ -70,9 +76,12 @@ struct BatchBuffers {
     totals: wgpu::Buffer,
     readback: wgpu::Buffer,
     chunk: wgpu::Buffer,
-    running: wgpu::Buffer,
+    /// The two lists of rollouts still running and their counts (the shader's `Live`).
+    live: wgpu::Buffer,
+    /// The indirect dispatch's workgroup counts, written by `next`.
+    args: wgpu::Buffer,
     running_read: wgpu::Buffer,
-    cap: [u64; 5],
+    cap: [u64; 6],
 }
 
 /// An adapter, its device and the rollout pipeline, reusable across batches.
@@ -91,6 +100,10 @@ pub struct GpuContext {
     syncs: u64,
     /// Bytes of results the last batch read back ([`Self::last_readback_bytes`]).
     read_bytes: u64,
+    /// Where asked ([`Self::trace_dispatches`]): the first submission's indirect arguments.
+    trace: Option<wgpu::Buffer>,
+    /// The workgroups of each dispatch of the last batch's first submission.
+    traced: Vec<u32>,
 }
 
 /// Whether tests must treat "no adapter" as a failure.
@@ -187,13 +200,15 @@ impl GpuContext {
             kept,
             syncs: 0,
             read_bytes: 0,
+            trace: None,
+            traced: Vec::new(),
         })
     }
 
     /// The kernel for rovers of `n_wheels` wheels, compiled at its first batch and kept.
-    fn pipeline_for(&mut self, n_wheels: u32) -> Result<&wgpu::ComputePipeline, GpuError> {
+    fn pipelines_for(&mut self, n_wheels: u32) -> Result<&Pipelines, GpuError> {
         self.kernel
-            .pipeline_for(&self.device, n_wheels, self.kept.as_ref())
+            .pipelines_for(&self.device, n_wheels, self.kept.as_ref())
     }
 
     /// The graphics API the adapter is driven through.
@@ -209,7 +224,7 @@ impl GpuContext {
     /// Compile the kernel for rovers of `n_wheels` wheels now rather than at the first batch
     /// (what [`crate::rollout::backend::Backend::spawn`] does while a plan's maps run).
     pub fn prepare(&mut self, n_wheels: u32) -> Result<(), GpuError> {
-        self.pipeline_for(n_wheels).map(|_| ())
+        self.pipelines_for(n_wheels).map(|_| ())
     }
 
     /// The file the pipeline cache is kept in, where the adapter has pipeline caches and a
@@ -264,6 +279,7 @@ impl GpuContext {
             (b.jobs.len() * size_of::<Job>()) as u64,
             (b.jobs.len() * size_of::<State>()) as u64,
             (b.jobs.len() * size_of::<Totals>()) as u64,
+            16 + 8 * b.jobs.len() as u64,
         ];
         let fits = self
             .buffers
@@ -302,7 +318,12 @@ impl GpuContext {
             totals,
             readback,
             chunk: uniform("chunk", size_of::<Chunk>() as u64),
-            running: self.storage("running", 16, wgpu::BufferUsages::COPY_SRC),
+            live: self.storage("live", cap[5], wgpu::BufferUsages::COPY_SRC),
+            args: self.storage(
+                "args",
+                16,
+                wgpu::BufferUsages::INDIRECT | wgpu::BufferUsages::COPY_SRC,
+            ),
             running_read: d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("running_read"),
                 size: 16,
@@ -364,38 +385,14 @@ impl GpuContext {
         self.read_bytes
     }
 
-    fn wait(&self) -> Result<(), GpuError> {
-        self.device
-            .poll(wgpu::PollType::Wait {
-                submission_index: None,
-                timeout: None,
-            })
-            .map_err(|e| GpuError::Lost(e.to_string()))?;
-        self.check_lost()
-    }
-
+    /// `len` values of `T` from the start of a mappable buffer, once the device is idle.
     fn read<T: bytemuck::Pod>(&self, buf: &wgpu::Buffer, len: usize) -> Result<Vec<T>, GpuError> {
-        let bytes = (len * size_of::<T>()) as u64;
-        let slice = buf.slice(..bytes.max(4));
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        self.wait()?;
-        rx.recv()
-            .map_err(|e| GpuError::Lost(e.to_string()))?
-            .map_err(|e| GpuError::Lost(e.to_string()))?;
-        let view = slice
-            .get_mapped_range()
-            .map_err(|e| GpuError::Lost(format!("{e:?}")))?;
-        let out = bytemuck::cast_slice::<u8, T>(&view[..bytes as usize]).to_vec();
-        drop(view);
-        buf.unmap();
-        Ok(out)
+        readback::read(&self.device, buf, len, || self.check_lost())
     }
 
-    /// The kernel's bindings, in the order of `shaders/rollout.wgsl`'s `@binding`s.
-    fn bind_group(&self) -> wgpu::BindGroup {
+    /// The kernel's bindings, in the order of `shaders/rollout.wgsl`'s `@binding`s, and those
+    /// of the compaction step between chunks.
+    fn bind_groups(&self) -> (wgpu::BindGroup, wgpu::BindGroup) {
         let bb = self
             .buffers
             .as_ref()
@@ -413,7 +410,7 @@ impl GpuContext {
             &bb.jobs,
             &bb.states,
             &bb.chunk,
-            &bb.running,
+            &bb.live,
             &bb.totals,
         ];
         let entries: Vec<wgpu::BindGroupEntry> = bufs
@@ -424,16 +421,59 @@ impl GpuContext {
                 resource: buf.as_entire_binding(),
             })
             .collect();
-        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("rollout"),
-            layout: &self.kernel.layout,
-            entries: &entries,
-        })
+        let next = [(8, &bb.live), (10, &bb.args)].map(|(binding, buf)| wgpu::BindGroupEntry {
+            binding,
+            resource: buf.as_entire_binding(),
+        });
+        let d = &self.device;
+        (
+            d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("rollout"),
+                layout: &self.kernel.layout,
+                entries: &entries,
+            }),
+            d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("next"),
+                layout: &self.kernel.next_layout,
+                entries: &next,
+            }),
+        )
     }
 
     /// Run every rollout of `b` to its end on the device and read back how each ended and its
     /// totals; `progress(done, total)` hears how many have finished after each sync.
     pub fn run(
+        &mut self,
+        b: &Batch,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<Vec<Totals>, GpuError> {
+        let out = self.run_chunks(b, progress)?;
+        if let Some(t) = &self.trace {
+            let args: Vec<u32> = self.read(t, 4 * CHUNKS_PER_SYNC as usize)?;
+            self.traced = args.chunks(4).map(|a| a[0]).collect();
+        }
+        Ok(out)
+    }
+
+    /// Record, from the next batch on, how many workgroups each dispatch of a batch's first
+    /// submission covered (at the cost of one more host sync a batch): what the device-side
+    /// compaction is checked by.
+    pub fn trace_dispatches(&mut self) {
+        self.trace = Some(self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("trace"),
+            size: 16 * CHUNKS_PER_SYNC as u64,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        }));
+    }
+
+    /// The workgroups of each dispatch of the last batch's first submission, where
+    /// [`Self::trace_dispatches`] asked for them.
+    pub fn traced_workgroups(&self) -> &[u32] {
+        &self.traced
+    }
+
+    fn run_chunks(
         &mut self,
         b: &Batch,
         progress: &mut dyn FnMut(usize, usize),
@@ -449,7 +489,8 @@ impl GpuContext {
         }
         self.ensure_terrain(b)?;
         self.ensure_buffers(b);
-        let pipeline = self.pipeline_for(b.plant.params.n_wheels)?.clone();
+        let pipes = self.pipelines_for(b.plant.params.n_wheels)?;
+        let (main, next) = (pipes.main.clone(), pipes.next.clone());
         let bb = self.buffers.as_ref().expect("buffers were just made");
         let q = &self.queue;
         q.write_buffer(&bb.params, 0, bytemuck::bytes_of(&b.plant.params));
@@ -471,7 +512,12 @@ impl GpuContext {
                 _pad: [0; 2],
             }),
         );
-        let bind = self.bind_group();
+        // Every rollout in list 0, and a dispatch that covers them.
+        let mut live = vec![n as u32, 0, 0, 0];
+        live.extend(0..n as u32);
+        q.write_buffer(&bb.live, 0, bytemuck::cast_slice(&live));
+        q.write_buffer(&bb.args, 0, bytemuck::cast_slice(&[groups, 1, 1, 0]));
+        let (bind, next_bind) = self.bind_groups();
         let max_steps = b.jobs.iter().map(|j| j.max_steps).max().unwrap_or(0);
         // The longest budget and a chunk more (finished rollouts return at once), as before.
         let chunks = max_steps / STEPS_PER_CHUNK + 2;
@@ -489,22 +535,32 @@ impl GpuContext {
                 // No rollout of an earlier batch leaves its totals where this one reads.
                 enc.clear_buffer(&bb.totals, 0, Some(totals_bytes));
             }
-            for _ in 0..this {
-                enc.clear_buffer(&bb.running, 0, None);
+            for k in 0..this {
+                if let (Some(t), 0) = (&self.trace, done_chunks) {
+                    enc.copy_buffer_to_buffer(&bb.args, 0, t, 16 * k as u64, 16);
+                }
                 let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some("rollout"),
                     timestamp_writes: None,
                 });
-                pass.set_pipeline(&pipeline);
+                pass.set_pipeline(&main);
                 pass.set_bind_group(0, &bind, &[]);
-                pass.dispatch_workgroups(groups, 1, 1);
+                pass.dispatch_workgroups_indirect(&bb.args, 0);
+                drop(pass);
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("next"),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(&next);
+                pass.set_bind_group(0, &next_bind, &[]);
+                pass.dispatch_workgroups(1, 1, 1);
             }
             done_chunks += this;
             let last = done_chunks >= chunks;
             if last {
                 enc.copy_buffer_to_buffer(&bb.totals, 0, &bb.readback, 0, totals_bytes);
             } else {
-                enc.copy_buffer_to_buffer(&bb.running, 0, &bb.running_read, 0, 16);
+                enc.copy_buffer_to_buffer(&bb.live, 0, &bb.running_read, 0, 16);
             }
             q.submit([enc.finish()]);
             self.syncs += 1;
@@ -513,9 +569,11 @@ impl GpuContext {
                 progress(n, n);
                 return Ok(out);
             }
-            let running: Vec<u32> = self.read(&bb.running_read, 4)?;
-            progress(n - running[0] as usize, n);
-            if running[0] == 0 {
+            // [count 0, count 1, parity]: the list `next` just made current.
+            let head: Vec<u32> = self.read(&bb.running_read, 4)?;
+            let running = head[head[2] as usize & 1] as usize;
+            progress(n - running, n);
+            if running == 0 {
                 break;
             }
         }

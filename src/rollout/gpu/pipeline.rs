@@ -8,14 +8,25 @@ use super::cache::KeptCache;
 use super::error::GpuError;
 use super::shader::{self, Contraction, WORKGROUP};
 
+/// The two entry points compiled for one wheel count.
+pub(super) struct Pipelines {
+    /// A chunk of steps of every rollout still running ([`shader::ENTRY`]).
+    pub(super) main: wgpu::ComputePipeline,
+    /// The next dispatch's size from the rollouts left ([`shader::NEXT`]).
+    pub(super) next: wgpu::ComputePipeline,
+}
+
 /// The kernel's layout and its pipelines, built on a device.
 pub(super) struct Kernel {
     /// The WGSL module, where the adapter does not take hfta's SPIR-V.
     wgsl: Option<wgpu::ShaderModule>,
     pipeline_layout: wgpu::PipelineLayout,
     pub(super) layout: wgpu::BindGroupLayout,
+    next_pipeline_layout: wgpu::PipelineLayout,
+    /// `next`'s bindings: the running lists (8) and the indirect arguments (10).
+    pub(super) next_layout: wgpu::BindGroupLayout,
     /// The compiled kernel per wheel count, built on first use.
-    pipelines: HashMap<u32, wgpu::ComputePipeline>,
+    pipelines: HashMap<u32, Pipelines>,
 }
 
 impl Kernel {
@@ -60,30 +71,41 @@ impl Kernel {
             has_dynamic_offset: false,
             min_binding_size: None,
         };
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("rollout"),
-            entries: &[
-                entry(0, uniform),
-                entry(1, storage(true)),
-                entry(2, storage(true)),
-                entry(3, storage(true)),
-                entry(4, storage(true)),
-                entry(5, storage(true)),
-                entry(6, storage(false)),
-                entry(7, uniform),
-                entry(8, storage(false)),
-                entry(9, storage(false)),
-            ],
-        });
+        // The kind of each binding of shaders/rollout.wgsl: uniforms 0 and 7, read-only storage
+        // 1-5, the rest read-write storage.
+        let kind = |binding| match binding {
+            0 | 7 => uniform,
+            1..=5 => storage(true),
+            _ => storage(false),
+        };
+        let layout_of = |name, ep| {
+            let entries: Vec<_> = shader::bindings(ep)
+                .iter()
+                .map(|&b| entry(b, kind(b)))
+                .collect();
+            device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some(name),
+                entries: &entries,
+            })
+        };
+        let layout = layout_of("rollout", shader::ENTRY);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("rollout"),
             bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let next_layout = layout_of("next", shader::NEXT);
+        let next_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("next"),
+            bind_group_layouts: &[Some(&next_layout)],
             immediate_size: 0,
         });
         Self {
             wgsl,
             pipeline_layout,
             layout,
+            next_pipeline_layout,
+            next_layout,
             pipelines: HashMap::new(),
         }
     }
@@ -99,55 +121,76 @@ impl Kernel {
 
     /// The kernel for rovers of `n_wheels` wheels, compiled at the first batch of that wheel
     /// count and kept (in `kept` too, where there is a pipeline cache).
-    pub(super) fn pipeline_for(
+    pub(super) fn pipelines_for(
         &mut self,
         device: &wgpu::Device,
         n_wheels: u32,
         kept: Option<&KeptCache>,
-    ) -> Result<&wgpu::ComputePipeline, GpuError> {
+    ) -> Result<&Pipelines, GpuError> {
         use std::collections::hash_map::Entry;
         let vacant = match self.pipelines.entry(n_wheels) {
             Entry::Occupied(o) => return Ok(o.into_mut()),
             Entry::Vacant(v) => v,
         };
-        let constants = [("N_WHEELS", n_wheels as f64)];
-        let (module, constants): (wgpu::ShaderModule, &[(&str, f64)]) = match &self.wgsl {
-            Some(m) => (m.clone(), &constants),
-            None => {
-                let (words, _) = shader::spirv_for(n_wheels)?;
-                let entry = wgpu::PassthroughShaderEntryPoint {
-                    name: shader::ENTRY.into(),
-                    workgroup_size: (WORKGROUP, 1, 1),
-                };
-                // SAFETY: the words are naga's validated output for this very WGSL module,
-                // written with indices and buffer accesses clamped, plus decorations only.
-                let m = unsafe {
-                    device.create_shader_module_passthrough(
-                        wgpu::ShaderModuleDescriptorPassthrough {
-                            label: Some("rollout.spv"),
-                            entry_points: std::slice::from_ref(&entry).into(),
-                            spirv: Some(words.into()),
-                            ..Default::default()
-                        },
-                    )
-                };
-                (m, &[])
-            }
+        let compile = |entry: &str, layout: &wgpu::PipelineLayout| {
+            compile(device, self.wgsl.as_ref(), entry, layout, n_wheels, kept)
         };
-        let p = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("rollout"),
-            layout: Some(&self.pipeline_layout),
-            module: &module,
-            entry_point: Some(shader::ENTRY),
-            compilation_options: wgpu::PipelineCompilationOptions {
-                constants,
-                ..Default::default()
-            },
-            cache: kept.map(KeptCache::cache),
-        });
+        let p = Pipelines {
+            main: compile(shader::ENTRY, &self.pipeline_layout)?,
+            next: compile(shader::NEXT, &self.next_pipeline_layout)?,
+        };
         if let Some(k) = kept {
             k.save();
         }
         Ok(vacant.insert(p))
     }
+}
+
+/// Entry point `entry` for `n_wheels` wheels: from the WGSL module with the `N_WHEELS`
+/// override where there is one, else from hfta's SPIR-V.
+fn compile(
+    device: &wgpu::Device,
+    wgsl: Option<&wgpu::ShaderModule>,
+    entry: &str,
+    layout: &wgpu::PipelineLayout,
+    n_wheels: u32,
+    kept: Option<&KeptCache>,
+) -> Result<wgpu::ComputePipeline, GpuError> {
+    let constants = [("N_WHEELS", n_wheels as f64)];
+    let (module, constants): (wgpu::ShaderModule, &[(&str, f64)]) = match wgsl {
+        Some(m) if entry == shader::ENTRY => (m.clone(), &constants),
+        Some(m) => (m.clone(), &[]),
+        None => {
+            let (words, _) = shader::spirv_for(entry, n_wheels)?;
+            let size = if entry == shader::ENTRY { WORKGROUP } else { 1 };
+            let point = wgpu::PassthroughShaderEntryPoint {
+                name: entry.into(),
+                workgroup_size: (size, 1, 1),
+            };
+            // SAFETY: the words are naga's validated output for this very WGSL module, written
+            // with indices and buffer accesses clamped, plus decorations only.
+            let m = unsafe {
+                device.create_shader_module_passthrough(wgpu::ShaderModuleDescriptorPassthrough {
+                    label: Some(entry),
+                    entry_points: std::slice::from_ref(&point).into(),
+                    spirv: Some(words.into()),
+                    ..Default::default()
+                })
+            };
+            (m, &[])
+        }
+    };
+    Ok(
+        device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(entry),
+            layout: Some(layout),
+            module: &module,
+            entry_point: Some(entry),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants,
+                ..Default::default()
+            },
+            cache: kept.map(KeptCache::cache),
+        }),
+    )
 }

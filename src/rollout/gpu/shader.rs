@@ -28,8 +28,10 @@ use spirv::{Decoration, Op};
 
 /// The kernel's source, as compiled into the binary.
 pub const SOURCE: &str = include_str!("../../../shaders/rollout.wgsl");
-/// The kernel's entry point.
+/// The kernel's entry point: a chunk of steps of every rollout still running.
 pub const ENTRY: &str = "main";
+/// The entry point run between chunks: the next dispatch's size from the rollouts left.
+pub const NEXT: &str = "next";
 /// Invocations per workgroup (keep in sync with `@workgroup_size` in the shader).
 pub const WORKGROUP: u32 = 64;
 
@@ -47,15 +49,28 @@ pub enum Contraction {
 #[error("the rollout kernel could not be written as SPIR-V: {0}")]
 pub struct ShaderError(pub String);
 
-/// The kernel for rovers of `n_wheels` wheels as SPIR-V words, contraction forbidden; also the
-/// number of arithmetic results decorated.
-pub fn spirv_for(n_wheels: u32) -> Result<(Vec<u32>, usize), ShaderError> {
-    let words = plain_spirv_for(n_wheels)?;
+/// The `@binding`s of each entry point's bind group (group 0), in its layout's order. wgpu's
+/// Vulkan backend numbers a layout's entries 0, 1, 2... in this order and rewrites the bindings
+/// of the SPIR-V it writes to match; SPIR-V handed over as it is must carry those numbers
+/// itself, so [`plain_spirv_for`] writes them the same way.
+pub fn bindings(entry: &str) -> &'static [u32] {
+    if entry == NEXT {
+        &[8, 10]
+    } else {
+        &[0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+    }
+}
+
+/// Entry point `entry` ([`ENTRY`] or [`NEXT`]) for rovers of `n_wheels` wheels as SPIR-V
+/// words, contraction forbidden; also the number of arithmetic results decorated.
+pub fn spirv_for(entry: &str, n_wheels: u32) -> Result<(Vec<u32>, usize), ShaderError> {
+    let words = plain_spirv_for(entry, n_wheels)?;
     forbid_contraction(&words)
 }
 
-/// The kernel for `n_wheels` wheels as SPIR-V, as naga writes it (no `NoContraction`).
-pub fn plain_spirv_for(n_wheels: u32) -> Result<Vec<u32>, ShaderError> {
+/// Entry point `entry` for `n_wheels` wheels as SPIR-V, as naga writes it (no
+/// `NoContraction`).
+pub fn plain_spirv_for(entry: &str, n_wheels: u32) -> Result<Vec<u32>, ShaderError> {
     let err = |what: &str, e: &dyn std::fmt::Display| ShaderError(format!("{what}: {e}"));
     let module = naga::front::wgsl::parse_str(SOURCE).map_err(|e| err("parse", &e))?;
     let info = naga::valid::Validator::new(
@@ -69,7 +84,7 @@ pub fn plain_spirv_for(n_wheels: u32) -> Result<Vec<u32>, ShaderError> {
     let (module, info) = naga::back::pipeline_constants::process_overrides(
         &module,
         &info,
-        Some((naga::ShaderStage::Compute, ENTRY)),
+        Some((naga::ShaderStage::Compute, entry)),
         &constants,
     )
     .map_err(|e| err("N_WHEELS", &e))?;
@@ -84,11 +99,23 @@ pub fn plain_spirv_for(n_wheels: u32) -> Result<Vec<u32>, ShaderError> {
         },
         zero_initialize_workgroup_memory: spv::ZeroInitializeWorkgroupMemoryMode::None,
         force_loop_bounding: false,
+        binding_map: bindings(entry)
+            .iter()
+            .enumerate()
+            .map(|(k, &binding)| {
+                let at = spv::BindingInfo {
+                    descriptor_set: 0,
+                    binding: k as u32,
+                    binding_array_size: None,
+                };
+                (naga::ResourceBinding { group: 0, binding }, at)
+            })
+            .collect(),
         ..Default::default()
     };
     let pipeline = spv::PipelineOptions {
         shader_stage: naga::ShaderStage::Compute,
-        entry_point: ENTRY.into(),
+        entry_point: entry.into(),
     };
     spv::write_vec(&module, &info, &options, Some(&pipeline)).map_err(|e| err("write", &e))
 }
