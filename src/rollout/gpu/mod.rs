@@ -242,9 +242,12 @@ impl GpuContext {
             wgpu::DeviceType::VirtualGpu => "virtual GPU",
             wgpu::DeviceType::Other => "other",
         };
-        let fused = match self.contraction() {
-            Contraction::Forbidden => "no FMA contraction",
-            Contraction::DriverChoice => "driver may fuse",
+        let fused = match (self.contraction(), self.kernel.refused()) {
+            (Contraction::Forbidden, _) => "no FMA contraction".to_string(),
+            (Contraction::DriverChoice, None) => "driver may fuse".to_string(),
+            (Contraction::DriverChoice, Some(why)) => {
+                format!("driver may fuse: it refused hfta's SPIR-V ({why})")
+            }
         };
         format!(
             "gpu: {} ({:?}, {kind}, {fused})",

@@ -27,34 +27,15 @@ pub(super) struct Kernel {
     pub(super) next_layout: wgpu::BindGroupLayout,
     /// The compiled kernel per wheel count, built on first use.
     pipelines: HashMap<u32, Pipelines>,
+    /// Why the driver refused hfta's SPIR-V, where it did (the WGSL module is used since).
+    refused: Option<String>,
 }
 
 impl Kernel {
     /// The bindings of `shaders/rollout.wgsl`; with `passthrough` the pipelines are built from
     /// hfta's SPIR-V (the device must have [`wgpu::Features::PASSTHROUGH_SHADERS`]).
     pub(super) fn new(device: &wgpu::Device, passthrough: bool) -> Self {
-        let wgsl = (!passthrough).then(|| {
-            let desc = wgpu::ShaderModuleDescriptor {
-                label: Some("rollout.wgsl"),
-                source: wgpu::ShaderSource::Wgsl(shader::SOURCE.into()),
-            };
-            // Bounds checks stay on; naga's forced loop bounding is turned off. Every loop in
-            // the kernel is bounded by construction (wheel count <= 8, fixed Newton counts,
-            // search windows, chunk.steps), and with the bounding counters lavapipe (Mesa
-            // 22/LLVM 15) cut inner loops short after ~900 steps in one dispatch, which tipped
-            // every rover over. hfta's own SPIR-V ([`shader`]) is written the same way.
-            // SAFETY: the shader's loops all terminate (see above); memory accesses stay
-            // checked.
-            unsafe {
-                device.create_shader_module_trusted(
-                    desc,
-                    wgpu::ShaderRuntimeChecks {
-                        force_loop_bounding: false,
-                        ..wgpu::ShaderRuntimeChecks::checked()
-                    },
-                )
-            }
-        });
+        let wgsl = (!passthrough).then(|| wgsl_module(device));
         let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,
@@ -107,6 +88,7 @@ impl Kernel {
             next_pipeline_layout,
             next_layout,
             pipelines: HashMap::new(),
+            refused: None,
         }
     }
 
@@ -119,6 +101,34 @@ impl Kernel {
         }
     }
 
+    /// Why the driver refused hfta's SPIR-V, where it did.
+    pub(super) fn refused(&self) -> Option<&str> {
+        self.refused.as_deref()
+    }
+
+    /// Both entry points for `n_wheels` wheels, any error wgpu or the driver reports while they
+    /// are built returned rather than left to wgpu's handler (which panics).
+    fn build(
+        &self,
+        device: &wgpu::Device,
+        n_wheels: u32,
+        kept: Option<&KeptCache>,
+    ) -> Result<Pipelines, GpuError> {
+        let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let internal = device.push_error_scope(wgpu::ErrorFilter::Internal);
+        let compile = |entry: &str, layout: &wgpu::PipelineLayout| {
+            compile(device, self.wgsl.as_ref(), entry, layout, n_wheels, kept)
+        };
+        let main = compile(shader::ENTRY, &self.pipeline_layout)?;
+        let next = compile(shader::NEXT, &self.next_pipeline_layout)?;
+        for scope in [internal, validation] {
+            if let Some(e) = pollster::block_on(scope.pop()) {
+                return Err(GpuError::Device(format!("the rollout kernel: {e}")));
+            }
+        }
+        Ok(Pipelines { main, next })
+    }
+
     /// The kernel for rovers of `n_wheels` wheels, compiled at the first batch of that wheel
     /// count and kept (in `kept` too, where there is a pipeline cache).
     pub(super) fn pipelines_for(
@@ -127,22 +137,23 @@ impl Kernel {
         n_wheels: u32,
         kept: Option<&KeptCache>,
     ) -> Result<&Pipelines, GpuError> {
-        use std::collections::hash_map::Entry;
-        let vacant = match self.pipelines.entry(n_wheels) {
-            Entry::Occupied(o) => return Ok(o.into_mut()),
-            Entry::Vacant(v) => v,
-        };
-        let compile = |entry: &str, layout: &wgpu::PipelineLayout| {
-            compile(device, self.wgsl.as_ref(), entry, layout, n_wheels, kept)
-        };
-        let p = Pipelines {
-            main: compile(shader::ENTRY, &self.pipeline_layout)?,
-            next: compile(shader::NEXT, &self.next_pipeline_layout)?,
+        if self.pipelines.contains_key(&n_wheels) {
+            return Ok(&self.pipelines[&n_wheels]);
+        }
+        let p = match self.build(device, n_wheels, kept) {
+            Ok(p) => p,
+            // A driver that refuses hfta's SPIR-V gets the WGSL module, and says so.
+            Err(e) if self.wgsl.is_none() => {
+                self.refused = Some(e.to_string());
+                self.wgsl = Some(wgsl_module(device));
+                self.build(device, n_wheels, kept)?
+            }
+            Err(e) => return Err(e),
         };
         if let Some(k) = kept {
             k.save();
         }
-        Ok(vacant.insert(p))
+        Ok(self.pipelines.entry(n_wheels).or_insert(p))
     }
 }
 
@@ -193,4 +204,28 @@ fn compile(
             cache: kept.map(KeptCache::cache),
         }),
     )
+}
+
+/// The WGSL module, for adapters that do not take hfta's SPIR-V as it is.
+fn wgsl_module(device: &wgpu::Device) -> wgpu::ShaderModule {
+    let desc = wgpu::ShaderModuleDescriptor {
+        label: Some("rollout.wgsl"),
+        source: wgpu::ShaderSource::Wgsl(shader::SOURCE.into()),
+    };
+    // Bounds checks stay on; naga's forced loop bounding is turned off. Every loop in
+    // the kernel is bounded by construction (wheel count <= 8, fixed Newton counts,
+    // search windows, chunk.steps), and with the bounding counters lavapipe (Mesa
+    // 22/LLVM 15) cut inner loops short after ~900 steps in one dispatch, which tipped
+    // every rover over. hfta's own SPIR-V ([`shader`]) is written the same way.
+    // SAFETY: the shader's loops all terminate (see above); memory accesses stay
+    // checked.
+    unsafe {
+        device.create_shader_module_trusted(
+            desc,
+            wgpu::ShaderRuntimeChecks {
+                force_loop_bounding: false,
+                ..wgpu::ShaderRuntimeChecks::checked()
+            },
+        )
+    }
 }
