@@ -1139,7 +1139,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
 fn next() {
     let par = live.parity;
     let left = atomicLoad(&live.count[1u - par]);
-    next_args[0] = (left + 63u) / 64u;
+    next_args[0] = (left + 63u) / 64u; // `main`'s workgroup of 64
     next_args[1] = 1u;
     next_args[2] = 1u;
     atomicStore(&live.count[par], 0u);
