@@ -123,8 +123,13 @@ impl GpuContext {
         allow_cpu: bool,
         cache_dir: Option<&std::path::Path>,
     ) -> Result<Option<Self>, GpuError> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        // wgpu checks every indirect dispatch's arguments with a dispatch of its own. The
+        // kernel's come from `next`, at most the batch's own workgroup count (checked against
+        // the device's limit before the batch), so that check is turned off: it doubled the
+        // dispatches of a chunk.
+        desc.flags.remove(wgpu::InstanceFlags::VALIDATION_INDIRECT_CALL);
+        let instance = wgpu::Instance::new(desc);
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::HighPerformance,
             force_fallback_adapter: false,
