@@ -128,7 +128,8 @@ impl GpuContext {
         // kernel's come from `next`, at most the batch's own workgroup count (checked against
         // the device's limit before the batch), so that check is turned off: it doubled the
         // dispatches of a chunk.
-        desc.flags.remove(wgpu::InstanceFlags::VALIDATION_INDIRECT_CALL);
+        desc.flags
+            .remove(wgpu::InstanceFlags::VALIDATION_INDIRECT_CALL);
         let instance = wgpu::Instance::new(desc);
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::HighPerformance,
