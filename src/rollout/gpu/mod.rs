@@ -528,7 +528,7 @@ impl GpuContext {
         q.write_buffer(&bb.args, 0, bytemuck::cast_slice(&[groups, 1, 1, 0]));
         let (bind, next_bind) = self.bind_groups();
         let max_steps = b.jobs.iter().map(|j| j.max_steps).max().unwrap_or(0);
-        // The longest budget and a chunk more (finished rollouts return at once), as before.
+        // The longest budget and a chunk more; a dispatch after every rollout ended is empty.
         let chunks = max_steps / STEPS_PER_CHUNK + 2;
         let totals_bytes = (n * size_of::<Totals>()) as u64;
         self.read_bytes = totals_bytes;
