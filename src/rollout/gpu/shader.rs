@@ -13,7 +13,7 @@
 //! `N_WHEELS` override specialised per wheel count (so every per-wheel loop has a constant trip
 //! count), written with wgpu's own checks (indices and buffer accesses clamped, loops not
 //! force-bounded, as [`super::GpuContext`] asks of the WGSL path) and then every floating-point
-//! arithmetic result decorated `NoContraction` (SPIR-V 1.6 spec, section 3.20 "Decoration":
+//! arithmetic result decorated `NoContraction` (SPIR-V specification, "Decoration", NoContraction:
 //! "Apply to an arithmetic instruction to indicate the operation cannot be combined with another
 //! instruction to form a single operation"). Other adapters get the WGSL module and the
 //! driver's own choice ([`Contraction::DriverChoice`]).
