@@ -3,31 +3,18 @@
 //! The per-wheel loops are bounded by the pipeline's constant, not by the runtime uniform, so
 //! a driver sees fixed trip counts over the per-wheel arrays.
 
-use naga::back::PipelineConstants;
-use naga::back::pipeline_constants::process_overrides;
+use hfta::rollout::gpu::shader;
 use naga::{Expression, Module, Statement};
 
-const SRC: &str = include_str!("../shaders/rollout.wgsl");
-
-fn parsed() -> (Module, naga::valid::ModuleInfo) {
-    let m = naga::front::wgsl::parse_str(SRC).unwrap();
-    let info = naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::default(),
-    )
-    .validate(&m)
-    .unwrap();
-    (m, info)
+/// The kernel as naga parsed and validated it, the one hfta's pipelines are built from.
+fn parsed() -> &'static (Module, naga::valid::ModuleInfo) {
+    shader::parsed().unwrap()
 }
 
-/// The module specialised for `n_wheels` wheels, as wgpu does before handing it to a backend.
+/// The module specialised for `n_wheels` wheels (entry `main`), as wgpu does before handing
+/// it to a backend and as hfta's own SPIR-V is written from.
 fn specialised(n_wheels: u32) -> (Module, naga::valid::ModuleInfo) {
-    let (m, info) = parsed();
-    let mut c = PipelineConstants::default();
-    c.insert("N_WHEELS".into(), n_wheels as f64);
-    let (m2, i2) =
-        process_overrides(&m, &info, Some((naga::ShaderStage::Compute, "main")), &c).unwrap();
-    (m2.into_owned(), i2.into_owned())
+    shader::specialised(shader::ENTRY, n_wheels).unwrap()
 }
 
 /// Every function of `m`, the entry points' included.

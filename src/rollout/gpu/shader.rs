@@ -24,6 +24,8 @@
 
 use naga::back::spv;
 use naga::proc::{BoundsCheckPolicies, BoundsCheckPolicy};
+use std::sync::OnceLock;
+
 use spirv::{Decoration, Op};
 
 /// The kernel's source, as compiled into the binary.
@@ -68,26 +70,49 @@ pub fn spirv_for(entry: &str, n_wheels: u32) -> Result<(Vec<u32>, usize), Shader
     forbid_contraction(&words)
 }
 
-/// Entry point `entry` for `n_wheels` wheels as SPIR-V, as naga writes it (no
-/// `NoContraction`).
-pub fn plain_spirv_for(entry: &str, n_wheels: u32) -> Result<Vec<u32>, ShaderError> {
+/// `shaders/rollout.wgsl` parsed and validated by naga, once a process.
+pub fn parsed() -> Result<&'static (naga::Module, naga::valid::ModuleInfo), ShaderError> {
+    static PARSED: OnceLock<Result<(naga::Module, naga::valid::ModuleInfo), ShaderError>> =
+        OnceLock::new();
     let err = |what: &str, e: &dyn std::fmt::Display| ShaderError(format!("{what}: {e}"));
-    let module = naga::front::wgsl::parse_str(SOURCE).map_err(|e| err("parse", &e))?;
-    let info = naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::default(),
-    )
-    .validate(&module)
-    .map_err(|e| err("validate", &e))?;
+    PARSED
+        .get_or_init(|| {
+            let module = naga::front::wgsl::parse_str(SOURCE).map_err(|e| err("parse", &e))?;
+            let info = naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::default(),
+            )
+            .validate(&module)
+            .map_err(|e| err("validate", &e))?;
+            Ok((module, info))
+        })
+        .as_ref()
+        .map_err(Clone::clone)
+}
+
+/// The module specialised for entry point `entry` and `n_wheels` wheels (the `N_WHEELS`
+/// override set), as wgpu specialises it before handing it to a backend.
+pub fn specialised(
+    entry: &str,
+    n_wheels: u32,
+) -> Result<(naga::Module, naga::valid::ModuleInfo), ShaderError> {
+    let (module, info) = parsed()?;
     let mut constants = naga::back::PipelineConstants::default();
     constants.insert("N_WHEELS".into(), n_wheels as f64);
     let (module, info) = naga::back::pipeline_constants::process_overrides(
-        &module,
-        &info,
+        module,
+        info,
         Some((naga::ShaderStage::Compute, entry)),
         &constants,
     )
-    .map_err(|e| err("N_WHEELS", &e))?;
+    .map_err(|e| ShaderError(format!("N_WHEELS: {e}")))?;
+    Ok((module.into_owned(), info.into_owned()))
+}
+
+/// Entry point `entry` for `n_wheels` wheels as SPIR-V, as naga writes it (no
+/// `NoContraction`).
+pub fn plain_spirv_for(entry: &str, n_wheels: u32) -> Result<Vec<u32>, ShaderError> {
+    let (module, info) = specialised(entry, n_wheels)?;
     let options = spv::Options {
         lang_version: (1, 0),
         flags: spv::WriterFlags::empty(),
@@ -117,7 +142,8 @@ pub fn plain_spirv_for(entry: &str, n_wheels: u32) -> Result<Vec<u32>, ShaderErr
         shader_stage: naga::ShaderStage::Compute,
         entry_point: entry.into(),
     };
-    spv::write_vec(&module, &info, &options, Some(&pipeline)).map_err(|e| err("write", &e))
+    spv::write_vec(&module, &info, &options, Some(&pipeline))
+        .map_err(|e| ShaderError(format!("write: {e}")))
 }
 
 /// The floating-point arithmetic instructions (each `[op, result type, result id, ...]`).
