@@ -410,42 +410,38 @@ impl GpuContext {
             .terrain
             .as_ref()
             .expect("terrain is uploaded before binding");
-        let bufs = [
-            &bb.params,
-            &tb.heights,
-            &tb.cells,
-            &bb.soils,
-            &bb.points,
-            &bb.jobs,
-            &bb.states,
-            &bb.chunk,
-            &bb.live,
-            &bb.totals,
-        ];
-        let entries: Vec<wgpu::BindGroupEntry> = bufs
-            .iter()
-            .enumerate()
-            .map(|(k, buf)| wgpu::BindGroupEntry {
-                binding: k as u32,
-                resource: buf.as_entire_binding(),
-            })
-            .collect();
-        let next = [(8, &bb.live), (10, &bb.args)].map(|(binding, buf)| wgpu::BindGroupEntry {
-            binding,
-            resource: buf.as_entire_binding(),
-        });
-        let d = &self.device;
-        (
-            d.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("rollout"),
-                layout: &self.kernel.layout,
+        // The buffer behind each `@binding` of shaders/rollout.wgsl.
+        let buffer = |binding: u32| match binding {
+            0 => &bb.params,
+            1 => &tb.heights,
+            2 => &tb.cells,
+            3 => &bb.soils,
+            4 => &bb.points,
+            5 => &bb.jobs,
+            6 => &bb.states,
+            7 => &bb.chunk,
+            8 => &bb.live,
+            9 => &bb.totals,
+            10 => &bb.args,
+            _ => unreachable!("shaders/rollout.wgsl has no binding {binding}"),
+        };
+        let group = |entry: &str, layout: &wgpu::BindGroupLayout| {
+            let entries: Vec<wgpu::BindGroupEntry> = shader::bindings(entry)
+                .iter()
+                .map(|&binding| wgpu::BindGroupEntry {
+                    binding,
+                    resource: buffer(binding).as_entire_binding(),
+                })
+                .collect();
+            self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(entry),
+                layout,
                 entries: &entries,
-            }),
-            d.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("next"),
-                layout: &self.kernel.next_layout,
-                entries: &next,
-            }),
+            })
+        };
+        (
+            group(shader::ENTRY, &self.kernel.layout),
+            group(shader::NEXT, &self.kernel.next_layout),
         )
     }
 

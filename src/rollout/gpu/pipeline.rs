@@ -169,8 +169,7 @@ fn compile(
 ) -> Result<wgpu::ComputePipeline, GpuError> {
     let constants = [("N_WHEELS", n_wheels as f64)];
     let (module, constants): (wgpu::ShaderModule, &[(&str, f64)]) = match wgsl {
-        Some(m) if entry == shader::ENTRY => (m.clone(), &constants),
-        Some(m) => (m.clone(), &[]),
+        Some(m) => (m.clone(), &constants),
         None => {
             let (words, _) = shader::spirv_for(entry, n_wheels)?;
             let size = if entry == shader::ENTRY { WORKGROUP } else { 1 };
