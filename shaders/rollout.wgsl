@@ -21,6 +21,9 @@
 
 // ==== types: src/rollout/kernel/types.rs ======================================================
 
+// Invocations per workgroup of `main` (src/rollout/gpu/shader.rs `WORKGROUP`).
+const WORKGROUP: u32 = 64u;
+
 // types.rs `status`.
 const RUNNING: u32 = 0u;
 const REACHED: u32 = 1u;
@@ -1110,7 +1113,7 @@ fn step() {
 
 // ==== entry: src/rollout/gpu/mod.rs (reference.rs `run_job`, a chunk of steps) ================
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let par = live.parity;
     if gid.x >= atomicLoad(&live.count[par]) {
@@ -1139,7 +1142,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
 fn next() {
     let par = live.parity;
     let left = atomicLoad(&live.count[1u - par]);
-    next_args[0] = (left + 63u) / 64u; // `main`'s workgroup of 64
+    next_args[0] = (left + WORKGROUP - 1u) / WORKGROUP;
     next_args[1] = 1u;
     next_args[2] = 1u;
     atomicStore(&live.count[par], 0u);

@@ -34,7 +34,8 @@ pub const SOURCE: &str = include_str!("../../../shaders/rollout.wgsl");
 pub const ENTRY: &str = "main";
 /// The entry point run between chunks: the next dispatch's size from the rollouts left.
 pub const NEXT: &str = "next";
-/// Invocations per workgroup (keep in sync with `@workgroup_size` in the shader).
+/// Invocations per workgroup of `main`: the shader's `WORKGROUP`, which sizes its
+/// `@workgroup_size` and `next`'s dispatch (held equal by the mirrored-constant test).
 pub const WORKGROUP: u32 = 64;
 
 /// Whether the driver may fuse the kernel's multiply-adds.

@@ -276,7 +276,7 @@ mod tests {
                 .unwrap_or_else(|| panic!("shaders/rollout.wgsl has no const {name}"))
                 .as_str()
         };
-        let ints: [(&str, u32); 14] = [
+        let ints: [(&str, u32); 15] = [
             ("RUNNING", status::RUNNING),
             ("REACHED", status::REACHED),
             ("STUCK", status::STUCK),
@@ -291,6 +291,7 @@ mod tests {
             ("NEWTON_ITERS", twin::NEWTON_ITERS as u32),
             ("NEAR_WINDOW", NEAR_WINDOW),
             ("COMMAND_QUEUE", COMMAND_QUEUE as u32),
+            ("WORKGROUP", crate::rollout::gpu::WORKGROUP),
         ];
         for (name, v) in ints {
             assert_eq!(as_u32(get(name)), v, "{name}");
