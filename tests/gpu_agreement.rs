@@ -47,6 +47,19 @@ fn gpu() -> Option<GpuContext> {
     }
 }
 
+/// hfta-512's batch (planned on the CPU), for the tests that count what a GPU run of it does.
+fn hfta512_batch() -> Batch {
+    let t = Terrain::load("hemisphere").unwrap();
+    pipeline::plan(
+        &t,
+        &bench::hfta512_request(512),
+        &mut Backend::Cpu,
+        &mut |_, _, _| {},
+    )
+    .unwrap()
+    .batch
+}
+
 /// The skid-steer bound on energy and path error (see the module comment).
 const SKID_REL: f32 = 2e-2;
 
@@ -202,17 +215,10 @@ fn the_vulkan_kernel_forbids_contraction() {
 fn each_chunk_dispatches_only_the_rollouts_still_running() {
     use hfta::rollout::gpu::{CHUNKS_PER_SYNC, STEPS_PER_CHUNK, WORKGROUP};
     let Some(mut g) = gpu() else { return };
-    let t = Terrain::load("hemisphere").unwrap();
-    let out = hfta::pipeline::plan(
-        &t,
-        &hfta::bench::hfta512_request(512),
-        &mut Backend::Cpu,
-        &mut |_, _, _| {},
-    )
-    .unwrap();
-    let cpu = out.batch.run_cpu();
+    let batch = hfta512_batch();
+    let cpu = batch.run_cpu();
     g.trace_dispatches();
-    g.run(&out.batch, &mut |_, _| {}).unwrap();
+    g.run(&batch, &mut |_, _| {}).unwrap();
     let expected: Vec<u32> = (0..CHUNKS_PER_SYNC)
         .map(|c| {
             let left = cpu.iter().filter(|r| r.steps > c * STEPS_PER_CHUNK).count() as u32;
@@ -230,20 +236,13 @@ fn each_chunk_dispatches_only_the_rollouts_still_running() {
 #[test]
 fn the_hfta512_batch_costs_one_host_sync() {
     let Some(mut g) = gpu() else { return };
-    let t = Terrain::load("hemisphere").unwrap();
-    let out = hfta::pipeline::plan(
-        &t,
-        &hfta::bench::hfta512_request(512),
-        &mut hfta::rollout::backend::Backend::Cpu,
-        &mut |_, _, _| {},
-    )
-    .unwrap();
+    let batch = hfta512_batch();
     let before = g.host_syncs();
-    let (reached, _) = agree(&mut g, &out.batch, "hfta-512");
+    let (reached, _) = agree(&mut g, &batch, "hfta-512");
     assert!(reached > 0);
     assert_eq!(g.host_syncs() - before, 1, "host syncs for one batch");
     // Only the totals come back, not the states.
-    let n = out.batch.jobs.len() as u64;
+    let n = batch.jobs.len() as u64;
     let totals = size_of::<hfta::rollout::kernel::types::Totals>() as u64;
     assert_eq!(g.last_readback_bytes(), n * totals);
     assert!(5 * totals < size_of::<hfta::rollout::kernel::types::State>() as u64);
