@@ -100,6 +100,54 @@ fn at_equal_wheel_steps_it_beats_the_one_shot_plan() {
     assert_eq!(s.higher_half_pct, 0, "{s}");
 }
 
+/// The best cost of `results` (one soil sample) against `refs`, ranked by the request's key.
+fn best_cost(
+    results: &[hfta::rollout::RolloutResult],
+    req: &hfta::pipeline::PlanRequest,
+    refs: (f32, f32),
+) -> f32 {
+    let names: Vec<String> = (0..results.len()).map(|k| k.to_string()).collect();
+    hfta::rollout::cost::rank_with_refs(results, &names, 1, req.weights, req.rank_by, refs)[0]
+        .key(req.rank_by)
+        .primary
+}
+
+/// On the long diagonals where the anytime plan's screen and estimate end on the one-shot
+/// plan's own best (the same draw: bump-turns and rough-field at plan seed 1, rough-field at
+/// 3), the trust region around the best is what lowers it, at equal wheel-steps: without it
+/// the best is no lower; with it, lower by at least 0.1%.
+#[test]
+fn the_trust_region_lowers_the_best_the_screen_shares_with_the_one_shot_plan() {
+    use hfta::bench::refine_study::DIAGONALS;
+    for (k, seed) in [(0, 1), (1, 1), (1, 3)] {
+        let (name, start, goal) = DIAGONALS[k];
+        let t = Terrain::load(name).unwrap();
+        let mut req = hfta::bench::hfta512_request(512).seed(seed);
+        (req.start, req.goal) = (start, goal);
+        let one = hfta::pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
+        let refs = hfta::rollout::cost::references(&one.results);
+        let one_best = best_cost(&one.results, &req, refs);
+        let mut ap = AnytimeParams::new(Budget::WheelSteps(one.batch.wheel_steps(&one.results)));
+        ap.seed = seed;
+        let mut refined = |ap: &AnytimeParams| {
+            let (o, _, _) =
+                anytime::plan(&t, &req, ap, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
+            best_cost(&o.results, &req, refs)
+        };
+        let with = refined(&ap);
+        ap.polish = 0;
+        let without = refined(&ap);
+        assert!(
+            without >= one_best,
+            "{name} seed {seed}: {without} < {one_best} already"
+        );
+        assert!(
+            with < 0.999 * one_best,
+            "{name} seed {seed}: {with} against the one-shot plan's {one_best}"
+        );
+    }
+}
+
 /// With the screen's first chunk alone, the GPU backend keeps the same candidates and finds
 /// the same best (lavapipe in CI).
 #[test]

@@ -16,7 +16,10 @@
 //!    kernel density estimate over the shapes of the best fine candidates (the cross-entropy
 //!    method, [`super::ShapeKde`]), a share from the prior, continuing its draws (so the plan
 //!    keeps exploring basins the estimate has not seen); screens the population at the coarse
-//!    step and promotes its best few to the fine step. An iteration is started only when the
+//!    step and promotes its best few to the fine step. Beside them, a few shapes drawn close
+//!    around the best fine candidate go to the fine step directly: a trust region
+//!    ([`AnytimeParams::polish`]) whose radius halves when it finds nothing better, since the
+//!    coarse step cannot rank such near neighbours. An iteration is started only when the
 //!    last one's cost still fits in what is left, so a time budget is overrun by at most the
 //!    spread of one iteration's time.
 //!
@@ -27,6 +30,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use super::trust_region::{Moved, TrustRegion};
 use super::{IterationStats, ShapeKde};
 use crate::path::NamedPath;
 use crate::pipeline::{
@@ -85,6 +89,12 @@ pub struct AnytimeParams {
     pub promote: usize,
     /// Best fine candidates the estimate is fitted to.
     pub elites: usize,
+    /// Shapes drawn per iteration around the best fine candidate ([`TrustRegion`]), rolled
+    /// out at the plan's step directly. 0: none.
+    pub polish: usize,
+    /// The trust region's first radius (its draws' standard deviation per parameter), as a
+    /// share of the prior's amplitude.
+    pub polish_radius: f32,
     /// Seed of the estimate's draws (the prior's seed is the plan's).
     pub seed: u64,
 }
@@ -102,6 +112,8 @@ impl AnytimeParams {
             prior_share: 0.25,
             promote: 16,
             elites: 8,
+            polish: 8,
+            polish_radius: 0.05,
             seed: 1,
         }
     }
@@ -121,7 +133,9 @@ impl AnytimeParams {
         }
         let shares = self.screen_share > 0.0
             && self.screen_share < 1.0
-            && (0.0..=1.0).contains(&self.prior_share);
+            && (0.0..=1.0).contains(&self.prior_share)
+            && self.polish_radius > 0.0
+            && self.polish_radius <= 1.0;
         if !shares {
             return Err(bad("screen share", "shares between 0 and 1"));
         }
@@ -406,7 +420,9 @@ pub fn plan(
     let mut stats = vec![stats_of(0, &scores, &fine, ap, by, None, 0, &roller.spend)];
 
     // 3. Refine while the last iteration's cost still fits.
-    let floor = 0.02 * roller.space.frame.amplitude_m;
+    let amplitude_m = roller.space.frame.amplitude_m;
+    let floor = 0.02 * amplitude_m;
+    let mut region = TrustRegion::new(ap.polish_radius);
     let mut stalled = 0u32;
     let mut it = 0;
     let mut last_cost = 0.0;
@@ -459,16 +475,37 @@ pub fn plan(
             .take(ap.promote)
             .map(|s| s.candidate)
             .collect();
-        if !up.is_empty() {
-            let (made, names) = pop.pick(&up);
+        // The trust region around the best, beside the promoted.
+        let best = (scores[0].p_fail < 1.0).then(|| fine.made.shapes[scores[0].candidate]);
+        let polish = match best {
+            Some(b) if ap.polish > 0 => {
+                let seed = ap.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ it as u64;
+                region.draws(b, amplitude_m, ap.polish, seed)
+            }
+            _ => Vec::new(),
+        };
+        if !up.is_empty() || !polish.is_empty() {
+            let (mut made, mut names) = pop.pick(&up);
+            let t0 = Instant::now();
+            let near = roller.space.paths(&polish);
+            roller.times.planning_s += t0.elapsed().as_secs_f64();
+            let first_polish = fine.named.len() + up.len();
+            names.extend(
+                (0..polish.len()).map(|j| candidate_name(it, roller.screening.screened + j)),
+            );
+            made.paths.extend(near.paths);
+            made.qp_status.extend(near.qp_status);
+            made.shapes.extend(near.shapes);
             roller.fine(&mut fine, made, names)?;
             let was = scores[0].key(by);
             scores = fine.rank(samples, req, refs);
-            stalled = if scores[0].key(by).improves_on(&was, 1e-4) {
-                0
-            } else {
-                stalled + 1
-            };
+            let improved = scores[0].key(by).improves_on(&was, 1e-4);
+            stalled = if improved { 0 } else { stalled + 1 };
+            region.update(match (improved, scores[0].candidate >= first_polish) {
+                (false, _) => Moved::Nothing,
+                (true, true) => Moved::ByRegion,
+                (true, false) => Moved::Elsewhere,
+            });
         }
         stats.push(stats_of(
             it,

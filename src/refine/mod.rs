@@ -19,6 +19,7 @@
 pub mod anytime;
 pub mod choice;
 mod shape_kde;
+pub mod trust_region;
 
 pub use shape_kde::ShapeKde;
 

@@ -53,6 +53,16 @@ impl ShapeKde {
         })
     }
 
+    /// One kernel on `centre` with `sigma_m` in every parameter: the draws of a trust region
+    /// around it (Conn, Gould and Toint, "Trust-Region Methods", 2000: the region shrinks
+    /// where it finds nothing better), the detour left off where the centre has none.
+    pub fn around(centre: Shape, sigma_m: f32) -> Self {
+        Self {
+            centres: vec![centre],
+            bandwidth_m: [sigma_m; DIM],
+        }
+    }
+
     /// The centres' mean, m.
     pub fn mean_m(&self) -> [f32; DIM] {
         let n = self.centres.len().max(1) as f32;
@@ -121,5 +131,20 @@ mod tests {
         // Half the draws come from the centre without a detour and keep it off.
         let off = d.iter().filter(|s| s.detour_m == 0.0).count() as f32 / n as f32;
         assert!((off - 0.5).abs() < 0.02, "{off}");
+    }
+
+    #[test]
+    fn a_trust_region_draws_around_its_centre() {
+        let c = Shape::from_array([0.5, -0.2, 0.1, 0.0]);
+        let n = 20_000;
+        let d = ShapeKde::around(c, 0.03).sample(n, 4);
+        for k in 0..3 {
+            let v: Vec<f32> = d.iter().map(|s| s.to_array()[k]).collect();
+            let m = v.iter().sum::<f32>() / n as f32;
+            let sd = (v.iter().map(|x| (x - m).powi(2)).sum::<f32>() / n as f32).sqrt();
+            assert!((m - c.to_array()[k]).abs() < 1e-3, "{k}: {m}");
+            assert!((sd - 0.03).abs() < 1e-3, "{k}: {sd}");
+        }
+        assert!(d.iter().all(|s| s.detour_m == 0.0), "no detour switched on");
     }
 }
