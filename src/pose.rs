@@ -16,6 +16,16 @@ pub struct Pose2 {
 }
 
 impl Pose2 {
+    /// Standing at the first point of `pts` (two or more), facing its second: a drive's
+    /// odometry origin.
+    pub fn start_of(pts: &[[f64; 2]]) -> Self {
+        Self {
+            x_m: pts[0][0],
+            y_m: pts[0][1],
+            yaw_rad: (pts[1][1] - pts[0][1]).atan2(pts[1][0] - pts[0][0]),
+        }
+    }
+
     /// From `[x m, y m, yaw rad]`.
     pub fn from_array(p: [f64; 3]) -> Self {
         Self {

@@ -50,9 +50,16 @@ fn screen_keeps_the_best(t: &Terrain, start: [f32; 2], goal: [f32; 2]) {
     let paths: Vec<Vec<[f32; 2]>> = (0..n).map(|c| out.batch.path_points(c).to_vec()).collect();
     let sc = Screen::default();
     let coarse = Arc::new(screen::coarse_plant(t, &rover, &req.batch, &sc).unwrap());
-    let kept = screen::screen(&coarse, &paths, 16, req.weights, req.rank_by)
-        .unwrap()
-        .kept;
+    let kept = screen::screen(
+        &coarse,
+        &paths,
+        16,
+        req.weights,
+        req.rank_by,
+        &mut Backend::Cpu,
+    )
+    .unwrap()
+    .kept;
     let cost_of = |c: usize| out.scores.iter().find(|s| s.candidate == c).unwrap();
     let best = &out.scores[0];
     let best_kept = kept
@@ -177,4 +184,74 @@ fn on_the_mars_yard_the_screen_decides_as_every_candidate_does() {
 fn on_the_rough_field_the_screen_decides_as_every_candidate_does() {
     let pairs = screened_and_every("rough-field", [2.0, 8.0], [10.0, 8.0], "clay", [1.5, 4.0]);
     check(&pairs);
+}
+
+/// The re-ranker with its rollouts on a GPU (lavapipe in CI) decides as on the CPU: the same
+/// actions, bests and remainders, with energies within the kernels' agreement. Without an
+/// adapter it skips, unless HFTA_REQUIRE_GPU is set.
+#[test]
+fn on_a_gpu_the_re_ranker_decides_as_on_the_cpu() {
+    use hfta::rollout::backend::BackendChoice;
+    let map = Arc::new(Terrain::load("mars-yard").unwrap());
+    let rover = Rover::p3at();
+    let (start, goal) = ([0.5, 1.5], [5.5, 1.5]);
+    let req = PlanRequest::new(start, goal)
+        .candidates(32)
+        .rover(rover.clone());
+    let out = pipeline::plan(&map, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
+    let worst = out.scores.iter().rev().find(|s| s.p_fail == 0.0).unwrap();
+    let pts = out.batch.path_points(worst.candidate).to_vec();
+    let settings = |backend| ReplanSettings {
+        mode: ReplanMode::Auto,
+        candidates: 96,
+        samples: 2,
+        threads: 2,
+        screen: Screen {
+            keep: 16,
+            dt_s: 0.1,
+        },
+        backend,
+        ..Default::default()
+    };
+    let new = |b| Replanner::new(map.clone(), rover.clone(), req.batch, goal, settings(b));
+    let mut on_gpu = new(BackendChoice::Gpu).unwrap();
+    match on_gpu.ready() {
+        Ok(said) => eprintln!("re-ranking on {said}"),
+        Err(e) if hfta::rollout::gpu::adapter_required() => {
+            panic!("HFTA_REQUIRE_GPU is set but the re-ranker has no GPU: {e}")
+        }
+        Err(e) => {
+            eprintln!("skipping: no wgpu adapter for the re-ranker ({e})");
+            return;
+        }
+    }
+    let mut on_cpu = new(BackendChoice::Cpu).unwrap();
+    let close = |a: &Option<hfta::replan::PathCost>, b: &Option<hfta::replan::PathCost>| {
+        let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
+        a.name == b.name
+            && ((a.energy_j - b.energy_j) / b.energy_j).abs() < 1e-3
+            && ((a.time_s - b.time_s) / b.time_s).abs() < 1e-3
+    };
+    let mut switches = 0;
+    for t in [
+        table(&map, &rover, 2),
+        table(&all(&map, "dry-sand"), &rover, 2),
+    ] {
+        for along_m in [1.0, 2.5] {
+            let (pose, k): (Pose2, usize) = Pose2::along(&pts, along_m);
+            let (g, _) = on_gpu.decide(0.0, pose, &pts[k..], &t, "test");
+            let (c, _) = on_cpu.decide(0.0, pose, &pts[k..], &t, "test");
+            assert!(g.backend.starts_with("gpu"), "{}", g.backend);
+            assert!(c.backend.starts_with("cpu"), "{}", c.backend);
+            assert!(g.screened > 32 && g.screened == c.screened, "{g:?}\n{c:?}");
+            assert_eq!(g.action, c.action, "gpu {g:?}\ncpu {c:?}");
+            assert!(close(&g.best, &c.best), "gpu {g:?}\ncpu {c:?}");
+            assert!(close(&g.remainder, &c.remainder), "gpu {g:?}\ncpu {c:?}");
+            switches += (g.action == Action::Switch) as usize;
+        }
+    }
+    assert!(
+        switches > 0,
+        "no decision switched, so none was compared at a switch"
+    );
 }

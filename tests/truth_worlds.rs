@@ -351,6 +351,7 @@ fn firmer_ground_than_the_map_drives_on_less_energy_than_predicted() {
     let req = ValidateRequest {
         learn: false,
         replan: hfta::replan::ReplanMode::Off,
+        replan_backend: hfta::rollout::backend::BackendChoice::Cpu,
         terrain: &map,
         world: Some(DrivenWorld {
             terrain: &world,
@@ -450,6 +451,7 @@ fn every_shipped_scenario_is_driven_learning_the_ground_and_re_ranking() {
                 let req = ValidateRequest {
                     learn: true,
                     replan: hfta::replan::ReplanMode::Auto,
+                    replan_backend: hfta::rollout::backend::BackendChoice::Cpu,
                     terrain: &map,
                     world: Some(DrivenWorld {
                         terrain: &world,

@@ -15,6 +15,7 @@ fn drives_across_the_ranking_match_their_predictions() {
     let req = ValidateRequest {
         learn: false,
         replan: hfta::replan::ReplanMode::Off,
+        replan_backend: hfta::rollout::backend::BackendChoice::Cpu,
         terrain: &t,
         world: None,
         plan: PlanRequest::new([0.5, 1.5], [3.0, 1.2])

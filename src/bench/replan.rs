@@ -13,7 +13,7 @@ use crate::pipeline::{self, PipelineError};
 use crate::pose::Pose2;
 use crate::replan::{ReplanMode, ReplanSettings, Replanner};
 use crate::rollout::Rover;
-use crate::rollout::backend::Backend;
+use crate::rollout::backend::{Backend, BackendChoice};
 use crate::terrain::{SoilLibrary, SoilParams, Terrain};
 
 /// What the re-ranking bench measured.
@@ -25,6 +25,8 @@ pub struct ReplanTimes {
     pub samples: usize,
     /// Threads of the re-ranker's pool.
     pub threads: usize,
+    /// What ran the decisions' rollouts ([`Replanner::ready`]).
+    pub backend: String,
     /// Wall time of each decision, s.
     pub decision_s: Vec<f64>,
     /// Of each, the rollouts', s.
@@ -75,12 +77,13 @@ impl std::fmt::Display for ReplanTimes {
         let ms = |s: f64| 1e3 * s;
         writeln!(
             f,
-            "re-ranking (hemisphere, {} candidates + the remainder, {} soil samples, {} thread(s)): \
-             median {:.0} ms of {}, {:.0} ms of it rollouts (a one-shot plan of that size from \
-             there: {:.0} ms)",
+            "re-ranking (hemisphere, {} candidates + the remainder, {} soil samples, {} thread(s), \
+             rollouts on {}): median {:.0} ms of {}, {:.0} ms of it rollouts (a one-shot plan of \
+             that size from there: {:.0} ms)",
             self.candidates,
             self.samples,
             self.threads,
+            self.backend,
             ms(self.decision_median_s()),
             self.decision_s.len(),
             ms(median(&self.rollout_s)),
@@ -132,13 +135,19 @@ impl std::fmt::Display for ReplanTimes {
 }
 
 /// The bench's re-ranker: switching on its own, `candidates` fresh under `samples` samples on
-/// `threads`.
-fn settings(candidates: usize, samples: usize, threads: usize) -> ReplanSettings {
+/// `threads`, its rollouts on `backend`.
+fn settings(
+    candidates: usize,
+    samples: usize,
+    threads: usize,
+    backend: BackendChoice,
+) -> ReplanSettings {
     ReplanSettings {
         mode: ReplanMode::Auto,
         candidates,
         samples,
         threads,
+        backend,
         ..Default::default()
     }
 }
@@ -148,7 +157,8 @@ fn settings(candidates: usize, samples: usize, threads: usize) -> ReplanSettings
 /// table before any window (a drive's first re-ranking's: the map's soils and the batch's
 /// scatter, [`SoilFilter::soil_table`]) on `threads` threads
 /// (and as many one-shot plans of that size from there on as many), and a 9 Hz loop of
-/// `loop_s` seconds beside back-to-back re-rankings.
+/// `loop_s` seconds beside back-to-back re-rankings; the rollouts of the decisions and of the
+/// one-shot plans on `backend`. The screen's check ([`ScreenPair`]) stays on the CPU.
 pub fn study(
     t: &Terrain,
     candidates: usize,
@@ -156,6 +166,7 @@ pub fn study(
     threads: usize,
     repeat: usize,
     loop_s: f64,
+    backend: BackendChoice,
 ) -> Result<ReplanTimes, PipelineError> {
     let req = super::hfta512_request(candidates);
     let out = pipeline::plan(t, &req, &mut Backend::Cpu, &mut |_, _, _| {})?;
@@ -167,7 +178,7 @@ pub fn study(
     let lib = SoilLibrary::builtin().classes().to_vec();
     let filter = SoilFilter::new(t, &rover, &lib, FilterSettings::default())?;
     let table = filter.soil_table(samples, 1);
-    let settings = settings(candidates, samples, threads);
+    let settings = settings(candidates, samples, threads, backend);
     let map = Arc::new(t.clone());
     let goal = super::HFTA512_GOAL;
     let mut r = Replanner::new(
@@ -177,6 +188,8 @@ pub fn study(
         goal,
         settings.clone(),
     )?;
+    let backend_said = r.ready()?;
+    let (mut scratch_backend, _) = Backend::select(backend)?;
     let mut decision_s = Vec::new();
     let mut rollout_s = Vec::new();
     let mut scratch_s = Vec::new();
@@ -201,7 +214,7 @@ pub fn study(
         let t0 = Instant::now();
         let plant = Some(scratch_plant.clone());
         pool.install(|| {
-            pipeline::plan_on(t, plant, &scratch, &mut Backend::Cpu, &mut |_, _, _| {})
+            pipeline::plan_on(t, plant, &scratch, &mut scratch_backend, &mut |_, _, _| {})
         })?;
         scratch_s.push(t0.elapsed().as_secs_f64());
     }
@@ -209,6 +222,7 @@ pub fn study(
     let stop = Arc::new(AtomicBool::new(false));
     let (stop2, table2, rem2) = (stop.clone(), table.clone(), remainder.clone());
     let mut r2 = Replanner::new(map, rover, req.batch, goal, settings)?;
+    r2.ready()?;
     let busy = std::thread::spawn(move || {
         let mut t_s = 0.0;
         while !stop2.load(Ordering::Relaxed) {
@@ -233,6 +247,7 @@ pub fn study(
         candidates,
         samples,
         threads,
+        backend: backend_said,
         decision_s,
         rollout_s,
         scratch_s,
@@ -293,7 +308,7 @@ fn screen_check(
     }
     let sand_table = SoilFilter::new(&sand, rover, lib.classes(), FilterSettings::default())?
         .soil_table(samples, 2);
-    let settings = settings(candidates, samples, threads);
+    let settings = settings(candidates, samples, threads, BackendChoice::Cpu);
     let every = ReplanSettings {
         screen: crate::rollout::screen::Screen {
             keep: usize::MAX / 4,

@@ -90,8 +90,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     if a.replan {
         let t = Terrain::load("hemisphere").context("the shipped hemisphere terrain")?;
         for threads in [1, 2] {
-            let r =
-                hfta::bench::replan::study(&t, a.candidates, 2, threads, a.repeat.max(1), 10.0)?;
+            let (n, repeat, choice) = (a.candidates, a.repeat.max(1), a.backend.backend);
+            let r = hfta::bench::replan::study(&t, n, 2, threads, repeat, 10.0, choice)?;
             println!("{r}");
         }
         return Ok(());

@@ -97,6 +97,9 @@ pub struct DriveArgs {
     /// that beats the rest by 10%, `ask` proposes it in the view (y accepts, n refuses).
     #[arg(long, value_enum, default_value = "off", requires = "learn")]
     replan: hfta::replan::ReplanMode,
+    /// With `--replan`, where the re-rankings' rollouts run.
+    #[arg(long, value_enum, default_value = "cpu", requires = "learn")]
+    backend: hfta::rollout::backend::BackendChoice,
 }
 
 pub fn run(a: DriveArgs) -> anyhow::Result<()> {
@@ -107,7 +110,12 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
     let log = a.log.clone().unwrap_or_else(|| {
         PathBuf::from(format!("drive-{controller:?}-{name}.csv").to_lowercase())
     });
-    let mut pose = setup::pose_source(&a.pose, start_pose(&pts), a.camera_config.as_deref(), &log)?;
+    let mut pose = setup::pose_source(
+        &a.pose,
+        Pose2::start_of(&pts),
+        a.camera_config.as_deref(),
+        &log,
+    )?;
     if let Some(n) = &pose.note {
         eprintln!("{n}");
     }
@@ -190,6 +198,7 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
                     &rover,
                     cfg.controller,
                     a.replan,
+                    a.backend,
                 )
             })
             .transpose()?,
@@ -287,13 +296,4 @@ fn chosen_path(
         .map(|q| offset.apply([q[0] as f64, q[1] as f64]))
         .collect();
     Ok((name, pts))
-}
-
-/// The odometry origin: the path's first point, facing its second.
-fn start_pose(pts: &[[f64; 2]]) -> Pose2 {
-    Pose2 {
-        x_m: pts[0][0],
-        y_m: pts[0][1],
-        yaw_rad: (pts[1][1] - pts[0][1]).atan2(pts[1][0] - pts[0][0]),
-    }
 }

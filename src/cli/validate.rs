@@ -101,6 +101,7 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         log_dir: &a.out_dir,
         learn: a.learn,
         replan: a.replan,
+        replan_backend: a.rollout.backend.backend,
     };
     let mut backend = a.rollout.backend()?;
     let report = validate::validate(&req, &mut backend, &mut |p| match p {

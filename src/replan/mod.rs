@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 use crate::path::NamedPath;
 use crate::pipeline::{self, PlanRequest};
 use crate::plan::incremental::IncrementalPlanner;
-use crate::rollout::backend::Backend;
+use crate::rollout::backend::{Backend, BackendChoice, Note};
 use crate::rollout::cost::{self, Score};
 use crate::rollout::screen::{self, Screen};
 use crate::rollout::{BatchSpec, Plant, Rover};
@@ -73,6 +73,10 @@ pub struct ReplanSettings {
     /// table's first row and only the best `keep` at the plan's step under every sample. A
     /// drive's 48 are never screened; hfta-512's scale is.
     pub screen: Screen,
+    /// Where the re-rankings' rollouts run (the screen's, the fresh candidates' and the
+    /// remainder's): `--backend` of `drive` and `validate`. The CPU by default; a GPU is
+    /// acquired beside the drive's start ([`Backend::spawn`]) and kept for the whole drive.
+    pub backend: BackendChoice,
 }
 
 impl Default for ReplanSettings {
@@ -88,6 +92,7 @@ impl Default for ReplanSettings {
             max_turn_rad: 1.0,
             threads: 1,
             screen: Screen::default(),
+            backend: BackendChoice::Cpu,
         }
     }
 }
@@ -165,6 +170,10 @@ pub struct Decision {
     /// at the plan's step (0: none screened, every one rolled out at it).
     #[serde(default)]
     pub screened: usize,
+    /// What ran its rollouts ([`Backend::describe`]; a GPU lost mid-decision says so, and the
+    /// decision's rollouts were rerun on the CPU).
+    #[serde(default)]
+    pub backend: String,
 }
 
 /// The re-ranker of a drive.
@@ -181,6 +190,8 @@ pub struct Replanner {
     req: PlanRequest,
     settings: ReplanSettings,
     backend: Backend,
+    /// What `--backend auto` picked, once the backend is acquired.
+    backend_note: Note,
     pool: rayon::ThreadPool,
     last_switch_s: f64,
     seed: u64,
@@ -240,6 +251,9 @@ impl Replanner {
             .candidates(settings.candidates)
             .rover(rover)
             .batch(spec);
+        // A GPU is acquired on its own thread while the maps and D* Lite are built.
+        let n_wheels = Some(plant.params.n_wheels);
+        let (backend, backend_note) = Backend::spawn(settings.backend, n_wheels);
         let maps = crate::terrain::maps::compute(&map, &req.goodness, map.triage)?;
         let planner = IncrementalPlanner::new(&map, maps, goal, &req.plan_params())?;
         Ok(Self {
@@ -249,10 +263,22 @@ impl Replanner {
             planner,
             req,
             settings,
-            backend: Backend::Cpu,
+            backend,
+            backend_note,
             pool,
             last_switch_s: f64::NEG_INFINITY,
             seed: 1,
+        })
+    }
+
+    /// Wait for the backend being acquired (a GPU, [`ReplanSettings::backend`]) and describe
+    /// it, with what `--backend auto` picked: a drive calls this before it starts, so that a
+    /// GPU asked for and missing is an error then, not a failed decision later.
+    pub fn ready(&mut self) -> Result<String, crate::rollout::RolloutError> {
+        self.backend.resolve()?;
+        Ok(match self.backend_note.get() {
+            Some(note) => format!("{} ({note})", self.backend.describe()),
+            None => self.backend.describe(),
         })
     }
 
@@ -295,6 +321,7 @@ impl Replanner {
             took_s: 0.0,
             rollout_s: 0.0,
             screened: 0,
+            backend: String::new(),
         };
         let done = |mut d: Decision, why: String, path| {
             d.why = why;
@@ -334,7 +361,7 @@ impl Replanner {
             if along.len() > 2 * keep {
                 let led: Vec<Vec<[f32; 2]>> =
                     along.iter().map(|&k| led_in(pose, &fresh[k])).collect();
-                let s = screen::screen(coarse, &led, keep, req.weights, req.rank_by)?;
+                let s = screen::screen(coarse, &led, keep, req.weights, req.rank_by, backend)?;
                 fresh = s.kept.iter().map(|&i| fresh[along[i]].clone()).collect();
                 screened = Some((along.len(), s));
             }
@@ -370,14 +397,22 @@ impl Replanner {
             points: led_in(pose, remainder),
         }];
         let n = plant.spec.soil_samples;
+        d.backend = out.backend.clone();
+        let backend = &mut self.backend;
         let rem = match crate::rollout::Batch::on(&plant, &rest) {
             Ok(b) => {
                 let t_rem = Instant::now();
-                let rs = self.pool.install(|| b.run_cpu());
+                let rs = self.pool.install(|| backend.run(&b, &mut |_, _| {}));
                 d.rollout_s += t_rem.elapsed().as_secs_f64();
-                let names = ["rest".to_string()];
-                let s = cost::rank_with_refs(&rs, &names, n, req.weights, req.rank_by, refs);
-                s.into_iter().next().map(|s| (s, rs))
+                match rs {
+                    Ok((rs, _)) => {
+                        let names = ["rest".to_string()];
+                        let s =
+                            cost::rank_with_refs(&rs, &names, n, req.weights, req.rank_by, refs);
+                        s.into_iter().next().map(|s| (s, rs))
+                    }
+                    Err(_) => None,
+                }
             }
             Err(_) => None,
         };

@@ -8,6 +8,7 @@
 
 use std::sync::Arc;
 
+use super::backend::Backend;
 use super::cost::{self, CostWeights, RankBy};
 use super::result::RolloutResult;
 use super::{Batch, BatchSpec, Plant, RolloutError, Rover};
@@ -63,14 +64,15 @@ pub fn coarse_plant(
     Plant::new(t, rover, &coarse)
 }
 
-/// Roll `paths` out on `coarse` (on the CPU, in the caller's rayon pool) and keep the best
-/// `keep` by the ranking's key (`w`, `by`).
+/// Roll `paths` out on `coarse` on `backend` (the CPU runs them in the caller's rayon pool)
+/// and keep the best `keep` by the ranking's key (`w`, `by`).
 pub fn screen(
     coarse: &Arc<Plant>,
     paths: &[Vec<[f32; 2]>],
     keep: usize,
     w: CostWeights,
     by: RankBy,
+    backend: &mut Backend,
 ) -> Result<Screened, RolloutError> {
     let named: Vec<NamedPath> = paths
         .iter()
@@ -82,7 +84,7 @@ pub fn screen(
         .collect();
     let batch = Batch::on(coarse, &named)?;
     let t0 = std::time::Instant::now();
-    let results = batch.run_cpu();
+    let (results, _) = backend.run(&batch, &mut |_, _| {})?;
     let rollout_s = t0.elapsed().as_secs_f64();
     let names: Vec<String> = named.into_iter().map(|n| n.name).collect();
     let refs = cost::references(&results);
@@ -150,7 +152,7 @@ mod tests {
             })
             .collect();
         let w = CostWeights::default();
-        let s = screen(&coarse, &paths, 4, w, RankBy::Mean).unwrap();
+        let s = screen(&coarse, &paths, 4, w, RankBy::Mean, &mut Backend::Cpu).unwrap();
         assert_eq!(s.kept.len(), 4);
         let named: Vec<NamedPath> = paths
             .iter()

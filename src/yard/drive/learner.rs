@@ -82,7 +82,7 @@ impl LearnSetup {
 }
 
 impl LearnSetup {
-    /// The setup of `drive --learn [--replan MODE]`: on `map`, else the plan's terrain, at the
+    /// The setup of `drive --learn [--replan MODE --backend B]`: on `map`, else the plan's terrain, at the
     /// plan's step (else the rollouts' default); an error naming `--map` when neither names a
     /// map.
     pub fn for_drive(
@@ -91,6 +91,7 @@ impl LearnSetup {
         rover: &Rover,
         controller: crate::control::ControllerKind,
         replan: ReplanMode,
+        backend: crate::rollout::backend::BackendChoice,
     ) -> Result<Self, crate::yard::drive::error::DriveError> {
         let setup = crate::yard::drive::error::DriveError::Setup;
         let Some(map) = map.or(plan.map(|p| p.terrain.as_str())) else {
@@ -103,6 +104,7 @@ impl LearnSetup {
         let mut s = Self::load(map, rover, dt, controller)
             .map_err(|e| setup(format!("--map {map}: {e}")))?;
         s.replan.mode = replan;
+        s.replan.backend = backend;
         Ok(s)
     }
 }
@@ -174,7 +176,7 @@ impl Learner {
             setup.filter.clone(),
         )?;
         let plant = Arc::new(Plant::new(&setup.map, &setup.rover, &setup.spec)?);
-        let replanner = match (setup.replan.mode, path.last()) {
+        let mut replanner = match (setup.replan.mode, path.last()) {
             (ReplanMode::Off, _) | (_, None) => None,
             (_, Some(g)) => Some(Replanner::new(
                 setup.map.clone(),
@@ -184,6 +186,10 @@ impl Learner {
                 setup.replan.clone(),
             )?),
         };
+        // A GPU asked for and missing fails the drive's start, not its first re-ranking.
+        if let Some(r) = &mut replanner {
+            r.ready()?;
+        }
         let (tx, rx_s) = channel::<Msg>();
         let (tx_r, rx) = channel::<LearnReport>();
         let mut w = Worker {

@@ -244,6 +244,8 @@ pub struct ValidateRequest<'a> {
     pub learn: bool,
     /// Re-rank from where the rover stands on each drive (`--replan auto`; implies `learn`).
     pub replan: crate::replan::ReplanMode,
+    /// Where the re-rankings' rollouts run (`--backend`, as the plan's).
+    pub replan_backend: crate::rollout::backend::BackendChoice,
 }
 
 /// Why a validation could not run.
@@ -368,6 +370,7 @@ pub fn validate(
             let map = std::sync::Arc::new(req.terrain.clone());
             let mut s = LearnSetup::new(map, rover.clone(), req.plan.batch);
             s.replan.mode = req.replan;
+            s.replan.backend = req.replan_backend;
             s
         }),
     };
