@@ -6,11 +6,13 @@
 #                                       # .gpu-bench/ (git-ignored), with the Vulkan loader debs
 #   bash scripts/gpu-bench.sh run       # there (no cargo, no network needed): the agreement
 #                                       # tests, then `hfta bench --backend gpu --scaling-max
-#                                       # 65536 --json`; results under $OUT (default gpu-out/)
+#                                       # 65536 --json` and the re-ranker's `bench --replan` on
+#                                       # the card and the CPU; results under $OUT (gpu-out/)
 #
-# With the device tool: `run` with carry [".gpu-bench"] and timeout_s 600; it takes about three
-# minutes on an H100 (most of it the agreement tests' CPU twins). The figures to read:
-# `$OUT/bench.json` (stage medians, rollouts/s of the scaling rows) and `$OUT/agreement.txt`.
+# With the device tool: `run` with carry [".gpu-bench"] and timeout_s 600; it takes about five
+# minutes on an H100 (an estimate: the re-ranking bench was never run on one). The figures:
+# `$OUT/bench.json` (stage medians, rollouts/s of the scaling rows), `$OUT/agreement.txt` and
+# `$OUT/replan-gpu.txt` beside `$OUT/replan-cpu.txt`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DIR=.gpu-bench
@@ -50,6 +52,10 @@ run() {
     "$DIR/hfta" bench --backend gpu --repeat "${REPEAT:-11}" --scaling-max "${SCALING_MAX:-65536}" \
         --json "$out/bench.json" 2>&1 |
         tee "$out/bench.txt"
+    # The re-ranker's decision at hfta-512's scale on the card, beside the CPU's.
+    for b in gpu cpu; do
+        "$DIR/hfta" bench --replan --backend "$b" --repeat 5 2>&1 | tee "$out/replan-$b.txt"
+    done
 }
 
 case "${1:-}" in

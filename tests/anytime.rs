@@ -86,7 +86,8 @@ fn the_prior_draws_are_the_one_shot_plans_and_a_step_budget_repeats() {
 
 /// Ten seeded pairs (seed 1) over the terrains and both rovers: the anytime plan given the
 /// one-shot plan's wheel-steps is lower on at least 8 and never higher by more than 0.5%
-/// (measured: lower on all 10, median 4.0%).
+/// (measured: lower on all 10, median 3.3%; 4.0% before the trust region took 8 fine rollouts
+/// of every iteration).
 #[test]
 fn at_equal_wheel_steps_it_beats_the_one_shot_plan() {
     let c = Contender::Anytime {

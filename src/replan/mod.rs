@@ -405,7 +405,10 @@ impl Replanner {
                 let rs = self.pool.install(|| backend.run(&b, &mut |_, _| {}));
                 d.rollout_s += t_rem.elapsed().as_secs_f64();
                 match rs {
-                    Ok((rs, _)) => {
+                    Ok((rs, ran)) => {
+                        if ran.starts_with("cpu fallback") {
+                            d.backend = ran;
+                        }
                         let names = ["rest".to_string()];
                         let s =
                             cost::rank_with_refs(&rs, &names, n, req.weights, req.rank_by, refs);
