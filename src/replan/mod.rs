@@ -276,9 +276,12 @@ impl Replanner {
     /// GPU asked for and missing is an error then, not a failed decision later.
     pub fn ready(&mut self) -> Result<String, crate::rollout::RolloutError> {
         self.backend.resolve()?;
+        // Described from inside the re-ranker's pool: the CPU's threads are the pool's.
+        let backend = &self.backend;
+        let said = self.pool.install(|| backend.describe());
         Ok(match self.backend_note.get() {
-            Some(note) => format!("{} ({note})", self.backend.describe()),
-            None => self.backend.describe(),
+            Some(note) => format!("{said} ({note})"),
+            None => said,
         })
     }
 
