@@ -36,6 +36,23 @@ fn all(t: &Terrain, name: &str) -> Terrain {
     out
 }
 
+/// A one-shot plan of 32 candidates for `rover` on `map` and the worst of them that reaches:
+/// driving it, the re-rankings have a reason to switch.
+fn worst_reaching(
+    map: &Terrain,
+    rover: &Rover,
+    start: [f32; 2],
+    goal: [f32; 2],
+) -> (PlanRequest, Vec<[f32; 2]>) {
+    let req = PlanRequest::new(start, goal)
+        .candidates(32)
+        .rover(rover.clone());
+    let out = pipeline::plan(map, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
+    let worst = out.scores.iter().rev().find(|s| s.p_fail == 0.0).unwrap();
+    let pts = out.batch.path_points(worst.candidate).to_vec();
+    (req, pts)
+}
+
 /// The screen's selection against the exhaustive ranking of a one-shot plan of 160
 /// candidates under 3 soil samples on `t`: the best of the 16 it keeps, by the exhaustive
 /// ranking's own costs, is that ranking's best or within 2% of its cost.
@@ -105,13 +122,7 @@ fn screened_and_every(
 ) -> Vec<(Decision, Decision)> {
     let map = Terrain::load(terrain).unwrap();
     let rover = Rover::p3at();
-    let req = PlanRequest::new(start, goal)
-        .candidates(32)
-        .rover(rover.clone());
-    let out = pipeline::plan(&map, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
-    // Driving the worst candidate that reaches: the decisions have a reason to switch.
-    let worst = out.scores.iter().rev().find(|s| s.p_fail == 0.0).unwrap();
-    let pts = out.batch.path_points(worst.candidate).to_vec();
+    let (req, pts) = worst_reaching(&map, &rover, start, goal);
     let samples = 3;
     let settings = ReplanSettings {
         mode: ReplanMode::Auto,
@@ -194,13 +205,8 @@ fn on_a_gpu_the_re_ranker_decides_as_on_the_cpu() {
     use hfta::rollout::backend::BackendChoice;
     let map = Arc::new(Terrain::load("mars-yard").unwrap());
     let rover = Rover::p3at();
-    let (start, goal) = ([0.5, 1.5], [5.5, 1.5]);
-    let req = PlanRequest::new(start, goal)
-        .candidates(32)
-        .rover(rover.clone());
-    let out = pipeline::plan(&map, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
-    let worst = out.scores.iter().rev().find(|s| s.p_fail == 0.0).unwrap();
-    let pts = out.batch.path_points(worst.candidate).to_vec();
+    let goal = [5.5, 1.5];
+    let (req, pts) = worst_reaching(&map, &rover, [0.5, 1.5], goal);
     let settings = |backend| ReplanSettings {
         mode: ReplanMode::Auto,
         candidates: 96,

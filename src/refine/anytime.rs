@@ -133,11 +133,12 @@ impl AnytimeParams {
         }
         let shares = self.screen_share > 0.0
             && self.screen_share < 1.0
-            && (0.0..=1.0).contains(&self.prior_share)
-            && self.polish_radius > 0.0
-            && self.polish_radius <= 1.0;
+            && (0.0..=1.0).contains(&self.prior_share);
         if !shares {
             return Err(bad("screen share", "shares between 0 and 1"));
+        }
+        if !(self.polish_radius > 0.0 && self.polish_radius <= 1.0) {
+            return Err(bad("trust region", "a radius in (0, 1] of the amplitude"));
         }
         if [
             self.chunk,
