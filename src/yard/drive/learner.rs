@@ -82,9 +82,9 @@ impl LearnSetup {
 }
 
 impl LearnSetup {
-    /// The setup of `drive --learn [--replan MODE --backend B]`: on `map`, else the plan's terrain, at the
-    /// plan's step (else the rollouts' default); an error naming `--map` when neither names a
-    /// map.
+    /// The setup of `drive --learn [--replan MODE --backend B]`: on `map`, else the plan's
+    /// terrain, at the plan's step (else the rollouts' default); an error naming `--map` when
+    /// neither names a map.
     pub fn for_drive(
         map: Option<&str>,
         plan: Option<&crate::plan_file::PlanFile>,
