@@ -171,7 +171,8 @@ pub struct Decision {
     #[serde(default)]
     pub screened: usize,
     /// What ran its rollouts ([`Backend::describe`]; a GPU lost mid-decision says so, and the
-    /// decision's rollouts were rerun on the CPU).
+    /// decision's rollouts were rerun on the CPU); empty for a decision that rolled nothing out
+    /// (near the goal, no fresh plan).
     #[serde(default)]
     pub backend: String,
 }
