@@ -101,18 +101,6 @@ fn at_equal_wheel_steps_it_beats_the_one_shot_plan() {
     assert_eq!(s.higher_half_pct, 0, "{s}");
 }
 
-/// The best cost of `results` (one soil sample) against `refs`, ranked by the request's key.
-fn best_cost(
-    results: &[hfta::rollout::RolloutResult],
-    req: &hfta::pipeline::PlanRequest,
-    refs: (f32, f32),
-) -> f32 {
-    let names: Vec<String> = (0..results.len()).map(|k| k.to_string()).collect();
-    hfta::rollout::cost::rank_with_refs(results, &names, 1, req.weights, req.rank_by, refs)[0]
-        .key(req.rank_by)
-        .primary
-}
-
 /// On the long diagonals where the anytime plan's screen and estimate end on the one-shot
 /// plan's own best (the same draw: bump-turns and rough-field at plan seed 1, rough-field at
 /// 3), the trust region around the best is what lowers it, at equal wheel-steps: without it
@@ -127,13 +115,13 @@ fn the_trust_region_lowers_the_best_the_screen_shares_with_the_one_shot_plan() {
         (req.start, req.goal) = (start, goal);
         let one = hfta::pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
         let refs = hfta::rollout::cost::references(&one.results);
-        let one_best = best_cost(&one.results, &req, refs);
+        let one_best = refine_study::best_of(&one.results, &req, refs);
         let mut ap = AnytimeParams::new(Budget::WheelSteps(one.batch.wheel_steps(&one.results)));
         ap.seed = seed;
         let mut refined = |ap: &AnytimeParams| {
             let (o, _, _) =
                 anytime::plan(&t, &req, ap, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
-            best_cost(&o.results, &req, refs)
+            refine_study::best_of(&o.results, &req, refs)
         };
         let with = refined(&ap);
         ap.polish = 0;

@@ -317,8 +317,13 @@ fn matched_at(
     })
 }
 
-/// The best cost of `results` (candidate-major) against `refs`.
-fn best_of(results: &[crate::rollout::RolloutResult], req: &PlanRequest, refs: (f32, f32)) -> f32 {
+/// The best cost of `results` (candidate-major, the request's soil samples per candidate)
+/// against `refs`, by the request's ranking: the figure the study compares.
+pub fn best_of(
+    results: &[crate::rollout::RolloutResult],
+    req: &PlanRequest,
+    refs: (f32, f32),
+) -> f32 {
     let names: Vec<String> = (0..results.len() / req.batch.soil_samples)
         .map(|k| k.to_string())
         .collect();
