@@ -76,6 +76,7 @@ fn screen_keeps_the_best(t: &Terrain, start: [f32; 2], goal: [f32; 2]) {
         &mut Backend::Cpu,
     )
     .unwrap()
+    .0
     .kept;
     let cost_of = |c: usize| out.scores.iter().find(|s| s.candidate == c).unwrap();
     let best = &out.scores[0];

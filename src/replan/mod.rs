@@ -170,9 +170,9 @@ pub struct Decision {
     /// at the plan's step (0: none screened, every one rolled out at it).
     #[serde(default)]
     pub screened: usize,
-    /// What ran its rollouts ([`Backend::describe`]; a GPU lost mid-decision says so, and the
-    /// decision's rollouts were rerun on the CPU); empty for a decision that rolled nothing out
-    /// (near the goal, no fresh plan).
+    /// What ran its rollouts ([`Backend::describe`]), batch by batch where they differ (`X;
+    /// then Y`: a GPU lost on one batch says so, and the CPU ran that batch again and the
+    /// rest); empty for a decision that rolled nothing out (near the goal, no fresh plan).
     #[serde(default)]
     pub backend: String,
 }
@@ -365,15 +365,16 @@ impl Replanner {
             if along.len() > 2 * keep {
                 let led: Vec<Vec<[f32; 2]>> =
                     along.iter().map(|&k| led_in(pose, &fresh[k])).collect();
-                let s = screen::screen(coarse, &led, keep, req.weights, req.rank_by, backend)?;
+                let (s, ran) =
+                    screen::screen(coarse, &led, keep, req.weights, req.rank_by, backend)?;
                 fresh = s.kept.iter().map(|&i| fresh[along[i]].clone()).collect();
-                screened = Some((along.len(), s));
+                screened = Some((along.len(), s, ran));
             }
             planned.candidates = fresh.iter().map(|c| led_in(pose, c)).collect();
             let mut rolled =
                 pipeline::roll_out(&plant, &planned, &req, backend, &mut |_, _, _| {})?;
             let mut refs = cost::references(&rolled.results);
-            if let Some((_, s)) = &screened {
+            if let Some((_, s, _)) = &screened {
                 // Costed against the broad set's references, as they would be unscreened.
                 let names: Vec<String> = (0..fresh.len())
                     .map(|k| pipeline::candidate_name(0, k))
@@ -392,16 +393,19 @@ impl Replanner {
             Err(e) => return done(d, format!("no fresh plan: {e}"), None),
         };
         d.rollout_s = out.rollout_s;
-        if let Some((n, s)) = &screened {
-            d.screened = *n;
+        // What ran each batch, in order (a GPU lost on one says so, and the CPU ran the rest).
+        let mut ran = Vec::new();
+        if let Some((n, s, on)) = screened {
+            d.screened = n;
             d.rollout_s += s.rollout_s;
+            ran.push(on);
         }
+        ran.push(out.backend.clone());
         let rest = [NamedPath {
             name: "rest".into(),
             points: led_in(pose, remainder),
         }];
         let n = plant.spec.soil_samples;
-        d.backend = out.backend.clone();
         let backend = &mut self.backend;
         let rem = match crate::rollout::Batch::on(&plant, &rest) {
             Ok(b) => {
@@ -409,10 +413,8 @@ impl Replanner {
                 let rs = self.pool.install(|| backend.run(&b, &mut |_, _| {}));
                 d.rollout_s += t_rem.elapsed().as_secs_f64();
                 match rs {
-                    Ok((rs, ran)) => {
-                        if ran.starts_with("cpu fallback") {
-                            d.backend = ran;
-                        }
+                    Ok((rs, on)) => {
+                        ran.push(on);
                         let names = ["rest".to_string()];
                         let s =
                             cost::rank_with_refs(&rs, &names, n, req.weights, req.rank_by, refs);
@@ -423,6 +425,8 @@ impl Replanner {
             }
             Err(_) => None,
         };
+        ran.dedup();
+        d.backend = ran.join("; then ");
         d.remainder = rem.as_ref().map(|(s, _)| PathCost::from(s));
         // The fresh candidates the rover can take from its heading.
         let ok_heading = |s: &Score| along_heading(&fresh_paths[s.candidate], pose, max_turn);

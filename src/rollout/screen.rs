@@ -65,7 +65,8 @@ pub fn coarse_plant(
 }
 
 /// Roll `paths` out on `coarse` on `backend` (the CPU runs them in the caller's rayon pool)
-/// and keep the best `keep` by the ranking's key (`w`, `by`).
+/// and keep the best `keep` by the ranking's key (`w`, `by`); with what ran them
+/// ([`Backend::run`]'s description).
 pub fn screen(
     coarse: &Arc<Plant>,
     paths: &[Vec<[f32; 2]>],
@@ -73,7 +74,7 @@ pub fn screen(
     w: CostWeights,
     by: RankBy,
     backend: &mut Backend,
-) -> Result<Screened, RolloutError> {
+) -> Result<(Screened, String), RolloutError> {
     let named: Vec<NamedPath> = paths
         .iter()
         .enumerate()
@@ -84,17 +85,18 @@ pub fn screen(
         .collect();
     let batch = Batch::on(coarse, &named)?;
     let t0 = std::time::Instant::now();
-    let (results, _) = backend.run(&batch, &mut |_, _| {})?;
+    let (results, ran) = backend.run(&batch, &mut |_, _| {})?;
     let rollout_s = t0.elapsed().as_secs_f64();
     let names: Vec<String> = named.into_iter().map(|n| n.name).collect();
     let refs = cost::references(&results);
     let scores = cost::rank_with_refs(&results, &names, batch.n_samples, w, by, refs);
-    Ok(Screened {
+    let screened = Screened {
         kept: scores.iter().take(keep).map(|s| s.candidate).collect(),
         refs,
         coarse: results,
         rollout_s,
-    })
+    };
+    Ok((screened, ran))
 }
 
 impl Screened {
@@ -152,7 +154,8 @@ mod tests {
             })
             .collect();
         let w = CostWeights::default();
-        let s = screen(&coarse, &paths, 4, w, RankBy::Mean, &mut Backend::Cpu).unwrap();
+        let (s, ran) = screen(&coarse, &paths, 4, w, RankBy::Mean, &mut Backend::Cpu).unwrap();
+        assert!(ran.starts_with("cpu"), "{ran}");
         assert_eq!(s.kept.len(), 4);
         let named: Vec<NamedPath> = paths
             .iter()
