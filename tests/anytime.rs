@@ -118,7 +118,7 @@ fn the_trust_region_lowers_the_best_the_screen_shares_with_the_one_shot_plan() {
         let one_best = refine_study::best_of(&one.results, &req, refs);
         let mut ap = AnytimeParams::new(Budget::WheelSteps(one.batch.wheel_steps(&one.results)));
         ap.seed = seed;
-        let mut refined = |ap: &AnytimeParams| {
+        let refined = |ap: &AnytimeParams| {
             let (o, _, _) =
                 anytime::plan(&t, &req, ap, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
             refine_study::best_of(&o.results, &req, refs)
