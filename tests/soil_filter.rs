@@ -264,3 +264,56 @@ fn a_class_no_window_updated_is_sampled_around_its_map_soil() {
         }
     }
 }
+
+#[test]
+fn a_class_learnt_from_fewer_windows_than_asked_is_left_out_of_the_settled_table() {
+    let map = mars_yard();
+    let world = all_as(&map, &soil("dry-sand"));
+    let obs = drive(&world, 8.0, 0.003, 5);
+    let mut f =
+        SoilFilter::new(&map, &Rover::p3at(), &library(), FilterSettings::default()).unwrap();
+    assert!(
+        f.settled_table(4, 5, 3).is_none(),
+        "no class is learnt before a window"
+    );
+    let mut seen_young = false;
+    // Fed as the drive feeds it, window by window, so that the counts pass through 1 and 2.
+    let mut next = 1.0;
+    for (k, o) in obs.iter().enumerate() {
+        if o.t_s < next {
+            continue;
+        }
+        next += 1.0;
+        f.update(&obs[..=k]);
+        let updates = f.estimate().classes[0].updates;
+        let settled = f.settled_table(4, 5, 3);
+        match updates {
+            0 => assert!(settled.is_none()),
+            1 | 2 => {
+                seen_young = true;
+                let settled = settled.expect("beach sand has fewer than 3 windows");
+                assert_eq!(settled.young, vec![("beach-sand".to_string(), updates)]);
+                let table = settled.table;
+                // Sampled as no window had updated it: sample 0 is the map's beach sand, where
+                // the posterior's own table has the learnt (dry) ground.
+                assert_eq!(table[0], map.soils[0]);
+                let learnt = f.soil_table(4, 5);
+                assert!(
+                    learnt[0].k_phi != map.soils[0].k_phi,
+                    "the posterior has moved off the map's beach sand"
+                );
+                assert_eq!(table.len(), learnt.len());
+                for (c, m) in map.soils.iter().enumerate().skip(1) {
+                    assert_eq!(table[c], *m, "{} is unlearnt in both", m.name);
+                    assert_eq!(learnt[c], *m);
+                }
+            }
+            _ => assert!(settled.is_none(), "{updates} windows are enough"),
+        }
+    }
+    assert!(seen_young, "the drive passed through one and two windows");
+    assert!(
+        f.estimate().classes[0].updates >= 3,
+        "and on to three or more"
+    );
+}

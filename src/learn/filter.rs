@@ -18,6 +18,7 @@ use rand_chacha::ChaCha8Rng;
 use super::hypothesis::Hypothesis;
 use super::observation::{Sample, travel_m};
 use super::replay::{classes_under, replay};
+use super::weights::{lse_normalise, systematic, weights};
 use crate::rollout::{BatchSpec, Plant, RolloutError, Rover};
 use crate::terrain::{SoilParams, Terrain};
 
@@ -196,6 +197,16 @@ pub struct SoilEstimate {
     pub windows_skipped: u32,
 }
 
+/// A soil table without the classes learnt from too few windows
+/// ([`SoilFilter::settled_table`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SettledTable {
+    /// `samples x map classes`, as [`SoilFilter::soil_table`].
+    pub table: Vec<SoilParams>,
+    /// The classes sampled as unlearnt though some window updated them, with their windows.
+    pub young: Vec<(String, u32)>,
+}
+
 /// The online soil filter of a drive.
 #[derive(Clone, Debug)]
 pub struct SoilFilter {
@@ -210,37 +221,6 @@ pub struct SoilFilter {
     rng: ChaCha8Rng,
     used: u32,
     skipped: u32,
-}
-
-fn lse_normalise(log_w: &mut [f64]) {
-    let m = log_w.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    if m.is_finite() {
-        log_w.iter_mut().for_each(|w| *w -= m);
-    } else {
-        log_w.iter_mut().for_each(|w| *w = 0.0);
-    }
-}
-
-/// Normalised weights of log weights.
-fn weights(log_w: &[f64]) -> Vec<f64> {
-    let w: Vec<f64> = log_w.iter().map(|l| l.exp()).collect();
-    let s: f64 = w.iter().sum();
-    w.into_iter().map(|x| x / s).collect()
-}
-
-/// Systematic resampling: indices of `n` draws from `w` (normalised).
-fn systematic(w: &[f64], n: usize, u0: f64) -> Vec<usize> {
-    let mut out = Vec::with_capacity(n);
-    let (mut c, mut i) = (w[0], 0);
-    for k in 0..n {
-        let u = (u0 + k as f64) / n as f64;
-        while u > c && i + 1 < w.len() {
-            i += 1;
-            c += w[i];
-        }
-        out.push(i);
-    }
-    out
 }
 
 impl SoilFilter {
@@ -532,6 +512,38 @@ impl SoilFilter {
     /// library soils is there for a window to find another soil; it is not a belief to plan
     /// on, and its mean is looser than most map soils.)
     pub fn soil_table(&self, samples: usize, seed: u64) -> Vec<SoilParams> {
+        self.table_from(samples, seed, 1)
+    }
+
+    /// [`Self::soil_table`] with every class that fewer than `min_windows` windows have
+    /// updated sampled as one no window has (its map soil and the batch's scatter), with the
+    /// names of those classes and their windows; `None` when no class is between 0 and
+    /// `min_windows` windows (the table would be [`Self::soil_table`]'s). The re-ranker holds a
+    /// switch to what it predicts under both tables: a saving only a class's first windows
+    /// promise rests on ground the rover has barely driven
+    /// ([`crate::replan::ReplanSettings::min_windows`]).
+    pub fn settled_table(
+        &self,
+        samples: usize,
+        seed: u64,
+        min_windows: u32,
+    ) -> Option<SettledTable> {
+        let young: Vec<(String, u32)> = self
+            .classes
+            .iter()
+            .zip(&self.map_soils)
+            .filter(|(f, _)| f.updates > 0 && f.updates < min_windows)
+            .map(|(f, s)| (s.name.clone(), f.updates))
+            .collect();
+        (!young.is_empty()).then(|| SettledTable {
+            table: self.table_from(samples, seed, min_windows),
+            young,
+        })
+    }
+
+    /// The table of [`Self::soil_table`], a class of fewer than `min_updates` updates sampled
+    /// as one of none (`min_updates` 1: every updated class from its particles).
+    fn table_from(&self, samples: usize, seed: u64, min_updates: u32) -> Vec<SoilParams> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let n_cls = self.classes.len();
         let mut draws: Vec<Vec<usize>> = Vec::with_capacity(n_cls);
@@ -548,7 +560,12 @@ impl SoilFilter {
         let mut rows = Vec::with_capacity(samples * n_cls);
         for k in 0..samples {
             for (c, f) in self.classes.iter().enumerate() {
-                rows.push(match (f.updates, k) {
+                let updates = if f.updates < min_updates {
+                    0
+                } else {
+                    f.updates
+                };
+                rows.push(match (updates, k) {
                     (0, 0) => self.map_soils[c].clone(),
                     (0, _) => Hypothesis::draw(f.map_base, 1.0, &mut rng).soil(&self.library),
                     (_, 0) => self.mean_soil(c),

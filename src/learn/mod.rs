@@ -15,6 +15,7 @@ pub mod hypothesis;
 pub mod observation;
 pub mod replay;
 pub mod rest;
+pub mod weights;
 
-pub use filter::{ClassEstimate, FilterSettings, SoilEstimate, SoilFilter, Update};
+pub use filter::{ClassEstimate, FilterSettings, SettledTable, SoilEstimate, SoilFilter, Update};
 pub use observation::Sample;

@@ -22,6 +22,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use crate::learn::SettledTable;
 use crate::path::NamedPath;
 use crate::pipeline::{self, PlanRequest};
 use crate::plan::incremental::IncrementalPlanner;
@@ -61,6 +62,11 @@ pub struct ReplanSettings {
     pub margin: f32,
     /// Seconds after a switch before the next may be proposed.
     pub hold_s: f64,
+    /// A switch must also hold with every class the filter has updated from fewer windows
+    /// than this sampled as the map's ([`crate::learn::SoilFilter::settled_table`]): one or
+    /// two windows of a class are its ground along a metre or less, which the scatter within a
+    /// class can put far from the class's own ([`Replanner::decide_on`]). 1: no such check.
+    pub min_windows: u32,
     /// No re-ranking within this distance of the goal, m.
     pub near_goal_m: f64,
     /// Fresh candidates that start more than this off the rover's heading are dropped, rad.
@@ -88,6 +94,7 @@ impl Default for ReplanSettings {
             samples: 4,
             margin: 0.1,
             hold_s: 5.0,
+            min_windows: 3,
             near_goal_m: 1.0,
             max_turn_rad: 1.0,
             threads: 1,
@@ -311,6 +318,26 @@ impl Replanner {
         table: &[SoilParams],
         trigger: &str,
     ) -> (Decision, Option<Vec<[f64; 2]>>) {
+        let soil = Ground {
+            table,
+            settled: None,
+        };
+        self.decide_on(t_s, pose, remainder, &soil, trigger)
+    }
+
+    /// [`Self::decide`] under `soil`: a switch the posterior table justifies is held unless
+    /// it is justified too under [`Ground::settled`], the table without the classes learnt
+    /// from fewer than [`ReplanSettings::min_windows`] windows (the best and the remainder
+    /// rolled out again under it).
+    pub fn decide_on(
+        &mut self,
+        t_s: f64,
+        pose: crate::pose::Pose2,
+        remainder: &[[f32; 2]],
+        soil: &Ground,
+        trigger: &str,
+    ) -> (Decision, Option<Vec<[f64; 2]>>) {
+        let table = soil.table;
         let t0 = Instant::now();
         let mut d = Decision {
             t_s,
@@ -453,6 +480,25 @@ impl Replanner {
             let why = format!("{:.1} s since the last switch", t_s - self.last_switch_s);
             return done(d, why, None);
         }
+        if let Some(settled) = soil.settled {
+            let best_path = led_in(pose, &fresh_paths[best.candidate]);
+            let (held, took_s) = self.holds_under(&settled.table, best_path, &rest[0].points, refs);
+            d.rollout_s += took_s;
+            if let Err(without) = held {
+                let few: Vec<String> = settled
+                    .young
+                    .iter()
+                    .map(|(c, k)| format!("{c}'s {k} window(s)"))
+                    .collect();
+                let why = format!(
+                    "{why}; but the saving rests on {} ({} asked): with that ground as the \
+                     map's, {without}",
+                    few.join(" and "),
+                    self.settings.min_windows
+                );
+                return done(d, why, None);
+            }
+        }
         d.action = match self.settings.mode {
             ReplanMode::Ask => Action::Propose,
             _ => Action::Switch,
@@ -463,6 +509,61 @@ impl Replanner {
             .collect();
         done(d, why, Some(path))
     }
+}
+
+impl Replanner {
+    /// Judge the fresh path `best` against the remainder `rest` (both led in) again under the
+    /// soil `table` ([`verdict::judge`], the decision's cost references `refs`): `Ok` where the
+    /// switch holds there too. With the rollouts' wall time, s.
+    fn holds_under(
+        &mut self,
+        table: &[SoilParams],
+        best: Vec<[f32; 2]>,
+        rest: &[[f32; 2]],
+        refs: (f32, f32),
+    ) -> (Result<String, String>, f64) {
+        let t0 = Instant::now();
+        let plant = Arc::new((*self.plant).clone().with_soils(table));
+        let paths = [
+            NamedPath {
+                name: "fresh".into(),
+                points: best,
+            },
+            NamedPath {
+                name: "rest".into(),
+                points: rest.to_vec(),
+            },
+        ];
+        let backend = &mut self.backend;
+        let run = crate::rollout::Batch::on(&plant, &paths).map_err(|e| e.to_string());
+        let rs = run.and_then(|b| {
+            let out = self.pool.install(|| backend.run(&b, &mut |_, _| {}));
+            out.map(|(rs, _)| rs).map_err(|e| e.to_string())
+        });
+        let took_s = t0.elapsed().as_secs_f64();
+        let rs = match rs {
+            Ok(rs) => rs,
+            Err(e) => return (Err(format!("it could not be rolled out ({e})")), took_s),
+        };
+        let n = plant.spec.soil_samples;
+        let names = ["fresh".to_string(), "rest".to_string()];
+        let (w, by) = (self.req.weights, self.req.rank_by);
+        let scores = cost::rank_with_refs(&rs, &names, n, w, by, refs);
+        let of = |name: &str| scores.iter().find(|s| s.name == name).expect("both ranked");
+        let (b, r) = (of("fresh"), of("rest"));
+        let rs_of = |s: &Score| &rs[s.candidate * n..(s.candidate + 1) * n];
+        let margin = self.settings.margin;
+        (verdict::judge(b, rs_of(b), r, rs_of(r), margin, by), took_s)
+    }
+}
+
+/// The soil a re-ranking rolls out under ([`Replanner::decide_on`]).
+pub struct Ground<'a> {
+    /// The posterior's table (`samples x map classes`).
+    pub table: &'a [SoilParams],
+    /// The same without the classes learnt from too few windows
+    /// ([`crate::learn::SoilFilter::settled_table`]); `None`: no such class.
+    pub settled: Option<&'a SettledTable>,
 }
 
 #[cfg(test)]

@@ -14,7 +14,7 @@ use std::time::Instant;
 use crate::learn::rest::{RestPrediction, predicted};
 use crate::learn::{FilterSettings, Sample, SoilEstimate, SoilFilter, Update};
 use crate::path::NamedPath;
-use crate::replan::{Decision, ReplanMode, ReplanSettings, Replanner};
+use crate::replan::{Decision, Ground, ReplanMode, ReplanSettings, Replanner};
 use crate::rollout::{BatchSpec, Plant, RolloutError, Rover};
 use crate::terrain::{SoilParams, Terrain};
 
@@ -365,10 +365,16 @@ impl Worker {
         if rest.len() < 2 {
             return (None, None);
         }
-        let samples = self.setup.replan.samples;
-        let table = self.filter.soil_table(samples, 2 + s.t_s as u64);
+        let (samples, min_windows) = (self.setup.replan.samples, self.setup.replan.min_windows);
+        let seed = 2 + s.t_s as u64;
+        let table = self.filter.soil_table(samples, seed);
+        let settled = self.filter.settled_table(samples, seed, min_windows);
+        let ground = Ground {
+            table: &table,
+            settled: settled.as_ref(),
+        };
         let r = self.replanner.as_mut().expect("checked above");
-        let out = r.decide(s.t_s, s.pose, &rest, &table, trigger);
+        let out = r.decide_on(s.t_s, s.pose, &rest, &ground, trigger);
         self.next_replan_s = s.t_s + self.setup.replan.every_s;
         self.replanned_on = now;
         (Some(out.0), out.1)
