@@ -276,6 +276,7 @@ fn a_class_learnt_from_fewer_windows_than_asked_is_left_out_of_the_settled_table
         f.settled_table(4, 5, 3).is_none(),
         "no class is learnt before a window"
     );
+    let n = map.soils.len();
     let mut seen_young = false;
     // Fed as the drive feeds it, window by window, so that the counts pass through 1 and 2.
     let mut next = 1.0;
@@ -303,9 +304,12 @@ fn a_class_learnt_from_fewer_windows_than_asked_is_left_out_of_the_settled_table
                     "the posterior has moved off the map's beach sand"
                 );
                 assert_eq!(table.len(), learnt.len());
-                for (c, m) in map.soils.iter().enumerate().skip(1) {
-                    assert_eq!(table[c], *m, "{} is unlearnt in both", m.name);
-                    assert_eq!(learnt[c], *m);
+                // Every other class is sampled alike in both, row for row; beach sand's
+                // other rows within the batch's scatter of its map soil.
+                for (k, (row, learnt_row)) in table.chunks(n).zip(learnt.chunks(n)).enumerate() {
+                    assert_eq!(row[1..], learnt_row[1..], "sample {k}");
+                    let r = (row[0].k_phi / map.soils[0].k_phi).ln().abs();
+                    assert!(r < 1.2, "sample {k}: k_phi {}", row[0].k_phi);
                 }
             }
             _ => assert!(settled.is_none(), "{updates} windows are enough"),

@@ -541,8 +541,9 @@ impl SoilFilter {
         })
     }
 
-    /// The table of [`Self::soil_table`], a class of fewer than `min_updates` updates sampled
-    /// as one of none (`min_updates` 1: every updated class from its particles).
+    /// The table of [`Self::soil_table`], each class of 1 to `min_updates - 1` updates then
+    /// sampled as one of none from a draw stream of its own, so that every other class's rows
+    /// are [`Self::soil_table`]'s (`min_updates` 1: exactly that table).
     fn table_from(&self, samples: usize, seed: u64, min_updates: u32) -> Vec<SoilParams> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let n_cls = self.classes.len();
@@ -560,17 +561,24 @@ impl SoilFilter {
         let mut rows = Vec::with_capacity(samples * n_cls);
         for k in 0..samples {
             for (c, f) in self.classes.iter().enumerate() {
-                let updates = if f.updates < min_updates {
-                    0
-                } else {
-                    f.updates
-                };
-                rows.push(match (updates, k) {
+                rows.push(match (f.updates, k) {
                     (0, 0) => self.map_soils[c].clone(),
                     (0, _) => Hypothesis::draw(f.map_base, 1.0, &mut rng).soil(&self.library),
                     (_, 0) => self.mean_soil(c),
                     _ => f.particles[draws[c][k]].soil(&self.library),
                 });
+            }
+        }
+        for (c, f) in self.classes.iter().enumerate() {
+            if f.updates == 0 || f.updates >= min_updates {
+                continue;
+            }
+            let mut own =
+                ChaCha8Rng::seed_from_u64(seed ^ (0x9E37_79B9_7F4A_7C15 * (c as u64 + 1)));
+            rows[c] = self.map_soils[c].clone();
+            for k in 1..samples {
+                rows[k * n_cls + c] =
+                    Hypothesis::draw(f.map_base, 1.0, &mut own).soil(&self.library);
             }
         }
         rows

@@ -59,7 +59,11 @@ mod tests {
         for u0 in [0.01, 0.3, 0.99] {
             let idx = systematic(&w, 8, u0);
             let count = |i: usize| idx.iter().filter(|&&k| k == i).count();
-            assert_eq!((count(0), count(1), count(2), count(3)), (4, 2, 1, 1), "{u0}");
+            assert_eq!(
+                (count(0), count(1), count(2), count(3)),
+                (4, 2, 1, 1),
+                "{u0}"
+            );
             assert!(idx.windows(2).all(|p| p[0] <= p[1]), "in order");
         }
     }
