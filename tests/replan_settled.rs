@@ -5,36 +5,17 @@
 
 use std::sync::Arc;
 
-use hfta::learn::{FilterSettings, SettledTable, SoilFilter};
+use hfta::learn::SettledTable;
 use hfta::path::NamedPath;
 use hfta::pipeline::{self, PlanRequest};
 use hfta::pose::Pose2;
 use hfta::replan::{Action, Ground, LEAD_IN_M, ReplanMode, ReplanSettings, Replanner};
 use hfta::rollout::backend::Backend;
 use hfta::rollout::{Batch, Plant, Rover};
-use hfta::terrain::{SoilLibrary, SoilParams, Terrain};
+use hfta::terrain::{SoilParams, Terrain};
 
-/// The table of a filter on `t` before any window (its soils, then the batch's scatter).
-fn table(t: &Terrain, rover: &Rover, samples: usize) -> Vec<SoilParams> {
-    let lib = SoilLibrary::builtin();
-    SoilFilter::new(t, rover, lib.classes(), FilterSettings::default())
-        .unwrap()
-        .soil_table(samples, 3)
-}
-
-/// `t` with every class's soil replaced by the library's `name`.
-fn all(t: &Terrain, name: &str) -> Terrain {
-    let lib = SoilLibrary::builtin();
-    let soil = lib.get(name).unwrap();
-    let mut out = t.clone();
-    for s in out.soils.iter_mut() {
-        *s = SoilParams {
-            name: s.name.clone(),
-            ..soil.clone()
-        };
-    }
-    out
-}
+mod common;
+use common::soil_tables::{all, table};
 
 #[test]
 fn a_switch_the_settled_ground_does_not_justify_is_held() {

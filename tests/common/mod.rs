@@ -11,6 +11,7 @@ use hfta::yard::record::metrics::Metrics;
 
 pub mod figure;
 pub mod geo;
+pub mod soil_tables;
 
 /// The `hfta` binary of this build.
 pub fn hfta() -> Command {
