@@ -64,8 +64,9 @@ pub struct ReplanSettings {
     pub hold_s: f64,
     /// A switch must also hold with every class the filter has updated from fewer windows
     /// than this sampled as the map's ([`crate::learn::SoilFilter::settled_table`]): one or
-    /// two windows of a class are its ground along a metre or less, which the scatter within a
-    /// class can put far from the class's own ([`Replanner::decide_on`]). 1: no such check.
+    /// two windows of a class are its ground along a metre or less, and whatever differs there
+    /// from the map (the scatter within the class, the map's own height error) is learnt as
+    /// the class ([`Replanner::decide_on`]). 1: no such check.
     pub min_windows: u32,
     /// No re-ranking within this distance of the goal, m.
     pub near_goal_m: f64,
