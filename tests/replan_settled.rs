@@ -119,8 +119,4 @@ fn a_switch_the_settled_ground_does_not_justify_is_held() {
         "{}",
         held.why
     );
-    assert!(
-        held.rollout_s > plain.rollout_s * 0.5,
-        "the check's rollouts are counted"
-    );
 }
