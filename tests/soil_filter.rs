@@ -84,6 +84,17 @@ fn drive(world: &Terrain, seconds: f64, noise_m: f64, seed: u64) -> Vec<Sample> 
 /// Feed `obs` to the filter as the drive does: every second, the samples so far.
 fn feed(f: &mut SoilFilter, obs: &[Sample], until_s: f64) -> Vec<Update> {
     let mut ups = Vec::new();
+    feed_each(f, obs, until_s, |_, u| ups.push(u));
+    ups
+}
+
+/// [`feed`], handing the filter and each update to `after` as it is made.
+fn feed_each(
+    f: &mut SoilFilter,
+    obs: &[Sample],
+    until_s: f64,
+    mut after: impl FnMut(&SoilFilter, Update),
+) {
     let mut next = 1.0;
     for (k, o) in obs.iter().enumerate() {
         if o.t_s > until_s {
@@ -91,10 +102,10 @@ fn feed(f: &mut SoilFilter, obs: &[Sample], until_s: f64) -> Vec<Update> {
         }
         if o.t_s >= next {
             next += 1.0;
-            ups.push(f.update(&obs[..=k]));
+            let u = f.update(&obs[..=k]);
+            after(f, u);
         }
     }
-    ups
 }
 
 /// Energy the plant under `soils` (one per class of `map`) predicts for the drive's wheels from
@@ -273,21 +284,16 @@ fn a_class_learnt_from_fewer_windows_than_asked_is_left_out_of_the_settled_table
     let mut f =
         SoilFilter::new(&map, &Rover::p3at(), &library(), FilterSettings::default()).unwrap();
     assert!(
-        f.settled_table(4, 5, 3).is_none(),
+        f.settled_table(&f.soil_table(4, 5), 5, 3).is_none(),
         "no class is learnt before a window"
     );
     let n = map.soils.len();
     let mut seen_young = false;
     // Fed as the drive feeds it, window by window, so that the counts pass through 1 and 2.
-    let mut next = 1.0;
-    for (k, o) in obs.iter().enumerate() {
-        if o.t_s < next {
-            continue;
-        }
-        next += 1.0;
-        f.update(&obs[..=k]);
+    feed_each(&mut f, &obs, 8.0, |f, _| {
         let updates = f.estimate().classes[0].updates;
-        let settled = f.settled_table(4, 5, 3);
+        let learnt = f.soil_table(4, 5);
+        let settled = f.settled_table(&learnt, 5, 3);
         match updates {
             0 => assert!(settled.is_none()),
             1 | 2 => {
@@ -298,7 +304,6 @@ fn a_class_learnt_from_fewer_windows_than_asked_is_left_out_of_the_settled_table
                 // Sampled as no window had updated it: sample 0 is the map's beach sand, where
                 // the posterior's own table has the learnt (dry) ground.
                 assert_eq!(table[0], map.soils[0]);
-                let learnt = f.soil_table(4, 5);
                 assert!(
                     learnt[0].k_phi != map.soils[0].k_phi,
                     "the posterior has moved off the map's beach sand"
@@ -314,7 +319,7 @@ fn a_class_learnt_from_fewer_windows_than_asked_is_left_out_of_the_settled_table
             }
             _ => assert!(settled.is_none(), "{updates} windows are enough"),
         }
-    }
+    });
     assert!(seen_young, "the drive passed through one and two windows");
     assert!(
         f.estimate().classes[0].updates >= 3,

@@ -512,39 +512,6 @@ impl SoilFilter {
     /// library soils is there for a window to find another soil; it is not a belief to plan
     /// on, and its mean is looser than most map soils.)
     pub fn soil_table(&self, samples: usize, seed: u64) -> Vec<SoilParams> {
-        self.table_from(samples, seed, 1)
-    }
-
-    /// [`Self::soil_table`] with every class that fewer than `min_windows` windows have
-    /// updated sampled as one no window has (its map soil and the batch's scatter), with the
-    /// names of those classes and their windows; `None` when no class is between 0 and
-    /// `min_windows` windows (the table would be [`Self::soil_table`]'s). The re-ranker holds a
-    /// switch to what it predicts under both tables: a saving only a class's first windows
-    /// promise rests on ground the rover has barely driven
-    /// ([`crate::replan::ReplanSettings::min_windows`]).
-    pub fn settled_table(
-        &self,
-        samples: usize,
-        seed: u64,
-        min_windows: u32,
-    ) -> Option<SettledTable> {
-        let young: Vec<(String, u32)> = self
-            .classes
-            .iter()
-            .zip(&self.map_soils)
-            .filter(|(f, _)| f.updates > 0 && f.updates < min_windows)
-            .map(|(f, s)| (s.name.clone(), f.updates))
-            .collect();
-        (!young.is_empty()).then(|| SettledTable {
-            table: self.table_from(samples, seed, min_windows),
-            young,
-        })
-    }
-
-    /// The table of [`Self::soil_table`], each class of 1 to `min_updates - 1` updates then
-    /// sampled as one of none from a draw stream of its own, so that every other class's rows
-    /// are [`Self::soil_table`]'s (`min_updates` 1: exactly that table).
-    fn table_from(&self, samples: usize, seed: u64, min_updates: u32) -> Vec<SoilParams> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let n_cls = self.classes.len();
         let mut draws: Vec<Vec<usize>> = Vec::with_capacity(n_cls);
@@ -569,18 +536,46 @@ impl SoilFilter {
                 });
             }
         }
-        for (c, f) in self.classes.iter().enumerate() {
-            if f.updates == 0 || f.updates >= min_updates {
-                continue;
-            }
+        rows
+    }
+
+    /// `table` ([`Self::soil_table`]'s, drawn with `seed`) with every class that fewer than
+    /// `min_windows` windows have updated sampled as one no window has (its map soil, then the
+    /// batch's scatter, from a draw stream of its own, so that every other class's rows stay
+    /// `table`'s), with the names of those classes and their windows; `None` when no class is
+    /// between 0 and `min_windows` windows. The re-ranker holds a switch to what it predicts
+    /// under both tables: a saving only a class's first windows promise rests on ground the
+    /// rover has barely driven ([`crate::replan::ReplanSettings::min_windows`]).
+    pub fn settled_table(
+        &self,
+        table: &[SoilParams],
+        seed: u64,
+        min_windows: u32,
+    ) -> Option<SettledTable> {
+        let n_cls = self.classes.len();
+        let young: Vec<usize> = (0..n_cls)
+            .filter(|&c| (1..min_windows).contains(&self.classes[c].updates))
+            .collect();
+        if young.is_empty() {
+            return None;
+        }
+        let mut rows = table.to_vec();
+        for &c in &young {
+            let f = &self.classes[c];
             let mut own =
                 ChaCha8Rng::seed_from_u64(seed ^ (0x9E37_79B9_7F4A_7C15 * (c as u64 + 1)));
             rows[c] = self.map_soils[c].clone();
-            for k in 1..samples {
+            for k in 1..rows.len() / n_cls {
                 rows[k * n_cls + c] =
                     Hypothesis::draw(f.map_base, 1.0, &mut own).soil(&self.library);
             }
         }
-        rows
+        Some(SettledTable {
+            table: rows,
+            young: young
+                .iter()
+                .map(|&c| (self.map_soils[c].name.clone(), self.classes[c].updates))
+                .collect(),
+        })
     }
 }

@@ -14,6 +14,7 @@
 //! It runs on the learner's thread, in a rayon pool of [`ReplanSettings::threads`] (one in a
 //! drive), so the control loop and the simulated robot keep their cores.
 
+pub mod from_rover;
 pub mod soil_cost;
 pub mod verdict;
 
@@ -29,8 +30,10 @@ use crate::plan::incremental::IncrementalPlanner;
 use crate::rollout::backend::{Backend, BackendChoice, Note};
 use crate::rollout::cost::{self, Score};
 use crate::rollout::screen::{self, Screen};
-use crate::rollout::{BatchSpec, Plant, Rover};
+use crate::rollout::{BatchSpec, Plant, RolloutResult, Rover};
 use crate::terrain::{SoilParams, Terrain};
+pub use from_rover::LEAD_IN_M;
+use from_rover::{along_heading, led_in};
 
 /// What the drive does with a better path (`--replan`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -204,37 +207,6 @@ pub struct Replanner {
     pool: rayon::ThreadPool,
     last_switch_s: f64,
     seed: u64,
-}
-
-/// How far behind the rover a rolled-out path starts, along its heading, m: a path's rollout
-/// starts facing its first segment, so this makes every path of a re-ranking, fresh or the
-/// remainder, start as the rover stands and pay for turning onto it.
-pub const LEAD_IN_M: f64 = 0.15;
-
-/// `pts` (starting at the rover) led in from [`LEAD_IN_M`] behind `pose` along its heading.
-fn led_in(pose: crate::pose::Pose2, pts: &[[f32; 2]]) -> Vec<[f32; 2]> {
-    let (s, c) = pose.yaw_rad.sin_cos();
-    let behind = [
-        (pose.x_m - LEAD_IN_M * c) as f32,
-        (pose.y_m - LEAD_IN_M * s) as f32,
-    ];
-    std::iter::once(behind).chain(pts.iter().copied()).collect()
-}
-
-/// The heading of a path's first stretch (its first point to the first one 0.3 m away), rad.
-fn start_heading(pts: &[[f32; 2]]) -> Option<f64> {
-    let a = pts.first()?;
-    let b = pts
-        .iter()
-        .find(|p| (p[0] - a[0]).hypot(p[1] - a[1]) > 0.3)
-        .or(pts.last())?;
-    Some(((b[1] - a[1]) as f64).atan2((b[0] - a[0]) as f64))
-}
-
-/// Whether `pts` starts within `max_turn_rad` of `pose`'s heading.
-fn along_heading(pts: &[[f32; 2]], pose: crate::pose::Pose2, max_turn_rad: f64) -> bool {
-    start_heading(pts)
-        .is_some_and(|h| crate::pose::wrap_angle(h - pose.yaw_rad).abs() <= max_turn_rad)
 }
 
 impl Replanner {
@@ -434,25 +406,12 @@ impl Replanner {
             points: led_in(pose, remainder),
         }];
         let n = plant.spec.soil_samples;
-        let backend = &mut self.backend;
-        let rem = match crate::rollout::Batch::on(&plant, &rest) {
-            Ok(b) => {
-                let t_rem = Instant::now();
-                let rs = self.pool.install(|| backend.run(&b, &mut |_, _| {}));
-                d.rollout_s += t_rem.elapsed().as_secs_f64();
-                match rs {
-                    Ok((rs, on)) => {
-                        ran.push(on);
-                        let names = ["rest".to_string()];
-                        let s =
-                            cost::rank_with_refs(&rs, &names, n, req.weights, req.rank_by, refs);
-                        s.into_iter().next().map(|s| (s, rs))
-                    }
-                    Err(_) => None,
-                }
-            }
-            Err(_) => None,
-        };
+        let (rem, took_s) = self.roll_ranked(&rest, refs);
+        d.rollout_s += took_s;
+        let rem = rem.ok().and_then(|r| {
+            ran.push(r.ran);
+            r.scores.into_iter().next().map(|s| (s, r.results))
+        });
         ran.dedup();
         d.backend = ran.join("; then ");
         d.remainder = rem.as_ref().map(|(s, _)| PathCost::from(s));
@@ -481,9 +440,13 @@ impl Replanner {
             let why = format!("{:.1} s since the last switch", t_s - self.last_switch_s);
             return done(d, why, None);
         }
+        let best_k = best.candidate;
         if let Some(settled) = soil.settled {
-            let best_path = led_in(pose, &fresh_paths[best.candidate]);
-            let (held, took_s) = self.holds_under(&settled.table, best_path, &rest[0].points, refs);
+            // The plant's table replaced in place: nothing else holds it now.
+            drop((out, plant));
+            Arc::make_mut(&mut self.plant).set_soils(&settled.table);
+            let best_path = led_in(pose, &fresh_paths[best_k]);
+            let (held, took_s) = self.holds_under(best_path, &rest[0].points, refs);
             d.rollout_s += took_s;
             if let Err(without) = held {
                 let few: Vec<String> = settled
@@ -504,7 +467,7 @@ impl Replanner {
             ReplanMode::Ask => Action::Propose,
             _ => Action::Switch,
         };
-        let path = crate::path::resample(&fresh_paths[best.candidate], plant.spacing_m())
+        let path = crate::path::resample(&fresh_paths[best_k], self.plant.spacing_m())
             .iter()
             .map(|p| [p[0] as f64, p[1] as f64])
             .collect();
@@ -513,18 +476,48 @@ impl Replanner {
 }
 
 impl Replanner {
+    /// Roll `paths` out on the re-ranker's plant under its table as it stands, on its backend
+    /// in its pool, and rank them against `refs`: the scores, the rollouts (path-major) and
+    /// what ran them, or why not. With the wall time, s.
+    fn roll_ranked(
+        &mut self,
+        paths: &[NamedPath],
+        refs: (f32, f32),
+    ) -> (Result<Ranked, String>, f64) {
+        let t0 = Instant::now();
+        let (backend, pool) = (&mut self.backend, &self.pool);
+        let out = crate::rollout::Batch::on(&self.plant, paths)
+            .map_err(|e| e.to_string())
+            .and_then(|b| {
+                let rs = pool.install(|| backend.run(&b, &mut |_, _| {}));
+                rs.map_err(|e| e.to_string())
+            });
+        let took_s = t0.elapsed().as_secs_f64();
+        let out = out.map(|(rs, on)| {
+            let names: Vec<String> = paths.iter().map(|p| p.name.clone()).collect();
+            let (n, w, by) = (
+                self.plant.spec.soil_samples,
+                self.req.weights,
+                self.req.rank_by,
+            );
+            Ranked {
+                scores: cost::rank_with_refs(&rs, &names, n, w, by, refs),
+                results: rs,
+                ran: on,
+            }
+        });
+        (out, took_s)
+    }
+
     /// Judge the fresh path `best` against the remainder `rest` (both led in) again under the
-    /// soil `table` ([`verdict::judge`], the decision's cost references `refs`): `Ok` where the
-    /// switch holds there too. With the rollouts' wall time, s.
+    /// plant's table ([`verdict::judge`], the decision's cost references `refs`): `Ok` where
+    /// the switch holds there too. With the rollouts' wall time, s.
     fn holds_under(
         &mut self,
-        table: &[SoilParams],
         best: Vec<[f32; 2]>,
         rest: &[[f32; 2]],
         refs: (f32, f32),
     ) -> (Result<String, String>, f64) {
-        let t0 = Instant::now();
-        let plant = Arc::new((*self.plant).clone().with_soils(table));
         let paths = [
             NamedPath {
                 name: "fresh".into(),
@@ -535,27 +528,39 @@ impl Replanner {
                 points: rest.to_vec(),
             },
         ];
-        let backend = &mut self.backend;
-        let run = crate::rollout::Batch::on(&plant, &paths).map_err(|e| e.to_string());
-        let rs = run.and_then(|b| {
-            let out = self.pool.install(|| backend.run(&b, &mut |_, _| {}));
-            out.map(|(rs, _)| rs).map_err(|e| e.to_string())
-        });
-        let took_s = t0.elapsed().as_secs_f64();
-        let rs = match rs {
-            Ok(rs) => rs,
+        let (out, took_s) = self.roll_ranked(&paths, refs);
+        let Ranked {
+            scores,
+            results: rs,
+            ..
+        } = match out {
+            Ok(o) => o,
             Err(e) => return (Err(format!("it could not be rolled out ({e})")), took_s),
         };
-        let n = plant.spec.soil_samples;
-        let names = ["fresh".to_string(), "rest".to_string()];
-        let (w, by) = (self.req.weights, self.req.rank_by);
-        let scores = cost::rank_with_refs(&rs, &names, n, w, by, refs);
+        let n = self.plant.spec.soil_samples;
         let of = |name: &str| scores.iter().find(|s| s.name == name).expect("both ranked");
         let (b, r) = (of("fresh"), of("rest"));
         let rs_of = |s: &Score| &rs[s.candidate * n..(s.candidate + 1) * n];
-        let margin = self.settings.margin;
-        (verdict::judge(b, rs_of(b), r, rs_of(r), margin, by), took_s)
+        let judged = verdict::judge(
+            b,
+            rs_of(b),
+            r,
+            rs_of(r),
+            self.settings.margin,
+            self.req.rank_by,
+        );
+        (judged, took_s)
     }
+}
+
+/// Paths rolled out and ranked ([`Replanner::roll_ranked`]).
+struct Ranked {
+    /// Their scores, best first.
+    scores: Vec<Score>,
+    /// Their rollouts, path-major (the plant's soil samples per path).
+    results: Vec<RolloutResult>,
+    /// What ran them ([`Backend::run`]'s description).
+    ran: String,
 }
 
 /// The soil a re-ranking rolls out under ([`Replanner::decide_on`]).
@@ -565,29 +570,4 @@ pub struct Ground<'a> {
     /// The same without the classes learnt from too few windows
     /// ([`crate::learn::SoilFilter::settled_table`]); `None`: no such class.
     pub settled: Option<&'a SettledTable>,
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::pose::Pose2;
-
-    #[test]
-    fn a_led_in_path_starts_behind_the_rover_facing_its_heading() {
-        let pose = Pose2 {
-            x_m: 2.0,
-            y_m: 1.0,
-            yaw_rad: std::f64::consts::FRAC_PI_2,
-        };
-        // The path turns right away east; the rollout must start facing north.
-        let led = led_in(pose, &[[2.0, 1.0], [3.0, 1.0]]);
-        assert_eq!(led.len(), 3);
-        let [x, y, yaw] = crate::path::start_pose(&led);
-        assert!((x - 2.0).abs() < 1e-6 && (y - (1.0 - LEAD_IN_M as f32)).abs() < 1e-6);
-        assert!((yaw - std::f32::consts::FRAC_PI_2).abs() < 1e-5, "{yaw}");
-        assert!(
-            (start_heading(&led[1..]).unwrap()).abs() < 1e-9,
-            "the path itself heads east"
-        );
-    }
 }

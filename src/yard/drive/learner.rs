@@ -368,7 +368,7 @@ impl Worker {
         let (samples, min_windows) = (self.setup.replan.samples, self.setup.replan.min_windows);
         let seed = 2 + s.t_s as u64;
         let table = self.filter.soil_table(samples, seed);
-        let settled = self.filter.settled_table(samples, seed, min_windows);
+        let settled = self.filter.settled_table(&table, seed, min_windows);
         let ground = Ground {
             table: &table,
             settled: settled.as_ref(),
