@@ -39,6 +39,17 @@ fn soil(name: &str) -> SoilParams {
 /// the yard (x 0.5..4, y 1..2), stepped at 0.01 s; observed every 0.11 s (the 9 Hz loop) with
 /// pose noise `noise_m`. Returns every observation and the truth's energy at each.
 fn drive(world: &Terrain, seconds: f64, noise_m: f64, seed: u64) -> Vec<Sample> {
+    drive_from(world, [0.6, 1.5], seconds, noise_m, seed)
+}
+
+/// [`drive`] from `start` (world m), heading +x.
+fn drive_from(
+    world: &Terrain,
+    start: [f32; 2],
+    seconds: f64,
+    noise_m: f64,
+    seed: u64,
+) -> Vec<Sample> {
     let rover = Rover::p3at();
     let spec = BatchSpec {
         dt: 0.01,
@@ -46,8 +57,8 @@ fn drive(world: &Terrain, seconds: f64, noise_m: f64, seed: u64) -> Vec<Sample> 
     };
     let plant = Plant::new(world, &rover, &spec).expect("plant");
     let mut s = State {
-        x: 0.6,
-        y: 1.5,
+        x: start[0],
+        y: start[1],
         yaw: 0.0,
         ..State::zeroed()
     };
@@ -324,5 +335,63 @@ fn a_class_learnt_from_fewer_windows_than_asked_is_left_out_of_the_settled_table
     assert!(
         f.estimate().classes[0].updates >= 3,
         "and on to three or more"
+    );
+}
+
+/// The rough field's scale of height error (3 cm RMS at 1 m), drawn on the map for the world
+/// with a seed of the world's own.
+fn bumps() -> hfta::terrain::height_error::HeightError {
+    hfta::terrain::height_error::HeightError {
+        sigma_m: 0.03,
+        correlation_m: 1.0,
+    }
+}
+
+#[test]
+fn bumps_the_map_lacks_are_learnt_as_soil_less_when_the_map_declares_its_height_error() {
+    // The rough field's roams-sand from (2, 8) along +x, where the shipped field-hidden world's
+    // height error misled the filter in its first windows: 20 worlds whose soil is the map's,
+    // each with a height error of that size (seeds 1-20), the estimate after three windows
+    // (3.5 s), as a re-ranking would read it. One draw of bumps can put the soil anywhere;
+    // what must hold is that over the worlds, declaring the map's error keeps the learnt k_phi
+    // nearer the map's, in the RMS and in the worst world.
+    let map = Terrain::load("terrains/rough-field.toml").expect("rough-field loads");
+    let roams = map
+        .soils
+        .iter()
+        .position(|s| s.name == "roams-sand")
+        .unwrap();
+    let ln_off = |k: f64| (k / map.soils[roams].k_phi as f64).ln().abs();
+    let (mut without, mut with) = (Vec::new(), Vec::new());
+    for seed in 1u64..=20 {
+        let mut world = map.clone();
+        hfta::terrain::height_error::add_height_error(&mut world.height, &bumps(), seed);
+        let obs = drive_from(&world, [2.0, 8.0], 3.6, 0.003, seed);
+        let learnt = |height_error| {
+            let st = FilterSettings {
+                height_error,
+                ..Default::default()
+            };
+            let mut f = SoilFilter::new(&map, &Rover::p3at(), &library(), st).unwrap();
+            feed(&mut f, &obs, 3.5);
+            let c = f.estimate().classes[roams].clone();
+            assert!(c.updates >= 2, "seed {seed}: {c:?}");
+            ln_off(c.mean.k_phi as f64)
+        };
+        without.push(learnt(None));
+        with.push(learnt(Some(bumps())));
+    }
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+    let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    eprintln!(
+        "|ln k_phi / map's|: RMS {:.3} without, {:.3} with; worst {:.3} without, {:.3} with",
+        rms(&without),
+        rms(&with),
+        max(&without),
+        max(&with)
+    );
+    assert!(
+        rms(&with) < 0.7 * rms(&without) && max(&with) < max(&without),
+        "without: {without:.3?}\nwith: {with:.3?}"
     );
 }

@@ -352,6 +352,7 @@ fn firmer_ground_than_the_map_drives_on_less_energy_than_predicted() {
         learn: false,
         replan: hfta::replan::ReplanMode::Off,
         replan_backend: hfta::rollout::backend::BackendChoice::Cpu,
+        height_error: None,
         terrain: &map,
         world: Some(DrivenWorld {
             terrain: &world,
@@ -452,6 +453,7 @@ fn every_shipped_scenario_is_driven_learning_the_ground_and_re_ranking() {
                     learn: true,
                     replan: hfta::replan::ReplanMode::Auto,
                     replan_backend: hfta::rollout::backend::BackendChoice::Cpu,
+                    height_error: None,
                     terrain: &map,
                     world: Some(DrivenWorld {
                         terrain: &world,

@@ -16,6 +16,7 @@ fn drives_across_the_ranking_match_their_predictions() {
         learn: false,
         replan: hfta::replan::ReplanMode::Off,
         replan_backend: hfta::rollout::backend::BackendChoice::Cpu,
+        height_error: None,
         terrain: &t,
         world: None,
         plan: PlanRequest::new([0.5, 1.5], [3.0, 1.2])

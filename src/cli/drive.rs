@@ -100,6 +100,11 @@ pub struct DriveArgs {
     /// With `--replan`, where the re-rankings' rollouts run.
     #[arg(long, value_enum, default_value = "cpu", requires = "learn")]
     backend: hfta::rollout::backend::BackendChoice,
+    /// With `--learn`, the map's vertical accuracy `SIGMA_M[,CORR_M]` (an RMS and a correlation
+    /// length, default 1 m, as a DEM's metadata states them): the filter learns the soil
+    /// allowing for bumps of that size the map lacks, and its predictions pay for them.
+    #[arg(long, value_parser = super::numbers::height_error, requires = "learn")]
+    height_error: Option<hfta::terrain::height_error::HeightError>,
 }
 
 pub fn run(a: DriveArgs) -> anyhow::Result<()> {
@@ -200,6 +205,7 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
                     a.replan,
                     a.backend,
                 )
+                .and_then(|s| s.with_height_error(a.height_error))
             })
             .transpose()?,
         yard_m: a.yard,

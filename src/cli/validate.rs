@@ -59,12 +59,20 @@ pub struct ValidateArgs {
     /// to a path that beats the rest by 10% (`ask` needs a person at a view: not here).
     #[arg(long, value_enum, default_value = "off")]
     replan: hfta::replan::ReplanMode,
+    /// With `--learn`, the map's vertical accuracy `SIGMA_M[,CORR_M]` (as `drive
+    /// --height-error`): the learner allows for bumps of that size the map lacks.
+    #[arg(long, value_parser = super::numbers::height_error)]
+    height_error: Option<hfta::terrain::height_error::HeightError>,
 }
 
 pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
     anyhow::ensure!(
         a.replan != hfta::replan::ReplanMode::Ask,
         "--replan ask needs a person at the driver's view; validate drives unattended (use auto)"
+    );
+    anyhow::ensure!(
+        a.height_error.is_none() || a.learn || a.replan != hfta::replan::ReplanMode::Off,
+        "--height-error is what the learner allows for: give --learn (or --replan auto)"
     );
     let w = Worlds::open(
         a.terrain.as_deref(),
@@ -102,6 +110,7 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         learn: a.learn,
         replan: a.replan,
         replan_backend: a.rollout.backend.backend,
+        height_error: a.height_error,
     };
     let mut backend = a.rollout.backend()?;
     let report = validate::validate(&req, &mut backend, &mut |p| match p {

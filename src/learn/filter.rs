@@ -15,11 +15,14 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::bumps::{Bumps, WindowSpread};
+use super::estimate::{ClassEstimate, SoilEstimate};
 use super::hypothesis::Hypothesis;
 use super::observation::{Sample, travel_m};
 use super::replay::{classes_under, replay};
 use super::weights::{lse_normalise, systematic, weights};
 use crate::rollout::{BatchSpec, Plant, RolloutError, Rover};
+use crate::terrain::height_error::HeightError;
 use crate::terrain::{SoilParams, Terrain};
 
 /// How the filter weighs and moves its particles.
@@ -51,8 +54,13 @@ pub struct FilterSettings {
     pub jitter_width: f32,
     /// Plant step of the replays, s.
     pub dt_s: f32,
-    /// Seed of the prior, resampling and jitter.
+    /// Seed of the prior, resampling and jitter (and of the height error's draws).
     pub seed: u64,
+    /// The map's declared height error (`--height-error`), which the likelihood marginalises
+    /// over ([`super::bumps`]); `None`: the map's heights are taken as exact.
+    pub height_error: Option<HeightError>,
+    /// Draws of that error.
+    pub height_draws: usize,
 }
 
 impl Default for FilterSettings {
@@ -72,6 +80,8 @@ impl Default for FilterSettings {
             jitter_width: 0.15,
             dt_s: 0.02,
             seed: 11,
+            height_error: None,
+            height_draws: 8,
         }
     }
 }
@@ -103,100 +113,6 @@ pub enum Update {
     Skipped(&'static str),
 }
 
-/// The estimate of one class of the map.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct ClassEstimate {
-    /// The map's name of the class.
-    pub class: String,
-    /// The library soil with the most posterior weight.
-    pub likely: String,
-    /// Its posterior share.
-    pub likely_share: f64,
-    /// The posterior mean soil (geometric means of the moduli, cohesion, K and tan phi).
-    pub mean: SoilParams,
-    /// Posterior standard deviation of ln k_phi (a relative uncertainty).
-    pub ln_k_phi_sd: f64,
-    /// Posterior mean and standard deviation of the friction angle, degrees.
-    pub phi_deg: f64,
-    /// Its standard deviation, degrees.
-    pub phi_sd_deg: f64,
-    /// Posterior mean of the cohesion, kPa.
-    pub c_kpa: f64,
-    /// Windows that updated this class.
-    pub updates: u32,
-}
-
-impl ClassEstimate {
-    /// One line for a person: `"beach-sand: as dry-sand (82%), k_phi 1.2e6 x/ 1.3, phi 30+-2 deg"`.
-    pub fn line(&self) -> String {
-        format!(
-            "{}: as {} ({:.0}%), k_phi {:.2e} x/ {:.2}, phi {:.0}+-{:.0} deg, c {:.1} kPa, {} updates",
-            self.class,
-            self.likely,
-            100.0 * self.likely_share,
-            self.mean.k_phi,
-            self.ln_k_phi_sd.exp(),
-            self.phi_deg,
-            self.phi_sd_deg,
-            self.c_kpa,
-            self.updates
-        )
-    }
-}
-
-impl SoilEstimate {
-    /// The estimate in a few words per class, for the drive log's `soil` column:
-    /// `beach-sand=dry-sand 93% k_phi 1.51e6 phi 28` per class, joined by `;`.
-    pub fn compact(&self) -> String {
-        self.classes
-            .iter()
-            .map(|c| {
-                format!(
-                    "{}={} {:.0}% k_phi {:.2e} phi {:.0}",
-                    c.class,
-                    c.likely,
-                    100.0 * c.likely_share,
-                    c.mean.k_phi,
-                    c.phi_deg
-                )
-            })
-            .collect::<Vec<_>>()
-            .join(";")
-    }
-}
-
-impl ClassEstimate {
-    /// Two short lines for the driver's view: the class and what it drives as, then its
-    /// friction angle and k_phi with their spreads.
-    pub fn view_lines(&self) -> [String; 2] {
-        [
-            format!(
-                "{}: {} {:.0}%",
-                self.class,
-                self.likely,
-                100.0 * self.likely_share
-            ),
-            format!(
-                "  phi {:.0}+-{:.0} deg, k_phi x/{:.2}",
-                self.phi_deg,
-                self.phi_sd_deg,
-                self.ln_k_phi_sd.exp()
-            ),
-        ]
-    }
-}
-
-/// The estimate of every class of the map.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct SoilEstimate {
-    /// Per map class, in the map's order.
-    pub classes: Vec<ClassEstimate>,
-    /// Windows used so far.
-    pub windows_used: u32,
-    /// Windows skipped so far.
-    pub windows_skipped: u32,
-}
-
 /// A soil table without the classes learnt from too few windows
 /// ([`SoilFilter::settled_table`]).
 #[derive(Clone, Debug, PartialEq)]
@@ -212,6 +128,8 @@ pub struct SettledTable {
 pub struct SoilFilter {
     /// The map's plant, its soil table replaced in place for each update.
     plant: Plant,
+    /// Draws of the map's declared height error, where one is declared.
+    bumps: Option<Bumps>,
     /// The map's soils.
     map_soils: Vec<SoilParams>,
     /// The hypotheses' base classes: the library, and the map's soils it lacks.
@@ -243,6 +161,16 @@ impl SoilFilter {
             ..Default::default()
         };
         let plant = Plant::new(map, rover, &spec)?;
+        let bumps = match settings.height_error {
+            Some(h) => Some(Bumps::new(
+                map,
+                &plant,
+                h,
+                settings.height_draws,
+                settings.seed,
+            )?),
+            None => None,
+        };
         let mut lib: Vec<SoilParams> = library.to_vec();
         let mut map_base = Vec::new();
         for s in &map.soils {
@@ -286,6 +214,7 @@ impl SoilFilter {
             .collect();
         Ok(Self {
             plant,
+            bumps,
             map_soils: map.soils.clone(),
             library: lib,
             classes,
@@ -361,9 +290,10 @@ impl SoilFilter {
             return self.skip("mixed soils under the wheels");
         }
         let c = class as usize;
+        let spread = self.bump_spread(window);
         let rows = self.hypothesis_table(c);
         self.plant.set_soils(&rows);
-        let ll = self.log_likelihoods(c, window);
+        let ll = self.log_likelihoods(c, window, spread.as_ref());
         let f = &mut self.classes[c];
         for (w, l) in f.log_w.iter_mut().zip(&ll) {
             *w += l;
@@ -396,6 +326,16 @@ impl SoilFilter {
         Update::Skipped(why)
     }
 
+    /// What the declared height error makes of `window` ([`Bumps::spread`]), under every
+    /// class's posterior mean; `None` where no error is declared (or the replays stopped).
+    fn bump_spread(&mut self, window: &[Sample]) -> Option<WindowSpread> {
+        let means: Vec<SoilParams> = (0..self.classes.len()).map(|k| self.mean_soil(k)).collect();
+        let bumps = self.bumps.as_mut()?;
+        bumps.set_soils(&means);
+        self.plant.set_soils(&means);
+        bumps.spread(&self.plant, 0, window)
+    }
+
     /// The soil table of an update of class `c`: each of its particles as a soil sample, the
     /// other classes at their posterior means.
     fn hypothesis_table(&self, c: usize) -> Vec<SoilParams> {
@@ -416,8 +356,14 @@ impl SoilFilter {
     }
 
     /// The log likelihood of `window` under each particle of class `c`, replayed on the plant
-    /// whose soil table is [`Self::hypothesis_table`]'s.
-    fn log_likelihoods(&self, c: usize, window: &[Sample]) -> Vec<f64> {
+    /// whose soil table is [`Self::hypothesis_table`]'s; with the height error's `spread`, each
+    /// replay's energy is shifted by its mean and the sigmas widened by its spreads.
+    fn log_likelihoods(
+        &self,
+        c: usize,
+        window: &[Sample],
+        spread: Option<&WindowSpread>,
+    ) -> Vec<f64> {
         let (plant, f) = (&self.plant, &self.classes[c]);
         let st = &self.settings;
         let n = window.len();
@@ -439,13 +385,17 @@ impl SoilFilter {
                 let mut chi2 = 0.0;
                 for j in 1..n {
                     let sigma = st.pos_sigma_m + st.pos_sigma_rel * travel[j];
+                    // A draw's pose departs in the plane, x and y each carrying half of it.
+                    let var = sigma.powi(2) + spread.map_or(0.0, |s| 0.5 * s.pos_var_m2[j]);
                     let (o, p) = (&window[j].pose, &r.poses[j]);
-                    chi2 += ((o.x_m - p.x_m).powi(2) + (o.y_m - p.y_m).powi(2)) / sigma.powi(2);
+                    chi2 += ((o.x_m - p.x_m).powi(2) + (o.y_m - p.y_m).powi(2)) / var;
                 }
                 let mut ll = -0.5 * chi2 * st.window_weight / (n - 1) as f64;
                 if let Some(e) = e_obs {
                     let sigma = st.energy_sigma_rel * e.abs() + st.energy_sigma_j;
-                    ll -= 0.5 * ((r.energy_j - e) / sigma).powi(2);
+                    let (shift, var) =
+                        spread.map_or((0.0, 0.0), |s| (s.energy_shift_j, s.energy_var_j2));
+                    ll -= 0.5 * (r.energy_j + shift - e).powi(2) / (sigma.powi(2) + var);
                 }
                 ll
             })

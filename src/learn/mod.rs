@@ -10,6 +10,8 @@
 //! well it explains the observed poses and wheel energy, and the particles are resampled
 //! ([`filter`], a regularized particle filter, one per soil class of the map).
 
+pub mod bumps;
+pub mod estimate;
 pub mod filter;
 pub mod hypothesis;
 pub mod observation;
@@ -17,5 +19,6 @@ pub mod replay;
 pub mod rest;
 pub mod weights;
 
-pub use filter::{ClassEstimate, FilterSettings, SettledTable, SoilEstimate, SoilFilter, Update};
+pub use estimate::{ClassEstimate, SoilEstimate};
+pub use filter::{FilterSettings, SettledTable, SoilFilter, Update};
 pub use observation::Sample;

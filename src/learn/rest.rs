@@ -5,9 +5,10 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+use super::bumps::Bumps;
 use crate::path::NamedPath;
 use crate::rollout::cost;
-use crate::rollout::{Outcome, Plant};
+use crate::rollout::{Outcome, Plant, RolloutError, RolloutResult};
 
 /// A prediction of one rollout set: the mean over the soil samples that reached.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -80,12 +81,23 @@ impl RestOutcome {
 /// samples that reached); `None` when the path cannot be rolled out.
 pub fn predicted(plant: &Arc<Plant>, paths: &[NamedPath]) -> Option<Predicted> {
     let batch = crate::rollout::Batch::on(plant, paths).ok()?;
-    let rs = batch.run_cpu();
+    summarised(&batch.run_cpu(), paths, batch.n_samples)
+}
+
+/// [`predicted`] with the map's declared height error: soil sample k of the draws' table
+/// rolled out on draw k ([`Bumps::roll_out`]).
+pub fn predicted_on_bumps(bumps: &Bumps, paths: &[NamedPath]) -> Option<Predicted> {
+    let rs = bumps
+        .roll_out::<RolloutError>(paths, &mut |b| Ok(b.run_cpu()))
+        .ok()?;
+    summarised(&rs, paths, rs.len() / paths.len().max(1))
+}
+
+/// The first path's summary over its `n` samples' rollouts `rs` (path-major).
+fn summarised(rs: &[RolloutResult], paths: &[NamedPath], n: usize) -> Option<Predicted> {
     let names: Vec<String> = paths.iter().map(|p| p.name.clone()).collect();
     let (w, by) = (cost::CostWeights::default(), cost::RankBy::Mean);
-    let s = cost::rank(&rs, &names, batch.n_samples, w, by)
-        .into_iter()
-        .next()?;
+    let s = cost::rank(rs, &names, n, w, by).into_iter().next()?;
     Some(Predicted {
         outcome: s.outcome,
         time_s: s.time_s as f64,

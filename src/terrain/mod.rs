@@ -21,6 +21,7 @@ mod dem_limits;
 pub mod generate;
 pub mod georef;
 pub mod grid;
+pub mod height_error;
 pub mod load_progress;
 pub mod manifest;
 pub mod maps;

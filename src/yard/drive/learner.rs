@@ -11,7 +11,8 @@ use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
-use crate::learn::rest::{RestPrediction, predicted};
+use crate::learn::bumps::Bumps;
+use crate::learn::rest::{RestPrediction, predicted, predicted_on_bumps};
 use crate::learn::{FilterSettings, Sample, SoilEstimate, SoilFilter, Update};
 use crate::path::NamedPath;
 use crate::replan::{Decision, Ground, ReplanMode, ReplanSettings, Replanner};
@@ -109,6 +110,29 @@ impl LearnSetup {
     }
 }
 
+impl LearnSetup {
+    /// This setup with the map's declared height error (`--height-error`), which the filter
+    /// marginalises over and the learner's rollouts draw ([`crate::learn::bumps`]); an error
+    /// naming the option where its correlation is finer than the map's cell.
+    pub fn with_height_error(
+        mut self,
+        h: Option<crate::terrain::height_error::HeightError>,
+    ) -> Result<Self, crate::yard::drive::error::DriveError> {
+        if let Some(h) = h {
+            let cell_m = self.map.height.cell_m;
+            if h.correlation_m < cell_m {
+                return Err(crate::yard::drive::error::DriveError::Setup(format!(
+                    "--height-error: a correlation of at least the map's cell of {cell_m} m, \
+                     got {} m",
+                    h.correlation_m
+                )));
+            }
+        }
+        self.filter.height_error = h;
+        Ok(self)
+    }
+}
+
 /// One report of the learner.
 #[derive(Clone, Debug)]
 pub struct LearnReport {
@@ -150,6 +174,8 @@ struct Worker {
     setup: LearnSetup,
     filter: SoilFilter,
     plant: Arc<Plant>,
+    /// The map's declared height error drawn on the rollouts' plant (`--height-error`).
+    bumps: Option<Bumps>,
     path: Vec<[f64; 2]>,
     samples: Vec<Sample>,
     travel_m: f64,
@@ -176,6 +202,18 @@ impl Learner {
             setup.filter.clone(),
         )?;
         let plant = Arc::new(Plant::new(&setup.map, &setup.rover, &setup.spec)?);
+        // The filter's draws of the error, on the rollouts' step (the same seeds: the same
+        // fields).
+        let bumps = match setup.filter.height_error {
+            Some(h) => Some(Bumps::new(
+                &setup.map,
+                &plant,
+                h,
+                setup.filter.height_draws,
+                setup.filter.seed,
+            )?),
+            None => None,
+        };
         let mut replanner = match (setup.replan.mode, path.last()) {
             (ReplanMode::Off, _) | (_, None) => None,
             (_, Some(g)) => Some(Replanner::new(
@@ -197,6 +235,7 @@ impl Learner {
             setup,
             filter,
             plant,
+            bumps,
             path: path.to_vec(),
             samples: Vec::new(),
             travel_m: 0.0,
@@ -410,9 +449,20 @@ impl Worker {
             name: "rest".into(),
             points: pts,
         }];
-        let table = self.filter.soil_table(self.setup.samples, 1);
-        let learned_plant = Arc::new((*self.plant).clone().with_soils(&table));
-        let learned = predicted(&learned_plant, &paths)?;
+        // With the map's height error declared, a sample per draw of it (the bumps' spread is
+        // wider than the posterior's).
+        let n = match &self.bumps {
+            Some(b) => self.setup.samples.max(b.draws()),
+            None => self.setup.samples,
+        };
+        let table = self.filter.soil_table(n, 1);
+        let learned = match &mut self.bumps {
+            Some(b) => {
+                b.set_soils(&table);
+                predicted_on_bumps(b, &paths)?
+            }
+            None => predicted(&Arc::new((*self.plant).clone().with_soils(&table)), &paths)?,
+        };
         let on_map = predicted(&self.plant, &paths)?;
         Some(RestPrediction {
             at_t_s: s.t_s,

@@ -246,6 +246,8 @@ pub struct ValidateRequest<'a> {
     pub replan: crate::replan::ReplanMode,
     /// Where the re-rankings' rollouts run (`--backend`, as the plan's).
     pub replan_backend: crate::rollout::backend::BackendChoice,
+    /// The map's declared height error the learner allows for (`--height-error`).
+    pub height_error: Option<crate::terrain::height_error::HeightError>,
 }
 
 /// Why a validation could not run.
@@ -265,6 +267,9 @@ pub enum ValidateError {
     /// The follower's settings.
     #[error(transparent)]
     Setting(#[from] SettingError),
+    /// The learner's settings (`--height-error`).
+    #[error("{0}")]
+    Setup(String),
     /// Too few candidates reached the goal in the rollouts.
     #[error("only {0} candidate(s) succeeded in the rollouts; nothing to compare")]
     TooFew(usize),
@@ -366,13 +371,16 @@ pub fn validate(
         weights: req.plan.weights,
         refs: cost::references(&out.results),
         log_dir: req.log_dir,
-        learn: (req.learn || req.replan != crate::replan::ReplanMode::Off).then(|| {
-            let map = std::sync::Arc::new(req.terrain.clone());
-            let mut s = LearnSetup::new(map, rover.clone(), req.plan.batch);
-            s.replan.mode = req.replan;
-            s.replan.backend = req.replan_backend;
-            s
-        }),
+        learn: (req.learn || req.replan != crate::replan::ReplanMode::Off)
+            .then(|| {
+                let map = std::sync::Arc::new(req.terrain.clone());
+                let mut s = LearnSetup::new(map, rover.clone(), req.plan.batch);
+                s.replan.mode = req.replan;
+                s.replan.backend = req.replan_backend;
+                s.with_height_error(req.height_error)
+            })
+            .transpose()
+            .map_err(|e| ValidateError::Setup(e.to_string()))?,
     };
     let path_of = |c: usize| out.batch.path_points(c).to_vec();
     let rows = validation.run(&out.scores, &picks, &path_of, &mut |done, total, row| {

@@ -3,9 +3,8 @@
 //! without a link ([`in_process`]), its watched physics thread ([`physics_thread`]), the
 //! server's one driving seat ([`session_slot`]), and the worlds it drives that differ from the map
 //! ([`truth`], with the soil scatter in [`soil_scatter`] and the height error in
-//! [`height_error`]).
+//! [`crate::terrain::height_error`]).
 
-pub mod height_error;
 pub mod in_process;
 pub mod motion;
 pub mod physics_thread;

@@ -53,8 +53,8 @@ use crate::io::InputError;
 use crate::terrain::open::TerrainSource;
 use crate::terrain::{Grid, SoilLibrary, SoilParams, Terrain};
 
-use super::height_error::{HeightError, add_height_error};
 use super::soil_scatter::{Scatter, scatter};
+use crate::terrain::height_error::{HeightError, add_height_error};
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]

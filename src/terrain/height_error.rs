@@ -1,7 +1,10 @@
-//! A truth world's height error: smooth value noise (standard normal values on a square
-//! lattice of `correlation_m` spacing, interpolated bilinearly at every cell centre), shifted to
-//! mean 0 and scaled to an RMS of exactly `sigma_m` over the map's finite cells. The truth
-//! file holds `sigma_m` below the map's cell size and `correlation_m` at or above it.
+//! A map's height error: smooth value noise (standard normal values on a square lattice of
+//! `correlation_m` spacing, interpolated bilinearly at every cell centre), shifted to mean 0
+//! and scaled to an RMS of exactly `sigma_m` over the map's finite cells. A truth world adds
+//! one draw of it to the map it differs from (its file holds `sigma_m` below the map's cell
+//! size and `correlation_m` at or above it); the learner draws it again, with seeds of its
+//! own, where the map's vertical accuracy is declared (`--height-error`,
+//! [`crate::learn::bumps`]), to know what bumps the map lacks may cost.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
