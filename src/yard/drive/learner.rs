@@ -129,6 +129,7 @@ impl LearnSetup {
             }
         }
         self.filter.height_error = h;
+        self.replan.height_error = h;
         Ok(self)
     }
 }
