@@ -229,6 +229,30 @@ fn cli_numbers_out_of_range_are_errors_naming_the_option() {
             "{cmd} {opt} {v}: {e}"
         );
     }
+    // A map's declared height error: its RMS, its correlation, its form, and a correlation
+    // finer than the map's cell (known once the map is read, before any planning).
+    let validate = [
+        "validate",
+        "rough-field",
+        "--start",
+        "2,8",
+        "--goal",
+        "10,8",
+        "--learn",
+    ];
+    for (v, says) in [
+        ("0", "SIGMA_M"),
+        ("nan,1", "finite"),
+        ("2", "at most 1 m"),
+        ("0.03,1e9", "CORR_M"),
+        ("0.03,1,2", "SIGMA_M,CORR_M"),
+        ("0.03,0.05", "the map's cell of 0.1 m"),
+    ] {
+        let e = hfta(&[&validate[..], &["--height-error", v]].concat());
+        assert!(e.contains("--height-error") && e.contains(says), "{v}: {e}");
+    }
+    let e = hfta(&["drive", "--plan", "p.json", "--height-error", "0.03"]);
+    assert!(e.contains("--learn"), "{e}");
 }
 
 /// Manifests with every numeric field a generated terrain has, each a `@N` placeholder,

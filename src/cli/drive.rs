@@ -85,26 +85,8 @@ pub struct DriveArgs {
     /// Record the driver's view to this video file (.avi, MJPG; feature `vision`).
     #[arg(long)]
     view_record: Option<PathBuf>,
-    /// Learn the ground while driving: the soil under the wheels identified from the robot's
-    /// motion, logged (CSV, MCAP `/soil_estimate`, metrics), the rest predicted after 2 m (the
-    /// yard frame must be the map's: no `--yard-offset`).
-    #[arg(long, conflicts_with = "yard_offset")]
-    learn: bool,
-    /// The map the path was planned on, for `--learn` (default: the plan's terrain).
-    #[arg(long)]
-    map: Option<String>,
-    /// With `--learn`, re-rank from where the rover stands at 1 Hz: `auto` switches to a path
-    /// that beats the rest by 10%, `ask` proposes it in the view (y accepts, n refuses).
-    #[arg(long, value_enum, default_value = "off", requires = "learn")]
-    replan: hfta::replan::ReplanMode,
-    /// With `--replan`, where the re-rankings' rollouts run.
-    #[arg(long, value_enum, default_value = "cpu", requires = "learn")]
-    backend: hfta::rollout::backend::BackendChoice,
-    /// With `--learn`, the map's vertical accuracy `SIGMA_M[,CORR_M]` (an RMS and a correlation
-    /// length, default 1 m, as a DEM's metadata states them): the filter learns the soil
-    /// allowing for bumps of that size the map lacks, and its predictions pay for them.
-    #[arg(long, value_parser = super::numbers::height_error, requires = "learn")]
-    height_error: Option<hfta::terrain::height_error::HeightError>,
+    #[command(flatten)]
+    learning: super::learn_args::DriveLearnArgs,
 }
 
 pub fn run(a: DriveArgs) -> anyhow::Result<()> {
@@ -194,18 +176,18 @@ pub fn run(a: DriveArgs) -> anyhow::Result<()> {
         keys,
         camera: pose.camera.take(),
         trained_on,
-        learn: a
-            .learn
+        learn: (a.learning.learn)
             .then(|| {
+                let l = &a.learning;
                 setup::LearnSetup::for_drive(
-                    a.map.as_deref(),
+                    l.map.as_deref(),
                     plan.as_ref(),
                     &rover,
                     cfg.controller,
-                    a.replan,
-                    a.backend,
+                    l.replan,
+                    l.backend,
                 )
-                .and_then(|s| s.with_height_error(a.height_error))
+                .and_then(|s| s.with_height_error(l.height_error))
             })
             .transpose()?,
         yard_m: a.yard,

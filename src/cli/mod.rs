@@ -6,6 +6,7 @@ mod camera;
 mod campaign;
 mod common;
 mod drive;
+mod learn_args;
 mod map;
 mod numbers;
 mod path;

@@ -54,7 +54,7 @@ pub fn positive<T: Float>(hi: f64) -> impl Fn(&str) -> Result<T, String> + Clone
     }
 }
 
-fn number<T: Float>(s: &str) -> Result<T, String> {
+pub(super) fn number<T: Float>(s: &str) -> Result<T, String> {
     let v: T = s
         .trim()
         .parse()
@@ -268,35 +268,4 @@ mod tests {
             prop_assert!(check(a, &s).is_ok(), "{}", check(a, &s).unwrap_err());
         }
     }
-}
-
-/// `--height-error SIGMA_M[,CORR_M]`: a map's vertical accuracy, an RMS of 0-1 m (exclusive
-/// of 0) and a correlation length of 0.01-100 m (default 1 m); the map's own cell bounds both
-/// further where the map is read.
-pub fn height_error(s: &str) -> Result<hfta::terrain::height_error::HeightError, String> {
-    let mut it = s.split(',');
-    let sigma = it.next().unwrap_or("");
-    let corr = it.next();
-    if it.next().is_some() {
-        return Err(format!("expected SIGMA_M or SIGMA_M,CORR_M, got `{s}`"));
-    }
-    let sigma_m: f32 = number(sigma.trim())?;
-    if !(sigma_m > 0.0 && sigma_m <= 1.0) {
-        return Err(format!(
-            "the RMS SIGMA_M: expected more than 0 and at most 1 m, got {sigma_m}"
-        ));
-    }
-    let correlation_m: f32 = match corr {
-        None => 1.0,
-        Some(c) => number(c.trim())?,
-    };
-    if !(0.01..=100.0).contains(&correlation_m) {
-        return Err(format!(
-            "the correlation CORR_M: expected 0.01 to 100 m, got {correlation_m}"
-        ));
-    }
-    Ok(hfta::terrain::height_error::HeightError {
-        sigma_m,
-        correlation_m,
-    })
 }

@@ -61,7 +61,7 @@ pub struct ValidateArgs {
     replan: hfta::replan::ReplanMode,
     /// With `--learn`, the map's vertical accuracy `SIGMA_M[,CORR_M]` (as `drive
     /// --height-error`): the learner allows for bumps of that size the map lacks.
-    #[arg(long, value_parser = super::numbers::height_error)]
+    #[arg(long, value_parser = super::learn_args::height_error)]
     height_error: Option<hfta::terrain::height_error::HeightError>,
 }
 

@@ -113,24 +113,33 @@ impl LearnSetup {
 impl LearnSetup {
     /// This setup with the map's declared height error (`--height-error`), which the filter
     /// marginalises over and the learner's rollouts draw ([`crate::learn::bumps`]); an error
-    /// naming the option where its correlation is finer than the map's cell.
+    /// naming the option where it does not fit the map ([`Self::height_error_fits`]).
     pub fn with_height_error(
         mut self,
         h: Option<crate::terrain::height_error::HeightError>,
     ) -> Result<Self, crate::yard::drive::error::DriveError> {
-        if let Some(h) = h {
-            let cell_m = self.map.height.cell_m;
-            if h.correlation_m < cell_m {
-                return Err(crate::yard::drive::error::DriveError::Setup(format!(
-                    "--height-error: a correlation of at least the map's cell of {cell_m} m, \
-                     got {} m",
-                    h.correlation_m
-                )));
-            }
+        if let Some(h) = &h {
+            Self::height_error_fits(&self.map, h)
+                .map_err(crate::yard::drive::error::DriveError::Setup)?;
         }
         self.filter.height_error = h;
         self.replan.height_error = h;
         Ok(self)
+    }
+
+    /// Why `h` does not fit `map`: a correlation finer than the map's cell.
+    pub fn height_error_fits(
+        map: &Terrain,
+        h: &crate::terrain::height_error::HeightError,
+    ) -> Result<(), String> {
+        let cell_m = map.height.cell_m;
+        if h.correlation_m < cell_m {
+            return Err(format!(
+                "--height-error: a correlation of at least the map's cell of {cell_m} m, got {} m",
+                h.correlation_m
+            ));
+        }
+        Ok(())
     }
 }
 

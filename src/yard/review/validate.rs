@@ -343,6 +343,9 @@ pub fn validate(
     if req.plan.batch.soil_samples != 1 {
         return Err(ValidateError::SoilSamples(req.plan.batch.soil_samples));
     }
+    if let Some(h) = &req.height_error {
+        LearnSetup::height_error_fits(req.terrain, h).map_err(ValidateError::Setup)?;
+    }
     let controller = ControllerKind::from(req.plan.batch.law);
     let cfg = DriveConfig::for_rover(rover, controller, req.plan.batch.dt)?;
     let out = pipeline::plan(req.terrain, &req.plan, backend, &mut |_, _, _| {})?;
