@@ -15,8 +15,12 @@
 //! filter shifts every hypothesis's predicted energy by the mean and widens its sigmas by the
 //! spreads: the likelihood marginalised over the height error, to first order (a Gaussian
 //! with the draws' moments), in place of one that takes the map's heights as exact.
-//! The rollouts of the learner (the rest of the drive, re-ranking) roll soil sample k out on
-//! draw k ([`Bumps::roll_out`]), so their predictions pay for bumps too.
+//! The prediction of the rest of the drive rolls soil sample k out on draw k
+//! ([`Bumps::roll_out`]), so it pays for bumps too. The re-ranker does not: a few fixed draws
+//! are bumps that exist nowhere but in them, and a choice among dozens of fresh routes picks
+//! the one that happens to miss them (tried on field-hidden: three switches of six spent
+//! 12-22% more); the mean bump cost is much the same per metre on every route, so the map's
+//! heights rank them as its expectation would.
 
 use std::sync::Arc;
 

@@ -15,7 +15,6 @@
 //! drive), so the control loop and the simulated robot keep their cores.
 
 pub mod from_rover;
-mod rough;
 pub mod soil_cost;
 pub mod verdict;
 
@@ -25,7 +24,6 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::learn::SettledTable;
-use crate::learn::bumps::Bumps;
 use crate::path::NamedPath;
 use crate::pipeline::{self, PlanRequest};
 use crate::plan::incremental::IncrementalPlanner;
@@ -33,7 +31,6 @@ use crate::rollout::backend::{Backend, BackendChoice, Note};
 use crate::rollout::cost::{self, Score};
 use crate::rollout::screen::{self, Screen};
 use crate::rollout::{BatchSpec, Plant, RolloutResult, Rover};
-use crate::terrain::height_error::HeightError;
 use crate::terrain::{SoilParams, Terrain};
 pub use from_rover::LEAD_IN_M;
 use from_rover::{along_heading, led_in};
@@ -90,10 +87,6 @@ pub struct ReplanSettings {
     /// remainder's): `--backend` of `drive` and `validate`. The CPU by default; a GPU is
     /// acquired beside the drive's start ([`Backend::spawn`]) and kept for the whole drive.
     pub backend: BackendChoice,
-    /// The map's declared height error (`--height-error`): soil sample k of every fine
-    /// rollout on draw k of it ([`rough`]), so a switch must save in every draw of the bumps
-    /// the map lacks; `None`: on the map's heights.
-    pub height_error: Option<HeightError>,
 }
 
 impl Default for ReplanSettings {
@@ -111,7 +104,6 @@ impl Default for ReplanSettings {
             threads: 1,
             screen: Screen::default(),
             backend: BackendChoice::Cpu,
-            height_error: None,
         }
     }
 }
@@ -202,8 +194,6 @@ pub struct Replanner {
     map_soils: Vec<SoilParams>,
     /// The map's plant, built once; its soil table replaced at each re-ranking.
     plant: Arc<Plant>,
-    /// Draws of the map's declared height error on the plant's step, where one is declared.
-    bumps: Option<Bumps>,
     /// The screen's coarse plant (its step, one soil row), built once beside it.
     coarse: Arc<Plant>,
     /// The D* Lite search toward the goal, kept and repaired.
@@ -238,12 +228,6 @@ impl Replanner {
             })?;
         let plant = Arc::new(Plant::new(&map, &rover, &spec)?);
         let coarse = Arc::new(screen::coarse_plant(&map, &rover, &spec, &settings.screen)?);
-        // The soil filter's default seed: the filter's own first fields.
-        let seed = crate::learn::FilterSettings::default().seed;
-        let draws = settings.samples.max(2);
-        let bumps = (settings.height_error)
-            .map(|h| Bumps::new(&map, &plant, h, draws, seed))
-            .transpose()?;
         let req = PlanRequest::new(goal, goal)
             .candidates(settings.candidates)
             .rover(rover)
@@ -256,7 +240,6 @@ impl Replanner {
         Ok(Self {
             map_soils: map.soils.clone(),
             plant,
-            bumps,
             coarse,
             planner,
             req,
@@ -356,9 +339,6 @@ impl Replanner {
         }
         // The last re-ranking's batches are gone, so this replaces the table in place.
         Arc::make_mut(&mut self.plant).set_soils(table);
-        if let Some(b) = &mut self.bumps {
-            b.set_soils(table);
-        }
         let plant = self.plant.clone();
         self.seed += 1;
         let start = [pose.x_m as f32, pose.y_m as f32];
@@ -373,7 +353,6 @@ impl Replanner {
         let reweighed = self.planner.reweigh(&factors);
         Arc::make_mut(&mut self.coarse).set_soils(ground);
         let (planner, backend, coarse) = (&mut self.planner, &mut self.backend, &self.coarse);
-        let bumps = self.bumps.as_ref();
         let (keep, max_turn) = (self.settings.screen.keep, self.settings.max_turn_rad);
         let out = self.pool.install(|| {
             let mut planned = planner.plan_from(start, req.plan.perturb)?;
@@ -392,7 +371,8 @@ impl Replanner {
                 screened = Some((along.len(), s, ran));
             }
             planned.candidates = fresh.iter().map(|c| led_in(pose, c)).collect();
-            let mut rolled = rough::roll_out(&plant, bumps, &planned, &req, backend)?;
+            let mut rolled =
+                pipeline::roll_out(&plant, &planned, &req, backend, &mut |_, _, _| {})?;
             let mut refs = cost::references(&rolled.results);
             if let Some((_, s, _)) = &screened {
                 // Costed against the broad set's references, as they would be unscreened.
@@ -465,9 +445,6 @@ impl Replanner {
             // The plant's table replaced in place: nothing else holds it now.
             drop((out, plant));
             Arc::make_mut(&mut self.plant).set_soils(&settled.table);
-            if let Some(b) = &mut self.bumps {
-                b.set_soils(&settled.table);
-            }
             let best_path = led_in(pose, &fresh_paths[best_k]);
             let (held, took_s) = self.holds_under(best_path, &rest[0].points, refs);
             d.rollout_s += took_s;
@@ -509,10 +486,12 @@ impl Replanner {
     ) -> (Result<Ranked, String>, f64) {
         let t0 = Instant::now();
         let (backend, pool) = (&mut self.backend, &self.pool);
-        let (plant, bumps) = (&self.plant, self.bumps.as_ref());
-        let out = pool
-            .install(|| rough::run(plant, bumps, paths, backend))
-            .map_err(|e| e.to_string());
+        let out = crate::rollout::Batch::on(&self.plant, paths)
+            .map_err(|e| e.to_string())
+            .and_then(|b| {
+                let rs = pool.install(|| backend.run(&b, &mut |_, _| {}));
+                rs.map_err(|e| e.to_string())
+            });
         let took_s = t0.elapsed().as_secs_f64();
         let out = out.map(|(rs, on)| {
             let names: Vec<String> = paths.iter().map(|p| p.name.clone()).collect();

@@ -123,7 +123,6 @@ impl LearnSetup {
                 .map_err(crate::yard::drive::error::DriveError::Setup)?;
         }
         self.filter.height_error = h;
-        self.replan.height_error = h;
         Ok(self)
     }
 
