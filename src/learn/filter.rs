@@ -329,6 +329,7 @@ impl SoilFilter {
     /// What the declared height error makes of `window` ([`Bumps::spread`]), under every
     /// class's posterior mean; `None` where no error is declared (or the replays stopped).
     fn bump_spread(&mut self, window: &[Sample]) -> Option<WindowSpread> {
+        self.bumps.as_ref()?;
         let means: Vec<SoilParams> = (0..self.classes.len()).map(|k| self.mean_soil(k)).collect();
         let bumps = self.bumps.as_mut()?;
         bumps.set_soils(&means);
