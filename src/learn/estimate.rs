@@ -96,4 +96,7 @@ pub struct SoilEstimate {
     pub windows_used: u32,
     /// Windows skipped so far.
     pub windows_skipped: u32,
+    /// The map's height error the filter allowed for (`--height-error`), if one was declared.
+    #[serde(default)]
+    pub height_error: Option<crate::terrain::height_error::HeightError>,
 }

@@ -10,7 +10,8 @@
 //! classes at their posterior means. The weights multiply by the likelihood of the observed
 //! poses (and energy where the robot reports it); below half the particles' effective number,
 //! they are resampled (systematic) and jittered (Musso et al., "Improving regularised particle
-//! filters", 2001).
+//! filters", 2001). Where the map declares its height error, each window's likelihood is
+//! marginalised over draws of it ([`super::bumps`]).
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -452,6 +453,7 @@ impl SoilFilter {
             classes,
             windows_used: self.used,
             windows_skipped: self.skipped,
+            height_error: self.settings.height_error,
         }
     }
 

@@ -13,7 +13,7 @@ use rand_distr::{Distribution, StandardNormal};
 use crate::terrain::Grid;
 
 /// Seeded height error.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HeightError {
     /// RMS over the map's finite cells, m (below the map's cell size).
     pub sigma_m: f32,

@@ -93,7 +93,8 @@ fn topics() -> Vec<Topic> {
                 "update": { "type": "string", "description": "what the window did: the class it updated, or why it was skipped" },
                 "classes": { "type": "array", "description": "per soil class of the map: its name, the library soil most likely under it and its share, the posterior mean soil (SI), the sd of ln k_phi, the friction angle's mean and sd (deg), cohesion (kPa), updates" },
                 "windows_used": number("windows that updated the estimate so far"),
-                "windows_skipped": number("windows skipped so far")
+                "windows_skipped": number("windows skipped so far"),
+                "height_error": { "type": ["object", "null"], "description": "the map's height error the filter allowed for (--height-error): sigma_m, the RMS, and correlation_m, m; null where none was declared" }
             }),
         },
         Topic {
@@ -309,6 +310,7 @@ mod tests {
             classes: Vec::new(),
             windows_used: 4,
             windows_skipped: 1,
+            height_error: None,
         };
         log.soil_estimate(0.6, &est, "updated beach-sand").unwrap();
         log.finish().unwrap();

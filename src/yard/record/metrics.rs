@@ -288,6 +288,7 @@ mod tests {
                 classes: Vec::new(),
                 windows_used: 12,
                 windows_skipped: 3,
+                height_error: None,
             },
             rest: Some(RestOutcome::new(&rest, 27.0, Some(130.0))),
             reports: 15,
