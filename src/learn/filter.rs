@@ -395,9 +395,14 @@ impl SoilFilter {
                 let mut ll = -0.5 * chi2 * st.window_weight / (n - 1) as f64;
                 if let Some(e) = e_obs {
                     let sigma = st.energy_sigma_rel * e.abs() + st.energy_sigma_j;
-                    let (shift, var) =
-                        spread.map_or((0.0, 0.0), |s| (s.energy_shift_j, s.energy_var_j2));
-                    ll -= 0.5 * (r.energy_j + shift - e).powi(2) / (sigma.powi(2) + var);
+                    ll -= 0.5
+                        * match spread {
+                            None => ((r.energy_j - e) / sigma).powi(2),
+                            Some(s) => {
+                                (r.energy_j + s.energy_shift_j - e).powi(2)
+                                    / (sigma.powi(2) + s.energy_var_j2)
+                            }
+                        };
                 }
                 ll
             })
