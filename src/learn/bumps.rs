@@ -3,8 +3,8 @@
 //! correlation length, never the error itself. The replays and rollouts run on the map's
 //! heights, and bumps the map lacks cost the rover energy; a filter that replays on the map's
 //! heights alone explains that energy with the only thing it can move, the soil, and learns
-//! it as looser ground (on the rough field, 3 cm RMS at 1 m had roams-sand learnt at a third
-//! of its k_phi).
+//! it as looser ground (on the rough field, 3 cm RMS at 1 m had roams-sand learnt at 40% of
+//! its k_phi from two windows).
 //!
 //! So the error is drawn [`Bumps::draws`] times, each a smooth field of the declared RMS and
 //! correlation ([`crate::terrain::height_error`], as a truth world draws its own, with seeds of

@@ -19,6 +19,10 @@ use crate::replan::{Decision, Ground, ReplanMode, ReplanSettings, Replanner};
 use crate::rollout::{BatchSpec, Plant, RolloutError, Rover};
 use crate::terrain::{SoilParams, Terrain};
 
+/// The most memory the draws of a declared height error may hold, bytes (4 GiB: a map of
+/// about 33 million cells).
+pub const HEIGHT_DRAWS_BYTES: u64 = 4 << 30;
+
 /// What the learner needs: the map the plan was made on, the rover, the soil library the
 /// hypotheses span, the filter's settings and how often it updates.
 #[derive(Clone, Debug)]
@@ -126,11 +130,25 @@ impl LearnSetup {
         Ok(self)
     }
 
-    /// Why `h` does not fit `map`: a correlation finer than the map's cell.
+    /// Why `h` does not fit `map`: a correlation finer than the map's cell, or draws of it
+    /// (the filter's and the rest's, each a plant of the whole map) beyond
+    /// [`HEIGHT_DRAWS_BYTES`].
     pub fn height_error_fits(
         map: &Terrain,
         h: &crate::terrain::height_error::HeightError,
     ) -> Result<(), String> {
+        let cells = map.height.data.len() as u64;
+        let draws = 2 * FilterSettings::default().height_draws as u64;
+        // A plant holds a height (f32) and a class (u32) per cell.
+        let bytes = cells * 8 * draws;
+        if bytes > HEIGHT_DRAWS_BYTES {
+            return Err(format!(
+                "--height-error: {draws} draws of a map of {cells} cells would hold {:.1} GiB \
+                 (at most {:.0}); cut the map to the drive's surroundings with --window",
+                bytes as f64 / (1u64 << 30) as f64,
+                HEIGHT_DRAWS_BYTES as f64 / (1u64 << 30) as f64
+            ));
+        }
         let cell_m = map.height.cell_m;
         if h.correlation_m < cell_m {
             return Err(format!(
@@ -480,5 +498,32 @@ impl Worker {
             learned,
             on_map,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::terrain::height_error::HeightError;
+
+    #[test]
+    fn a_declared_height_error_must_fit_the_map_its_cell_and_the_memory_of_its_draws() {
+        let mut map = Terrain::load("terrains/rough-field.toml").unwrap();
+        let h = |correlation_m| HeightError {
+            sigma_m: 0.03,
+            correlation_m,
+        };
+        assert_eq!(LearnSetup::height_error_fits(&map, &h(1.0)), Ok(()));
+        let e = LearnSetup::height_error_fits(&map, &h(0.05)).unwrap_err();
+        assert!(e.contains("the map's cell of 0.1 m"), "{e}");
+        // A 6000 x 6000 map: 16 draws of it would hold 4.3 GiB.
+        map.height.nx = 6000;
+        map.height.ny = 6000;
+        map.height.data = vec![0.0; 6000 * 6000];
+        let e = LearnSetup::height_error_fits(&map, &h(1.0)).unwrap_err();
+        assert!(
+            e.contains("16 draws") && e.contains("4.3 GiB") && e.contains("--window"),
+            "{e}"
+        );
     }
 }
