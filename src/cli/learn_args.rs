@@ -22,14 +22,14 @@ pub struct DriveLearnArgs {
     pub backend: hfta::rollout::backend::BackendChoice,
     /// With `--learn`, the map's vertical accuracy `SIGMA_M[,CORR_M]` (an RMS and a correlation
     /// length, default 1 m, as a DEM's metadata states them): the filter learns the soil
-    /// allowing for bumps of that size the map lacks, and its predictions pay for them.
+    /// allowing for bumps of that size the map lacks, and the rest's prediction pays for them.
     #[arg(long, value_parser = height_error, requires = "learn")]
     pub height_error: Option<hfta::terrain::height_error::HeightError>,
 }
 
 /// `--height-error SIGMA_M[,CORR_M]`: a map's vertical accuracy, an RMS of 0-1 m (exclusive
-/// of 0) and a correlation length of 0.01-100 m (default 1 m); the map's own cell bounds both
-/// further where the map is read.
+/// of 0) and a correlation length of 0.01-100 m (default 1 m); the map's cell bounds the
+/// correlation further where the map is read.
 pub fn height_error(s: &str) -> Result<hfta::terrain::height_error::HeightError, String> {
     let mut it = s.split(',');
     let sigma = it.next().unwrap_or("");
