@@ -34,8 +34,6 @@ use crate::terrain::{SoilParams, Terrain};
 /// Draws of the declared height error, each the map's plant with one draw added.
 #[derive(Clone, Debug)]
 pub struct Bumps {
-    /// The declared error.
-    pub error: HeightError,
     /// One plant per draw, soil tables set by each use.
     plants: Vec<Arc<Plant>>,
 }
@@ -86,7 +84,7 @@ impl Bumps {
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { error, plants })
+        Ok(Self { plants })
     }
 
     /// How many draws.
@@ -140,14 +138,10 @@ impl Bumps {
         })
     }
 
-    /// `paths` rolled out under every soil sample of the draws' table (set by
-    /// [`Self::set_soils`]), sample k on draw k (mod the draws), each draw's share run by
-    /// `run`: the results path-major as [`Batch::on`]'s, so they rank as one batch's.
-    pub fn roll_out<E: From<RolloutError>>(
-        &self,
-        paths: &[NamedPath],
-        run: &mut dyn FnMut(&Batch) -> Result<Vec<RolloutResult>, E>,
-    ) -> Result<Vec<RolloutResult>, E> {
+    /// `paths` rolled out on the CPU under every soil sample of the draws' table (set by
+    /// [`Self::set_soils`]), sample k on draw k (mod the draws): the results path-major as
+    /// [`Batch::on`]'s, so they rank as one batch's.
+    pub fn roll_out(&self, paths: &[NamedPath]) -> Result<Vec<RolloutResult>, RolloutError> {
         let n = self.plants[0].spec.soil_samples;
         let mut out: Vec<Option<RolloutResult>> = vec![None; paths.len() * n];
         for (d, plant) in self.plants.iter().enumerate() {
@@ -163,7 +157,7 @@ impl Bumps {
                 .iter()
                 .map(|j| j.soil_sample as usize)
                 .collect();
-            let rs = run(&b)?;
+            let rs = b.run_cpu();
             for (i, r) in rs.into_iter().enumerate() {
                 let (c, k) = (i / per, samples[i % per]);
                 out[c * n + k] = Some(r);
@@ -220,9 +214,7 @@ mod tests {
                 points: p.to_vec(),
             })
             .collect();
-        let merged = bumps
-            .roll_out::<RolloutError>(&paths, &mut |b| Ok(b.run_cpu()))
-            .unwrap();
+        let merged = bumps.roll_out(&paths).unwrap();
         // Independently: the map plus draw d built again from its seed, every sample rolled
         // out on it, and sample k taken from the draw k mod 2.
         for d in 0..2 {

@@ -291,8 +291,9 @@ impl SoilFilter {
             return self.skip("mixed soils under the wheels");
         }
         let c = class as usize;
-        let spread = self.bump_spread(window);
-        let rows = self.hypothesis_table(c);
+        let means: Vec<SoilParams> = (0..self.classes.len()).map(|k| self.mean_soil(k)).collect();
+        let spread = self.bump_spread(&means, window);
+        let rows = self.hypothesis_table(c, &means);
         self.plant.set_soils(&rows);
         let ll = self.log_likelihoods(c, window, spread.as_ref());
         let f = &mut self.classes[c];
@@ -327,22 +328,20 @@ impl SoilFilter {
         Update::Skipped(why)
     }
 
-    /// What the declared height error makes of `window` ([`Bumps::spread`]), under every
-    /// class's posterior mean; `None` where no error is declared (or the replays stopped).
-    fn bump_spread(&mut self, window: &[Sample]) -> Option<WindowSpread> {
-        self.bumps.as_ref()?;
-        let means: Vec<SoilParams> = (0..self.classes.len()).map(|k| self.mean_soil(k)).collect();
+    /// What the declared height error makes of `window` ([`Bumps::spread`]) under `means`
+    /// (every class's posterior mean); `None` where no error is declared (or the replays
+    /// stopped).
+    fn bump_spread(&mut self, means: &[SoilParams], window: &[Sample]) -> Option<WindowSpread> {
         let bumps = self.bumps.as_mut()?;
-        bumps.set_soils(&means);
-        self.plant.set_soils(&means);
+        bumps.set_soils(means);
+        self.plant.set_soils(means);
         bumps.spread(&self.plant, 0, window)
     }
 
     /// The soil table of an update of class `c`: each of its particles as a soil sample, the
-    /// other classes at their posterior means.
-    fn hypothesis_table(&self, c: usize) -> Vec<SoilParams> {
+    /// other classes at their posterior `means`.
+    fn hypothesis_table(&self, c: usize, means: &[SoilParams]) -> Vec<SoilParams> {
         let n_cls = self.map_soils.len();
-        let means: Vec<SoilParams> = (0..n_cls).map(|k| self.mean_soil(k)).collect();
         let f = &self.classes[c];
         let mut rows = Vec::with_capacity(f.particles.len() * n_cls);
         for h in &f.particles {

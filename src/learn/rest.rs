@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::bumps::Bumps;
 use crate::path::NamedPath;
 use crate::rollout::cost;
-use crate::rollout::{Outcome, Plant, RolloutError, RolloutResult};
+use crate::rollout::{Outcome, Plant, RolloutResult};
 
 /// A prediction of one rollout set: the mean over the soil samples that reached.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -87,9 +87,7 @@ pub fn predicted(plant: &Arc<Plant>, paths: &[NamedPath]) -> Option<Predicted> {
 /// [`predicted`] with the map's declared height error: soil sample k of the draws' table
 /// rolled out on draw k ([`Bumps::roll_out`]).
 pub fn predicted_on_bumps(bumps: &Bumps, paths: &[NamedPath]) -> Option<Predicted> {
-    let rs = bumps
-        .roll_out::<RolloutError>(paths, &mut |b| Ok(b.run_cpu()))
-        .ok()?;
+    let rs = bumps.roll_out(paths).ok()?;
     summarised(&rs, paths, rs.len() / paths.len().max(1))
 }
 
