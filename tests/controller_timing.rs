@@ -41,7 +41,7 @@ fn no_latency_at_the_step_rate_is_control_every_step() {
         let job = b.jobs[0];
         let path = b.path_points(0);
         let g = b.plant.params.gains;
-        let mut s = hfta::rollout::cpu::reference::initial_state(&b.points, &job);
+        let mut s = hfta::rollout::cpu::reference::initial_state(&inp, &job);
         let mut poses = Vec::new();
         loop {
             let att = attitude(&inp, &mut s).expect("stays on the map");

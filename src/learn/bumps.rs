@@ -27,7 +27,7 @@ use std::sync::Arc;
 use super::observation::Sample;
 use super::replay::replay;
 use crate::path::NamedPath;
-use crate::rollout::{Batch, Plant, RolloutError, RolloutResult};
+use crate::rollout::{Batch, MovingStart, Plant, RolloutError, RolloutResult};
 use crate::terrain::height_error::{HeightError, add_height_error};
 use crate::terrain::{SoilParams, Terrain};
 
@@ -139,13 +139,18 @@ impl Bumps {
     }
 
     /// `paths` rolled out on the CPU under every soil sample of the draws' table (set by
-    /// [`Self::set_soils`]), sample k on draw k (mod the draws): the results path-major as
-    /// [`Batch::on`]'s, so they rank as one batch's.
-    pub fn roll_out(&self, paths: &[NamedPath]) -> Result<Vec<RolloutResult>, RolloutError> {
+    /// [`Self::set_soils`]), sample k on draw k (mod the draws), each started as `moving`
+    /// says: the results path-major as [`Batch::on`]'s, so they rank as one batch's.
+    pub fn roll_out(
+        &self,
+        paths: &[NamedPath],
+        moving: Option<MovingStart>,
+    ) -> Result<Vec<RolloutResult>, RolloutError> {
         let n = self.plants[0].spec.soil_samples;
         let mut out: Vec<Option<RolloutResult>> = vec![None; paths.len() * n];
         for (d, plant) in self.plants.iter().enumerate() {
             let mut b = Batch::on(plant, paths)?;
+            b.moving = moving;
             b.jobs
                 .retain(|j| j.soil_sample as usize % self.plants.len() == d);
             if b.jobs.is_empty() {
@@ -214,7 +219,7 @@ mod tests {
                 points: p.to_vec(),
             })
             .collect();
-        let merged = bumps.roll_out(&paths).unwrap();
+        let merged = bumps.roll_out(&paths, None).unwrap();
         // Independently: the map plus draw d built again from its seed, every sample rolled
         // out on it, and sample k taken from the draw k mod 2.
         for d in 0..2 {

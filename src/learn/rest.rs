@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::bumps::Bumps;
 use crate::path::NamedPath;
 use crate::rollout::cost;
-use crate::rollout::{Outcome, Plant, RolloutResult};
+use crate::rollout::{MovingStart, Outcome, Plant, RolloutResult};
 
 /// A prediction of one rollout set: the mean over the soil samples that reached.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -24,7 +24,8 @@ pub struct Predicted {
 /// The rest of the drive predicted from where the rover stood.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RestPrediction {
-    /// Run time of the prediction, s.
+    /// Run time the prediction starts from, s: the instant its observations describe (the
+    /// sample's time less the sensing latency the pose, the rims and the energy are old).
     pub at_t_s: f64,
     /// Distance driven by then, m.
     pub at_travel_m: f64,
@@ -76,18 +77,28 @@ impl RestOutcome {
     }
 }
 
-/// The rollouts of `paths[0]` on `plant` under each of its soil samples, summarised as the
-/// ranking summarises a candidate ([`cost::rank`]: the most common outcome, the means over the
-/// samples that reached); `None` when the path cannot be rolled out.
-pub fn predicted(plant: &Arc<Plant>, paths: &[NamedPath]) -> Option<Predicted> {
-    let batch = crate::rollout::Batch::on(plant, paths).ok()?;
+/// The rollouts of `paths[0]` on `plant` under each of its soil samples, started as the rover
+/// moves (`moving`), summarised as the ranking summarises a candidate ([`cost::rank`]: the
+/// most common outcome, the means over the samples that reached); `None` when the path cannot
+/// be rolled out.
+pub fn predicted(
+    plant: &Arc<Plant>,
+    paths: &[NamedPath],
+    moving: Option<MovingStart>,
+) -> Option<Predicted> {
+    let mut batch = crate::rollout::Batch::on(plant, paths).ok()?;
+    batch.moving = moving;
     summarised(&batch.run_cpu(), paths, batch.n_samples)
 }
 
 /// [`predicted`] with the map's declared height error: soil sample k of the draws' table
 /// rolled out on draw k ([`Bumps::roll_out`]).
-pub fn predicted_on_bumps(bumps: &Bumps, paths: &[NamedPath]) -> Option<Predicted> {
-    let rs = bumps.roll_out(paths).ok()?;
+pub fn predicted_on_bumps(
+    bumps: &Bumps,
+    paths: &[NamedPath],
+    moving: Option<MovingStart>,
+) -> Option<Predicted> {
+    let rs = bumps.roll_out(paths, moving).ok()?;
     summarised(&rs, paths, rs.len() / paths.len().max(1))
 }
 

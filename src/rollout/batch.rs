@@ -7,6 +7,7 @@ use crate::terrain::Terrain;
 
 use super::cpu;
 use super::kernel::types::Job;
+use super::moving_start::MovingStart;
 use super::plant::Plant;
 use super::result::RolloutResult;
 use super::rover::Rover;
@@ -26,6 +27,8 @@ pub struct Batch {
     pub n_candidates: usize,
     /// Soil samples per candidate.
     pub n_samples: usize,
+    /// Where every rollout starts under way (the rest of a drive); `None`: at rest.
+    pub moving: Option<MovingStart>,
 }
 
 impl Batch {
@@ -86,6 +89,7 @@ impl Batch {
             jobs,
             n_candidates: paths.len(),
             n_samples: spec.soil_samples,
+            moving: None,
         })
     }
 
@@ -96,6 +100,7 @@ impl Batch {
             Arc::ptr_eq(&self.plant, &other.plant),
             "appended batches share one plant"
         );
+        assert_eq!(self.moving, other.moving, "appended batches start alike");
         let offset = self.points.len() as u32;
         self.points.extend_from_slice(&other.points);
         self.jobs.extend(other.jobs.into_iter().map(|j| Job {
@@ -107,7 +112,10 @@ impl Batch {
 
     /// The CPU kernel's view.
     pub fn inputs(&self) -> cpu::Inputs<'_> {
-        self.plant.inputs(&self.points, &self.jobs)
+        cpu::Inputs {
+            moving: self.moving.as_ref(),
+            ..self.plant.inputs(&self.points, &self.jobs)
+        }
     }
 
     /// Path points of candidate `c` as resampled for the rollouts.

@@ -12,6 +12,7 @@ pub mod cost;
 pub mod cpu;
 pub mod gpu;
 pub mod kernel;
+pub mod moving_start;
 pub mod plant;
 pub mod result;
 pub mod rover;
@@ -22,6 +23,7 @@ pub mod soil_sample;
 pub mod spec;
 
 pub use batch::Batch;
+pub use moving_start::MovingStart;
 pub use plant::Plant;
 pub use result::{Outcome, RolloutResult};
 pub use rover::{Rover, Steering};

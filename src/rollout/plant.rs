@@ -157,6 +157,7 @@ impl Plant {
             soils: &self.soils,
             points,
             jobs,
+            moving: None,
         }
     }
 

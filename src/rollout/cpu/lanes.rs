@@ -902,7 +902,7 @@ fn run_lanes<const L: usize>(
             let k = next.fetch_add(1, Ordering::Relaxed);
             if k < jobs.len() {
                 idx[l] = k;
-                st[l] = initial_state(inp.points, &jobs[k]);
+                st[l] = initial_state(inp, &jobs[k]);
             }
         }
         if idx.iter().all(|&k| k == usize::MAX) {

@@ -20,6 +20,7 @@ use crate::kernel_math::COMMAND_QUEUE;
 use crate::kernel_math::approx::{exp_approx, ln_approx, sin_cos_approx};
 use crate::rollout::kernel::types::{Job, OBSTACLE_CELL, SimParams, State, status};
 use crate::rollout::kernel::wheel::{SoilGpu, janosi, janosi_both, slip};
+use crate::rollout::moving_start::MovingStart;
 
 /// What [`cell_at`] means by "off the map" in the kernel (`OFF_MAP_CELL` in the WGSL).
 pub(crate) const OFF_MAP_CELL: u32 = 0xFFFF_FFFE;
@@ -51,6 +52,9 @@ pub struct Inputs<'a> {
     pub points: &'a [[f32; 2]],
     /// Jobs (binding 5).
     pub jobs: &'a [Job],
+    /// Where every job starts under way instead of at rest (host side: the states the
+    /// kernel starts from are [`initial_state`]'s).
+    pub moving: Option<&'a MovingStart>,
 }
 
 /// Height at world point (bilinear between cell centres, clamped).
@@ -978,14 +982,19 @@ pub fn step(inp: &Inputs, job: &Job, s: &mut State, trace: Option<&mut Vec<Trace
     sense_after(inp, job, s, &before);
 }
 
-/// The start state of a job: at the first waypoint, facing the first segment, at rest.
-pub fn initial_state(points: &[[f32; 2]], job: &Job) -> State {
-    let [x, y, yaw] = crate::path::start_pose(&points[job.path_start as usize..]);
-    State {
+/// The start state of a job: at the first waypoint, facing the first segment, at rest, or
+/// under way as `inp.moving` says ([`MovingStart`]).
+pub fn initial_state(inp: &Inputs, job: &Job) -> State {
+    let [x, y, yaw] = crate::path::start_pose(&inp.points[job.path_start as usize..]);
+    let s = State {
         x,
         y,
         yaw,
         ..State::zeroed()
+    };
+    match inp.moving {
+        Some(m) => m.applied_to(inp.params, s),
+        None => s,
     }
 }
 
@@ -993,7 +1002,7 @@ use bytemuck::Zeroable;
 
 /// Run one job to its end (the WGSL `main` loop for one invocation).
 pub fn run_job(inp: &Inputs, job: &Job, mut trace: Option<&mut Vec<TracePoint>>) -> State {
-    let mut s = initial_state(inp.points, job);
+    let mut s = initial_state(inp, job);
     while s.status == status::RUNNING {
         step(inp, job, &mut s, trace.as_deref_mut());
     }

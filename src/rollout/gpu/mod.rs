@@ -502,10 +502,11 @@ impl GpuContext {
         q.write_buffer(&bb.soils, 0, bytemuck::cast_slice(&b.plant.soils));
         q.write_buffer(&bb.points, 0, bytemuck::cast_slice(&b.points));
         q.write_buffer(&bb.jobs, 0, bytemuck::cast_slice(&b.jobs));
+        let inputs = b.inputs();
         let init: Vec<State> = b
             .jobs
             .iter()
-            .map(|j| super::cpu::reference::initial_state(&b.points, j))
+            .map(|j| super::cpu::reference::initial_state(&inputs, j))
             .collect();
         q.write_buffer(&bb.states, 0, bytemuck::cast_slice(&init));
         q.write_buffer(

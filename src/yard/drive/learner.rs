@@ -12,6 +12,7 @@ use std::thread::JoinHandle;
 use std::time::Instant;
 
 use crate::learn::bumps::Bumps;
+use crate::learn::observation::moving_start;
 use crate::learn::rest::{RestPrediction, predicted, predicted_on_bumps};
 use crate::learn::{FilterSettings, Sample, SoilEstimate, SoilFilter, Update};
 use crate::path::NamedPath;
@@ -22,6 +23,10 @@ use crate::terrain::{SoilParams, Terrain};
 /// The most memory the draws of a declared height error may hold, bytes (4 GiB: a map of
 /// about 33 million cells).
 pub const HEIGHT_DRAWS_BYTES: u64 = 4 << 30;
+
+/// The span of poses the rover's speed and yaw rate are read over where the rest of the drive
+/// is predicted from, s (three cycles of the 9 Hz loop).
+const MOTION_SPAN_S: f64 = 0.3;
 
 /// What the learner needs: the map the plan was made on, the rover, the soil library the
 /// hypotheses span, the filter's settings and how often it updates.
@@ -50,7 +55,8 @@ pub struct LearnSetup {
 impl LearnSetup {
     /// The defaults for `rover` on `map` under the rollouts' `spec`: the shipped soil library,
     /// the filter's default settings, an update a second, the rest predicted after 2 m under 4
-    /// posterior samples.
+    /// posterior samples (sample 0 the posterior mean; README, "Learning the ground while
+    /// driving", on 16).
     pub fn new(map: Arc<Terrain>, rover: Rover, spec: BatchSpec) -> Self {
         Self {
             map,
@@ -468,6 +474,8 @@ impl Worker {
     }
 
     fn predict_rest(&mut self, s: &Sample) -> Option<RestPrediction> {
+        // From the rover's heading and speed, not from rest along the path.
+        let moving = Some(moving_start(&self.samples, MOTION_SPAN_S)?);
         let pts = self.remainder(s);
         if pts.len() < 2 {
             return None;
@@ -486,13 +494,19 @@ impl Worker {
         let learned = match &mut self.bumps {
             Some(b) => {
                 b.set_soils(&table);
-                predicted_on_bumps(b, &paths)?
+                predicted_on_bumps(b, &paths, moving)?
             }
-            None => predicted(&Arc::new((*self.plant).clone().with_soils(&table)), &paths)?,
+            None => {
+                let plant = Arc::new((*self.plant).clone().with_soils(&table));
+                predicted(&plant, &paths, moving)?
+            }
         };
-        let on_map = predicted(&self.plant, &paths)?;
+        let on_map = predicted(&self.plant, &paths, moving)?;
+        // The pose, the rims and the energy are the follower's sensing latency old (as the
+        // rollouts take them): the prediction is of the rest from the instant they describe.
+        let latency_s = self.setup.rover.follower.sensing_latency_s as f64;
         Some(RestPrediction {
-            at_t_s: s.t_s,
+            at_t_s: s.t_s - latency_s,
             at_travel_m: self.travel_m,
             at_energy_j: s.energy_j,
             learned,
