@@ -7,9 +7,8 @@
 //! joule: the motors' lag and the command latency) and heads where the path points, not where
 //! the rover does.
 
-use super::kernel::types::{SimParams, State};
-
-/// The rover's motion where the rollout starts, as a Pioneer and a pose source report it.
+/// The rover's motion where the rollout starts, as a Pioneer and a pose source report it;
+/// [`super::cpu::reference::initial_state`] sets a rollout's state from it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MovingStart {
     /// Heading, rad (world frame, from the pose source).
@@ -20,47 +19,6 @@ pub struct MovingStart {
     pub yaw_rate_rps: f32,
     /// Rim speeds the robot reported, left and right, m/s (SIP).
     pub rims_mps: [f32; 2],
-}
-
-impl MovingStart {
-    /// `s` (at rest at the path's start) under way: heading, speed and yaw rate as measured,
-    /// the motors turning at the reported rim speeds (each wheel its side's; a steered rover's
-    /// wheels at the speeds the equivalent body command gives them), and that body command in
-    /// effect until the rollout's first own command lands. The body command is the one whose
-    /// skid-steer rim speeds `v - omega y_i` are the reported ones (the track from the
-    /// outermost wheels).
-    pub(crate) fn applied_to(&self, p: &SimParams, mut s: State) -> State {
-        let n = p.n_wheels as usize;
-        let (y_left, y_right) = p.wheels[..n]
-            .iter()
-            .fold((0.0f32, 0.0f32), |(l, r), w| (l.max(w[1]), r.min(w[1])));
-        let [left, right] = self.rims_mps.map(|r| if r.is_finite() { r } else { 0.0 });
-        let track = y_left - y_right;
-        // A speed or yaw rate off a short gap between poses can be wild: no faster than the
-        // rover's rims go, none where it is not finite.
-        let finite = |x: f32| if x.is_finite() { x } else { 0.0 };
-        s.yaw = self.yaw_rad;
-        s.v = finite(self.speed_mps).clamp(-p.max_speed_mps, p.max_speed_mps);
-        s.omega = finite(self.yaw_rate_rps);
-        s.v_cmd = 0.5 * (left + right);
-        s.omega_cmd = if track > 0.0 {
-            (right - left) / track
-        } else {
-            0.0
-        };
-        let (steady, _, _) = super::cpu::reference::wheel_commands(p, s.v_cmd, s.omega_cmd);
-        for i in 0..n {
-            let u = if p.steer_mode == 1 {
-                steady[i]
-            } else if p.wheels[i][1] > 0.0 {
-                left
-            } else {
-                right
-            };
-            s.u[i] = u.clamp(-p.max_speed_mps, p.max_speed_mps);
-        }
-        s
-    }
 }
 
 #[cfg(test)]
@@ -191,7 +149,11 @@ mod tests {
             yaw_rate_rps: 0.1,
             rims_mps: [0.18, 0.22],
         };
-        let s = m.applied_to(&b.plant.params, bytemuck::Zeroable::zeroed());
+        let s = crate::rollout::cpu::reference::under_way(
+            &m,
+            &b.plant.params,
+            bytemuck::Zeroable::zeroed(),
+        );
         assert_eq!((s.yaw, s.v, s.omega), (1.0, 0.2, 0.1));
         let p = &b.plant.params;
         for i in 0..p.n_wheels as usize {

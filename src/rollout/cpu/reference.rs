@@ -993,9 +993,48 @@ pub fn initial_state(inp: &Inputs, job: &Job) -> State {
         ..State::zeroed()
     };
     match inp.moving {
-        Some(m) => m.applied_to(inp.params, s),
+        Some(m) => under_way(m, inp.params, s),
         None => s,
     }
+}
+
+/// `s` (at rest at the path's start) under way as `m` says: heading, speed and yaw rate as
+/// measured, the motors turning at the reported rim speeds (each wheel its side's; a steered
+/// rover's wheels at the speeds the equivalent body command gives them), and that body command
+/// in effect until the rollout's first own command lands. The body command is the one whose
+/// skid-steer rim speeds `v - omega y_i` are the reported ones (the track from the outermost
+/// wheels).
+pub(crate) fn under_way(m: &MovingStart, p: &SimParams, mut s: State) -> State {
+    let n = p.n_wheels as usize;
+    let (y_left, y_right) = p.wheels[..n]
+        .iter()
+        .fold((0.0f32, 0.0f32), |(l, r), w| (l.max(w[1]), r.min(w[1])));
+    let [left, right] = m.rims_mps.map(|r| if r.is_finite() { r } else { 0.0 });
+    let track = y_left - y_right;
+    // A speed or yaw rate off a short gap between poses can be wild: no faster than the
+    // rover's rims go, none where it is not finite.
+    let finite = |x: f32| if x.is_finite() { x } else { 0.0 };
+    s.yaw = m.yaw_rad;
+    s.v = finite(m.speed_mps).clamp(-p.max_speed_mps, p.max_speed_mps);
+    s.omega = finite(m.yaw_rate_rps);
+    s.v_cmd = 0.5 * (left + right);
+    s.omega_cmd = if track > 0.0 {
+        (right - left) / track
+    } else {
+        0.0
+    };
+    let (steady, _, _) = wheel_commands(p, s.v_cmd, s.omega_cmd);
+    for i in 0..n {
+        let u = if p.steer_mode == 1 {
+            steady[i]
+        } else if p.wheels[i][1] > 0.0 {
+            left
+        } else {
+            right
+        };
+        s.u[i] = u.clamp(-p.max_speed_mps, p.max_speed_mps);
+    }
+    s
 }
 
 use bytemuck::Zeroable;
