@@ -26,6 +26,19 @@ pub fn travel_m(window: &[Sample]) -> f64 {
         .sum()
 }
 
+/// The body's forward speed (along the mean of the two headings) and yaw rate from `a` to `b`,
+/// m/s and rad/s; both 0 where `b` is not later than `a`.
+pub fn body_rates(a: &Sample, b: &Sample) -> (f64, f64) {
+    let dt = b.t_s - a.t_s;
+    if dt <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let (dx, dy) = (b.pose.x_m - a.pose.x_m, b.pose.y_m - a.pose.y_m);
+    let turn = wrap_angle(b.pose.yaw_rad - a.pose.yaw_rad);
+    let mid = a.pose.yaw_rad + 0.5 * turn;
+    ((dx * mid.cos() + dy * mid.sin()) / dt, turn / dt)
+}
+
 /// How the rover moves at the newest sample of `samples` (in time order): its heading, and its
 /// forward speed and yaw rate over the last `span_s` of poses (at least two samples; a single
 /// one reads as standing), with the rim speeds it reported. A rollout started from it
@@ -37,21 +50,7 @@ pub fn moving_start(samples: &[Sample], span_s: f64) -> Option<MovingStart> {
         .rev()
         .find(|s| s.t_s <= last.t_s - span_s)
         .or(samples.first())?;
-    let dt = last.t_s - first.t_s;
-    let (speed, yaw_rate) = if dt > 0.0 {
-        let (dx, dy) = (
-            last.pose.x_m - first.pose.x_m,
-            last.pose.y_m - first.pose.y_m,
-        );
-        let mid = first.pose.yaw_rad + 0.5 * wrap_angle(last.pose.yaw_rad - first.pose.yaw_rad);
-        let forward = dx * mid.cos() + dy * mid.sin();
-        (
-            forward / dt,
-            wrap_angle(last.pose.yaw_rad - first.pose.yaw_rad) / dt,
-        )
-    } else {
-        (0.0, 0.0)
-    };
+    let (speed, yaw_rate) = body_rates(first, last);
     Some(MovingStart {
         yaw_rad: last.pose.yaw_rad as f32,
         speed_mps: speed as f32,

@@ -5,10 +5,11 @@
 
 use bytemuck::Zeroable;
 
-use super::observation::Sample;
-use crate::pose::{Pose2, wrap_angle};
-use crate::rollout::Plant;
+use super::observation::{Sample, body_rates};
+use crate::pose::Pose2;
+use crate::rollout::cpu::reference::{side_speeds, under_way};
 use crate::rollout::kernel::types::{OBSTACLE_CELL, State, status};
+use crate::rollout::{MovingStart, Plant};
 
 /// What a replay predicts at the window's samples.
 #[derive(Clone, Debug, PartialEq)]
@@ -21,41 +22,25 @@ pub struct Replayed {
     pub stopped: bool,
 }
 
-/// The body speed and yaw rate at the window's start, from its first two observed poses.
-fn start_rates(window: &[Sample]) -> (f64, f64) {
-    let (a, b) = (&window[0], &window[1]);
-    let dt = (b.t_s - a.t_s).max(1e-3);
-    let (c, s) = (a.pose.yaw_rad.cos(), a.pose.yaw_rad.sin());
-    let v = ((b.pose.x_m - a.pose.x_m) * c + (b.pose.y_m - a.pose.y_m) * s) / dt;
-    let w = wrap_angle(b.pose.yaw_rad - a.pose.yaw_rad) / dt;
-    (v, w)
-}
-
 /// Replay `window` (at least two samples, in time order) on `plant` under its soil sample
 /// `soil_sample`. The plant's step is the replay's; steps are laid on the samples' times so the
 /// replayed time is the window's within half a step.
 pub fn replay(plant: &Plant, soil_sample: u32, window: &[Sample]) -> Replayed {
     let p0 = window[0].pose;
-    let (v0, w0) = start_rates(window);
-    let n_wheels = plant.params.n_wheels as usize;
-    let side = |i: usize, w: [f64; 2]| {
-        if plant.params.wheels[i][1] > 0.0 {
-            w[0]
-        } else {
-            w[1]
-        }
+    // Under way at the window's start: its first two poses' rates, the rims as reported.
+    let (v0, w0) = body_rates(&window[0], &window[1]);
+    let start = MovingStart {
+        yaw_rad: p0.yaw_rad as f32,
+        speed_mps: v0 as f32,
+        yaw_rate_rps: w0 as f32,
+        rims_mps: window[0].wheels_mps.map(|w| w as f32),
     };
-    let mut s = State {
+    let at_rest = State {
         x: p0.x_m as f32,
         y: p0.y_m as f32,
-        yaw: p0.yaw_rad as f32,
-        v: v0 as f32,
-        omega: w0 as f32,
         ..State::zeroed()
     };
-    for i in 0..n_wheels {
-        s.u[i] = side(i, window[0].wheels_mps) as f32;
-    }
+    let mut s = under_way(&start, &plant.params, at_rest);
     let dt = plant.params.dt as f64;
     let mut poses = vec![p0];
     let mut energy_j = 0.0;
@@ -67,20 +52,14 @@ pub fn replay(plant: &Plant, soil_sample: u32, window: &[Sample]) -> Replayed {
         let n = (target - steps_done).max(0);
         for j in 0..n {
             // Rim speeds at the step's middle, the reports interpolated.
-            let f = if n > 0 {
-                (j as f64 + 0.5) / n as f64
-            } else {
-                1.0
-            };
+            let f = (j as f64 + 0.5) / n as f64;
             let w = [
                 a.wheels_mps[0] + f * (b.wheels_mps[0] - a.wheels_mps[0]),
                 a.wheels_mps[1] + f * (b.wheels_mps[1] - a.wheels_mps[1]),
             ];
             // The rims are at the reported speeds: with u at its command the motors' lag
             // leaves it there.
-            for i in 0..n_wheels {
-                s.u[i] = side(i, w) as f32;
-            }
+            s.u = side_speeds(&plant.params, w[0] as f32, w[1] as f32);
             if s.status != status::RUNNING {
                 stopped = true;
                 continue;

@@ -1009,11 +1009,11 @@ pub(crate) fn under_way(m: &MovingStart, p: &SimParams, mut s: State) -> State {
     let (y_left, y_right) = p.wheels[..n]
         .iter()
         .fold((0.0f32, 0.0f32), |(l, r), w| (l.max(w[1]), r.min(w[1])));
-    let [left, right] = m.rims_mps.map(|r| if r.is_finite() { r } else { 0.0 });
     let track = y_left - y_right;
     // A speed or yaw rate off a short gap between poses can be wild: no faster than the
     // rover's rims go, none where it is not finite.
     let finite = |x: f32| if x.is_finite() { x } else { 0.0 };
+    let [left, right] = m.rims_mps.map(finite);
     s.yaw = m.yaw_rad;
     s.v = finite(m.speed_mps).clamp(-p.max_speed_mps, p.max_speed_mps);
     s.omega = finite(m.yaw_rate_rps);
@@ -1023,18 +1023,29 @@ pub(crate) fn under_way(m: &MovingStart, p: &SimParams, mut s: State) -> State {
     } else {
         0.0
     };
-    let (steady, _, _) = wheel_commands(p, s.v_cmd, s.omega_cmd);
+    let u = if p.steer_mode == 1 {
+        wheel_commands(p, s.v_cmd, s.omega_cmd).0
+    } else {
+        side_speeds(p, left, right)
+    };
     for i in 0..n {
-        let u = if p.steer_mode == 1 {
-            steady[i]
-        } else if p.wheels[i][1] > 0.0 {
-            left
-        } else {
-            right
-        };
-        s.u[i] = u.clamp(-p.max_speed_mps, p.max_speed_mps);
+        s.u[i] = u[i].clamp(-p.max_speed_mps, p.max_speed_mps);
     }
     s
+}
+
+/// Each wheel's side's rim speed, m/s: `left_mps` for the wheels left of the body's x axis
+/// (y > 0), `right_mps` for the others (skid steer).
+pub(crate) fn side_speeds(p: &SimParams, left_mps: f32, right_mps: f32) -> [f32; 8] {
+    let mut u = [0.0f32; 8];
+    for i in 0..p.n_wheels as usize {
+        u[i] = if p.wheels[i][1] > 0.0 {
+            left_mps
+        } else {
+            right_mps
+        };
+    }
+    u
 }
 
 use bytemuck::Zeroable;
@@ -1063,14 +1074,7 @@ pub fn plant_step(
         return None;
     }
     let att = attitude(inp, s)?;
-    let mut ucmd = [0.0f32; 8];
-    for i in 0..p.n_wheels as usize {
-        ucmd[i] = if p.wheels[i][1] > 0.0 {
-            left_mps
-        } else {
-            right_mps
-        };
-    }
+    let ucmd = side_speeds(p, left_mps, right_mps);
     let ph = physics(inp, soil_sample, s, &att, &ucmd, &[1.0; 8], &[0.0; 8], 0.0)?;
     s.t += p.dt;
     s.step += 1;
