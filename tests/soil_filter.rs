@@ -123,18 +123,7 @@ fn feed_each(
 /// its observation at `from_s` to its end, replayed as the filter replays (an independent
 /// number: the truth's energy over the same span is the observations' own).
 fn predicted_energy(map: &Terrain, soils: &[SoilParams], obs: &[Sample], from_s: f64) -> f64 {
-    let plant = Plant::new(
-        map,
-        &Rover::p3at(),
-        &BatchSpec {
-            dt: 0.02,
-            ..Default::default()
-        },
-    )
-    .unwrap()
-    .with_soils(soils);
-    let k = obs.iter().position(|o| o.t_s >= from_s).unwrap();
-    hfta::learn::replay::replay(&plant, 0, &obs[k..]).energy_j
+    predicted_energy_of_samples(map, soils, 1, obs, from_s)
 }
 
 fn observed_energy(obs: &[Sample], from_s: f64) -> f64 {
@@ -218,6 +207,79 @@ fn on_firm_ground_the_map_calls_sand_it_settles_on_firm_ground() {
     assert!(
         (learned - truth).abs() / truth < 0.1,
         "learned {learned} truth {truth}"
+    );
+}
+
+/// The mean energy of `samples` soil samples of `table` replayed over the drive's wheels from
+/// its observation at `from_s` to its end ([`predicted_energy`] for each sample).
+fn predicted_energy_of_samples(
+    map: &Terrain,
+    table: &[SoilParams],
+    samples: usize,
+    obs: &[Sample],
+    from_s: f64,
+) -> f64 {
+    let plant = Plant::new(
+        map,
+        &Rover::p3at(),
+        &BatchSpec {
+            dt: 0.02,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+    .with_soils(table);
+    let k = obs.iter().position(|o| o.t_s >= from_s).unwrap();
+    (0..samples)
+        .map(|j| hfta::learn::replay::replay(&plant, j as u32, &obs[k..]).energy_j)
+        .sum::<f64>()
+        / samples as f64
+}
+
+#[test]
+fn on_firm_ground_the_energy_sigma_it_learns_tightens_and_its_samples_predict_the_rest() {
+    // Wood board where the map says sand: a 2 s window costs under 2 J, where the default
+    // sigma's 0.5 J floor leaves the energy little say, and a k_phi that is too high with a K
+    // that is too low explains the poses as well. Six drives (seeds 1-6), learnt for 8 s; the
+    // next 7 s predicted as a drive predicts the rest, the mean of 4 posterior samples; the
+    // sigma learnt from the windows against the sigma as set.
+    let map = mars_yard();
+    let world = all_as(&map, &soil("wood-board"));
+    let (mut learnt, mut fixed, mut scales) = (Vec::new(), Vec::new(), Vec::new());
+    for seed in 1..=6u64 {
+        let obs = drive(&world, 15.0, 0.003, seed);
+        let truth = observed_energy(&obs, 8.0);
+        for energy_noise_learnt in [true, false] {
+            let st = FilterSettings {
+                energy_noise_learnt,
+                seed,
+                ..Default::default()
+            };
+            let mut f = SoilFilter::new(&map, &Rover::p3at(), &library(), st).unwrap();
+            feed(&mut f, &obs, 8.0);
+            let rest = predicted_energy_of_samples(&map, &f.soil_table(4, 1), 4, &obs, 8.0);
+            let off = (rest - truth).abs() / truth;
+            if energy_noise_learnt {
+                learnt.push(off);
+                scales.push(f.estimate().classes[0].energy_noise_scale);
+            } else {
+                fixed.push(off);
+            }
+        }
+    }
+    let median = |v: &[f64]| {
+        let mut v = v.to_vec();
+        v.sort_by(f64::total_cmp);
+        0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2])
+    };
+    eprintln!(
+        "firm ground, the rest's energy off: learnt sigma {:.3?} (scales {:.2?}), as set {:.3?}",
+        learnt, scales, fixed
+    );
+    assert!(median(&scales) < 0.6, "{scales:?}");
+    assert!(
+        median(&learnt) < 0.03 && median(&learnt) < 0.5 * median(&fixed),
+        "learnt {learnt:.3?}, as set {fixed:.3?}"
     );
 }
 
@@ -354,7 +416,9 @@ fn bumps_the_map_lacks_are_learnt_as_soil_less_when_the_map_declares_its_height_
     // each with a height error of that size (seeds 1-20), the estimate after three windows
     // (3.5 s), as a re-ranking would read it. One draw of bumps can put the soil anywhere;
     // what must hold is that over the worlds, declaring the map's error keeps the learnt k_phi
-    // nearer the map's, in the RMS and in the worst world.
+    // nearer the map's, in the RMS and in the worst world. (Undeclared, the energy sigma the
+    // filter learns widens where bumps make the windows disagree, which keeps k_phi a little
+    // nearer than the sigma as set does, as the line printed says.)
     let map = Terrain::load("terrains/rough-field.toml").expect("rough-field loads");
     let roams = map
         .soils
@@ -362,14 +426,15 @@ fn bumps_the_map_lacks_are_learnt_as_soil_less_when_the_map_declares_its_height_
         .position(|s| s.name == "roams-sand")
         .unwrap();
     let ln_off = |k: f64| (k / map.soils[roams].k_phi as f64).ln().abs();
-    let (mut without, mut with) = (Vec::new(), Vec::new());
+    let (mut without, mut with, mut as_set) = (Vec::new(), Vec::new(), Vec::new());
     for seed in 1u64..=20 {
         let mut world = map.clone();
         hfta::terrain::height_error::add_height_error(&mut world.height, &bumps(), seed);
         let obs = drive_from(&world, [2.0, 8.0], 3.6, 0.003, seed);
-        let learnt = |height_error| {
+        let learnt = |height_error, energy_noise_learnt| {
             let st = FilterSettings {
                 height_error,
+                energy_noise_learnt,
                 ..Default::default()
             };
             let mut f = SoilFilter::new(&map, &Rover::p3at(), &library(), st).unwrap();
@@ -378,17 +443,21 @@ fn bumps_the_map_lacks_are_learnt_as_soil_less_when_the_map_declares_its_height_
             assert!(c.updates >= 2, "seed {seed}: {c:?}");
             ln_off(c.mean.k_phi as f64)
         };
-        without.push(learnt(None));
-        with.push(learnt(Some(bumps())));
+        without.push(learnt(None, true));
+        with.push(learnt(Some(bumps()), true));
+        as_set.push(learnt(None, false));
     }
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
     let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
     eprintln!(
-        "|ln k_phi / map's|: RMS {:.3} without, {:.3} with; worst {:.3} without, {:.3} with",
+        "|ln k_phi / map's|: RMS {:.3} without, {:.3} with; worst {:.3} without, {:.3} with; \
+         without and the energy sigma as set: RMS {:.3}, worst {:.3}",
         rms(&without),
         rms(&with),
         max(&without),
-        max(&with)
+        max(&with),
+        rms(&as_set),
+        max(&as_set)
     );
     assert!(
         rms(&with) < 0.7 * rms(&without) && max(&with) < max(&without),

@@ -25,13 +25,22 @@ pub struct ClassEstimate {
     pub c_kpa: f64,
     /// Windows that updated this class.
     pub updates: u32,
+    /// The posterior mean scale of the energy likelihood's sigma learnt from those windows
+    /// ([`super::energy_noise`]; 1: the default sigma).
+    #[serde(default = "one")]
+    pub energy_noise_scale: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 impl ClassEstimate {
-    /// One line for a person: `"beach-sand: as dry-sand (82%), k_phi 1.2e6 x/ 1.3, phi 30+-2 deg"`.
+    /// One line for a person: `"beach-sand: as dry-sand (82%), k_phi 1.2e6 x/ 1.3, phi 30+-2
+    /// deg, c 0.8 kPa, 7 updates, energy sigma x0.38"`.
     pub fn line(&self) -> String {
         format!(
-            "{}: as {} ({:.0}%), k_phi {:.2e} x/ {:.2}, phi {:.0}+-{:.0} deg, c {:.1} kPa, {} updates",
+            "{}: as {} ({:.0}%), k_phi {:.2e} x/ {:.2}, phi {:.0}+-{:.0} deg, c {:.1} kPa, {} updates, energy sigma x{:.2}",
             self.class,
             self.likely,
             100.0 * self.likely_share,
@@ -40,7 +49,8 @@ impl ClassEstimate {
             self.phi_deg,
             self.phi_sd_deg,
             self.c_kpa,
-            self.updates
+            self.updates,
+            self.energy_noise_scale
         )
     }
 }

@@ -17,6 +17,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::bumps::{Bumps, WindowSpread};
+use super::energy_noise::{EnergyFit, NoiseScale};
 use super::estimate::{ClassEstimate, SoilEstimate};
 use super::hypothesis::Hypothesis;
 use super::observation::{Sample, travel_m};
@@ -43,6 +44,9 @@ pub struct FilterSettings {
     pub energy_sigma_rel: f64,
     /// Absolute part of the energy error sigma, J.
     pub energy_sigma_j: f64,
+    /// Learn a scale of that sigma per class from the windows' evidence
+    /// ([`super::energy_noise`]); `false`: the sigma as set.
+    pub energy_noise_learnt: bool,
     /// Independent observations a window counts as (its samples' errors are correlated).
     pub window_weight: f64,
     /// Share of a window's wheel-samples one class must carry for the window to update it.
@@ -74,6 +78,7 @@ impl Default for FilterSettings {
             pos_sigma_rel: 0.03,
             energy_sigma_rel: 0.05,
             energy_sigma_j: 0.5,
+            energy_noise_learnt: true,
             window_weight: 3.0,
             dominance: 0.8,
             prior_width: 2.0,
@@ -96,6 +101,8 @@ struct ClassFilter {
     updates: u32,
     /// The library index of the map's own soil for this class.
     map_base: usize,
+    /// The energy likelihood's scale learnt from this class's windows.
+    noise: NoiseScale,
 }
 
 /// What one window did.
@@ -210,6 +217,7 @@ impl SoilFilter {
                     particles,
                     updates: 0,
                     map_base: b,
+                    noise: NoiseScale::default(),
                 }
             })
             .collect();
@@ -295,8 +303,16 @@ impl SoilFilter {
         let spread = self.bump_spread(&means, window);
         let rows = self.hypothesis_table(c, &means);
         self.plant.set_soils(&rows);
-        let ll = self.log_likelihoods(c, window, spread.as_ref());
+        let (pose_ll, energy) = self.log_likelihoods(c, window, spread.as_ref());
+        let learnt = self.settings.energy_noise_learnt;
         let f = &mut self.classes[c];
+        let ll: Vec<f64> = if learnt {
+            f.noise.weigh(&f.log_w, &pose_ll, &energy)
+        } else {
+            (0..pose_ll.len())
+                .map(|i| pose_ll[i] - energy[i].map_or(0.0, |e| e.half_chi2()))
+                .collect()
+        };
         for (w, l) in f.log_w.iter_mut().zip(&ll) {
             *w += l;
         }
@@ -356,15 +372,17 @@ impl SoilFilter {
         rows
     }
 
-    /// The log likelihood of `window` under each particle of class `c`, replayed on the plant
-    /// whose soil table is [`Self::hypothesis_table`]'s; with the height error's `spread`, each
-    /// replay's energy is shifted by its mean and the sigmas widened by its spreads.
+    /// The pose log likelihood of `window` under each particle of class `c`, replayed on the
+    /// plant whose soil table is [`Self::hypothesis_table`]'s, and its energy beside the
+    /// observed (`None` where the robot reports none or the replay stopped); with the height
+    /// error's `spread`, each replay's energy is shifted by its mean and the sigmas widened by
+    /// its spreads.
     fn log_likelihoods(
         &self,
         c: usize,
         window: &[Sample],
         spread: Option<&WindowSpread>,
-    ) -> Vec<f64> {
+    ) -> (Vec<f64>, Vec<Option<EnergyFit>>) {
         let (plant, f) = (&self.plant, &self.classes[c]);
         let st = &self.settings;
         let n = window.len();
@@ -381,7 +399,7 @@ impl SoilFilter {
             .map(|k| {
                 let r = replay(plant, k as u32, window);
                 if r.stopped {
-                    return -1e3;
+                    return (-1e3, None);
                 }
                 let mut chi2 = 0.0;
                 for j in 1..n {
@@ -391,21 +409,15 @@ impl SoilFilter {
                     let (o, p) = (&window[j].pose, &r.poses[j]);
                     chi2 += ((o.x_m - p.x_m).powi(2) + (o.y_m - p.y_m).powi(2)) / var;
                 }
-                let mut ll = -0.5 * chi2 * st.window_weight / (n - 1) as f64;
-                if let Some(e) = e_obs {
-                    let sigma = st.energy_sigma_rel * e.abs() + st.energy_sigma_j;
-                    ll -= 0.5
-                        * match spread {
-                            None => ((r.energy_j - e) / sigma).powi(2),
-                            Some(s) => {
-                                (r.energy_j + s.energy_shift_j - e).powi(2)
-                                    / (sigma.powi(2) + s.energy_var_j2)
-                            }
-                        };
-                }
-                ll
+                let pose_ll = -0.5 * chi2 * st.window_weight / (n - 1) as f64;
+                let energy = e_obs.map(|e| EnergyFit {
+                    resid_j: r.energy_j + spread.map_or(0.0, |s| s.energy_shift_j) - e,
+                    sigma_j: st.energy_sigma_rel * e.abs() + st.energy_sigma_j,
+                    extra_var_j2: spread.map_or(0.0, |s| s.energy_var_j2),
+                });
+                (pose_ll, energy)
             })
-            .collect()
+            .unzip()
     }
 
     /// The estimate now.
@@ -450,6 +462,11 @@ impl SoilFilter {
                     phi_sd_deg,
                     c_kpa: c_pa / 1000.0,
                     updates: f.updates,
+                    energy_noise_scale: if self.settings.energy_noise_learnt {
+                        f.noise.mean_scale()
+                    } else {
+                        1.0
+                    },
                 }
             })
             .collect();

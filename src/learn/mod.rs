@@ -11,6 +11,7 @@
 //! ([`filter`], a regularized particle filter, one per soil class of the map).
 
 pub mod bumps;
+pub mod energy_noise;
 pub mod estimate;
 pub mod filter;
 pub mod hypothesis;

@@ -33,6 +33,10 @@ pub struct RestPrediction {
     pub at_energy_j: Option<f64>,
     /// Under the learned soil (posterior samples).
     pub learned: Predicted,
+    /// Under the learned soil's posterior mean alone (every class at its mean; on the map's
+    /// declared height error, the mean on every draw).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub learned_at_mean: Option<Predicted>,
     /// Under the map's soil.
     pub on_map: Predicted,
 }
@@ -48,10 +52,16 @@ pub struct RestOutcome {
     pub energy_j: Option<f64>,
     /// |learned - executed| / executed, time.
     pub learned_time_gap: f64,
+    /// Same for the posterior mean's prediction.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_time_gap: Option<f64>,
     /// Same for the map's prediction.
     pub map_time_gap: f64,
     /// |learned - executed| / executed, energy.
     pub learned_energy_gap: Option<f64>,
+    /// Same for the posterior mean's prediction.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_energy_gap: Option<f64>,
     /// Same for the map's prediction.
     pub map_energy_gap: Option<f64>,
 }
@@ -67,8 +77,12 @@ impl RestOutcome {
         let gap = |pred: f64, got: f64| (pred - got).abs() / got.abs().max(1e-9);
         Self {
             learned_time_gap: gap(p.learned.time_s, time_s),
+            mean_time_gap: p.learned_at_mean.map(|m| gap(m.time_s, time_s)),
             map_time_gap: gap(p.on_map.time_s, time_s),
             learned_energy_gap: energy_j.map(|e| gap(p.learned.energy_j, e)),
+            mean_energy_gap: p
+                .learned_at_mean
+                .and_then(|m| Some(gap(m.energy_j, energy_j?))),
             map_energy_gap: energy_j.map(|e| gap(p.on_map.energy_j, e)),
             predicted: p.clone(),
             time_s,

@@ -491,16 +491,23 @@ impl Worker {
             None => self.setup.samples,
         };
         let table = self.filter.soil_table(n, 1);
-        let learned = match &mut self.bumps {
+        // Sample 0 is every class's posterior mean: the same soils in every row.
+        let n_cls = table.len() / n.max(1);
+        let at_mean: Vec<_> = (0..n)
+            .flat_map(|_| table[..n_cls].iter().cloned())
+            .collect();
+        let mut roll = |table: &[_]| match &mut self.bumps {
             Some(b) => {
-                b.set_soils(&table);
-                predicted_on_bumps(b, &paths, moving)?
+                b.set_soils(table);
+                predicted_on_bumps(b, &paths, moving)
             }
             None => {
-                let plant = Arc::new((*self.plant).clone().with_soils(&table));
-                predicted(&plant, &paths, moving)?
+                let plant = Arc::new((*self.plant).clone().with_soils(table));
+                predicted(&plant, &paths, moving)
             }
         };
+        let learned = roll(&table)?;
+        let learned_at_mean = roll(&at_mean);
         let on_map = predicted(&self.plant, &paths, moving)?;
         // The pose, the rims and the energy are the follower's sensing latency old (as the
         // rollouts take them): the prediction is of the rest from the instant they describe.
@@ -510,6 +517,7 @@ impl Worker {
             at_travel_m: self.travel_m,
             at_energy_j: s.energy_j,
             learned,
+            learned_at_mean,
             on_map,
         })
     }

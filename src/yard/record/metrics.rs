@@ -281,6 +281,7 @@ mod tests {
             at_travel_m: 2.1,
             at_energy_j: Some(30.0),
             learned: p(20.0, 100.0),
+            learned_at_mean: Some(p(20.5, 95.0)),
             on_map: p(18.0, 70.0),
         };
         Learning {

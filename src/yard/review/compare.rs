@@ -139,7 +139,7 @@ pub fn learning(l: &crate::yard::record::metrics::Learning) -> String {
         let pct = |g: Option<f64>| g.map_or("-".into(), |g| format!("{:.1}%", 100.0 * g));
         out += &format!(
             "the rest after {:.1} m ({:.1} s): executed {:.1} s {} J; learned soil {:.1} s {:.1} J \
-             (off {} / {}); map soil {:.1} s {:.1} J (off {} / {})\n",
+             (off {} / {}; at its mean {}); map soil {:.1} s {:.1} J (off {} / {})\n",
             p.at_travel_m,
             p.at_t_s,
             r.time_s,
@@ -148,6 +148,11 @@ pub fn learning(l: &crate::yard::record::metrics::Learning) -> String {
             p.learned.energy_j,
             pct(Some(r.learned_time_gap)),
             pct(r.learned_energy_gap),
+            p.learned_at_mean.map_or("-".into(), |m| format!(
+                "{:.1} J, off {}",
+                m.energy_j,
+                pct(r.mean_energy_gap)
+            )),
             p.on_map.time_s,
             p.on_map.energy_j,
             pct(Some(r.map_time_gap)),

@@ -426,15 +426,15 @@ pub fn energy_correlation(rows: &[Validated]) -> Option<f64> {
 }
 
 /// What each drive learnt: the rest of it from where the rover stood after 2 m, executed
-/// beside its prediction under the learned soil and under the map's (time and energy), and
-/// the soil of the map class the learner used most.
+/// beside its prediction under the learned soil (its samples' time and energy, its posterior
+/// mean's energy) and under the map's, and the soil of the map class the learner used most.
 pub fn learning_table(rows: &[Validated]) -> String {
     use std::fmt::Write;
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:>4}  {:<12} {:>7} {:>17} {:>17} {:>17}  learnt",
-        "rank", "path", "after m", "executed s / J", "learned s / J", "map s / J"
+        "{:>4}  {:<12} {:>7} {:>17} {:>17} {:>12} {:>17}  learnt",
+        "rank", "path", "after m", "executed s / J", "learned s / J", "at mean J", "map s / J"
     );
     let pct = |g: Option<f64>| g.map_or("-".to_string(), |g| format!("{:.0}%", 100.0 * g));
     for r in rows {
@@ -461,7 +461,7 @@ pub fn learning_table(rows: &[Validated]) -> String {
         let p = &o.predicted;
         let _ = writeln!(
             s,
-            "{:>4}  {:<12} {:>7.1} {:>17} {:>17} {:>17}  {learnt}",
+            "{:>4}  {:<12} {:>7.1} {:>17} {:>17} {:>12} {:>17}  {learnt}",
             r.rank,
             r.name,
             p.at_travel_m,
@@ -477,6 +477,11 @@ pub fn learning_table(rows: &[Validated]) -> String {
                 pct(Some(o.learned_time_gap)),
                 pct(o.learned_energy_gap)
             ),
+            p.learned_at_mean.map_or("-".into(), |m| format!(
+                "{:.1} ({})",
+                m.energy_j,
+                pct(o.mean_energy_gap)
+            )),
             format!(
                 "{:.1} / {:.1} ({}/{})",
                 p.on_map.time_s,
