@@ -91,7 +91,7 @@ fn topics() -> Vec<Topic> {
             schema: "hfta.SoilEstimate",
             properties: json!({
                 "update": { "type": "string", "description": "what the window did: the class it updated, or why it was skipped" },
-                "classes": { "type": "array", "description": "per soil class of the map: its name, the library soil most likely under it and its share, the posterior mean soil (SI), the sd of ln k_phi, the friction angle's mean and sd (deg), cohesion (kPa), updates" },
+                "classes": { "type": "array", "description": "per soil class of the map: its name, the library soil most likely under it and its share, the posterior mean soil (SI), the sd of ln k_phi, the friction angle's mean and sd (deg), cohesion (kPa), updates, the energy likelihood's sigma scale learnt (energy_noise_scale, 1: the default)" },
                 "windows_used": number("windows that updated the estimate so far"),
                 "windows_skipped": number("windows skipped so far"),
                 "height_error": { "type": ["object", "null"], "description": "the map's height error the filter allowed for (--height-error): sigma_m, the RMS, and correlation_m, m; null where none was declared" }
