@@ -20,9 +20,9 @@
 /// The scales of the default energy sigma the posterior is over: from 0.2 (1% + 0.1 J, about
 /// what the replay misses on ground it models, 0.8% a window in a synthetic drive) to 1.5 (the
 /// default widened by half). A grid on to 3.3 was tried on `scripts/learn-worlds.sh` (plan
-/// seeds 1 and 3): its prior's wider mean lets a class's first windows say less, and the rest
-/// of a drive came within 10% on 22 of 31 drives against this grid's 24 (firm-yard's four
-/// 7-13% low against 6-11%).
+/// seeds 1 and 3, at 64 particles): its prior's wider mean lets a class's first windows say
+/// less, and the rest of a drive came within 10% on 22 of 31 drives against this grid's 24
+/// (firm-yard's four 7-13% low against 6-11%).
 pub const SCALES: [f64; 6] = [0.2, 0.3, 0.5, 0.7, 1.0, 1.5];
 
 /// One particle's replayed energy beside a window's observed one.

@@ -30,7 +30,9 @@ use crate::terrain::{SoilParams, Terrain};
 /// How the filter weighs and moves its particles.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FilterSettings {
-    /// Particles per soil class.
+    /// Particles per soil class (256: at 64, the prior's few particles per library soil left
+    /// the rest after three windows on firm ground to whichever draw survived; README,
+    /// "256 particles, not 64").
     pub particles: usize,
     /// Length of a replayed window, s.
     pub window_s: f64,
@@ -71,7 +73,7 @@ pub struct FilterSettings {
 impl Default for FilterSettings {
     fn default() -> Self {
         Self {
-            particles: 64,
+            particles: 256,
             window_s: 2.0,
             min_travel_m: 0.2,
             pos_sigma_m: 0.01,
