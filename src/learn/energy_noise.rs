@@ -17,6 +17,8 @@
 //! Windows that agree with one another under some particles favour small scales; windows that
 //! no soil explains alike (the replay missing what the ground does) favour wide ones.
 
+use super::weights::{log_sum_exp, lse_normalise, weights};
+
 /// The scales of the default energy sigma the posterior is over: from 0.2 (1% + 0.1 J, about
 /// what the replay misses on ground it models, 0.8% a window in a synthetic drive) to 1.5 (the
 /// default widened by half). A grid on to 3.3 was tried on `scripts/learn-worlds.sh` (plan
@@ -65,20 +67,10 @@ impl Default for NoiseScale {
     }
 }
 
-fn log_sum_exp(v: impl Iterator<Item = f64>) -> f64 {
-    let v: Vec<f64> = v.collect();
-    let m = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    if !m.is_finite() {
-        return m;
-    }
-    m + v.iter().map(|x| (x - m).exp()).sum::<f64>().ln()
-}
-
 impl NoiseScale {
     /// The posterior probabilities of [`SCALES`].
-    pub fn posterior(&self) -> [f64; SCALES.len()] {
-        let z = log_sum_exp(self.log_evidence.iter().cloned());
-        self.log_evidence.map(|l| (l - z).exp())
+    pub fn posterior(&self) -> Vec<f64> {
+        weights(&self.log_evidence)
     }
 
     /// The posterior mean scale.
@@ -113,13 +105,7 @@ impl NoiseScale {
                     self.log_evidence[k] += ev;
                 }
             }
-            // Kept relative: the largest at 0.
-            let m = self
-                .log_evidence
-                .iter()
-                .cloned()
-                .fold(f64::NEG_INFINITY, f64::max);
-            self.log_evidence.iter_mut().for_each(|l| *l -= m);
+            lse_normalise(&mut self.log_evidence);
         }
         let post = self.posterior();
         (0..pose_ll.len())

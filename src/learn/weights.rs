@@ -11,6 +11,16 @@ pub fn lse_normalise(log_w: &mut [f64]) {
     }
 }
 
+/// ln sum exp of `v` (the largest taken out first); -inf for none, or when all are -inf.
+pub fn log_sum_exp(v: impl Iterator<Item = f64>) -> f64 {
+    let v: Vec<f64> = v.collect();
+    let m = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    if !m.is_finite() {
+        return m;
+    }
+    m + v.iter().map(|x| (x - m).exp()).sum::<f64>().ln()
+}
+
 /// Normalised weights of log weights.
 pub fn weights(log_w: &[f64]) -> Vec<f64> {
     let w: Vec<f64> = log_w.iter().map(|l| l.exp()).collect();
