@@ -79,7 +79,7 @@ pub struct BenchReport {
     pub workload: String,
     /// The backend as it describes itself.
     pub backend: String,
-    /// The CPU lane code (`avx512, 16 lanes`, ...), whatever the backend.
+    /// The CPU lane code (`avx512, 32 lanes`, ...), whatever the backend.
     pub lanes: &'static str,
     /// Worker threads of the CPU backend.
     pub threads: usize,

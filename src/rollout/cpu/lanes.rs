@@ -23,8 +23,14 @@
 //! was measured bit-identical and no faster (six wheels fill eight lanes badly, and the solves'
 //! sums over wheels serialise); across rollouts every lane is busy and the sums stay per lane.
 //! On an earlier 2-core AVX-512 box hfta-512's rollouts took 0.22 s with 16 lanes, 0.27 s with
-//! AVX2, 0.33 s portable, 0.47 s one rollout at a time (dt 0.02 s); on the 2-core AVX2 box now
+//! AVX2, 0.33 s portable, 0.47 s one rollout at a time (dt 0.02 s); on the 2-core AVX2 box
 //! 0.09 s at dt 0.05 s (README, Performance).
+//!
+//! A group holds two registers' worth of lanes (16 with AVX2, 32 with AVX-512): the solves'
+//! chains of dependent divisions, square roots and exponentials then have a second register's
+//! independent work to overlap with, which one register's worth left idle (one thread of
+//! hfta-512, AVX2: 0.82 of the time of 8 lanes). The lanes take the jobs longest path first
+//! ([`longest_first`]), so the batch ends on short rollouts.
 
 #![allow(
     clippy::too_many_arguments,
@@ -71,6 +77,14 @@ fn mask<const L: usize>(f: impl Fn(usize) -> bool) -> [bool; L] {
         o[l] = f(l);
     }
     o
+}
+
+/// `acc += x` lane by lane.
+#[inline(always)]
+fn add_to<const L: usize>(acc: &mut V<L>, x: &V<L>) {
+    for l in 0..L {
+        acc[l] += x[l];
+    }
 }
 
 /// [`janosi_both`] across lanes (after inlining, its branch becomes a select).
@@ -362,11 +376,13 @@ fn attitude_lanes<const L: usize>(
                 stop[l] = status::OBSTACLE;
             }
             cls[l][i] = c.min(p.n_classes - 1);
+            // One bounds check for the four corners (i0 <= nx - 2, j0 <= ny - 2).
             let k = hk[l] as usize;
-            corner[0][l] = inp.heights[k];
-            corner[1][l] = inp.heights[k + 1];
-            corner[2][l] = inp.heights[k + nx];
-            corner[3][l] = inp.heights[k + nx + 1];
+            let q = &inp.heights[k..k + nx + 2];
+            corner[0][l] = q[0];
+            corner[1][l] = q[1];
+            corner[2][l] = q[nx];
+            corner[3][l] = q[nx + 1];
         }
         for l in 0..L {
             let [a, b, c, d] = [corner[0][l], corner[1][l], corner[2][l], corner[3][l]];
@@ -604,16 +620,19 @@ fn step_4_loads_lanes<const L: usize>(
             w[i][l] = w0[l]
                 - m * p.cg_height_m * ax_eff[l] * xb / p.sum_x2
                 - m * p.cg_height_m * ay_eff[l] * yb / p.sum_y2;
-            if yb > 0.0 {
-                left[l] += w[i][l]
-            } else {
-                right[l] += w[i][l]
-            }
-            if xb > 0.0 {
-                front[l] += w[i][l]
-            } else if xb < 0.0 {
-                rear[l] += w[i][l]
-            }
+        }
+        // The side and end sums, each in wheel order as the twin's (the wheel's place picks
+        // the sum once, not per lane: a branch inside the lane loop was left there, as
+        // blends of half-width vectors).
+        if yb > 0.0 {
+            add_to(&mut left, &w[i]);
+        } else {
+            add_to(&mut right, &w[i]);
+        }
+        if xb > 0.0 {
+            add_to(&mut front, &w[i]);
+        } else if xb < 0.0 {
+            add_to(&mut rear, &w[i]);
         }
     }
     for l in 0..L {
@@ -882,6 +901,7 @@ fn step_8_integrate_lanes<const L: usize>(
 #[inline(always)]
 fn run_lanes<const L: usize>(
     inp: &Inputs,
+    order: &[u32],
     next: &AtomicUsize,
     finished: &AtomicUsize,
     out: &mut Vec<(usize, State)>,
@@ -901,6 +921,7 @@ fn run_lanes<const L: usize>(
             }
             let k = next.fetch_add(1, Ordering::Relaxed);
             if k < jobs.len() {
+                let k = order[k] as usize;
                 idx[l] = k;
                 st[l] = initial_state(inp, &jobs[k]);
             }
@@ -979,26 +1000,34 @@ fn run_lanes<const L: usize>(
 /// Lanes per group of the portable build (two SSE registers).
 const LANES_BASE: usize = 8;
 
+/// Lanes per group with AVX2 (two 256-bit registers).
+const LANES_AVX2: usize = 16;
+
+/// Lanes per group with AVX-512 (two 512-bit registers).
+const LANES_AVX512: usize = 32;
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn run_lanes_avx2(
     inp: &Inputs,
+    order: &[u32],
     next: &AtomicUsize,
     fin: &AtomicUsize,
     out: &mut Vec<(usize, State)>,
 ) {
-    run_lanes::<8>(inp, next, fin, out)
+    run_lanes::<LANES_AVX2>(inp, order, next, fin, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn run_lanes_avx512(
     inp: &Inputs,
+    order: &[u32],
     next: &AtomicUsize,
     fin: &AtomicUsize,
     out: &mut Vec<(usize, State)>,
 ) {
-    run_lanes::<16>(inp, next, fin, out)
+    run_lanes::<LANES_AVX512>(inp, order, next, fin, out)
 }
 
 /// The lane code [`run_batch`] runs, from the plainest up.
@@ -1006,9 +1035,9 @@ fn run_lanes_avx512(
 pub enum Simd {
     /// 8 lanes, the build's baseline (SSE4.2 on x86-64-v2).
     Portable,
-    /// 8 lanes, AVX2.
+    /// 16 lanes, AVX2.
     Avx2,
-    /// 16 lanes, AVX-512F.
+    /// 32 lanes, AVX-512F.
     Avx512,
 }
 
@@ -1037,11 +1066,11 @@ impl Simd {
         Self::best().min(cap)
     }
 
-    /// For reports: "avx512, 16 lanes".
+    /// For reports: "avx512, 32 lanes".
     pub fn describe(self) -> &'static str {
         match self {
-            Self::Avx512 => "avx512, 16 lanes",
-            Self::Avx2 => "avx2, 8 lanes",
+            Self::Avx512 => "avx512, 32 lanes",
+            Self::Avx2 => "avx2, 16 lanes",
             Self::Portable => "portable, 8 lanes",
         }
     }
@@ -1055,6 +1084,7 @@ pub fn simd_name() -> &'static str {
 /// One worker's share: lane groups pulling jobs until there are none.
 fn run_worker(
     inp: &Inputs,
+    order: &[u32],
     simd: Simd,
     next: &AtomicUsize,
     fin: &AtomicUsize,
@@ -1063,13 +1093,23 @@ fn run_worker(
     match simd {
         // SAFETY: `run_batch_with` caps `simd` at `Simd::best()`, Avx512 only with AVX-512F.
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 => unsafe { run_lanes_avx512(inp, next, fin, &mut out) },
+        Simd::Avx512 => unsafe { run_lanes_avx512(inp, order, next, fin, &mut out) },
         // SAFETY: `run_batch_with` caps `simd` at `Simd::best()`, Avx2 only with AVX2.
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx2 => unsafe { run_lanes_avx2(inp, next, fin, &mut out) },
-        _ => run_lanes::<LANES_BASE>(inp, next, fin, &mut out),
+        Simd::Avx2 => unsafe { run_lanes_avx2(inp, order, next, fin, &mut out) },
+        _ => run_lanes::<LANES_BASE>(inp, order, next, fin, &mut out),
     }
     out
+}
+
+/// The jobs in the order the lanes take them: the longest paths first (ties in job order),
+/// so that the batch's last rollouts are short ones and fewer lanes idle while they finish
+/// (longest processing time first; a rollout's steps scale with its path's length).
+fn longest_first(inp: &Inputs) -> Vec<u32> {
+    let len_m = |j: &crate::rollout::kernel::types::Job| (j.path_len - 1) as f32 * j.ds_m;
+    let mut order: Vec<u32> = (0..inp.jobs.len() as u32).collect();
+    order.sort_by(|&a, &b| len_m(&inp.jobs[b as usize]).total_cmp(&len_m(&inp.jobs[a as usize])));
+    order
 }
 
 /// Run every job of `inp` on the lanes of one group per rayon thread, calling
@@ -1088,6 +1128,7 @@ pub fn run_batch_with(
     use rayon::prelude::*;
     let simd = simd.min(Simd::best());
     let total = inp.jobs.len();
+    let order = longest_first(inp);
     let next = AtomicUsize::new(0);
     let fin = AtomicUsize::new(0);
     let workers = rayon::current_num_threads()
@@ -1097,16 +1138,16 @@ pub fn run_batch_with(
         // Called from inside the pool: no waiting thread beside it (that would hold a worker).
         (0..workers)
             .into_par_iter()
-            .map(|_| run_worker(inp, simd, &next, &fin))
+            .map(|_| run_worker(inp, &order, simd, &next, &fin))
             .collect()
     } else {
         std::thread::scope(|scope| {
             let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
-            let (next, fin) = (&next, &fin);
+            let (order, next, fin) = (&order, &next, &fin);
             let run = scope.spawn(move || {
                 let parts = (0..workers)
                     .into_par_iter()
-                    .map(|_| run_worker(inp, simd, next, fin))
+                    .map(|_| run_worker(inp, order, simd, next, fin))
                     .collect();
                 // Wakes the caller at once (a plain poll would add up to its period to the run).
                 let _ = done_tx.send(());
