@@ -229,11 +229,14 @@ fn the_lane_engine_gives_the_scalar_twins_states_bit_for_bit() {
         let inp = b.inputs();
         let lanes = cpu::run_batch(&inp, &mut |_, _| {});
         assert_eq!(lanes.len(), b.jobs.len());
-        // Every lane code this CPU runs (32, 16 or 8 lanes) gives the same states.
+        // Every lane code this CPU runs, in groups of one and two registers (8 to 32 lanes),
+        // gives the same states.
         for simd in [Simd::Portable, Simd::Avx2, Simd::Avx512] {
             if simd <= Simd::best() {
-                let other = lanes::run_batch_with(&inp, simd, &mut |_, _| {});
-                assert!(other == lanes, "{what}: {simd:?} differs");
+                for width in [lanes::Width::One, lanes::Width::Two] {
+                    let other = lanes::run_batch_grouped(&inp, simd, width, &mut |_, _| {});
+                    assert!(other == lanes, "{what}: {simd:?} in {width:?} differs");
+                }
             }
         }
         // From inside a one-thread pool too (no helper thread may hold its only worker).

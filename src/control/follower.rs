@@ -283,7 +283,7 @@ pub fn radius(g: &Gains, speed_mps: f32) -> f32 {
 /// achieved waypoint `wp` (never backwards), measure the path error (eq. 1) against the segments
 /// beside it, and find the first forward intersection of the carrot circle with the path
 /// (eq. 5); within the radius of the goal the carrot is the goal.
-#[inline]
+#[inline(always)]
 pub fn follow(
     g: &Gains,
     path: &[[f32; 2]],

@@ -1000,34 +1000,45 @@ fn run_lanes<const L: usize>(
 /// Lanes per group of the portable build (two SSE registers).
 const LANES_BASE: usize = 8;
 
-/// Lanes per group with AVX2 (two 256-bit registers).
-const LANES_AVX2: usize = 16;
-
-/// Lanes per group with AVX-512 (two 512-bit registers).
-const LANES_AVX512: usize = 32;
+/// How many registers' worth of lanes a group holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Width {
+    /// One: for batches too small to fill every worker's wide groups twice over.
+    One,
+    /// Two: more independent work to overlap each lane's chains of dependent operations.
+    Two,
+}
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn run_lanes_avx2(
     inp: &Inputs,
+    width: Width,
     order: &[u32],
     next: &AtomicUsize,
     fin: &AtomicUsize,
     out: &mut Vec<(usize, State)>,
 ) {
-    run_lanes::<LANES_AVX2>(inp, order, next, fin, out)
+    match width {
+        Width::One => run_lanes::<8>(inp, order, next, fin, out),
+        Width::Two => run_lanes::<16>(inp, order, next, fin, out),
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn run_lanes_avx512(
     inp: &Inputs,
+    width: Width,
     order: &[u32],
     next: &AtomicUsize,
     fin: &AtomicUsize,
     out: &mut Vec<(usize, State)>,
 ) {
-    run_lanes::<LANES_AVX512>(inp, order, next, fin, out)
+    match width {
+        Width::One => run_lanes::<16>(inp, order, next, fin, out),
+        Width::Two => run_lanes::<32>(inp, order, next, fin, out),
+    }
 }
 
 /// The lane code [`run_batch`] runs, from the plainest up.
@@ -1035,9 +1046,9 @@ fn run_lanes_avx512(
 pub enum Simd {
     /// 8 lanes, the build's baseline (SSE4.2 on x86-64-v2).
     Portable,
-    /// 16 lanes, AVX2.
+    /// 8 or 16 lanes, AVX2.
     Avx2,
-    /// 32 lanes, AVX-512F.
+    /// 16 or 32 lanes, AVX-512F.
     Avx512,
 }
 
@@ -1066,7 +1077,19 @@ impl Simd {
         Self::best().min(cap)
     }
 
-    /// For reports: "avx512, 32 lanes".
+    /// The lanes of a group of `width`.
+    pub fn lanes(self, width: Width) -> usize {
+        let one = match self {
+            Self::Avx512 => 16,
+            Self::Avx2 | Self::Portable => 8,
+        };
+        match (self, width) {
+            (Self::Portable, _) | (_, Width::One) => one,
+            (_, Width::Two) => 2 * one,
+        }
+    }
+
+    /// For reports: "avx512, 32 lanes" (a large batch's groups).
     pub fn describe(self) -> &'static str {
         match self {
             Self::Avx512 => "avx512, 32 lanes",
@@ -1086,6 +1109,7 @@ fn run_worker(
     inp: &Inputs,
     order: &[u32],
     simd: Simd,
+    width: Width,
     next: &AtomicUsize,
     fin: &AtomicUsize,
 ) -> Vec<(usize, State)> {
@@ -1093,10 +1117,10 @@ fn run_worker(
     match simd {
         // SAFETY: `run_batch_with` caps `simd` at `Simd::best()`, Avx512 only with AVX-512F.
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 => unsafe { run_lanes_avx512(inp, order, next, fin, &mut out) },
+        Simd::Avx512 => unsafe { run_lanes_avx512(inp, width, order, next, fin, &mut out) },
         // SAFETY: `run_batch_with` caps `simd` at `Simd::best()`, Avx2 only with AVX2.
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx2 => unsafe { run_lanes_avx2(inp, order, next, fin, &mut out) },
+        Simd::Avx2 => unsafe { run_lanes_avx2(inp, width, order, next, fin, &mut out) },
         _ => run_lanes::<LANES_BASE>(inp, order, next, fin, &mut out),
     }
     out
@@ -1119,10 +1143,37 @@ pub fn run_batch(inp: &Inputs, progress: &mut dyn FnMut(usize, usize)) -> Vec<St
     run_batch_with(inp, Simd::detect(), progress)
 }
 
-/// [`run_batch`] with the lane code `simd`, or the best this CPU runs if that is less.
+/// The workers a batch of `total` jobs is shared among: one per rayon thread, at most one
+/// per narrowest group's worth of jobs.
+fn workers_for(total: usize) -> usize {
+    rayon::current_num_threads()
+        .min(total.div_ceil(LANES_BASE))
+        .max(1)
+}
+
+/// [`run_batch`] with the lane code `simd`, or the best this CPU runs if that is less. Its
+/// groups are two registers wide where the batch fills every worker's wide group at least
+/// twice over, else one (a small batch would otherwise land on one worker).
 pub fn run_batch_with(
     inp: &Inputs,
     simd: Simd,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Vec<State> {
+    let simd = simd.min(Simd::best());
+    let total = inp.jobs.len();
+    let width = if total >= 2 * workers_for(total) * simd.lanes(Width::Two) {
+        Width::Two
+    } else {
+        Width::One
+    };
+    run_batch_grouped(inp, simd, width, progress)
+}
+
+/// [`run_batch_with`] in groups of `width` (the tests run both).
+pub fn run_batch_grouped(
+    inp: &Inputs,
+    simd: Simd,
+    width: Width,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Vec<State> {
     use rayon::prelude::*;
@@ -1131,14 +1182,12 @@ pub fn run_batch_with(
     let order = longest_first(inp);
     let next = AtomicUsize::new(0);
     let fin = AtomicUsize::new(0);
-    let workers = rayon::current_num_threads()
-        .min(total.div_ceil(LANES_BASE))
-        .max(1);
+    let workers = workers_for(total);
     let parts: Vec<Vec<(usize, State)>> = if rayon::current_thread_index().is_some() {
         // Called from inside the pool: no waiting thread beside it (that would hold a worker).
         (0..workers)
             .into_par_iter()
-            .map(|_| run_worker(inp, &order, simd, &next, &fin))
+            .map(|_| run_worker(inp, &order, simd, width, &next, &fin))
             .collect()
     } else {
         std::thread::scope(|scope| {
@@ -1147,7 +1196,7 @@ pub fn run_batch_with(
             let run = scope.spawn(move || {
                 let parts = (0..workers)
                     .into_par_iter()
-                    .map(|_| run_worker(inp, order, simd, next, fin))
+                    .map(|_| run_worker(inp, order, simd, width, next, fin))
                     .collect();
                 // Wakes the caller at once (a plain poll would add up to its period to the run).
                 let _ = done_tx.send(());

@@ -735,7 +735,7 @@ pub fn senses_in_step(p: &SimParams, s: &State) -> Option<f32> {
 /// Sensing, the follower's half (per rollout): carrot following (eq. 5, or eq. 6 with the
 /// radius from the sensed speed) on the sensed `pose` ([`sensed_pose`]); records the path
 /// error and progress. Returns the carrot.
-#[inline]
+#[inline(always)]
 pub fn sense_follow(inp: &Inputs, job: &Job, s: &mut State, pose: &[f32; 4]) -> [f32; 2] {
     let g = &inp.params.gains;
     let r = radius(g, pose[3]);
@@ -904,7 +904,7 @@ pub fn wheel_commands(p: &SimParams, v_cmd: f32, omega_cmd: f32) -> ([f32; 8], [
 
 /// The rest of step 8 (`docs/model.md`): costs (energy eq. 3, path error eq. 2 on the last
 /// sensed error, slip) and stops.
-#[inline]
+#[inline(always)]
 pub fn account(
     p: &SimParams,
     job: &Job,
