@@ -1130,7 +1130,8 @@ fn run_worker(
 /// so that the batch's last rollouts are short ones and fewer lanes idle while they finish
 /// (longest processing time first; a rollout's steps scale with its path's length).
 fn longest_first(inp: &Inputs) -> Vec<u32> {
-    let len_m = |j: &crate::rollout::kernel::types::Job| (j.path_len - 1) as f32 * j.ds_m;
+    let len_m =
+        |j: &crate::rollout::kernel::types::Job| j.path_len.saturating_sub(1) as f32 * j.ds_m;
     let mut order: Vec<u32> = (0..inp.jobs.len() as u32).collect();
     order.sort_by(|&a, &b| len_m(&inp.jobs[b as usize]).total_cmp(&len_m(&inp.jobs[a as usize])));
     order
