@@ -29,7 +29,7 @@
 //! A group holds two registers' worth of lanes (16 with AVX2, 32 with AVX-512): the solves'
 //! chains of dependent divisions, square roots and exponentials then have a second register's
 //! independent work to overlap with, which one register's worth left idle (one thread of
-//! hfta-512, AVX2: 0.82 of the time of 8 lanes). The lanes take the jobs longest path first
+//! hfta-512, AVX2: 0.85 of the time of 8 lanes). The lanes take the jobs longest path first
 //! ([`longest_first`]), so the batch ends on short rollouts.
 
 #![allow(
