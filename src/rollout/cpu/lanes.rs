@@ -1000,6 +1000,12 @@ fn run_lanes<const L: usize>(
 /// Lanes per group of the portable build (two SSE registers).
 const LANES_BASE: usize = 8;
 
+/// Lanes in one AVX2 register.
+const LANES_AVX2: usize = 8;
+
+/// Lanes in one AVX-512 register.
+const LANES_AVX512: usize = 16;
+
 /// How many registers' worth of lanes a group holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Width {
@@ -1020,8 +1026,8 @@ fn run_lanes_avx2(
     out: &mut Vec<(usize, State)>,
 ) {
     match width {
-        Width::One => run_lanes::<8>(inp, order, next, fin, out),
-        Width::Two => run_lanes::<16>(inp, order, next, fin, out),
+        Width::One => run_lanes::<LANES_AVX2>(inp, order, next, fin, out),
+        Width::Two => run_lanes::<{ 2 * LANES_AVX2 }>(inp, order, next, fin, out),
     }
 }
 
@@ -1036,8 +1042,8 @@ fn run_lanes_avx512(
     out: &mut Vec<(usize, State)>,
 ) {
     match width {
-        Width::One => run_lanes::<16>(inp, order, next, fin, out),
-        Width::Two => run_lanes::<32>(inp, order, next, fin, out),
+        Width::One => run_lanes::<LANES_AVX512>(inp, order, next, fin, out),
+        Width::Two => run_lanes::<{ 2 * LANES_AVX512 }>(inp, order, next, fin, out),
     }
 }
 
@@ -1079,13 +1085,12 @@ impl Simd {
 
     /// The lanes of a group of `width`.
     pub fn lanes(self, width: Width) -> usize {
-        let one = match self {
-            Self::Avx512 => 16,
-            Self::Avx2 | Self::Portable => 8,
-        };
         match (self, width) {
-            (Self::Portable, _) | (_, Width::One) => one,
-            (_, Width::Two) => 2 * one,
+            (Self::Portable, _) => LANES_BASE,
+            (Self::Avx2, Width::One) => LANES_AVX2,
+            (Self::Avx2, Width::Two) => 2 * LANES_AVX2,
+            (Self::Avx512, Width::One) => LANES_AVX512,
+            (Self::Avx512, Width::Two) => 2 * LANES_AVX512,
         }
     }
 
@@ -1216,4 +1221,22 @@ pub fn run_batch_grouped(
     }
     progress(total, total);
     states
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Simd, Width};
+
+    /// The report's lane count is the one a large batch's groups run.
+    #[test]
+    fn describe_names_the_wide_groups_lanes() {
+        for simd in [Simd::Portable, Simd::Avx2, Simd::Avx512] {
+            let want = format!(", {} lanes", simd.lanes(Width::Two));
+            assert!(
+                simd.describe().ends_with(&want),
+                "{simd:?}: {}",
+                simd.describe()
+            );
+        }
+    }
 }
