@@ -85,9 +85,10 @@ fn the_prior_draws_are_the_one_shot_plans_and_a_step_budget_repeats() {
 }
 
 /// Ten seeded pairs (seed 1) over the terrains and both rovers: the anytime plan given the
-/// one-shot plan's wheel-steps is lower on at least 8 and never higher by more than 0.5%
-/// (measured: lower on all 10, median 3.3%; 4.0% before the trust region took 8 fine rollouts
-/// of every iteration).
+/// one-shot plan's wheel-steps is lower on at least 8, never higher by more than 0.5%, and
+/// lower by a median of at least 6% (measured: lower on all 10, median 12.6%; 3.3% before the
+/// refinement had finer modes than the prior's, 4.0% before the trust region took 8 fine
+/// rollouts of every iteration).
 #[test]
 fn at_equal_wheel_steps_it_beats_the_one_shot_plan() {
     let c = Contender::Anytime {
@@ -99,6 +100,9 @@ fn at_equal_wheel_steps_it_beats_the_one_shot_plan() {
     let s = refine_study::Summary::of(&rows);
     assert!(s.lower >= 8, "{s}");
     assert_eq!(s.higher_half_pct, 0, "{s}");
+    // The finer modes (4-6, the refinement's alone) are what take the gain past the prior's
+    // shape space: 12.6% on these pairs with them, 3.3% with the three coarse modes only.
+    assert!(s.median_gain >= 0.06, "{s}");
 }
 
 /// On the long diagonals where the anytime plan's screen and estimate end on the one-shot

@@ -6,6 +6,10 @@
 //! either sign around the stretch of the base path with the lowest goodness. A candidate that
 //! touches a not-traversable cell (or leaves the map) is pulled back towards the base path by
 //! halving its displacement; candidate 0 is the base path itself.
+//!
+//! A shape has three finer modes as well (`m = 4..6`, [`MODES`]), which the prior leaves at
+//! zero: the one-shot plan samples the three coarse modes, and the refinement (`crate::refine`)
+//! moves all six, polishing a path's bends at a scale the prior's draws do not reach.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -38,31 +42,39 @@ impl Default for PerturbParams {
     }
 }
 
-/// One candidate's perturbation: the amplitudes of the three sine modes of the lateral
+/// Sine modes of a shape's lateral displacement, `m = 1..=MODES`.
+pub const MODES: usize = 6;
+
+/// The modes the prior draws (`m = 1..=PRIOR_MODES`); the others start at zero and only the
+/// refinement moves them.
+pub const PRIOR_MODES: usize = 3;
+
+/// One candidate's perturbation: the amplitudes of the sine modes of the lateral
 /// displacement, and the signed height of the detour bulge (0: none), metres.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Shape {
-    /// `a_m` of `sum_m a_m sin(m pi s)`, m = 1, 2, 3.
-    pub modes_m: [f32; 3],
+    /// `a_m` of `sum_m a_m sin(m pi s)`, m = 1..=6 (the prior's draws: m <= 3).
+    pub modes_m: [f32; MODES],
     /// Height of the raised-cosine detour around the worst stretch (sign: side).
     pub detour_m: f32,
 }
 
 impl Shape {
+    /// Parameters of a shape: the modes and the detour.
+    pub const DIM: usize = MODES + 1;
+
     /// The parameters as one vector (modes, then detour), for the refinement's distribution.
-    pub fn to_array(self) -> [f32; 4] {
-        [
-            self.modes_m[0],
-            self.modes_m[1],
-            self.modes_m[2],
-            self.detour_m,
-        ]
+    pub fn to_array(self) -> [f32; Self::DIM] {
+        std::array::from_fn(|k| match k {
+            k if k < MODES => self.modes_m[k],
+            _ => self.detour_m,
+        })
     }
     /// From [`Self::to_array`]'s layout.
-    pub fn from_array(v: [f32; 4]) -> Self {
+    pub fn from_array(v: [f32; Self::DIM]) -> Self {
         Self {
-            modes_m: [v[0], v[1], v[2]],
-            detour_m: v[3],
+            modes_m: std::array::from_fn(|k| v[k]),
+            detour_m: v[MODES],
         }
     }
 
@@ -180,9 +192,17 @@ impl Frame {
             .iter()
             .map(|&si| {
                 let u = si / self.total;
+                // The prior's modes first, in the order they were always summed (the one-shot
+                // plan's paths stay bit for bit); the finer ones only where the refinement
+                // set them.
                 let mut d = shape.modes_m[0] * (pi * u).sin()
                     + shape.modes_m[1] * (2.0 * pi * u).sin()
                     + shape.modes_m[2] * (3.0 * pi * u).sin();
+                for (m, &a) in shape.modes_m.iter().enumerate().skip(PRIOR_MODES) {
+                    if a != 0.0 {
+                        d += a * ((m + 1) as f32 * pi * u).sin();
+                    }
+                }
                 let x = (u - self.worst_u) / self.half_u;
                 if shape.detour_m != 0.0 && x.abs() < 1.0 {
                     d += shape.detour_m
@@ -241,7 +261,7 @@ pub fn prior(frame: &Frame, pp: &PerturbParams, k: usize) -> Shape {
     let side = if k.is_multiple_of(2) { 1.0 } else { -1.0 };
     let d_amp = rng.random_range(0.5f32..1.5) * amp * side;
     Shape {
-        modes_m: a.map(|x| x * amp),
+        modes_m: std::array::from_fn(|m| a.get(m).map_or(0.0, |x| x * amp)),
         detour_m: if detour { d_amp } else { 0.0 },
     }
 }
@@ -310,6 +330,33 @@ mod tests {
         assert!(pulled_back > 0, "the disc pulls some candidates back");
         let distinct = a.iter().filter(|c| *c != &base).count();
         assert!(distinct > 30, "{distinct}");
+    }
+
+    #[test]
+    fn the_finer_modes_are_the_refinement_s_alone_and_displace_as_their_sines() {
+        let g = Grid::filled(100, 100, 0.1, [0.0, 0.0], 1.0f32);
+        let base = resample(&[[1.0, 5.0], [9.0, 5.0]], 0.1);
+        let pp = PerturbParams {
+            count: 200,
+            ..Default::default()
+        };
+        let frame = Frame::new(&base, &g, &pp);
+        let drawn = shapes(&frame, &pp);
+        assert!(drawn.iter().all(|s| s.modes_m[PRIOR_MODES..] == [0.0; 3]));
+        assert!(drawn.iter().any(|s| s.modes_m[2] != 0.0));
+        // Along +x the normal is +y: the path's y is 5 m plus the displacement, here
+        // 0.3 sin(4 pi u) - 0.2 sin(6 pi u) at u = (x - 1) / 8.
+        let mut sh = Shape::default();
+        sh.modes_m[3] = 0.3;
+        sh.modes_m[5] = -0.2;
+        let (c, took) = frame.candidate(&sh, &|_| true);
+        assert_eq!(took, sh);
+        let pi = std::f64::consts::PI;
+        for p in &c {
+            let u = (p[0] as f64 - 1.0) / 8.0;
+            let want = 5.0 + 0.3 * (4.0 * pi * u).sin() - 0.2 * (6.0 * pi * u).sin();
+            assert!((p[1] as f64 - want).abs() < 2e-5, "{p:?}: {want}");
+        }
     }
 
     /// Whether the candidate ever runs backwards along the route it was drawn around: a

@@ -1,7 +1,9 @@
 //! Rollout-driven refinement of the candidates: the cross-entropy method (Rubinstein 1999; de
 //! Boer, Kroese, Mannor and Rubinstein, "A tutorial on the cross-entropy method", 2005) over
-//! the perturbation [`Shape`] (three sine-mode amplitudes and a detour height), with a kernel
-//! density estimate over the elites ([`ShapeKde`]) as its sampling distribution.
+//! the perturbation [`Shape`] (six sine-mode amplitudes and a detour height), with a kernel
+//! density estimate over the elites ([`ShapeKde`]) as its sampling distribution. The prior
+//! draws only the three coarse modes; the estimate moves the finer three as well (their
+//! bandwidth starts at its floor), so a refined path can bend where no prior draw does.
 //!
 //! Iteration 0 is the one-shot plan. Each next iteration takes the elites of all rollouts so
 //! far (by the ranking's own key: mean cost, CVaR 0.9 or failure probability) among the
@@ -80,10 +82,10 @@ pub struct IterationStats {
     /// Mean of the elites this iteration's distribution was fitted to (none for iteration 0
     /// and where none beat the base path; modes, then detour), m.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mean_m: Option<[f32; 4]>,
+    pub mean_m: Option<Vec<f32>>,
     /// Its spread: the kernels' bandwidth, m.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub spread_m: Option<[f32; 4]>,
+    pub spread_m: Option<Vec<f32>>,
     /// Candidates of this iteration drawn from the prior rather than the distribution.
     #[serde(default)]
     pub from_prior: usize,
@@ -337,8 +339,8 @@ pub(crate) fn iteration_stats(
         candidates: scores.len(),
         best: scores.first().map_or(f32::NAN, |s| s.cost(by)),
         elite_mean: elite.iter().sum::<f32>() / elite.len().max(1) as f32,
-        mean_m: kde.map(|k| k.mean_m()),
-        spread_m: kde.map(|k| k.bandwidth_m),
+        mean_m: kde.map(|k| k.mean_m().to_vec()),
+        spread_m: kde.map(|k| k.bandwidth_m.to_vec()),
         from_prior,
         wall_s: None,
         wheel_steps: None,

@@ -10,8 +10,8 @@ use rand_distr::StandardNormal;
 
 use crate::plan::perturb::Shape;
 
-/// Parameters of a shape (three mode amplitudes and the detour height).
-const DIM: usize = 4;
+/// Parameters of a shape (the mode amplitudes, then the detour height).
+const DIM: usize = Shape::DIM;
 
 /// A kernel density estimate over shapes: a Gaussian kernel on each centre, the same diagonal
 /// bandwidth for all. A centre without a detour keeps it out of its draws (the prior leaves the
@@ -112,13 +112,13 @@ mod tests {
     #[test]
     fn draws_are_the_mixture_of_the_kernels() {
         let e = [
-            Shape::from_array([1.0, 0.0, 0.0, 0.0]),
-            Shape::from_array([3.0, 0.0, 0.0, 2.0]),
+            Shape::from_array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+            Shape::from_array([3.0, 0.0, 0.0, 0.5, 0.0, 0.0, 2.0]),
         ];
         let kde = ShapeKde::fit(&e, 0.1).unwrap();
-        let h = silverman_factor(4, 2);
-        assert_eq!(kde.mean_m(), [2.0, 0.0, 0.0, 1.0]);
-        assert_eq!(kde.bandwidth_m, [h, 0.1, 0.1, h]);
+        let h = silverman_factor(7, 2);
+        assert_eq!(kde.mean_m(), [2.0, 0.0, 0.0, 0.25, 0.0, 0.0, 1.0]);
+        assert_eq!(kde.bandwidth_m, [h, 0.1, 0.1, 0.25 * h, 0.1, 0.1, h]);
         assert!(ShapeKde::fit(&[], 0.1).is_none());
         let n = 20_000;
         let d = kde.sample(n, 9);
@@ -135,10 +135,10 @@ mod tests {
 
     #[test]
     fn a_trust_region_draws_around_its_centre() {
-        let c = Shape::from_array([0.5, -0.2, 0.1, 0.0]);
+        let c = Shape::from_array([0.5, -0.2, 0.1, 0.05, 0.0, -0.03, 0.0]);
         let n = 20_000;
         let d = ShapeKde::around(c, 0.03).sample(n, 4);
-        for k in 0..3 {
+        for k in 0..DIM - 1 {
             let v: Vec<f32> = d.iter().map(|s| s.to_array()[k]).collect();
             let m = v.iter().sum::<f32>() / n as f32;
             let sd = (v.iter().map(|x| (x - m).powi(2)).sum::<f32>() / n as f32).sqrt();

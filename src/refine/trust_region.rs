@@ -77,7 +77,7 @@ mod tests {
             r.update(Moved::Nothing);
         }
         assert_eq!(r.radius(), MIN_RADIUS);
-        let c = Shape::from_array([1.0, 0.0, 0.0, 0.5]);
+        let c = Shape::from_array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5]);
         let d = r.draws(c, 2.0, 1000, 3);
         let sd = (d.iter().map(|s| (s.detour_m - 0.5).powi(2)).sum::<f32>() / 1000.0).sqrt();
         assert!(
