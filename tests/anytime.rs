@@ -84,6 +84,47 @@ fn the_prior_draws_are_the_one_shot_plans_and_a_step_budget_repeats() {
     assert_eq!(sc.coarse_wheel_steps, sc2.coarse_wheel_steps);
 }
 
+/// When a whole iteration no longer fits a budget of wheel-steps, the trust region alone runs
+/// on: the last iterations add its draws only (no population, nothing from the prior), they
+/// start only while their cost fits, and the plan spends more of its budget than the whole
+/// iterations had.
+#[test]
+fn the_tail_of_the_budget_goes_to_the_trust_region_alone() {
+    let t = Terrain::load("hemisphere").unwrap();
+    let req = hfta::bench::hfta512_request(512);
+    let one = hfta::pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
+    let budget = one.batch.wheel_steps(&one.results);
+    let ap = AnytimeParams::new(Budget::WheelSteps(budget));
+    let (_, stats, sc) = anytime_on(&t, &ap, &mut Backend::Cpu);
+    let is_tail = |w: &[IterationStats]| {
+        w[1].mean_m.is_none()
+            && w[1].from_prior == 0
+            && w[1].candidates == w[0].candidates + ap.polish
+    };
+    let first = stats
+        .windows(2)
+        .position(is_tail)
+        .expect("some rounds of the trust region alone")
+        + 1;
+    assert!(first >= 2, "whole iterations come first: {first}");
+    assert!(
+        stats[first..].windows(2).all(is_tail),
+        "once the tail starts, every round is the trust region's"
+    );
+    let steps = |i: usize| stats[i].wheel_steps.unwrap();
+    let (whole, spent) = (steps(first - 1), steps(stats.len() - 1));
+    assert_eq!(spent, sc.coarse_wheel_steps + sc.fine_wheel_steps);
+    // What each round spent, and the most a round may pass the budget by: the spread of the
+    // rounds' costs.
+    let rounds: Vec<u64> = (first..stats.len())
+        .map(|i| steps(i) - steps(i - 1))
+        .collect();
+    let spread = rounds.iter().max().unwrap() - rounds.iter().min().unwrap();
+    println!("budget {budget}, whole iterations {whole}, with the tail {spent}, rounds {rounds:?}");
+    assert!(spent > whole, "{spent} {whole}");
+    assert!(spent <= budget + spread, "{spent} > {budget} + {spread}");
+}
+
 /// Ten seeded pairs (seed 1) over the terrains and both rovers: the anytime plan given the
 /// one-shot plan's wheel-steps is lower on at least 8, never higher by more than 0.5%, and
 /// lower by a median of at least 6% (measured: lower on all 10, median 12.6%; 3.3% before the

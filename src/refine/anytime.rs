@@ -22,14 +22,18 @@
 //!    coarse step cannot rank such near neighbours. An iteration is started only when the
 //!    last one's cost still fits in what is left, so a time budget is overrun by at most the
 //!    spread of one iteration's time.
+//! 4. **The tail.** When a whole iteration no longer fits, the trust region alone runs on
+//!    (its draws at the plan's step, no population) while its last round's cost fits.
 //!
 //! The best candidate is the best of every fine rollout: what was found never gets worse.
 
 use std::sync::Arc;
 use std::time::Instant;
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
+use super::budget::Spend;
+pub use super::budget::{Budget, Screening};
 use super::trust_region::{Moved, TrustRegion};
 use super::{IterationStats, ShapeKde};
 use crate::path::NamedPath;
@@ -47,26 +51,6 @@ use crate::terrain::Terrain;
 
 /// The most candidates one anytime plan screens (16 one-shot plans' worth of the largest).
 pub const MAX_SCREENED: usize = 16 * crate::plan::MAX_CANDIDATES;
-
-/// What the anytime plan may spend.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Budget {
-    /// Wall time from the start of the plan (maps and D* included), s.
-    WallS(f64),
-    /// Wheel-steps simulated, coarse and fine alike (deterministic: the same plan on any
-    /// machine and under any load).
-    WheelSteps(u64),
-}
-
-impl std::fmt::Display for Budget {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::WallS(s) => write!(f, "{s} s of wall time"),
-            Self::WheelSteps(n) => write!(f, "{n} wheel-steps"),
-        }
-    }
-}
 
 /// Knobs of the anytime plan.
 #[derive(Clone, Copy, Debug, Serialize)]
@@ -152,46 +136,6 @@ impl AnytimeParams {
             return Err(bad("population", "counts of at least 1"));
         }
         Ok(())
-    }
-}
-
-/// What an anytime plan screened, and at what fidelity (plan.json's `screening`).
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct Screening {
-    /// The budget.
-    pub budget: Option<Budget>,
-    /// Step of the screening rollouts, s.
-    pub dt_s: f32,
-    /// Soil rows the screen rolled out under (1: the nominal soil).
-    pub soil_rows: usize,
-    /// Candidates screened at the coarse step, refinement populations included.
-    pub screened: usize,
-    /// Of them, prior draws.
-    pub prior_draws: usize,
-    /// Candidates rolled out at the plan's step (the ranking's candidates).
-    pub fine: usize,
-    /// Wheel-steps at the coarse step and at the plan's.
-    pub coarse_wheel_steps: u64,
-    /// Wheel-steps at the plan's step.
-    pub fine_wheel_steps: u64,
-    /// Wall time of the coarse rollouts, s.
-    pub coarse_rollout_s: f64,
-    /// Wall time of the whole plan, s.
-    pub wall_s: f64,
-}
-
-/// What has been spent, against the budget.
-struct Spend {
-    t0: Instant,
-    steps: u64,
-}
-
-impl Spend {
-    fn fraction(&self, b: Budget) -> f64 {
-        match b {
-            Budget::WallS(s) => self.t0.elapsed().as_secs_f64() / s,
-            Budget::WheelSteps(n) => self.steps as f64 / n as f64,
-        }
     }
 }
 
@@ -427,13 +371,24 @@ pub fn plan(
     let mut stalled = 0u32;
     let mut it = 0;
     let mut last_cost = 0.0;
+    let mut last_fine_cost = 0.0;
     loop {
         let before = roller.spend.fraction(ap.budget);
         // Stop when the next iteration would not fit, when the last spent nothing (every
         // rollout ended at its first step: a budget of wheel-steps would never run out), or
         // at the candidate bounds.
         let spent_nothing = it > 0 && last_cost <= 0.0;
-        if before + last_cost > 1.0
+        let whole_fits = before + last_cost <= 1.0;
+        // Once a whole iteration no longer fits, what is left goes to rounds of the trust
+        // region alone (no population), while the last fine batch's cost still fits: at
+        // equal wall time an anytime plan had left a median 6% of its budget unspent.
+        let polish_only = !whole_fits
+            && it > 0
+            && ap.polish > 0
+            && scores[0].p_fail < 1.0
+            && last_fine_cost > 0.0
+            && before + last_fine_cost <= 1.0;
+        if !(whole_fits || polish_only)
             || spent_nothing
             || fine.named.len() + ap.promote > crate::plan::MAX_CANDIDATES
             || roller.screening.screened + ap.population > MAX_SCREENED
@@ -447,28 +402,31 @@ pub fn plan(
             .take(ap.elites)
             .map(|s| fine.made.shapes[s.candidate])
             .collect();
-        let kde = ShapeKde::fit(&elite_shapes, floor);
+        let kde = ShapeKde::fit(&elite_shapes, floor).filter(|_| !polish_only);
         // The prior's share doubles with every iteration that found nothing better (the
         // estimate has settled in its basin: look elsewhere) and falls back on a gain.
         let share = (ap.prior_share * (1u32 << stalled.min(8)) as f32).min(1.0);
+        let population = if polish_only { 0 } else { ap.population };
         let n_prior = match &kde {
-            Some(_) => (ap.population as f32 * share).round() as usize,
-            None => ap.population,
+            Some(_) => (population as f32 * share).round() as usize,
+            None => population,
         };
-        let mut names: Vec<String> = (0..ap.population - n_prior)
+        let mut names: Vec<String> = (0..population - n_prior)
             .map(|j| candidate_name(it, roller.screening.screened + j))
             .collect();
         names.extend((next_prior..next_prior + n_prior).map(|k| candidate_name(0, k)));
         let mut shapes = kde.as_ref().map_or_else(Vec::new, |k| {
             k.sample(
-                ap.population - n_prior,
+                population - n_prior,
                 ap.seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ it as u64,
             )
         });
         shapes.extend((next_prior..next_prior + n_prior).map(|k| prior(k, &roller.space)));
         next_prior += n_prior;
         let mut pop = Rolled::default();
-        roller.coarse(&mut pop, &shapes, names)?;
+        if !shapes.is_empty() {
+            roller.coarse(&mut pop, &shapes, names)?;
+        }
         let up: Vec<usize> = pop
             .rank(1, req, refs_coarse)
             .iter()
@@ -497,7 +455,9 @@ pub fn plan(
             made.paths.extend(near.paths);
             made.qp_status.extend(near.qp_status);
             made.shapes.extend(near.shapes);
+            let f0 = roller.spend.fraction(ap.budget);
             roller.fine(&mut fine, made, names)?;
+            last_fine_cost = roller.spend.fraction(ap.budget) - f0;
             let was = scores[0].key(by);
             scores = fine.rank(samples, req, refs);
             let improved = scores[0].key(by).improves_on(&was, 1e-4);
@@ -518,7 +478,9 @@ pub fn plan(
             n_prior,
             &roller.spend,
         ));
-        last_cost = roller.spend.fraction(ap.budget) - before;
+        if !polish_only {
+            last_cost = roller.spend.fraction(ap.budget) - before;
+        }
     }
 
     (roller.progress)("budget", 1000, 1000);

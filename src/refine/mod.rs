@@ -19,6 +19,7 @@
 //! iterations in a row.
 
 pub mod anytime;
+mod budget;
 pub mod choice;
 mod shape_kde;
 pub mod trust_region;
