@@ -52,6 +52,10 @@ use crate::terrain::Terrain;
 /// The most candidates one anytime plan screens (16 one-shot plans' worth of the largest).
 pub const MAX_SCREENED: usize = 16 * crate::plan::MAX_CANDIDATES;
 
+/// The share of a wall-time budget an anytime plan waits for an `auto` backend still being
+/// acquired before it runs on the CPU instead.
+pub const ACQUIRE_SHARE: f64 = 0.2;
+
 /// Knobs of the anytime plan.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct AnytimeParams {
@@ -284,8 +288,23 @@ pub fn plan(
     pp.perturb.count = 1;
     let (m, mut planned) = crate::pipeline::maps_and_route(t, req, &pp, &mut times, progress)?;
     // A backend still being acquired (beside the maps and D*) is waited for here, not inside
-    // the first chunk whose time sets how many the screen draws.
-    backend.resolve()?;
+    // the first chunk whose time sets how many the screen draws; on a clock, an `auto` one only
+    // until a share of the budget has gone (probing for a GPU that is not there took 70-90 ms
+    // on the development box, more than a short budget), and the plan then runs on the CPU.
+    let mut on_cpu = Backend::Cpu;
+    let backend = match ap.budget {
+        Budget::WallS(s) => {
+            let deadline = spend.t0 + std::time::Duration::from_secs_f64(ACQUIRE_SHARE * s);
+            match backend.resolve_by(deadline)? {
+                true => backend,
+                false => &mut on_cpu,
+            }
+        }
+        Budget::WheelSteps(_) => {
+            backend.resolve()?;
+            backend
+        }
+    };
     let t0 = Instant::now();
     let fine_plant = Arc::new(Plant::new(t, &req.rover, &req.batch)?);
     let screen = Screen {

@@ -44,6 +44,7 @@ pub enum Backend {
 pub struct Pending {
     handle: Option<std::thread::JoinHandle<Result<(Backend, Option<String>), RolloutError>>>,
     note: Note,
+    choice: BackendChoice,
 }
 
 impl Drop for Pending {
@@ -111,6 +112,7 @@ impl Backend {
             Self::Pending(Pending {
                 handle: Some(handle),
                 note: note.clone(),
+                choice,
             }),
             note,
         )
@@ -136,6 +138,30 @@ impl Backend {
         }
         *self = b;
         Ok(())
+    }
+
+    /// For a plan on a clock: wait for a backend being acquired until `deadline`. An `auto`
+    /// backend that is not ready by then is left to finish on its thread, and its note says
+    /// that this plan ran on the CPU; `false` tells the caller to run on [`Backend::Cpu`]. A
+    /// GPU asked for by name (`gpu`) is always waited for.
+    pub fn resolve_by(&mut self, deadline: std::time::Instant) -> Result<bool, RolloutError> {
+        if let Self::Pending(p) = self
+            && p.choice == BackendChoice::Auto
+        {
+            let finished = |p: &Pending| p.handle.as_ref().is_none_or(|h| h.is_finished());
+            while !finished(p) && std::time::Instant::now() < deadline {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+            if !finished(p) {
+                let _ = p.note.set(
+                    "--backend auto: the GPU was still being acquired when the time budget \
+                     could wait no longer; this plan ran on the CPU"
+                        .into(),
+                );
+                return Ok(false);
+            }
+        }
+        self.resolve().map(|()| true)
     }
 
     /// What runs the rollouts, for reports.
@@ -180,5 +206,51 @@ impl Backend {
                 Err(e) => Err(RolloutError::Gpu(e.to_string())),
             },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::{Duration, Instant};
+
+    /// A backend whose acquisition takes `ms`, as `choice` would spawn it.
+    fn slow(choice: BackendChoice, ms: u64) -> (Backend, Note) {
+        let note = Note::default();
+        let handle = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(ms));
+            Ok((Backend::Cpu, Some("acquired".to_string())))
+        });
+        let p = Pending {
+            handle: Some(handle),
+            note: note.clone(),
+            choice,
+        };
+        (Backend::Pending(p), note)
+    }
+
+    #[test]
+    fn a_plan_on_a_clock_waits_for_auto_only_until_its_deadline() {
+        let (mut b, note) = slow(BackendChoice::Auto, 5000);
+        let ready = b
+            .resolve_by(Instant::now() + Duration::from_millis(20))
+            .unwrap();
+        assert!(!ready);
+        assert!(matches!(b, Backend::Pending(_)), "left to finish");
+        assert!(note.get().unwrap().contains("ran on the CPU"), "{note:?}");
+        std::mem::forget(b); // not joined: the test need not wait out its 5 s
+
+        let (mut b, note) = slow(BackendChoice::Auto, 10);
+        let ready = b
+            .resolve_by(Instant::now() + Duration::from_secs(30))
+            .unwrap();
+        assert!(ready && matches!(b, Backend::Cpu));
+        assert_eq!(note.get().map(String::as_str), Some("acquired"));
+
+        // A GPU asked for by name is waited for past the deadline.
+        let (mut b, _) = slow(BackendChoice::Gpu, 50);
+        let t0 = Instant::now();
+        assert!(b.resolve_by(t0).unwrap());
+        assert!(t0.elapsed() >= Duration::from_millis(50) && matches!(b, Backend::Cpu));
     }
 }
