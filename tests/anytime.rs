@@ -94,7 +94,10 @@ fn the_tail_of_the_budget_goes_to_the_trust_region_alone() {
     let req = hfta::bench::hfta512_request(512);
     let one = hfta::pipeline::plan(&t, &req, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();
     let budget = one.batch.wheel_steps(&one.results);
-    let ap = AnytimeParams::new(Budget::WheelSteps(budget));
+    let mut ap = AnytimeParams::new(Budget::WheelSteps(budget));
+    // A screen of 45% (the default before 0.3) leaves this budget's whole iterations at 92.6%
+    // of it; with 0.3 they happen to end at 98.7%, where no round of the region fits.
+    ap.screen_share = 0.45;
     let (_, stats, sc) = anytime_on(&t, &ap, &mut Backend::Cpu);
     let is_tail = |w: &[IterationStats]| {
         w[1].mean_m.is_none()
@@ -163,6 +166,10 @@ fn the_trust_region_lowers_the_best_the_screen_shares_with_the_one_shot_plan() {
         let one_best = refine_study::best_of(&one.results, &req, refs);
         let mut ap = AnytimeParams::new(Budget::WheelSteps(one.batch.wheel_steps(&one.results)));
         ap.seed = seed;
+        // The screen these diagonals were found with (45%, the default before 0.3): with the
+        // default's shorter screen the estimate's own draws already beat the one-shot best on
+        // bump-turns, and the region's part is no longer the whole of the gain.
+        ap.screen_share = 0.45;
         let refined = |ap: &AnytimeParams| {
             let (o, _, _) =
                 anytime::plan(&t, &req, ap, &mut Backend::Cpu, &mut |_, _, _| {}).unwrap();

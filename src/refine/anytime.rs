@@ -93,7 +93,7 @@ impl AnytimeParams {
         Self {
             budget,
             screen_dt_s: Screen::default().dt_s,
-            screen_share: 0.45,
+            screen_share: 0.3,
             chunk: 64,
             keep: 32,
             population: 64,
