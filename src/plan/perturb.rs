@@ -192,13 +192,9 @@ impl Frame {
             .iter()
             .map(|&si| {
                 let u = si / self.total;
-                // The prior's modes first, in the order they were always summed (the one-shot
-                // plan's paths stay bit for bit); the finer ones only where the refinement
-                // set them.
-                let mut d = shape.modes_m[0] * (pi * u).sin()
-                    + shape.modes_m[1] * (2.0 * pi * u).sin()
-                    + shape.modes_m[2] * (3.0 * pi * u).sin();
-                for (m, &a) in shape.modes_m.iter().enumerate().skip(PRIOR_MODES) {
+                // Modes left at zero (the prior's finer ones) add nothing, not even a rounding.
+                let mut d = 0.0;
+                for (m, &a) in shape.modes_m.iter().enumerate() {
                     if a != 0.0 {
                         d += a * ((m + 1) as f32 * pi * u).sin();
                     }
@@ -252,7 +248,7 @@ pub fn prior(frame: &Frame, pp: &PerturbParams, k: usize) -> Shape {
     }
     let amp = frame.amplitude_m;
     let mut rng = ChaCha8Rng::seed_from_u64(pp.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k as u64);
-    let a: [f32; 3] = [
+    let a: [f32; PRIOR_MODES] = [
         rng.random_range(-1.0..1.0),
         rng.random_range(-0.5..0.5),
         rng.random_range(-0.333..0.333),

@@ -415,13 +415,18 @@ pub fn plan(
             break;
         }
         it += 1;
-        let elite_shapes: Vec<Shape> = scores
-            .iter()
-            .filter(|s| s.p_fail < 1.0)
-            .take(ap.elites)
-            .map(|s| fine.made.shapes[s.candidate])
-            .collect();
-        let kde = ShapeKde::fit(&elite_shapes, floor).filter(|_| !polish_only);
+        let kde = match polish_only {
+            true => None,
+            false => {
+                let elite_shapes: Vec<Shape> = scores
+                    .iter()
+                    .filter(|s| s.p_fail < 1.0)
+                    .take(ap.elites)
+                    .map(|s| fine.made.shapes[s.candidate])
+                    .collect();
+                ShapeKde::fit(&elite_shapes, floor)
+            }
+        };
         // The prior's share doubles with every iteration that found nothing better (the
         // estimate has settled in its basin: look elsewhere) and falls back on a gain.
         let share = (ap.prior_share * (1u32 << stalled.min(8)) as f32).min(1.0);
