@@ -189,7 +189,9 @@ pub fn compute(
     let layer = t.roughness.as_ref().map(|r| &r.rms_m.data);
     let f = |k: usize, fit: Option<window::PlaneFit>| {
         let fit = fit.filter(|_| !t.obstacle.data[k])?;
-        let grad = fit.dz_di.hypot(fit.dz_dj) / cell_m;
+        // Not `hypot`: a plane's rise per cell is far from overflow, and libm's hypot was a
+        // tenth of the map's time.
+        let grad = (fit.dz_di * fit.dz_di + fit.dz_dj * fit.dz_dj).sqrt() / cell_m;
         let g_slope = 1.0 - grad / tan_max;
         if !resolves {
             // What the cells cannot resolve: the layer's roughness (standing for the steps
@@ -307,12 +309,27 @@ pub fn triage(
             if v.is_empty() {
                 (1.0, 1.0)
             } else {
-                v.sort_by(f32::total_cmp);
                 // Goodness closer than this counts as equal, so float noise on uniform
                 // ground does not split it.
                 const TIE: f32 = 1e-3;
-                let at = |p: f32| v[((p / 100.0) * (v.len() - 1) as f32).round() as usize] - TIE;
-                (at(lo), at(hi))
+                let rank = |p: f32| ((p / 100.0) * (v.len() - 1) as f32).round() as usize;
+                let (r_lo, r_hi) = (rank(lo), rank(hi));
+                // Two selections, not a sort: the order statistics alone (the upper one among
+                // what the first left above it).
+                let (below, g_lo, above) = v.select_nth_unstable_by(r_lo, f32::total_cmp);
+                let g_lo = *g_lo;
+                let g_hi = match r_hi.cmp(&r_lo) {
+                    std::cmp::Ordering::Greater => {
+                        *above
+                            .select_nth_unstable_by(r_hi - r_lo - 1, f32::total_cmp)
+                            .1
+                    }
+                    std::cmp::Ordering::Equal => g_lo,
+                    std::cmp::Ordering::Less => {
+                        *below.select_nth_unstable_by(r_hi, f32::total_cmp).1
+                    }
+                };
+                (g_lo - TIE, g_hi - TIE)
             }
         }
     };
@@ -449,5 +466,37 @@ mod tests {
             .count() as f32;
         assert!(bad / n > 0.05 && bad / n <= 0.21, "{}", bad / n);
         assert_eq!(*m.triage.at(0, 0), Triage::Traversable);
+    }
+
+    #[test]
+    fn percentile_thresholds_are_the_sorted_order_statistics() {
+        // Goodness with ties and obstacles, split at percentiles in order, equal and reversed:
+        // the thresholds against the values a full sort puts at those ranks.
+        let (nx, ny) = (37, 23);
+        let mut g = Grid::filled(nx, ny, 0.1, [0.0, 0.0], 0.0f32);
+        let mut o = Grid::like(&g, false);
+        for (k, v) in g.data.iter_mut().enumerate() {
+            *v = ((k * 7919) % 101) as f32 / 100.0;
+            o.data[k] = k % 13 == 0;
+        }
+        let mut sorted: Vec<f32> = g
+            .data
+            .iter()
+            .zip(&o.data)
+            .filter(|(_, o)| !**o)
+            .map(|(v, _)| *v)
+            .collect();
+        sorted.sort_by(f32::total_cmp);
+        let at = |p: f32| sorted[((p / 100.0) * (sorted.len() - 1) as f32).round() as usize] - 1e-3;
+        for (lo, hi) in [
+            (20.0, 80.0),
+            (0.0, 100.0),
+            (50.0, 50.0),
+            (70.0, 30.0),
+            (1.0, 2.0),
+        ] {
+            let (_, got) = triage(&g, &o, TriageThresholds::Percentile { lo, hi });
+            assert_eq!(got, (at(lo), at(hi)), "percentiles {lo}, {hi}");
+        }
     }
 }

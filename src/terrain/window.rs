@@ -125,27 +125,20 @@ fn band_fits<T>(
     // Row pass: window sums along i, accumulated down the columns as they come.
     let [mut cz, mut cuz, mut cvz, mut czz, mut cbad] =
         std::array::from_fn(|_| ColumnPrefix::new(nx, nr));
-    let mut row_max = vec![0.0f32; nr * nx];
-    let mut row_min = vec![0.0f32; nr * nx];
+    // The heights about the reference, transposed (`local_t[i nr + r]`), so that the sliding
+    // extremes along a row run as the column pass's do: across lanes, vectorised (one row at a
+    // time they were a fifth of the map's time).
+    let mut local_t = vec![0.0f32; nr * nx];
     let mut prefix = vec![[0.0f64; 4]; nx + 1];
     for r in 0..nr {
         let row = &rows[r * nx..(r + 1) * nx];
-        let local: Vec<f32> = row
-            .iter()
-            .map(|z| {
-                if z.is_finite() {
-                    (*z as f64 - z_ref) as f32
-                } else {
-                    0.0
-                }
-            })
-            .collect();
         for (i, z) in row.iter().enumerate() {
             let (zl, bad) = if z.is_finite() {
                 (*z as f64 - z_ref, 0.0)
             } else {
                 (0.0, 1.0)
             };
+            local_t[i * nr + r] = zl as f32;
             let p = prefix[i];
             prefix[i + 1] = [p[0] + zl, p[1] + i as f64 * zl, p[2] + zl * zl, p[3] + bad];
         }
@@ -159,23 +152,36 @@ fn band_fits<T>(
             czz.push(r, i, d(2));
             cbad.push(r, i, d(3));
         }
-        let out = r * nx..(r + 1) * nx;
-        row_max[out.clone()].copy_from_slice(&sliding(&local, nx, 1, s, f32::max));
-        row_min[out].copy_from_slice(&sliding(&local, nx, 1, s, f32::min));
     }
-    // Column pass.
+    // Row pass of the extremes (on the transposed heights), then the column pass.
+    let untransposed = |t: Vec<f32>| {
+        let mut v = vec![0.0f32; nr * nx];
+        for (i, col) in t.chunks_exact(nr.max(1)).enumerate() {
+            for (r, x) in col.iter().enumerate() {
+                v[r * nx + i] = *x;
+            }
+        }
+        v
+    };
+    let row_max = untransposed(sliding(&local_t, nx, nr, s, f32::max));
+    let row_min = untransposed(sliding(&local_t, nx, nr, s, f32::min));
     let col_max = sliding(&row_max, nr, nx, s, f32::max);
     let col_min = sliding(&row_min, nr, nx, s, f32::min);
+    // The window's moments along i, column by column (the same for every row).
+    let columns: Vec<(usize, usize, (f64, f64, f64))> = (0..nx)
+        .map(|i| {
+            let (lo, hi) = clip(i, s, nx);
+            (lo, hi, axis_moments(lo, hi, i))
+        })
+        .collect();
     for j in j0..j1 {
         let (lo_j, hi_j) = clip(j, s, ny);
         let (a, b, rr) = (lo_j - r0, hi_j - r0, j - r0);
         let (nv, sv, svv) = axis_moments(lo_j, hi_j, j);
-        for i in 0..nx {
-            let (lo_i, hi_i) = clip(i, s, nx);
+        for (i, &(lo_i, hi_i, (nu, su, suu))) in columns.iter().enumerate() {
             let fit = if cbad.sum(a, b, i) > 0.0 {
                 None
             } else {
-                let (nu, su, suu) = axis_moments(lo_i, hi_i, i);
                 let sz = cz.sum(a, b, i);
                 let sums = WindowSums {
                     n: nu * nv,
@@ -238,20 +244,26 @@ impl WindowSums {
 /// out as `n` positions of `w` lanes (`src[p * w + lane]`), by van Herk / Gil-Werman: prefix and
 /// suffix extremes within blocks of `2s + 1` positions, so any window is one block's suffix and
 /// the next one's prefix (a clipped window starts a block or ends the data).
-fn sliding(src: &[f32], n: usize, w: usize, s: usize, op: fn(f32, f32) -> f32) -> Vec<f32> {
+fn sliding(
+    src: &[f32],
+    n: usize,
+    w: usize,
+    s: usize,
+    op: impl Fn(f32, f32) -> f32 + Copy,
+) -> Vec<f32> {
     let k = 2 * s + 1;
     let mut pre = src.to_vec();
     let mut suf = src.to_vec();
-    for p in 1..n {
-        if p % k != 0 {
+    // Block by block, so no position needs a division to find its block.
+    for b0 in (0..n).step_by(k) {
+        let b1 = (b0 + k).min(n);
+        for p in b0 + 1..b1 {
             let (done, rest) = pre.split_at_mut(p * w);
             for (x, prev) in rest[..w].iter_mut().zip(&done[(p - 1) * w..]) {
                 *x = op(*x, *prev);
             }
         }
-    }
-    for p in (0..n.saturating_sub(1)).rev() {
-        if (p + 1) % k != 0 {
+        for p in (b0..b1 - 1).rev() {
             let (head, next) = suf.split_at_mut((p + 1) * w);
             for (x, nxt) in head[p * w..].iter_mut().zip(&next[..w]) {
                 *x = op(*x, *nxt);
@@ -259,11 +271,17 @@ fn sliding(src: &[f32], n: usize, w: usize, s: usize, op: fn(f32, f32) -> f32) -
         }
     }
     let mut out = vec![0.0f32; n * w];
+    // The window [a, b] of position p, and the blocks of its ends, moved along with p.
+    let (mut block_a, mut a_in) = (0usize, 0usize);
+    let (mut block_b, mut b_in) = (
+        s.min(n.saturating_sub(1)) / k,
+        s.min(n.saturating_sub(1)) % k,
+    );
     for p in 0..n {
         let (a, b) = clip(p, s, n);
         let o = &mut out[p * w..(p + 1) * w];
-        if a / k == b / k {
-            let from = if a % k == 0 {
+        if block_a == block_b {
+            let from = if a_in == 0 {
                 &pre[b * w..]
             } else {
                 &suf[a * w..]
@@ -272,6 +290,19 @@ fn sliding(src: &[f32], n: usize, w: usize, s: usize, op: fn(f32, f32) -> f32) -
         } else {
             for ((x, sa), pb) in o.iter_mut().zip(&suf[a * w..]).zip(&pre[b * w..]) {
                 *x = op(*sa, *pb);
+            }
+        }
+        // Step both ends for p + 1: a moves once p reaches s, b until it reaches n - 1.
+        if p >= s {
+            a_in += 1;
+            if a_in == k {
+                (block_a, a_in) = (block_a + 1, 0);
+            }
+        }
+        if p + s + 1 < n {
+            b_in += 1;
+            if b_in == k {
+                (block_b, b_in) = (block_b + 1, 0);
             }
         }
     }
@@ -376,6 +407,25 @@ mod tests {
                 let win = &src[a..=b];
                 assert_eq!(mx[p], win.iter().cloned().fold(f32::MIN, f32::max));
                 assert_eq!(mn[p], win.iter().cloned().fold(f32::MAX, f32::min));
+            }
+        }
+    }
+
+    #[test]
+    fn sliding_extremes_across_lanes_match_a_direct_scan() {
+        // Positions by lanes, as the column pass and the transposed row pass lay them out.
+        let (n, w) = (29, 5);
+        let src: Vec<f32> = (0..n * w).map(|k| ((k * 104_729) % 97) as f32).collect();
+        for s in [0, 1, 2, 4, 9, 14, 30] {
+            let mx = sliding(&src, n, w, s, f32::max);
+            let mn = sliding(&src, n, w, s, f32::min);
+            for p in 0..n {
+                let (a, b) = clip(p, s, n);
+                for lane in 0..w {
+                    let win = (a..=b).map(|q| src[q * w + lane]);
+                    assert_eq!(mx[p * w + lane], win.clone().fold(f32::MIN, f32::max));
+                    assert_eq!(mn[p * w + lane], win.fold(f32::MAX, f32::min));
+                }
             }
         }
     }
