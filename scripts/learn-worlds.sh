@@ -29,10 +29,12 @@ for f in files:
         mean_cell = lambda p, o: "-" if not p.get("learned_at_mean") else \
             f"{p['learned_at_mean']['energy_j']:.1f} ({pct(o.get('mean_energy_gap'))})"
         cls = max(l["estimate"]["classes"], key=lambda c: c["updates"])
+        # A drive that failed on the way (validate keeps its metrics): the rest beside it.
+        failed = "" if m.get("reached") else f"; did not reach, predicted {p['learned']['outcome']}"
         print(f"| {f.parent.name} | {row['name']} ({row['rank']}) | {p['at_travel_m']:.1f} | "
               f"{o['time_s']:.1f} / {o['energy_j']:.1f} | "
               f"{p['learned']['time_s']:.1f} / {p['learned']['energy_j']:.1f} ({pct(o['learned_time_gap'])} / {pct(o['learned_energy_gap'])}) | "
               f"{mean_cell(p, o)} | "
               f"{p['on_map']['time_s']:.1f} / {p['on_map']['energy_j']:.1f} ({pct(o['map_time_gap'])} / {pct(o['map_energy_gap'])}) | "
-              f"{cls['class']} as {cls['likely']} ({100*cls['likely_share']:.0f}%), energy sigma x{cls.get('energy_noise_scale', 1.0):.2f} |")
+              f"{cls['class']} as {cls['likely']} ({100*cls['likely_share']:.0f}%), energy sigma x{cls.get('energy_noise_scale', 1.0):.2f}{failed} |")
 PY

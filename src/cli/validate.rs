@@ -128,7 +128,8 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<()> {
         ),
         Progress::Driven { done, total, row } => {
             let how = match (&row.executed, &row.error) {
-                (Some(m), _) => format!("{:.1} s", m.time_s),
+                (Some(m), Some(e)) => format!("failed after {:.1} s: {e}", m.time_s),
+                (Some(m), None) => format!("{:.1} s", m.time_s),
                 (None, Some(e)) => format!("failed: {e}"),
                 (None, None) => "failed".into(),
             };

@@ -52,7 +52,8 @@ pub struct Validated {
     pub name: String,
     /// The rollouts' prediction.
     pub predicted: Prediction,
-    /// What the drive measured (`None`: the drive failed; `error` says why).
+    /// What the drive measured: also for a drive that failed on the way (`error` then says
+    /// why, and the metrics say how far it got); `None` when it failed before it started.
     pub executed: Option<Metrics>,
     /// Why the drive failed.
     pub error: Option<String>,
@@ -164,6 +165,10 @@ impl Validation<'_> {
         for (k, &i) in picks.iter().enumerate() {
             let s = &ranking[i];
             let log = self.log_dir.join(format!("drive-{}.csv", s.name));
+            // The drive writes its metrics beside its log however it ends; a previous run's
+            // must not stand in for a drive that failed before it started.
+            let metrics_file = log.with_extension("json");
+            let _ = std::fs::remove_file(&metrics_file);
             let path = path_of(s.candidate);
             let r = drive_on_sim(
                 self.terrain,
@@ -176,7 +181,9 @@ impl Validation<'_> {
             );
             let (executed, error) = match r {
                 Ok(m) => (Some(m), None),
-                Err(e) => (None, Some(e.to_string())),
+                // What a drive that failed on the way (stuck until its time ran out, the link
+                // lost) measured until then, its learning included, as it wrote it.
+                Err(e) => (Metrics::read(&metrics_file).ok(), Some(e.to_string())),
             };
             let executed_cost = match &executed {
                 Some(m) if m.reached => hfta_cost(
@@ -459,6 +466,14 @@ pub fn learning_table(rows: &[Validated]) -> String {
             continue;
         };
         let p = &o.predicted;
+        // A drive that failed on the way: what the rest was predicted to do beside it.
+        let learnt = match r.executed.as_ref().filter(|m| !m.reached) {
+            Some(_) => format!(
+                "{learnt}; did not reach, predicted {}",
+                p.learned.outcome.name()
+            ),
+            None => learnt,
+        };
         let _ = writeln!(
             s,
             "{:>4}  {:<12} {:>7.1} {:>17} {:>17} {:>12} {:>17}  {learnt}",
@@ -521,8 +536,9 @@ pub fn table(rows: &[Validated]) -> String {
             pair(p.slip_dist_m as f64, m.map(|m| m.total_slip_m), 3),
             pair(p.cost as f64, Some(r.executed_cost as f64), 3),
             p.outcome.name(),
-            m.map(crate::yard::review::compare::executed_outcome)
-                .unwrap_or_else(|| r.error.as_deref().unwrap_or("failed")),
+            r.error.as_deref().unwrap_or_else(|| {
+                m.map_or("failed", crate::yard::review::compare::executed_outcome)
+            }),
         );
     }
     s
