@@ -2,8 +2,6 @@
 //! error (eq. 1-2), with failures ranked last and soil-uncertainty risk (mean, CVaR 0.9,
 //! failure probability) over each candidate's soil samples.
 
-use std::collections::HashMap;
-
 use serde::{Deserialize, Serialize};
 
 use super::result::{Outcome, RolloutResult};
@@ -241,15 +239,7 @@ pub fn rank_with_refs(
             let avg = |f: &dyn Fn(&RolloutResult) -> f32| {
                 pool.iter().map(|r| f(r)).sum::<f32>() / pool.len() as f32
             };
-            let mut counts: HashMap<Outcome, usize> = HashMap::new();
-            for r in rs {
-                *counts.entry(r.outcome).or_default() += 1;
-            }
-            let outcome = *counts
-                .iter()
-                .max_by_key(|(o, n)| (**n, !o.failed()))
-                .map(|(o, _)| o)
-                .unwrap();
+            let outcome = most_common(rs);
             let dist = avg(&|r| r.dist_m);
             Score {
                 rank: 0,
@@ -277,6 +267,28 @@ pub fn rank_with_refs(
         s.rank = k + 1;
     }
     scores
+}
+
+/// The most common outcome of one candidate's samples `rs` (not empty); of outcomes as common,
+/// one that did not fail, else the first seen. (A hash map's counts had left ties to its
+/// random iteration order: the same rollouts could be labelled stuck in one run and tipped
+/// over in the next.)
+fn most_common(rs: &[RolloutResult]) -> Outcome {
+    let mut counts: Vec<(Outcome, usize)> = Vec::with_capacity(4);
+    for r in rs {
+        match counts.iter_mut().find(|(o, _)| *o == r.outcome) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((r.outcome, 1)),
+        }
+    }
+    let key = |&(o, n): &(Outcome, usize)| (n, !o.failed());
+    let mut best = counts[0];
+    for c in &counts[1..] {
+        if key(c) > key(&best) {
+            best = *c;
+        }
+    }
+    best.0
 }
 
 /// The ranking as a text table.
@@ -400,5 +412,25 @@ mod tests {
         assert_eq!(s[0].cost_cvar90, FAIL_COST);
         assert!((s[0].p_fail - 0.1).abs() < 1e-6);
         assert!((s[0].cost_mean - (FAIL_COST + 9.0) / 10.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_most_common_outcome_breaks_ties_the_same_way_every_time() {
+        use Outcome::*;
+        let of = |os: &[Outcome]| {
+            let rs: Vec<RolloutResult> = os.iter().map(|&o| r(o, 1.0, 1.0)).collect();
+            let names = vec!["c".to_string()];
+            rank(&rs, &names, os.len(), CostWeights::default(), RankBy::Mean)[0].outcome
+        };
+        // Two failures as common: the first seen, on every call (new hash maps each time
+        // had iterated in a different order).
+        for _ in 0..64 {
+            assert_eq!(of(&[Stuck, TipOver, TipOver, Stuck]), Stuck);
+            assert_eq!(of(&[TipOver, Stuck, Stuck, TipOver]), TipOver);
+        }
+        // As common as a failure, reaching wins; the more common wins outright.
+        assert_eq!(of(&[Slide, Reached, Slide, Reached]), Reached);
+        assert_eq!(of(&[Reached, Slide, Slide, Timeout]), Slide);
+        assert_eq!(of(&[OffMap]), OffMap);
     }
 }
