@@ -281,14 +281,13 @@ fn most_common(rs: &[RolloutResult]) -> Outcome {
             None => counts.push((r.outcome, 1)),
         }
     }
-    let key = |&(o, n): &(Outcome, usize)| (n, !o.failed());
-    let mut best = counts[0];
-    for c in &counts[1..] {
-        if key(c) > key(&best) {
-            best = *c;
-        }
-    }
-    best.0
+    // `max_by_key` keeps the last of equal keys: reversed, that is the first seen.
+    let (outcome, _) = *counts
+        .iter()
+        .rev()
+        .max_by_key(|(o, n)| (*n, !o.failed()))
+        .expect("one sample at least");
+    outcome
 }
 
 /// The ranking as a text table.

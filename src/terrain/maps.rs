@@ -314,21 +314,10 @@ pub fn triage(
                 const TIE: f32 = 1e-3;
                 let rank = |p: f32| ((p / 100.0) * (v.len() - 1) as f32).round() as usize;
                 let (r_lo, r_hi) = (rank(lo), rank(hi));
-                // Two selections, not a sort: the order statistics alone (the upper one among
-                // what the first left above it).
-                let (below, g_lo, above) = v.select_nth_unstable_by(r_lo, f32::total_cmp);
-                let g_lo = *g_lo;
-                let g_hi = match r_hi.cmp(&r_lo) {
-                    std::cmp::Ordering::Greater => {
-                        *above
-                            .select_nth_unstable_by(r_hi - r_lo - 1, f32::total_cmp)
-                            .1
-                    }
-                    std::cmp::Ordering::Equal => g_lo,
-                    std::cmp::Ordering::Less => {
-                        *below.select_nth_unstable_by(r_hi, f32::total_cmp).1
-                    }
-                };
+                // Two selections, not a sort: each finds its rank's value in the whole slice
+                // whatever order the other left it in.
+                let g_lo = *v.select_nth_unstable_by(r_lo, f32::total_cmp).1;
+                let g_hi = *v.select_nth_unstable_by(r_hi, f32::total_cmp).1;
                 (g_lo - TIE, g_hi - TIE)
             }
         }
