@@ -381,6 +381,36 @@ pub fn drive_with<'a>(
     interrupted: &AtomicBool,
     extras: Extras<'a>,
 ) -> Result<Metrics, DriveError> {
+    let driven = drive_measured(robot, pose_src, ctl, run, interrupted, extras)?;
+    match driven.failure {
+        None => Ok(driven.metrics),
+        Some(e) => Err(e),
+    }
+}
+
+/// How a drive that started ended: what it measured (the metrics it wrote beside its log, or
+/// tried to) and, when it ended badly, why.
+#[derive(Debug)]
+pub struct Driven {
+    /// The run's metrics, also for a drive that failed on the way (how far it got, its
+    /// learning).
+    pub metrics: Metrics,
+    /// Why it ended badly (stuck until its time ran out, the link lost, the metrics not
+    /// written); `None` when it reached the goal or was quit.
+    pub failure: Option<DriveError>,
+}
+
+/// [`drive_with`] for callers that report a failed drive's metrics beside its error
+/// (`hfta validate`). An error is a drive that could not start (a bad path or controller,
+/// a log that cannot be created), with no metrics.
+pub fn drive_measured<'a>(
+    robot: &'a mut dyn Robot,
+    pose_src: &'a mut dyn PoseSource,
+    ctl: &'a mut dyn Controller,
+    run: &'a Run<'a>,
+    interrupted: &AtomicBool,
+    extras: Extras<'a>,
+) -> Result<Driven, DriveError> {
     let cfg = run.cfg;
     if run.path.len() < 2 {
         return Err(DriveError::Setup(
@@ -482,27 +512,34 @@ pub fn drive_with<'a>(
     let m = lp.metrics(&result);
     let written = m.write(&json);
     let mcap_end = lp.mcap.take().map_or(Ok(()), |m| m.finish());
-    match (written, mcap_end) {
-        (Err(e), _) => Err(DriveError::Log {
-            path: json.display().to_string(),
-            source: std::io::Error::new(
-                e.kind(),
-                format!(
-                    "{e}; the drive itself: {}",
-                    m.why.as_deref().unwrap_or("ended well")
+    let (metrics, result) = match (written, mcap_end) {
+        (Err(e), _) => {
+            let failure = DriveError::Log {
+                path: json.display().to_string(),
+                source: std::io::Error::new(
+                    e.kind(),
+                    format!(
+                        "{e}; the drive itself: {}",
+                        m.why.as_deref().unwrap_or("ended well")
+                    ),
                 ),
-            ),
-        }),
-        (Ok(()), Ok(())) => result.map(|_| m),
+            };
+            (m, Err(failure))
+        }
+        (Ok(()), Ok(())) => (m, result),
         (Ok(()), Err(e)) => {
             // The metrics again with the MCAP's failure; should that write fail, the first
             // ones stay (the write is atomic).
             let result = result.and(Err(DriveError::from(e)));
             let m = lp.metrics(&result);
             let _ = m.write(&json);
-            result.map(|_| m)
+            (m, result)
         }
-    }
+    };
+    Ok(Driven {
+        metrics,
+        failure: result.err(),
+    })
 }
 
 /// How far from the path's first point the robot's first pose may be, m: the follower picks

@@ -23,7 +23,7 @@ use crate::yard::drive::config::DriveConfig;
 use crate::yard::drive::error::DriveError;
 use crate::yard::drive::learner::LearnSetup;
 use crate::yard::drive::pose_source::SimTruth;
-use crate::yard::drive::run::{self as drive, Run};
+use crate::yard::drive::run::{self as drive, Driven, Run};
 use crate::yard::record::metrics::Metrics;
 use crate::yard::sim::pioneer::{SimConfig, SimRobot};
 
@@ -62,7 +62,8 @@ pub struct Validated {
 }
 
 /// Drive `path` on a fresh simulated robot started at its first point, facing along it,
-/// learning the ground as it goes when `learn` is given.
+/// learning the ground as it goes when `learn` is given. An error is a drive that could not
+/// start; one that failed on the way is a [`Driven`] with its failure.
 pub fn drive_on_sim(
     terrain: &Terrain,
     sim: &SimConfig,
@@ -71,7 +72,7 @@ pub fn drive_on_sim(
     name: &str,
     log: &Path,
     learn: Option<&LearnSetup>,
-) -> Result<Metrics, DriveError> {
+) -> Result<Driven, DriveError> {
     let setup = |e: String| DriveError::Setup(e);
     if path.len() < 2 {
         return Err(setup(format!("path `{name}` has fewer than two points")));
@@ -114,7 +115,7 @@ pub fn drive_on_sim(
             learn: learn.cloned(),
             ..Default::default()
         };
-        drive::drive_with(
+        drive::drive_measured(
             &mut pioneer,
             &mut SimTruth::default(),
             &mut *ctl,
@@ -165,10 +166,9 @@ impl Validation<'_> {
         for (k, &i) in picks.iter().enumerate() {
             let s = &ranking[i];
             let log = self.log_dir.join(format!("drive-{}.csv", s.name));
-            // The drive writes its metrics beside its log however it ends; a previous run's
-            // must not stand in for a drive that failed before it started.
-            let metrics_file = log.with_extension("json");
-            let _ = std::fs::remove_file(&metrics_file);
+            // A previous run's metrics must not stay beside this run's log when this drive
+            // fails before it starts (and writes none).
+            let _ = std::fs::remove_file(log.with_extension("json"));
             let path = path_of(s.candidate);
             let r = drive_on_sim(
                 self.terrain,
@@ -179,11 +179,11 @@ impl Validation<'_> {
                 &log,
                 self.learn.as_ref(),
             );
+            // A drive that failed on the way (stuck until its time ran out, the link lost)
+            // keeps what it measured until then, its learning included.
             let (executed, error) = match r {
-                Ok(m) => (Some(m), None),
-                // What a drive that failed on the way (stuck until its time ran out, the link
-                // lost) measured until then, its learning included, as it wrote it.
-                Err(e) => (Metrics::read(&metrics_file).ok(), Some(e.to_string())),
+                Ok(d) => (Some(d.metrics), d.failure.map(|e| e.to_string())),
+                Err(e) => (None, Some(e.to_string())),
             };
             let executed_cost = match &executed {
                 Some(m) if m.reached => hfta_cost(
