@@ -128,6 +128,28 @@ fn the_tail_of_the_budget_goes_to_the_trust_region_alone() {
     assert!(spent <= budget + spread, "{spent} > {budget} + {spread}");
 }
 
+/// `hfta bench --refine-study --repeat 3`: each pair's plans run three times and its row holds
+/// the medians. At equal wheel-steps the plans are the same every run, so the medians are the
+/// single run's figures; the one-shot plan's wall time is the middle of its three.
+#[test]
+fn the_study_repeats_each_plan_and_keeps_the_medians() {
+    let c = Contender::Anytime {
+        candidates: 512,
+        wall: false,
+    };
+    let study =
+        |repeats| refine_study::study(3, 2, c, 1, repeats, &mut Backend::Cpu, &mut |_| {}).unwrap();
+    let (once, thrice) = (study(1), study(3));
+    assert_eq!(once.len(), thrice.len());
+    for (a, b) in once.iter().zip(&thrice) {
+        assert_eq!((a.runs, b.runs), (1, 3));
+        assert_eq!((a.start, a.goal), (b.start, b.goal));
+        assert_eq!(a.one_shot.to_bits(), b.one_shot.to_bits(), "{a:?} {b:?}");
+        assert_eq!(a.refined.to_bits(), b.refined.to_bits(), "{a:?} {b:?}");
+        assert!(b.one_shot_s > 0.0 && b.refined_s > 0.0, "{b:?}");
+    }
+}
+
 /// Ten seeded pairs (seed 1) over the terrains and both rovers: the anytime plan given the
 /// one-shot plan's wheel-steps is lower on at least 8, never higher by more than 0.5%, and
 /// lower by a median of at least 6% (measured: lower on all 10, median 12.6%; 3.3% before the
@@ -139,8 +161,10 @@ fn at_equal_wheel_steps_it_beats_the_one_shot_plan() {
         candidates: 512,
         wall: false,
     };
-    let rows =
-        refine_study::study(10, 1, c, 1, &mut Backend::Cpu, &mut |r| println!("{r:?}")).unwrap();
+    let rows = refine_study::study(10, 1, c, 1, 1, &mut Backend::Cpu, &mut |r| {
+        println!("{r:?}")
+    })
+    .unwrap();
     let s = refine_study::Summary::of(&rows);
     assert!(s.lower >= 8, "{s}");
     assert_eq!(s.higher_half_pct, 0, "{s}");

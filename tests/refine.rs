@@ -35,8 +35,10 @@ fn at_equal_budget_the_refined_plan_beats_the_one_shot_plan() {
         iterations: 4,
         per_iteration: 128,
     };
-    let rows =
-        refine_study::study(20, 1, cem, 1, &mut Backend::Cpu, &mut |r| println!("{r:?}")).unwrap();
+    let rows = refine_study::study(20, 1, cem, 1, 1, &mut Backend::Cpu, &mut |r| {
+        println!("{r:?}")
+    })
+    .unwrap();
     let lower = rows.iter().filter(|r| r.refined < r.one_shot).count();
     assert!(lower >= 16, "lower on {lower} of 20: {rows:?}");
     for r in &rows {

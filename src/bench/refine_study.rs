@@ -47,6 +47,8 @@ pub struct PairResult {
     /// Wall time at which the refined plan first matched the one-shot plan's best, s (anytime
     /// plans; none where it never did).
     pub matched_at_s: Option<f64>,
+    /// Runs of each plan the figures are the medians of ([`study`]'s `repeats`).
+    pub runs: usize,
 }
 
 /// The study's verdict over its pairs.
@@ -74,10 +76,7 @@ pub struct Summary {
 impl Summary {
     /// Over `rows`.
     pub fn of(rows: &[PairResult]) -> Self {
-        let med = |mut v: Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
-        };
+        let med = median;
         let gains: Vec<f64> = rows.iter().map(|r| r.improvement() as f64).collect();
         let matched = rows.iter().any(|r| r.matched_at_s.is_some());
         Self {
@@ -181,10 +180,11 @@ pub const DIAGONALS: [(&str, [f32; 2], [f32; 2]); 2] = [
 ];
 
 /// [`DIAGONALS`] with plan seeds 1-3: the one-shot plan against `contender`, under
-/// `soil_samples` soil samples.
+/// `soil_samples` soil samples, each plan run `repeats` times ([`study`]).
 pub fn diagonals(
     contender: Contender,
     soil_samples: usize,
+    repeats: usize,
     backend: &mut Backend,
     progress: &mut dyn FnMut(&PairResult),
 ) -> Result<Vec<PairResult>, PipelineError> {
@@ -197,7 +197,7 @@ pub fn diagonals(
                 .soil_samples(soil_samples);
             (req.start, req.goal) = (start, goal);
             let one = crate::pipeline::plan(&t, &req, backend, &mut |_, _, _| {})?;
-            let r = compare(&t, &req, one, contender, backend)?;
+            let r = compare(&t, &req, one, contender, repeats, backend)?;
             progress(&r);
             out.push(r);
         }
@@ -206,12 +206,16 @@ pub fn diagonals(
 }
 
 /// `pairs` seeded pairs (over [`CASES`] in turn): the one-shot plan against `contender`,
-/// under `soil_samples` soil samples.
+/// under `soil_samples` soil samples. Each plan runs `repeats` times and a pair's figures are
+/// the medians: the one-shot plan's wall time (its rollouts are the same every run), which is
+/// the anytime plan's budget, and the refined plan's best cost, wall time and time matched.
+/// On a shared box a single run's wall time drifts by a third, and so does the budget.
 pub fn study(
     pairs: usize,
     seed: u64,
     contender: Contender,
     soil_samples: usize,
+    repeats: usize,
     backend: &mut Backend,
     progress: &mut dyn FnMut(&PairResult),
 ) -> Result<Vec<PairResult>, PipelineError> {
@@ -241,24 +245,72 @@ pub fn study(
                 Err(e) => return Err(e),
             }
         };
-        let r = compare(t, &req, one, contender, backend)?;
+        let r = compare(t, &req, one, contender, repeats, backend)?;
         progress(&r);
         out.push(r);
     }
     Ok(out)
 }
 
-/// `one` (the one-shot plan of `req`) against `contender` on the same request.
+/// `one` (the one-shot plan of `req`) against `contender` on the same request, each run
+/// `repeats` times (`one` is the first of the one-shot plan's): the medians.
 fn compare(
     t: &Terrain,
     req: &PlanRequest,
     one: PlanOutcome,
     contender: Contender,
+    repeats: usize,
     backend: &mut Backend,
 ) -> Result<PairResult, PipelineError> {
+    let repeats = repeats.max(1);
     let refs = cost::references(&one.results);
     let one_best = best_of(&one.results, req, refs);
-    let (refined, stats) = match contender {
+    let mut one_s = vec![one.times.total_s];
+    for _ in 1..repeats {
+        let again = crate::pipeline::plan(t, req, backend, &mut |_, _, _| {})?;
+        one_s.push(again.times.total_s);
+    }
+    let one_shot_s = median(one_s);
+    let (mut costs, mut times, mut matched) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..repeats {
+        let (refined, stats) = run_contender(t, req, &one, one_shot_s, contender, backend)?;
+        costs.push(best_of(&refined.results, req, refs) as f64);
+        times.push(refined.times.total_s);
+        // Never matched counts as later than any time.
+        matched.push(matched_at(&refined, &stats, req, refs, one_best).unwrap_or(f64::INFINITY));
+    }
+    let matched_at_s = Some(median(matched)).filter(|m| m.is_finite());
+    Ok(PairResult {
+        terrain: t.name.clone(),
+        rover: req.rover.name.clone(),
+        start: req.start,
+        goal: req.goal,
+        one_shot: one_best,
+        refined: median(costs) as f32,
+        one_shot_s,
+        refined_s: median(times),
+        matched_at_s,
+        runs: repeats,
+    })
+}
+
+/// The middle value (the upper of the two middle ones for an even count; NaN for none).
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// One run of `contender` against `one` (the one-shot plan of `req`, its wall time taken as
+/// `one_shot_s`).
+fn run_contender(
+    t: &Terrain,
+    req: &PlanRequest,
+    one: &PlanOutcome,
+    one_shot_s: f64,
+    contender: Contender,
+    backend: &mut Backend,
+) -> Result<(PlanOutcome, Vec<IterationStats>), PipelineError> {
+    match contender {
         Contender::Cem {
             iterations,
             per_iteration,
@@ -273,31 +325,20 @@ fn compare(
                 tolerance: 0.0,
                 seed: req.plan.perturb.seed,
             };
-            refine::plan(t, &small, &rp, backend, &mut |_, _, _| {})?
+            refine::plan(t, &small, &rp, backend, &mut |_, _, _| {})
         }
         Contender::Anytime { wall, .. } => {
             let budget = if wall {
-                Budget::WallS(one.times.total_s)
+                Budget::WallS(one_shot_s)
             } else {
                 Budget::WheelSteps(one.batch.wheel_steps(&one.results))
             };
             let mut ap = AnytimeParams::new(budget);
             ap.seed = req.plan.perturb.seed;
             let (o, s, _) = refine::anytime::plan(t, req, &ap, backend, &mut |_, _, _| {})?;
-            (o, s)
+            Ok((o, s))
         }
-    };
-    Ok(PairResult {
-        terrain: t.name.clone(),
-        rover: req.rover.name.clone(),
-        start: req.start,
-        goal: req.goal,
-        one_shot: one_best,
-        refined: best_of(&refined.results, req, refs),
-        one_shot_s: one.times.total_s,
-        refined_s: refined.times.total_s,
-        matched_at_s: matched_at(&refined, &stats, req, refs, one_best),
-    })
+    }
 }
 
 /// The wall time of the first iteration whose candidates so far (the first
@@ -354,5 +395,22 @@ fn random_pair(t: &Terrain, rng: &mut ChaCha8Rng) -> ([f32; 2], [f32; 2]) {
         if crate::path::dist(a, b) >= min_d {
             return (a, b);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::median;
+
+    #[test]
+    fn the_median_is_the_middle_run_whatever_the_order() {
+        assert_eq!(median(vec![0.3, 0.1, 0.2]), 0.2);
+        assert_eq!(
+            median(vec![f64::INFINITY, 0.5, f64::INFINITY]),
+            f64::INFINITY
+        );
+        assert_eq!(median(vec![0.5, f64::INFINITY, 0.4]), 0.5);
+        assert_eq!(median(vec![0.7]), 0.7);
+        assert!(median(vec![]).is_nan());
     }
 }

@@ -18,7 +18,8 @@ pub struct BenchArgs {
     /// Candidates of the plan workload.
     #[arg(long, value_parser = super::numbers::candidates(), default_value_t = 512)]
     candidates: usize,
-    /// Repeats of the plan workload (the median is reported).
+    /// Repeats of the plan workload, or of each plan of the refinement study (the median is
+    /// reported).
     #[arg(long, value_parser = super::numbers::count(1, 1000), default_value_t = 3)]
     repeat: usize,
     /// Also run the rollout-scaling workload up to this many rollouts (0: skip).
@@ -85,7 +86,14 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         return camera();
     }
     if a.refine_study {
-        return super::bench_refine::refine_study(&a.study, &a.backend, a.candidates, &a.json);
+        let repeats = a.repeat.max(1);
+        return super::bench_refine::refine_study(
+            &a.study,
+            &a.backend,
+            a.candidates,
+            repeats,
+            &a.json,
+        );
     }
     if a.replan {
         let t = Terrain::load("hemisphere").context("the shipped hemisphere terrain")?;

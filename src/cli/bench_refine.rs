@@ -42,6 +42,7 @@ pub(super) fn refine_study(
     a: &RefineStudyArgs,
     backend: &BackendArgs,
     candidates: usize,
+    repeats: usize,
     json: &Option<std::path::PathBuf>,
 ) -> anyhow::Result<()> {
     use hfta::bench::refine_study::{self, Contender};
@@ -57,7 +58,7 @@ pub(super) fn refine_study(
         },
     };
     println!(
-        "refinement study: best cost (one-shot plan's references), {contender:?} against {} one-shot candidates, {} soil samples",
+        "refinement study: best cost (one-shot plan's references), {contender:?} against {} one-shot candidates, {} soil samples; each figure the median of {repeats} runs of its plan",
         candidates, a.soil_samples
     );
     println!(
@@ -98,6 +99,7 @@ pub(super) fn refine_study(
             seed,
             contender,
             a.soil_samples,
+            repeats,
             &mut backend,
             &mut |r| row(&s, r),
         )?);
@@ -105,10 +107,12 @@ pub(super) fn refine_study(
     print!("{}", refine_study::Summary::of(&rows));
     println!("the long diagonals (plan seeds 1-3; the seed column is the plan's):");
     let mut k = 0;
-    let diagonals = refine_study::diagonals(contender, a.soil_samples, &mut backend, &mut |r| {
+    let mut show = |r: &refine_study::PairResult| {
         k += 1;
         row(&format!("p{}", (k - 1) % 3 + 1), r)
-    })?;
+    };
+    let diagonals =
+        refine_study::diagonals(contender, a.soil_samples, repeats, &mut backend, &mut show)?;
     print!("{}", refine_study::Summary::of(&diagonals));
     rows.extend(diagonals);
     if let Some(path) = json {
