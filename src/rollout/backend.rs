@@ -2,7 +2,9 @@
 //!
 //! `auto` takes a hardware GPU adapter when there is one and says which; a software adapter
 //! (lavapipe) is only used when asked for with `gpu`, because on a CPU-only machine the native
-//! CPU backend is the faster way to use those cores. A device lost mid-batch falls back to the
+//! CPU backend is the faster way to use those cores. On a Linux machine with no GPU device node
+//! (`super::gpu::device_nodes`) `auto` is the CPU at once: probing loads the drivers only to
+//! find software adapters, and takes that CPU from the plan beside it. A device lost mid-batch falls back to the
 //! CPU and the whole batch is rerun there, so no result is lost.
 //!
 //! The library prints nothing: what `auto` picked comes back from [`Backend::select`] as a note,
@@ -14,8 +16,13 @@
 //! on lavapipe), so that a plan's terrain, maps and D* search run meanwhile; the first
 //! [`Backend::run`] waits for it, and `auto`'s note lands in the [`Note`] `spawn` returned.
 
+use super::gpu::device_nodes::hardware_gpu_possible;
 use super::gpu::{GpuContext, GpuError};
 use super::{Batch, RolloutError, RolloutResult};
+
+/// `auto`'s note where the machine has no GPU device node ([`hardware_gpu_possible`]).
+const NO_GPU_NODE: &str = "--backend auto: no GPU device on this machine (no /dev/dri render node, \
+                           /dev/nvidia* or /dev/dxg), using the CPU; --backend gpu probes anyway";
 
 /// The user's choice.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -82,6 +89,9 @@ impl Backend {
                 Ok(None) => Err(RolloutError::Gpu(GpuError::NoAdapter.to_string())),
                 Err(e) => Err(RolloutError::Gpu(e.to_string())),
             },
+            BackendChoice::Auto if !hardware_gpu_possible() => {
+                Ok((Self::Cpu, Some(NO_GPU_NODE.into())))
+            }
             BackendChoice::Auto => Ok(match GpuContext::acquire(false) {
                 Ok(Some(g)) => {
                     let note = format!("--backend auto picked {}", g.describe());
@@ -105,6 +115,11 @@ impl Backend {
     pub fn spawn(choice: BackendChoice, n_wheels: Option<u32>) -> (Self, Note) {
         let note = Note::default();
         if choice == BackendChoice::Cpu {
+            return (Self::Cpu, note);
+        }
+        // Nothing to probe for: no thread, and no driver loaded beside the plan.
+        if choice == BackendChoice::Auto && !hardware_gpu_possible() {
+            let _ = note.set(NO_GPU_NODE.into());
             return (Self::Cpu, note);
         }
         let handle = std::thread::spawn(move || select_prepared(choice, n_wheels));

@@ -24,6 +24,7 @@ use super::kernel::types::{Job, State, Totals};
 
 mod cache;
 use cache::KeptCache;
+pub mod device_nodes;
 pub use cache::{CACHE_DIR_ENV, default_cache_dir};
 mod pipeline;
 use pipeline::{Kernel, Pipelines};
