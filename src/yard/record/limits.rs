@@ -40,6 +40,9 @@ pub const MAX_SPEED_MPS: f64 = 100.0;
 pub const MAX_YAW_RATE_RPS: f64 = 100.0;
 /// The largest heading recorded, rad (a thousand turns unwrapped).
 pub const MAX_HEADING_RAD: f64 = 2000.0 * std::f64::consts::PI;
+/// The largest magnitude of a wrapped angle, rad: pi, with room for the rounding of a logged
+/// angle.
+pub const WRAPPED_MAX_RAD: f64 = std::f64::consts::PI + 1e-5;
 /// The most energy recorded, J.
 pub const MAX_ENERGY_J: f64 = 1e12;
 
@@ -52,7 +55,8 @@ impl Quantity {
             Self::Distance => (0.0, 2.0 * MAX_YARD_M),
             Self::Displacement => (-2.0 * MAX_YARD_M, 2.0 * MAX_YARD_M),
             Self::Heading => (-MAX_HEADING_RAD, MAX_HEADING_RAD),
-            Self::Wrapped => (-3.1416, 3.1416),
+            // Within pi, with room for the rounding of a logged angle.
+            Self::Wrapped => (-WRAPPED_MAX_RAD, WRAPPED_MAX_RAD),
             Self::Speed => (-MAX_SPEED_MPS, MAX_SPEED_MPS),
             Self::YawRate => (-MAX_YAW_RATE_RPS, MAX_YAW_RATE_RPS),
             Self::ErrorTime => (0.0, 2.0 * MAX_YARD_M * MAX_RUN_S),
