@@ -76,7 +76,6 @@ pub struct Summary {
 impl Summary {
     /// Over `rows`.
     pub fn of(rows: &[PairResult]) -> Self {
-        let med = median;
         let gains: Vec<f64> = rows.iter().map(|r| r.improvement() as f64).collect();
         let matched = rows.iter().any(|r| r.matched_at_s.is_some());
         Self {
@@ -85,19 +84,21 @@ impl Summary {
             higher: rows.iter().filter(|r| r.refined > r.one_shot).count(),
             higher_half_pct: rows.iter().filter(|r| r.improvement() < -0.005).count(),
             worst_loss: rows.iter().map(|r| -r.improvement()).fold(0.0, f32::max),
-            median_gain: med(gains) as f32,
-            median_time_ratio: med(rows
-                .iter()
-                .map(|r| r.refined_s / r.one_shot_s.max(1e-9))
-                .collect()),
+            median_gain: median(gains) as f32,
+            median_time_ratio: median(
+                rows.iter()
+                    .map(|r| r.refined_s / r.one_shot_s.max(1e-9))
+                    .collect(),
+            ),
             median_match_ratio: matched.then(|| {
-                med(rows
-                    .iter()
-                    .map(|r| {
-                        r.matched_at_s
-                            .map_or(f64::INFINITY, |m| m / r.one_shot_s.max(1e-9))
-                    })
-                    .collect())
+                median(
+                    rows.iter()
+                        .map(|r| {
+                            r.matched_at_s
+                                .map_or(f64::INFINITY, |m| m / r.one_shot_s.max(1e-9))
+                        })
+                        .collect(),
+                )
             }),
         }
     }
@@ -209,7 +210,7 @@ pub fn diagonals(
 /// under `soil_samples` soil samples. Each plan runs `repeats` times and a pair's figures are
 /// the medians: the one-shot plan's wall time (its rollouts are the same every run), which is
 /// the anytime plan's budget, and the refined plan's best cost, wall time and time matched.
-/// On a shared box a single run's wall time drifts by a third, and so does the budget.
+/// On a shared box a single run's wall time drifts by up to half, and so does the budget.
 pub fn study(
     pairs: usize,
     seed: u64,

@@ -4,8 +4,8 @@
 //! (lavapipe) is only used when asked for with `gpu`, because on a CPU-only machine the native
 //! CPU backend is the faster way to use those cores. On a Linux machine with no GPU device node
 //! (`super::gpu::device_nodes`) `auto` is the CPU at once: probing loads the drivers only to
-//! find software adapters, and takes that CPU from the plan beside it. A device lost mid-batch falls back to the
-//! CPU and the whole batch is rerun there, so no result is lost.
+//! find software adapters, and takes that CPU from the plan beside it. A device lost
+//! mid-batch falls back to the CPU and the whole batch is rerun there, so no result is lost.
 //!
 //! The library prints nothing: what `auto` picked comes back from [`Backend::select`] as a note,
 //! and a fallback is told by the description [`Backend::run`] returns (it starts
@@ -242,6 +242,24 @@ mod tests {
             choice,
         };
         (Backend::Pending(p), note)
+    }
+
+    #[test]
+    fn auto_on_a_machine_without_a_gpu_device_is_the_cpu_at_once() {
+        if hardware_gpu_possible() {
+            eprintln!("skipped: this machine has a GPU device node");
+            return;
+        }
+        let (b, note) = Backend::spawn(BackendChoice::Auto, Some(4));
+        assert!(
+            matches!(b, Backend::Cpu),
+            "no probe thread: {}",
+            b.describe()
+        );
+        assert_eq!(note.get().map(String::as_str), Some(NO_GPU_NODE));
+        let (b, note) = Backend::select(BackendChoice::Auto).unwrap();
+        assert!(matches!(b, Backend::Cpu));
+        assert_eq!(note.as_deref(), Some(NO_GPU_NODE));
     }
 
     #[test]

@@ -9,7 +9,6 @@ use std::time::Duration;
 
 use crate::control::key::{Key, KeySink};
 use crate::control::{Controller, ControllerKind};
-use crate::learn::rest::RestOutcome;
 use crate::pose::Pose2;
 use crate::yard::drive::config::DriveConfig;
 use crate::yard::drive::cycle::{CycleState, Pacer};
@@ -19,8 +18,10 @@ use crate::yard::drive::pose_source::{CameraReport, PoseSource};
 use crate::yard::drive::viewer::{ViewFrame, Viewer};
 use crate::yard::error::YardError;
 use crate::yard::record::log::{LOG_HEADER, LogRow};
-use crate::yard::record::metrics::{Ending, Learning, Metrics};
+use crate::yard::record::metrics::Metrics;
 use crate::yard::robot::Robot;
+
+mod measured;
 
 /// One run: the path (yard frame, evenly spaced at the follower's spacing, as the rollouts
 /// resample a candidate), its labels, the settings and where the log goes.
@@ -560,67 +561,4 @@ fn check_start(at: Pose2, path: &[[f64; 2]]) -> Result<(), DriveError> {
         distance_m: d,
         tolerance_m: START_TOLERANCE_M,
     })
-}
-
-impl Loop<'_> {
-    /// The run's metrics (thesis 6.2), with how it ended.
-    fn metrics(&self, result: &Result<(), DriveError>) -> Metrics {
-        let run = self.run;
-        let length = crate::path::length(run.path);
-        let time = self.st.last_fix_s();
-        let last = self.robot.last_state();
-        let ended = match result {
-            Ok(()) if self.st.reached => Ending::Reached,
-            Ok(()) => Ending::Quit,
-            Err(e) => e.ending(),
-        };
-        Metrics {
-            controller: self.ctl.kind(),
-            terrain: run.terrain_label.to_string(),
-            path: run.path_name.to_string(),
-            pose: self.pose_src.name().to_string(),
-            length_m: length,
-            time_s: time,
-            v_avg: self.st.driven_m / time.max(1e-6),
-            driven_m: self.st.driven_m,
-            path_error_ms: self.st.total_err_ms,
-            delta_avg: self.st.total_err_ms / time.max(1e-6),
-            total_slip_m: self.st.window.total_m,
-            sigma_avg: self.st.window.total_m / time.max(1e-6),
-            cycles: self.st.cycles,
-            reached: self.st.reached,
-            link_errors: last.map_or(0, |s| s.link_errors),
-            path_points: crate::yard::record::metrics::outline(run.path),
-            path_file: self.extras.path_file.clone(),
-            path_point_count: run.path.len() as u64,
-            trained_on: self.extras.trained_on.clone(),
-            camera: self.extras.camera.as_ref().map(|c| c.camera_stats()),
-            energy_j: last.and_then(|s| s.energy_j),
-            predicted: run.predicted,
-            ended: Some(ended),
-            why: result.as_ref().err().map(|e| e.to_string()),
-            learning: self.learning(time, last.and_then(|s| s.energy_j)),
-        }
-    }
-
-    /// What the learner found, with the rest of the drive set beside its prediction (the run
-    /// ended at `end_t_s` having spent `end_energy_j`).
-    fn learning(&self, end_t_s: f64, end_energy_j: Option<f64>) -> Option<Learning> {
-        let last = self.learnt.last.as_ref()?;
-        let mut took = self.learnt.took_s.clone();
-        took.sort_by(f64::total_cmp);
-        Some(Learning {
-            estimate: last.estimate.clone(),
-            rest: self
-                .learnt
-                .rest
-                .as_ref()
-                .map(|p| RestOutcome::new(p, end_t_s, end_energy_j)),
-            reports: took.len() as u32,
-            update_median_s: took.get(took.len() / 2).copied().unwrap_or(0.0),
-            update_max_s: took.last().copied().unwrap_or(0.0),
-            decisions: self.learnt.decisions.clone(),
-            switches: self.learnt.switches,
-        })
-    }
 }

@@ -40,8 +40,8 @@ pub const MAX_SPEED_MPS: f64 = 100.0;
 pub const MAX_YAW_RATE_RPS: f64 = 100.0;
 /// The largest heading recorded, rad (a thousand turns unwrapped).
 pub const MAX_HEADING_RAD: f64 = 2000.0 * std::f64::consts::PI;
-/// The largest magnitude of a wrapped angle, rad: pi, with room for the rounding of a logged
-/// angle.
+/// The largest magnitude of a wrapped angle, rad: pi and a little more, so that pi written to
+/// 4 decimals (3.1416) is in range.
 pub const WRAPPED_MAX_RAD: f64 = std::f64::consts::PI + 1e-5;
 /// The most energy recorded, J.
 pub const MAX_ENERGY_J: f64 = 1e12;
