@@ -290,7 +290,8 @@ pub fn plan(
     // A backend still being acquired (beside the maps and D*) is waited for here, not inside
     // the first chunk whose time sets how many the screen draws; on a clock, an `auto` one only
     // until a share of the budget has gone (probing for a GPU that is not there took 70-90 ms
-    // on the development box, more than a short budget), and the plan then runs on the CPU.
+    // on the development box, more than a short budget, before `auto` learned to skip machines
+    // with no GPU device node), and the plan then runs on the CPU.
     let mut on_cpu = Backend::Cpu;
     let backend = match ap.budget {
         Budget::WallS(s) => {
