@@ -129,8 +129,8 @@ fn the_tail_of_the_budget_goes_to_the_trust_region_alone() {
 }
 
 /// `hfta bench --refine-study --repeat 3`: each pair's plans run three times and its row holds
-/// the medians. At equal wheel-steps the plans are the same every run, so the medians are the
-/// single run's figures; the one-shot plan's wall time is the middle of its three.
+/// the medians. At equal wheel-steps the plans are the same every run, so the median costs are
+/// the single run's, bit for bit.
 #[test]
 fn the_study_repeats_each_plan_and_keeps_the_medians() {
     let c = Contender::Anytime {

@@ -86,12 +86,11 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         return camera();
     }
     if a.refine_study {
-        let repeats = a.repeat.max(1);
         return super::bench_refine::refine_study(
             &a.study,
             &a.backend,
             a.candidates,
-            repeats,
+            a.repeat,
             &a.json,
         );
     }
